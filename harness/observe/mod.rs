@@ -1,0 +1,53 @@
+//! Observation: depth + segmentation → camera-frame XYZRGB cloud, robot removed, voxel/FPS
+//! downsampling, and the query-point selection around the gripper.
+
+use nalgebra::Point3;
+
+/// A labelled point cloud in the camera's OpenCV optical frame (x right, y down, z forward),
+/// metres. `labels[i]` is the engine's segmentation id of the body point `i` was seen on, or -1.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Cloud {
+    pub points: Vec<Point3<f64>>,
+    pub colors: Vec<[f32; 3]>,
+    pub labels: Vec<i32>,
+}
+
+impl Cloud {
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+
+    /// The sub-cloud at `indices`, in that order.
+    pub fn select(&self, indices: &[usize]) -> Cloud {
+        Cloud {
+            points: indices.iter().map(|&i| self.points[i]).collect(),
+            colors: indices.iter().map(|&i| self.colors[i]).collect(),
+            labels: indices.iter().map(|&i| self.labels[i]).collect(),
+        }
+    }
+}
+
+/// Pinhole intrinsics of a `width`×`height` image. Pixel (row r, column c) has its centre at
+/// u = c + 0.5, v = r + 0.5; row 0 is the top of the image.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Intrinsics {
+    pub width: usize,
+    pub height: usize,
+    pub fx: f64,
+    pub fy: f64,
+    pub cx: f64,
+    pub cy: f64,
+}
+
+impl Intrinsics {
+    /// Intrinsics of an ideal camera with vertical field of view `fovy_deg`, principal point at
+    /// the image centre and square pixels (how MuJoCo and SAPIEN cameras render).
+    pub fn from_fovy(width: usize, height: usize, fovy_deg: f64) -> Self {
+        let f = height as f64 / 2.0 / (fovy_deg.to_radians() / 2.0).tan();
+        Self { width, height, fx: f, fy: f, cx: width as f64 / 2.0, cy: height as f64 / 2.0 }
+    }
+}

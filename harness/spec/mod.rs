@@ -1,0 +1,2 @@
+//! spec layer.
+pub mod seed;
