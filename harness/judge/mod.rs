@@ -1,1 +1,3 @@
-//! judge layer.
+//! Judging: the paper's success criteria with their continuous measures, and the failure labels.
+
+pub mod failure;

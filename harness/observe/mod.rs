@@ -1,7 +1,26 @@
 //! Observation: depth + segmentation → camera-frame XYZRGB cloud, robot removed, voxel/FPS
 //! downsampling, and the query-point selection around the gripper.
 
+pub mod cloud;
+pub mod downsample;
+pub mod query;
+
 use nalgebra::Point3;
+
+/// Errors of the observation stage: inconsistent render buffers or an invalid option.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ObserveError {
+    /// A render buffer does not have the size the intrinsics imply.
+    #[error("{buffer} buffer has {actual} elements, expected {expected}")]
+    BufferSize {
+        buffer: &'static str,
+        expected: usize,
+        actual: usize,
+    },
+    /// An option or config value is out of its valid range.
+    #[error("invalid {field}: {reason}")]
+    InvalidOption { field: &'static str, reason: String },
+}
 
 /// A labelled point cloud in the camera's OpenCV optical frame (x right, y down, z forward),
 /// metres. `labels[i]` is the engine's segmentation id of the body point `i` was seen on, or -1.

@@ -1,1 +1,3 @@
 //! report layer.
+
+pub mod stats;

@@ -1,1 +1,3 @@
-//! run layer.
+//! Running episodes: the episode loop, the runner over tasks × trials, and the results store.
+
+pub mod record;

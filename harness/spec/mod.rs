@@ -1,2 +1,4 @@
-//! spec layer.
+//! The spec layer: tasks.yaml types and validation, the config tree, and the seeds.
+
 pub mod seed;
+pub mod task;

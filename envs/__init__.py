@@ -1,0 +1,1 @@
+"""Thin Python glue for the engines flowbench drives from Rust (one module per engine)."""

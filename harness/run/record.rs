@@ -1,0 +1,35 @@
+//! One line of `episodes.jsonl`: what an episode did and how it ended. The schema is documented in
+//! README.md ("Results"); field names containing `wall` or `latency`, or ending in `_ms`, are the
+//! only ones allowed to differ between reruns (DESIGN.md §1b).
+
+use serde::{Deserialize, Serialize};
+
+use crate::judge::failure::FailureLabel;
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct EpisodeRecord {
+    pub task: String,
+    pub trial: u32,
+    pub seed: u64,
+    pub backend: String,
+    pub model: String,
+    pub success: bool,
+    /// The task's continuous measure at the end of the episode (see `measure_unit`).
+    pub measure: Option<f64>,
+    /// `deg`, `m`: what `measure` is.
+    pub measure_unit: String,
+    /// `None` on success; a label from the closed set otherwise (`n/a` episodes are not written).
+    pub failure: Option<FailureLabel>,
+    /// Free text for the failure (a model's exception, the IK residual, …).
+    pub message: Option<String>,
+    /// Policy steps taken.
+    pub steps: u32,
+    /// Simulated time of the closed loop (grasp phase excluded).
+    pub sim_time_s: f64,
+    /// The task measure's change during the grasp phase (must stay < 2° or 1 cm).
+    pub grasp_phase_delta: f64,
+    /// The cloth's weld-assisted grasp was on (DESIGN.md §1b, `assisted_grasp`).
+    pub assisted_grasp: bool,
+    pub wall_time_s: f64,
+}

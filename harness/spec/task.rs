@@ -1,0 +1,261 @@
+//! The tasks.yaml schema: scenes, objects and the 18 tasks, parsed with serde into validated types.
+//!
+//! Units are in the key names: `_m` metres, `_deg` degrees, `_s` seconds, `_kg` kilograms.
+
+use serde::{Deserialize, Serialize};
+
+/// A closed interval `[lo, hi]` that a trial draws uniformly from.
+pub type Range = [f64; 2];
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct TaskFile {
+    pub version: u32,
+    pub scenes: Vec<SceneSpec>,
+    pub objects: Vec<ObjectSpec>,
+    pub tasks: Vec<TaskSpec>,
+}
+
+/// A scene: the table, its look and the distractors around the task object.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SceneSpec {
+    pub id: String,
+    pub description: String,
+    /// RGB of the table top; each trial jitters it by `color_jitter`.
+    pub table_rgb: [f64; 3],
+    pub floor_rgb: [f64; 3],
+    pub color_jitter: f64,
+    /// How many distractor objects a trial places, drawn from `[lo, hi]`.
+    pub distractors: [u32; 2],
+}
+
+/// An object: its paper name, and the builder that makes it with its dimensions.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectSpec {
+    pub id: String,
+    /// The name in the paper's instructions and tables ("Safe", "Toy Car").
+    pub name: String,
+    pub rgb: [f64; 3],
+    pub builder: Builder,
+}
+
+/// The object builders: one per kind of object, parameterised by its dimensions.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Builder {
+    /// A box body with a door on its front face (facing the robot), hinged on a vertical edge.
+    HingedDoor {
+        /// Outer size: depth (x), width (y), height (z).
+        size_m: [f64; 3],
+        wall_m: f64,
+        /// Which vertical edge carries the hinge, seen from the robot: `left` is +y.
+        hinge_side: Side,
+        door_mass_kg: f64,
+        limit_deg: Range,
+        damping: f64,
+        frictionloss: f64,
+        handle: HandleSpec,
+    },
+    /// A box body with a lid on top, hinged along the edge on one side (the axis points away
+    /// from the robot), so the lid's free edge swings up and over.
+    HingedLid {
+        size_m: [f64; 3],
+        wall_m: f64,
+        lid_thickness_m: f64,
+        hinge_side: Side,
+        lid_mass_kg: f64,
+        limit_deg: Range,
+        damping: f64,
+        frictionloss: f64,
+        handle: HandleSpec,
+    },
+    /// A cabinet with one drawer sliding out towards the robot.
+    Drawer {
+        size_m: [f64; 3],
+        wall_m: f64,
+        travel_m: f64,
+        drawer_mass_kg: f64,
+        damping: f64,
+        frictionloss: f64,
+        handle: HandleSpec,
+    },
+    /// A cylindrical mug with a handle; a free body.
+    Mug {
+        radius_m: f64,
+        height_m: f64,
+        mass_kg: f64,
+        friction: f64,
+    },
+    /// A toy car: a body on four free-spinning wheels; a free body.
+    ToyCar {
+        /// Body length (x, forward), width, height.
+        size_m: [f64; 3],
+        wheel_radius_m: f64,
+        mass_kg: f64,
+        friction: f64,
+    },
+    /// A square piece of cloth: a MuJoCo flex grid.
+    Cloth {
+        count: u32,
+        spacing_m: f64,
+        mass_kg: f64,
+        young: f64,
+        thickness_m: f64,
+    },
+}
+
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Side {
+    Left,
+    Right,
+}
+
+impl Side {
+    /// +1 for left (+y), -1 for right.
+    pub fn sign(self) -> f64 {
+        match self {
+            Side::Left => 1.0,
+            Side::Right => -1.0,
+        }
+    }
+}
+
+/// A bar handle on two posts, standing off the moving part's outer face.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct HandleSpec {
+    pub length_m: f64,
+    pub radius_m: f64,
+    /// From the part's face to the bar's axis.
+    pub standoff_m: f64,
+    /// From the part's free edge (or top edge for a drawer) to the bar's axis.
+    pub inset_m: f64,
+}
+
+/// What the task asks: it fixes the success direction and the oracle's direction.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Action {
+    Open,
+    Close,
+    Pickup,
+    Putdown,
+    Push,
+    Fold,
+}
+
+/// How the scripted grasp phase leaves the gripper (standing in for the paper's manual placement).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum GraspMode {
+    /// Fingers closed on the handle.
+    HandleClosed,
+    /// Fingers open around the handle, one finger hooked behind it (open-pull).
+    HandleHook,
+    /// Fingers closed on the object's body (pickup).
+    BodyClosed,
+    /// The object starts held in the closed gripper above the table (putdown).
+    InHand,
+    /// Closed gripper just behind the object, not touching it (push).
+    Behind,
+    /// The cloth's near edge held by the documented `assisted_grasp` weld (fold).
+    ClothEdge,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct TaskSpec {
+    pub id: String,
+    pub instruction: String,
+    pub object: String,
+    pub scene: String,
+    pub action: Action,
+    pub grasp: GraspMode,
+    /// Hold the grasp with a constraint (cloth only, DESIGN.md §1b); reported in the results.
+    #[serde(default)]
+    pub assisted_grasp: bool,
+    pub initial: Initial,
+    pub pose: PoseRange,
+    pub motion: Motion,
+    pub success: Criterion,
+    pub budget: Budget,
+}
+
+/// The object's state at the start of a trial, drawn per trial.
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Initial {
+    /// Revolute parts: the opening angle.
+    pub joint_deg: Option<Range>,
+    /// Prismatic parts: the opening as a fraction of the travel.
+    pub joint_frac: Option<Range>,
+    /// putdown: the height of the held object's bottom above the table.
+    pub held_height_m: Option<Range>,
+}
+
+/// Where the object stands on the table (its base frame, world coordinates), drawn per trial.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PoseRange {
+    pub x_m: Range,
+    pub y_m: Range,
+    pub yaw_deg: Range,
+}
+
+/// The ideal motion of the moving part per flow step: the oracle predicts it, and the
+/// reachability check follows it.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Motion {
+    /// About the part's hinge axis, towards open or closed.
+    Rotate { step_deg: f64 },
+    /// Along the part's slide axis.
+    Slide { step_m: f64 },
+    /// Straight up.
+    Lift { step_m: f64 },
+    /// Straight down, stopping where the object meets the table.
+    Lower { step_m: f64 },
+    /// Along the object's forward axis on the table.
+    Push { step_m: f64 },
+    /// The grasped edge along a half-circle arc over the fold line onto the far edge.
+    Fold { step_deg: f64 },
+}
+
+/// The success criterion (the paper's, DESIGN.md §1); each also yields a continuous measure.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Criterion {
+    /// Opening angle ≥ min_deg.
+    RevoluteOpen { min_deg: f64 },
+    /// Opening angle ≤ max_deg.
+    RevoluteClose { max_deg: f64 },
+    /// Opening ≥ travel − within_m.
+    PrismaticOpen { within_m: f64 },
+    /// Opening ≤ within_m.
+    PrismaticClose { within_m: f64 },
+    /// Object raised by ≥ min_m.
+    Lifted { min_m: f64 },
+    /// Object moved ≥ min_m along its initial forward axis.
+    Pushed { min_m: f64 },
+    /// Released, settled and resting on the table, upright within upright_deg.
+    Placed {
+        max_height_m: f64,
+        upright_deg: f64,
+        settle_speed_mps: f64,
+        settle_s: f64,
+    },
+    /// Grasped edge's centroid within within_m (horizontally) of the far edge's centroid.
+    Folded { within_m: f64 },
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Budget {
+    /// Policy steps.
+    pub steps: u32,
+    /// Simulated seconds, grasp phase excluded.
+    pub sim_time_s: f64,
+}
