@@ -1,3 +1,6 @@
 //! report layer.
 
+pub mod paper;
 pub mod stats;
+pub mod summary;
+pub mod table;

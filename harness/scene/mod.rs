@@ -1,1 +1,65 @@
-//! scene layer.
+//! Scenes: object builders (one per kind of object) that turn a task and a trial seed into an
+//! engine-neutral scene description, plus what the episode needs to know about the moving part.
+
+pub mod articulated;
+pub mod desc;
+pub mod free;
+pub mod layout;
+pub mod motion;
+
+use nalgebra::{Isometry3, Point3, Vector3};
+
+pub use desc::SceneDesc;
+pub use layout::build_trial;
+
+/// How the fingers are set when the grasp phase ends.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Fingers {
+    Open,
+    Closed,
+}
+
+/// The part of the task object that the task moves, as the judge and the oracle see it.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Part {
+    /// A hinge whose coordinate is 0 when closed and grows when opening (radians).
+    Revolute { body: String, joint: String, limit: [f64; 2] },
+    /// A slide whose coordinate is 0 when closed and grows when opening (metres).
+    Prismatic { body: String, joint: String, travel: f64 },
+    /// A free body; `bbox` is its local bounding box, `forward` its local forward axis.
+    Free { body: String, bbox: [Point3<f64>; 2], forward: Vector3<f64> },
+    /// The cloth: the vertices of the grasped (near) edge and of the far edge.
+    Cloth { near_edge: Vec<u32>, far_edge: Vec<u32> },
+}
+
+/// Where the grasp phase puts the TCP: a pose relative to a body of the task object, read from
+/// the engine after the reset (privileged state, standing in for the paper's manual placement).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Grasp {
+    pub body: String,
+    pub tcp_in_body: Isometry3<f64>,
+    pub fingers: Fingers,
+    /// Cloth only: the vertex bodies attached to the hand by the assisted grasp.
+    pub attach: Vec<String>,
+}
+
+/// The task object's state at the start of a trial.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InitialState {
+    /// An articulated part's joint and its starting coordinate.
+    pub joint: Option<(String, f64)>,
+    /// putdown: the object starts in the hand at this height of its bottom above the table.
+    pub held_height_m: Option<f64>,
+}
+
+/// One trial's scene and the facts about it that the episode loop uses.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrialScene {
+    pub desc: SceneDesc,
+    /// Bodies of the task object: the segments a query point may come from (the paper segments
+    /// the instructed object).
+    pub object_bodies: Vec<String>,
+    pub part: Part,
+    pub grasp: Grasp,
+    pub initial: InitialState,
+}

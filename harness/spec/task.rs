@@ -66,6 +66,8 @@ pub enum Builder {
         lid_thickness_m: f64,
         hinge_side: Side,
         lid_mass_kg: f64,
+        /// Height of the riser the object stands on (0 for none).
+        stand_m: f64,
         limit_deg: Range,
         damping: f64,
         frictionloss: f64,
@@ -129,10 +131,12 @@ impl Side {
 pub struct HandleSpec {
     pub length_m: f64,
     pub radius_m: f64,
-    /// From the part's face to the bar's axis.
+    /// From the part's outer face (a lid: its free edge) to the bar's axis.
     pub standoff_m: f64,
-    /// From the part's free edge (or top edge for a drawer) to the bar's axis.
-    pub inset_m: f64,
+    /// Doors: from the free vertical edge to the bar's centre. Lids and drawers: 0 (centred).
+    pub from_free_edge_m: f64,
+    /// Doors and drawers: from the part's top edge down to the bar's axis. Lids: 0 (in the lid's plane).
+    pub from_top_m: f64,
 }
 
 /// What the task asks: it fixes the success direction and the oracle's direction.

@@ -1,0 +1,56 @@
+# flowbench's global config: every knob that is not per task (those are in tasks.yaml).
+# Override with --config FILE (merged over this) and --set key.path=value. Each run writes the
+# resolved tree to DIR/config.json and its hash to summary.json.
+run:
+  backend: mujoco
+  model: oracle
+  trials: 10
+  seed: 0
+  tasks_file: tasks.yaml
+  # Per-episode wall-clock limit (label timeout_wall).
+  wall_timeout_s: 600
+camera:
+  # The paper's D455 (appendix): a ROS camera_link pose in panda_link0, (w, x, y, z).
+  position_m: [-0.265, 0.260, 1.095]
+  quat_wxyz: [0.911, -0.015, 0.410, -0.032]
+  width: 640
+  height: 360
+  fovy_deg: 56.2
+observe:
+  voxel_m: 0.01
+  max_points: 2048
+  min_depth_m: 0.1
+  max_depth_m: 3.0
+  # Leave the robot's points out of the cloud (the paper's hand-mask setting).
+  remove_robot: true
+  query: {radius_m: 0.10, cap: 128}
+  # Three steps in a row without query points end the episode (no_query_points).
+  max_empty_queries: 3
+flow:
+  horizon: 3
+policy:
+  beta: 0.1
+  plan_step: 3
+  short_rule: true
+  short_rule_min_m: 0.005
+  short_rule_target_m: 0.05
+control:
+  physics_dt_s: 0.002
+  control_hz: 20
+  settle_s: 0.2
+  # Fraction of Franka's published velocity, acceleration and jerk limits (DESIGN.md §1b).
+  limit_scale: 0.2
+  kp: [600, 600, 600, 600, 250, 150, 50]
+  kd: [50, 50, 50, 50, 30, 25, 15]
+  ik:
+    tol_m: 0.001
+    tol_deg: 0.5
+    max_iters: 200
+    damping: 0.0001
+    # Three failed IK solves in an episode end it (ik_failure).
+    max_failures: 3
+  grasp:
+    # ideal_path: keep the IK seed whose solutions stay feasible along the whole ideal motion, with
+    # the best joint margin; nearest: the solution nearest the home configuration.
+    config_search: ideal_path
+    seeds: 16

@@ -1,0 +1,372 @@
+//! The results table in the paper's layout (Markdown) and as CSV with stable columns.
+
+use std::collections::BTreeMap;
+use std::fmt::Write;
+
+use crate::judge::failure::FailureLabel;
+use crate::report::paper::{paper_row, paper_total};
+use crate::report::summary::{task_order, Summary, TaskSummary};
+
+/// The stable CSV header; scripts index by these names.
+pub const CSV_HEADER: &str = "task,object,action,trials,successes,rate,ci_low,ci_high,\
+paper_successes,paper_trials,assisted_grasp,failures";
+
+const ASSISTED_MARK: &str = "†";
+const ASSISTED_NOTE: &str = "† assisted_grasp: the cloth is held by a weld constraint.";
+const NA_NOTE: &str = "n/a: unsupported on this backend; never counted.";
+
+/// Whole percent, rounding halves up (`{:.0}` would round them to even).
+fn pct(x: f64) -> String {
+    format!("{}%", (x * 100.0).round() as i64)
+}
+
+fn frac(successes: u32, trials: u32) -> String {
+    let rate = if trials == 0 {
+        0.0
+    } else {
+        successes as f64 / trials as f64
+    };
+    format!("{successes}/{trials} ({})", pct(rate))
+}
+
+/// Object and action for a task: the paper's names, or for a task the paper lacks, the id split
+/// at its first `-` (`kettle-pour` → `kettle`, `pour`).
+fn object_action(task: &str) -> (String, String) {
+    match paper_row(task) {
+        Some(r) => (r.object.to_string(), r.action.to_string()),
+        None => match task.split_once('-') {
+            Some((o, a)) => (o.to_string(), a.to_string()),
+            None => (task.to_string(), String::new()),
+        },
+    }
+}
+
+/// Failure counts in the closed set's precedence order (the most severe first), then any
+/// label outside it by name.
+fn ordered_failures(f: &BTreeMap<String, u32>) -> Vec<(&str, u32)> {
+    let known: Vec<&str> = FailureLabel::ALL.iter().map(|l| l.as_str()).collect();
+    let mut out: Vec<(&str, u32)> = known
+        .iter()
+        .filter_map(|k| f.get(*k).map(|&n| (*k, n)))
+        .collect();
+    out.extend(
+        f.iter()
+            .filter(|(k, _)| !known.contains(&k.as_str()))
+            .map(|(k, &n)| (k.as_str(), n)),
+    );
+    out
+}
+
+fn failures_md(f: &BTreeMap<String, u32>) -> String {
+    let parts: Vec<String> = ordered_failures(f)
+        .into_iter()
+        .map(|(k, n)| format!("{k}×{n}"))
+        .collect();
+    if parts.is_empty() {
+        "—".to_string()
+    } else {
+        parts.join(", ")
+    }
+}
+
+fn failures_csv(f: &BTreeMap<String, u32>) -> String {
+    let parts: Vec<String> = ordered_failures(f)
+        .into_iter()
+        .map(|(k, n)| format!("{k}:{n}"))
+        .collect();
+    parts.join(";")
+}
+
+/// A row is a counted task or an n/a one.
+enum Row<'a> {
+    Counted(&'a TaskSummary),
+    Na(&'a str),
+}
+
+impl Row<'_> {
+    fn task(&self) -> &str {
+        match self {
+            Row::Counted(t) => &t.task,
+            Row::Na(t) => t,
+        }
+    }
+}
+
+fn rows(s: &Summary) -> Vec<Row<'_>> {
+    let mut rows: Vec<Row> = s
+        .tasks
+        .iter()
+        .filter(|t| !s.na_tasks.contains(&t.task))
+        .map(Row::Counted)
+        .chain(s.na_tasks.iter().map(|t| Row::Na(t.as_str())))
+        .collect();
+    rows.sort_by(|a, b| task_order(a.task(), b.task()));
+    rows
+}
+
+fn paper_md(task: &str) -> String {
+    paper_row(task)
+        .map(|r| frac(r.successes, r.trials))
+        .unwrap_or_else(|| "—".to_string())
+}
+
+/// The paper's layout: one row per task grouped by object (the object named on its first row),
+/// the paper's real-robot result alongside, and a pooled **Overall** row.
+pub fn table_markdown(s: &Summary, title: &str) -> String {
+    let mut out = String::new();
+    let _ = writeln!(out, "## {title}\n");
+    out.push_str("| object | action | success | 95% CI | paper (real robot) | failures |\n");
+    out.push_str("|---|---|---|---|---|---|\n");
+    let mut last_object: Option<String> = None;
+    let mut any_assisted = false;
+    let mut any_na = false;
+    for row in rows(s) {
+        let task = row.task();
+        let (object, mut action) = object_action(task);
+        let object_cell = if last_object.as_deref() == Some(object.as_str()) {
+            String::new()
+        } else {
+            object.clone()
+        };
+        last_object = Some(object);
+        let (success, ci, failures) = match row {
+            Row::Counted(t) => {
+                if t.assisted_grasp {
+                    action.push_str(ASSISTED_MARK);
+                    any_assisted = true;
+                }
+                (
+                    frac(t.successes, t.trials),
+                    format!("[{}, {}]", pct(t.ci_low), pct(t.ci_high)),
+                    failures_md(&t.failures),
+                )
+            }
+            Row::Na(_) => {
+                any_na = true;
+                ("n/a".to_string(), "—".to_string(), "—".to_string())
+            }
+        };
+        let _ = writeln!(
+            out,
+            "| {object_cell} | {action} | {success} | {ci} | {} | {failures} |",
+            paper_md(task)
+        );
+    }
+    let o = &s.overall;
+    let (ps, pn) = paper_total();
+    let _ = writeln!(
+        out,
+        "| **Overall** | | **{}**, mean over tasks {} | [{}, {}] | {} | {} |",
+        frac(o.successes, o.trials),
+        pct(s.mean_task_rate),
+        pct(o.ci_low),
+        pct(o.ci_high),
+        frac(ps, pn),
+        failures_md(&s.failures)
+    );
+    let mut notes = Vec::new();
+    if any_assisted {
+        notes.push(ASSISTED_NOTE.to_string());
+    }
+    if any_na {
+        notes.push(NA_NOTE.to_string());
+    }
+    if s.model_errors > 0 {
+        notes.push(format!(
+            "model_error in {} episode(s): check the model plugin.",
+            s.model_errors
+        ));
+    }
+    if !notes.is_empty() {
+        out.push('\n');
+        for n in notes {
+            let _ = writeln!(out, "{n}  ");
+        }
+    }
+    out
+}
+
+/// Quotes a CSV field only when it needs it, so ordinary rows stay plain.
+fn csv_field(x: &str) -> String {
+    if x.contains([',', '"', '\n']) {
+        format!("\"{}\"", x.replace('"', "\"\""))
+    } else {
+        x.to_string()
+    }
+}
+
+/// One row per task (n/a tasks with empty rates and `n/a` as their failures) and an `overall`
+/// row, under [`CSV_HEADER`].
+pub fn table_csv(s: &Summary) -> String {
+    let mut out = String::new();
+    out.push_str(CSV_HEADER);
+    out.push('\n');
+    for row in rows(s) {
+        let task = row.task();
+        let (object, action) = object_action(task);
+        let (ps, pn) = paper_row(task)
+            .map(|r| (r.successes.to_string(), r.trials.to_string()))
+            .unwrap_or_default();
+        let rest = match row {
+            Row::Counted(t) => format!(
+                "{},{},{:.4},{:.4},{:.4},{ps},{pn},{},{}",
+                t.trials,
+                t.successes,
+                t.rate,
+                t.ci_low,
+                t.ci_high,
+                t.assisted_grasp,
+                failures_csv(&t.failures)
+            ),
+            Row::Na(_) => format!("0,0,,,,{ps},{pn},false,n/a"),
+        };
+        let _ = writeln!(
+            out,
+            "{},{},{},{rest}",
+            csv_field(task),
+            csv_field(&object),
+            csv_field(&action)
+        );
+    }
+    let o = &s.overall;
+    let (ps, pn) = paper_total();
+    let _ = writeln!(
+        out,
+        "overall,,,{},{},{:.4},{:.4},{:.4},{ps},{pn},{},{}",
+        o.trials,
+        o.successes,
+        o.rate,
+        o.ci_low,
+        o.ci_high,
+        s.tasks.iter().any(|t| t.assisted_grasp),
+        failures_csv(&s.failures)
+    );
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::judge::failure::FailureLabel::*;
+    use crate::report::summary::summarize;
+    use crate::report::summary::tests::rec;
+
+    fn synthetic() -> Summary {
+        let mut rs = Vec::new();
+        // mug-pickup 9/10: one timeout.
+        for i in 0..10 {
+            rs.push(rec("mug-pickup", i, (i == 3).then_some(Timeout)));
+        }
+        // mug-putdown 7/10: ik_failure ×2, timeout ×1.
+        for i in 0..10 {
+            let f = match i {
+                0 | 1 => Some(IkFailure),
+                2 => Some(Timeout),
+                _ => None,
+            };
+            rs.push(rec("mug-putdown", i, f));
+        }
+        // clothes-fold 10/10, assisted.
+        for i in 0..10 {
+            rs.push(rec("clothes-fold", i, None));
+        }
+        summarize(&rs, &["safe-open".to_string()])
+    }
+
+    #[test]
+    fn markdown_rows() {
+        let s = synthetic();
+        assert_eq!((s.overall.successes, s.overall.trials), (26, 30));
+        let md = table_markdown(&s, "oracle on mujoco");
+        let lines: Vec<&str> = md.lines().collect();
+        assert_eq!(lines[0], "## oracle on mujoco");
+        assert_eq!(
+            lines[2],
+            "| object | action | success | 95% CI | paper (real robot) | failures |"
+        );
+        // 9/10 → Wilson [59.6%, 98.2%].
+        assert_eq!(
+            lines[4],
+            "| Mug | pickup | 9/10 (90%) | [60%, 98%] | 10/10 (100%) | timeout×1 |"
+        );
+        // Same object: blank object cell; failures in precedence order.
+        assert_eq!(
+            lines[5],
+            "|  | putdown | 7/10 (70%) | [40%, 89%] | 9/10 (90%) | ik_failure×2, timeout×1 |"
+        );
+        assert_eq!(
+            lines[6],
+            "| Clothes | fold† | 10/10 (100%) | [72%, 100%] | 8/10 (80%) | — |"
+        );
+        assert_eq!(lines[7], "| Safe | open | n/a | — | 9/10 (90%) | — |");
+        // 26/30 pooled; the mean over tasks is (0.9 + 0.7 + 1.0) / 3.
+        let (lo, hi) = (s.overall.ci_low, s.overall.ci_high);
+        assert_eq!(
+            lines[8],
+            format!(
+                "| **Overall** | | **26/30 (87%)**, mean over tasks 87% | [{}, {}] | 146/180 (81%) | ik_failure×2, timeout×2 |",
+                pct(lo),
+                pct(hi)
+            )
+        );
+        assert_eq!(pct(lo), "70%");
+        assert_eq!(pct(hi), "95%");
+        assert!(md.contains(ASSISTED_NOTE));
+        assert!(md.contains(NA_NOTE));
+    }
+
+    #[test]
+    fn csv_rows() {
+        let s = synthetic();
+        let csv = table_csv(&s);
+        let lines: Vec<&str> = csv.lines().collect();
+        assert_eq!(lines[0], CSV_HEADER);
+        assert_eq!(
+            lines[0].split(',').collect::<Vec<_>>(),
+            [
+                "task",
+                "object",
+                "action",
+                "trials",
+                "successes",
+                "rate",
+                "ci_low",
+                "ci_high",
+                "paper_successes",
+                "paper_trials",
+                "assisted_grasp",
+                "failures"
+            ]
+        );
+        assert_eq!(
+            lines[1],
+            "mug-pickup,Mug,pickup,10,9,0.9000,0.5958,0.9821,10,10,false,timeout:1"
+        );
+        assert!(lines[2].starts_with("mug-putdown,Mug,putdown,10,7,0.7000,"));
+        assert!(lines[2].ends_with(",9,10,false,ik_failure:2;timeout:1"));
+        assert!(lines[3].starts_with("clothes-fold,Clothes,fold,10,10,1.0000,"));
+        assert!(lines[3].ends_with(",8,10,true,"));
+        assert_eq!(lines[4], "safe-open,Safe,open,0,0,,,,9,10,false,n/a");
+        assert!(lines[5].starts_with("overall,,,30,26,0.8667,"));
+        assert!(lines[5].ends_with(",146,180,true,ik_failure:2;timeout:2"));
+        assert_eq!(lines.len(), 6);
+        for l in &lines {
+            assert_eq!(l.split(',').count(), 12, "{l}");
+        }
+    }
+
+    #[test]
+    fn unknown_tasks_and_quoting() {
+        let s = summarize(&[rec("kettle-pour", 0, Some(ModelError))], &[]);
+        let md = table_markdown(&s, "t");
+        assert!(md.contains("| kettle | pour | 0/1 (0%) | [0%, 79%] | — | model_error×1 |"));
+        assert!(md.contains("model_error in 1 episode(s)"));
+        assert!(!md.contains(ASSISTED_NOTE));
+        let csv = table_csv(&s);
+        assert!(
+            csv.contains("kettle-pour,kettle,pour,1,0,0.0000,0.0000,0.7935,,,false,model_error:1")
+        );
+        assert_eq!(csv_field("a,b"), "\"a,b\"");
+        assert_eq!(pct(0.125), "13%");
+    }
+}

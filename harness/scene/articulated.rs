@@ -1,0 +1,211 @@
+//! Builders for articulated objects: a box body with a hinged door (safe, refrigerator), a hinged
+//! lid (box, laptop), or a drawer (cabinet). Each part's joint coordinate is 0 when closed and grows
+//! as it opens.
+
+use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
+
+use super::desc::{along, at, Body, Geom, Joint, JointKind, Shape};
+use super::{Fingers, Grasp, Part};
+use crate::spec::task::{GraspMode, HandleSpec, Side};
+
+const PANEL_MASS_KG: f64 = 4.0;
+
+fn panel(size: [f64; 3], center: [f64; 3], rgba: [f64; 4], mass_kg: f64) -> Geom {
+    Geom {
+        shape: Shape::Box { size: Vector3::new(size[0], size[1], size[2]) },
+        pose: at(center[0], center[1], center[2]),
+        rgba,
+        friction: 0.8,
+        mass_kg,
+    }
+}
+
+/// The hollow shell open at its front (−x) face: back, sides, top and bottom panels.
+fn shell(d: f64, w: f64, h: f64, wall: f64, rgba: [f64; 4], open_top: bool) -> Vec<Geom> {
+    let m = PANEL_MASS_KG / 5.0;
+    let mut g = vec![
+        panel([wall, w, h], [d - wall / 2.0, 0.0, h / 2.0], rgba, m),
+        panel([d, wall, h], [d / 2.0, w / 2.0 - wall / 2.0, h / 2.0], rgba, m),
+        panel([d, wall, h], [d / 2.0, -w / 2.0 + wall / 2.0, h / 2.0], rgba, m),
+        panel([d, w, wall], [d / 2.0, 0.0, wall / 2.0], rgba, m),
+    ];
+    if !open_top {
+        g.push(panel([d, w, wall], [d / 2.0, 0.0, h - wall / 2.0], rgba, m));
+    }
+    g
+}
+
+/// A bar handle along `dir` at `center`, with two posts of length `standoff` back along `back`.
+fn handle(h: &HandleSpec, center: Point3<f64>, dir: Vector3<f64>, back: Vector3<f64>) -> Vec<Geom> {
+    let rgba = [0.75, 0.75, 0.78, 1.0];
+    let bar = Geom {
+        shape: Shape::Capsule { radius: h.radius_m, length: h.length_m },
+        pose: along(center, dir),
+        rgba,
+        friction: 1.0,
+        mass_kg: 0.05,
+    };
+    let mut out = vec![bar];
+    for s in [-1.0, 1.0] {
+        let end = center + dir * (s * (h.length_m / 2.0 - h.radius_m));
+        let post_center = end + back * (h.standoff_m / 2.0);
+        out.push(Geom {
+            shape: Shape::Cylinder { radius: h.radius_m * 0.7, length: h.standoff_m },
+            pose: along(post_center, back),
+            rgba,
+            friction: 1.0,
+            mass_kg: 0.01,
+        });
+    }
+    out
+}
+
+/// The TCP pose for a handle whose bar runs along `bar_dir`, approached from above with the
+/// fingers closing across the bar. For a hook (open gripper) the TCP sits so that the finger on
+/// the part's side is between the bar and the part's face.
+fn handle_grasp(body: &str, bar: Point3<f64>, yaw: f64, toward_face: Vector3<f64>, h: &HandleSpec, mode: GraspMode) -> Grasp {
+    // Tool z down, tool x (finger closing) horizontal at `yaw`.
+    let rot = UnitQuaternion::from_euler_angles(0.0, 0.0, yaw) * UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.0);
+    let (offset, fingers) = match mode {
+        GraspMode::HandleHook => {
+            // Open fingers are 4 cm either side of the TCP; centre the face-side finger in the gap.
+            let finger_at = h.radius_m + (h.standoff_m - h.radius_m) / 2.0;
+            (toward_face * (finger_at - 0.04), Fingers::Open)
+        }
+        _ => (Vector3::zeros(), Fingers::Closed),
+    };
+    Grasp {
+        body: body.to_string(),
+        tcp_in_body: Isometry3::from_parts((bar + offset).coords.into(), rot),
+        fingers,
+        attach: Vec::new(),
+    }
+}
+
+pub struct Built {
+    pub root: Body,
+    pub part: Part,
+    pub grasp: Grasp,
+}
+
+/// A box body with a door on its front face, hinged on a vertical edge; the door swings towards
+/// the robot. The object frame is at the middle of the front bottom edge.
+#[allow(clippy::too_many_arguments)]
+pub fn hinged_door(
+    id: &str, pose: Isometry3<f64>, size: [f64; 3], wall: f64, side: Side, door_mass: f64,
+    limit_deg: [f64; 2], damping: f64, frictionloss: f64, h: &HandleSpec, rgba: [f64; 4], mode: GraspMode,
+) -> Built {
+    let [d, w, hh] = size;
+    let s = side.sign();
+    let t = wall;
+    let mut root = Body::new(format!("{id}_body"), pose);
+    root.geoms = shell(d, w, hh, wall, rgba, false);
+    // The door frame sits on the hinge line; the free edge is at −s·w from it.
+    let mut door = Body::new(format!("{id}_door"), at(-t / 2.0, s * w / 2.0, 0.0));
+    door.joint = Some(Joint {
+        name: format!("{id}_hinge"),
+        kind: JointKind::Hinge,
+        // Opening swings the free edge towards −x (the robot).
+        axis: Vector3::new(0.0, 0.0, -s),
+        range: [limit_deg[0].to_radians(), limit_deg[1].to_radians()],
+        damping,
+        frictionloss,
+    });
+    let door_rgba = [rgba[0] * 0.85, rgba[1] * 0.85, rgba[2] * 0.85, 1.0];
+    door.geoms.push(panel([t, w - 0.004, hh - 0.004], [0.0, -s * w / 2.0, hh / 2.0], door_rgba, door_mass));
+    let bar = Point3::new(-t / 2.0 - h.standoff_m, -s * (w - h.from_free_edge_m), hh - h.from_top_m);
+    door.geoms.extend(handle(h, bar, Vector3::y(), Vector3::x()));
+    let grasp = handle_grasp(&door.name, bar, 0.0, Vector3::x(), h, mode);
+    let part = Part::Revolute {
+        body: door.name.clone(),
+        joint: format!("{id}_hinge"),
+        limit: [limit_deg[0].to_radians(), limit_deg[1].to_radians()],
+    };
+    root.children.push(door);
+    Built { root, part, grasp }
+}
+
+/// A box body with a lid on top hinged along its side edge (the axis points away from the robot),
+/// standing on an optional riser. The lid's free edge swings up and over.
+#[allow(clippy::too_many_arguments)]
+pub fn hinged_lid(
+    id: &str, pose: Isometry3<f64>, size: [f64; 3], wall: f64, lid_t: f64, side: Side, lid_mass: f64,
+    stand: f64, limit_deg: [f64; 2], damping: f64, frictionloss: f64, h: &HandleSpec, rgba: [f64; 4],
+    mode: GraspMode,
+) -> Built {
+    let [d, w, hh] = size;
+    let s = side.sign();
+    let mut root = Body::new(format!("{id}_body"), pose);
+    if stand > 0.0 {
+        root.geoms.push(panel([d, w, stand], [d / 2.0, 0.0, stand / 2.0], [0.25, 0.25, 0.27, 1.0], 1.0));
+    }
+    let mut base = Body::new(format!("{id}_base"), at(0.0, 0.0, stand));
+    base.geoms = if hh > 2.0 * wall { shell_closed_front(d, w, hh, wall, rgba) } else { vec![panel([d, w, hh], [d / 2.0, 0.0, hh / 2.0], rgba, 0.8)] };
+    let mut lid = Body::new(format!("{id}_lid"), at(d / 2.0, s * w / 2.0, stand + hh));
+    lid.joint = Some(Joint {
+        name: format!("{id}_hinge"),
+        kind: JointKind::Hinge,
+        // Opening lifts the free edge (at −s·w) upwards.
+        axis: Vector3::new(-s, 0.0, 0.0),
+        range: [limit_deg[0].to_radians(), limit_deg[1].to_radians()],
+        damping,
+        frictionloss,
+    });
+    let lid_rgba = [rgba[0] * 0.8, rgba[1] * 0.8, rgba[2] * 0.8, 1.0];
+    lid.geoms.push(panel([d, w, lid_t], [0.0, -s * w / 2.0, lid_t / 2.0 + 0.001], lid_rgba, lid_mass));
+    let bar = Point3::new(0.0, -s * (w + h.standoff_m), lid_t / 2.0 + 0.001);
+    lid.geoms.extend(handle(h, bar, Vector3::x(), Vector3::y() * s));
+    let grasp = handle_grasp(&lid.name, bar, std::f64::consts::FRAC_PI_2, Vector3::y() * s, h, mode);
+    let part = Part::Revolute {
+        body: lid.name.clone(),
+        joint: format!("{id}_hinge"),
+        limit: [limit_deg[0].to_radians(), limit_deg[1].to_radians()],
+    };
+    root.children.push(base);
+    root.children.push(lid);
+    Built { root, part, grasp }
+}
+
+/// A box open at the top, closed on all sides (a lidded box's body).
+fn shell_closed_front(d: f64, w: f64, h: f64, wall: f64, rgba: [f64; 4]) -> Vec<Geom> {
+    let mut g = shell(d, w, h, wall, rgba, true);
+    g.push(panel([wall, w, h], [wall / 2.0, 0.0, h / 2.0], rgba, PANEL_MASS_KG / 5.0));
+    g
+}
+
+/// A cabinet with one drawer that slides out towards the robot.
+#[allow(clippy::too_many_arguments)]
+pub fn drawer(
+    id: &str, pose: Isometry3<f64>, size: [f64; 3], wall: f64, travel: f64, mass: f64, damping: f64,
+    frictionloss: f64, h: &HandleSpec, rgba: [f64; 4], mode: GraspMode,
+) -> Built {
+    let [d, w, hh] = size;
+    let mut root = Body::new(format!("{id}_body"), pose);
+    root.geoms = shell(d, w, hh, wall, rgba, false);
+    let (iw, ih, id_) = (w - 2.0 * wall - 0.006, hh - 2.0 * wall - 0.006, d - wall - 0.01);
+    let mut dr = Body::new(format!("{id}_drawer"), at(0.0, 0.0, wall + 0.003));
+    dr.joint = Some(Joint {
+        name: format!("{id}_slide"),
+        kind: JointKind::Slide,
+        axis: -Vector3::x(),
+        range: [0.0, travel],
+        damping,
+        frictionloss,
+    });
+    let front_rgba = [rgba[0] * 0.85, rgba[1] * 0.85, rgba[2] * 0.85, 1.0];
+    let t = wall;
+    let m = mass / 5.0;
+    dr.geoms = vec![
+        panel([t, w - 0.004, ih + 0.004], [-t / 2.0, 0.0, ih / 2.0], front_rgba, m),
+        panel([id_, iw, 0.008], [id_ / 2.0, 0.0, 0.004], front_rgba, m),
+        panel([id_, 0.008, ih * 0.6], [id_ / 2.0, iw / 2.0 - 0.004, ih * 0.3], front_rgba, m),
+        panel([id_, 0.008, ih * 0.6], [id_ / 2.0, -iw / 2.0 + 0.004, ih * 0.3], front_rgba, m),
+        panel([0.008, iw, ih * 0.6], [id_ - 0.004, 0.0, ih * 0.3], front_rgba, m),
+    ];
+    let bar = Point3::new(-t - h.standoff_m, 0.0, ih - h.from_top_m);
+    dr.geoms.extend(handle(h, bar, Vector3::y(), Vector3::x()));
+    let grasp = handle_grasp(&dr.name, bar, 0.0, Vector3::x(), h, mode);
+    let part = Part::Prismatic { body: dr.name.clone(), joint: format!("{id}_slide"), travel };
+    root.children.push(dr);
+    Built { root, part, grasp }
+}

@@ -1,0 +1,128 @@
+//! The engine-neutral scene description that object builders produce and engines load.
+
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+
+/// A primitive collision + visual shape. Sizes are full extents for boxes, (radius, full length)
+/// for cylinders and capsules, and (radius) for spheres.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Shape {
+    Box { size: Vector3<f64> },
+    Cylinder { radius: f64, length: f64 },
+    Capsule { radius: f64, length: f64 },
+    Sphere { radius: f64 },
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Geom {
+    pub shape: Shape,
+    /// Pose in the body frame; cylinders and capsules lie along the local z axis.
+    pub pose: Isometry3<f64>,
+    pub rgba: [f64; 4],
+    pub friction: f64,
+    /// Mass of this geom; the body's inertia comes from its geoms.
+    pub mass_kg: f64,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum JointKind {
+    /// About `axis` through the body origin; range in radians.
+    Hinge,
+    /// Along `axis`; range in metres.
+    Slide,
+    /// A free body (6 DoF).
+    Free,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Joint {
+    pub name: String,
+    pub kind: JointKind,
+    /// In the body frame.
+    pub axis: Vector3<f64>,
+    pub range: [f64; 2],
+    pub damping: f64,
+    pub frictionloss: f64,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Body {
+    pub name: String,
+    /// Pose relative to the parent body (the world for top-level bodies).
+    pub pose: Isometry3<f64>,
+    pub joint: Option<Joint>,
+    pub geoms: Vec<Geom>,
+    pub children: Vec<Body>,
+}
+
+impl Body {
+    pub fn new(name: impl Into<String>, pose: Isometry3<f64>) -> Self {
+        Self { name: name.into(), pose, joint: None, geoms: Vec::new(), children: Vec::new() }
+    }
+
+    /// Every body name in this subtree, depth first.
+    pub fn names(&self) -> Vec<String> {
+        let mut out = vec![self.name.clone()];
+        for c in &self.children {
+            out.extend(c.names());
+        }
+        out
+    }
+}
+
+/// A square cloth as a flex grid, vertices named `{name}_{i*count + j}` with local
+/// x = (i − (count−1)/2)·spacing and y = (j − (count−1)/2)·spacing (MuJoCo's flexcomp order).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Cloth {
+    pub name: String,
+    pub pose: Isometry3<f64>,
+    pub count: u32,
+    pub spacing_m: f64,
+    pub mass_kg: f64,
+    pub young: f64,
+    pub thickness_m: f64,
+    pub rgba: [f64; 4],
+    /// Vertices that the assisted grasp can attach to the gripper (inactive at the start).
+    pub attachable: Vec<u32>,
+}
+
+impl Cloth {
+    pub fn vertex_body(&self, index: u32) -> String {
+        format!("{}_{}", self.name, index)
+    }
+}
+
+/// The pinhole camera, as a pose of its OpenCV optical frame in the world.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Camera {
+    pub name: String,
+    pub pose_optical: Isometry3<f64>,
+    pub width: usize,
+    pub height: usize,
+    pub fovy_deg: f64,
+}
+
+/// Everything an engine needs to build one trial's world (the robot comes from the engine's own
+/// Panda assets).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneDesc {
+    pub bodies: Vec<Body>,
+    pub cloth: Option<Cloth>,
+    pub camera: Camera,
+    pub floor_rgb: [f64; 3],
+}
+
+/// A pose from a position and a rotation about z (yaw, radians).
+pub fn pose_xyz_yaw(x: f64, y: f64, z: f64, yaw: f64) -> Isometry3<f64> {
+    Isometry3::from_parts(Translation3::new(x, y, z), UnitQuaternion::from_euler_angles(0.0, 0.0, yaw))
+}
+
+pub fn at(x: f64, y: f64, z: f64) -> Isometry3<f64> {
+    Isometry3::translation(x, y, z)
+}
+
+/// A pose whose local z axis points along `dir` (for cylinders and capsules).
+pub fn along(center: Point3<f64>, dir: Vector3<f64>) -> Isometry3<f64> {
+    let rot = UnitQuaternion::rotation_between(&Vector3::z(), &dir)
+        .unwrap_or_else(|| UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.0));
+    Isometry3::from_parts(Translation3::from(center.coords), rot)
+}

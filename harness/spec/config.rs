@@ -1,0 +1,96 @@
+//! The global config tree (flowbench.yaml), with `--config FILE` and `--set key.path=value`
+//! overrides merged as JSON values before the typed, validated parse.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::observe::query::QueryConfig;
+use crate::policy::PolicyConfig;
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    pub run: RunConfig,
+    pub camera: CameraConfig,
+    pub observe: ObserveConfig,
+    pub flow: FlowConfig,
+    pub policy: PolicyConfig,
+    pub control: ControlConfig,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RunConfig {
+    pub backend: String,
+    pub model: String,
+    pub trials: u32,
+    pub seed: u64,
+    pub tasks_file: PathBuf,
+    pub wall_timeout_s: f64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct CameraConfig {
+    pub position_m: [f64; 3],
+    pub quat_wxyz: [f64; 4],
+    pub width: usize,
+    pub height: usize,
+    pub fovy_deg: f64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ObserveConfig {
+    pub voxel_m: f64,
+    pub max_points: usize,
+    pub min_depth_m: f64,
+    pub max_depth_m: f64,
+    pub remove_robot: bool,
+    pub query: QueryConfig,
+    pub max_empty_queries: u32,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FlowConfig {
+    pub horizon: usize,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ControlConfig {
+    pub physics_dt_s: f64,
+    pub control_hz: f64,
+    pub settle_s: f64,
+    pub limit_scale: f64,
+    pub kp: [f64; 7],
+    pub kd: [f64; 7],
+    pub ik: IkConfig,
+    pub grasp: GraspConfig,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct IkConfig {
+    pub tol_m: f64,
+    pub tol_deg: f64,
+    pub max_iters: u32,
+    pub damping: f64,
+    pub max_failures: u32,
+}
+
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ConfigSearch {
+    IdealPath,
+    Nearest,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct GraspConfig {
+    pub config_search: ConfigSearch,
+    pub seeds: u32,
+}

@@ -1,0 +1,330 @@
+# The 18 tasks of "General Flow as Foundation Affordance for Scalable Robot Learning" (CoRL 2024),
+# in 6 scenes, as data. Units are in the key names (_m, _deg, _kg, _s). World = the robot base frame
+# panda_link0 on the table top (z = 0), x forward. An object's pose is that of its origin: the
+# middle of its robot-facing bottom edge (doors, lids, drawers), or the centre of its footprint
+# (mug, toy car, cloth). Layouts were chosen for reachability first (DESIGN.md §3): hinged doors
+# face the robot with their hinge 0.66-0.74 m out, lids hinge along an edge that points away from
+# the robot, so that a down-pointing gripper follows every ideal motion.
+version: 1
+
+scenes:
+  - id: tabletop-mug
+    description: A kitchen table with a mug and a few small items.
+    table_rgb: [0.55, 0.42, 0.30]
+    floor_rgb: [0.35, 0.35, 0.38]
+    color_jitter: 0.08
+    distractors: [1, 3]
+  - id: tabletop-toycar
+    description: A play table with a toy car and a few toys.
+    table_rgb: [0.80, 0.78, 0.72]
+    floor_rgb: [0.30, 0.32, 0.30]
+    color_jitter: 0.08
+    distractors: [1, 3]
+  - id: laundry
+    description: A laundry table with a piece of clothing laid flat.
+    table_rgb: [0.70, 0.70, 0.74]
+    floor_rgb: [0.40, 0.37, 0.33]
+    color_jitter: 0.06
+    distractors: [0, 2]
+  - id: office
+    description: An office desk with a safe and a laptop.
+    table_rgb: [0.45, 0.33, 0.22]
+    floor_rgb: [0.25, 0.27, 0.32]
+    color_jitter: 0.06
+    distractors: [1, 2]
+  - id: storage
+    description: A storage corner with a drawer cabinet and a lidded box.
+    table_rgb: [0.62, 0.58, 0.50]
+    floor_rgb: [0.33, 0.30, 0.28]
+    color_jitter: 0.06
+    distractors: [1, 2]
+  - id: kitchen
+    description: A kitchen counter with a small refrigerator.
+    table_rgb: [0.85, 0.85, 0.82]
+    floor_rgb: [0.38, 0.36, 0.36]
+    color_jitter: 0.05
+    distractors: [1, 2]
+
+objects:
+  - id: mug
+    name: Mug
+    rgb: [0.85, 0.20, 0.15]
+    builder: {kind: mug, radius_m: 0.033, height_m: 0.095, mass_kg: 0.28, friction: 1.0}
+  - id: toycar
+    name: Toy Car
+    rgb: [0.15, 0.35, 0.85]
+    builder: {kind: toy_car, size_m: [0.12, 0.06, 0.035], wheel_radius_m: 0.015, mass_kg: 0.2, friction: 1.0}
+  - id: clothes
+    name: Clothes
+    rgb: [0.25, 0.55, 0.75]
+    builder: {kind: cloth, count: 15, spacing_m: 0.02, mass_kg: 0.05, young: 3.0e5, thickness_m: 0.008}
+  - id: safe
+    name: Safe
+    rgb: [0.30, 0.32, 0.35]
+    builder:
+      kind: hinged_door
+      size_m: [0.28, 0.30, 0.26]
+      wall_m: 0.015
+      hinge_side: right
+      door_mass_kg: 1.0
+      limit_deg: [0, 110]
+      damping: 0.5
+      frictionloss: 0.3
+      handle: {length_m: 0.10, radius_m: 0.008, standoff_m: 0.05, from_free_edge_m: 0.07, from_top_m: 0.035}
+  - id: box
+    name: Box
+    rgb: [0.72, 0.55, 0.32]
+    builder:
+      kind: hinged_lid
+      size_m: [0.24, 0.28, 0.14]
+      wall_m: 0.012
+      lid_thickness_m: 0.015
+      hinge_side: right
+      lid_mass_kg: 0.3
+      stand_m: 0.0
+      limit_deg: [0, 120]
+      damping: 0.3
+      frictionloss: 0.8
+      handle: {length_m: 0.10, radius_m: 0.008, standoff_m: 0.045, from_free_edge_m: 0.0, from_top_m: 0.0}
+  - id: drawer
+    name: Drawer
+    rgb: [0.60, 0.45, 0.30]
+    builder:
+      kind: drawer
+      size_m: [0.30, 0.36, 0.22]
+      wall_m: 0.015
+      travel_m: 0.26
+      drawer_mass_kg: 0.8
+      damping: 2.0
+      frictionloss: 0.5
+      handle: {length_m: 0.12, radius_m: 0.008, standoff_m: 0.05, from_free_edge_m: 0.0, from_top_m: 0.04}
+  - id: fridge
+    name: Refrigerator
+    rgb: [0.90, 0.90, 0.92]
+    builder:
+      kind: hinged_door
+      size_m: [0.35, 0.36, 0.45]
+      wall_m: 0.02
+      hinge_side: right
+      door_mass_kg: 1.5
+      limit_deg: [0, 110]
+      damping: 0.8
+      frictionloss: 0.4
+      handle: {length_m: 0.12, radius_m: 0.008, standoff_m: 0.05, from_free_edge_m: 0.08, from_top_m: 0.04}
+  - id: laptop
+    name: Laptop
+    rgb: [0.20, 0.20, 0.22]
+    builder:
+      kind: hinged_lid
+      size_m: [0.22, 0.30, 0.015]
+      wall_m: 0.015
+      lid_thickness_m: 0.008
+      hinge_side: right
+      lid_mass_kg: 0.25
+      stand_m: 0.05
+      limit_deg: [0, 130]
+      damping: 0.2
+      frictionloss: 0.5
+      handle: {length_m: 0.08, radius_m: 0.007, standoff_m: 0.045, from_free_edge_m: 0.0, from_top_m: 0.0}
+
+# Budgets count policy steps; each step executes plan_step (3) flow steps of the motion's size.
+tasks:
+  - id: mug-pickup
+    instruction: pickup Mug
+    object: mug
+    scene: tabletop-mug
+    action: pickup
+    grasp: body_closed
+    initial: {}
+    pose: {x_m: [0.48, 0.58], y_m: [-0.10, 0.10], yaw_deg: [0, 360]}
+    motion: {kind: lift, step_m: 0.04}
+    success: {kind: lifted, min_m: 0.15}
+    budget: {steps: 10, sim_time_s: 60}
+  - id: mug-putdown
+    instruction: putdown Mug
+    object: mug
+    scene: tabletop-mug
+    action: putdown
+    grasp: in_hand
+    initial: {held_height_m: [0.10, 0.18]}
+    pose: {x_m: [0.48, 0.58], y_m: [-0.10, 0.10], yaw_deg: [0, 360]}
+    motion: {kind: lower, step_m: 0.03}
+    success: {kind: placed, max_height_m: 0.005, upright_deg: 15, settle_speed_mps: 0.01, settle_s: 0.5}
+    budget: {steps: 12, sim_time_s: 60}
+  - id: toycar-pickup
+    instruction: pickup Toy Car
+    object: toycar
+    scene: tabletop-toycar
+    action: pickup
+    grasp: body_closed
+    initial: {}
+    pose: {x_m: [0.48, 0.58], y_m: [-0.10, 0.10], yaw_deg: [-30, 30]}
+    motion: {kind: lift, step_m: 0.04}
+    success: {kind: lifted, min_m: 0.15}
+    budget: {steps: 10, sim_time_s: 60}
+  - id: toycar-putdown
+    instruction: putdown Toy Car
+    object: toycar
+    scene: tabletop-toycar
+    action: putdown
+    grasp: in_hand
+    initial: {held_height_m: [0.10, 0.18]}
+    pose: {x_m: [0.48, 0.58], y_m: [-0.10, 0.10], yaw_deg: [-30, 30]}
+    motion: {kind: lower, step_m: 0.03}
+    success: {kind: placed, max_height_m: 0.005, upright_deg: 15, settle_speed_mps: 0.01, settle_s: 0.5}
+    budget: {steps: 12, sim_time_s: 60}
+  - id: toycar-push
+    instruction: push Toy Car
+    object: toycar
+    scene: tabletop-toycar
+    action: push
+    grasp: behind
+    initial: {}
+    pose: {x_m: [0.42, 0.47], y_m: [-0.08, 0.08], yaw_deg: [-15, 15]}
+    motion: {kind: push, step_m: 0.03}
+    success: {kind: pushed, min_m: 0.15}
+    budget: {steps: 12, sim_time_s: 60}
+  - id: clothes-fold
+    instruction: fold Clothes
+    object: clothes
+    scene: laundry
+    action: fold
+    grasp: cloth_edge
+    assisted_grasp: true
+    initial: {}
+    pose: {x_m: [0.48, 0.54], y_m: [-0.05, 0.05], yaw_deg: [-10, 10]}
+    motion: {kind: fold, step_deg: 20}
+    success: {kind: folded, within_m: 0.05}
+    budget: {steps: 10, sim_time_s: 60}
+  - id: safe-open
+    instruction: open Safe
+    object: safe
+    scene: office
+    action: open
+    grasp: handle_closed
+    initial: {joint_deg: [0, 8]}
+    pose: {x_m: [0.66, 0.72], y_m: [-0.10, 0.0], yaw_deg: [-8, 8]}
+    motion: {kind: rotate, step_deg: 8}
+    success: {kind: revolute_open, min_deg: 80}
+    budget: {steps: 15, sim_time_s: 60}
+  - id: safe-close
+    instruction: close Safe
+    object: safe
+    scene: office
+    action: close
+    grasp: handle_closed
+    initial: {joint_deg: [60, 75]}
+    pose: {x_m: [0.66, 0.72], y_m: [-0.10, 0.0], yaw_deg: [-8, 8]}
+    motion: {kind: rotate, step_deg: 8}
+    success: {kind: revolute_close, max_deg: 5}
+    budget: {steps: 15, sim_time_s: 60}
+  - id: box-open
+    instruction: open Safe
+    object: box
+    scene: storage
+    action: open
+    grasp: handle_closed
+    initial: {joint_deg: [0, 8]}
+    pose: {x_m: [0.42, 0.50], y_m: [-0.08, 0.04], yaw_deg: [-8, 8]}
+    motion: {kind: rotate, step_deg: 8}
+    success: {kind: revolute_open, min_deg: 80}
+    budget: {steps: 15, sim_time_s: 60}
+  - id: box-close
+    instruction: close Safe
+    object: box
+    scene: storage
+    action: close
+    grasp: handle_closed
+    initial: {joint_deg: [60, 75]}
+    pose: {x_m: [0.42, 0.50], y_m: [-0.08, 0.04], yaw_deg: [-8, 8]}
+    motion: {kind: rotate, step_deg: 8}
+    success: {kind: revolute_close, max_deg: 5}
+    budget: {steps: 15, sim_time_s: 60}
+  - id: drawer-open-pull
+    instruction: open Storage Furniture
+    object: drawer
+    scene: storage
+    action: open
+    grasp: handle_hook
+    initial: {joint_frac: [0, 0.1]}
+    pose: {x_m: [0.68, 0.72], y_m: [-0.05, 0.05], yaw_deg: [-5, 5]}
+    motion: {kind: slide, step_m: 0.03}
+    success: {kind: prismatic_open, within_m: 0.05}
+    budget: {steps: 15, sim_time_s: 60}
+  - id: drawer-open-grasp
+    instruction: open Storage Furniture
+    object: drawer
+    scene: storage
+    action: open
+    grasp: handle_closed
+    initial: {joint_frac: [0, 0.1]}
+    pose: {x_m: [0.68, 0.72], y_m: [-0.05, 0.05], yaw_deg: [-5, 5]}
+    motion: {kind: slide, step_m: 0.03}
+    success: {kind: prismatic_open, within_m: 0.05}
+    budget: {steps: 15, sim_time_s: 60}
+  - id: drawer-close
+    instruction: close Storage Furniture
+    object: drawer
+    scene: storage
+    action: close
+    grasp: handle_closed
+    initial: {joint_frac: [0.7, 0.85]}
+    pose: {x_m: [0.68, 0.72], y_m: [-0.05, 0.05], yaw_deg: [-5, 5]}
+    motion: {kind: slide, step_m: 0.03}
+    success: {kind: prismatic_close, within_m: 0.05}
+    budget: {steps: 15, sim_time_s: 60}
+  - id: fridge-open-pull
+    instruction: open Storage Furniture
+    object: fridge
+    scene: kitchen
+    action: open
+    grasp: handle_hook
+    initial: {joint_deg: [0, 8]}
+    pose: {x_m: [0.66, 0.72], y_m: [-0.12, -0.02], yaw_deg: [-8, 8]}
+    motion: {kind: rotate, step_deg: 8}
+    success: {kind: revolute_open, min_deg: 80}
+    budget: {steps: 15, sim_time_s: 60}
+  - id: fridge-open-grasp
+    instruction: open Storage Furniture
+    object: fridge
+    scene: kitchen
+    action: open
+    grasp: handle_closed
+    initial: {joint_deg: [0, 8]}
+    pose: {x_m: [0.66, 0.72], y_m: [-0.12, -0.02], yaw_deg: [-8, 8]}
+    motion: {kind: rotate, step_deg: 8}
+    success: {kind: revolute_open, min_deg: 80}
+    budget: {steps: 15, sim_time_s: 60}
+  - id: fridge-close
+    instruction: close Storage Furniture
+    object: fridge
+    scene: kitchen
+    action: close
+    grasp: handle_closed
+    initial: {joint_deg: [60, 75]}
+    pose: {x_m: [0.66, 0.72], y_m: [-0.12, -0.02], yaw_deg: [-8, 8]}
+    motion: {kind: rotate, step_deg: 8}
+    success: {kind: revolute_close, max_deg: 5}
+    budget: {steps: 15, sim_time_s: 60}
+  - id: laptop-open
+    instruction: open Laptop
+    object: laptop
+    scene: office
+    action: open
+    grasp: handle_closed
+    initial: {joint_deg: [0, 5]}
+    pose: {x_m: [0.42, 0.50], y_m: [-0.08, 0.04], yaw_deg: [-8, 8]}
+    motion: {kind: rotate, step_deg: 8}
+    success: {kind: revolute_open, min_deg: 80}
+    budget: {steps: 15, sim_time_s: 60}
+  - id: laptop-close
+    instruction: close Laptop
+    object: laptop
+    scene: office
+    action: close
+    grasp: handle_closed
+    initial: {joint_deg: [60, 75]}
+    pose: {x_m: [0.42, 0.50], y_m: [-0.08, 0.04], yaw_deg: [-8, 8]}
+    motion: {kind: rotate, step_deg: 8}
+    success: {kind: revolute_close, max_deg: 5}
+    budget: {steps: 15, sim_time_s: 60}
