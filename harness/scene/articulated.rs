@@ -79,6 +79,7 @@ fn handle_grasp(body: &str, bar: Point3<f64>, yaw: f64, toward_face: Vector3<f64
         tcp_in_body: Isometry3::from_parts((bar + offset).coords.into(), rot),
         fingers,
         attach: Vec::new(),
+        position_only: false,
     }
 }
 

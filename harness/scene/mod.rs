@@ -41,6 +41,8 @@ pub struct Grasp {
     pub fingers: Fingers,
     /// Cloth only: the vertex bodies attached to the hand by the assisted grasp.
     pub attach: Vec<String>,
+    /// The body only translates (a cloth vertex): offset and rotation are in the world frame.
+    pub position_only: bool,
 }
 
 /// The task object's state at the start of a trial.
@@ -59,6 +61,8 @@ pub struct TrialScene {
     /// Bodies of the task object: the segments a query point may come from (the paper segments
     /// the instructed object).
     pub object_bodies: Vec<String>,
+    /// Bodies (or the cloth) that the task moves: the oracle's flow is non-zero only on these.
+    pub moving_bodies: Vec<String>,
     pub part: Part,
     pub grasp: Grasp,
     pub initial: InitialState,

@@ -1,8 +1,15 @@
-//! Simulation engines behind one trait. No engine type leaks above this layer.
+//! Simulation engines behind one trait, so the loop, the policy and the judge never know which
+//! engine runs. No engine type leaks above this layer.
 
+pub mod mjcf;
+pub mod mujoco;
 pub mod python;
 
 use std::path::PathBuf;
+
+use nalgebra::{Isometry3, Point3, Unit, Vector3};
+
+use crate::scene::Fingers;
 
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
@@ -10,4 +17,70 @@ pub enum SimError {
     NoVenv(PathBuf),
     #[error("python: {0}")]
     Python(String),
+    #[error("the scene has no {kind} named `{name}`")]
+    UnknownName { kind: &'static str, name: String },
+    #[error("physics became unstable (non-finite state) at t = {time_s:.3} s")]
+    Unstable { time_s: f64 },
+}
+
+/// The arm's joint positions, velocities and the engine's own bias forces (gravity, Coriolis),
+/// which the controller feeds forward (DESIGN.md §1b: compensate with the engine's own model).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ArmState {
+    pub q: [f64; 7],
+    pub qd: [f64; 7],
+    pub bias: [f64; 7],
+}
+
+/// One rendered view: linear depth (metres along the optical axis), segmentation labels (see
+/// `Engine::label`; −1 for none) and optional RGB, all row-major with row 0 at the top.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Frame {
+    pub width: usize,
+    pub height: usize,
+    pub depth: Vec<f32>,
+    pub labels: Vec<i32>,
+    pub rgb: Option<Vec<u8>>,
+}
+
+/// What the harness needs from a physics engine with the Panda in it.
+pub trait Engine {
+    /// `mujoco` or `sapien`.
+    fn backend(&self) -> &'static str;
+    /// The robot's own model description, for building the kinematics from the same source.
+    fn robot_mjcf(&self) -> &str;
+    /// Simulated time since the scene was built.
+    fn time(&self) -> f64;
+    fn physics_dt(&self) -> f64;
+
+    fn arm_state(&self) -> Result<ArmState, SimError>;
+    /// Places the arm (zero velocity): the grasp phase's stand-in for manual positioning.
+    fn set_arm(&mut self, q: &[f64; 7]) -> Result<(), SimError>;
+    /// Places the fingers at an opening (metres per finger) and commands them open or closed.
+    fn set_fingers(&mut self, opening_m: Option<f64>, command: Fingers) -> Result<(), SimError>;
+    /// Places an articulated part's joint (at rest) when the trial starts.
+    fn set_joint(&mut self, joint: &str, q: f64) -> Result<(), SimError>;
+    /// Places a free body (at rest).
+    fn set_free_pose(&mut self, body: &str, pose: &Isometry3<f64>) -> Result<(), SimError>;
+
+    /// Advances `steps` physics steps; before each, `law(time, state)` gives the arm torques.
+    fn run(&mut self, steps: usize, law: &mut dyn FnMut(f64, &ArmState) -> [f64; 7]) -> Result<(), SimError>;
+    fn render(&mut self, rgb: bool) -> Result<Frame, SimError>;
+
+    /// The segmentation label of a body, or of the cloth by its name.
+    fn label(&self, name: &str) -> Option<i32>;
+    /// Labels of every robot body (to remove the robot from the cloud).
+    fn robot_labels(&self) -> Vec<i32>;
+
+    fn body_pose(&self, body: &str) -> Result<Isometry3<f64>, SimError>;
+    fn body_speed(&self, body: &str) -> Result<f64, SimError>;
+    fn joint_q(&self, joint: &str) -> Result<f64, SimError>;
+    /// A hinge's or slide's anchor and the world direction in which its coordinate grows.
+    fn joint_axis(&self, joint: &str) -> Result<(Point3<f64>, Unit<Vector3<f64>>), SimError>;
+    /// The TCP: robosuite's `grip_site`, midway between the fingertips.
+    fn tcp_pose(&self) -> Result<Isometry3<f64>, SimError>;
+    /// Each finger's opening, metres.
+    fn finger_opening(&self) -> Result<f64, SimError>;
+    /// Switches the assisted grasp's constraints, holding the vertices where they are now.
+    fn set_attached(&mut self, bodies: &[String], on: bool) -> Result<(), SimError>;
 }

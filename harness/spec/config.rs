@@ -1,7 +1,7 @@
 //! The global config tree (flowbench.yaml), with `--config FILE` and `--set key.path=value`
 //! overrides merged as JSON values before the typed, validated parse.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 

@@ -1,0 +1,198 @@
+//! One trial's scene: the table, the task object placed and coloured from the trial seed, the
+//! distractors, and the camera. All randomness is drawn here, in Rust, so every engine builds the
+//! same trial.
+
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+
+use super::articulated::{drawer, hinged_door, hinged_lid, Built};
+use super::desc::{at, pose_xyz_yaw, Body, Camera, Geom, Joint, JointKind, SceneDesc, Shape};
+use super::free::{cloth, mug, toy_car};
+use super::{InitialState, TrialScene};
+use crate::spec::config::CameraConfig;
+use crate::spec::seed::SeedRng;
+use crate::spec::task::{Builder, ObjectSpec, SceneSpec, TaskSpec};
+
+/// The table top is the plane z = 0 of the robot base frame; the table reaches behind the robot.
+const TABLE_X: [f64; 2] = [-0.35, 1.15];
+const TABLE_HALF_Y: f64 = 0.75;
+const TABLE_THICKNESS: f64 = 0.04;
+
+fn jitter(rgb: [f64; 3], amount: f64, rng: &mut SeedRng) -> [f64; 4] {
+    let j = |c: f64, rng: &mut SeedRng| (c + rng.range(-amount, amount)).clamp(0.0, 1.0);
+    [j(rgb[0], rng), j(rgb[1], rng), j(rgb[2], rng), 1.0]
+}
+
+/// The camera's OpenCV optical frame in the world, from the paper's ROS `camera_link` pose
+/// (x forward, z up): optical x = −link y, optical y = −link z, optical z = link x.
+pub fn optical_pose(cam: &CameraConfig) -> Isometry3<f64> {
+    let [w, x, y, z] = cam.quat_wxyz;
+    let link = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
+    let link_to_optical = nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::new(
+        0.0, 0.0, 1.0, //
+        -1.0, 0.0, 0.0, //
+        0.0, -1.0, 0.0,
+    ));
+    let rot = link * UnitQuaternion::from_rotation_matrix(&link_to_optical);
+    Isometry3::from_parts(Translation3::new(cam.position_m[0], cam.position_m[1], cam.position_m[2]), rot)
+}
+
+/// Rough footprint radius of an object around its pose origin, for keeping distractors clear.
+fn footprint(builder: &Builder) -> (Vector3<f64>, f64) {
+    match builder {
+        Builder::HingedDoor { size_m, .. } | Builder::HingedLid { size_m, .. } | Builder::Drawer { size_m, .. } => {
+            let c = Vector3::new(size_m[0] / 2.0, 0.0, 0.0);
+            (c, 0.5 * (size_m[0].powi(2) + size_m[1].powi(2)).sqrt() + 0.25)
+        }
+        Builder::Mug { .. } | Builder::ToyCar { .. } => (Vector3::zeros(), 0.25),
+        Builder::Cloth { count, spacing_m, .. } => (Vector3::zeros(), spacing_m * f64::from(*count) * 0.75 + 0.1),
+    }
+}
+
+fn distractors(scene: &SceneSpec, avoid: (Point3<f64>, f64), rng: &mut SeedRng) -> Vec<Body> {
+    let n = scene.distractors[0] + (rng.uniform() * f64::from(scene.distractors[1] - scene.distractors[0] + 1)) as u32;
+    let n = n.min(scene.distractors[1]);
+    let mut placed: Vec<(Point3<f64>, f64)> = vec![avoid];
+    let mut out = Vec::new();
+    for k in 0..n {
+        for _attempt in 0..50 {
+            let side = if rng.uniform() < 0.5 { -1.0 } else { 1.0 };
+            let p = Point3::new(rng.range(0.3, 0.85), side * rng.range(0.28, 0.5), 0.0);
+            let r = rng.range(0.02, 0.035);
+            if placed.iter().any(|(q, rq)| (p - q).xy().norm() < r + rq + 0.03) {
+                continue;
+            }
+            let rgba = [rng.uniform(), rng.uniform(), rng.uniform(), 1.0];
+            let h = rng.range(0.04, 0.1);
+            let shape = match rng.index(3) {
+                0 => Shape::Box { size: Vector3::new(2.0 * r, 2.0 * r, h) },
+                1 => Shape::Cylinder { radius: r, length: h },
+                _ => Shape::Sphere { radius: r },
+            };
+            let z = match shape {
+                Shape::Sphere { radius } => radius,
+                _ => h / 2.0,
+            };
+            let mut b = Body::new(format!("distractor{k}"), pose_xyz_yaw(p.x, p.y, 0.0, rng.range(0.0, 6.283)));
+            b.joint = Some(Joint { name: format!("distractor{k}_free"), kind: JointKind::Free, axis: Vector3::z(), range: [0.0, 0.0], damping: 0.0, frictionloss: 0.0 });
+            b.geoms.push(Geom { shape, pose: at(0.0, 0.0, z), rgba, friction: 0.8, mass_kg: 0.15 });
+            placed.push((p, r));
+            out.push(b);
+            break;
+        }
+    }
+    out
+}
+
+/// Builds trial `seed` of `task` (with its object and scene specs) into a scene description.
+pub fn build_trial(task: &TaskSpec, object: &ObjectSpec, scene: &SceneSpec, camera: &CameraConfig, seed: u64) -> TrialScene {
+    let root = SeedRng::new(seed);
+    let mut pose_rng = root.fork("pose");
+    let mut color_rng = root.fork("color");
+    let mut state_rng = root.fork("initial");
+    let mut clutter_rng = root.fork("distractors");
+
+    let x = pose_rng.range(task.pose.x_m[0], task.pose.x_m[1]);
+    let y = pose_rng.range(task.pose.y_m[0], task.pose.y_m[1]);
+    let yaw = pose_rng.range(task.pose.yaw_deg[0], task.pose.yaw_deg[1]).to_radians();
+    let pose = pose_xyz_yaw(x, y, 0.0, yaw);
+    let rgba = jitter(object.rgb, scene.color_jitter, &mut color_rng);
+    let id = object.id.as_str();
+    let mode = task.grasp;
+
+    let mut bodies = Vec::new();
+    let mut cloth_desc = None;
+    let (part, grasp, object_bodies) = match &object.builder {
+        Builder::Cloth { count, spacing_m, mass_kg, young, thickness_m } => {
+            let (c, part, grasp) = cloth(id, pose, *count, *spacing_m, *mass_kg, *young, *thickness_m, rgba);
+            let names = vec![c.name.clone()];
+            cloth_desc = Some(c);
+            (part, grasp, names)
+        }
+        b => {
+            let built: Built = match b {
+                Builder::HingedDoor { size_m, wall_m, hinge_side, door_mass_kg, limit_deg, damping, frictionloss, handle } => {
+                    hinged_door(id, pose, *size_m, *wall_m, *hinge_side, *door_mass_kg, *limit_deg, *damping, *frictionloss, handle, rgba, mode)
+                }
+                Builder::HingedLid { size_m, wall_m, lid_thickness_m, hinge_side, lid_mass_kg, stand_m, limit_deg, damping, frictionloss, handle } => hinged_lid(
+                    id, pose, *size_m, *wall_m, *lid_thickness_m, *hinge_side, *lid_mass_kg, *stand_m, *limit_deg, *damping, *frictionloss, handle, rgba, mode,
+                ),
+                Builder::Drawer { size_m, wall_m, travel_m, drawer_mass_kg, damping, frictionloss, handle } => {
+                    drawer(id, pose, *size_m, *wall_m, *travel_m, *drawer_mass_kg, *damping, *frictionloss, handle, rgba, mode)
+                }
+                Builder::Mug { radius_m, height_m, mass_kg, friction } => mug(id, pose, *radius_m, *height_m, *mass_kg, *friction, rgba),
+                Builder::ToyCar { size_m, wheel_radius_m, mass_kg, friction } => toy_car(id, pose, *size_m, *wheel_radius_m, *mass_kg, *friction, rgba, mode),
+                Builder::Cloth { .. } => unreachable!("handled above"),
+            };
+            let names = built.root.names();
+            bodies.push(built.root);
+            (built.part, built.grasp, names)
+        }
+    };
+
+    let moving_bodies = match &part {
+        super::Part::Revolute { body, .. } | super::Part::Prismatic { body, .. } => vec![body.clone()],
+        super::Part::Free { .. } | super::Part::Cloth { .. } => object_bodies.clone(),
+    };
+    let joint = match (&part, &task.initial) {
+        (super::Part::Revolute { joint, .. }, init) => init.joint_deg.map(|r| (joint.clone(), state_rng.range(r[0], r[1]).to_radians())),
+        (super::Part::Prismatic { joint, travel, .. }, init) => init.joint_frac.map(|r| (joint.clone(), state_rng.range(r[0], r[1]) * travel)),
+        _ => None,
+    };
+    let held_height_m = task.initial.held_height_m.map(|r| state_rng.range(r[0], r[1]));
+
+    let (fp_center, fp_radius) = footprint(&object.builder);
+    let center = pose * Point3::from(fp_center);
+    bodies.extend(distractors(scene, (Point3::new(center.x, center.y, 0.0), fp_radius), &mut clutter_rng));
+
+    let mut table = Body::new("table", Isometry3::identity());
+    let table_rgba = jitter(scene.table_rgb, scene.color_jitter, &mut color_rng);
+    table.geoms.push(Geom {
+        shape: Shape::Box { size: Vector3::new(TABLE_X[1] - TABLE_X[0], 2.0 * TABLE_HALF_Y, TABLE_THICKNESS) },
+        pose: at((TABLE_X[0] + TABLE_X[1]) / 2.0, 0.0, -TABLE_THICKNESS / 2.0),
+        rgba: table_rgba,
+        friction: 0.8,
+        mass_kg: 0.0,
+    });
+    bodies.insert(0, table);
+
+    TrialScene {
+        desc: SceneDesc {
+            bodies,
+            cloth: cloth_desc,
+            camera: Camera {
+                name: "ego".into(),
+                pose_optical: optical_pose(camera),
+                width: camera.width,
+                height: camera.height,
+                fovy_deg: camera.fovy_deg,
+            },
+            floor_rgb: scene.floor_rgb,
+        },
+        object_bodies,
+        moving_bodies,
+        part,
+        grasp,
+        initial: InitialState { joint, held_height_m },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn paper_camera() -> CameraConfig {
+        CameraConfig { position_m: [-0.265, 0.260, 1.095], quat_wxyz: [0.911, -0.015, 0.410, -0.032], width: 640, height: 360, fovy_deg: 56.2 }
+    }
+
+    #[test]
+    fn the_paper_camera_looks_forward_and_about_48_degrees_down() {
+        let pose = optical_pose(&paper_camera());
+        let forward = pose.rotation * Vector3::z();
+        let down_deg = (-forward.z).asin().to_degrees();
+        assert!((down_deg - 48.0).abs() < 2.0, "looks {down_deg}° down");
+        assert!(forward.x > 0.6, "looks forward: {forward:?}");
+        // Image y (down) points mostly down in the world, image x to the robot's right (−y).
+        assert!((pose.rotation * Vector3::y()).z < -0.5);
+        assert!((pose.rotation * Vector3::x()).y < -0.9);
+    }
+}

@@ -1,0 +1,535 @@
+//! The MuJoCo backend: the scene's MJCF composed with robosuite's Panda, stepped through the
+//! `mujoco` Python bindings from Rust (pyo3), with the control law evaluated in Rust each step.
+
+use std::collections::HashMap;
+use std::sync::OnceLock;
+
+use nalgebra::{Isometry3, Point3, Quaternion, Translation3, Unit, UnitQuaternion, Vector3};
+use numpy::{PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::PyModule;
+
+use super::python::{describe, init};
+use super::{mjcf, ArmState, Engine, Frame, SimError};
+use crate::scene::{Fingers, SceneDesc};
+
+const ARM_JOINTS: [&str; 7] = ["robot0_joint1", "robot0_joint2", "robot0_joint3", "robot0_joint4", "robot0_joint5", "robot0_joint6", "robot0_joint7"];
+const ARM_MOTORS: [&str; 7] = ["robot0_torq_j1", "robot0_torq_j2", "robot0_torq_j3", "robot0_torq_j4", "robot0_torq_j5", "robot0_torq_j6", "robot0_torq_j7"];
+const FINGER_JOINTS: [&str; 2] = ["gripper0_finger_joint1", "gripper0_finger_joint2"];
+const FINGER_ACTUATORS: [&str; 2] = ["gripper0_gripper_finger_joint1", "gripper0_gripper_finger_joint2"];
+const TCP_SITE: &str = "gripper0_grip_site";
+/// Finger position targets: joint 1 opens towards +, joint 2 towards − (robosuite's gripper).
+const FINGER_OPEN_M: f64 = 0.04;
+
+fn py_err(e: PyErr) -> SimError {
+    Python::attach(|py| SimError::Python(describe(py, &e)))
+}
+
+/// The robot-only MJCF (robosuite's Panda and gripper), built once per process.
+pub fn robot_mjcf() -> Result<&'static str, SimError> {
+    static XML: OnceLock<Result<String, String>> = OnceLock::new();
+    init()?;
+    let r = XML.get_or_init(|| {
+        Python::attach(|py| -> PyResult<String> { py.import("envs.mujoco_scene")?.getattr("robot_xml")?.call0()?.extract() })
+            .map_err(|e| Python::attach(|py| describe(py, &e)))
+    });
+    r.as_deref().map_err(|e| SimError::Python(e.clone()))
+}
+
+pub struct MujocoEngine {
+    mj: Py<PyModule>,
+    m: Py<PyAny>,
+    d: Py<PyAny>,
+    renderer: Option<Py<PyAny>>,
+    camera: String,
+    width: usize,
+    height: usize,
+    robot_xml: &'static str,
+    arm_qpos: [usize; 7],
+    arm_dof: [usize; 7],
+    arm_ctrl: [usize; 7],
+    arm_ctrl_range: [[f64; 2]; 7],
+    finger_qpos: [usize; 2],
+    finger_dof: [usize; 2],
+    finger_ctrl: [usize; 2],
+    tcp_site: usize,
+    bodies: HashMap<String, usize>,
+    joints: HashMap<String, usize>,
+    flex: HashMap<String, usize>,
+    geom_body: Vec<i32>,
+    nbody: usize,
+    robot_labels: Vec<i32>,
+    equalities: HashMap<String, usize>,
+    dt: f64,
+}
+
+fn id_of(m: &Bound<'_, PyAny>, kind: &str, name: &str) -> PyResult<usize> {
+    m.call_method1(kind, (name,))?.getattr("id")?.extract()
+}
+
+fn names(m: &Bound<'_, PyAny>, kind: &str, count: &str) -> PyResult<Vec<String>> {
+    let n: usize = m.getattr(count)?.extract()?;
+    (0..n).map(|i| m.call_method1(kind, (i,))?.getattr("name")?.extract()).collect()
+}
+
+fn f64s(obj: &Bound<'_, PyAny>, attr: &str) -> PyResult<Vec<f64>> {
+    let a = obj.getattr(attr)?.cast_into::<PyArrayDyn<f64>>()?;
+    Ok(a.readonly().as_slice()?.to_vec())
+}
+
+fn ints(obj: &Bound<'_, PyAny>, attr: &str) -> PyResult<Vec<i64>> {
+    let np = obj.py().import("numpy")?;
+    let a = np.call_method1("asarray", (obj.getattr(attr)?, "int64"))?.cast_into::<PyArrayDyn<i64>>()?;
+    Ok(a.readonly().as_slice()?.to_vec())
+}
+
+impl MujocoEngine {
+    /// Builds the model of one trial's scene: robosuite's Panda merged with the scene fragment.
+    pub fn new(scene: &SceneDesc) -> Result<Self, SimError> {
+        let robot_xml = robot_mjcf()?;
+        let fragment = mjcf::scene_fragment(scene);
+        Python::attach(|py| -> PyResult<Self> {
+            let mj = py.import("mujoco")?;
+            let xml: String = py.import("envs.mujoco_scene")?.getattr("compose")?.call1((fragment,))?.extract()?;
+            let m = mj.getattr("MjModel")?.call_method1("from_xml_string", (xml,))?;
+            // implicitfast keeps the cloth's bending stable at 2 ms (DESIGN.md §3); same for every scene.
+            let integ = mj.getattr("mjtIntegrator")?.getattr("mjINT_IMPLICITFAST")?;
+            m.getattr("opt")?.setattr("integrator", integ)?;
+            let vis_global = m.getattr("vis")?.getattr("global_")?;
+            vis_global.setattr("offwidth", scene.camera.width.max(640))?;
+            vis_global.setattr("offheight", scene.camera.height.max(480))?;
+            let d = mj.getattr("MjData")?.call1((&m,))?;
+
+            let jnt_qposadr = ints(&m, "jnt_qposadr")?;
+            let jnt_dofadr = ints(&m, "jnt_dofadr")?;
+            let mut arm_qpos = [0; 7];
+            let mut arm_dof = [0; 7];
+            let mut arm_ctrl = [0; 7];
+            let mut arm_ctrl_range = [[0.0; 2]; 7];
+            let ctrlrange = f64s(&m, "actuator_ctrlrange")?;
+            for i in 0..7 {
+                let j = id_of(&m, "joint", ARM_JOINTS[i])?;
+                arm_qpos[i] = jnt_qposadr[j] as usize;
+                arm_dof[i] = jnt_dofadr[j] as usize;
+                arm_ctrl[i] = id_of(&m, "actuator", ARM_MOTORS[i])?;
+                arm_ctrl_range[i] = [ctrlrange[2 * arm_ctrl[i]], ctrlrange[2 * arm_ctrl[i] + 1]];
+            }
+            let mut finger_qpos = [0; 2];
+            let mut finger_dof = [0; 2];
+            let mut finger_ctrl = [0; 2];
+            for i in 0..2 {
+                let j = id_of(&m, "joint", FINGER_JOINTS[i])?;
+                finger_qpos[i] = jnt_qposadr[j] as usize;
+                finger_dof[i] = jnt_dofadr[j] as usize;
+                finger_ctrl[i] = id_of(&m, "actuator", FINGER_ACTUATORS[i])?;
+            }
+            let body_names = names(&m, "body", "nbody")?;
+            let nbody = body_names.len();
+            let robot_labels = body_names
+                .iter()
+                .enumerate()
+                .filter(|(_, n)| n.starts_with("robot0_") || n.starts_with("gripper0_"))
+                .map(|(i, _)| i as i32)
+                .collect();
+            let bodies = body_names.into_iter().enumerate().map(|(i, n)| (n, i)).collect();
+            let joints = names(&m, "joint", "njnt")?.into_iter().enumerate().map(|(i, n)| (n, i)).collect();
+            let flex = names(&m, "flex", "nflex")?.into_iter().enumerate().map(|(i, n)| (n, i)).collect();
+            let equalities = names(&m, "equality", "neq")?.into_iter().enumerate().map(|(i, n)| (n, i)).collect();
+            let geom_body = ints(&m, "geom_bodyid")?.into_iter().map(|b| b as i32).collect();
+            let tcp_site = id_of(&m, "site", TCP_SITE)?;
+            let dt: f64 = m.getattr("opt")?.getattr("timestep")?.extract()?;
+            mj.getattr("mj_forward")?.call1((&m, &d))?;
+            Ok(Self {
+                mj: mj.unbind(),
+                m: m.unbind(),
+                d: d.unbind(),
+                renderer: None,
+                camera: scene.camera.name.clone(),
+                width: scene.camera.width,
+                height: scene.camera.height,
+                robot_xml,
+                arm_qpos,
+                arm_dof,
+                arm_ctrl,
+                arm_ctrl_range,
+                finger_qpos,
+                finger_dof,
+                finger_ctrl,
+                tcp_site,
+                bodies,
+                joints,
+                flex,
+                geom_body,
+                nbody,
+                robot_labels,
+                equalities,
+                dt,
+            })
+        })
+        .map_err(py_err)
+    }
+
+    fn body_id(&self, name: &str) -> Result<usize, SimError> {
+        self.bodies.get(name).copied().ok_or_else(|| SimError::UnknownName { kind: "body", name: name.into() })
+    }
+
+    fn joint_id(&self, name: &str) -> Result<usize, SimError> {
+        self.joints.get(name).copied().ok_or_else(|| SimError::UnknownName { kind: "joint", name: name.into() })
+    }
+
+    fn forward(&self, py: Python<'_>) -> PyResult<()> {
+        self.mj.bind(py).getattr("mj_forward")?.call1((self.m.bind(py), self.d.bind(py)))?;
+        Ok(())
+    }
+
+    /// Runs `f` on a mutable view of one of MjData's arrays.
+    fn with_data<R>(&self, py: Python<'_>, attr: &str, f: impl FnOnce(&mut [f64]) -> R) -> PyResult<R> {
+        let a = self.d.bind(py).getattr(attr)?.cast_into::<PyArrayDyn<f64>>()?;
+        // SAFETY: MjData owns the buffer; nothing else touches it while the GIL is held here.
+        let s = unsafe { a.as_slice_mut()? };
+        Ok(f(s))
+    }
+
+    fn read(&self, py: Python<'_>, attr: &str, at: usize, n: usize) -> PyResult<Vec<f64>> {
+        self.with_data(py, attr, |s| s[at..at + n].to_vec())
+    }
+
+    fn ensure_renderer<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        if self.renderer.is_none() {
+            let mj = self.mj.bind(py);
+            let r = mj.getattr("Renderer")?.call1((self.m.bind(py), self.height, self.width))?;
+            // Shadows, reflections and the skybox cost ~6× on the CPU and add nothing to depth.
+            let flags = r.getattr("scene")?.getattr("flags")?;
+            let rnd = mj.getattr("mjtRndFlag")?;
+            for f in ["mjRND_SHADOW", "mjRND_REFLECTION", "mjRND_SKYBOX"] {
+                flags.set_item(rnd.getattr(f)?, false)?;
+            }
+            self.renderer = Some(r.unbind());
+        }
+        Ok(self.renderer.as_ref().expect("renderer was just created").bind(py).clone())
+    }
+}
+
+impl Drop for MujocoEngine {
+    fn drop(&mut self) {
+        // An EGL context left to the interpreter's shutdown prints an EGLError (DESIGN.md §3).
+        if let Some(r) = self.renderer.take() {
+            Python::attach(|py| {
+                let _ = r.bind(py).call_method0("close");
+            });
+        }
+    }
+}
+
+impl Engine for MujocoEngine {
+    fn backend(&self) -> &'static str {
+        "mujoco"
+    }
+
+    fn robot_mjcf(&self) -> &str {
+        self.robot_xml
+    }
+
+    fn time(&self) -> f64 {
+        Python::attach(|py| self.d.bind(py).getattr("time").and_then(|t| t.extract()).unwrap_or(f64::NAN))
+    }
+
+    fn physics_dt(&self) -> f64 {
+        self.dt
+    }
+
+    fn arm_state(&self) -> Result<ArmState, SimError> {
+        Python::attach(|py| -> PyResult<ArmState> {
+            let mut s = ArmState::default();
+            let qpos = self.read(py, "qpos", 0, usize::MAX.min(self.arm_qpos[6] + 1))?;
+            let qvel = self.read(py, "qvel", 0, self.arm_dof[6] + 1)?;
+            let bias = self.read(py, "qfrc_bias", 0, self.arm_dof[6] + 1)?;
+            for i in 0..7 {
+                s.q[i] = qpos[self.arm_qpos[i]];
+                s.qd[i] = qvel[self.arm_dof[i]];
+                s.bias[i] = bias[self.arm_dof[i]];
+            }
+            Ok(s)
+        })
+        .map_err(py_err)
+    }
+
+    fn set_arm(&mut self, q: &[f64; 7]) -> Result<(), SimError> {
+        Python::attach(|py| -> PyResult<()> {
+            self.with_data(py, "qpos", |s| {
+                for i in 0..7 {
+                    s[self.arm_qpos[i]] = q[i];
+                }
+            })?;
+            self.with_data(py, "qvel", |s| {
+                for i in 0..7 {
+                    s[self.arm_dof[i]] = 0.0;
+                }
+            })?;
+            self.forward(py)
+        })
+        .map_err(py_err)
+    }
+
+    fn set_fingers(&mut self, opening_m: Option<f64>, command: Fingers) -> Result<(), SimError> {
+        Python::attach(|py| -> PyResult<()> {
+            if let Some(o) = opening_m {
+                let o = o.clamp(0.0, FINGER_OPEN_M);
+                self.with_data(py, "qpos", |s| {
+                    s[self.finger_qpos[0]] = o;
+                    s[self.finger_qpos[1]] = -o;
+                })?;
+                self.with_data(py, "qvel", |s| {
+                    s[self.finger_dof[0]] = 0.0;
+                    s[self.finger_dof[1]] = 0.0;
+                })?;
+            }
+            let target = if command == Fingers::Open { FINGER_OPEN_M } else { 0.0 };
+            self.with_data(py, "ctrl", |s| {
+                s[self.finger_ctrl[0]] = target;
+                s[self.finger_ctrl[1]] = -target;
+            })?;
+            self.forward(py)
+        })
+        .map_err(py_err)
+    }
+
+    fn set_joint(&mut self, joint: &str, q: f64) -> Result<(), SimError> {
+        let j = self.joint_id(joint)?;
+        Python::attach(|py| -> PyResult<()> {
+            let m = self.m.bind(py);
+            let qadr = ints(m, "jnt_qposadr")?[j] as usize;
+            let dadr = ints(m, "jnt_dofadr")?[j] as usize;
+            self.with_data(py, "qpos", |s| s[qadr] = q)?;
+            self.with_data(py, "qvel", |s| s[dadr] = 0.0)?;
+            self.forward(py)
+        })
+        .map_err(py_err)
+    }
+
+    fn set_free_pose(&mut self, body: &str, pose: &Isometry3<f64>) -> Result<(), SimError> {
+        let b = self.body_id(body)?;
+        Python::attach(|py| -> PyResult<Result<(), SimError>> {
+            let m = self.m.bind(py);
+            let jnt_adr = ints(m, "body_jntadr")?[b];
+            if jnt_adr < 0 {
+                return Ok(Err(SimError::UnknownName { kind: "free joint on body", name: body.into() }));
+            }
+            let j = jnt_adr as usize;
+            let qadr = ints(m, "jnt_qposadr")?[j] as usize;
+            let dadr = ints(m, "jnt_dofadr")?[j] as usize;
+            let t = pose.translation.vector;
+            let r = pose.rotation;
+            self.with_data(py, "qpos", |s| {
+                s[qadr..qadr + 7].copy_from_slice(&[t.x, t.y, t.z, r.w, r.i, r.j, r.k]);
+            })?;
+            self.with_data(py, "qvel", |s| s[dadr..dadr + 6].fill(0.0))?;
+            self.forward(py)?;
+            Ok(Ok(()))
+        })
+        .map_err(py_err)?
+    }
+
+    fn run(&mut self, steps: usize, law: &mut dyn FnMut(f64, &ArmState) -> [f64; 7]) -> Result<(), SimError> {
+        let result = Python::attach(|py| -> PyResult<Option<f64>> {
+            let mj = self.mj.bind(py);
+            let (m, d) = (self.m.bind(py), self.d.bind(py));
+            let step1 = mj.getattr("mj_step1")?;
+            let step2 = mj.getattr("mj_step2")?;
+            let qpos = d.getattr("qpos")?.cast_into::<PyArrayDyn<f64>>()?;
+            let qvel = d.getattr("qvel")?.cast_into::<PyArrayDyn<f64>>()?;
+            let bias = d.getattr("qfrc_bias")?.cast_into::<PyArrayDyn<f64>>()?;
+            let ctrl = d.getattr("ctrl")?.cast_into::<PyArrayDyn<f64>>()?;
+            let mut time: f64 = d.getattr("time")?.extract()?;
+            for _ in 0..steps {
+                // step1 computes positions, velocities and the bias forces for this instant; the
+                // torques set between step1 and step2 act over the step (MuJoCo's split step).
+                step1.call1((m, d))?;
+                let mut s = ArmState::default();
+                {
+                    // SAFETY: views into MjData's buffers, read while the GIL is held and no
+                    // Python code runs.
+                    let (qp, qv, b) = unsafe { (qpos.as_slice()?, qvel.as_slice()?, bias.as_slice()?) };
+                    for i in 0..7 {
+                        s.q[i] = qp[self.arm_qpos[i]];
+                        s.qd[i] = qv[self.arm_dof[i]];
+                        s.bias[i] = b[self.arm_dof[i]];
+                    }
+                }
+                if s.q.iter().chain(s.qd.iter()).any(|x| !x.is_finite()) {
+                    return Ok(Some(time));
+                }
+                let tau = law(time, &s);
+                {
+                    // SAFETY: as above.
+                    let c = unsafe { ctrl.as_slice_mut()? };
+                    for i in 0..7 {
+                        let [lo, hi] = self.arm_ctrl_range[i];
+                        c[self.arm_ctrl[i]] = if tau[i].is_finite() { tau[i].clamp(lo, hi) } else { 0.0 };
+                    }
+                }
+                step2.call1((m, d))?;
+                time += self.dt;
+            }
+            // Objects can blow up too, not only the arm.
+            let qp = unsafe { qpos.as_slice()? };
+            let qv = unsafe { qvel.as_slice()? };
+            if qp.iter().chain(qv.iter()).any(|x| !x.is_finite() || x.abs() > 1e4) {
+                return Ok(Some(time));
+            }
+            Ok(None)
+        })
+        .map_err(py_err)?;
+        match result {
+            Some(time_s) => Err(SimError::Unstable { time_s }),
+            None => Ok(()),
+        }
+    }
+
+    fn render(&mut self, rgb: bool) -> Result<Frame, SimError> {
+        let (w, h) = (self.width, self.height);
+        Python::attach(|py| -> PyResult<Frame> {
+            let r = self.ensure_renderer(py)?;
+            let this = &*self;
+            r.call_method1("update_scene", (this.d.bind(py), this.camera.as_str()))?;
+            r.call_method0("enable_depth_rendering")?;
+            let depth_arr = r.call_method0("render")?.cast_into::<PyArrayDyn<f32>>()?;
+            let depth = depth_arr.readonly().as_slice()?.to_vec();
+            r.call_method0("disable_depth_rendering")?;
+            r.call_method0("enable_segmentation_rendering")?;
+            let seg_obj = r.call_method0("render")?;
+            let np = py.import("numpy")?;
+            let seg_arr = np.call_method1("ascontiguousarray", (seg_obj, "int32"))?.cast_into::<PyArrayDyn<i32>>()?;
+            let seg = seg_arr.readonly();
+            let seg = seg.as_slice()?;
+            r.call_method0("disable_segmentation_rendering")?;
+            let mjt = this.mj.bind(py).getattr("mjtObj")?;
+            let geom_t: i32 = mjt.getattr("mjOBJ_GEOM")?.extract()?;
+            let flex_t: i32 = mjt.getattr("mjOBJ_FLEX")?.extract()?;
+            let labels = seg
+                .chunks_exact(2)
+                .map(|p| match (p[0], p[1]) {
+                    (id, t) if t == geom_t && id >= 0 => this.geom_body[id as usize],
+                    (id, t) if t == flex_t && id >= 0 => (this.nbody + id as usize) as i32,
+                    _ => -1,
+                })
+                .collect();
+            let rgb = if rgb {
+                let a = r.call_method0("render")?.cast_into::<numpy::PyArrayDyn<u8>>()?;
+                Some(a.readonly().as_slice()?.to_vec())
+            } else {
+                None
+            };
+            Ok(Frame { width: w, height: h, depth, labels, rgb })
+        })
+        .map_err(py_err)
+    }
+
+    fn label(&self, name: &str) -> Option<i32> {
+        if let Some(b) = self.bodies.get(name) {
+            return Some(*b as i32);
+        }
+        self.flex.get(name).map(|f| (self.nbody + f) as i32)
+    }
+
+    fn robot_labels(&self) -> Vec<i32> {
+        self.robot_labels.clone()
+    }
+
+    fn body_pose(&self, body: &str) -> Result<Isometry3<f64>, SimError> {
+        let b = self.body_id(body)?;
+        Python::attach(|py| -> PyResult<Isometry3<f64>> {
+            let p = self.read(py, "xpos", 3 * b, 3)?;
+            let q = self.read(py, "xquat", 4 * b, 4)?;
+            Ok(Isometry3::from_parts(
+                Translation3::new(p[0], p[1], p[2]),
+                UnitQuaternion::from_quaternion(Quaternion::new(q[0], q[1], q[2], q[3])),
+            ))
+        })
+        .map_err(py_err)
+    }
+
+    fn body_speed(&self, body: &str) -> Result<f64, SimError> {
+        let b = self.body_id(body)?;
+        Python::attach(|py| -> PyResult<f64> {
+            let mj = self.mj.bind(py);
+            let np = py.import("numpy")?;
+            let res = np.call_method1("zeros", (6,))?;
+            let body_t = mj.getattr("mjtObj")?.getattr("mjOBJ_BODY")?;
+            mj.getattr("mj_objectVelocity")?.call1((self.m.bind(py), self.d.bind(py), body_t, b, &res, 0))?;
+            let v = res.cast_into::<PyArrayDyn<f64>>()?.readonly().as_slice()?.to_vec();
+            Ok((v[3] * v[3] + v[4] * v[4] + v[5] * v[5]).sqrt())
+        })
+        .map_err(py_err)
+    }
+
+    fn joint_q(&self, joint: &str) -> Result<f64, SimError> {
+        let j = self.joint_id(joint)?;
+        Python::attach(|py| -> PyResult<f64> {
+            let qadr = ints(self.m.bind(py), "jnt_qposadr")?[j] as usize;
+            Ok(self.read(py, "qpos", qadr, 1)?[0])
+        })
+        .map_err(py_err)
+    }
+
+    fn joint_axis(&self, joint: &str) -> Result<(Point3<f64>, Unit<Vector3<f64>>), SimError> {
+        let j = self.joint_id(joint)?;
+        Python::attach(|py| -> PyResult<(Point3<f64>, Unit<Vector3<f64>>)> {
+            let a = self.read(py, "xanchor", 3 * j, 3)?;
+            let x = self.read(py, "xaxis", 3 * j, 3)?;
+            Ok((Point3::new(a[0], a[1], a[2]), Unit::new_normalize(Vector3::new(x[0], x[1], x[2]))))
+        })
+        .map_err(py_err)
+    }
+
+    fn tcp_pose(&self) -> Result<Isometry3<f64>, SimError> {
+        let s = self.tcp_site;
+        Python::attach(|py| -> PyResult<Isometry3<f64>> {
+            let p = self.read(py, "site_xpos", 3 * s, 3)?;
+            let r = self.read(py, "site_xmat", 9 * s, 9)?;
+            let m = nalgebra::Matrix3::from_row_slice(&r);
+            let rot = UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(m));
+            Ok(Isometry3::from_parts(Translation3::new(p[0], p[1], p[2]), rot))
+        })
+        .map_err(py_err)
+    }
+
+    fn finger_opening(&self) -> Result<f64, SimError> {
+        Python::attach(|py| -> PyResult<f64> {
+            let a = self.read(py, "qpos", self.finger_qpos[0], 1)?[0];
+            let b = self.read(py, "qpos", self.finger_qpos[1], 1)?[0];
+            Ok((a - b) / 2.0)
+        })
+        .map_err(py_err)
+    }
+
+    fn set_attached(&mut self, bodies: &[String], on: bool) -> Result<(), SimError> {
+        let hand = self.body_pose(mjcf::HAND_BODY)?;
+        let mut edits = Vec::new();
+        for b in bodies {
+            let name = b.rsplit('_').next().map(|v| format!("attach_{v}")).unwrap_or_default();
+            let e = self.equalities.get(&name).copied().ok_or_else(|| SimError::UnknownName { kind: "equality", name: name.clone() })?;
+            let p = self.body_pose(b)?.translation.vector;
+            let anchor = hand.inverse_transform_point(&Point3::from(p));
+            edits.push((e, anchor));
+        }
+        Python::attach(|py| -> PyResult<()> {
+            let m = self.m.bind(py);
+            let eq_data = m.getattr("eq_data")?.cast_into::<PyArrayDyn<f64>>()?;
+            let ncol = eq_data.shape()[1];
+            let active = self.d.bind(py).getattr("eq_active")?;
+            for (e, anchor) in &edits {
+                {
+                    // SAFETY: MjModel's buffer, edited with the GIL held.
+                    let s = unsafe { eq_data.as_slice_mut()? };
+                    let row = &mut s[e * ncol..e * ncol + 6];
+                    // A connect's data: the anchor in body1 (the hand), then in body2 (the vertex).
+                    row.copy_from_slice(&[anchor.x, anchor.y, anchor.z, 0.0, 0.0, 0.0]);
+                }
+                active.set_item(*e, u8::from(on))?;
+            }
+            self.forward(py)
+        })
+        .map_err(py_err)
+    }
+}
