@@ -67,9 +67,12 @@ fn id_of(m: &Bound<'_, PyAny>, kind: &str, name: &str) -> PyResult<usize> {
     m.call_method1(kind, (name,))?.getattr("id")?.extract()
 }
 
-fn names(m: &Bound<'_, PyAny>, kind: &str, count: &str) -> PyResult<Vec<String>> {
+/// Names of every object of one type (`mjOBJ_BODY`, …), by id.
+fn names(mj: &Bound<'_, PyModule>, m: &Bound<'_, PyAny>, obj: &str, count: &str) -> PyResult<Vec<String>> {
     let n: usize = m.getattr(count)?.extract()?;
-    (0..n).map(|i| m.call_method1(kind, (i,))?.getattr("name")?.extract()).collect()
+    let t = mj.getattr("mjtObj")?.getattr(obj)?;
+    let id2name = mj.getattr("mj_id2name")?;
+    (0..n).map(|i| Ok(id2name.call1((m, &t, i))?.extract::<Option<String>>()?.unwrap_or_default())).collect()
 }
 
 fn f64s(obj: &Bound<'_, PyAny>, attr: &str) -> PyResult<Vec<f64>> {
@@ -123,7 +126,7 @@ impl MujocoEngine {
                 finger_dof[i] = jnt_dofadr[j] as usize;
                 finger_ctrl[i] = id_of(&m, "actuator", FINGER_ACTUATORS[i])?;
             }
-            let body_names = names(&m, "body", "nbody")?;
+            let body_names = names(&mj, &m, "mjOBJ_BODY", "nbody")?;
             let nbody = body_names.len();
             let robot_labels = body_names
                 .iter()
@@ -132,9 +135,9 @@ impl MujocoEngine {
                 .map(|(i, _)| i as i32)
                 .collect();
             let bodies = body_names.into_iter().enumerate().map(|(i, n)| (n, i)).collect();
-            let joints = names(&m, "joint", "njnt")?.into_iter().enumerate().map(|(i, n)| (n, i)).collect();
-            let flex = names(&m, "flex", "nflex")?.into_iter().enumerate().map(|(i, n)| (n, i)).collect();
-            let equalities = names(&m, "equality", "neq")?.into_iter().enumerate().map(|(i, n)| (n, i)).collect();
+            let joints = names(&mj, &m, "mjOBJ_JOINT", "njnt")?.into_iter().enumerate().map(|(i, n)| (n, i)).collect();
+            let flex = names(&mj, &m, "mjOBJ_FLEX", "nflex")?.into_iter().enumerate().map(|(i, n)| (n, i)).collect();
+            let equalities = names(&mj, &m, "mjOBJ_EQUALITY", "neq")?.into_iter().enumerate().map(|(i, n)| (n, i)).collect();
             let geom_body = ints(&m, "geom_bodyid")?.into_iter().map(|b| b as i32).collect();
             let tcp_site = id_of(&m, "site", TCP_SITE)?;
             let dt: f64 = m.getattr("opt")?.getattr("timestep")?.extract()?;

@@ -5,7 +5,7 @@ use std::collections::HashMap;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
-use serde::de::{Deserialize, Deserializer, MapAccess, SeqAccess, Visitor};
+use serde::de::{Deserialize, DeserializeOwned, Deserializer, MapAccess, SeqAccess, Visitor};
 use serde_json::Value;
 use serde_saphyr::Spanned;
 use sha2::{Digest, Sha256};
@@ -89,7 +89,7 @@ pub fn load_tasks(path: &Path) -> Result<Tasks, SpecError> {
 pub fn parse_tasks(text: &str, path: &Path) -> Result<Tasks, SpecError> {
     let file: TaskFile = serde_saphyr::from_str(text).map_err(|e| SpecError::Parse {
         path: path.to_path_buf(),
-        message: describe_yaml_error(&e, text),
+        message: describe_yaml_error::<TaskFile>(&e, text),
     })?;
     validate_task_file(&file, path)?;
     Ok(Tasks {
@@ -534,12 +534,7 @@ fn check_task(c: &Ctx, file: &TaskFile, t: &TaskSpec) -> Result<(), SpecError> {
     let f = |name: &str| format!("{p}.{name}");
     let action = action_name(t.action);
 
-    if !t
-        .instruction
-        .split_whitespace()
-        .next()
-        .is_some_and(|w| w == action)
-    {
+    if t.instruction.split_whitespace().next() != Some(action) {
         return Err(c.err(
             f("instruction"),
             format!(
@@ -930,12 +925,8 @@ pub fn load_config(
         }
         None => None,
     };
-    for arg in sets {
-        apply_set(&mut tree, arg, base)?;
-    }
-
     // Which file (or --set) an error in `field` comes from.
-    let origin = |field: &str| -> (PathBuf, String) {
+    let origin = |field: &str, sets: &[String]| -> (PathBuf, String) {
         let segs = split_field(field);
         for arg in sets.iter().rev() {
             let key = arg.split_once('=').map_or(arg.as_str(), |(k, _)| k);
@@ -952,14 +943,12 @@ pub fn load_config(
         }
         (base.to_path_buf(), String::new())
     };
-
-    let config: Config = match serde_json::from_value(tree.clone()) {
-        Ok(c) => c,
-        Err(e) => {
-            let (field, reason) = locate_in_tree(&tree).unwrap_or_else(|| (None, e.to_string()));
-            return Err(match field {
+    let typed = |tree: &Value, sets: &[String]| -> Result<Config, SpecError> {
+        serde_json::from_value(tree.clone()).map_err(|e| {
+            let (field, reason) = locate_in_tree(tree).unwrap_or_else(|| (None, e.to_string()));
+            match field {
                 Some(field) => {
-                    let (path, note) = origin(&field);
+                    let (path, note) = origin(&field, sets);
                     SpecError::Invalid {
                         path,
                         field,
@@ -970,21 +959,35 @@ pub fn load_config(
                     path: overlay.unwrap_or(base).to_path_buf(),
                     message: reason,
                 },
-            });
-        }
+            }
+        })
     };
+    let to_tree = |config: &Config| {
+        serde_json::to_value(config).map_err(|e| SpecError::Parse {
+            path: base.to_path_buf(),
+            message: format!("cannot serialize the resolved config: {e}"),
+        })
+    };
+
+    // The files first; their typed tree has every key (defaults filled in), so a --set may
+    // name any knob, and a typo cannot pass silently.
+    let mut config = typed(&tree, &[])?;
+    if !sets.is_empty() {
+        let mut tree = to_tree(&config)?;
+        for arg in sets {
+            apply_set(&mut tree, arg, base)?;
+        }
+        config = typed(&tree, sets)?;
+    }
     if let Err((field, reason)) = validate_config(&config) {
-        let (path, note) = origin(&field);
+        let (path, note) = origin(&field, sets);
         return Err(SpecError::Invalid {
             path,
             field,
             reason: format!("{reason}{note}"),
         });
     }
-    let resolved = serde_json::to_value(&config).map_err(|e| SpecError::Parse {
-        path: base.to_path_buf(),
-        message: format!("cannot serialize the resolved config: {e}"),
-    })?;
+    let resolved = to_tree(&config)?;
     Ok((config, resolved))
 }
 
@@ -1143,9 +1146,9 @@ fn validate_config(c: &Config) -> Result<(), (String, String)> {
         ];
         let field = known
             .iter()
-            .filter_map(|k| msg.find(k).map(|at| (at, *k)))
+            .filter_map(|k| msg.find(k).map(|at| (at, std::cmp::Reverse(k.len()), *k)))
             .min()
-            .map_or("policy".to_string(), |(_, k)| format!("policy.{k}"));
+            .map_or("policy".to_string(), |(_, _, k)| format!("policy.{k}"));
         return err(&field, msg);
     }
 
@@ -1190,7 +1193,7 @@ fn read_yaml_value(path: &Path) -> Result<Value, SpecError> {
     let text = read(path)?;
     serde_saphyr::from_str(&text).map_err(|e| SpecError::Parse {
         path: path.to_path_buf(),
-        message: describe_yaml_error(&e, &text),
+        message: describe_yaml_error::<Value>(&e, &text),
     })
 }
 
@@ -1345,7 +1348,7 @@ fn locate_in_tree(tree: &Value) -> Option<(Option<String>, String)> {
         Some(at) => msg[..at].to_string(),
         None => msg,
     };
-    let field = field_at(&yaml, loc.line(), loc.column(), &msg);
+    let field = field_at::<Config>(&yaml, loc.line(), loc.column(), &msg);
     Some((field, msg))
 }
 
@@ -1354,11 +1357,11 @@ fn locate_in_tree(tree: &Value) -> Option<(Option<String>, String)> {
 
 /// The parser's message (with its line and column), prefixed with the dotted field at that
 /// location when it can be found.
-fn describe_yaml_error(err: &serde_saphyr::Error, text: &str) -> String {
+fn describe_yaml_error<T: DeserializeOwned>(err: &serde_saphyr::Error, text: &str) -> String {
     let msg = err.without_snippet().to_string();
     let field = err
         .location()
-        .and_then(|loc| field_at(text, loc.line(), loc.column(), &msg));
+        .and_then(|loc| field_at::<T>(text, loc.line(), loc.column(), &msg));
     match field {
         Some(field) => format!("{field}: {msg}"),
         None => msg,
@@ -1483,7 +1486,7 @@ fn quoted_after<'a>(msg: &'a str, prefix: &str) -> Option<&'a str> {
 /// The dotted field at `line:column` of `text`, refined by the message: a missing field is
 /// appended to the map that lacks it, and an unknown field is looked up below the location
 /// (serde reports errors inside tagged enums at the enum's key).
-fn field_at(text: &str, line: u64, column: u64, msg: &str) -> Option<String> {
+fn field_at<T: DeserializeOwned>(text: &str, line: u64, column: u64, msg: &str) -> Option<String> {
     if line == 0 {
         return None;
     }
@@ -1520,26 +1523,85 @@ fn field_at(text: &str, line: u64, column: u64, msg: &str) -> Option<String> {
             Node::Leaf => {}
         }
     }
-    // A missing field is reported at the map that lacks it, anything else preferably at a key;
-    // then the deepest wins.
-    let (_, best_path, best_node) = found
-        .into_iter()
-        .max_by_key(|(is_key, path, _)| (is_key != &missing.is_some(), path.len()))?;
-    let mut path = best_path;
-    if let Some(name) = missing {
-        path.push(Seg::Key(name.to_string()));
-    } else if let Some(name) = unknown {
-        if path.last() != Some(&Seg::Key(name.to_string())) {
-            if let Some(rel) = find_key(best_node, name) {
-                path.extend(rel);
+    let path = if let Some(name) = missing {
+        // serde reports a missing field at the last key of the map that lacks it, or, inside a
+        // tagged enum, at the enum's own key. Try the candidates deepest first: the one where
+        // adding the field makes the error go away is the map that lacks it.
+        let mut candidates: Vec<Vec<Seg>> = Vec::new();
+        for (is_key, p, _) in &found {
+            candidates.push(p.clone());
+            if *is_key {
+                candidates.push(p[..p.len() - 1].to_vec());
             }
         }
-    }
+        candidates.sort_by_key(|p| std::cmp::Reverse(p.len()));
+        candidates.dedup();
+        let fallback = found
+            .iter()
+            .map(|(is_key, p, _)| {
+                if *is_key {
+                    p[..p.len() - 1].to_vec()
+                } else {
+                    p.clone()
+                }
+            })
+            .max_by_key(Vec::len)?;
+        let tree: Option<Value> = serde_saphyr::from_str(text).ok();
+        let needle = format!("missing field `{name}`");
+        let fixes = |p: &[Seg]| -> bool {
+            let Some(mut v) = tree.clone() else {
+                return false;
+            };
+            let Some(Value::Object(map)) = value_at_mut(&mut v, p) else {
+                return false;
+            };
+            map.insert(name.to_string(), Value::Null);
+            match serde_json::from_value::<T>(v) {
+                Ok(_) => true,
+                Err(e) => {
+                    let e = e.to_string();
+                    !e.contains(&needle) && !e.contains(&format!("unknown field `{name}`"))
+                }
+            }
+        };
+        let mut p = candidates
+            .into_iter()
+            .find(|p| fixes(p))
+            .unwrap_or(fallback);
+        p.push(Seg::Key(name.to_string()));
+        p
+    } else {
+        // Anything else is reported preferably at a key (unknown fields), else at the value;
+        // then the deepest wins.
+        let (_, mut p, node) = found
+            .into_iter()
+            .max_by_key(|(is_key, p, _)| (*is_key, p.len()))?;
+        if let Some(name) = unknown {
+            if p.last() != Some(&Seg::Key(name.to_string())) {
+                if let Some(rel) = find_key(node, name) {
+                    p.extend(rel);
+                }
+            }
+        }
+        p
+    };
     if path.is_empty() {
         None
     } else {
         Some(format_segs(&path))
     }
+}
+
+fn value_at_mut<'v>(v: &'v mut Value, path: &[Seg]) -> Option<&'v mut Value> {
+    let mut v = v;
+    for seg in path {
+        v = match (v, seg) {
+            (Value::Object(map), Seg::Key(k)) => map.get_mut(k)?,
+            (Value::Array(items), Seg::Index(i)) => items.get_mut(*i)?,
+            _ => return None,
+        };
+    }
+    Some(v)
 }
 
 /// The shallowest path below `node` to a key named `name`.
@@ -1702,6 +1764,89 @@ mod tests {
     }
 
     #[test]
+    fn missing_fields_are_placed_in_the_map_that_lacks_them() {
+        let minimal =
+            std::fs::read_to_string(root().join("tests/cases/valid-minimal.yaml")).unwrap();
+        for (from, to, expect) in [
+            // The builder (a tagged enum, the object's last key) lacks a field.
+            (
+                "      door_mass_kg: 1.0\n",
+                "",
+                "objects[0].builder.door_mass_kg: missing field",
+            ),
+            // The object lacks a field; its last key is the builder.
+            (
+                "    rgb: [0.30, 0.32, 0.35]\n",
+                "",
+                "objects[0].rgb: missing field",
+            ),
+            // A flow map lacks a field.
+            (
+                "{steps: 15, sim_time_s: 60}",
+                "{steps: 15}",
+                "tasks[0].budget.sim_time_s: missing field",
+            ),
+            (
+                "{kind: rotate, step_deg: 8}",
+                "{kind: rotate}",
+                "tasks[0].motion.step_deg: missing field",
+            ),
+            ("version: 1\n", "", "version: missing field"),
+            // A wrong type inside the builder is at least placed at the builder.
+            (
+                "wall_m: 0.015",
+                "wall_m: thin",
+                "objects[0].builder: invalid",
+            ),
+        ] {
+            assert!(minimal.contains(from), "{from}");
+            let text = minimal.replacen(from, to, 1);
+            let e = parse_tasks(&text, Path::new("x.yaml"))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(expect), "{from:?} -> {to:?}: {e}");
+        }
+    }
+
+    #[test]
+    fn rules_on_the_real_tasks_file() {
+        let real = std::fs::read_to_string(root().join("tasks.yaml")).unwrap();
+        for (from, to, expect) in [
+            ("travel_m: 0.26", "travel_m: 0.2", "objects.drawer.builder.travel_m: the drawer's travel"),
+            ("    assisted_grasp: true\n", "", "tasks.clothes-fold.assisted_grasp"),
+            ("initial: {joint_frac: [0.7, 0.85]}", "initial: {joint_frac: [0.5, 0.85]}",
+             "tasks.drawer-close.initial.joint_frac: a close task starts at least 70% of the travel"),
+            ("initial: {joint_frac: [0, 0.1]}", "initial: {joint_frac: [0, 0.2]}",
+             "tasks.drawer-open-pull.initial.joint_frac: an open task starts at most 10% of the travel"),
+            ("initial: {joint_frac: [0, 0.1]}", "initial: {joint_deg: [0, 5]}",
+             "tasks.drawer-open-pull.initial.joint_deg: is not used"),
+            ("initial: {held_height_m: [0.10, 0.18]}", "initial: {}",
+             "tasks.mug-putdown.initial.held_height_m: is required"),
+            ("mass_kg: 0.2, friction: 1.0}", "mass_kg: 0.2, friction: 2.0}",
+             "objects.toycar.builder.friction"),
+            ("mass_kg: 0.2, friction: 1.0}", "mass_kg: 0.5, friction: 1.0}",
+             "objects.toycar.builder.mass_kg: a realistic toy car weighs 0.15-0.3 kg"),
+            ("grasp: behind", "grasp: body_closed", "tasks.toycar-push.grasp"),
+            ("success: {kind: pushed, min_m: 0.15}", "success: {kind: lifted, min_m: 0.15}",
+             "tasks.toycar-push.success.kind"),
+            ("motion: {kind: fold, step_deg: 20}", "motion: {kind: fold, step_deg: 0}",
+             "tasks.clothes-fold.motion.step_deg"),
+            ("limit_deg: [0, 110]", "limit_deg: [110, 110]", "objects.safe.builder.limit_deg"),
+            ("instruction: pickup Mug", "instruction: grab Mug", "tasks.mug-pickup.instruction"),
+            ("    object: clothes\n", "    object: mug\n", "tasks.clothes-fold.action"),
+            ("success: {kind: revolute_open, min_deg: 80}", "success: {kind: revolute_open, min_deg: 120}",
+             "tasks.safe-open.success.min_deg"),
+            ("budget: {steps: 10, sim_time_s: 60}", "budget: {steps: 10, sim_time_s: 0}",
+             "tasks.mug-pickup.budget.sim_time_s"),
+        ] {
+            assert!(real.contains(from), "{from}");
+            let text = real.replacen(from, to, 1);
+            let e = parse_tasks(&text, Path::new("tasks.yaml")).unwrap_err().to_string();
+            assert!(e.contains(expect), "{from:?} -> {to:?}: {e}");
+        }
+    }
+
+    #[test]
     fn ids() {
         for ok in ["safe", "safe-open", "drawer-open-pull", "a1-2b"] {
             assert!(is_valid_id(ok), "{ok}");
@@ -1773,6 +1918,14 @@ mod tests {
         // A string knob takes the text as written.
         let (c, _) = load_config(&base(), None, &sets(&["run.model=null"])).unwrap();
         assert_eq!(c.run.model, "null");
+        // A later --set wins; a knob the file leaves to its default can be set too.
+        let (c, _) =
+            load_config(&base(), None, &sets(&["policy.beta=2", "policy.beta=3"])).unwrap();
+        assert_eq!(c.policy.beta, 3.0);
+        let o = temp_file("partial", "observe: {query: {radius_m: 0.2}}\n");
+        let (c, _) = load_config(&base(), Some(&o), &sets(&["observe.query.cap=64"])).unwrap();
+        std::fs::remove_file(&o).unwrap();
+        assert_eq!((c.observe.query.radius_m, c.observe.query.cap), (0.2, 64));
         // 1 and 1.0 resolve to the same config, so to the same hash.
         let (_, a) = load_config(&base(), None, &sets(&["policy.beta=1"])).unwrap();
         let (_, b) = load_config(&base(), None, &sets(&["policy.beta=1.0"])).unwrap();
@@ -1816,6 +1969,7 @@ mod tests {
             ("observe.query.cap=0", "observe.query.cap"),
             ("control.kd.2=-1", "control.kd[2]"),
             ("control.limit_scale=1.5", "control.limit_scale"),
+            ("policy.short_rule_min_m=1", "policy.short_rule_min_m"),
         ] {
             let e = load_config(&base(), None, &sets(&[arg])).unwrap_err();
             let msg = e.to_string();
