@@ -1,30 +1,25 @@
-use flowbench::scene::build_trial;
-use flowbench::sim::{mujoco::MujocoEngine, Engine};
-use flowbench::spec::config::CameraConfig;
-use flowbench::spec::task::TaskFile;
+use flowbench::control::kinematics::Kinematics;
+use flowbench::flow::model_from_name;
+use flowbench::run::episode::{run_episode, EpisodeSpec};
+use flowbench::spec::load::{load_config, load_tasks};
+use flowbench::spec::seed::trial_seed;
+use std::path::Path;
 
 #[test]
 fn smoke() {
-    let text = std::fs::read_to_string("tasks.yaml").unwrap();
-    let f: TaskFile = serde_saphyr::from_str(&text).unwrap();
-    let cam = CameraConfig { position_m: [-0.265, 0.260, 1.095], quat_wxyz: [0.911, -0.015, 0.410, -0.032], width: 640, height: 360, fovy_deg: 56.2 };
-    for t in &f.tasks {
-        let o = f.objects.iter().find(|o| o.id == t.object).unwrap();
-        let s = f.scenes.iter().find(|s| s.id == t.scene).unwrap();
-        let trial = build_trial(t, o, s, &cam, 1);
-        let t0 = std::time::Instant::now();
-        let mut e = MujocoEngine::new(&trial.desc).unwrap();
-        let t1 = t0.elapsed();
-        let fr = e.render(true).unwrap();
-        let t2 = t0.elapsed();
-        let fr2 = e.render(false).unwrap();
-        let t3 = t0.elapsed();
-        let n_obj = fr.labels.iter().filter(|l| trial.object_bodies.iter().any(|b| e.label(b) == Some(**l))).count();
-        println!("{} build {:?} render1 {:?} render2 {:?} obj px {} tcp {:?}", t.id, t1, t2 - t1, t3 - t2, n_obj, e.tcp_pose().unwrap().translation.vector);
-        let _ = fr2;
-        if t.id == "safe-open" || t.id == "clothes-fold" {
-            let img = fr.rgb.unwrap();
-            std::fs::write(format!("/tmp/{}.ppm", t.id), [format!("P6 {} {} 255\n", fr.width, fr.height).into_bytes(), img].concat()).unwrap();
+    let (cfg, _) = load_config(Path::new("flowbench.yaml"), None, &[]).unwrap();
+    let tasks = load_tasks(Path::new("tasks.yaml")).unwrap();
+    let kin = Kinematics::from_mjcf(flowbench::sim::mujoco::robot_mjcf().unwrap()).unwrap();
+    let which: Vec<String> = std::env::var("TASKS").unwrap_or("safe-open".into()).split(',').map(String::from).collect();
+    let model_name = std::env::var("MODEL").unwrap_or("oracle".into());
+    let trials: u32 = std::env::var("TRIALS").ok().and_then(|s| s.parse().ok()).unwrap_or(1);
+    for id in &which {
+        let t = tasks.task(id).unwrap();
+        for trial in 0..trials {
+            let mut model = model_from_name(&model_name).unwrap();
+            let spec = EpisodeSpec { cfg: &cfg, task: t, object: tasks.object(&t.object).unwrap(), scene: tasks.scene(&t.scene).unwrap(), trial, seed: trial_seed(0, id, trial) };
+            let r = run_episode(&spec, &kin, model.as_mut());
+            println!("{}", serde_json::to_string(&r).unwrap());
         }
     }
 }

@@ -1,7 +1,15 @@
-//! Flow predictors: the `FlowPredictor` trait, the prediction's validation, and the built-in
-//! models (`oracle`, `null`, `reversed`).
+//! Flow predictors: the `FlowPredictor` trait, the validation every prediction passes, and the
+//! built-in models (`oracle`, `null`, `reversed`).
 
-use nalgebra::Point3;
+pub mod builtin;
+pub mod validate;
+
+use nalgebra::{Isometry3, Point3};
+
+use crate::observe::Cloud;
+
+pub use builtin::{model_from_name, NullModel, Oracle};
+pub use validate::validate_flow;
 
 /// Predicted flow: `tracks[i][k]` is the position of query point `i` at step `k`, in the camera's
 /// OpenCV optical frame (x right, y down, z forward), metres. `tracks[i][0]` is the query point.
@@ -29,4 +37,53 @@ impl Flow {
     pub fn step(&self, k: usize) -> Vec<Point3<f64>> {
         self.tracks.iter().map(|t| t[k]).collect()
     }
+}
+
+/// Simulator truth that only the built-in reference models may read (never a plugin): the ideal
+/// motion of the moving part over the horizon, and which query points lie on that part.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Privileged {
+    /// World-frame increments T_k of the moving part, k = 0..horizon.
+    pub increments_world: Vec<Isometry3<f64>>,
+    /// The camera's optical frame in the world.
+    pub camera_pose: Isometry3<f64>,
+    /// For each query point: does it lie on the moving part (by its segmentation label)?
+    pub on_part: Vec<bool>,
+}
+
+/// One prediction request: what the paper's model gets, in the camera frame.
+pub struct FlowInput<'a> {
+    /// The scene cloud (XYZ in `scene.points`, RGB in `scene.colors`).
+    pub scene: &'a Cloud,
+    pub query: &'a [Point3<f64>],
+    pub instruction: &'a str,
+    pub horizon: usize,
+    /// Seed for any sampling the model does, fixed per (trial, step).
+    pub seed: u64,
+    pub privileged: Option<&'a Privileged>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum FlowError {
+    #[error("the model failed: {0}")]
+    Model(String),
+    #[error("invalid prediction: {0}")]
+    Invalid(String),
+    #[error("unknown model `{0}` (built-in models: oracle, null, reversed)")]
+    UnknownModel(String),
+}
+
+/// A flow model. One instance serves one worker; `predict` is called once per policy step.
+pub trait FlowPredictor {
+    /// The name results are reported under (`oracle`, `null`, …).
+    fn name(&self) -> String;
+    /// Whether the model reads RGB; the harness skips rendering colour when no model needs it.
+    fn needs_rgb(&self) -> bool {
+        true
+    }
+    /// Whether the model is a built-in reference that reads simulator truth.
+    fn needs_privileged(&self) -> bool {
+        false
+    }
+    fn predict(&mut self, input: &FlowInput<'_>) -> Result<Flow, FlowError>;
 }

@@ -78,6 +78,7 @@ fn handle_grasp(body: &str, bar: Point3<f64>, yaw: f64, toward_face: Vector3<f64
         body: body.to_string(),
         tcp_in_body: Isometry3::from_parts((bar + offset).coords.into(), rot),
         fingers,
+        start_opening_m: 0.04,
         attach: Vec::new(),
         position_only: false,
     }
@@ -101,8 +102,10 @@ pub fn hinged_door(
     let t = wall;
     let mut root = Body::new(format!("{id}_body"), pose);
     root.geoms = shell(d, w, hh, wall, rgba, false);
-    // The door frame sits on the hinge line; the free edge is at −s·w from it.
-    let mut door = Body::new(format!("{id}_door"), at(-t / 2.0, s * w / 2.0, 0.0));
+    // The hinge runs along the door's outer front edge, 2 mm clear of the shell, so the door
+    // swings out without sweeping through the side wall.
+    let gap = 0.002;
+    let mut door = Body::new(format!("{id}_door"), at(-t - gap, s * w / 2.0, 0.0));
     door.joint = Some(Joint {
         name: format!("{id}_hinge"),
         kind: JointKind::Hinge,
@@ -113,8 +116,8 @@ pub fn hinged_door(
         frictionloss,
     });
     let door_rgba = [rgba[0] * 0.85, rgba[1] * 0.85, rgba[2] * 0.85, 1.0];
-    door.geoms.push(panel([t, w - 0.004, hh - 0.004], [0.0, -s * w / 2.0, hh / 2.0], door_rgba, door_mass));
-    let bar = Point3::new(-t / 2.0 - h.standoff_m, -s * (w - h.from_free_edge_m), hh - h.from_top_m);
+    door.geoms.push(panel([t, w - 0.004, hh - 0.004], [t / 2.0, -s * w / 2.0, hh / 2.0], door_rgba, door_mass));
+    let bar = Point3::new(-h.standoff_m, -s * (w - h.from_free_edge_m), hh - h.from_top_m);
     door.geoms.extend(handle(h, bar, Vector3::y(), Vector3::x()));
     let grasp = handle_grasp(&door.name, bar, 0.0, Vector3::x(), h, mode);
     let part = Part::Revolute {

@@ -20,7 +20,7 @@ fn down_across_y() -> UnitQuaternion<f64> {
 }
 
 /// A mug: a cylinder with a C-shaped handle on its local +x side.
-pub fn mug(id: &str, pose: Isometry3<f64>, radius: f64, height: f64, mass: f64, friction: f64, rgba: [f64; 4]) -> Built {
+pub fn mug(id: &str, pose: Isometry3<f64>, radius: f64, height: f64, mass: f64, friction: f64, rgba: [f64; 4], mode: GraspMode) -> Built {
     let mut b = Body::new(format!("{id}_body"), pose);
     b.joint = free_joint(format!("{id}_free"));
     b.geoms.push(Geom {
@@ -46,6 +46,7 @@ pub fn mug(id: &str, pose: Isometry3<f64>, radius: f64, height: f64, mass: f64, 
         body: b.name.clone(),
         tcp_in_body: Isometry3::from_parts(Vector3::new(0.0, 0.0, height * 0.62).into(), down_across_y()),
         fingers: Fingers::Closed,
+        start_opening_m: if mode == GraspMode::InHand { radius - 0.001 } else { 0.04 },
         attach: Vec::new(),
         position_only: false,
     };
@@ -100,7 +101,19 @@ pub fn toy_car(
         GraspMode::Behind => Vector3::new(-l / 2.0 - 0.022, 0.0, zc),
         _ => Vector3::new(0.0, 0.0, zc + 0.005),
     };
-    let grasp = Grasp { body: b.name.clone(), tcp_in_body: Isometry3::from_parts(tcp.into(), down_across_y()), fingers: Fingers::Closed, attach: Vec::new(), position_only: false };
+    let start_opening_m = match mode {
+        GraspMode::Behind => 0.0,
+        GraspMode::InHand => w / 2.0 - 0.001,
+        _ => 0.04,
+    };
+    let grasp = Grasp {
+        body: b.name.clone(),
+        tcp_in_body: Isometry3::from_parts(tcp.into(), down_across_y()),
+        fingers: Fingers::Closed,
+        start_opening_m,
+        attach: Vec::new(),
+        position_only: false,
+    };
     let bbox = [Point3::new(-l / 2.0, -w / 2.0 - wheel_w, 0.0), Point3::new(l / 2.0, w / 2.0 + wheel_w, zc + h * 1.1)];
     let part = Part::Free { body: b.name.clone(), bbox, forward: Vector3::x() };
     Built { root: b, part, grasp }
@@ -133,6 +146,7 @@ pub fn cloth(
         body: cloth.vertex_body(mid),
         tcp_in_body: Isometry3::from_parts(Vector3::new(0.0, 0.0, 0.02).into(), pose.rotation * down_across_y()),
         fingers: Fingers::Closed,
+        start_opening_m: 0.0,
         attach: attachable.iter().map(|&v| cloth.vertex_body(v)).collect(),
         position_only: true,
     };

@@ -119,7 +119,7 @@ pub fn build_trial(task: &TaskSpec, object: &ObjectSpec, scene: &SceneSpec, came
                 Builder::Drawer { size_m, wall_m, travel_m, drawer_mass_kg, damping, frictionloss, handle } => {
                     drawer(id, pose, *size_m, *wall_m, *travel_m, *drawer_mass_kg, *damping, *frictionloss, handle, rgba, mode)
                 }
-                Builder::Mug { radius_m, height_m, mass_kg, friction } => mug(id, pose, *radius_m, *height_m, *mass_kg, *friction, rgba),
+                Builder::Mug { radius_m, height_m, mass_kg, friction } => mug(id, pose, *radius_m, *height_m, *mass_kg, *friction, rgba, mode),
                 Builder::ToyCar { size_m, wheel_radius_m, mass_kg, friction } => toy_car(id, pose, *size_m, *wheel_radius_m, *mass_kg, *friction, rgba, mode),
                 Builder::Cloth { .. } => unreachable!("handled above"),
             };

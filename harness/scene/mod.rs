@@ -39,6 +39,9 @@ pub struct Grasp {
     pub body: String,
     pub tcp_in_body: Isometry3<f64>,
     pub fingers: Fingers,
+    /// The finger opening (metres per finger) the arm is placed with, before `fingers` acts:
+    /// open around a handle or body, touching a held object, shut for pushing.
+    pub start_opening_m: f64,
     /// Cloth only: the vertex bodies attached to the hand by the assisted grasp.
     pub attach: Vec<String>,
     /// The body only translates (a cloth vertex): offset and rotation are in the world frame.

@@ -1,6 +1,7 @@
 //! Simulation engines behind one trait, so the loop, the policy and the judge never know which
 //! engine runs. No engine type leaks above this layer.
 
+pub mod measure;
 pub mod mjcf;
 pub mod mujoco;
 pub mod python;
@@ -83,4 +84,15 @@ pub trait Engine {
     fn finger_opening(&self) -> Result<f64, SimError>;
     /// Switches the assisted grasp's constraints, holding the vertices where they are now.
     fn set_attached(&mut self, bodies: &[String], on: bool) -> Result<(), SimError>;
+}
+
+/// The backends this build can run.
+pub const BACKENDS: [&str; 1] = ["mujoco"];
+
+/// Builds one trial's world on the named backend.
+pub fn open(backend: &str, scene: &crate::scene::SceneDesc) -> Result<Box<dyn Engine>, SimError> {
+    match backend {
+        "mujoco" => Ok(Box::new(mujoco::MujocoEngine::new(scene)?)),
+        other => Err(SimError::UnknownName { kind: "backend", name: other.to_string() }),
+    }
 }

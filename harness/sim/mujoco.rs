@@ -41,6 +41,8 @@ pub struct MujocoEngine {
     m: Py<PyAny>,
     d: Py<PyAny>,
     renderer: Option<Py<PyAny>>,
+    /// Visualisation options for observations: no sites (robosuite's grip-site cylinder is 10 m long).
+    vis_option: Option<Py<PyAny>>,
     camera: String,
     width: usize,
     height: usize,
@@ -147,6 +149,7 @@ impl MujocoEngine {
                 m: m.unbind(),
                 d: d.unbind(),
                 renderer: None,
+                vis_option: None,
                 camera: scene.camera.name.clone(),
                 width: scene.camera.width,
                 height: scene.camera.height,
@@ -208,6 +211,10 @@ impl MujocoEngine {
                 flags.set_item(rnd.getattr(f)?, false)?;
             }
             self.renderer = Some(r.unbind());
+            let opt = mj.getattr("MjvOption")?.call0()?;
+            let np = py.import("numpy")?;
+            opt.setattr("sitegroup", np.call_method1("zeros", (6, "uint8"))?)?;
+            self.vis_option = Some(opt.unbind());
         }
         Ok(self.renderer.as_ref().expect("renderer was just created").bind(py).clone())
     }
@@ -394,7 +401,10 @@ impl Engine for MujocoEngine {
         Python::attach(|py| -> PyResult<Frame> {
             let r = self.ensure_renderer(py)?;
             let this = &*self;
-            r.call_method1("update_scene", (this.d.bind(py), this.camera.as_str()))?;
+            let opt = this.vis_option.as_ref().expect("created with the renderer").bind(py);
+            let kwargs = pyo3::types::PyDict::new(py);
+            kwargs.set_item("scene_option", opt)?;
+            r.call_method("update_scene", (this.d.bind(py), this.camera.as_str()), Some(&kwargs))?;
             r.call_method0("enable_depth_rendering")?;
             let depth_arr = r.call_method0("render")?.cast_into::<PyArrayDyn<f32>>()?;
             let depth = depth_arr.readonly().as_slice()?.to_vec();

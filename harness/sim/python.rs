@@ -52,9 +52,9 @@ pub fn init() -> Result<(), SimError> {
         let sp = site_packages(&venv).map_err(|e| e.to_string())?;
         let root = project_root();
         Python::attach(|py| -> PyResult<()> {
-            let sys = py.import("sys")?;
-            let path = sys.getattr("path")?.cast_into::<PyList>()?;
-            path.insert(0, sp.to_string_lossy().as_ref())?;
+            // addsitedir also runs the venv's .pth files (cmeel puts Pinocchio on the path that way).
+            py.import("site")?.call_method1("addsitedir", (sp.to_string_lossy().as_ref(),))?;
+            let path = py.import("sys")?.getattr("path")?.cast_into::<PyList>()?;
             path.insert(0, root.to_string_lossy().as_ref())?;
             Ok(())
         })

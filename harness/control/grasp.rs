@@ -1,0 +1,129 @@
+//! The scripted grasp phase, standing in for the paper's manual arm positioning: choose an arm
+//! configuration at the grasp pose (privileged state), place the arm there and close the fingers.
+//! It must not do the task; the episode records how much the task measure moved during it.
+
+use nalgebra::Isometry3;
+
+use super::kinematics::{Kinematics, KinematicsError};
+use super::tracking::hold;
+use crate::scene::motion::{ideal_increments, PartState};
+use crate::scene::{Grasp, TrialScene};
+use crate::sim::{Engine, SimError};
+use crate::spec::config::{ConfigSearch, ControlConfig};
+use crate::spec::seed::SeedRng;
+use crate::spec::task::{Action, Motion};
+
+/// How long the fingers get to close, and the arm to come to rest, before the loop starts.
+const GRASP_SETTLE_S: f64 = 0.6;
+/// At most this many flow steps of ideal motion are checked for reachability.
+const MAX_PATH_STEPS: usize = 60;
+
+#[derive(Debug, thiserror::Error)]
+pub enum GraspError {
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    #[error(transparent)]
+    Kinematics(#[from] KinematicsError),
+    #[error("no IK solution at the grasp pose from {seeds} seeds (best {pos_mm:.1} mm, {rot_deg:.1}°)")]
+    Unreachable { seeds: u32, pos_mm: f64, rot_deg: f64 },
+}
+
+/// The chosen start configuration and what the search found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GraspPlan {
+    pub q: [f64; 7],
+    /// Every waypoint of the ideal motion had an IK solution from this configuration.
+    pub path_feasible: bool,
+    /// Waypoints of the ideal TCP path that were checked.
+    pub path_len: usize,
+    /// The smallest joint-limit margin along the path (rad).
+    pub margin: f64,
+    pub seeds_tried: u32,
+}
+
+/// The TCP pose the grasp asks for, from the engine's current state of the grasped body.
+pub fn grasp_pose(engine: &dyn Engine, grasp: &Grasp) -> Result<Isometry3<f64>, SimError> {
+    let body = engine.body_pose(&grasp.body)?;
+    Ok(if grasp.position_only {
+        Isometry3::from_parts((body.translation.vector + grasp.tcp_in_body.translation.vector).into(), grasp.tcp_in_body.rotation)
+    } else {
+        body * grasp.tcp_in_body
+    })
+}
+
+/// TCP poses along the whole ideal motion, starting at `start_tcp` (X_{k+1} = T_k · X_k).
+pub fn ideal_tcp_path(start_tcp: &Isometry3<f64>, motion: &Motion, action: Action, state: &PartState) -> Vec<Isometry3<f64>> {
+    let mut path = vec![*start_tcp];
+    let mut x = *start_tcp;
+    for t in ideal_increments(motion, action, state, MAX_PATH_STEPS) {
+        if t.translation.vector.norm() < 1e-6 && t.rotation.angle() < 1e-6 {
+            break;
+        }
+        x = t * x;
+        path.push(x);
+    }
+    path
+}
+
+/// Searches IK seeds for a configuration at `path[0]` from which the rest of the path stays
+/// solvable, keeping the one with the best joint margin (`ideal_path`), or the first solution
+/// found from the home configuration onwards (`nearest`).
+pub fn search_configuration(kin: &Kinematics, path: &[Isometry3<f64>], cfg: &ControlConfig, rng: &mut SeedRng) -> Result<GraspPlan, GraspError> {
+    let mut best: Option<GraspPlan> = None;
+    let mut closest = (f64::INFINITY, f64::INFINITY);
+    let seeds = cfg.grasp.seeds.max(1);
+    for k in 0..seeds {
+        let seed = if k == 0 { kin.home } else { kin.random_q(rng) };
+        let sol = kin.ik(&path[0], &seed, &cfg.ik)?;
+        if !sol.converged {
+            if sol.pos_err_m < closest.0 {
+                closest = (sol.pos_err_m, sol.rot_err_deg);
+            }
+            continue;
+        }
+        let mut q = sol.q;
+        let mut margin = kin.margin(&q);
+        let mut feasible = true;
+        for x in &path[1..] {
+            let s = kin.ik_with_posture(x, &q, &sol.q, &cfg.ik)?;
+            if !s.converged {
+                feasible = false;
+                break;
+            }
+            q = s.q;
+            margin = margin.min(kin.margin(&q));
+        }
+        let plan = GraspPlan { q: sol.q, path_feasible: feasible, path_len: path.len(), margin: if feasible { margin } else { f64::NEG_INFINITY }, seeds_tried: k + 1 };
+        if cfg.grasp.config_search == ConfigSearch::Nearest {
+            return Ok(plan);
+        }
+        let better = match &best {
+            None => true,
+            Some(b) => (plan.path_feasible && !b.path_feasible) || (plan.path_feasible == b.path_feasible && plan.margin > b.margin),
+        };
+        if better {
+            best = Some(plan);
+        }
+    }
+    match best {
+        Some(mut b) => {
+            b.seeds_tried = seeds;
+            Ok(b)
+        }
+        None => Err(GraspError::Unreachable { seeds, pos_mm: closest.0 * 1000.0, rot_deg: closest.1 }),
+    }
+}
+
+/// Places the arm at `plan.q`, sets the fingers as the grasp asks and lets everything settle.
+/// `in_hand` objects are put between the fingers first (putdown starts with the object held).
+pub fn execute_grasp(engine: &mut dyn Engine, trial: &TrialScene, plan: &GraspPlan, in_hand_object: Option<(&str, Isometry3<f64>)>, cfg: &ControlConfig) -> Result<(), SimError> {
+    engine.set_arm(&plan.q)?;
+    if let Some((body, pose)) = in_hand_object {
+        engine.set_free_pose(body, &pose)?;
+    }
+    engine.set_fingers(Some(trial.grasp.start_opening_m), trial.grasp.fingers)?;
+    if !trial.grasp.attach.is_empty() {
+        engine.set_attached(&trial.grasp.attach, true)?;
+    }
+    hold(engine, &plan.q, GRASP_SETTLE_S, cfg)
+}

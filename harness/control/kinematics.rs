@@ -1,0 +1,192 @@
+//! Kinematics of the Panda with Pinocchio (through pyo3), built from the engine's own robot MJCF
+//! so it matches by construction: FK of the TCP, its Jacobian, and damped-least-squares IK.
+
+use nalgebra::{Isometry3, Matrix6, SMatrix, Translation3, UnitQuaternion, Vector6};
+use numpy::{PyArray1, PyArrayDyn, PyArrayMethods};
+use pyo3::prelude::*;
+
+use crate::sim::python::{describe, init};
+use crate::spec::config::IkConfig;
+use crate::spec::seed::SeedRng;
+
+/// The TCP in Pinocchio: the `gripper0_eef` body, where robosuite's `grip_site` sits (at its
+/// origin, unrotated). Pinocchio 4.1's MJCF parser attaches that site to the wrong body (10 cm
+/// off), so the body frame is used; a test checks it against the engine's own site.
+pub const TCP_FRAME: &str = "gripper0_eef";
+
+#[derive(Debug, thiserror::Error)]
+pub enum KinematicsError {
+    #[error("pinocchio: {0}")]
+    Python(String),
+    #[error("the robot model has no frame `{0}`")]
+    NoFrame(String),
+}
+
+fn py_err(e: PyErr) -> KinematicsError {
+    Python::attach(|py| KinematicsError::Python(describe(py, &e)))
+}
+
+/// An IK solution, or the best attempt and how far it is from the target.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IkResult {
+    pub q: [f64; 7],
+    pub converged: bool,
+    pub pos_err_m: f64,
+    pub rot_err_deg: f64,
+}
+
+pub struct Kinematics {
+    pin: Py<PyModule>,
+    model: Py<PyAny>,
+    data: Py<PyAny>,
+    frame: usize,
+    nq: usize,
+    pub lower: [f64; 7],
+    pub upper: [f64; 7],
+    /// The arm's start configuration before the grasp phase (robosuite's Panda init_qpos).
+    pub home: [f64; 7],
+}
+
+impl Kinematics {
+    /// Builds the model from the robot's MJCF text (written to a temporary file: Pinocchio's MJCF
+    /// parser reads files).
+    pub fn from_mjcf(xml: &str) -> Result<Self, KinematicsError> {
+        init().map_err(|e| KinematicsError::Python(e.to_string()))?;
+        let path = std::env::temp_dir().join(format!("flowbench_robot_{}.xml", std::process::id()));
+        std::fs::write(&path, xml).map_err(|e| KinematicsError::Python(format!("writing {}: {e}", path.display())))?;
+        let r = Python::attach(|py| -> PyResult<Result<Self, KinematicsError>> {
+            let pin = py.import("pinocchio")?;
+            let model = pin.getattr("buildModelFromMJCF")?.call1((path.to_string_lossy().as_ref(),))?;
+            let data = model.call_method0("createData")?;
+            let has: bool = model.call_method1("existFrame", (TCP_FRAME,))?.extract()?;
+            if !has {
+                return Ok(Err(KinematicsError::NoFrame(TCP_FRAME.into())));
+            }
+            let frame: usize = model.call_method1("getFrameId", (TCP_FRAME,))?.extract()?;
+            let nq: usize = model.getattr("nq")?.extract()?;
+            let lo = model.getattr("lowerPositionLimit")?.cast_into::<PyArrayDyn<f64>>()?.readonly().as_slice()?.to_vec();
+            let hi = model.getattr("upperPositionLimit")?.cast_into::<PyArrayDyn<f64>>()?.readonly().as_slice()?.to_vec();
+            let mut lower = [0.0; 7];
+            let mut upper = [0.0; 7];
+            lower.copy_from_slice(&lo[..7]);
+            upper.copy_from_slice(&hi[..7]);
+            let pi = std::f64::consts::PI;
+            let home = [0.0, pi / 16.0, 0.0, -pi / 2.0 - pi / 3.0, 0.0, pi - 0.2, pi / 4.0];
+            Ok(Ok(Self { pin: pin.unbind(), model: model.unbind(), data: data.unbind(), frame, nq, lower, upper, home }))
+        });
+        let _ = std::fs::remove_file(&path);
+        r.map_err(py_err)?
+    }
+
+    fn full_q<'py>(&self, py: Python<'py>, q: &[f64; 7]) -> Bound<'py, PyArray1<f64>> {
+        let mut v = vec![0.0; self.nq];
+        v[..7].copy_from_slice(q);
+        PyArray1::from_slice(py, &v)
+    }
+
+    /// The TCP pose in the robot base frame.
+    pub fn fk(&self, q: &[f64; 7]) -> Result<Isometry3<f64>, KinematicsError> {
+        Python::attach(|py| -> PyResult<Isometry3<f64>> {
+            let pin = self.pin.bind(py);
+            let (m, d) = (self.model.bind(py), self.data.bind(py));
+            pin.getattr("framesForwardKinematics")?.call1((m, d, self.full_q(py, q)))?;
+            let f = d.getattr("oMf")?.get_item(self.frame)?;
+            se3_to_iso(&f)
+        })
+        .map_err(py_err)
+    }
+
+    /// FK and the 6×7 Jacobian of the TCP (linear rows first, in world-aligned axes).
+    fn fk_jacobian(&self, q: &[f64; 7]) -> Result<(Isometry3<f64>, SMatrix<f64, 6, 7>), KinematicsError> {
+        Python::attach(|py| -> PyResult<(Isometry3<f64>, SMatrix<f64, 6, 7>)> {
+            let pin = self.pin.bind(py);
+            let (m, d) = (self.model.bind(py), self.data.bind(py));
+            let qa = self.full_q(py, q);
+            pin.getattr("framesForwardKinematics")?.call1((m, d, &qa))?;
+            let f = d.getattr("oMf")?.get_item(self.frame)?;
+            let ref_frame = pin.getattr("ReferenceFrame")?.getattr("LOCAL_WORLD_ALIGNED")?;
+            let j = pin.getattr("computeFrameJacobian")?.call1((m, d, &qa, self.frame, ref_frame))?;
+            let j = j.cast_into::<PyArrayDyn<f64>>()?;
+            let jr = j.readonly();
+            let js = jr.as_slice()?;
+            let nv = js.len() / 6;
+            let jac = SMatrix::<f64, 6, 7>::from_fn(|r, c| js[r * nv + c]);
+            Ok((se3_to_iso(&f)?, jac))
+        })
+        .map_err(py_err)
+    }
+
+    /// Damped least squares from `seed`, clamped to the joint limits (less a small margin), with
+    /// the redundant DoF pulled towards the seed itself.
+    pub fn ik(&self, target: &Isometry3<f64>, seed: &[f64; 7], cfg: &IkConfig) -> Result<IkResult, KinematicsError> {
+        self.ik_with_posture(target, seed, seed, cfg)
+    }
+
+    /// As `ik`, with the null space of the task pulled towards `posture`: the Panda has one
+    /// redundant DoF, and without a posture the solutions drift into a joint limit over many
+    /// small motions.
+    pub fn ik_with_posture(&self, target: &Isometry3<f64>, seed: &[f64; 7], posture: &[f64; 7], cfg: &IkConfig) -> Result<IkResult, KinematicsError> {
+        let margin = 1e-3;
+        let mut q = *seed;
+        let mut best = IkResult { q, converged: false, pos_err_m: f64::INFINITY, rot_err_deg: f64::INFINITY };
+        for _ in 0..cfg.max_iters {
+            let (x, j) = self.fk_jacobian(&q)?;
+            let dp = target.translation.vector - x.translation.vector;
+            let dr = (target.rotation * x.rotation.inverse()).scaled_axis();
+            let (pe, re) = (dp.norm(), dr.norm().to_degrees());
+            if pe + re * 0.01 < best.pos_err_m + best.rot_err_deg * 0.01 {
+                best = IkResult { q, converged: false, pos_err_m: pe, rot_err_deg: re };
+            }
+            if pe < cfg.tol_m && re < cfg.tol_deg {
+                return Ok(IkResult { q, converged: true, pos_err_m: pe, rot_err_deg: re });
+            }
+            let mut err = Vector6::new(dp.x, dp.y, dp.z, dr.x, dr.y, dr.z);
+            // Long jumps leave the region where the linearisation holds.
+            let n = err.fixed_rows::<3>(0).norm();
+            if n > 0.1 {
+                err.fixed_rows_mut::<3>(0).scale_mut(0.1 / n);
+            }
+            let jjt: Matrix6<f64> = j * j.transpose() + Matrix6::identity() * cfg.damping.max(1e-9);
+            let Some(inv) = jjt.try_inverse() else { break };
+            let pinv = j.transpose() * inv;
+            let null = SMatrix::<f64, 7, 7>::identity() - pinv * j;
+            let pull = SMatrix::<f64, 7, 1>::from_fn(|i, _| 0.2 * (posture[i] - q[i]));
+            let dq = pinv * err + null * pull;
+            for i in 0..7 {
+                q[i] = (q[i] + dq[i].clamp(-0.5, 0.5)).clamp(self.lower[i] + margin, self.upper[i] - margin);
+            }
+        }
+        Ok(best)
+    }
+
+    /// A uniformly random configuration within the limits.
+    pub fn random_q(&self, rng: &mut SeedRng) -> [f64; 7] {
+        let mut q = [0.0; 7];
+        for i in 0..7 {
+            q[i] = rng.range(self.lower[i], self.upper[i]);
+        }
+        q
+    }
+
+    /// The smallest distance of any joint to its limit.
+    pub fn margin(&self, q: &[f64; 7]) -> f64 {
+        (0..7).map(|i| (q[i] - self.lower[i]).min(self.upper[i] - q[i])).fold(f64::INFINITY, f64::min)
+    }
+}
+
+fn se3_to_iso(f: &Bound<'_, PyAny>) -> PyResult<Isometry3<f64>> {
+    let t = f.getattr("translation")?.cast_into::<PyArrayDyn<f64>>()?.readonly().as_slice()?.to_vec();
+    let r = f.getattr("rotation")?.cast_into::<PyArrayDyn<f64>>()?;
+    let r = r.readonly();
+    let rs = r.as_array();
+    let m = nalgebra::Matrix3::from_fn(|i, j| rs[[i, j]]);
+    let rot = UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(m));
+    Ok(Isometry3::from_parts(Translation3::new(t[0], t[1], t[2]), rot))
+}
+
+/// Distance between two poses: (metres, degrees).
+pub fn pose_error(a: &Isometry3<f64>, b: &Isometry3<f64>) -> (f64, f64) {
+    let dp = (a.translation.vector - b.translation.vector).norm();
+    let dr = (a.rotation.inverse() * b.rotation).angle().to_degrees();
+    (dp, dr)
+}

@@ -1,0 +1,345 @@
+//! One episode: build the trial's scene, run the scripted grasp phase, then the closed loop
+//! (observe → predict → align → execute → settle → judge) until success, failure or budget.
+
+use std::collections::HashSet;
+use std::time::Instant;
+
+use nalgebra::{Isometry3, Point3, Vector3};
+
+use super::observation::{observe, ObservationError};
+use super::record::EpisodeRecord;
+use crate::control::grasp::{execute_grasp, grasp_pose, ideal_tcp_path, search_configuration, GraspError};
+use crate::control::kinematics::Kinematics;
+use crate::control::tracking::{follow, hold};
+use crate::control::trajectory::Segment;
+use crate::flow::{validate_flow, FlowInput, FlowPredictor, Privileged};
+use crate::judge::criteria::{evaluate, ObjectState, Verdict};
+use crate::judge::failure::FailureLabel;
+use crate::policy::plan_from_flow;
+use crate::scene::motion::ideal_increments;
+use crate::scene::{build_trial, Fingers, Part, TrialScene};
+use crate::sim::measure::{bottom_z, cloth_centroid, part_state, record_start, PartStart};
+use crate::sim::{self, Engine, SimError};
+use crate::spec::config::Config;
+use crate::spec::seed::{splitmix64, SeedRng};
+use crate::spec::task::{Action, Criterion, ObjectSpec, SceneSpec, TaskSpec};
+
+/// putdown: the harness opens the gripper only once the object is this close to the table.
+pub const RELEASE_HEIGHT_M: f64 = 0.015;
+/// A held object farther than this from its grasp point has slipped out of the hand.
+const DROP_DISTANCE_M: f64 = 0.05;
+/// After a release, the object gets up to this long to come to rest while being judged.
+const RELEASE_WAIT_S: f64 = 1.5;
+const RELEASE_CHUNK_S: f64 = 0.1;
+
+/// Everything one episode needs; the model and the kinematics live as long as the worker.
+pub struct EpisodeSpec<'a> {
+    pub cfg: &'a Config,
+    pub task: &'a TaskSpec,
+    pub object: &'a ObjectSpec,
+    pub scene: &'a SceneSpec,
+    pub trial: u32,
+    pub seed: u64,
+}
+
+/// How an episode ended, before it becomes a record.
+struct Ending {
+    success: bool,
+    failure: Option<FailureLabel>,
+    message: Option<String>,
+}
+
+impl Ending {
+    fn fail(label: FailureLabel, message: impl Into<String>) -> Self {
+        Self { success: false, failure: Some(label), message: Some(message.into()) }
+    }
+}
+
+/// The state of the loop that the judge needs besides the engine.
+struct Loop<'a> {
+    spec: &'a EpisodeSpec<'a>,
+    trial: TrialScene,
+    start: PartStart,
+    released: bool,
+    settled_s: f64,
+    q_cmd: [f64; 7],
+    /// The grasp configuration: the posture IK keeps the redundant DoF near.
+    q_start: [f64; 7],
+    ik_failures: u32,
+}
+
+fn sim_label(e: &SimError) -> FailureLabel {
+    match e {
+        SimError::Unstable { .. } => FailureLabel::UnstableSim,
+        _ => FailureLabel::SimCrash,
+    }
+}
+
+/// The task's measure and verdict from the engine's current state.
+fn judge(engine: &dyn Engine, l: &Loop<'_>) -> Result<Verdict, SimError> {
+    let mut s = ObjectState { released: l.released, settled_s: l.settled_s, ..Default::default() };
+    match &l.trial.part {
+        Part::Revolute { joint, .. } => s.joint_deg = Some(engine.joint_q(joint)?.to_degrees()),
+        Part::Prismatic { joint, travel, .. } => {
+            s.joint_m = Some(engine.joint_q(joint)?);
+            s.travel_m = Some(*travel);
+        }
+        Part::Free { body, bbox, forward } => {
+            let pose = engine.body_pose(body)?;
+            let d = pose.translation.vector - l.start.pose.translation.vector;
+            let mut f0 = l.start.pose.rotation * forward;
+            f0.z = 0.0;
+            let f0 = f0.try_normalize(1e-9).unwrap_or_else(Vector3::x);
+            s.lift_m = d.z;
+            s.forward_m = d.dot(&f0);
+            s.height_m = bottom_z(&pose, bbox);
+            s.tilt_deg = (pose.rotation * Vector3::z()).z.clamp(-1.0, 1.0).acos().to_degrees();
+        }
+        Part::Cloth { near_edge, far_edge } => {
+            let a = cloth_centroid(engine, &l.trial, near_edge)?;
+            let b = cloth_centroid(engine, &l.trial, far_edge)?;
+            s.fold_gap_m = Some((a - b).xy().norm());
+        }
+    }
+    // The criterion fits the part by tasks.yaml's validation, so a missing field is a harness bug.
+    evaluate(&l.spec.task.success, &s).map_err(|e| SimError::Python(format!("judge: {e}")))
+}
+
+fn is_held(engine: &dyn Engine, l: &Loop<'_>) -> Result<bool, SimError> {
+    let want = grasp_pose(engine, &l.trial.grasp)?;
+    let tcp = engine.tcp_pose()?;
+    Ok((want.translation.vector - tcp.translation.vector).norm() < DROP_DISTANCE_M)
+}
+
+/// Runs one episode to its end. Never panics on a bad model or bad physics: those become labels.
+pub fn run_episode(spec: &EpisodeSpec<'_>, kin: &Kinematics, model: &mut dyn FlowPredictor) -> EpisodeRecord {
+    let wall = Instant::now();
+    let cfg = spec.cfg;
+    let trial = build_trial(spec.task, spec.object, spec.scene, &cfg.camera, spec.seed);
+    let mut record = EpisodeRecord {
+        task: spec.task.id.clone(),
+        trial: spec.trial,
+        seed: spec.seed,
+        backend: cfg.run.backend.clone(),
+        model: model.name(),
+        success: false,
+        measure: None,
+        measure_unit: crate::judge::criteria::criterion_measure_unit(&spec.task.success).to_string(),
+        failure: None,
+        message: None,
+        steps: 0,
+        sim_time_s: 0.0,
+        grasp_phase_delta: 0.0,
+        assisted_grasp: spec.task.assisted_grasp,
+        wall_time_s: 0.0,
+    };
+    let mut engine = match sim::open(&cfg.run.backend, &trial.desc) {
+        Ok(e) => e,
+        Err(e) => {
+            record.failure = Some(FailureLabel::SimCrash);
+            record.message = Some(format!("building the scene: {e}"));
+            record.wall_time_s = wall.elapsed().as_secs_f64();
+            return record;
+        }
+    };
+    let ending = drive(spec, kin, model, engine.as_mut(), trial, &mut record, &wall);
+    record.success = ending.success;
+    record.failure = if ending.success { None } else { ending.failure.or(Some(FailureLabel::Timeout)) };
+    record.message = ending.message;
+    record.wall_time_s = wall.elapsed().as_secs_f64();
+    record
+}
+
+fn drive(spec: &EpisodeSpec<'_>, kin: &Kinematics, model: &mut dyn FlowPredictor, engine: &mut dyn Engine, trial: TrialScene, record: &mut EpisodeRecord, wall: &Instant) -> Ending {
+    match drive_inner(spec, kin, model, engine, trial, record, wall) {
+        Ok(e) => e,
+        Err(StepError::Sim(e)) => Ending::fail(sim_label(&e), e.to_string()),
+        Err(StepError::Grasp(GraspError::Sim(e))) => Ending::fail(sim_label(&e), e.to_string()),
+        Err(StepError::Grasp(e)) => Ending::fail(FailureLabel::IkFailure, format!("grasp phase: {e}")),
+        Err(StepError::Observation(e)) => Ending::fail(FailureLabel::SimCrash, format!("observation: {e}")),
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+enum StepError {
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    #[error(transparent)]
+    Grasp(#[from] GraspError),
+    #[error(transparent)]
+    Observation(#[from] ObservationError),
+}
+
+fn labels_of(engine: &dyn Engine, names: &[String]) -> HashSet<i32> {
+    names.iter().filter_map(|n| engine.label(n)).collect()
+}
+
+fn drive_inner(spec: &EpisodeSpec<'_>, kin: &Kinematics, model: &mut dyn FlowPredictor, engine: &mut dyn Engine, trial: TrialScene, record: &mut EpisodeRecord, wall: &Instant) -> Result<Ending, StepError> {
+    let cfg = spec.cfg;
+    let task = spec.task;
+    let rng = SeedRng::new(spec.seed);
+
+    // The trial's initial object state.
+    if let Some((joint, q)) = &trial.initial.joint {
+        engine.set_joint(joint, *q)?;
+    }
+    let in_hand = match (&trial.part, trial.initial.held_height_m) {
+        (Part::Free { body, .. }, Some(h)) => {
+            let pose = Isometry3::translation(0.0, 0.0, h) * engine.body_pose(body)?;
+            engine.set_free_pose(body, &pose)?;
+            Some((body.clone(), pose))
+        }
+        _ => None,
+    };
+
+    // Grasp phase: privileged placement of the arm, checked against the whole ideal motion.
+    let mut l = Loop { spec, start: record_start(engine, &trial)?, trial, released: false, settled_s: 0.0, q_cmd: kin.home, q_start: kin.home, ik_failures: 0 };
+    let before = judge(engine, &l)?.measure;
+    let target = grasp_pose(engine, &l.trial.grasp)?;
+    let state = part_state(engine, &l.trial, &l.start)?;
+    let path = ideal_tcp_path(&target, &task.motion, task.action, &state);
+    let plan = search_configuration(kin, &path, &cfg.control, &mut rng.fork("grasp-ik"))?;
+    execute_grasp(engine, &l.trial, &plan, in_hand.as_ref().map(|(b, p)| (b.as_str(), *p)), &cfg.control)?;
+    if std::env::var_os("FLOWBENCH_DEBUG").is_some() { eprintln!("grasp plan {:?} path {} tcp {:?}", plan, path.len(), target.translation.vector); }
+    if std::env::var_os("FLOWBENCH_DEBUG").is_some() { eprintln!("after grasp: fingers {:.4} tcp {:?} want {:?} measure {:.2}", engine.finger_opening()?, engine.tcp_pose()?.translation.vector, grasp_pose(engine, &l.trial.grasp)?.translation.vector, judge(engine, &l)?.measure); }
+    l.q_cmd = plan.q;
+    l.q_start = plan.q;
+    l.start = record_start(engine, &l.trial)?;
+    let mut verdict = judge(engine, &l)?;
+    record.grasp_phase_delta = (verdict.measure - before).abs();
+    record.measure = Some(verdict.measure);
+
+    let t0 = engine.time();
+    let camera = l.trial.desc.camera.pose_optical;
+    let object_labels = labels_of(engine, &l.trial.object_bodies);
+    let moving_labels = labels_of(engine, &l.trial.moving_bodies);
+    let mut empty_queries = 0;
+    let period = 1.0 / cfg.control.control_hz;
+
+    for step in 1..=task.budget.steps {
+        record.steps = step;
+        if wall.elapsed().as_secs_f64() > cfg.run.wall_timeout_s {
+            return Ok(Ending::fail(FailureLabel::TimeoutWall, format!("over {} s of wall time", cfg.run.wall_timeout_s)));
+        }
+        let step_rng = SeedRng::new(splitmix64(spec.seed ^ u64::from(step)));
+        if std::env::var_os("FLOWBENCH_DEBUG").is_some() {
+            let fr = engine.render(true)?;
+            let img = fr.rgb.unwrap();
+            let _ = std::fs::write(format!("/tmp/fb_step{step}.ppm"), [format!("P6 {} {} 255\n", fr.width, fr.height).into_bytes(), img].concat());
+        }
+        let obs = observe(engine, cfg, &camera, &object_labels, model.needs_rgb(), &mut step_rng.fork("observe"))?;
+        if obs.query.is_empty() {
+            empty_queries += 1;
+            if empty_queries >= cfg.observe.max_empty_queries {
+                return Ok(Ending::fail(FailureLabel::NoQueryPoints, format!("{empty_queries} steps in a row without query points")));
+            }
+            hold(engine, &l.q_cmd, period, &cfg.control)?;
+        } else {
+            empty_queries = 0;
+            let query: Vec<Point3<f64>> = obs.query.iter().map(|&i| obs.cloud.points[i]).collect();
+            let privileged = if model.needs_privileged() {
+                let state = part_state(engine, &l.trial, &l.start)?;
+                Some(Privileged {
+                    increments_world: ideal_increments(&task.motion, task.action, &state, cfg.flow.horizon),
+                    camera_pose: camera,
+                    on_part: obs.query.iter().map(|&i| moving_labels.contains(&obs.cloud.labels[i])).collect(),
+                })
+            } else {
+                None
+            };
+            let input = FlowInput {
+                scene: &obs.cloud,
+                query: &query,
+                instruction: &task.instruction,
+                horizon: cfg.flow.horizon,
+                seed: step_rng.fork("model").next_u64(),
+                privileged: privileged.as_ref(),
+            };
+            let flow = match model.predict(&input).and_then(|f| validate_flow(&f, &query, cfg.flow.horizon).map(|_| f)) {
+                Ok(f) => f,
+                Err(e) => return Ok(Ending::fail(FailureLabel::ModelError, e.to_string())),
+            };
+            let plan = match plan_from_flow(&flow, &obs.tcp_cam, &cfg.policy) {
+                Ok(p) => p,
+                Err(e) => return Ok(Ending::fail(FailureLabel::ModelError, format!("aligning the flow: {e}"))),
+            };
+            // Execute: each plan step, mapped to the base frame, is one IK waypoint and one
+            // rest-to-rest Ruckig segment.
+            let mut x = engine.tcp_pose()?;
+            for t_cam in &plan.steps {
+                x = camera * t_cam * camera.inverse() * x;
+                let sol = kin.ik_with_posture(&x, &l.q_cmd, &l.q_start, &cfg.control.ik).map_err(|e| SimError::Python(e.to_string()))?;
+                if !sol.converged {
+                    l.ik_failures += 1;
+                    if l.ik_failures >= cfg.control.ik.max_failures {
+                        return Ok(Ending::fail(
+                            FailureLabel::IkFailure,
+                            format!(
+                                "{} IK failures (last {:.1} mm, {:.1}° off; joint margin {:.3} rad; q {:?})",
+                                l.ik_failures,
+                                sol.pos_err_m * 1e3,
+                                sol.rot_err_deg,
+                                kin.margin(&sol.q),
+                                sol.q.map(|v| (v * 100.0).round() / 100.0)
+                            ),
+                        ));
+                    }
+                    break;
+                }
+                let seg = Segment::plan(&l.q_cmd, &sol.q, cfg.control.limit_scale).map_err(|e| SimError::Python(e.to_string()))?;
+                follow(engine, &seg, &cfg.control)?;
+                if std::env::var_os("FLOWBENCH_DEBUG").is_some() { let tcp = engine.tcp_pose()?; eprintln!("step {step} q {:?} err {:?} plan L {:.3} n {}", sol.q.map(|v| (v*100.0).round()/100.0), crate::control::kinematics::pose_error(&tcp, &x), plan.tcp_translation_m, plan.steps.len()); }
+                l.q_cmd = sol.q;
+            }
+            hold(engine, &l.q_cmd, cfg.control.settle_s, &cfg.control)?;
+        }
+
+        // putdown's release rule: the harness opens the hand, and only near the table.
+        if task.action == Action::Putdown && !l.released {
+            if let Part::Free { body, bbox, .. } = &l.trial.part {
+                if bottom_z(&engine.body_pose(body)?, bbox) <= RELEASE_HEIGHT_M {
+                    engine.set_fingers(None, Fingers::Open)?;
+                    l.released = true;
+                }
+            }
+        }
+        if l.released {
+            if let Criterion::Placed { settle_speed_mps, .. } = task.success {
+                let body = match &l.trial.part {
+                    Part::Free { body, .. } => body.clone(),
+                    _ => unreachable!("putdown tasks move free bodies"),
+                };
+                let mut waited = 0.0;
+                while waited < RELEASE_WAIT_S {
+                    hold(engine, &l.q_cmd, RELEASE_CHUNK_S, &cfg.control)?;
+                    waited += RELEASE_CHUNK_S;
+                    let speed = engine.body_speed(&body)?;
+                    l.settled_s = crate::judge::criteria::update_settled(l.settled_s, speed, settle_speed_mps, RELEASE_CHUNK_S);
+                    verdict = judge(engine, &l)?;
+                    if verdict.success {
+                        break;
+                    }
+                }
+            }
+        }
+
+        verdict = judge(engine, &l)?;
+        record.measure = Some(verdict.measure);
+        record.sim_time_s = engine.time() - t0;
+        if verdict.success {
+            return Ok(Ending { success: true, failure: None, message: None });
+        }
+        let holds_object = matches!(task.action, Action::Pickup) || (task.action == Action::Putdown && !l.released);
+        if holds_object && !is_held(engine, &l)? {
+            return Ok(Ending::fail(FailureLabel::ObjectDropped, "the object left the gripper"));
+        }
+        let arm = engine.arm_state()?;
+        if (0..7).any(|i| arm.q[i] < kin.lower[i] - 0.02 || arm.q[i] > kin.upper[i] + 0.02) {
+            return Ok(Ending::fail(FailureLabel::JointLimit, "an arm joint was pushed past its limit"));
+        }
+        if record.sim_time_s > task.budget.sim_time_s {
+            return Ok(Ending::fail(FailureLabel::Timeout, format!("over the {} s sim-time budget", task.budget.sim_time_s)));
+        }
+    }
+    Ok(Ending::fail(FailureLabel::Timeout, format!("{} policy steps without success", task.budget.steps)))
+}
