@@ -21,6 +21,9 @@ observe:
   max_points: 2048
   min_depth_m: 0.1
   max_depth_m: 3.0
+  # The workspace crop, in the robot base frame: the table top in front of the robot and what
+  # stands on it (the floor and the room are not part of the scene).
+  workspace_m: [[0.0, 1.1], [-0.6, 0.6], [-0.01, 0.8]]
   # Leave the robot's points out of the cloud (the paper's hand-mask setting).
   remove_robot: true
   query: {radius_m: 0.10, cap: 128}

@@ -65,7 +65,9 @@ objects:
       kind: hinged_door
       size_m: [0.28, 0.30, 0.26]
       wall_m: 0.015
-      hinge_side: right
+      # Hinged on the left, the door's outer face (and its handle) turns towards the camera,
+      # which stands behind the robot on its left, as the door opens.
+      hinge_side: left
       door_mass_kg: 1.0
       limit_deg: [0, 110]
       damping: 0.5
@@ -105,7 +107,7 @@ objects:
       kind: hinged_door
       size_m: [0.35, 0.36, 0.45]
       wall_m: 0.02
-      hinge_side: right
+      hinge_side: left
       door_mass_kg: 1.5
       limit_deg: [0, 110]
       damping: 0.8
@@ -203,7 +205,7 @@ tasks:
     action: open
     grasp: handle_closed
     initial: {joint_deg: [0, 8]}
-    pose: {x_m: [0.66, 0.72], y_m: [-0.10, 0.0], yaw_deg: [-8, 8]}
+    pose: {x_m: [0.66, 0.72], y_m: [0.0, 0.10], yaw_deg: [-8, 8]}
     motion: {kind: rotate, step_deg: 8}
     success: {kind: revolute_open, min_deg: 80}
     budget: {steps: 15, sim_time_s: 60}
@@ -214,7 +216,7 @@ tasks:
     action: close
     grasp: handle_closed
     initial: {joint_deg: [60, 75]}
-    pose: {x_m: [0.66, 0.72], y_m: [-0.10, 0.0], yaw_deg: [-8, 8]}
+    pose: {x_m: [0.66, 0.72], y_m: [0.0, 0.10], yaw_deg: [-8, 8]}
     motion: {kind: rotate, step_deg: 8}
     success: {kind: revolute_close, max_deg: 5}
     budget: {steps: 15, sim_time_s: 60}
@@ -280,7 +282,7 @@ tasks:
     action: open
     grasp: handle_hook
     initial: {joint_deg: [0, 8]}
-    pose: {x_m: [0.66, 0.72], y_m: [-0.12, -0.02], yaw_deg: [-8, 8]}
+    pose: {x_m: [0.66, 0.72], y_m: [0.02, 0.12], yaw_deg: [-8, 8]}
     motion: {kind: rotate, step_deg: 8}
     success: {kind: revolute_open, min_deg: 80}
     budget: {steps: 15, sim_time_s: 60}
@@ -291,7 +293,7 @@ tasks:
     action: open
     grasp: handle_closed
     initial: {joint_deg: [0, 8]}
-    pose: {x_m: [0.66, 0.72], y_m: [-0.12, -0.02], yaw_deg: [-8, 8]}
+    pose: {x_m: [0.66, 0.72], y_m: [0.02, 0.12], yaw_deg: [-8, 8]}
     motion: {kind: rotate, step_deg: 8}
     success: {kind: revolute_open, min_deg: 80}
     budget: {steps: 15, sim_time_s: 60}
@@ -302,7 +304,7 @@ tasks:
     action: close
     grasp: handle_closed
     initial: {joint_deg: [60, 75]}
-    pose: {x_m: [0.66, 0.72], y_m: [-0.12, -0.02], yaw_deg: [-8, 8]}
+    pose: {x_m: [0.66, 0.72], y_m: [0.02, 0.12], yaw_deg: [-8, 8]}
     motion: {kind: rotate, step_deg: 8}
     success: {kind: revolute_close, max_deg: 5}
     budget: {steps: 15, sim_time_s: 60}

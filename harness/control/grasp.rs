@@ -68,12 +68,18 @@ pub fn ideal_tcp_path(start_tcp: &Isometry3<f64>, motion: &Motion, action: Actio
 /// Searches IK seeds for a configuration at `path[0]` from which the rest of the path stays
 /// solvable, keeping the one with the best joint margin (`ideal_path`), or the first solution
 /// found from the home configuration onwards (`nearest`).
+///
+/// A parallel gripper is symmetric under a half turn about its approach axis, so both grasp
+/// orientations are tried: the wrist's last joint often has room for the motion in only one.
 pub fn search_configuration(kin: &Kinematics, path: &[Isometry3<f64>], cfg: &ControlConfig, rng: &mut SeedRng) -> Result<GraspPlan, GraspError> {
+    let half_turn = Isometry3::rotation(nalgebra::Vector3::z() * std::f64::consts::PI);
+    let flipped: Vec<Isometry3<f64>> = path.iter().map(|x| x * half_turn).collect();
     let mut best: Option<GraspPlan> = None;
     let mut closest = (f64::INFINITY, f64::INFINITY);
     let seeds = cfg.grasp.seeds.max(1);
-    for k in 0..seeds {
-        let seed = if k == 0 { kin.home } else { kin.random_q(rng) };
+    for k in 0..2 * seeds {
+        let path = if k % 2 == 0 { path } else { &flipped[..] };
+        let seed = if k < 2 { kin.home } else { kin.random_q(rng) };
         let sol = kin.ik(&path[0], &seed, &cfg.ik)?;
         if !sol.converged {
             if sol.pos_err_m < closest.0 {
@@ -93,8 +99,8 @@ pub fn search_configuration(kin: &Kinematics, path: &[Isometry3<f64>], cfg: &Con
             q = s.q;
             margin = margin.min(kin.margin(&q));
         }
-        let plan = GraspPlan { q: sol.q, path_feasible: feasible, path_len: path.len(), margin: if feasible { margin } else { f64::NEG_INFINITY }, seeds_tried: k + 1 };
-        if cfg.grasp.config_search == ConfigSearch::Nearest {
+        let plan = GraspPlan { q: sol.q, path_feasible: feasible, path_len: path.len(), margin: if feasible { margin } else { f64::NEG_INFINITY }, seeds_tried: k / 2 + 1 };
+        if cfg.grasp.config_search == ConfigSearch::Nearest && (feasible || k % 2 == 1) {
             return Ok(plan);
         }
         let better = match &best {

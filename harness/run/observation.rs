@@ -21,6 +21,18 @@ pub enum ObservationError {
     Observe(#[from] ObserveError),
 }
 
+/// Keeps the points inside the workspace box (robot base frame, `[[x0, x1], [y0, y1], [z0, z1]]`):
+/// the floor and the room beyond the table are not part of the scene the model reasons about.
+fn crop_to_workspace(cloud: &Cloud, camera: &Isometry3<f64>, ws: &[[f64; 2]; 3]) -> Cloud {
+    let keep: Vec<usize> = (0..cloud.len())
+        .filter(|&i| {
+            let p = camera * cloud.points[i];
+            (0..3).all(|a| p[a] >= ws[a][0] && p[a] <= ws[a][1])
+        })
+        .collect();
+    cloud.select(&keep)
+}
+
 pub struct Observation {
     pub cloud: Cloud,
     /// Indices into `cloud` (padded to the cap by resampling), empty when no point qualifies.
@@ -39,9 +51,14 @@ pub fn observe(engine: &mut dyn Engine, cfg: &Config, camera: &Isometry3<f64>, o
         stride: 1,
     };
     let raw = backproject(&frame.depth, &frame.labels, frame.rgb.as_deref(), &k, &opts)?;
+    let raw = crop_to_workspace(&raw, camera, &cfg.observe.workspace_m);
     let cloud = farthest_point_sample(&voxel_downsample(&raw, cfg.observe.voxel_m), cfg.observe.max_points, rng);
     let tcp = engine.tcp_pose()?;
     let tcp_cam = camera.inverse_transform_point(&Point3::from(tcp.translation.vector));
     let q = select_query(&cloud, &tcp_cam, |l| object_labels.contains(&l), &cfg.observe.query, rng);
+    if std::env::var_os("FLOWBENCH_DEBUG").is_some() {
+        let near = |c: &Cloud| c.points.iter().zip(&c.labels).filter(|(p, l)| object_labels.contains(l) && (**p - tcp_cam).norm() <= cfg.observe.query.radius_m).count();
+        eprintln!("observe: raw {} (object near tcp {}), cloud {} (object near tcp {}), query unique {}", raw.len(), near(&raw), cloud.len(), near(&cloud), q.unique);
+    }
     Ok(Observation { cloud, query: q.indices, tcp_cam })
 }

@@ -106,9 +106,12 @@ pub fn toy_car(
         GraspMode::InHand => w / 2.0 - 0.001,
         _ => 0.04,
     };
+    // Pushing, the closed fingers line up along the car's axis: the hand's long side then points
+    // along the view from behind the robot and hides less of the car from the camera.
+    let rot = if mode == GraspMode::Behind { UnitQuaternion::from_euler_angles(PI, 0.0, 0.0) } else { down_across_y() };
     let grasp = Grasp {
         body: b.name.clone(),
-        tcp_in_body: Isometry3::from_parts(tcp.into(), down_across_y()),
+        tcp_in_body: Isometry3::from_parts(tcp.into(), rot),
         fingers: Fingers::Closed,
         start_opening_m,
         attach: Vec::new(),

@@ -47,6 +47,8 @@ pub struct ObserveConfig {
     pub max_points: usize,
     pub min_depth_m: f64,
     pub max_depth_m: f64,
+    /// The workspace box in the robot base frame, `[[x0, x1], [y0, y1], [z0, z1]]`.
+    pub workspace_m: [[f64; 2]; 3],
     pub remove_robot: bool,
     pub query: QueryConfig,
     pub max_empty_queries: u32,

@@ -1115,6 +1115,11 @@ fn validate_config(c: &Config) -> Result<(), (String, String)> {
             ),
         );
     }
+    for (axis, r) in ["x", "y", "z"].iter().zip(&obs.workspace_m) {
+        if !(r[0].is_finite() && r[1].is_finite() && r[0] < r[1]) {
+            return err(&format!("observe.workspace_m.{axis}"), format!("must be a finite [lo, hi] with lo < hi, got {r:?}"));
+        }
+    }
     if let Err(e) = obs.query.validate() {
         return match e {
             crate::observe::ObserveError::InvalidOption { field, reason } => {
