@@ -10,10 +10,16 @@ import tempfile
 
 
 def _quiet_robosuite():
-    # robosuite logs warnings about optional extras (private macros, mink, robosuite_models) at import.
+    """Imports robosuite without its import-time warnings about optional extras (a private macro
+    file, mink, robosuite_models) that flowbench does not use; later errors still print."""
     import logging
 
-    logging.getLogger("robosuite").setLevel(logging.ERROR)
+    logger = logging.getLogger("robosuite_logs")
+    logger.disabled = True
+    import robosuite  # noqa: F401
+
+    logger.disabled = False
+    logger.setLevel(logging.ERROR)
 
 
 def _robot_world():

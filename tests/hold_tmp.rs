@@ -9,7 +9,7 @@ use std::path::Path;
 fn hold_drift() {
     let (cfg, _) = load_config(Path::new("flowbench.yaml"), None, &[]).unwrap();
     let tasks = load_tasks(Path::new("tasks.yaml")).unwrap();
-    let t = tasks.task("safe-open").unwrap();
+    let t = tasks.task(&std::env::var("TASK").unwrap_or("safe-open".into())).unwrap();
     let trial = build_trial(t, tasks.object(&t.object).unwrap(), tasks.scene(&t.scene).unwrap(), &cfg.camera, 5);
     let mut e = open("mujoco", &trial.desc).unwrap();
     let kin = Kinematics::from_mjcf(e.robot_mjcf()).unwrap();
@@ -17,6 +17,7 @@ fn hold_drift() {
     e.set_arm(&q).unwrap();
     let x0 = e.tcp_pose().unwrap();
     println!("fk {:?} engine {:?}", kin.fk(&q).unwrap().translation.vector, x0.translation.vector);
+    let t0 = std::time::Instant::now(); hold(e.as_mut(), &q, 0.2, &cfg.control).unwrap(); println!("100 steps {:?}", t0.elapsed());
     for k in 0..10 {
         hold(e.as_mut(), &q, 0.1, &cfg.control).unwrap();
         let s = e.arm_state().unwrap();

@@ -8,7 +8,7 @@ use nalgebra::{Isometry3, Point3, Vector3};
 
 use super::observation::{observe, ObservationError};
 use super::record::EpisodeRecord;
-use crate::control::grasp::{execute_grasp, grasp_pose, ideal_tcp_path, search_configuration, GraspError};
+use crate::control::grasp::{execute_grasp, grasp_pose, ideal_tcp_path, search_configuration, GraspError, GraspPlan};
 use crate::control::kinematics::Kinematics;
 use crate::control::tracking::{follow, hold};
 use crate::control::trajectory::Segment;
@@ -174,12 +174,10 @@ fn labels_of(engine: &dyn Engine, names: &[String]) -> HashSet<i32> {
     names.iter().filter_map(|n| engine.label(n)).collect()
 }
 
-fn drive_inner(spec: &EpisodeSpec<'_>, kin: &Kinematics, model: &mut dyn FlowPredictor, engine: &mut dyn Engine, trial: TrialScene, record: &mut EpisodeRecord, wall: &Instant) -> Result<Ending, StepError> {
-    let cfg = spec.cfg;
-    let task = spec.task;
-    let rng = SeedRng::new(spec.seed);
-
-    // The trial's initial object state.
+/// Sets the trial's initial object state and chooses the grasp configuration, before any physics:
+/// privileged placement of the arm, checked against the whole ideal motion. Returns the plan and,
+/// for putdown, the held object's body and pose.
+pub fn plan_grasp(engine: &mut dyn Engine, trial: &TrialScene, task: &TaskSpec, kin: &Kinematics, cfg: &Config, rng: &SeedRng) -> Result<(GraspPlan, Option<(String, Isometry3<f64>)>), GraspError> {
     if let Some((joint, q)) = &trial.initial.joint {
         engine.set_joint(joint, *q)?;
     }
@@ -191,16 +189,24 @@ fn drive_inner(spec: &EpisodeSpec<'_>, kin: &Kinematics, model: &mut dyn FlowPre
         }
         _ => None,
     };
-
-    // Grasp phase: privileged placement of the arm, checked against the whole ideal motion.
-    let mut l = Loop { spec, start: record_start(engine, &trial)?, trial, released: false, settled_s: 0.0, q_cmd: kin.home, q_start: kin.home, ik_failures: 0 };
-    let before = judge(engine, &l)?.measure;
-    let target = grasp_pose(engine, &l.trial.grasp)?;
-    let state = part_state(engine, &l.trial, &l.start)?;
+    let start = record_start(engine, trial)?;
+    let target = grasp_pose(engine, &trial.grasp)?;
+    let state = part_state(engine, trial, &start)?;
     let path = ideal_tcp_path(&target, &task.motion, task.action, &state);
     let plan = search_configuration(kin, &path, &cfg.control, &mut rng.fork("grasp-ik"))?;
+    Ok((plan, in_hand))
+}
+
+fn drive_inner(spec: &EpisodeSpec<'_>, kin: &Kinematics, model: &mut dyn FlowPredictor, engine: &mut dyn Engine, trial: TrialScene, record: &mut EpisodeRecord, wall: &Instant) -> Result<Ending, StepError> {
+    let cfg = spec.cfg;
+    let task = spec.task;
+    let rng = SeedRng::new(spec.seed);
+
+    let mut l = Loop { spec, start: record_start(engine, &trial)?, trial, released: false, settled_s: 0.0, q_cmd: kin.home, q_start: kin.home, ik_failures: 0 };
+    let before = judge(engine, &l)?.measure;
+    let (plan, in_hand) = plan_grasp(engine, &l.trial, task, kin, cfg, &rng)?;
     execute_grasp(engine, &l.trial, &plan, in_hand.as_ref().map(|(b, p)| (b.as_str(), *p)), &cfg.control)?;
-    if std::env::var_os("FLOWBENCH_DEBUG").is_some() { eprintln!("grasp plan {:?} path {} tcp {:?}", plan, path.len(), target.translation.vector); }
+    if std::env::var_os("FLOWBENCH_DEBUG").is_some() { eprintln!("grasp plan {:?}", plan); }
     if std::env::var_os("FLOWBENCH_DEBUG").is_some() { eprintln!("after grasp: fingers {:.4} tcp {:?} want {:?} measure {:.2}", engine.finger_opening()?, engine.tcp_pose()?.translation.vector, grasp_pose(engine, &l.trial.grasp)?.translation.vector, judge(engine, &l)?.measure); }
     l.q_cmd = plan.q;
     l.q_start = plan.q;

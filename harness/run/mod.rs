@@ -3,3 +3,5 @@
 pub mod episode;
 pub mod observation;
 pub mod record;
+pub mod runner;
+pub mod store;

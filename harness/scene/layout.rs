@@ -83,18 +83,58 @@ fn distractors(scene: &SceneSpec, avoid: (Point3<f64>, f64), rng: &mut SeedRng) 
     out
 }
 
-/// Builds trial `seed` of `task` (with its object and scene specs) into a scene description.
-pub fn build_trial(task: &TaskSpec, object: &ObjectSpec, scene: &SceneSpec, camera: &CameraConfig, seed: u64) -> TrialScene {
+/// The per-trial draws of a task: where its object stands and its initial state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrialDraw {
+    pub x: f64,
+    pub y: f64,
+    pub yaw_deg: f64,
+    /// `initial.joint_deg` (degrees) or `initial.joint_frac` (fraction of travel), when the task has one.
+    pub joint: Option<f64>,
+    pub held_height_m: Option<f64>,
+}
+
+/// Draws trial `seed` of `task` from its ranges.
+pub fn draw_trial(task: &TaskSpec, seed: u64) -> TrialDraw {
     let root = SeedRng::new(seed);
     let mut pose_rng = root.fork("pose");
-    let mut color_rng = root.fork("color");
     let mut state_rng = root.fork("initial");
-    let mut clutter_rng = root.fork("distractors");
-
     let x = pose_rng.range(task.pose.x_m[0], task.pose.x_m[1]);
     let y = pose_rng.range(task.pose.y_m[0], task.pose.y_m[1]);
-    let yaw = pose_rng.range(task.pose.yaw_deg[0], task.pose.yaw_deg[1]).to_radians();
-    let pose = pose_xyz_yaw(x, y, 0.0, yaw);
+    let yaw_deg = pose_rng.range(task.pose.yaw_deg[0], task.pose.yaw_deg[1]);
+    let joint = task.initial.joint_deg.or(task.initial.joint_frac).map(|r| state_rng.range(r[0], r[1]));
+    let held_height_m = task.initial.held_height_m.map(|r| state_rng.range(r[0], r[1]));
+    TrialDraw { x, y, yaw_deg, joint, held_height_m }
+}
+
+/// The corners of a task's randomisation: every pose-range extreme with every initial-state extreme.
+pub fn extreme_draws(task: &TaskSpec) -> Vec<TrialDraw> {
+    let init = task.initial.joint_deg.or(task.initial.joint_frac);
+    let held = task.initial.held_height_m;
+    let mut out = Vec::new();
+    for x in task.pose.x_m {
+        for y in task.pose.y_m {
+            for yaw_deg in task.pose.yaw_deg {
+                for k in 0..2 {
+                    out.push(TrialDraw { x, y, yaw_deg, joint: init.map(|r| r[k]), held_height_m: held.map(|r| r[k]) });
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Builds trial `seed` of `task` (with its object and scene specs) into a scene description.
+pub fn build_trial(task: &TaskSpec, object: &ObjectSpec, scene: &SceneSpec, camera: &CameraConfig, seed: u64) -> TrialScene {
+    build_trial_from(task, object, scene, camera, seed, &draw_trial(task, seed))
+}
+
+/// Builds a trial from explicit draws; colours and distractors still come from `seed`.
+pub fn build_trial_from(task: &TaskSpec, object: &ObjectSpec, scene: &SceneSpec, camera: &CameraConfig, seed: u64, draw: &TrialDraw) -> TrialScene {
+    let root = SeedRng::new(seed);
+    let mut color_rng = root.fork("color");
+    let mut clutter_rng = root.fork("distractors");
+    let pose = pose_xyz_yaw(draw.x, draw.y, 0.0, draw.yaw_deg.to_radians());
     let rgba = jitter(object.rgb, scene.color_jitter, &mut color_rng);
     let id = object.id.as_str();
     let mode = task.grasp;
@@ -133,12 +173,12 @@ pub fn build_trial(task: &TaskSpec, object: &ObjectSpec, scene: &SceneSpec, came
         super::Part::Revolute { body, .. } | super::Part::Prismatic { body, .. } => vec![body.clone()],
         super::Part::Free { .. } | super::Part::Cloth { .. } => object_bodies.clone(),
     };
-    let joint = match (&part, &task.initial) {
-        (super::Part::Revolute { joint, .. }, init) => init.joint_deg.map(|r| (joint.clone(), state_rng.range(r[0], r[1]).to_radians())),
-        (super::Part::Prismatic { joint, travel, .. }, init) => init.joint_frac.map(|r| (joint.clone(), state_rng.range(r[0], r[1]) * travel)),
+    let joint = match &part {
+        super::Part::Revolute { joint, .. } => draw.joint.map(|d| (joint.clone(), d.to_radians())),
+        super::Part::Prismatic { joint, travel, .. } => draw.joint.map(|f| (joint.clone(), f * travel)),
         _ => None,
     };
-    let held_height_m = task.initial.held_height_m.map(|r| state_rng.range(r[0], r[1]));
+    let held_height_m = draw.held_height_m;
 
     let (fp_center, fp_radius) = footprint(&object.builder);
     let center = pose * Point3::from(fp_center);

@@ -10,7 +10,7 @@ pub mod motion;
 use nalgebra::{Isometry3, Point3, Vector3};
 
 pub use desc::SceneDesc;
-pub use layout::build_trial;
+pub use layout::{build_trial, build_trial_from, draw_trial, extreme_draws, TrialDraw};
 
 /// How the fingers are set when the grasp phase ends.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

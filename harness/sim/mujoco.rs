@@ -96,6 +96,10 @@ impl MujocoEngine {
         Python::attach(|py| -> PyResult<Self> {
             let mj = py.import("mujoco")?;
             let xml: String = py.import("envs.mujoco_scene")?.getattr("compose")?.call1((fragment,))?.extract()?;
+            // A debugging aid: the composed model, to open in MuJoCo's viewer.
+            if let Some(path) = std::env::var_os("FLOWBENCH_DUMP_MJCF") {
+                let _ = std::fs::write(path, &xml);
+            }
             let m = mj.getattr("MjModel")?.call_method1("from_xml_string", (xml,))?;
             // implicitfast keeps the cloth's bending stable at 2 ms (DESIGN.md §3); same for every scene.
             let integ = mj.getattr("mjtIntegrator")?.getattr("mjINT_IMPLICITFAST")?;
