@@ -86,11 +86,29 @@ impl Kinematics {
 
     /// The TCP pose in the robot base frame.
     pub fn fk(&self, q: &[f64; 7]) -> Result<Isometry3<f64>, KinematicsError> {
+        self.frame_fk(self.frame, q)
+    }
+
+    /// The pose of any named frame (a body of the robot MJCF) in the base frame.
+    pub fn frame_pose(&self, name: &str, q: &[f64; 7]) -> Result<Isometry3<f64>, KinematicsError> {
+        let id = Python::attach(|py| -> PyResult<Option<usize>> {
+            let m = self.model.bind(py);
+            if !m.call_method1("existFrame", (name,))?.extract::<bool>()? {
+                return Ok(None);
+            }
+            Ok(Some(m.call_method1("getFrameId", (name,))?.extract()?))
+        })
+        .map_err(py_err)?
+        .ok_or_else(|| KinematicsError::NoFrame(name.into()))?;
+        self.frame_fk(id, q)
+    }
+
+    fn frame_fk(&self, frame: usize, q: &[f64; 7]) -> Result<Isometry3<f64>, KinematicsError> {
         Python::attach(|py| -> PyResult<Isometry3<f64>> {
             let pin = self.pin.bind(py);
             let (m, d) = (self.model.bind(py), self.data.bind(py));
             pin.getattr("framesForwardKinematics")?.call1((m, d, self.full_q(py, q)))?;
-            let f = d.getattr("oMf")?.get_item(self.frame)?;
+            let f = d.getattr("oMf")?.get_item(frame)?;
             se3_to_iso(&f)
         })
         .map_err(py_err)

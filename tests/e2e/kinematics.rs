@@ -1,0 +1,29 @@
+//! Pinocchio's FK agrees with the engine's own TCP site and body poses (DESIGN.md §3).
+
+use flowbench::control::kinematics::pose_error;
+use flowbench::scene::build_trial;
+use flowbench::sim::open;
+use flowbench::spec::seed::SeedRng;
+
+use crate::util::{config, kinematics, tasks};
+
+#[test]
+fn pinocchio_fk_matches_the_engine_at_random_configurations() {
+    let cfg = config();
+    let t = tasks().task("safe-open").unwrap();
+    let trial = build_trial(t, tasks().object(&t.object).unwrap(), tasks().scene(&t.scene).unwrap(), &cfg.camera, 1);
+    let mut engine = open("mujoco", &trial.desc).unwrap();
+    let kin = kinematics();
+    let mut rng = SeedRng::new(20);
+    for _ in 0..20 {
+        let q = kin.random_q(&mut rng);
+        engine.set_arm(&q).unwrap();
+        // The engine's own grip site (not Pinocchio's copy of it).
+        let (dp, dr) = pose_error(&engine.tcp_pose().unwrap(), &kin.fk(&q).unwrap());
+        assert!(dp < 1e-3 && dr < 0.1, "TCP differs by {:.3} mm, {:.3}° at {q:?}", dp * 1e3, dr);
+        for body in ["robot0_link4", "robot0_link7", "gripper0_eef"] {
+            let (dp, dr) = pose_error(&engine.body_pose(body).unwrap(), &kin.frame_pose(body, &q).unwrap());
+            assert!(dp < 1e-3 && dr < 0.1, "{body} differs by {:.3} mm, {:.3}°", dp * 1e3, dr);
+        }
+    }
+}

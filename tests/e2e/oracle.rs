@@ -1,0 +1,34 @@
+//! The oracle solves every task on a fixed seed, its grasp phase does not do the task, and the
+//! same seed gives the same episode, bit for bit (timings aside).
+
+use crate::util::{all_task_ids, episode};
+use flowbench::run::record::EpisodeRecord;
+
+/// The fixed seeds (trials) tried in order until the oracle succeeds.
+const TRIALS: [u32; 3] = [0, 1, 2];
+
+fn without_timings(r: &EpisodeRecord) -> EpisodeRecord {
+    EpisodeRecord { wall_time_s: 0.0, ..r.clone() }
+}
+
+#[test]
+fn the_oracle_solves_each_task_and_reruns_identically() {
+    for id in all_task_ids() {
+        let mut solved = None;
+        let mut tried = Vec::new();
+        for trial in TRIALS {
+            let r = episode(&id, trial, "oracle");
+            // The grasp phase stands in for manual placement: it must not do the task.
+            let limit = if r.measure_unit == "deg" { 2.0 } else { 0.01 };
+            assert!(r.grasp_phase_delta < limit, "{id} #{trial}: the grasp phase moved the measure by {} {}", r.grasp_phase_delta, r.measure_unit);
+            if r.success {
+                solved = Some((trial, r));
+                break;
+            }
+            tried.push(format!("#{trial}: {:?} {:?}", r.failure, r.message));
+        }
+        let (trial, first) = solved.unwrap_or_else(|| panic!("{id}: the oracle failed every fixed seed: {tried:?}"));
+        let again = episode(&id, trial, "oracle");
+        assert_eq!(without_timings(&first), without_timings(&again), "{id} #{trial}: a rerun differs");
+    }
+}

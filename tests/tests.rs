@@ -1,0 +1,21 @@
+//! End-to-end tests on the real MuJoCo engine (no mocks): one test binary, ripgrep-style, with
+//! the modules in tests/e2e/. Run single-threaded (`--test-threads=1`): the engines share one
+//! embedded interpreter and one GL context per scene.
+
+#[path = "e2e/util.rs"]
+mod util;
+
+#[path = "e2e/cli.rs"]
+mod cli;
+#[path = "e2e/conformance.rs"]
+mod conformance;
+#[path = "e2e/honesty.rs"]
+mod honesty;
+#[path = "e2e/kinematics.rs"]
+mod kinematics;
+#[path = "e2e/oracle.rs"]
+mod oracle;
+#[path = "e2e/putdown.rs"]
+mod putdown;
+#[path = "e2e/reachability.rs"]
+mod reachability;
