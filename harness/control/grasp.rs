@@ -11,12 +11,25 @@ use crate::scene::{Grasp, TrialScene};
 use crate::sim::{Engine, SimError};
 use crate::spec::config::{ConfigSearch, ControlConfig};
 use crate::spec::seed::SeedRng;
-use crate::spec::task::{Action, Motion};
+use crate::spec::task::{Action, Criterion, Motion, TaskSpec};
 
 /// How long the fingers get to close, and the arm to come to rest, before the loop starts.
 const GRASP_SETTLE_S: f64 = 0.6;
 /// At most this many flow steps of ideal motion are checked for reachability.
 const MAX_PATH_STEPS: usize = 60;
+
+/// How many flow steps of ideal motion the arm must be able to follow: up to the success
+/// threshold plus one policy step of overshoot for the unbounded motions (lifting, pushing,
+/// opening towards a far limit); bounded motions (closing, sliding, lowering, folding) end by
+/// themselves.
+pub fn steps_to_goal(task: &TaskSpec, plan_step: usize) -> usize {
+    let n = match (&task.success, &task.motion) {
+        (Criterion::Lifted { min_m }, Motion::Lift { step_m }) | (Criterion::Pushed { min_m }, Motion::Push { step_m }) => (min_m / step_m).ceil() as usize,
+        (Criterion::RevoluteOpen { min_deg }, Motion::Rotate { step_deg }) => (min_deg / step_deg).ceil() as usize,
+        _ => return MAX_PATH_STEPS,
+    };
+    (n + plan_step).min(MAX_PATH_STEPS)
+}
 
 #[derive(Debug, thiserror::Error)]
 pub enum GraspError {
@@ -51,11 +64,12 @@ pub fn grasp_pose(engine: &dyn Engine, grasp: &Grasp) -> Result<Isometry3<f64>, 
     })
 }
 
-/// TCP poses along the whole ideal motion, starting at `start_tcp` (X_{k+1} = T_k · X_k).
-pub fn ideal_tcp_path(start_tcp: &Isometry3<f64>, motion: &Motion, action: Action, state: &PartState) -> Vec<Isometry3<f64>> {
+/// TCP poses along the ideal motion, starting at `start_tcp` (X_{k+1} = T_k · X_k), for at most
+/// `steps` flow steps.
+pub fn ideal_tcp_path(start_tcp: &Isometry3<f64>, motion: &Motion, action: Action, state: &PartState, steps: usize) -> Vec<Isometry3<f64>> {
     let mut path = vec![*start_tcp];
     let mut x = *start_tcp;
-    for t in ideal_increments(motion, action, state, MAX_PATH_STEPS) {
+    for t in ideal_increments(motion, action, state, steps) {
         if t.translation.vector.norm() < 1e-6 && t.rotation.angle() < 1e-6 {
             break;
         }

@@ -8,7 +8,7 @@ use nalgebra::{Isometry3, Point3, Vector3};
 
 use super::observation::{observe, ObservationError};
 use super::record::EpisodeRecord;
-use crate::control::grasp::{execute_grasp, grasp_pose, ideal_tcp_path, search_configuration, GraspError, GraspPlan};
+use crate::control::grasp::{execute_grasp, grasp_pose, ideal_tcp_path, search_configuration, steps_to_goal, GraspError, GraspPlan};
 use crate::control::kinematics::Kinematics;
 use crate::control::tracking::{follow, hold};
 use crate::control::trajectory::Segment;
@@ -192,7 +192,7 @@ pub fn plan_grasp(engine: &mut dyn Engine, trial: &TrialScene, task: &TaskSpec, 
     let start = record_start(engine, trial)?;
     let target = grasp_pose(engine, &trial.grasp)?;
     let state = part_state(engine, trial, &start)?;
-    let path = ideal_tcp_path(&target, &task.motion, task.action, &state);
+    let path = ideal_tcp_path(&target, &task.motion, task.action, &state, steps_to_goal(task, cfg.policy.plan_step));
     let plan = search_configuration(kin, &path, &cfg.control, &mut rng.fork("grasp-ik"))?;
     Ok((plan, in_hand))
 }

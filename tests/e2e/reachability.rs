@@ -25,5 +25,5 @@ fn every_task_is_reachable_at_its_randomisation_extremes() {
             }
         }
     }
-    assert!(failures.is_empty(), "unreachable layouts:\n{}", failures.join("\n"));
+    assert!(failures.is_empty(), "{} unreachable layouts:\n{}", failures.len(), failures.join("\n"));
 }
