@@ -2,7 +2,7 @@
 //! configuration at the grasp pose (privileged state), place the arm there and close the fingers.
 //! It must not do the task; the episode records how much the task measure moved during it.
 
-use nalgebra::Isometry3;
+use nalgebra::{Isometry3, Point3};
 
 use super::kinematics::{Kinematics, KinematicsError};
 use super::tracking::hold;
@@ -51,6 +51,9 @@ pub struct GraspPlan {
     pub path_len: usize,
     /// The smallest joint-limit margin along the path (rad).
     pub margin: f64,
+    /// The smallest clearance (m) along the path between the arm's skeleton and the camera's line
+    /// of sight to the TCP (infinite when no camera was given).
+    pub clearance: f64,
     pub seeds_tried: u32,
 }
 
@@ -79,16 +82,56 @@ pub fn ideal_tcp_path(start_tcp: &Isometry3<f64>, motion: &Motion, action: Actio
     path
 }
 
+/// The arm's skeleton for the occlusion score: shoulder, elbow, wrist and flange link origins,
+/// then the TCP (robosuite's Panda frame names, the same in Pinocchio).
+const SKELETON: [&str; 6] = ["robot0_link3", "robot0_link4", "robot0_link5", "robot0_link6", "robot0_link7", "gripper0_eef"];
+/// The last part of the line of sight, next to the TCP, is always behind the hand; the score
+/// looks at the rest of it (the hand itself is the same in every configuration).
+const SIGHT_SKIP_M: f64 = 0.15;
+/// Clearance beyond this is enough: about a link's radius (≈ 7 cm) plus the half-width of the
+/// view cone onto the 10 cm query ball at that distance. Above it, the joint margin decides.
+const CLEARANCE_ENOUGH_M: f64 = 0.15;
+/// Joint margin (rad) traded against clearance (m) once both are scored: 0.5 rad ≈ 5 cm.
+const MARGIN_WEIGHT: f64 = 0.1;
+const MARGIN_CAP: f64 = 0.5;
+
+fn point_segment_distance(p: &Point3<f64>, a: &Point3<f64>, b: &Point3<f64>) -> f64 {
+    let ab = b - a;
+    let t = ((p - a).dot(&ab) / ab.norm_squared().max(1e-12)).clamp(0.0, 1.0);
+    (p - (a + ab * t)).norm()
+}
+
+/// How far the arm's skeleton (without the hand) stays from the camera's line of sight to the
+/// TCP, sampled along each link: the paper's camera stands behind the robot, and an elbow or a
+/// forearm in that line hides the gripper's surroundings, which are the flow model's query points.
+fn sight_clearance(kin: &Kinematics, q: &[f64; 7], eye: &Point3<f64>) -> Result<f64, KinematicsError> {
+    let pts = kin.frame_positions(q, &SKELETON)?;
+    let tcp = pts[pts.len() - 1];
+    let dir = (eye - tcp).try_normalize(1e-9).unwrap_or_else(nalgebra::Vector3::z);
+    let near = tcp + dir * SIGHT_SKIP_M;
+    let mut best = f64::INFINITY;
+    // The links up to the flange (link7); the hand below it is fixed relative to the TCP.
+    for w in pts[..pts.len() - 1].windows(2) {
+        for i in 0..=10 {
+            let p = w[0] + (w[1] - w[0]) * (f64::from(i) / 10.0);
+            best = best.min(point_segment_distance(&p, &near, eye));
+        }
+    }
+    Ok(best)
+}
+
 /// Searches IK seeds for a configuration at `path[0]` from which the rest of the path stays
-/// solvable, keeping the one with the best joint margin (`ideal_path`), or the first solution
-/// found from the home configuration onwards (`nearest`).
+/// solvable, keeping the best one (`ideal_path`), or the first solution found from the home
+/// configuration onwards (`nearest`). With a camera position `eye`, "best" scores the arm's
+/// clearance from the line of sight to the TCP along the path (up to `CLEARANCE_ENOUGH_M`) plus a
+/// small joint-margin term; without one, the joint margin alone.
 ///
 /// A parallel gripper is symmetric under a half turn about its approach axis, so both grasp
 /// orientations are tried: the wrist's last joint often has room for the motion in only one.
-pub fn search_configuration(kin: &Kinematics, path: &[Isometry3<f64>], cfg: &ControlConfig, rng: &mut SeedRng) -> Result<GraspPlan, GraspError> {
+pub fn search_configuration(kin: &Kinematics, path: &[Isometry3<f64>], cfg: &ControlConfig, eye: Option<&Point3<f64>>, rng: &mut SeedRng) -> Result<GraspPlan, GraspError> {
     let half_turn = Isometry3::rotation(nalgebra::Vector3::z() * std::f64::consts::PI);
     let flipped: Vec<Isometry3<f64>> = path.iter().map(|x| x * half_turn).collect();
-    let mut best: Option<GraspPlan> = None;
+    let mut best: Option<(f64, GraspPlan)> = None;
     let mut closest = (f64::INFINITY, f64::INFINITY);
     let seeds = cfg.grasp.seeds.max(1);
     for k in 0..2 * seeds {
@@ -103,6 +146,10 @@ pub fn search_configuration(kin: &Kinematics, path: &[Isometry3<f64>], cfg: &Con
         }
         let mut q = sol.q;
         let mut margin = kin.margin(&q);
+        let mut clearance = match eye {
+            Some(e) => sight_clearance(kin, &q, e)?,
+            None => f64::INFINITY,
+        };
         let mut feasible = true;
         for x in &path[1..] {
             let s = kin.ik_with_posture(x, &q, &sol.q, &cfg.ik)?;
@@ -112,21 +159,38 @@ pub fn search_configuration(kin: &Kinematics, path: &[Isometry3<f64>], cfg: &Con
             }
             q = s.q;
             margin = margin.min(kin.margin(&q));
+            if let Some(e) = eye {
+                clearance = clearance.min(sight_clearance(kin, &q, e)?);
+            }
         }
-        let plan = GraspPlan { q: sol.q, path_feasible: feasible, path_len: path.len(), margin: if feasible { margin } else { f64::NEG_INFINITY }, seeds_tried: k / 2 + 1 };
+        let plan = GraspPlan {
+            q: sol.q,
+            path_feasible: feasible,
+            path_len: path.len(),
+            margin: if feasible { margin } else { f64::NEG_INFINITY },
+            clearance,
+            seeds_tried: k / 2 + 1,
+        };
         if cfg.grasp.config_search == ConfigSearch::Nearest && (feasible || k % 2 == 1) {
             return Ok(plan);
         }
+        let score = if !feasible {
+            f64::NEG_INFINITY
+        } else if eye.is_some() {
+            clearance.min(CLEARANCE_ENOUGH_M) + MARGIN_WEIGHT * margin.min(MARGIN_CAP)
+        } else {
+            margin
+        };
         let better = match &best {
             None => true,
-            Some(b) => (plan.path_feasible && !b.path_feasible) || (plan.path_feasible == b.path_feasible && plan.margin > b.margin),
+            Some((bs, b)) => (plan.path_feasible && !b.path_feasible) || (plan.path_feasible == b.path_feasible && score > *bs),
         };
         if better {
-            best = Some(plan);
+            best = Some((score, plan));
         }
     }
     match best {
-        Some(mut b) => {
+        Some((_, mut b)) => {
             b.seeds_tried = seeds;
             Ok(b)
         }

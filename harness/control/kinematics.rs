@@ -114,6 +114,28 @@ impl Kinematics {
         .map_err(py_err)
     }
 
+    /// World positions of the named frames at `q` (one FK pass); a missing frame is an error.
+    /// The grasp search uses the arm's link origins as a skeleton to score occlusion.
+    pub fn frame_positions(&self, q: &[f64; 7], names: &[&str]) -> Result<Vec<nalgebra::Point3<f64>>, KinematicsError> {
+        let r = Python::attach(|py| -> PyResult<Result<Vec<nalgebra::Point3<f64>>, KinematicsError>> {
+            let pin = self.pin.bind(py);
+            let (m, d) = (self.model.bind(py), self.data.bind(py));
+            pin.getattr("framesForwardKinematics")?.call1((m, d, self.full_q(py, q)))?;
+            let mut out = Vec::with_capacity(names.len());
+            for n in names {
+                let has: bool = m.call_method1("existFrame", (*n,))?.extract()?;
+                if !has {
+                    return Ok(Err(KinematicsError::NoFrame((*n).to_string())));
+                }
+                let id: usize = m.call_method1("getFrameId", (*n,))?.extract()?;
+                let f = d.getattr("oMf")?.get_item(id)?;
+                out.push(nalgebra::Point3::from(se3_to_iso(&f)?.translation.vector));
+            }
+            Ok(Ok(out))
+        });
+        r.map_err(py_err)?
+    }
+
     /// FK and the 6×7 Jacobian of the TCP (linear rows first, in world-aligned axes).
     fn fk_jacobian(&self, q: &[f64; 7]) -> Result<(Isometry3<f64>, SMatrix<f64, 6, 7>), KinematicsError> {
         Python::attach(|py| -> PyResult<(Isometry3<f64>, SMatrix<f64, 6, 7>)> {

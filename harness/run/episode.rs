@@ -193,7 +193,9 @@ pub fn plan_grasp(engine: &mut dyn Engine, trial: &TrialScene, task: &TaskSpec, 
     let target = grasp_pose(engine, &trial.grasp)?;
     let state = part_state(engine, trial, &start)?;
     let path = ideal_tcp_path(&target, &task.motion, task.action, &state, steps_to_goal(task, cfg.policy.plan_step));
-    let plan = search_configuration(kin, &path, &cfg.control, &mut rng.fork("grasp-ik"))?;
+    // The camera's position, for the search's occlusion term.
+    let eye = Point3::from(trial.desc.camera.pose_optical.translation.vector);
+    let plan = search_configuration(kin, &path, &cfg.control, Some(&eye), &mut rng.fork("grasp-ik"))?;
     Ok((plan, in_hand))
 }
 

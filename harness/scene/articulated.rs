@@ -9,6 +9,8 @@ use super::{Fingers, Grasp, Part};
 use crate::spec::task::{GraspMode, HandleSpec, Side};
 
 const PANEL_MASS_KG: f64 = 4.0;
+/// How far a closed grasp on the drawer's handle leans back from vertical (see `handle_grasp`).
+const DRAWER_LEAN_DEG: f64 = 40.0;
 
 fn panel(size: [f64; 3], center: [f64; 3], rgba: [f64; 4], mass_kg: f64) -> Geom {
     Geom {
@@ -63,22 +65,34 @@ fn handle(h: &HandleSpec, center: Point3<f64>, dir: Vector3<f64>, back: Vector3<
 /// The TCP pose for a handle whose bar runs along `bar_dir`, approached from above with the
 /// fingers closing across the bar. For a hook (open gripper) the TCP sits so that the finger on
 /// the part's side is between the bar and the part's face.
-fn handle_grasp(body: &str, bar: Point3<f64>, yaw: f64, toward_face: Vector3<f64>, h: &HandleSpec, mode: GraspMode) -> Grasp {
+///
+/// `lean` (rad) tilts a closed grasp's hand back about the bar (a bar along the part's y, on a
+/// face towards −x): the fingers still close across the bar, while the hand's long side, which
+/// runs along the closing direction, rises clear of the part's top edge above the handle, and the
+/// approach axis comes closer to the camera's line of sight from behind the robot.
+fn handle_grasp(body: &str, bar: Point3<f64>, yaw: f64, toward_face: Vector3<f64>, h: &HandleSpec, mode: GraspMode, lean: f64) -> Grasp {
     // Tool z down, tool x (finger closing) horizontal at `yaw`.
-    let rot = UnitQuaternion::from_euler_angles(0.0, 0.0, yaw) * UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.0);
-    let (offset, fingers) = match mode {
+    let mut rot = UnitQuaternion::from_euler_angles(0.0, 0.0, yaw) * UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.0);
+    if mode != GraspMode::HandleHook && lean != 0.0 {
+        rot = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -lean) * rot;
+    }
+    // The middle of the gap between the bar and the part's face.
+    let finger_at = h.radius_m + (h.standoff_m - h.radius_m) / 2.0;
+    let (offset, fingers, start_opening_m) = match mode {
         GraspMode::HandleHook => {
             // Open fingers are 4 cm either side of the TCP; centre the face-side finger in the gap.
-            let finger_at = h.radius_m + (h.standoff_m - h.radius_m) / 2.0;
-            (toward_face * (finger_at - 0.04), Fingers::Open)
+            (toward_face * (finger_at - 0.04), Fingers::Open, 0.04)
         }
-        _ => (Vector3::zeros(), Fingers::Closed),
+        // Closing on the bar, the fingers start only as wide open as the gap allows: fully open
+        // (4 cm) the face-side finger would start inside the part's face (a 4.5 cm standoff) and
+        // push a light lid open as the contact resolves, i.e. the grasp phase would do the task.
+        _ => (Vector3::zeros(), Fingers::Closed, finger_at.min(0.04)),
     };
     Grasp {
         body: body.to_string(),
         tcp_in_body: Isometry3::from_parts((bar + offset).coords.into(), rot),
         fingers,
-        start_opening_m: 0.04,
+        start_opening_m,
         attach: Vec::new(),
         position_only: false,
     }
@@ -119,7 +133,7 @@ pub fn hinged_door(
     door.geoms.push(panel([t, w - 0.004, hh - 0.004], [t / 2.0, -s * w / 2.0, hh / 2.0], door_rgba, door_mass));
     let bar = Point3::new(-h.standoff_m, -s * (w - h.from_free_edge_m), hh - h.from_top_m);
     door.geoms.extend(handle(h, bar, Vector3::y(), Vector3::x()));
-    let grasp = handle_grasp(&door.name, bar, 0.0, Vector3::x(), h, mode);
+    let grasp = handle_grasp(&door.name, bar, 0.0, Vector3::x(), h, mode, 0.0);
     let part = Part::Revolute {
         body: door.name.clone(),
         joint: format!("{id}_hinge"),
@@ -159,7 +173,7 @@ pub fn hinged_lid(
     lid.geoms.push(panel([d, w, lid_t], [0.0, -s * w / 2.0, lid_t / 2.0 + 0.001], lid_rgba, lid_mass));
     let bar = Point3::new(0.0, -s * (w + h.standoff_m), lid_t / 2.0 + 0.001);
     lid.geoms.extend(handle(h, bar, Vector3::x(), Vector3::y() * s));
-    let grasp = handle_grasp(&lid.name, bar, std::f64::consts::FRAC_PI_2, Vector3::y() * s, h, mode);
+    let grasp = handle_grasp(&lid.name, bar, std::f64::consts::FRAC_PI_2, Vector3::y() * s, h, mode, 0.0);
     let part = Part::Revolute {
         body: lid.name.clone(),
         joint: format!("{id}_hinge"),
@@ -208,7 +222,9 @@ pub fn drawer(
     ];
     let bar = Point3::new(-t - h.standoff_m, 0.0, ih - h.from_top_m);
     dr.geoms.extend(handle(h, bar, Vector3::y(), Vector3::x()));
-    let grasp = handle_grasp(&dr.name, bar, 0.0, Vector3::x(), h, mode);
+    // Straight down, the hand's long side (along x, across the bar) would rest on the cabinet's top
+    // front edge, 6 cm above the handle, and the fingers would not reach the bar.
+    let grasp = handle_grasp(&dr.name, bar, 0.0, Vector3::x(), h, mode, DRAWER_LEAN_DEG.to_radians());
     let part = Part::Prismatic { body: dr.name.clone(), joint: format!("{id}_slide"), travel };
     root.children.push(dr);
     Built { root, part, grasp }

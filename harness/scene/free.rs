@@ -55,6 +55,9 @@ pub fn mug(id: &str, pose: Isometry3<f64>, radius: f64, height: f64, mass: f64, 
     Built { root: b, part, grasp }
 }
 
+/// How far the pushing hand leans back from vertical (see `toy_car`).
+const PUSH_PITCH_DEG: f64 = 40.0;
+
 /// A toy car: a box body over four wheels on free-spinning hinges; forward is local +x.
 #[allow(clippy::too_many_arguments)]
 pub fn toy_car(
@@ -106,9 +109,18 @@ pub fn toy_car(
         GraspMode::InHand => w / 2.0 - 0.001,
         _ => 0.04,
     };
-    // Pushing, the closed fingers line up along the car's axis: the hand's long side then points
-    // along the view from behind the robot and hides less of the car from the camera.
-    let rot = if mode == GraspMode::Behind { UnitQuaternion::from_euler_angles(PI, 0.0, 0.0) } else { down_across_y() };
+    // Pushing, the hand leans back towards the robot (and the camera, which looks down at about
+    // 50° from behind it) by PUSH_PITCH_DEG: the approach axis then roughly follows the line of
+    // sight, so the hand stays in the shadow of its own fingertips instead of standing over the
+    // car. The fingers close across the car (tool x along its y), so the hand's thin side faces
+    // the view. Columns: tool x = y, tool y = (cos θ, 0, sin θ), tool z = (sin θ, 0, −cos θ).
+    let rot = if mode == GraspMode::Behind {
+        let th = PUSH_PITCH_DEG.to_radians();
+        let m = nalgebra::Matrix3::new(0.0, th.cos(), th.sin(), 1.0, 0.0, 0.0, 0.0, th.sin(), -th.cos());
+        UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(m))
+    } else {
+        down_across_y()
+    };
     let grasp = Grasp {
         body: b.name.clone(),
         tcp_in_body: Isometry3::from_parts(tcp.into(), rot),

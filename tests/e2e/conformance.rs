@@ -34,5 +34,14 @@ fn every_task_builds_and_observes_cleanly() {
         let robot: HashSet<i32> = engine.robot_labels().into_iter().collect();
         assert!(!c.labels.iter().any(|l| robot.contains(l)), "{id}: robot points were left in the cloud");
         assert!(obs.query.len() <= cfg.observe.query.cap && obs.query.iter().all(|&i| i < c.len()), "{id}: bad query indices");
+        // The camera chain end to end (MJCF camera convention, intrinsics, back-projection,
+        // optical → base frame): the object's points land where the engine says the object is.
+        if let flowbench::scene::Part::Free { body, bbox, .. } = &a.part {
+            let pose = engine.body_pose(body).unwrap();
+            let centre = pose * nalgebra::Point3::from((bbox[0].coords + bbox[1].coords) / 2.0);
+            let pts: Vec<_> = c.points.iter().zip(&c.labels).filter(|(_, l)| labels.contains(l)).map(|(p, _)| camera * p).collect();
+            let mean = pts.iter().fold(nalgebra::Vector3::zeros(), |acc, p| acc + p.coords) / pts.len() as f64;
+            assert!((mean - centre.coords).norm() < 0.05, "{id}: the object's points are centred {:.3} m from the object", (mean - centre.coords).norm());
+        }
     }
 }
