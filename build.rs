@@ -5,9 +5,7 @@ use std::process::Command;
 fn main() {
     println!("cargo:rerun-if-env-changed=PYO3_PYTHON");
     let python = std::env::var("PYO3_PYTHON").unwrap_or_else(|_| "python3".to_string());
-    let out = Command::new(&python)
-        .args(["-c", "import sysconfig; print(sysconfig.get_config_var('LIBDIR'))"])
-        .output();
+    let out = Command::new(&python).args(["-c", "import sysconfig; print(sysconfig.get_config_var('LIBDIR'))"]).output();
     if let Ok(out) = out {
         let libdir = String::from_utf8_lossy(&out.stdout).trim().to_string();
         if !libdir.is_empty() {

@@ -122,7 +122,13 @@ fn real_main() -> Result<()> {
         Command::Check { file, config } => {
             let tasks = load_tasks(&file)?;
             load_config(&config.base_config, config.config.as_deref(), &config.sets)?;
-            println!("ok: {} tasks, {} scenes, {} objects in {}", tasks.file.tasks.len(), tasks.file.scenes.len(), tasks.file.objects.len(), file.display());
+            println!(
+                "ok: {} tasks, {} scenes, {} objects in {}",
+                tasks.file.tasks.len(),
+                tasks.file.scenes.len(),
+                tasks.file.objects.len(),
+                file.display()
+            );
             Ok(())
         }
         Command::Run(args) => {

@@ -24,7 +24,9 @@ const MAX_PATH_STEPS: usize = 60;
 /// themselves.
 pub fn steps_to_goal(task: &TaskSpec, plan_step: usize) -> usize {
     let n = match (&task.success, &task.motion) {
-        (Criterion::Lifted { min_m }, Motion::Lift { step_m }) | (Criterion::Pushed { min_m }, Motion::Push { step_m }) => (min_m / step_m).ceil() as usize,
+        (Criterion::Lifted { min_m }, Motion::Lift { step_m }) | (Criterion::Pushed { min_m }, Motion::Push { step_m }) => {
+            (min_m / step_m).ceil() as usize
+        }
         (Criterion::RevoluteOpen { min_deg }, Motion::Rotate { step_deg }) => (min_deg / step_deg).ceil() as usize,
         _ => return MAX_PATH_STEPS,
     };
@@ -128,7 +130,13 @@ fn sight_clearance(kin: &Kinematics, q: &[f64; 7], eye: &Point3<f64>) -> Result<
 ///
 /// A parallel gripper is symmetric under a half turn about its approach axis, so both grasp
 /// orientations are tried: the wrist's last joint often has room for the motion in only one.
-pub fn search_configuration(kin: &Kinematics, path: &[Isometry3<f64>], cfg: &ControlConfig, eye: Option<&Point3<f64>>, rng: &mut SeedRng) -> Result<GraspPlan, GraspError> {
+pub fn search_configuration(
+    kin: &Kinematics,
+    path: &[Isometry3<f64>],
+    cfg: &ControlConfig,
+    eye: Option<&Point3<f64>>,
+    rng: &mut SeedRng,
+) -> Result<GraspPlan, GraspError> {
     let half_turn = Isometry3::rotation(nalgebra::Vector3::z() * std::f64::consts::PI);
     let flipped: Vec<Isometry3<f64>> = path.iter().map(|x| x * half_turn).collect();
     let mut best: Option<(f64, GraspPlan)> = None;
@@ -200,7 +208,13 @@ pub fn search_configuration(kin: &Kinematics, path: &[Isometry3<f64>], cfg: &Con
 
 /// Places the arm at `plan.q`, sets the fingers as the grasp asks and lets everything settle.
 /// `in_hand` objects are put between the fingers first (putdown starts with the object held).
-pub fn execute_grasp(engine: &mut dyn Engine, trial: &TrialScene, plan: &GraspPlan, in_hand_object: Option<(&str, Isometry3<f64>)>, cfg: &ControlConfig) -> Result<(), SimError> {
+pub fn execute_grasp(
+    engine: &mut dyn Engine,
+    trial: &TrialScene,
+    plan: &GraspPlan,
+    in_hand_object: Option<(&str, Isometry3<f64>)>,
+    cfg: &ControlConfig,
+) -> Result<(), SimError> {
     engine.set_arm(&plan.q)?;
     if let Some((body, pose)) = in_hand_object {
         engine.set_free_pose(body, &pose)?;

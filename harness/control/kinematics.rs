@@ -165,7 +165,13 @@ impl Kinematics {
     /// As `ik`, with the null space of the task pulled towards `posture`: the Panda has one
     /// redundant DoF, and without a posture the solutions drift into a joint limit over many
     /// small motions.
-    pub fn ik_with_posture(&self, target: &Isometry3<f64>, seed: &[f64; 7], posture: &[f64; 7], cfg: &IkConfig) -> Result<IkResult, KinematicsError> {
+    pub fn ik_with_posture(
+        &self,
+        target: &Isometry3<f64>,
+        seed: &[f64; 7],
+        posture: &[f64; 7],
+        cfg: &IkConfig,
+    ) -> Result<IkResult, KinematicsError> {
         let margin = 1e-3;
         let mut q = *seed;
         let mut best = IkResult { q, converged: false, pos_err_m: f64::INFINITY, rot_err_deg: f64::INFINITY };

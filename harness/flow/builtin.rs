@@ -30,7 +30,11 @@ impl Default for Oracle {
 
 impl FlowPredictor for Oracle {
     fn name(&self) -> String {
-        if self.reversed { "reversed".into() } else { "oracle".into() }
+        if self.reversed {
+            "reversed".into()
+        } else {
+            "oracle".into()
+        }
     }
 
     fn needs_rgb(&self) -> bool {
@@ -112,7 +116,10 @@ mod tests {
     fn request(on: Vec<bool>) -> (Vec<Point3<f64>>, Privileged) {
         let q = vec![Point3::new(0.0, 0.0, 1.0), Point3::new(0.1, 0.0, 1.0)];
         let lift = Isometry3::from_parts(Translation3::new(0.0, 0.0, 0.04), UnitQuaternion::identity());
-        let cam = Isometry3::from_parts(Translation3::new(0.0, 0.0, 1.0), UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI));
+        let cam = Isometry3::from_parts(
+            Translation3::new(0.0, 0.0, 1.0),
+            UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI),
+        );
         (q, Privileged { increments_world: vec![lift; 3], camera_pose: cam, on_part: on })
     }
 

@@ -56,10 +56,7 @@ pub struct Verdict {
 #[derive(Debug, Clone, PartialEq, Eq, Error)]
 pub enum JudgeError {
     #[error("criterion `{criterion}` needs `{field}`, but the object state has none")]
-    MissingField {
-        criterion: &'static str,
-        field: &'static str,
-    },
+    MissingField { criterion: &'static str, field: &'static str },
 }
 
 /// Advances the settle timer by one interval of `dt_s`: it grows while the speed stays strictly
@@ -103,12 +100,7 @@ fn at_most(x: f64, max: f64) -> bool {
 
 /// Judges `s` against `c`. Thresholds are inclusive; a NaN measure never succeeds.
 pub fn evaluate(c: &Criterion, s: &ObjectState) -> Result<Verdict, JudgeError> {
-    let need = |v: Option<f64>, field: &'static str| {
-        v.ok_or(JudgeError::MissingField {
-            criterion: criterion_kind(c),
-            field,
-        })
-    };
+    let need = |v: Option<f64>, field: &'static str| v.ok_or(JudgeError::MissingField { criterion: criterion_kind(c), field });
     let (measure, conditions) = match *c {
         Criterion::RevoluteOpen { min_deg } => {
             let a = need(s.joint_deg, "joint_deg")?;
@@ -128,9 +120,7 @@ pub fn evaluate(c: &Criterion, s: &ObjectState) -> Result<Verdict, JudgeError> {
             (q, vec![("closed", at_most(q, within_m))])
         }
         Criterion::Lifted { min_m } => (s.lift_m, vec![("lifted", at_least(s.lift_m, min_m))]),
-        Criterion::Pushed { min_m } => {
-            (s.forward_m, vec![("pushed", at_least(s.forward_m, min_m))])
-        }
+        Criterion::Pushed { min_m } => (s.forward_m, vec![("pushed", at_least(s.forward_m, min_m))]),
         Criterion::Placed {
             max_height_m,
             upright_deg,
@@ -151,12 +141,7 @@ pub fn evaluate(c: &Criterion, s: &ObjectState) -> Result<Verdict, JudgeError> {
             (g, vec![("folded", at_most(g, within_m))])
         }
     };
-    Ok(Verdict {
-        success: conditions.iter().all(|&(_, ok)| ok),
-        measure,
-        unit: criterion_measure_unit(c),
-        conditions,
-    })
+    Ok(Verdict { success: conditions.iter().all(|&(_, ok)| ok), measure, unit: criterion_measure_unit(c), conditions })
 }
 
 #[cfg(test)]
@@ -171,37 +156,19 @@ mod tests {
     }
 
     fn rev(deg: f64) -> ObjectState {
-        ObjectState {
-            joint_deg: Some(deg),
-            ..Default::default()
-        }
+        ObjectState { joint_deg: Some(deg), ..Default::default() }
     }
 
     fn pri(q: f64) -> ObjectState {
-        ObjectState {
-            joint_m: Some(q),
-            travel_m: Some(0.30),
-            ..Default::default()
-        }
+        ObjectState { joint_m: Some(q), travel_m: Some(0.30), ..Default::default() }
     }
 
     fn placed() -> Criterion {
-        Criterion::Placed {
-            max_height_m: 0.015,
-            upright_deg: 15.0,
-            settle_speed_mps: 0.01,
-            settle_s: 0.5,
-        }
+        Criterion::Placed { max_height_m: 0.015, upright_deg: 15.0, settle_speed_mps: 0.01, settle_s: 0.5 }
     }
 
     fn resting() -> ObjectState {
-        ObjectState {
-            height_m: 0.015,
-            tilt_deg: 15.0,
-            released: true,
-            settled_s: 0.5,
-            ..Default::default()
-        }
+        ObjectState { height_m: 0.015, tilt_deg: 15.0, released: true, settled_s: 0.5, ..Default::default() }
     }
 
     #[test]
@@ -246,10 +213,7 @@ mod tests {
     #[test]
     fn lifted_threshold() {
         let c = Criterion::Lifted { min_m: 0.15 };
-        let s = |z| ObjectState {
-            lift_m: z,
-            ..Default::default()
-        };
+        let s = |z| ObjectState { lift_m: z, ..Default::default() };
         assert!(ok(&c, &s(0.15)));
         assert!(ok(&c, &s(0.15 + D)));
         assert!(!ok(&c, &s(0.15 - D)));
@@ -259,10 +223,7 @@ mod tests {
     #[test]
     fn pushed_threshold() {
         let c = Criterion::Pushed { min_m: 0.15 };
-        let s = |x| ObjectState {
-            forward_m: x,
-            ..Default::default()
-        };
+        let s = |x| ObjectState { forward_m: x, ..Default::default() };
         assert!(ok(&c, &s(0.15)));
         assert!(ok(&c, &s(0.15 + D)));
         assert!(!ok(&c, &s(0.15 - D)));
@@ -276,15 +237,7 @@ mod tests {
         let v = evaluate(&c, &resting()).unwrap();
         assert!(v.success);
         assert_eq!((v.measure, v.unit), (0.015, "m"));
-        assert_eq!(
-            v.conditions,
-            vec![
-                ("released", true),
-                ("on_table", true),
-                ("upright", true),
-                ("settled", true)
-            ]
-        );
+        assert_eq!(v.conditions, vec![("released", true), ("on_table", true), ("upright", true), ("settled", true)]);
 
         let with = |f: &dyn Fn(&mut ObjectState)| {
             let mut s = resting();
@@ -310,10 +263,7 @@ mod tests {
     #[test]
     fn folded_threshold() {
         let c = Criterion::Folded { within_m: 0.05 };
-        let s = |g| ObjectState {
-            fold_gap_m: Some(g),
-            ..Default::default()
-        };
+        let s = |g| ObjectState { fold_gap_m: Some(g), ..Default::default() };
         assert!(ok(&c, &s(0.05)));
         assert!(!ok(&c, &s(0.05 + D)));
         assert!(ok(&c, &s(0.05 - D)));
@@ -337,18 +287,9 @@ mod tests {
             }
         }
         // Prismatic open also needs the travel to know where "fully open" is.
-        let no_travel = ObjectState {
-            joint_m: Some(0.3),
-            ..Default::default()
-        };
+        let no_travel = ObjectState { joint_m: Some(0.3), ..Default::default() };
         let e = evaluate(&Criterion::PrismaticOpen { within_m: 0.05 }, &no_travel).unwrap_err();
-        assert_eq!(
-            e,
-            JudgeError::MissingField {
-                criterion: "prismatic_open",
-                field: "travel_m"
-            }
-        );
+        assert_eq!(e, JudgeError::MissingField { criterion: "prismatic_open", field: "travel_m" });
         assert!(e.to_string().contains("travel_m"));
         // Close does not need it.
         assert!(evaluate(&Criterion::PrismaticClose { within_m: 0.05 }, &no_travel).is_ok());
@@ -373,14 +314,8 @@ mod tests {
 
     #[test]
     fn units() {
-        assert_eq!(
-            criterion_measure_unit(&Criterion::RevoluteClose { max_deg: 5.0 }),
-            "deg"
-        );
+        assert_eq!(criterion_measure_unit(&Criterion::RevoluteClose { max_deg: 5.0 }), "deg");
         assert_eq!(criterion_measure_unit(&placed()), "m");
-        assert_eq!(
-            criterion_measure_unit(&Criterion::Folded { within_m: 0.05 }),
-            "m"
-        );
+        assert_eq!(criterion_measure_unit(&Criterion::Folded { within_m: 0.05 }), "m");
     }
 }

@@ -19,12 +19,7 @@ pub struct BackprojectOptions {
 
 impl Default for BackprojectOptions {
     fn default() -> Self {
-        Self {
-            min_depth: 0.05,
-            max_depth: 3.0,
-            exclude_labels: Vec::new(),
-            stride: 1,
-        }
+        Self { min_depth: 0.05, max_depth: 3.0, exclude_labels: Vec::new(), stride: 1 }
     }
 }
 
@@ -32,20 +27,12 @@ impl BackprojectOptions {
     /// Checks the stride and the depth range.
     pub fn validate(&self) -> Result<(), ObserveError> {
         if self.stride == 0 {
-            return Err(ObserveError::InvalidOption {
-                field: "stride",
-                reason: "must be at least 1".into(),
-            });
+            return Err(ObserveError::InvalidOption { field: "stride", reason: "must be at least 1".into() });
         }
-        if !(self.min_depth.is_finite() && self.max_depth.is_finite())
-            || self.min_depth > self.max_depth
-        {
+        if !(self.min_depth.is_finite() && self.max_depth.is_finite()) || self.min_depth > self.max_depth {
             return Err(ObserveError::InvalidOption {
                 field: "min_depth/max_depth",
-                reason: format!(
-                    "need finite min_depth <= max_depth, got [{}, {}]",
-                    self.min_depth, self.max_depth
-                ),
+                reason: format!("need finite min_depth <= max_depth, got [{}, {}]", self.min_depth, self.max_depth),
             });
         }
         Ok(())
@@ -56,11 +43,7 @@ fn check_len(buffer: &'static str, expected: usize, actual: usize) -> Result<(),
     if expected == actual {
         Ok(())
     } else {
-        Err(ObserveError::BufferSize {
-            buffer,
-            expected,
-            actual,
-        })
+        Err(ObserveError::BufferSize { buffer, expected, actual })
     }
 }
 
@@ -101,15 +84,9 @@ pub fn backproject(
                 continue;
             }
             let u = c as f64 + 0.5;
-            cloud
-                .points
-                .push(Point3::new((u - k.cx) * z / k.fx, (v - k.cy) * z / k.fy, z));
+            cloud.points.push(Point3::new((u - k.cx) * z / k.fx, (v - k.cy) * z / k.fy, z));
             cloud.colors.push(match rgb {
-                Some(rgb) => [
-                    f32::from(rgb[3 * i]) / 255.0,
-                    f32::from(rgb[3 * i + 1]) / 255.0,
-                    f32::from(rgb[3 * i + 2]) / 255.0,
-                ],
+                Some(rgb) => [f32::from(rgb[3 * i]) / 255.0, f32::from(rgb[3 * i + 1]) / 255.0, f32::from(rgb[3 * i + 2]) / 255.0],
                 None => [0.5; 3],
             });
             cloud.labels.push(label);
@@ -126,14 +103,7 @@ mod tests {
     const H: usize = 6;
 
     fn k() -> Intrinsics {
-        Intrinsics {
-            width: W,
-            height: H,
-            fx: 4.0,
-            fy: 5.0,
-            cx: 4.0,
-            cy: 3.0,
-        }
+        Intrinsics { width: W, height: H, fx: 4.0, fy: 5.0, cx: 4.0, cy: 3.0 }
     }
 
     fn close(a: f64, b: f64) -> bool {
@@ -173,10 +143,7 @@ mod tests {
     fn excluded_labels_are_removed() {
         let depth = vec![1.0f32; W * H];
         let seg: Vec<i32> = (0..W * H).map(|i| (i % 4) as i32 - 1).collect();
-        let opts = BackprojectOptions {
-            exclude_labels: vec![1, 2],
-            ..Default::default()
-        };
+        let opts = BackprojectOptions { exclude_labels: vec![1, 2], ..Default::default() };
         let cloud = backproject(&depth, &seg, None, &k(), &opts).unwrap();
         assert_eq!(cloud.len(), W * H / 2);
         assert!(cloud.labels.iter().all(|&l| l == -1 || l == 0));
@@ -203,14 +170,7 @@ mod tests {
         let seg = vec![0; W * H];
         let mut rgb = vec![0u8; W * H * 3];
         rgb[0..3].copy_from_slice(&[255, 0, 51]);
-        let cloud = backproject(
-            &depth,
-            &seg,
-            Some(&rgb),
-            &k(),
-            &BackprojectOptions::default(),
-        )
-        .unwrap();
+        let cloud = backproject(&depth, &seg, Some(&rgb), &k(), &BackprojectOptions::default()).unwrap();
         let c = cloud.colors[0];
         assert!((c[0] - 1.0).abs() < 1e-6 && c[1] == 0.0 && (c[2] - 0.2).abs() < 1e-6);
         assert_eq!(cloud.colors[1], [0.0; 3]);
@@ -220,10 +180,7 @@ mod tests {
     fn stride_subsamples_rows_and_columns() {
         let depth = vec![1.0f32; W * H];
         let seg = vec![0; W * H];
-        let opts = BackprojectOptions {
-            stride: 3,
-            ..Default::default()
-        };
+        let opts = BackprojectOptions { stride: 3, ..Default::default() };
         let cloud = backproject(&depth, &seg, None, &k(), &opts).unwrap();
         // Rows 0, 3 and columns 0, 3, 6.
         assert_eq!(cloud.len(), 2 * 3);
@@ -237,41 +194,22 @@ mod tests {
         let seg = vec![0; W * H];
         let opts = BackprojectOptions::default();
         let err = backproject(&depth[1..], &seg, None, &k(), &opts).unwrap_err();
-        assert_eq!(
-            err,
-            ObserveError::BufferSize {
-                buffer: "depth",
-                expected: 48,
-                actual: 47
-            }
-        );
+        assert_eq!(err, ObserveError::BufferSize { buffer: "depth", expected: 48, actual: 47 });
         let err = backproject(&depth, &seg[..10], None, &k(), &opts).unwrap_err();
         assert!(err.to_string().contains("seg") && err.to_string().contains("48"));
         let rgb = vec![0u8; W * H];
-        let msg = backproject(&depth, &seg, Some(&rgb), &k(), &opts)
-            .unwrap_err()
-            .to_string();
-        assert!(
-            msg.contains("rgb") && msg.contains("144") && msg.contains("48"),
-            "{msg}"
-        );
+        let msg = backproject(&depth, &seg, Some(&rgb), &k(), &opts).unwrap_err().to_string();
+        assert!(msg.contains("rgb") && msg.contains("144") && msg.contains("48"), "{msg}");
     }
 
     #[test]
     fn invalid_options_are_rejected() {
         let depth = vec![1.0f32; W * H];
         let seg = vec![0; W * H];
-        let opts = BackprojectOptions {
-            stride: 0,
-            ..Default::default()
-        };
+        let opts = BackprojectOptions { stride: 0, ..Default::default() };
         let err = backproject(&depth, &seg, None, &k(), &opts).unwrap_err();
         assert!(err.to_string().contains("stride"));
-        let opts = BackprojectOptions {
-            min_depth: 2.0,
-            max_depth: 1.0,
-            ..Default::default()
-        };
+        let opts = BackprojectOptions { min_depth: 2.0, max_depth: 1.0, ..Default::default() };
         assert!(backproject(&depth, &seg, None, &k(), &opts).is_err());
     }
 }

@@ -30,11 +30,7 @@ pub fn voxel_downsample(cloud: &Cloud, voxel: f64) -> Cloud {
         if !(p.x.is_finite() && p.y.is_finite() && p.z.is_finite()) {
             continue;
         }
-        let key = (
-            (p.x / voxel).floor() as i64,
-            (p.y / voxel).floor() as i64,
-            (p.z / voxel).floor() as i64,
-        );
+        let key = ((p.x / voxel).floor() as i64, (p.y / voxel).floor() as i64, (p.z / voxel).floor() as i64);
         let v = grid.entry(key).or_default();
         v.sum += p.coords;
         for k in 0..3 {
@@ -44,19 +40,12 @@ pub fn voxel_downsample(cloud: &Cloud, voxel: f64) -> Cloud {
         *v.labels.entry(l).or_insert(0) += 1;
     }
 
-    let mut out = Cloud {
-        points: Vec::with_capacity(grid.len()),
-        colors: Vec::with_capacity(grid.len()),
-        labels: Vec::with_capacity(grid.len()),
-    };
+    let mut out =
+        Cloud { points: Vec::with_capacity(grid.len()), colors: Vec::with_capacity(grid.len()), labels: Vec::with_capacity(grid.len()) };
     for v in grid.into_values() {
         let n = v.count as f64;
         out.points.push(Point3::from(v.sum / n));
-        out.colors.push([
-            (v.color[0] / n) as f32,
-            (v.color[1] / n) as f32,
-            (v.color[2] / n) as f32,
-        ]);
+        out.colors.push([(v.color[0] / n) as f32, (v.color[1] / n) as f32, (v.color[2] / n) as f32]);
         // Ascending ids; a strictly larger count is needed to replace, so ties keep the smallest.
         let mut best = (i32::MIN, 0usize);
         for (&label, &count) in &v.labels {
@@ -116,10 +105,7 @@ mod tests {
 
     fn cloud_of(points: &[[f64; 3]], labels: &[i32]) -> Cloud {
         Cloud {
-            points: points
-                .iter()
-                .map(|p| Point3::new(p[0], p[1], p[2]))
-                .collect(),
+            points: points.iter().map(|p| Point3::new(p[0], p[1], p[2])).collect(),
             colors: (0..points.len()).map(|i| [i as f32 / 10.0; 3]).collect(),
             labels: labels.to_vec(),
         }
@@ -127,9 +113,7 @@ mod tests {
 
     fn random_cloud(n: usize, seed: u64) -> Cloud {
         let mut rng = SeedRng::new(seed);
-        let pts: Vec<[f64; 3]> = (0..n)
-            .map(|_| [rng.uniform(), rng.uniform(), rng.uniform()])
-            .collect();
+        let pts: Vec<[f64; 3]> = (0..n).map(|_| [rng.uniform(), rng.uniform(), rng.uniform()]).collect();
         cloud_of(&pts, &vec![0; n])
     }
 
@@ -146,10 +130,7 @@ mod tests {
     #[test]
     fn separate_voxels_stay_separate_and_sorted_by_key() {
         // Across 0 too: floor keys put -0.001 and 0.001 in different voxels.
-        let c = cloud_of(
-            &[[0.015, 0.0, 0.0], [0.001, 0.0, 0.0], [-0.001, 0.0, 0.0]],
-            &[0, 1, 2],
-        );
+        let c = cloud_of(&[[0.015, 0.0, 0.0], [0.001, 0.0, 0.0], [-0.001, 0.0, 0.0]], &[0, 1, 2]);
         let out = voxel_downsample(&c, 0.01);
         assert_eq!(out.len(), 3);
         let xs: Vec<f64> = out.points.iter().map(|p| p.x).collect();
@@ -205,9 +186,7 @@ mod tests {
     fn fps_spreads_over_far_clusters() {
         // 100 points near the origin, 3 points 10 m away: any start reaches the far cluster.
         let mut rng = SeedRng::new(9);
-        let mut pts: Vec<[f64; 3]> = (0..100)
-            .map(|_| [rng.range(0.0, 0.1), rng.range(0.0, 0.1), 0.0])
-            .collect();
+        let mut pts: Vec<[f64; 3]> = (0..100).map(|_| [rng.range(0.0, 0.1), rng.range(0.0, 0.1), 0.0]).collect();
         pts.extend([[10.0, 0.0, 0.0], [10.05, 0.0, 0.0], [10.0, 0.05, 0.0]]);
         let mut labels = vec![0; 100];
         labels.extend([1, 1, 1]);

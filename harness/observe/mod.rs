@@ -12,11 +12,7 @@ use nalgebra::Point3;
 pub enum ObserveError {
     /// A render buffer does not have the size the intrinsics imply.
     #[error("{buffer} buffer has {actual} elements, expected {expected}")]
-    BufferSize {
-        buffer: &'static str,
-        expected: usize,
-        actual: usize,
-    },
+    BufferSize { buffer: &'static str, expected: usize, actual: usize },
     /// An option or config value is out of its valid range.
     #[error("invalid {field}: {reason}")]
     InvalidOption { field: &'static str, reason: String },

@@ -19,10 +19,7 @@ pub struct QueryConfig {
 
 impl Default for QueryConfig {
     fn default() -> Self {
-        Self {
-            radius_m: 0.10,
-            cap: 128,
-        }
+        Self { radius_m: 0.10, cap: 128 }
     }
 }
 
@@ -36,10 +33,7 @@ impl QueryConfig {
             });
         }
         if self.cap == 0 {
-            return Err(ObserveError::InvalidOption {
-                field: "cap",
-                reason: "must be at least 1".into(),
-            });
+            return Err(ObserveError::InvalidOption { field: "cap", reason: "must be at least 1".into() });
         }
         Ok(())
     }
@@ -68,13 +62,7 @@ impl Query {
 /// nearest first, ties broken by index. When 0 < count < cap, the list is padded up to cap with
 /// indices drawn uniformly with replacement (from `rng`) among the kept ones. With no candidate
 /// the query is empty (the `no_query_points` event); `rng` is then not drawn from.
-pub fn select_query(
-    cloud: &Cloud,
-    tcp: &Point3<f64>,
-    candidate: impl Fn(i32) -> bool,
-    cfg: &QueryConfig,
-    rng: &mut SeedRng,
-) -> Query {
+pub fn select_query(cloud: &Cloud, tcp: &Point3<f64>, candidate: impl Fn(i32) -> bool, cfg: &QueryConfig, rng: &mut SeedRng) -> Query {
     let r2 = cfg.radius_m * cfg.radius_m;
     let mut near: Vec<(f64, usize)> = cloud
         .points
@@ -105,9 +93,7 @@ mod tests {
     /// Points along +x at 1 cm spacing from the TCP at the origin: point i is i cm away.
     fn line(n: usize, label: impl Fn(usize) -> i32) -> Cloud {
         Cloud {
-            points: (0..n)
-                .map(|i| Point3::new(i as f64 * 0.01, 0.0, 0.0))
-                .collect(),
+            points: (0..n).map(|i| Point3::new(i as f64 * 0.01, 0.0, 0.0)).collect(),
             colors: vec![[0.5; 3]; n],
             labels: (0..n).map(label).collect(),
         }
@@ -124,27 +110,12 @@ mod tests {
     #[test]
     fn radius_is_respected() {
         let c = line(30, |_| 0);
-        let q = select_query(
-            &c,
-            &origin(),
-            |_| true,
-            &cfg(0.095, 10),
-            &mut SeedRng::new(0),
-        );
+        let q = select_query(&c, &origin(), |_| true, &cfg(0.095, 10), &mut SeedRng::new(0));
         assert_eq!(q.unique, 10); // 0..=9 cm
         assert_eq!(q.indices, (0..10).collect::<Vec<_>>());
-        let q = select_query(
-            &c,
-            &origin(),
-            |_| true,
-            &cfg(0.055, 64),
-            &mut SeedRng::new(0),
-        );
+        let q = select_query(&c, &origin(), |_| true, &cfg(0.055, 64), &mut SeedRng::new(0));
         assert_eq!(q.unique, 6);
-        assert!(q
-            .indices
-            .iter()
-            .all(|&i| (c.points[i] - origin()).norm() <= 0.055));
+        assert!(q.indices.iter().all(|&i| (c.points[i] - origin()).norm() <= 0.055));
     }
 
     #[test]
@@ -160,11 +131,7 @@ mod tests {
     #[test]
     fn ties_are_broken_by_index() {
         let c = Cloud {
-            points: vec![
-                Point3::new(0.0, 0.02, 0.0),
-                Point3::new(0.02, 0.0, 0.0),
-                Point3::new(0.0, 0.0, 0.02),
-            ],
+            points: vec![Point3::new(0.0, 0.02, 0.0), Point3::new(0.02, 0.0, 0.0), Point3::new(0.0, 0.0, 0.02)],
             colors: vec![[0.5; 3]; 3],
             labels: vec![0; 3],
         };
@@ -175,13 +142,7 @@ mod tests {
     #[test]
     fn padding_fills_cap_with_selected_indices_only() {
         let c = line(30, |_| 0);
-        let q = select_query(
-            &c,
-            &origin(),
-            |_| true,
-            &cfg(0.035, 128),
-            &mut SeedRng::new(4),
-        );
+        let q = select_query(&c, &origin(), |_| true, &cfg(0.035, 128), &mut SeedRng::new(4));
         assert_eq!(q.unique, 4);
         assert_eq!(q.indices.len(), 128);
         assert_eq!(&q.indices[..4], &[0, 1, 2, 3]);
@@ -196,21 +157,9 @@ mod tests {
     fn empty_when_nothing_qualifies() {
         let c = line(30, |_| 0);
         let far = Point3::new(5.0, 5.0, 5.0);
-        let q = select_query(
-            &c,
-            &far,
-            |_| true,
-            &QueryConfig::default(),
-            &mut SeedRng::new(0),
-        );
+        let q = select_query(&c, &far, |_| true, &QueryConfig::default(), &mut SeedRng::new(0));
         assert!(q.is_empty() && q.unique == 0);
-        let q = select_query(
-            &Cloud::default(),
-            &origin(),
-            |_| true,
-            &QueryConfig::default(),
-            &mut SeedRng::new(0),
-        );
+        let q = select_query(&Cloud::default(), &origin(), |_| true, &QueryConfig::default(), &mut SeedRng::new(0));
         assert!(q.is_empty());
     }
 
@@ -218,36 +167,16 @@ mod tests {
     fn label_filter_is_applied() {
         // Even indices are the robot (label 9), odd ones the object (label 2).
         let c = line(30, |i| if i % 2 == 0 { 9 } else { 2 });
-        let q = select_query(
-            &c,
-            &origin(),
-            |l| l != 9,
-            &cfg(0.1, 3),
-            &mut SeedRng::new(0),
-        );
+        let q = select_query(&c, &origin(), |l| l != 9, &cfg(0.1, 3), &mut SeedRng::new(0));
         assert_eq!(q.indices, vec![1, 3, 5]);
-        let q = select_query(
-            &c,
-            &origin(),
-            |l| l == 7,
-            &cfg(0.1, 3),
-            &mut SeedRng::new(0),
-        );
+        let q = select_query(&c, &origin(), |l| l == 7, &cfg(0.1, 3), &mut SeedRng::new(0));
         assert!(q.is_empty());
     }
 
     #[test]
     fn selection_is_reproducible_per_seed() {
         let c = line(30, |_| 0);
-        let run = |seed| {
-            select_query(
-                &c,
-                &origin(),
-                |_| true,
-                &cfg(0.045, 64),
-                &mut SeedRng::new(seed),
-            )
-        };
+        let run = |seed| select_query(&c, &origin(), |_| true, &cfg(0.045, 64), &mut SeedRng::new(seed));
         assert_eq!(run(11), run(11));
         assert_ne!(run(11).indices, run(12).indices);
     }

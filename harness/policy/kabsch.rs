@@ -16,11 +16,7 @@ pub const DEGENERATE_ABS_TOL: f64 = 1e-9;
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum KabschError {
     #[error("weighted Kabsch: length mismatch: {src} source points, {dst} target points, {weights} weights")]
-    LengthMismatch {
-        src: usize,
-        dst: usize,
-        weights: usize,
-    },
+    LengthMismatch { src: usize, dst: usize, weights: usize },
     #[error("weighted Kabsch: no points to fit")]
     Empty,
     #[error("weighted Kabsch: non-finite value in {what} at index {index}")]
@@ -43,17 +39,9 @@ pub enum KabschError {
 /// weighted centroid difference. A rotation about the line through the points moves none of
 /// them, so it is unobservable and the SVD would return an arbitrary one; the translation is
 /// still exactly determined, and not rotating is the conservative motion for a gripper.
-pub fn weighted_kabsch(
-    src: &[Point3<f64>],
-    dst: &[Point3<f64>],
-    weights: &[f64],
-) -> Result<Isometry3<f64>, KabschError> {
+pub fn weighted_kabsch(src: &[Point3<f64>], dst: &[Point3<f64>], weights: &[f64]) -> Result<Isometry3<f64>, KabschError> {
     if src.len() != dst.len() || src.len() != weights.len() {
-        return Err(KabschError::LengthMismatch {
-            src: src.len(),
-            dst: dst.len(),
-            weights: weights.len(),
-        });
+        return Err(KabschError::LengthMismatch { src: src.len(), dst: dst.len(), weights: weights.len() });
     }
     if src.is_empty() {
         return Err(KabschError::Empty);
@@ -62,10 +50,7 @@ pub fn weighted_kabsch(
     check_points("target points", dst)?;
     for (index, &w) in weights.iter().enumerate() {
         if !w.is_finite() {
-            return Err(KabschError::NonFinite {
-                what: "weights",
-                index,
-            });
+            return Err(KabschError::NonFinite { what: "weights", index });
         }
         if w < 0.0 {
             return Err(KabschError::NegativeWeight { index, value: w });
@@ -100,10 +85,7 @@ pub fn weighted_kabsch(
     let sigma1 = sv[0].max(0.0).sqrt();
     let sigma2 = sv[1].max(0.0).sqrt();
     if sigma2 < DEGENERATE_ABS_TOL || sigma2 < DEGENERATE_REL_TOL * sigma1 {
-        return Ok(Isometry3::from_parts(
-            Translation3::from(cd - cs),
-            UnitQuaternion::identity(),
-        ));
+        return Ok(Isometry3::from_parts(Translation3::from(cd - cs), UnitQuaternion::identity()));
     }
 
     // nalgebra sorts singular values in descending order, so column 2 is the smallest.
@@ -117,17 +99,11 @@ pub fn weighted_kabsch(
     let r = v * d * u.transpose();
     let rotation = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r));
     let translation = cd - rotation * cs;
-    Ok(Isometry3::from_parts(
-        Translation3::from(translation),
-        rotation,
-    ))
+    Ok(Isometry3::from_parts(Translation3::from(translation), rotation))
 }
 
 fn check_points(what: &'static str, points: &[Point3<f64>]) -> Result<(), KabschError> {
-    match points
-        .iter()
-        .position(|p| !p.coords.iter().all(|c| c.is_finite()))
-    {
+    match points.iter().position(|p| !p.coords.iter().all(|c| c.is_finite())) {
         Some(index) => Err(KabschError::NonFinite { what, index }),
         None => Ok(()),
     }
@@ -144,23 +120,11 @@ mod tests {
     }
 
     fn random_cloud(rng: &mut SeedRng, n: usize) -> Vec<Point3<f64>> {
-        (0..n)
-            .map(|_| {
-                Point3::new(
-                    rng.range(-0.1, 0.1),
-                    rng.range(-0.1, 0.1),
-                    rng.range(0.4, 0.6),
-                )
-            })
-            .collect()
+        (0..n).map(|_| Point3::new(rng.range(-0.1, 0.1), rng.range(-0.1, 0.1), rng.range(0.4, 0.6))).collect()
     }
 
     fn random_isometry(rng: &mut SeedRng) -> Isometry3<f64> {
-        let t = Vector3::new(
-            rng.range(-0.2, 0.2),
-            rng.range(-0.2, 0.2),
-            rng.range(-0.2, 0.2),
-        );
+        let t = Vector3::new(rng.range(-0.2, 0.2), rng.range(-0.2, 0.2), rng.range(-0.2, 0.2));
         Isometry3::from_parts(Translation3::from(t), random_rotation(rng))
     }
 
@@ -206,23 +170,13 @@ mod tests {
                 })
                 .collect();
             let fit = weighted_kabsch(&src, &dst, &vec![1.0; src.len()]).unwrap();
-            assert!(
-                rotation_error(&fit, &truth) < 0.01,
-                "rotation error too big"
-            );
-            assert!(
-                translation_error(&fit, &truth) < 0.005,
-                "translation error too big"
-            );
+            assert!(rotation_error(&fit, &truth) < 0.01, "rotation error too big");
+            assert!(translation_error(&fit, &truth) < 0.005, "translation error too big");
         }
     }
 
     /// Inliers follow `truth`; the last `n_out` points jump by 0.3 m in a random direction.
-    fn with_outliers(
-        rng: &mut SeedRng,
-        truth: &Isometry3<f64>,
-        n_out: usize,
-    ) -> [Vec<Point3<f64>>; 2] {
+    fn with_outliers(rng: &mut SeedRng, truth: &Isometry3<f64>, n_out: usize) -> [Vec<Point3<f64>>; 2] {
         let src = random_cloud(rng, 40);
         let n_in = src.len() - n_out;
         let dst = src
@@ -245,9 +199,7 @@ mod tests {
         let mut rng = SeedRng::new(3);
         let truth = random_isometry(&mut rng);
         let [src, dst] = with_outliers(&mut rng, &truth, 10);
-        let w: Vec<f64> = (0..src.len())
-            .map(|i| if i < 30 { 1.0 } else { 1e-12 })
-            .collect();
+        let w: Vec<f64> = (0..src.len()).map(|i| if i < 30 { 1.0 } else { 1e-12 }).collect();
         let fit = weighted_kabsch(&src, &dst, &w).unwrap();
         assert!(rotation_error(&fit, &truth) < 1e-9);
         assert!(translation_error(&fit, &truth) < 1e-9);
@@ -258,36 +210,24 @@ mod tests {
         let mut rng = SeedRng::new(3);
         let truth = random_isometry(&mut rng);
         let [src, dst] = with_outliers(&mut rng, &truth, 10);
-        let light: Vec<f64> = (0..src.len())
-            .map(|i| if i < 30 { 1.0 } else { 1e-12 })
-            .collect();
-        let heavy: Vec<f64> = (0..src.len())
-            .map(|i| if i < 30 { 1.0 } else { 10.0 })
-            .collect();
+        let light: Vec<f64> = (0..src.len()).map(|i| if i < 30 { 1.0 } else { 1e-12 }).collect();
+        let heavy: Vec<f64> = (0..src.len()).map(|i| if i < 30 { 1.0 } else { 10.0 }).collect();
         let fit_light = weighted_kabsch(&src, &dst, &light).unwrap();
         let fit_heavy = weighted_kabsch(&src, &dst, &heavy).unwrap();
         let err_light = translation_error(&fit_light, &truth) + rotation_error(&fit_light, &truth);
         let err_heavy = translation_error(&fit_heavy, &truth) + rotation_error(&fit_heavy, &truth);
         assert!(err_light < 1e-9);
-        assert!(
-            err_heavy > 0.05,
-            "heavy outliers should move the fit, error {err_heavy}"
-        );
+        assert!(err_heavy > 0.05, "heavy outliers should move the fit, error {err_heavy}");
     }
 
     #[test]
     fn collinear_points_give_the_translation_only_fit() {
         let dir = Vector3::new(1.0, 2.0, -0.5).normalize();
-        let src: Vec<_> = (0..10)
-            .map(|i| Point3::new(0.1, 0.0, 0.5) + dir * (i as f64 * 0.01))
-            .collect();
+        let src: Vec<_> = (0..10).map(|i| Point3::new(0.1, 0.0, 0.5) + dir * (i as f64 * 0.01)).collect();
         // The target is the line rotated about itself and shifted: only the shift is observable.
         let spin = UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(dir), 0.7);
         let shift = Vector3::new(0.02, -0.01, 0.03);
-        let dst: Vec<_> = src
-            .iter()
-            .map(|p| src[0] + spin * (p - src[0]) + shift)
-            .collect();
+        let dst: Vec<_> = src.iter().map(|p| src[0] + spin * (p - src[0]) + shift).collect();
         let w: Vec<f64> = (0..src.len()).map(|i| 1.0 + i as f64).collect();
         let fit = weighted_kabsch(&src, &dst, &w).unwrap();
         assert_eq!(fit.rotation, UnitQuaternion::identity());
@@ -306,9 +246,7 @@ mod tests {
     #[test]
     fn coincident_points_give_the_centroid_shift() {
         let src = vec![Point3::new(0.1, 0.2, 0.3); 5];
-        let dst: Vec<_> = (0..5)
-            .map(|i| Point3::new(0.1 + 0.01 * i as f64, 0.2, 0.3))
-            .collect();
+        let dst: Vec<_> = (0..5).map(|i| Point3::new(0.1 + 0.01 * i as f64, 0.2, 0.3)).collect();
         let fit = weighted_kabsch(&src, &dst, &[1.0; 5]).unwrap();
         assert_eq!(fit.rotation, UnitQuaternion::identity());
         assert!((fit.translation.vector - Vector3::new(0.02, 0.0, 0.0)).norm() < 1e-15);
@@ -338,51 +276,14 @@ mod tests {
     fn bad_input_is_refused() {
         let p = [Point3::new(0.0, 0.0, 0.0), Point3::new(1.0, 0.0, 0.0)];
         let nan = [Point3::new(0.0, 0.0, 0.0), Point3::new(f64::NAN, 0.0, 0.0)];
-        assert_eq!(
-            weighted_kabsch(&p, &p[..1], &[1.0, 1.0]),
-            Err(KabschError::LengthMismatch {
-                src: 2,
-                dst: 1,
-                weights: 2
-            })
-        );
-        assert!(matches!(
-            weighted_kabsch(&p, &p, &[1.0]),
-            Err(KabschError::LengthMismatch { .. })
-        ));
+        assert_eq!(weighted_kabsch(&p, &p[..1], &[1.0, 1.0]), Err(KabschError::LengthMismatch { src: 2, dst: 1, weights: 2 }));
+        assert!(matches!(weighted_kabsch(&p, &p, &[1.0]), Err(KabschError::LengthMismatch { .. })));
         assert_eq!(weighted_kabsch(&[], &[], &[]), Err(KabschError::Empty));
-        assert_eq!(
-            weighted_kabsch(&nan, &p, &[1.0, 1.0]),
-            Err(KabschError::NonFinite {
-                what: "source points",
-                index: 1
-            })
-        );
-        assert_eq!(
-            weighted_kabsch(&p, &nan, &[1.0, 1.0]),
-            Err(KabschError::NonFinite {
-                what: "target points",
-                index: 1
-            })
-        );
-        assert_eq!(
-            weighted_kabsch(&p, &p, &[1.0, f64::INFINITY]),
-            Err(KabschError::NonFinite {
-                what: "weights",
-                index: 1
-            })
-        );
-        assert_eq!(
-            weighted_kabsch(&p, &p, &[1.0, -0.5]),
-            Err(KabschError::NegativeWeight {
-                index: 1,
-                value: -0.5
-            })
-        );
-        assert_eq!(
-            weighted_kabsch(&p, &p, &[0.0, 0.0]),
-            Err(KabschError::ZeroTotalWeight)
-        );
+        assert_eq!(weighted_kabsch(&nan, &p, &[1.0, 1.0]), Err(KabschError::NonFinite { what: "source points", index: 1 }));
+        assert_eq!(weighted_kabsch(&p, &nan, &[1.0, 1.0]), Err(KabschError::NonFinite { what: "target points", index: 1 }));
+        assert_eq!(weighted_kabsch(&p, &p, &[1.0, f64::INFINITY]), Err(KabschError::NonFinite { what: "weights", index: 1 }));
+        assert_eq!(weighted_kabsch(&p, &p, &[1.0, -0.5]), Err(KabschError::NegativeWeight { index: 1, value: -0.5 }));
+        assert_eq!(weighted_kabsch(&p, &p, &[0.0, 0.0]), Err(KabschError::ZeroTotalWeight));
         let msg = KabschError::ZeroTotalWeight.to_string();
         assert!(msg.contains("sum to zero"));
     }

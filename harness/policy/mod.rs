@@ -4,6 +4,4 @@ pub mod kabsch;
 pub mod plan;
 
 pub use kabsch::{weighted_kabsch, KabschError};
-pub use plan::{
-    plan_from_flow, scale_screw, se3_exp, se3_log, Plan, PlanError, PolicyConfig, NUMERICAL_ZERO_M,
-};
+pub use plan::{plan_from_flow, scale_screw, se3_exp, se3_log, Plan, PlanError, PolicyConfig, NUMERICAL_ZERO_M};

@@ -33,28 +33,17 @@ pub struct PolicyConfig {
 
 impl Default for PolicyConfig {
     fn default() -> Self {
-        Self {
-            beta: 0.1,
-            plan_step: 3,
-            short_rule: true,
-            short_rule_min_m: 0.005,
-            short_rule_target_m: 0.05,
-        }
+        Self { beta: 0.1, plan_step: 3, short_rule: true, short_rule_min_m: 0.005, short_rule_target_m: 0.05 }
     }
 }
 
 impl PolicyConfig {
     pub fn validate(&self) -> Result<(), PlanError> {
         if !(self.beta.is_finite() && self.beta > 0.0) {
-            return Err(PlanError::InvalidConfig(format!(
-                "beta must be finite and > 0, got {}",
-                self.beta
-            )));
+            return Err(PlanError::InvalidConfig(format!("beta must be finite and > 0, got {}", self.beta)));
         }
         if self.plan_step < 1 {
-            return Err(PlanError::InvalidConfig(
-                "plan_step must be at least 1".to_string(),
-            ));
+            return Err(PlanError::InvalidConfig("plan_step must be at least 1".to_string()));
         }
         let (min, target) = (self.short_rule_min_m, self.short_rule_target_m);
         if !(min.is_finite() && target.is_finite() && 0.0 <= min && min < target) {
@@ -87,11 +76,7 @@ pub enum PlanError {
     #[error("flow horizon is {horizon}; planning needs at least one future step")]
     HorizonTooShort { horizon: usize },
     #[error("flow track {index} has {len} positions, expected {expected} like track 0")]
-    RaggedTracks {
-        index: usize,
-        len: usize,
-        expected: usize,
-    },
+    RaggedTracks { index: usize, len: usize, expected: usize },
     #[error("TCP position is not finite")]
     NonFiniteTcp,
     #[error("fitting flow step {step} -> {}: {source}", step + 1)]
@@ -113,27 +98,14 @@ pub enum PlanError {
 /// only, so a pure rotation about the TCP counts as "no motion", as in the paper.
 ///
 /// With `short_rule` off the chained steps are returned untouched, even when L is 0.
-pub fn plan_from_flow(
-    flow: &Flow,
-    tcp: &Point3<f64>,
-    cfg: &PolicyConfig,
-) -> Result<Plan, PlanError> {
+pub fn plan_from_flow(flow: &Flow, tcp: &Point3<f64>, cfg: &PolicyConfig) -> Result<Plan, PlanError> {
     cfg.validate()?;
     if flow.is_empty() {
         return Err(PlanError::EmptyFlow);
     }
     let expected = flow.tracks[0].len();
-    if let Some((index, t)) = flow
-        .tracks
-        .iter()
-        .enumerate()
-        .find(|(_, t)| t.len() != expected)
-    {
-        return Err(PlanError::RaggedTracks {
-            index,
-            len: t.len(),
-            expected,
-        });
+    if let Some((index, t)) = flow.tracks.iter().enumerate().find(|(_, t)| t.len() != expected) {
+        return Err(PlanError::RaggedTracks { index, len: t.len(), expected });
     }
     let horizon = flow.horizon();
     if horizon < 1 {
@@ -145,17 +117,12 @@ pub fn plan_from_flow(
 
     // Distances at t = 0 only, as in aff_exec.py: the same weights serve every step, so a point
     // that drifts away in the prediction keeps the trust it earned by starting near the gripper.
-    let weights: Vec<f64> = flow
-        .tracks
-        .iter()
-        .map(|t| 1.0 / ((t[0] - tcp).norm() + cfg.beta))
-        .collect();
+    let weights: Vec<f64> = flow.tracks.iter().map(|t| 1.0 / ((t[0] - tcp).norm() + cfg.beta)).collect();
 
     let n = cfg.plan_step.min(horizon);
     let mut steps = Vec::with_capacity(n);
     for k in 0..n {
-        let fit = weighted_kabsch(&flow.step(k), &flow.step(k + 1), &weights)
-            .map_err(|source| PlanError::Kabsch { step: k, source })?;
+        let fit = weighted_kabsch(&flow.step(k), &flow.step(k + 1), &weights).map_err(|source| PlanError::Kabsch { step: k, source })?;
         steps.push(fit);
     }
 
@@ -163,46 +130,24 @@ pub fn plan_from_flow(
     let length = (composed * tcp - tcp).norm();
 
     if !cfg.short_rule {
-        return Ok(Plan {
-            steps,
-            tcp_translation_m: length,
-            scaled_by: None,
-            no_motion: false,
-        });
+        return Ok(Plan { steps, tcp_translation_m: length, scaled_by: None, no_motion: false });
     }
     // The floor matters when short_rule_min_m is 0: a still flow fits to L ~ 1e-17, not 0, and
     // scaling that by target/L would blow rounding noise up into a 5 cm move.
     if length < cfg.short_rule_min_m || length < NUMERICAL_ZERO_M {
-        return Ok(Plan {
-            steps: Vec::new(),
-            tcp_translation_m: 0.0,
-            scaled_by: None,
-            no_motion: true,
-        });
+        return Ok(Plan { steps: Vec::new(), tcp_translation_m: 0.0, scaled_by: None, no_motion: true });
     }
     if length < cfg.short_rule_target_m {
         let s = cfg.short_rule_target_m / length;
         let merged = scale_screw(&composed, s);
-        return Ok(Plan {
-            tcp_translation_m: (merged * tcp - tcp).norm(),
-            steps: vec![merged],
-            scaled_by: Some(s),
-            no_motion: false,
-        });
+        return Ok(Plan { tcp_translation_m: (merged * tcp - tcp).norm(), steps: vec![merged], scaled_by: Some(s), no_motion: false });
     }
-    Ok(Plan {
-        steps,
-        tcp_translation_m: length,
-        scaled_by: None,
-        no_motion: false,
-    })
+    Ok(Plan { steps, tcp_translation_m: length, scaled_by: None, no_motion: false })
 }
 
 /// C = T_{n-1} ··· T_0: the later step acts on the result of the earlier one.
 fn compose(steps: &[Isometry3<f64>]) -> Isometry3<f64> {
-    steps
-        .iter()
-        .fold(Isometry3::identity(), |acc, step| step * acc)
+    steps.iter().fold(Isometry3::identity(), |acc, step| step * acc)
 }
 
 // Below this angle the closed forms of V and V⁻¹ lose digits to cancellation, so their Taylor
@@ -263,10 +208,7 @@ pub fn se3_log(x: &Isometry3<f64>) -> (Vector3<f64>, Vector3<f64>) {
 
 /// The SE(3) exponential of the twist (ω, ρ).
 pub fn se3_exp(omega: &Vector3<f64>, rho: &Vector3<f64>) -> Isometry3<f64> {
-    Isometry3::from_parts(
-        Translation3::from(left_jacobian(omega) * rho),
-        UnitQuaternion::from_scaled_axis(*omega),
-    )
+    Isometry3::from_parts(Translation3::from(left_jacobian(omega) * rho), UnitQuaternion::from_scaled_axis(*omega))
 }
 
 /// exp(s·log x): the same screw axis, with angle and translation along the axis both times s.
@@ -288,15 +230,7 @@ mod tests {
     /// Query points in a cube of half-size `half` around the TCP.
     fn cloud(rng: &mut SeedRng, n: usize, half: f64) -> Vec<Point3<f64>> {
         let c = tcp();
-        (0..n)
-            .map(|_| {
-                c + Vector3::new(
-                    rng.range(-half, half),
-                    rng.range(-half, half),
-                    rng.range(-half, half),
-                )
-            })
-            .collect()
+        (0..n).map(|_| c + Vector3::new(rng.range(-half, half), rng.range(-half, half), rng.range(-half, half))).collect()
     }
 
     /// A flow whose points all follow `motions[k]` from step k to k + 1.
@@ -326,21 +260,13 @@ mod tests {
     }
 
     fn close(a: &Isometry3<f64>, b: &Isometry3<f64>, tol: f64) -> bool {
-        a.rotation.angle_to(&b.rotation) < tol
-            && (a.translation.vector - b.translation.vector).norm() < tol
+        a.rotation.angle_to(&b.rotation) < tol && (a.translation.vector - b.translation.vector).norm() < tol
     }
 
     fn random_isometry(rng: &mut SeedRng, max_angle: f64) -> Isometry3<f64> {
         let axis = Vector3::new(rng.normal(), rng.normal(), rng.normal()).normalize();
-        let t = Vector3::new(
-            rng.range(-0.2, 0.2),
-            rng.range(-0.2, 0.2),
-            rng.range(-0.2, 0.2),
-        );
-        Isometry3::from_parts(
-            Translation3::from(t),
-            UnitQuaternion::from_scaled_axis(axis * rng.range(0.0, max_angle)),
-        )
+        let t = Vector3::new(rng.range(-0.2, 0.2), rng.range(-0.2, 0.2), rng.range(-0.2, 0.2));
+        Isometry3::from_parts(Translation3::from(t), UnitQuaternion::from_scaled_axis(axis * rng.range(0.0, max_angle)))
     }
 
     #[test]
@@ -475,18 +401,13 @@ mod tests {
     #[test]
     fn short_rule_off_keeps_the_chained_steps() {
         let mut rng = SeedRng::new(17);
-        let cfg = PolicyConfig {
-            short_rule: false,
-            ..PolicyConfig::default()
-        };
+        let cfg = PolicyConfig { short_rule: false, ..PolicyConfig::default() };
         let pts = cloud(&mut rng, 40, 0.08);
-        let plan =
-            plan_from_flow(&rigid_flow(&pts, &[shift(0.01, 0.0, 0.0); 3]), &tcp(), &cfg).unwrap();
+        let plan = plan_from_flow(&rigid_flow(&pts, &[shift(0.01, 0.0, 0.0); 3]), &tcp(), &cfg).unwrap();
         assert_eq!(plan.steps.len(), 3);
         assert_eq!(plan.scaled_by, None);
         assert!((plan.tcp_translation_m - 0.03).abs() < 1e-12);
-        let still =
-            plan_from_flow(&rigid_flow(&pts, &[Isometry3::identity(); 3]), &tcp(), &cfg).unwrap();
+        let still = plan_from_flow(&rigid_flow(&pts, &[Isometry3::identity(); 3]), &tcp(), &cfg).unwrap();
         assert!(!still.no_motion);
         assert_eq!(still.steps.len(), 3);
         assert!(still.tcp_translation_m < 1e-12);
@@ -497,121 +418,56 @@ mod tests {
         let mut rng = SeedRng::new(18);
         let first = shift(0.06, 0.0, 0.0);
         let later = hinge(tcp() + Vector3::new(0.0, 0.0, 0.2), Vector3::x(), 0.3);
-        let flow = rigid_flow(
-            &cloud(&mut rng, 40, 0.08),
-            &[first, shift(0.0, 0.03, 0.0), later],
-        );
-        let one = PolicyConfig {
-            plan_step: 1,
-            ..PolicyConfig::default()
-        };
+        let flow = rigid_flow(&cloud(&mut rng, 40, 0.08), &[first, shift(0.0, 0.03, 0.0), later]);
+        let one = PolicyConfig { plan_step: 1, ..PolicyConfig::default() };
         let plan = plan_from_flow(&flow, &tcp(), &one).unwrap();
         assert_eq!(plan.steps.len(), 1);
         assert!(close(&plan.steps[0], &first, 1e-12));
         assert!((plan.tcp_translation_m - 0.06).abs() < 1e-12);
 
-        let many = PolicyConfig {
-            plan_step: 10,
-            ..PolicyConfig::default()
-        };
+        let many = PolicyConfig { plan_step: 10, ..PolicyConfig::default() };
         assert_eq!(plan_from_flow(&flow, &tcp(), &many).unwrap().steps.len(), 3);
     }
 
     #[test]
     fn small_beta_trusts_the_points_near_the_gripper() {
         let mut rng = SeedRng::new(19);
-        let mut tracks: Vec<Vec<Point3<f64>>> = cloud(&mut rng, 8, 0.02)
-            .into_iter()
-            .map(|p| {
-                (0..4)
-                    .map(|k| p + Vector3::x() * (0.02 * k as f64))
-                    .collect()
-            })
-            .collect();
+        let mut tracks: Vec<Vec<Point3<f64>>> =
+            cloud(&mut rng, 8, 0.02).into_iter().map(|p| (0..4).map(|k| p + Vector3::x() * (0.02 * k as f64)).collect()).collect();
         // One track a metre away that moves sideways instead.
         let far = tcp() + Vector3::new(0.0, 0.0, 1.0);
-        tracks.push(
-            (0..4)
-                .map(|k| far + Vector3::y() * (0.1 * k as f64))
-                .collect(),
-        );
+        tracks.push((0..4).map(|k| far + Vector3::y() * (0.1 * k as f64)).collect());
         let flow = Flow { tracks };
         let tcp_error = |beta: f64| {
-            let cfg = PolicyConfig {
-                beta,
-                ..PolicyConfig::default()
-            };
+            let cfg = PolicyConfig { beta, ..PolicyConfig::default() };
             let plan = plan_from_flow(&flow, &tcp(), &cfg).unwrap();
             let moved = compose(&plan.steps) * tcp() - tcp();
             (moved - Vector3::new(0.06, 0.0, 0.0)).norm()
         };
         let (sharp, flat) = (tcp_error(0.001), tcp_error(100.0));
-        assert!(
-            flat > 0.003,
-            "uniform weights should let the far track pull, got {flat}"
-        );
-        assert!(
-            sharp < 0.25 * flat,
-            "small beta: {sharp}, large beta: {flat}"
-        );
+        assert!(flat > 0.003, "uniform weights should let the far track pull, got {flat}");
+        assert!(sharp < 0.25 * flat, "small beta: {sharp}, large beta: {flat}");
     }
 
     #[test]
     fn malformed_flows_are_refused() {
         let cfg = PolicyConfig::default();
         let p = tcp();
-        assert_eq!(
-            plan_from_flow(&Flow { tracks: vec![] }, &p, &cfg),
-            Err(PlanError::EmptyFlow)
-        );
-        let static_flow = Flow {
-            tracks: vec![vec![p]; 5],
-        };
-        assert_eq!(
-            plan_from_flow(&static_flow, &p, &cfg),
-            Err(PlanError::HorizonTooShort { horizon: 0 })
-        );
-        assert_eq!(
-            plan_from_flow(
-                &Flow {
-                    tracks: vec![vec![]]
-                },
-                &p,
-                &cfg
-            ),
-            Err(PlanError::HorizonTooShort { horizon: 0 })
-        );
-        let ragged = Flow {
-            tracks: vec![vec![p; 4], vec![p; 4], vec![p; 3]],
-        };
-        assert_eq!(
-            plan_from_flow(&ragged, &p, &cfg),
-            Err(PlanError::RaggedTracks {
-                index: 2,
-                len: 3,
-                expected: 4
-            })
-        );
-        let good = Flow {
-            tracks: vec![vec![p; 4]; 3],
-        };
-        assert_eq!(
-            plan_from_flow(&good, &Point3::new(f64::NAN, 0.0, 0.0), &cfg),
-            Err(PlanError::NonFiniteTcp)
-        );
+        assert_eq!(plan_from_flow(&Flow { tracks: vec![] }, &p, &cfg), Err(PlanError::EmptyFlow));
+        let static_flow = Flow { tracks: vec![vec![p]; 5] };
+        assert_eq!(plan_from_flow(&static_flow, &p, &cfg), Err(PlanError::HorizonTooShort { horizon: 0 }));
+        assert_eq!(plan_from_flow(&Flow { tracks: vec![vec![]] }, &p, &cfg), Err(PlanError::HorizonTooShort { horizon: 0 }));
+        let ragged = Flow { tracks: vec![vec![p; 4], vec![p; 4], vec![p; 3]] };
+        assert_eq!(plan_from_flow(&ragged, &p, &cfg), Err(PlanError::RaggedTracks { index: 2, len: 3, expected: 4 }));
+        let good = Flow { tracks: vec![vec![p; 4]; 3] };
+        assert_eq!(plan_from_flow(&good, &Point3::new(f64::NAN, 0.0, 0.0), &cfg), Err(PlanError::NonFiniteTcp));
         let mut bad = good.clone();
         bad.tracks[1][2] = Point3::new(0.0, f64::INFINITY, 0.0);
         let err = plan_from_flow(&bad, &p, &cfg).unwrap_err();
         assert!(matches!(err, PlanError::Kabsch { step: 1, .. }), "{err:?}");
         assert!(err.to_string().contains("step 1 -> 2"));
-        let broken = PolicyConfig {
-            plan_step: 0,
-            ..cfg
-        };
-        assert!(matches!(
-            plan_from_flow(&good, &p, &broken),
-            Err(PlanError::InvalidConfig(_))
-        ));
+        let broken = PolicyConfig { plan_step: 0, ..cfg };
+        assert!(matches!(plan_from_flow(&good, &p, &broken), Err(PlanError::InvalidConfig(_))));
     }
 
     #[test]
@@ -625,75 +481,33 @@ mod tests {
         assert_eq!(d.validate(), Ok(()));
 
         let bad = [
-            PolicyConfig {
-                beta: 0.0,
-                ..d.clone()
-            },
-            PolicyConfig {
-                beta: -1.0,
-                ..d.clone()
-            },
-            PolicyConfig {
-                beta: f64::NAN,
-                ..d.clone()
-            },
-            PolicyConfig {
-                beta: f64::INFINITY,
-                ..d.clone()
-            },
-            PolicyConfig {
-                plan_step: 0,
-                ..d.clone()
-            },
-            PolicyConfig {
-                short_rule_min_m: -0.001,
-                ..d.clone()
-            },
-            PolicyConfig {
-                short_rule_min_m: 0.05,
-                ..d.clone()
-            },
-            PolicyConfig {
-                short_rule_min_m: 0.06,
-                ..d.clone()
-            },
-            PolicyConfig {
-                short_rule_target_m: f64::INFINITY,
-                ..d.clone()
-            },
+            PolicyConfig { beta: 0.0, ..d.clone() },
+            PolicyConfig { beta: -1.0, ..d.clone() },
+            PolicyConfig { beta: f64::NAN, ..d.clone() },
+            PolicyConfig { beta: f64::INFINITY, ..d.clone() },
+            PolicyConfig { plan_step: 0, ..d.clone() },
+            PolicyConfig { short_rule_min_m: -0.001, ..d.clone() },
+            PolicyConfig { short_rule_min_m: 0.05, ..d.clone() },
+            PolicyConfig { short_rule_min_m: 0.06, ..d.clone() },
+            PolicyConfig { short_rule_target_m: f64::INFINITY, ..d.clone() },
         ];
         for cfg in bad {
-            assert!(
-                matches!(cfg.validate(), Err(PlanError::InvalidConfig(_))),
-                "{cfg:?}"
-            );
+            assert!(matches!(cfg.validate(), Err(PlanError::InvalidConfig(_))), "{cfg:?}");
         }
-        let zero_min = PolicyConfig {
-            short_rule_min_m: 0.0,
-            ..d.clone()
-        };
+        let zero_min = PolicyConfig { short_rule_min_m: 0.0, ..d.clone() };
         assert_eq!(zero_min.validate(), Ok(()));
 
         let json = serde_json::to_string(&d).unwrap();
         assert_eq!(serde_json::from_str::<PolicyConfig>(&json).unwrap(), d);
         let partial: PolicyConfig = serde_json::from_str(r#"{"beta": 1.0}"#).unwrap();
-        assert_eq!(
-            partial,
-            PolicyConfig {
-                beta: 1.0,
-                ..d.clone()
-            }
-        );
+        assert_eq!(partial, PolicyConfig { beta: 1.0, ..d.clone() });
         assert!(serde_json::from_str::<PolicyConfig>(r#"{"betta": 1.0}"#).is_err());
     }
 
     #[test]
     fn zero_minimum_still_treats_a_still_flow_as_no_motion() {
         let mut rng = SeedRng::new(20);
-        let cfg = PolicyConfig {
-            short_rule_min_m: 0.0,
-            ..PolicyConfig::default()
-        };
+        let cfg = PolicyConfig { short_rule_min_m: 0.0, ..PolicyConfig::default() };
         let flow = rigid_flow(&cloud(&mut rng, 20, 0.08), &[Isometry3::identity(); 3]);
         let plan = plan_from_flow(&flow, &tcp(), &cfg).unwrap();
         assert!(plan.no_motion && plan.steps.is_empty());

@@ -13,19 +13,8 @@ pub struct PaperRow {
     pub trials: u32,
 }
 
-const fn row(
-    task: &'static str,
-    object: &'static str,
-    action: &'static str,
-    successes: u32,
-) -> PaperRow {
-    PaperRow {
-        task,
-        object,
-        action,
-        successes,
-        trials: 10,
-    }
+const fn row(task: &'static str, object: &'static str, action: &'static str, successes: u32) -> PaperRow {
+    PaperRow { task, object, action, successes, trials: 10 }
 }
 
 /// The 18 tasks in the paper's table order, which every report follows.
@@ -62,9 +51,7 @@ pub fn paper_index(task: &str) -> Option<usize> {
 
 /// The paper's pooled total `(successes, trials)`: 146/180.
 pub fn paper_total() -> (u32, u32) {
-    PAPER
-        .iter()
-        .fold((0, 0), |(s, n), r| (s + r.successes, n + r.trials))
+    PAPER.iter().fold((0, 0), |(s, n), r| (s + r.successes, n + r.trials))
 }
 
 #[cfg(test)]
@@ -77,11 +64,7 @@ mod tests {
         let (s, n) = paper_total();
         assert_eq!((100.0 * s as f64 / n as f64).round(), 81.0);
         // Every task has 10 trials, so the mean over tasks equals the pooled rate.
-        let mean = PAPER
-            .iter()
-            .map(|r| r.successes as f64 / r.trials as f64)
-            .sum::<f64>()
-            / PAPER.len() as f64;
+        let mean = PAPER.iter().map(|r| r.successes as f64 / r.trials as f64).sum::<f64>() / PAPER.len() as f64;
         assert!((mean - 146.0 / 180.0).abs() < 1e-12);
     }
 

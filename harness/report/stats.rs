@@ -12,14 +12,8 @@ pub const Z95: f64 = 1.959_963_984_540_054;
 /// # Panics
 /// If `successes > n`, or `z` is negative or not finite.
 pub fn wilson_interval(successes: u64, n: u64, z: f64) -> (f64, f64) {
-    assert!(
-        successes <= n,
-        "wilson_interval: {successes} successes out of {n} trials"
-    );
-    assert!(
-        z.is_finite() && z >= 0.0,
-        "wilson_interval: bad quantile z = {z}"
-    );
+    assert!(successes <= n, "wilson_interval: {successes} successes out of {n} trials");
+    assert!(z.is_finite() && z >= 0.0, "wilson_interval: bad quantile z = {z}");
     if n == 0 {
         return (0.0, 1.0);
     }
@@ -30,16 +24,8 @@ pub fn wilson_interval(successes: u64, n: u64, z: f64) -> (f64, f64) {
     let centre = (p + z2 / (2.0 * nf)) / denom;
     let half = z / denom * (p * (1.0 - p) / nf + z2 / (4.0 * nf * nf)).sqrt();
     // At 0/n and n/n the bound is exactly 0 or 1; pin it so rounding cannot leave it a hair off.
-    let lo = if successes == 0 {
-        0.0
-    } else {
-        (centre - half).max(0.0)
-    };
-    let hi = if successes == n {
-        1.0
-    } else {
-        (centre + half).min(1.0)
-    };
+    let lo = if successes == 0 { 0.0 } else { (centre - half).max(0.0) };
+    let hi = if successes == n { 1.0 } else { (centre + half).min(1.0) };
     (lo, hi)
 }
 

@@ -91,11 +91,7 @@ fn failure_key(r: &EpisodeRecord) -> Option<String> {
     if r.success {
         return None;
     }
-    Some(
-        r.failure
-            .map(|l| l.as_str().to_string())
-            .unwrap_or_else(|| UNLABELLED.to_string()),
-    )
+    Some(r.failure.map(|l| l.as_str().to_string()).unwrap_or_else(|| UNLABELLED.to_string()))
 }
 
 fn summarize_task(task: &str, eps: &[&EpisodeRecord]) -> TaskSummary {
@@ -106,13 +102,8 @@ fn summarize_task(task: &str, eps: &[&EpisodeRecord]) -> TaskSummary {
     for key in eps.iter().filter_map(|r| failure_key(r)) {
         *failures.entry(key).or_insert(0) += 1;
     }
-    let measures: Vec<f64> = eps
-        .iter()
-        .filter_map(|r| r.measure)
-        .filter(|m| m.is_finite())
-        .collect();
-    let mean_measure =
-        (!measures.is_empty()).then(|| measures.iter().sum::<f64>() / measures.len() as f64);
+    let measures: Vec<f64> = eps.iter().filter_map(|r| r.measure).filter(|m| m.is_finite()).collect();
+    let mean_measure = (!measures.is_empty()).then(|| measures.iter().sum::<f64>() / measures.len() as f64);
     TaskSummary {
         task: task.to_string(),
         trials,
@@ -140,10 +131,7 @@ pub fn summarize(records: &[EpisodeRecord], na_tasks: &[String]) -> Summary {
         by_task.entry(task).or_default().push(r);
     }
 
-    let mut tasks: Vec<TaskSummary> = by_task
-        .iter()
-        .map(|(task, eps)| summarize_task(task, eps))
-        .collect();
+    let mut tasks: Vec<TaskSummary> = by_task.iter().map(|(task, eps)| summarize_task(task, eps)).collect();
     tasks.sort_by(|a, b| task_order(&a.task, &b.task));
 
     let trials: u32 = tasks.iter().map(|t| t.trials).sum();
@@ -155,27 +143,14 @@ pub fn summarize(records: &[EpisodeRecord], na_tasks: &[String]) -> Summary {
             *failures.entry(k.clone()).or_insert(0) += n;
         }
     }
-    let model_errors = failures
-        .get(FailureLabel::ModelError.as_str())
-        .copied()
-        .unwrap_or(0);
-    let mean_task_rate = if tasks.is_empty() {
-        0.0
-    } else {
-        tasks.iter().map(|t| t.rate).sum::<f64>() / tasks.len() as f64
-    };
+    let model_errors = failures.get(FailureLabel::ModelError.as_str()).copied().unwrap_or(0);
+    let mean_task_rate = if tasks.is_empty() { 0.0 } else { tasks.iter().map(|t| t.rate).sum::<f64>() / tasks.len() as f64 };
     let mut na_tasks: Vec<String> = na.iter().map(|t| t.to_string()).collect();
     na_tasks.sort_by(|a, b| task_order(a, b));
 
     Summary {
         tasks,
-        overall: Overall {
-            trials,
-            successes,
-            rate: rate(successes, trials),
-            ci_low,
-            ci_high,
-        },
+        overall: Overall { trials, successes, rate: rate(successes, trials), ci_low, ci_high },
         mean_task_rate,
         model_errors,
         failures,
@@ -239,11 +214,7 @@ pub(crate) mod tests {
 
     #[test]
     fn last_record_of_a_trial_wins() {
-        let rs = vec![
-            rec("mug-pickup", 0, Some(FailureLabel::SimCrash)),
-            rec("mug-pickup", 1, None),
-            rec("mug-pickup", 0, None),
-        ];
+        let rs = vec![rec("mug-pickup", 0, Some(FailureLabel::SimCrash)), rec("mug-pickup", 1, None), rec("mug-pickup", 0, None)];
         let s = summarize(&rs, &[]);
         assert_eq!((s.tasks[0].trials, s.tasks[0].successes), (2, 2));
         assert!(s.failures.is_empty());

@@ -21,11 +21,7 @@ fn pct(x: f64) -> String {
 }
 
 fn frac(successes: u32, trials: u32) -> String {
-    let rate = if trials == 0 {
-        0.0
-    } else {
-        successes as f64 / trials as f64
-    };
+    let rate = if trials == 0 { 0.0 } else { successes as f64 / trials as f64 };
     format!("{successes}/{trials} ({})", pct(rate))
 }
 
@@ -45,23 +41,13 @@ fn object_action(task: &str) -> (String, String) {
 /// label outside it by name.
 fn ordered_failures(f: &BTreeMap<String, u32>) -> Vec<(&str, u32)> {
     let known: Vec<&str> = FailureLabel::ALL.iter().map(|l| l.as_str()).collect();
-    let mut out: Vec<(&str, u32)> = known
-        .iter()
-        .filter_map(|k| f.get(*k).map(|&n| (*k, n)))
-        .collect();
-    out.extend(
-        f.iter()
-            .filter(|(k, _)| !known.contains(&k.as_str()))
-            .map(|(k, &n)| (k.as_str(), n)),
-    );
+    let mut out: Vec<(&str, u32)> = known.iter().filter_map(|k| f.get(*k).map(|&n| (*k, n))).collect();
+    out.extend(f.iter().filter(|(k, _)| !known.contains(&k.as_str())).map(|(k, &n)| (k.as_str(), n)));
     out
 }
 
 fn failures_md(f: &BTreeMap<String, u32>) -> String {
-    let parts: Vec<String> = ordered_failures(f)
-        .into_iter()
-        .map(|(k, n)| format!("{k}×{n}"))
-        .collect();
+    let parts: Vec<String> = ordered_failures(f).into_iter().map(|(k, n)| format!("{k}×{n}")).collect();
     if parts.is_empty() {
         "—".to_string()
     } else {
@@ -70,10 +56,7 @@ fn failures_md(f: &BTreeMap<String, u32>) -> String {
 }
 
 fn failures_csv(f: &BTreeMap<String, u32>) -> String {
-    let parts: Vec<String> = ordered_failures(f)
-        .into_iter()
-        .map(|(k, n)| format!("{k}:{n}"))
-        .collect();
+    let parts: Vec<String> = ordered_failures(f).into_iter().map(|(k, n)| format!("{k}:{n}")).collect();
     parts.join(";")
 }
 
@@ -105,9 +88,7 @@ fn rows(s: &Summary) -> Vec<Row<'_>> {
 }
 
 fn paper_md(task: &str) -> String {
-    paper_row(task)
-        .map(|r| frac(r.successes, r.trials))
-        .unwrap_or_else(|| "—".to_string())
+    paper_row(task).map(|r| frac(r.successes, r.trials)).unwrap_or_else(|| "—".to_string())
 }
 
 /// The paper's layout: one row per task grouped by object (the object named on its first row),
@@ -123,11 +104,7 @@ pub fn table_markdown(s: &Summary, title: &str) -> String {
     for row in rows(s) {
         let task = row.task();
         let (object, mut action) = object_action(task);
-        let object_cell = if last_object.as_deref() == Some(object.as_str()) {
-            String::new()
-        } else {
-            object.clone()
-        };
+        let object_cell = if last_object.as_deref() == Some(object.as_str()) { String::new() } else { object.clone() };
         last_object = Some(object);
         let (success, ci, failures) = match row {
             Row::Counted(t) => {
@@ -135,22 +112,14 @@ pub fn table_markdown(s: &Summary, title: &str) -> String {
                     action.push_str(ASSISTED_MARK);
                     any_assisted = true;
                 }
-                (
-                    frac(t.successes, t.trials),
-                    format!("[{}, {}]", pct(t.ci_low), pct(t.ci_high)),
-                    failures_md(&t.failures),
-                )
+                (frac(t.successes, t.trials), format!("[{}, {}]", pct(t.ci_low), pct(t.ci_high)), failures_md(&t.failures))
             }
             Row::Na(_) => {
                 any_na = true;
                 ("n/a".to_string(), "—".to_string(), "—".to_string())
             }
         };
-        let _ = writeln!(
-            out,
-            "| {object_cell} | {action} | {success} | {ci} | {} | {failures} |",
-            paper_md(task)
-        );
+        let _ = writeln!(out, "| {object_cell} | {action} | {success} | {ci} | {} | {failures} |", paper_md(task));
     }
     let o = &s.overall;
     let (ps, pn) = paper_total();
@@ -172,10 +141,7 @@ pub fn table_markdown(s: &Summary, title: &str) -> String {
         notes.push(NA_NOTE.to_string());
     }
     if s.model_errors > 0 {
-        notes.push(format!(
-            "model_error in {} episode(s): check the model plugin.",
-            s.model_errors
-        ));
+        notes.push(format!("model_error in {} episode(s): check the model plugin.", s.model_errors));
     }
     if !notes.is_empty() {
         out.push('\n');
@@ -204,9 +170,7 @@ pub fn table_csv(s: &Summary) -> String {
     for row in rows(s) {
         let task = row.task();
         let (object, action) = object_action(task);
-        let (ps, pn) = paper_row(task)
-            .map(|r| (r.successes.to_string(), r.trials.to_string()))
-            .unwrap_or_default();
+        let (ps, pn) = paper_row(task).map(|r| (r.successes.to_string(), r.trials.to_string())).unwrap_or_default();
         let rest = match row {
             Row::Counted(t) => format!(
                 "{},{},{:.4},{:.4},{:.4},{ps},{pn},{},{}",
@@ -220,13 +184,7 @@ pub fn table_csv(s: &Summary) -> String {
             ),
             Row::Na(_) => format!("0,0,,,,{ps},{pn},false,n/a"),
         };
-        let _ = writeln!(
-            out,
-            "{},{},{},{rest}",
-            csv_field(task),
-            csv_field(&object),
-            csv_field(&action)
-        );
+        let _ = writeln!(out, "{},{},{},{rest}", csv_field(task), csv_field(&object), csv_field(&action));
     }
     let o = &s.overall;
     let (ps, pn) = paper_total();
@@ -280,24 +238,12 @@ mod tests {
         let md = table_markdown(&s, "oracle on mujoco");
         let lines: Vec<&str> = md.lines().collect();
         assert_eq!(lines[0], "## oracle on mujoco");
-        assert_eq!(
-            lines[2],
-            "| object | action | success | 95% CI | paper (real robot) | failures |"
-        );
+        assert_eq!(lines[2], "| object | action | success | 95% CI | paper (real robot) | failures |");
         // 9/10 → Wilson [59.6%, 98.2%].
-        assert_eq!(
-            lines[4],
-            "| Mug | pickup | 9/10 (90%) | [60%, 98%] | 10/10 (100%) | timeout×1 |"
-        );
+        assert_eq!(lines[4], "| Mug | pickup | 9/10 (90%) | [60%, 98%] | 10/10 (100%) | timeout×1 |");
         // Same object: blank object cell; failures in precedence order.
-        assert_eq!(
-            lines[5],
-            "|  | putdown | 7/10 (70%) | [40%, 89%] | 9/10 (90%) | ik_failure×2, timeout×1 |"
-        );
-        assert_eq!(
-            lines[6],
-            "| Clothes | fold† | 10/10 (100%) | [72%, 100%] | 8/10 (80%) | — |"
-        );
+        assert_eq!(lines[5], "|  | putdown | 7/10 (70%) | [40%, 89%] | 9/10 (90%) | ik_failure×2, timeout×1 |");
+        assert_eq!(lines[6], "| Clothes | fold† | 10/10 (100%) | [72%, 100%] | 8/10 (80%) | — |");
         assert_eq!(lines[7], "| Safe | open | n/a | — | 9/10 (90%) | — |");
         // 26/30 pooled; the mean over tasks is (0.9 + 0.7 + 1.0) / 3.
         let (lo, hi) = (s.overall.ci_low, s.overall.ci_high);
@@ -338,10 +284,7 @@ mod tests {
                 "failures"
             ]
         );
-        assert_eq!(
-            lines[1],
-            "mug-pickup,Mug,pickup,10,9,0.9000,0.5958,0.9821,10,10,false,timeout:1"
-        );
+        assert_eq!(lines[1], "mug-pickup,Mug,pickup,10,9,0.9000,0.5958,0.9821,10,10,false,timeout:1");
         assert!(lines[2].starts_with("mug-putdown,Mug,putdown,10,7,0.7000,"));
         assert!(lines[2].ends_with(",9,10,false,ik_failure:2;timeout:1"));
         assert!(lines[3].starts_with("clothes-fold,Clothes,fold,10,10,1.0000,"));
@@ -363,9 +306,7 @@ mod tests {
         assert!(md.contains("model_error in 1 episode(s)"));
         assert!(!md.contains(ASSISTED_NOTE));
         let csv = table_csv(&s);
-        assert!(
-            csv.contains("kettle-pour,kettle,pour,1,0,0.0000,0.0000,0.7935,,,false,model_error:1")
-        );
+        assert!(csv.contains("kettle-pour,kettle,pour,1,0,0.0000,0.0000,0.7935,,,false,model_error:1"));
         assert_eq!(csv_field("a,b"), "\"a,b\"");
         assert_eq!(pct(0.125), "13%");
     }

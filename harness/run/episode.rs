@@ -150,7 +150,15 @@ pub fn run_episode(spec: &EpisodeSpec<'_>, kin: &Kinematics, model: &mut dyn Flo
     record
 }
 
-fn drive(spec: &EpisodeSpec<'_>, kin: &Kinematics, model: &mut dyn FlowPredictor, engine: &mut dyn Engine, trial: TrialScene, record: &mut EpisodeRecord, wall: &Instant) -> Ending {
+fn drive(
+    spec: &EpisodeSpec<'_>,
+    kin: &Kinematics,
+    model: &mut dyn FlowPredictor,
+    engine: &mut dyn Engine,
+    trial: TrialScene,
+    record: &mut EpisodeRecord,
+    wall: &Instant,
+) -> Ending {
     match drive_inner(spec, kin, model, engine, trial, record, wall) {
         Ok(e) => e,
         Err(StepError::Sim(e)) => Ending::fail(sim_label(&e), e.to_string()),
@@ -174,10 +182,20 @@ fn labels_of(engine: &dyn Engine, names: &[String]) -> HashSet<i32> {
     names.iter().filter_map(|n| engine.label(n)).collect()
 }
 
+/// putdown: the held object's body and its pose in the hand.
+pub type HeldObject = (String, Isometry3<f64>);
+
 /// Sets the trial's initial object state and chooses the grasp configuration, before any physics:
 /// privileged placement of the arm, checked against the whole ideal motion. Returns the plan and,
 /// for putdown, the held object's body and pose.
-pub fn plan_grasp(engine: &mut dyn Engine, trial: &TrialScene, task: &TaskSpec, kin: &Kinematics, cfg: &Config, rng: &SeedRng) -> Result<(GraspPlan, Option<(String, Isometry3<f64>)>), GraspError> {
+pub fn plan_grasp(
+    engine: &mut dyn Engine,
+    trial: &TrialScene,
+    task: &TaskSpec,
+    kin: &Kinematics,
+    cfg: &Config,
+    rng: &SeedRng,
+) -> Result<(GraspPlan, Option<HeldObject>), GraspError> {
     if let Some((joint, q)) = &trial.initial.joint {
         engine.set_joint(joint, *q)?;
     }
@@ -199,17 +217,32 @@ pub fn plan_grasp(engine: &mut dyn Engine, trial: &TrialScene, task: &TaskSpec, 
     Ok((plan, in_hand))
 }
 
-fn drive_inner(spec: &EpisodeSpec<'_>, kin: &Kinematics, model: &mut dyn FlowPredictor, engine: &mut dyn Engine, trial: TrialScene, record: &mut EpisodeRecord, wall: &Instant) -> Result<Ending, StepError> {
+fn drive_inner(
+    spec: &EpisodeSpec<'_>,
+    kin: &Kinematics,
+    model: &mut dyn FlowPredictor,
+    engine: &mut dyn Engine,
+    trial: TrialScene,
+    record: &mut EpisodeRecord,
+    wall: &Instant,
+) -> Result<Ending, StepError> {
     let cfg = spec.cfg;
     let task = spec.task;
     let rng = SeedRng::new(spec.seed);
 
-    let mut l = Loop { spec, start: record_start(engine, &trial)?, trial, released: false, settled_s: 0.0, q_cmd: kin.home, q_start: kin.home, ik_failures: 0 };
+    let mut l = Loop {
+        spec,
+        start: record_start(engine, &trial)?,
+        trial,
+        released: false,
+        settled_s: 0.0,
+        q_cmd: kin.home,
+        q_start: kin.home,
+        ik_failures: 0,
+    };
     let before = judge(engine, &l)?.measure;
     let (plan, in_hand) = plan_grasp(engine, &l.trial, task, kin, cfg, &rng)?;
     execute_grasp(engine, &l.trial, &plan, in_hand.as_ref().map(|(b, p)| (b.as_str(), *p)), &cfg.control)?;
-    if std::env::var_os("FLOWBENCH_DEBUG").is_some() { eprintln!("grasp plan {:?}", plan); }
-    if std::env::var_os("FLOWBENCH_DEBUG").is_some() { eprintln!("after grasp: fingers {:.4} tcp {:?} want {:?} measure {:.2}", engine.finger_opening()?, engine.tcp_pose()?.translation.vector, grasp_pose(engine, &l.trial.grasp)?.translation.vector, judge(engine, &l)?.measure); }
     l.q_cmd = plan.q;
     l.q_start = plan.q;
     l.start = record_start(engine, &l.trial)?;
@@ -230,11 +263,6 @@ fn drive_inner(spec: &EpisodeSpec<'_>, kin: &Kinematics, model: &mut dyn FlowPre
             return Ok(Ending::fail(FailureLabel::TimeoutWall, format!("over {} s of wall time", cfg.run.wall_timeout_s)));
         }
         let step_rng = SeedRng::new(splitmix64(spec.seed ^ u64::from(step)));
-        if std::env::var_os("FLOWBENCH_DEBUG").is_some() {
-            let fr = engine.render(true)?;
-            let img = fr.rgb.unwrap();
-            let _ = std::fs::write(format!("/tmp/fb_step{step}.ppm"), [format!("P6 {} {} 255\n", fr.width, fr.height).into_bytes(), img].concat());
-        }
         let obs = observe(engine, cfg, &camera, &object_labels, model.needs_rgb(), &mut step_rng.fork("observe"))?;
         if obs.query.is_empty() {
             empty_queries += 1;
@@ -296,7 +324,6 @@ fn drive_inner(spec: &EpisodeSpec<'_>, kin: &Kinematics, model: &mut dyn FlowPre
                 }
                 let seg = Segment::plan(&l.q_cmd, &sol.q, cfg.control.limit_scale).map_err(|e| SimError::Python(e.to_string()))?;
                 follow(engine, &seg, &cfg.control)?;
-                if std::env::var_os("FLOWBENCH_DEBUG").is_some() { let tcp = engine.tcp_pose()?; eprintln!("step {step} q {:?} err {:?} plan L {:.3} n {}", sol.q.map(|v| (v*100.0).round()/100.0), crate::control::kinematics::pose_error(&tcp, &x), plan.tcp_translation_m, plan.steps.len()); }
                 l.q_cmd = sol.q;
             }
             hold(engine, &l.q_cmd, cfg.control.settle_s, &cfg.control)?;

@@ -41,7 +41,14 @@ pub struct Observation {
 }
 
 /// Observes the scene. `object_labels` are the segments query points may come from.
-pub fn observe(engine: &mut dyn Engine, cfg: &Config, camera: &Isometry3<f64>, object_labels: &HashSet<i32>, rgb: bool, rng: &mut SeedRng) -> Result<Observation, ObservationError> {
+pub fn observe(
+    engine: &mut dyn Engine,
+    cfg: &Config,
+    camera: &Isometry3<f64>,
+    object_labels: &HashSet<i32>,
+    rgb: bool,
+    rng: &mut SeedRng,
+) -> Result<Observation, ObservationError> {
     let frame = engine.render(rgb)?;
     let k = Intrinsics::from_fovy(frame.width, frame.height, cfg.camera.fovy_deg);
     let opts = BackprojectOptions {
@@ -56,9 +63,5 @@ pub fn observe(engine: &mut dyn Engine, cfg: &Config, camera: &Isometry3<f64>, o
     let tcp = engine.tcp_pose()?;
     let tcp_cam = camera.inverse_transform_point(&Point3::from(tcp.translation.vector));
     let q = select_query(&cloud, &tcp_cam, |l| object_labels.contains(&l), &cfg.observe.query, rng);
-    if std::env::var_os("FLOWBENCH_DEBUG").is_some() {
-        let near = |c: &Cloud| c.points.iter().zip(&c.labels).filter(|(p, l)| object_labels.contains(l) && (**p - tcp_cam).norm() <= cfg.observe.query.radius_m).count();
-        eprintln!("observe: raw {} (object near tcp {}), cloud {} (object near tcp {}), query unique {}", raw.len(), near(&raw), cloud.len(), near(&cloud), q.unique);
-    }
     Ok(Observation { cloud, query: q.indices, tcp_cam })
 }

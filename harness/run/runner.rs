@@ -64,7 +64,11 @@ fn python_versions() -> std::collections::BTreeMap<String, String> {
     let mut out = std::collections::BTreeMap::new();
     Python::attach(|py| {
         for m in ["mujoco", "robosuite", "pinocchio", "numpy"] {
-            let v = py.import(m).and_then(|m| m.getattr("__version__")).and_then(|v| v.extract::<String>()).unwrap_or_else(|_| "unknown".into());
+            let v = py
+                .import(m)
+                .and_then(|m| m.getattr("__version__"))
+                .and_then(|v| v.extract::<String>())
+                .unwrap_or_else(|_| "unknown".into());
             out.insert(m.to_string(), v);
         }
     });

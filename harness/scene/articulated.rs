@@ -108,8 +108,18 @@ pub struct Built {
 /// the robot. The object frame is at the middle of the front bottom edge.
 #[allow(clippy::too_many_arguments)]
 pub fn hinged_door(
-    id: &str, pose: Isometry3<f64>, size: [f64; 3], wall: f64, side: Side, door_mass: f64,
-    limit_deg: [f64; 2], damping: f64, frictionloss: f64, h: &HandleSpec, rgba: [f64; 4], mode: GraspMode,
+    id: &str,
+    pose: Isometry3<f64>,
+    size: [f64; 3],
+    wall: f64,
+    side: Side,
+    door_mass: f64,
+    limit_deg: [f64; 2],
+    damping: f64,
+    frictionloss: f64,
+    h: &HandleSpec,
+    rgba: [f64; 4],
+    mode: GraspMode,
 ) -> Built {
     let [d, w, hh] = size;
     let s = side.sign();
@@ -147,8 +157,19 @@ pub fn hinged_door(
 /// standing on an optional riser. The lid's free edge swings up and over.
 #[allow(clippy::too_many_arguments)]
 pub fn hinged_lid(
-    id: &str, pose: Isometry3<f64>, size: [f64; 3], wall: f64, lid_t: f64, side: Side, lid_mass: f64,
-    stand: f64, limit_deg: [f64; 2], damping: f64, frictionloss: f64, h: &HandleSpec, rgba: [f64; 4],
+    id: &str,
+    pose: Isometry3<f64>,
+    size: [f64; 3],
+    wall: f64,
+    lid_t: f64,
+    side: Side,
+    lid_mass: f64,
+    stand: f64,
+    limit_deg: [f64; 2],
+    damping: f64,
+    frictionloss: f64,
+    h: &HandleSpec,
+    rgba: [f64; 4],
     mode: GraspMode,
 ) -> Built {
     let [d, w, hh] = size;
@@ -158,7 +179,11 @@ pub fn hinged_lid(
         root.geoms.push(panel([d, w, stand], [d / 2.0, 0.0, stand / 2.0], [0.25, 0.25, 0.27, 1.0], 1.0));
     }
     let mut base = Body::new(format!("{id}_base"), at(0.0, 0.0, stand));
-    base.geoms = if hh > 2.0 * wall { shell_closed_front(d, w, hh, wall, rgba) } else { vec![panel([d, w, hh], [d / 2.0, 0.0, hh / 2.0], rgba, 0.8)] };
+    base.geoms = if hh > 2.0 * wall {
+        shell_closed_front(d, w, hh, wall, rgba)
+    } else {
+        vec![panel([d, w, hh], [d / 2.0, 0.0, hh / 2.0], rgba, 0.8)]
+    };
     let mut lid = Body::new(format!("{id}_lid"), at(d / 2.0, s * w / 2.0, stand + hh));
     lid.joint = Some(Joint {
         name: format!("{id}_hinge"),
@@ -194,8 +219,17 @@ fn shell_closed_front(d: f64, w: f64, h: f64, wall: f64, rgba: [f64; 4]) -> Vec<
 /// A cabinet with one drawer that slides out towards the robot.
 #[allow(clippy::too_many_arguments)]
 pub fn drawer(
-    id: &str, pose: Isometry3<f64>, size: [f64; 3], wall: f64, travel: f64, mass: f64, damping: f64,
-    frictionloss: f64, h: &HandleSpec, rgba: [f64; 4], mode: GraspMode,
+    id: &str,
+    pose: Isometry3<f64>,
+    size: [f64; 3],
+    wall: f64,
+    travel: f64,
+    mass: f64,
+    damping: f64,
+    frictionloss: f64,
+    h: &HandleSpec,
+    rgba: [f64; 4],
+    mode: GraspMode,
 ) -> Built {
     let [d, w, hh] = size;
     let mut root = Body::new(format!("{id}_body"), pose);

@@ -61,7 +61,14 @@ const PUSH_PITCH_DEG: f64 = 40.0;
 /// A toy car: a box body over four wheels on free-spinning hinges; forward is local +x.
 #[allow(clippy::too_many_arguments)]
 pub fn toy_car(
-    id: &str, pose: Isometry3<f64>, size: [f64; 3], wheel_r: f64, mass: f64, friction: f64, rgba: [f64; 4], mode: GraspMode,
+    id: &str,
+    pose: Isometry3<f64>,
+    size: [f64; 3],
+    wheel_r: f64,
+    mass: f64,
+    friction: f64,
+    rgba: [f64; 4],
+    mode: GraspMode,
 ) -> Built {
     let [l, w, h] = size;
     let wheel_w = 0.012;
@@ -138,7 +145,14 @@ pub fn toy_car(
 /// The assisted grasp attaches the middle three vertices of that edge.
 #[allow(clippy::too_many_arguments)]
 pub fn cloth(
-    id: &str, pose: Isometry3<f64>, count: u32, spacing: f64, mass: f64, young: f64, thickness: f64, rgba: [f64; 4],
+    id: &str,
+    pose: Isometry3<f64>,
+    count: u32,
+    spacing: f64,
+    mass: f64,
+    young: f64,
+    thickness: f64,
+    rgba: [f64; 4],
 ) -> (Cloth, Part, Grasp) {
     let mid = count / 2;
     let near_edge: Vec<u32> = (0..count).collect();

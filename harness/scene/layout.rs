@@ -72,8 +72,15 @@ fn distractors(scene: &SceneSpec, avoid: (Point3<f64>, f64), rng: &mut SeedRng) 
                 Shape::Sphere { radius } => radius,
                 _ => h / 2.0,
             };
-            let mut b = Body::new(format!("distractor{k}"), pose_xyz_yaw(p.x, p.y, 0.0, rng.range(0.0, 6.283)));
-            b.joint = Some(Joint { name: format!("distractor{k}_free"), kind: JointKind::Free, axis: Vector3::z(), range: [0.0, 0.0], damping: 0.0, frictionloss: 0.0 });
+            let mut b = Body::new(format!("distractor{k}"), pose_xyz_yaw(p.x, p.y, 0.0, rng.range(0.0, std::f64::consts::TAU)));
+            b.joint = Some(Joint {
+                name: format!("distractor{k}_free"),
+                kind: JointKind::Free,
+                axis: Vector3::z(),
+                range: [0.0, 0.0],
+                damping: 0.0,
+                frictionloss: 0.0,
+            });
             b.geoms.push(Geom { shape, pose: at(0.0, 0.0, z), rgba, friction: 0.8, mass_kg: 0.15 });
             placed.push((p, r));
             out.push(b);
@@ -130,7 +137,14 @@ pub fn build_trial(task: &TaskSpec, object: &ObjectSpec, scene: &SceneSpec, came
 }
 
 /// Builds a trial from explicit draws; colours and distractors still come from `seed`.
-pub fn build_trial_from(task: &TaskSpec, object: &ObjectSpec, scene: &SceneSpec, camera: &CameraConfig, seed: u64, draw: &TrialDraw) -> TrialScene {
+pub fn build_trial_from(
+    task: &TaskSpec,
+    object: &ObjectSpec,
+    scene: &SceneSpec,
+    camera: &CameraConfig,
+    seed: u64,
+    draw: &TrialDraw,
+) -> TrialScene {
     let root = SeedRng::new(seed);
     let mut color_rng = root.fork("color");
     let mut clutter_rng = root.fork("distractors");
@@ -150,17 +164,56 @@ pub fn build_trial_from(task: &TaskSpec, object: &ObjectSpec, scene: &SceneSpec,
         }
         b => {
             let built: Built = match b {
-                Builder::HingedDoor { size_m, wall_m, hinge_side, door_mass_kg, limit_deg, damping, frictionloss, handle } => {
-                    hinged_door(id, pose, *size_m, *wall_m, *hinge_side, *door_mass_kg, *limit_deg, *damping, *frictionloss, handle, rgba, mode)
-                }
-                Builder::HingedLid { size_m, wall_m, lid_thickness_m, hinge_side, lid_mass_kg, stand_m, limit_deg, damping, frictionloss, handle } => hinged_lid(
-                    id, pose, *size_m, *wall_m, *lid_thickness_m, *hinge_side, *lid_mass_kg, *stand_m, *limit_deg, *damping, *frictionloss, handle, rgba, mode,
+                Builder::HingedDoor { size_m, wall_m, hinge_side, door_mass_kg, limit_deg, damping, frictionloss, handle } => hinged_door(
+                    id,
+                    pose,
+                    *size_m,
+                    *wall_m,
+                    *hinge_side,
+                    *door_mass_kg,
+                    *limit_deg,
+                    *damping,
+                    *frictionloss,
+                    handle,
+                    rgba,
+                    mode,
+                ),
+                Builder::HingedLid {
+                    size_m,
+                    wall_m,
+                    lid_thickness_m,
+                    hinge_side,
+                    lid_mass_kg,
+                    stand_m,
+                    limit_deg,
+                    damping,
+                    frictionloss,
+                    handle,
+                } => hinged_lid(
+                    id,
+                    pose,
+                    *size_m,
+                    *wall_m,
+                    *lid_thickness_m,
+                    *hinge_side,
+                    *lid_mass_kg,
+                    *stand_m,
+                    *limit_deg,
+                    *damping,
+                    *frictionloss,
+                    handle,
+                    rgba,
+                    mode,
                 ),
                 Builder::Drawer { size_m, wall_m, travel_m, drawer_mass_kg, damping, frictionloss, handle } => {
                     drawer(id, pose, *size_m, *wall_m, *travel_m, *drawer_mass_kg, *damping, *frictionloss, handle, rgba, mode)
                 }
-                Builder::Mug { radius_m, height_m, mass_kg, friction } => mug(id, pose, *radius_m, *height_m, *mass_kg, *friction, rgba, mode),
-                Builder::ToyCar { size_m, wheel_radius_m, mass_kg, friction } => toy_car(id, pose, *size_m, *wheel_radius_m, *mass_kg, *friction, rgba, mode),
+                Builder::Mug { radius_m, height_m, mass_kg, friction } => {
+                    mug(id, pose, *radius_m, *height_m, *mass_kg, *friction, rgba, mode)
+                }
+                Builder::ToyCar { size_m, wheel_radius_m, mass_kg, friction } => {
+                    toy_car(id, pose, *size_m, *wheel_radius_m, *mass_kg, *friction, rgba, mode)
+                }
                 Builder::Cloth { .. } => unreachable!("handled above"),
             };
             let names = built.root.names();
@@ -206,7 +259,10 @@ pub fn build_trial_from(task: &TaskSpec, object: &ObjectSpec, scene: &SceneSpec,
                 height: camera.height,
                 fovy_deg: camera.fovy_deg,
             },
-            floor_rgb: { let f = jitter(scene.floor_rgb, scene.color_jitter, &mut color_rng); [f[0], f[1], f[2]] },
+            floor_rgb: {
+                let f = jitter(scene.floor_rgb, scene.color_jitter, &mut color_rng);
+                [f[0], f[1], f[2]]
+            },
         },
         object_bodies,
         moving_bodies,
@@ -221,7 +277,13 @@ mod tests {
     use super::*;
 
     fn paper_camera() -> CameraConfig {
-        CameraConfig { position_m: [-0.265, 0.260, 1.095], quat_wxyz: [0.911, -0.015, 0.410, -0.032], width: 640, height: 360, fovy_deg: 56.2 }
+        CameraConfig {
+            position_m: [-0.265, 0.260, 1.095],
+            quat_wxyz: [0.911, -0.015, 0.410, -0.032],
+            width: 640,
+            height: 360,
+            fovy_deg: 56.2,
+        }
     }
 
     #[test]

@@ -24,7 +24,9 @@ fn rotation_about(anchor: &Point3<f64>, axis: &Unit<Vector3<f64>>, angle: f64) -
     let r = UnitQuaternion::from_axis_angle(axis, angle);
     let a = Translation3::from(anchor.coords);
     let b = Translation3::from(-anchor.coords);
-    Isometry3::from_parts(a, UnitQuaternion::identity()) * Isometry3::from_parts(Translation3::identity(), r) * Isometry3::from_parts(b, UnitQuaternion::identity())
+    Isometry3::from_parts(a, UnitQuaternion::identity())
+        * Isometry3::from_parts(Translation3::identity(), r)
+        * Isometry3::from_parts(b, UnitQuaternion::identity())
 }
 
 /// The fold arc: a half circle from the grasped edge's middle over the fold line onto the far
@@ -67,7 +69,13 @@ fn one_increment(motion: &Motion, action: Action, state: &PartState) -> (Isometr
             } else {
                 Isometry3::from_parts(Translation3::from(axis.into_inner() * dq), UnitQuaternion::identity())
             };
-            let next = PartState::Joint { q: q + dq, axis: *axis, anchor: t * anchor, range: *range, revolute: matches!(motion, Motion::Rotate { .. }) };
+            let next = PartState::Joint {
+                q: q + dq,
+                axis: *axis,
+                anchor: t * anchor,
+                range: *range,
+                revolute: matches!(motion, Motion::Rotate { .. }),
+            };
             (t, next)
         }
         (Motion::Lift { step_m } | Motion::Lower { step_m } | Motion::Push { step_m }, PartState::Free { pose, forward, bottom_z }) => {
@@ -101,7 +109,13 @@ mod tests {
     use super::*;
 
     fn hinge(q: f64) -> PartState {
-        PartState::Joint { q, axis: Vector3::z_axis(), anchor: Point3::new(0.7, -0.1, 0.0), range: [0.0, 110f64.to_radians()], revolute: true }
+        PartState::Joint {
+            q,
+            axis: Vector3::z_axis(),
+            anchor: Point3::new(0.7, -0.1, 0.0),
+            range: [0.0, 110f64.to_radians()],
+            revolute: true,
+        }
     }
 
     #[test]

@@ -93,9 +93,19 @@ pub fn scene_fragment(scene: &SceneDesc) -> String {
     let mut out = String::new();
     let _ = writeln!(out, "<mujoco model=\"flowbench\">");
     let _ = writeln!(out, "<worldbody>");
-    let _ = writeln!(out, "<light name=\"key\" pos=\"0.3 -0.4 2.5\" dir=\"0.1 0.2 -1\" directional=\"true\" castshadow=\"false\" diffuse=\"0.7 0.7 0.7\"/>");
-    let _ = writeln!(out, "<light name=\"fill\" pos=\"-0.5 0.5 2.0\" dir=\"0.3 -0.2 -1\" directional=\"true\" castshadow=\"false\" diffuse=\"0.3 0.3 0.3\"/>");
-    let _ = writeln!(out, "<geom name=\"floor\" type=\"plane\" pos=\"0 0 -0.75\" size=\"4 4 0.1\" rgba=\"{} 1\" group=\"0\"/>", v3(&scene.floor_rgb));
+    let _ = writeln!(
+        out,
+        "<light name=\"key\" pos=\"0.3 -0.4 2.5\" dir=\"0.1 0.2 -1\" directional=\"true\" castshadow=\"false\" diffuse=\"0.7 0.7 0.7\"/>"
+    );
+    let _ = writeln!(
+        out,
+        "<light name=\"fill\" pos=\"-0.5 0.5 2.0\" dir=\"0.3 -0.2 -1\" directional=\"true\" castshadow=\"false\" diffuse=\"0.3 0.3 0.3\"/>"
+    );
+    let _ = writeln!(
+        out,
+        "<geom name=\"floor\" type=\"plane\" pos=\"0 0 -0.75\" size=\"4 4 0.1\" rgba=\"{} 1\" group=\"0\"/>",
+        v3(&scene.floor_rgb)
+    );
     // MuJoCo cameras look along their −z with y up: x = optical x, y = −optical y.
     let r = scene.camera.pose_optical.rotation.to_rotation_matrix();
     let (x, y) = (r.matrix().column(0).into_owned(), -r.matrix().column(1).into_owned());

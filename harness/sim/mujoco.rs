@@ -13,8 +13,10 @@ use super::python::{describe, init};
 use super::{mjcf, ArmState, Engine, Frame, SimError};
 use crate::scene::{Fingers, SceneDesc};
 
-const ARM_JOINTS: [&str; 7] = ["robot0_joint1", "robot0_joint2", "robot0_joint3", "robot0_joint4", "robot0_joint5", "robot0_joint6", "robot0_joint7"];
-const ARM_MOTORS: [&str; 7] = ["robot0_torq_j1", "robot0_torq_j2", "robot0_torq_j3", "robot0_torq_j4", "robot0_torq_j5", "robot0_torq_j6", "robot0_torq_j7"];
+const ARM_JOINTS: [&str; 7] =
+    ["robot0_joint1", "robot0_joint2", "robot0_joint3", "robot0_joint4", "robot0_joint5", "robot0_joint6", "robot0_joint7"];
+const ARM_MOTORS: [&str; 7] =
+    ["robot0_torq_j1", "robot0_torq_j2", "robot0_torq_j3", "robot0_torq_j4", "robot0_torq_j5", "robot0_torq_j6", "robot0_torq_j7"];
 const FINGER_JOINTS: [&str; 2] = ["gripper0_finger_joint1", "gripper0_finger_joint2"];
 const FINGER_ACTUATORS: [&str; 2] = ["gripper0_gripper_finger_joint1", "gripper0_gripper_finger_joint2"];
 const TCP_SITE: &str = "gripper0_grip_site";
@@ -255,7 +257,7 @@ impl Engine for MujocoEngine {
     fn arm_state(&self) -> Result<ArmState, SimError> {
         Python::attach(|py| -> PyResult<ArmState> {
             let mut s = ArmState::default();
-            let qpos = self.read(py, "qpos", 0, usize::MAX.min(self.arm_qpos[6] + 1))?;
+            let qpos = self.read(py, "qpos", 0, self.arm_qpos[6] + 1)?;
             let qvel = self.read(py, "qvel", 0, self.arm_dof[6] + 1)?;
             let bias = self.read(py, "qfrc_bias", 0, self.arm_dof[6] + 1)?;
             for i in 0..7 {

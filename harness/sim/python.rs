@@ -11,16 +11,12 @@ use super::SimError;
 
 /// The project root: `FLOWBENCH_ROOT`, else the source tree this binary was built from.
 pub fn project_root() -> PathBuf {
-    std::env::var_os("FLOWBENCH_ROOT")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")))
+    std::env::var_os("FLOWBENCH_ROOT").map(PathBuf::from).unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")))
 }
 
 /// The venv: `FLOWBENCH_VENV`, else `.venv` at the project root (DESIGN.md §3, setup notes).
 pub fn venv_dir() -> PathBuf {
-    std::env::var_os("FLOWBENCH_VENV")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| project_root().join(".venv"))
+    std::env::var_os("FLOWBENCH_VENV").map(PathBuf::from).unwrap_or_else(|| project_root().join(".venv"))
 }
 
 fn site_packages(venv: &Path) -> Result<PathBuf, SimError> {

@@ -11,10 +11,7 @@ use serde_saphyr::Spanned;
 use sha2::{Digest, Sha256};
 
 use super::config::Config;
-use super::task::{
-    Action, Builder, Criterion, GraspMode, HandleSpec, Motion, ObjectSpec, Range, SceneSpec,
-    TaskFile, TaskSpec,
-};
+use super::task::{Action, Builder, Criterion, GraspMode, HandleSpec, Motion, ObjectSpec, Range, SceneSpec, TaskFile, TaskSpec};
 use crate::policy::PlanError;
 
 /// An error in a spec file. The message names the field (a dotted path such as
@@ -22,30 +19,21 @@ use crate::policy::PlanError;
 #[derive(Debug, thiserror::Error)]
 pub enum SpecError {
     #[error("cannot read the file: {source}, {}", path.display())]
-    Read {
-        path: PathBuf,
-        source: std::io::Error,
-    },
+    Read { path: PathBuf, source: std::io::Error },
     /// Not valid YAML, or not the schema: `message` is the YAML parser's own (with its line and
     /// column), prefixed with the dotted field it points at when that can be found.
     #[error("{message}, in {}", path.display())]
     Parse { path: PathBuf, message: String },
     /// Parsed, but a value breaks a rule.
     #[error("{field}: {reason}, in {}", path.display())]
-    Invalid {
-        path: PathBuf,
-        field: String,
-        reason: String,
-    },
+    Invalid { path: PathBuf, field: String, reason: String },
 }
 
 impl SpecError {
     /// The file the error is about.
     pub fn path(&self) -> &Path {
         match self {
-            SpecError::Read { path, .. }
-            | SpecError::Parse { path, .. }
-            | SpecError::Invalid { path, .. } => path,
+            SpecError::Read { path, .. } | SpecError::Parse { path, .. } | SpecError::Invalid { path, .. } => path,
         }
     }
 }
@@ -87,15 +75,10 @@ pub fn load_tasks(path: &Path) -> Result<Tasks, SpecError> {
 
 /// Parses and validates tasks-file text; `path` names it in errors.
 pub fn parse_tasks(text: &str, path: &Path) -> Result<Tasks, SpecError> {
-    let file: TaskFile = serde_saphyr::from_str(text).map_err(|e| SpecError::Parse {
-        path: path.to_path_buf(),
-        message: describe_yaml_error::<TaskFile>(&e, text),
-    })?;
+    let file: TaskFile = serde_saphyr::from_str(text)
+        .map_err(|e| SpecError::Parse { path: path.to_path_buf(), message: describe_yaml_error::<TaskFile>(&e, text) })?;
     validate_task_file(&file, path)?;
-    Ok(Tasks {
-        file,
-        path: path.to_path_buf(),
-    })
+    Ok(Tasks { file, path: path.to_path_buf() })
 }
 
 /// Checks the rules serde cannot: ids, references, ranges, and that each task's action, object,
@@ -126,11 +109,7 @@ struct Ctx<'a> {
 
 impl Ctx<'_> {
     fn err(&self, field: impl Into<String>, reason: impl Into<String>) -> SpecError {
-        SpecError::Invalid {
-            path: self.path.to_path_buf(),
-            field: field.into(),
-            reason: reason.into(),
-        }
+        SpecError::Invalid { path: self.path.to_path_buf(), field: field.into(), reason: reason.into() }
     }
 
     fn positive(&self, field: &str, v: f64) -> Result<(), SpecError> {
@@ -153,10 +132,7 @@ impl Ctx<'_> {
         if v.iter().all(|x| x.is_finite() && *x > 0.0) {
             Ok(())
         } else {
-            Err(self.err(
-                field,
-                format!("every entry must be finite and > 0, got {v:?}"),
-            ))
+            Err(self.err(field, format!("every entry must be finite and > 0, got {v:?}")))
         }
     }
 
@@ -175,10 +151,7 @@ impl Ctx<'_> {
         if rgb.iter().all(|x| (0.0..=1.0).contains(x)) {
             Ok(())
         } else {
-            Err(self.err(
-                field,
-                format!("each component must be in [0, 1], got {rgb:?}"),
-            ))
+            Err(self.err(field, format!("each component must be in [0, 1], got {rgb:?}")))
         }
     }
 }
@@ -186,11 +159,7 @@ impl Ctx<'_> {
 /// Ids are lowercase words of letters and digits joined by single dashes:
 /// `^[a-z0-9]+(-[a-z0-9]+)*$`.
 pub fn is_valid_id(id: &str) -> bool {
-    id.split('-').all(|w| {
-        !w.is_empty()
-            && w.bytes()
-                .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit())
-    })
+    id.split('-').all(|w| !w.is_empty() && w.bytes().all(|b| b.is_ascii_lowercase() || b.is_ascii_digit()))
 }
 
 fn check_ids<'a>(c: &Ctx, list: &str, ids: impl Iterator<Item = &'a str>) -> Result<(), SpecError> {
@@ -207,10 +176,7 @@ fn check_ids<'a>(c: &Ctx, list: &str, ids: impl Iterator<Item = &'a str>) -> Res
             ));
         }
         if let Some(j) = seen.insert(id, i) {
-            return Err(c.err(
-                field,
-                format!("duplicate id `{id}`, already used by {list}[{j}]"),
-            ));
+            return Err(c.err(field, format!("duplicate id `{id}`, already used by {list}[{j}]")));
         }
     }
     if seen.is_empty() {
@@ -224,17 +190,11 @@ fn check_scene(c: &Ctx, s: &SceneSpec) -> Result<(), SpecError> {
     c.rgb(&format!("{p}.table_rgb"), &s.table_rgb)?;
     c.rgb(&format!("{p}.floor_rgb"), &s.floor_rgb)?;
     if !(0.0..=1.0).contains(&s.color_jitter) {
-        return Err(c.err(
-            format!("{p}.color_jitter"),
-            format!("must be in [0, 1], got {}", s.color_jitter),
-        ));
+        return Err(c.err(format!("{p}.color_jitter"), format!("must be in [0, 1], got {}", s.color_jitter)));
     }
     let [lo, hi] = s.distractors;
     if lo > hi {
-        return Err(c.err(
-            format!("{p}.distractors"),
-            format!("needs lo <= hi, got [{lo}, {hi}]"),
-        ));
+        return Err(c.err(format!("{p}.distractors"), format!("needs lo <= hi, got [{lo}, {hi}]")));
     }
     Ok(())
 }
@@ -261,16 +221,7 @@ fn check_object(c: &Ctx, o: &ObjectSpec) -> Result<(), SpecError> {
     let b = format!("{p}.builder");
     let f = |name: &str| format!("{b}.{name}");
     match &o.builder {
-        Builder::HingedDoor {
-            size_m,
-            wall_m,
-            door_mass_kg,
-            limit_deg,
-            damping,
-            frictionloss,
-            handle,
-            hinge_side: _,
-        } => {
+        Builder::HingedDoor { size_m, wall_m, door_mass_kg, limit_deg, damping, frictionloss, handle, hinge_side: _ } => {
             c.positive_all(&f("size_m"), size_m)?;
             c.positive(&f("wall_m"), *wall_m)?;
             c.positive(&f("door_mass_kg"), *door_mass_kg)?;
@@ -301,15 +252,7 @@ fn check_object(c: &Ctx, o: &ObjectSpec) -> Result<(), SpecError> {
             c.non_negative(&f("frictionloss"), *frictionloss)?;
             check_handle(c, &f("handle"), handle)?;
         }
-        Builder::Drawer {
-            size_m,
-            wall_m,
-            travel_m,
-            drawer_mass_kg,
-            damping,
-            frictionloss,
-            handle,
-        } => {
+        Builder::Drawer { size_m, wall_m, travel_m, drawer_mass_kg, damping, frictionloss, handle } => {
             c.positive_all(&f("size_m"), size_m)?;
             c.positive(&f("wall_m"), *wall_m)?;
             if !(travel_m.is_finite() && *travel_m >= MIN_DRAWER_TRAVEL_M) {
@@ -326,37 +269,21 @@ fn check_object(c: &Ctx, o: &ObjectSpec) -> Result<(), SpecError> {
             c.non_negative(&f("frictionloss"), *frictionloss)?;
             check_handle(c, &f("handle"), handle)?;
         }
-        Builder::Mug {
-            radius_m,
-            height_m,
-            mass_kg,
-            friction,
-        } => {
+        Builder::Mug { radius_m, height_m, mass_kg, friction } => {
             c.positive(&f("radius_m"), *radius_m)?;
             c.positive(&f("height_m"), *height_m)?;
             fits_gripper(c, &f("radius_m"), 2.0 * radius_m, "a mug of diameter")?;
             realistic_mass(c, &f("mass_kg"), *mass_kg, MUG_MASS_KG, "mug")?;
             check_friction(c, &f("friction"), *friction)?;
         }
-        Builder::ToyCar {
-            size_m,
-            wheel_radius_m,
-            mass_kg,
-            friction,
-        } => {
+        Builder::ToyCar { size_m, wheel_radius_m, mass_kg, friction } => {
             c.positive_all(&f("size_m"), size_m)?;
             c.positive(&f("wheel_radius_m"), *wheel_radius_m)?;
             fits_gripper(c, &f("size_m"), size_m[1], "a toy car of width")?;
             realistic_mass(c, &f("mass_kg"), *mass_kg, TOY_CAR_MASS_KG, "toy car")?;
             check_friction(c, &f("friction"), *friction)?;
         }
-        Builder::Cloth {
-            count,
-            spacing_m,
-            mass_kg,
-            young,
-            thickness_m,
-        } => {
+        Builder::Cloth { count, spacing_m, mass_kg, young, thickness_m } => {
             if *count < 2 {
                 return Err(c.err(f("count"), format!("must be at least 2, got {count}")));
             }
@@ -373,10 +300,7 @@ fn check_limit(c: &Ctx, field: &str, r: &Range) -> Result<(), SpecError> {
     c.range(field, r)?;
     let [lo, hi] = *r;
     if lo >= hi || lo < -180.0 || hi > 180.0 {
-        return Err(c.err(
-            field,
-            format!("needs -180 <= lo < hi <= 180 degrees, got [{lo}, {hi}]"),
-        ));
+        return Err(c.err(field, format!("needs -180 <= lo < hi <= 180 degrees, got [{lo}, {hi}]")));
     }
     Ok(())
 }
@@ -384,20 +308,12 @@ fn check_limit(c: &Ctx, field: &str, r: &Range) -> Result<(), SpecError> {
 fn check_handle(c: &Ctx, p: &str, h: &HandleSpec) -> Result<(), SpecError> {
     c.positive(&format!("{p}.length_m"), h.length_m)?;
     c.positive(&format!("{p}.radius_m"), h.radius_m)?;
-    fits_gripper(
-        c,
-        &format!("{p}.radius_m"),
-        2.0 * h.radius_m,
-        "a handle bar of diameter",
-    )?;
+    fits_gripper(c, &format!("{p}.radius_m"), 2.0 * h.radius_m, "a handle bar of diameter")?;
     c.positive(&format!("{p}.standoff_m"), h.standoff_m)?;
     if h.standoff_m <= h.radius_m {
         return Err(c.err(
             format!("{p}.standoff_m"),
-            format!(
-                "the bar must stand off its face by more than its radius ({}), got {}",
-                h.radius_m, h.standoff_m
-            ),
+            format!("the bar must stand off its face by more than its radius ({}), got {}", h.radius_m, h.standoff_m),
         ));
     }
     c.non_negative(&format!("{p}.from_free_edge_m"), h.from_free_edge_m)?;
@@ -423,13 +339,7 @@ fn realistic_mass(c: &Ctx, field: &str, m: f64, r: Range, what: &str) -> Result<
     if m.is_finite() && r[0] - EPS <= m && m <= r[1] + EPS {
         Ok(())
     } else {
-        Err(c.err(
-            field,
-            format!(
-                "a realistic {what} weighs {}-{} kg (DESIGN.md §1b), got {m}",
-                r[0], r[1]
-            ),
-        ))
+        Err(c.err(field, format!("a realistic {what} weighs {}-{} kg (DESIGN.md §1b), got {m}", r[0], r[1])))
     }
 }
 
@@ -437,10 +347,7 @@ fn check_friction(c: &Ctx, field: &str, mu: f64) -> Result<(), SpecError> {
     if mu.is_finite() && mu > 0.0 && mu <= MAX_FRICTION + EPS {
         Ok(())
     } else {
-        Err(c.err(
-            field,
-            format!("must be in (0, {MAX_FRICTION}] (DESIGN.md §1b), got {mu}"),
-        ))
+        Err(c.err(field, format!("must be in (0, {MAX_FRICTION}] (DESIGN.md §1b), got {mu}")))
     }
 }
 
@@ -535,32 +442,20 @@ fn check_task(c: &Ctx, file: &TaskFile, t: &TaskSpec) -> Result<(), SpecError> {
     let action = action_name(t.action);
 
     if t.instruction.split_whitespace().next() != Some(action) {
-        return Err(c.err(
-            f("instruction"),
-            format!(
-                "must start with the action `{action}` (the paper's wording), got `{}`",
-                t.instruction
-            ),
-        ));
+        return Err(
+            c.err(f("instruction"), format!("must start with the action `{action}` (the paper's wording), got `{}`", t.instruction))
+        );
     }
     let Some(object) = file.objects.iter().find(|o| o.id == t.object) else {
         return Err(c.err(
             f("object"),
-            format!(
-                "no object `{}`; the objects are: {}",
-                t.object,
-                sorted_ids(file.objects.iter().map(|o| o.id.as_str()))
-            ),
+            format!("no object `{}`; the objects are: {}", t.object, sorted_ids(file.objects.iter().map(|o| o.id.as_str()))),
         ));
     };
     if !file.scenes.iter().any(|s| s.id == t.scene) {
         return Err(c.err(
             f("scene"),
-            format!(
-                "no scene `{}`; the scenes are: {}",
-                t.scene,
-                sorted_ids(file.scenes.iter().map(|s| s.id.as_str()))
-            ),
+            format!("no scene `{}`; the scenes are: {}", t.scene, sorted_ids(file.scenes.iter().map(|s| s.id.as_str()))),
         ));
     }
 
@@ -573,19 +468,11 @@ fn check_task(c: &Ctx, file: &TaskFile, t: &TaskSpec) -> Result<(), SpecError> {
     };
     if !fits {
         let needs = match t.action {
-            Action::Open | Action::Close => {
-                "an articulated object (hinged_door, hinged_lid, drawer)"
-            }
+            Action::Open | Action::Close => "an articulated object (hinged_door, hinged_lid, drawer)",
             Action::Pickup | Action::Putdown | Action::Push => "a free body (mug, toy_car)",
             Action::Fold => "a cloth",
         };
-        return Err(c.err(
-            f("action"),
-            format!(
-                "{action} needs {needs}, but object `{}` is a {bname}",
-                object.id
-            ),
-        ));
+        return Err(c.err(f("action"), format!("{action} needs {needs}, but object `{}` is a {bname}", object.id)));
     }
 
     // The grasp (DESIGN.md §1b: assisted_grasp is the cloth's documented weld, nothing else's).
@@ -608,20 +495,10 @@ fn check_task(c: &Ctx, file: &TaskFile, t: &TaskSpec) -> Result<(), SpecError> {
     };
     if !grasps.contains(&t.grasp) {
         let allowed: Vec<&str> = grasps.iter().map(|g| grasp_name(*g)).collect();
-        return Err(c.err(
-            f("grasp"),
-            format!(
-                "{action} on a {bname} needs grasp {}, got {}",
-                allowed.join(" or "),
-                grasp_name(t.grasp)
-            ),
-        ));
+        return Err(c.err(f("grasp"), format!("{action} on a {bname} needs grasp {}, got {}", allowed.join(" or "), grasp_name(t.grasp))));
     }
     if t.grasp == GraspMode::ClothEdge && !t.assisted_grasp {
-        return Err(c.err(
-            f("assisted_grasp"),
-            "grasp cloth_edge holds the cloth with the documented weld: set assisted_grasp: true",
-        ));
+        return Err(c.err(f("assisted_grasp"), "grasp cloth_edge holds the cloth with the documented weld: set assisted_grasp: true"));
     }
 
     // The motion.
@@ -635,10 +512,7 @@ fn check_task(c: &Ctx, file: &TaskFile, t: &TaskSpec) -> Result<(), SpecError> {
     };
     let (motion, step_field, step) = motion_parts(&t.motion);
     if motion != want_motion {
-        return Err(c.err(
-            f("motion.kind"),
-            format!("{action} on a {bname} moves by `{want_motion}`, got `{motion}`"),
-        ));
+        return Err(c.err(f("motion.kind"), format!("{action} on a {bname} moves by `{want_motion}`, got `{motion}`")));
     }
     c.positive(&f(&format!("motion.{step_field}")), step)?;
 
@@ -655,20 +529,14 @@ fn check_task(c: &Ctx, file: &TaskFile, t: &TaskSpec) -> Result<(), SpecError> {
     };
     let criterion = criterion_name(&t.success);
     if criterion != want_criterion {
-        return Err(c.err(
-            f("success.kind"),
-            format!("{action} on a {bname} is judged by `{want_criterion}`, got `{criterion}`"),
-        ));
+        return Err(c.err(f("success.kind"), format!("{action} on a {bname} is judged by `{want_criterion}`, got `{criterion}`")));
     }
 
     // The start state, and the thresholds against it.
     let init = &t.initial;
     let not_used = |name: &str, set: bool| -> Result<(), SpecError> {
         if set {
-            Err(c.err(
-                f(&format!("initial.{name}")),
-                format!("is not used by {action} on a {bname}; remove it"),
-            ))
+            Err(c.err(f(&format!("initial.{name}")), format!("is not used by {action} on a {bname}; remove it")))
         } else {
             Ok(())
         }
@@ -683,29 +551,13 @@ fn check_task(c: &Ctx, file: &TaskFile, t: &TaskSpec) -> Result<(), SpecError> {
             };
             c.range(&field, &r)?;
             let limit = match &object.builder {
-                Builder::HingedDoor { limit_deg, .. } | Builder::HingedLid { limit_deg, .. } => {
-                    *limit_deg
-                }
+                Builder::HingedDoor { limit_deg, .. } | Builder::HingedLid { limit_deg, .. } => *limit_deg,
                 _ => unreachable!("revolute builders carry limit_deg"),
             };
             if r[0] < limit[0] - EPS || r[1] > limit[1] + EPS {
-                return Err(c.err(
-                    field,
-                    format!(
-                        "[{}, {}] leaves the joint's limits [{}, {}]",
-                        r[0], r[1], limit[0], limit[1]
-                    ),
-                ));
+                return Err(c.err(field, format!("[{}, {}] leaves the joint's limits [{}, {}]", r[0], r[1], limit[0], limit[1])));
             }
-            start_rule(
-                c,
-                &field,
-                t.action,
-                r,
-                OPEN_START_MAX_DEG,
-                CLOSE_START_MIN_DEG,
-                "°",
-            )?;
+            start_rule(c, &field, t.action, r, OPEN_START_MAX_DEG, CLOSE_START_MIN_DEG, "°")?;
             match t.success {
                 Criterion::RevoluteOpen { min_deg } => {
                     if !(min_deg.is_finite() && min_deg > r[1] && min_deg <= limit[1] + EPS) {
@@ -743,33 +595,16 @@ fn check_task(c: &Ctx, file: &TaskFile, t: &TaskSpec) -> Result<(), SpecError> {
             };
             c.range(&field, &r)?;
             if r[0] < 0.0 || r[1] > 1.0 {
-                return Err(c.err(
-                    field,
-                    format!(
-                        "is a fraction of the travel, in [0, 1], got [{}, {}]",
-                        r[0], r[1]
-                    ),
-                ));
+                return Err(c.err(field, format!("is a fraction of the travel, in [0, 1], got [{}, {}]", r[0], r[1])));
             }
             let travel = match &object.builder {
                 Builder::Drawer { travel_m, .. } => *travel_m,
                 _ => unreachable!("prismatic builders carry travel_m"),
             };
-            start_rule(
-                c,
-                &field,
-                t.action,
-                r,
-                OPEN_START_MAX_FRAC,
-                CLOSE_START_MIN_FRAC,
-                "",
-            )?;
+            start_rule(c, &field, t.action, r, OPEN_START_MAX_FRAC, CLOSE_START_MIN_FRAC, "")?;
             match t.success {
                 Criterion::PrismaticOpen { within_m } => {
-                    if !(within_m.is_finite()
-                        && within_m > 0.0
-                        && travel - within_m > r[1] * travel)
-                    {
+                    if !(within_m.is_finite() && within_m > 0.0 && travel - within_m > r[1] * travel) {
                         return Err(c.err(
                             f("success.within_m"),
                             format!(
@@ -782,13 +617,9 @@ fn check_task(c: &Ctx, file: &TaskFile, t: &TaskSpec) -> Result<(), SpecError> {
                 }
                 Criterion::PrismaticClose { within_m } => {
                     if !(within_m.is_finite() && within_m > 0.0 && within_m < r[0] * travel) {
-                        return Err(c.err(
-                            f("success.within_m"),
-                            format!(
-                                "must be > 0 and below the start ({} m), got {within_m}",
-                                r[0] * travel
-                            ),
-                        ));
+                        return Err(
+                            c.err(f("success.within_m"), format!("must be > 0 and below the start ({} m), got {within_m}", r[0] * travel))
+                        );
                     }
                 }
                 _ => unreachable!("checked above"),
@@ -804,10 +635,7 @@ fn check_task(c: &Ctx, file: &TaskFile, t: &TaskSpec) -> Result<(), SpecError> {
                 };
                 c.range(&field, &r)?;
                 if r[0] <= 0.0 {
-                    return Err(c.err(
-                        field,
-                        format!("the held object starts above the table (> 0), got {}", r[0]),
-                    ));
+                    return Err(c.err(field, format!("the held object starts above the table (> 0), got {}", r[0])));
                 }
             } else {
                 not_used("held_height_m", init.held_height_m.is_some())?;
@@ -816,18 +644,10 @@ fn check_task(c: &Ctx, file: &TaskFile, t: &TaskSpec) -> Result<(), SpecError> {
                 Criterion::Lifted { min_m } => c.positive(&f("success.min_m"), min_m)?,
                 Criterion::Pushed { min_m } => c.positive(&f("success.min_m"), min_m)?,
                 Criterion::Folded { within_m } => c.positive(&f("success.within_m"), within_m)?,
-                Criterion::Placed {
-                    max_height_m,
-                    upright_deg,
-                    settle_speed_mps,
-                    settle_s,
-                } => {
+                Criterion::Placed { max_height_m, upright_deg, settle_speed_mps, settle_s } => {
                     c.non_negative(&f("success.max_height_m"), max_height_m)?;
                     if !(upright_deg > 0.0 && upright_deg <= 180.0) {
-                        return Err(c.err(
-                            f("success.upright_deg"),
-                            format!("must be in (0, 180], got {upright_deg}"),
-                        ));
+                        return Err(c.err(f("success.upright_deg"), format!("must be in (0, 180], got {upright_deg}")));
                     }
                     c.positive(&f("success.settle_speed_mps"), settle_speed_mps)?;
                     c.positive(&f("success.settle_s"), settle_s)?;
@@ -849,36 +669,16 @@ fn check_task(c: &Ctx, file: &TaskFile, t: &TaskSpec) -> Result<(), SpecError> {
 }
 
 /// Open tasks start nearly closed, close tasks well open (DESIGN.md §1b).
-fn start_rule(
-    c: &Ctx,
-    field: &str,
-    action: Action,
-    r: Range,
-    open_max: f64,
-    close_min: f64,
-    unit: &str,
-) -> Result<(), SpecError> {
-    let (scale, unit) = if unit.is_empty() {
-        (100.0, "% of the travel")
-    } else {
-        (1.0, unit)
-    };
+fn start_rule(c: &Ctx, field: &str, action: Action, r: Range, open_max: f64, close_min: f64, unit: &str) -> Result<(), SpecError> {
+    let (scale, unit) = if unit.is_empty() { (100.0, "% of the travel") } else { (1.0, unit) };
     match action {
         Action::Open if r[1] > open_max + EPS => Err(c.err(
             field,
-            format!(
-                "an open task starts at most {}{unit} open (DESIGN.md §1b), got up to {}{unit}",
-                open_max * scale,
-                r[1] * scale
-            ),
+            format!("an open task starts at most {}{unit} open (DESIGN.md §1b), got up to {}{unit}", open_max * scale, r[1] * scale),
         )),
         Action::Close if r[0] < close_min - EPS => Err(c.err(
             field,
-            format!(
-                "a close task starts at least {}{unit} open (DESIGN.md §1b), got from {}{unit}",
-                close_min * scale,
-                r[0] * scale
-            ),
+            format!("a close task starts at least {}{unit} open (DESIGN.md §1b), got from {}{unit}", close_min * scale, r[0] * scale),
         )),
         _ => Ok(()),
     }
@@ -896,11 +696,7 @@ pub const BACKENDS: [&str; 2] = ["mujoco", "sapien"];
 ///
 /// Returns the typed, validated config and the resolved tree (the typed config serialized back,
 /// so equal configs give equal trees) for `config.json` and [`config_hash`].
-pub fn load_config(
-    base: &Path,
-    overlay: Option<&Path>,
-    sets: &[String],
-) -> Result<(Config, Value), SpecError> {
+pub fn load_config(base: &Path, overlay: Option<&Path>, sets: &[String]) -> Result<(Config, Value), SpecError> {
     let mut tree = read_yaml_value(base)?;
     if !tree.is_object() {
         return Err(SpecError::Parse {
@@ -949,24 +745,15 @@ pub fn load_config(
             match field {
                 Some(field) => {
                     let (path, note) = origin(&field, sets);
-                    SpecError::Invalid {
-                        path,
-                        field,
-                        reason: format!("{reason}{note}"),
-                    }
+                    SpecError::Invalid { path, field, reason: format!("{reason}{note}") }
                 }
-                None => SpecError::Parse {
-                    path: overlay.unwrap_or(base).to_path_buf(),
-                    message: reason,
-                },
+                None => SpecError::Parse { path: overlay.unwrap_or(base).to_path_buf(), message: reason },
             }
         })
     };
     let to_tree = |config: &Config| {
-        serde_json::to_value(config).map_err(|e| SpecError::Parse {
-            path: base.to_path_buf(),
-            message: format!("cannot serialize the resolved config: {e}"),
-        })
+        serde_json::to_value(config)
+            .map_err(|e| SpecError::Parse { path: base.to_path_buf(), message: format!("cannot serialize the resolved config: {e}") })
     };
 
     // The files first; their typed tree has every key (defaults filled in), so a --set may
@@ -981,11 +768,7 @@ pub fn load_config(
     }
     if let Err((field, reason)) = validate_config(&config) {
         let (path, note) = origin(&field, sets);
-        return Err(SpecError::Invalid {
-            path,
-            field,
-            reason: format!("{reason}{note}"),
-        });
+        return Err(SpecError::Invalid { path, field, reason: format!("{reason}{note}") });
     }
     let resolved = to_tree(&config)?;
     Ok((config, resolved))
@@ -1053,20 +836,10 @@ fn validate_config(c: &Config) -> Result<(), (String, String)> {
 
     let run = &c.run;
     if !BACKENDS.contains(&run.backend.as_str()) {
-        return err(
-            "run.backend",
-            format!(
-                "must be one of {}, got `{}`",
-                BACKENDS.join(", "),
-                run.backend
-            ),
-        );
+        return err("run.backend", format!("must be one of {}, got `{}`", BACKENDS.join(", "), run.backend));
     }
     if run.model.trim().is_empty() {
-        return err(
-            "run.model",
-            "must name a model (oracle, null, noisy:..., python:...)",
-        );
+        return err("run.model", "must name a model (oracle, null, noisy:..., python:...)");
     }
     if run.trials < 1 {
         return err("run.trials", "must be at least 1");
@@ -1082,10 +855,7 @@ fn validate_config(c: &Config) -> Result<(), (String, String)> {
     }
     let norm = cam.quat_wxyz.iter().map(|x| x * x).sum::<f64>().sqrt();
     if !(norm.is_finite() && (norm - 1.0).abs() <= 0.01) {
-        return err(
-            "camera.quat_wxyz",
-            format!("must be a unit quaternion, got norm {norm}"),
-        );
+        return err("camera.quat_wxyz", format!("must be a unit quaternion, got norm {norm}"));
     }
     if cam.width == 0 {
         return err("camera.width", "must be > 0");
@@ -1094,10 +864,7 @@ fn validate_config(c: &Config) -> Result<(), (String, String)> {
         return err("camera.height", "must be > 0");
     }
     if !(cam.fovy_deg > 0.0 && cam.fovy_deg < 180.0) {
-        return err(
-            "camera.fovy_deg",
-            format!("must be in (0, 180), got {}", cam.fovy_deg),
-        );
+        return err("camera.fovy_deg", format!("must be in (0, 180), got {}", cam.fovy_deg));
     }
 
     let obs = &c.observe;
@@ -1107,13 +874,7 @@ fn validate_config(c: &Config) -> Result<(), (String, String)> {
     }
     non_negative("observe.min_depth_m", obs.min_depth_m)?;
     if !(obs.max_depth_m.is_finite() && obs.max_depth_m > obs.min_depth_m) {
-        return err(
-            "observe.max_depth_m",
-            format!(
-                "must be finite and > min_depth_m ({}), got {}",
-                obs.min_depth_m, obs.max_depth_m
-            ),
-        );
+        return err("observe.max_depth_m", format!("must be finite and > min_depth_m ({}), got {}", obs.min_depth_m, obs.max_depth_m));
     }
     for (axis, r) in ["x", "y", "z"].iter().zip(&obs.workspace_m) {
         if !(r[0].is_finite() && r[1].is_finite() && r[0] < r[1]) {
@@ -1122,9 +883,7 @@ fn validate_config(c: &Config) -> Result<(), (String, String)> {
     }
     if let Err(e) = obs.query.validate() {
         return match e {
-            crate::observe::ObserveError::InvalidOption { field, reason } => {
-                err(&format!("observe.query.{field}"), reason)
-            }
+            crate::observe::ObserveError::InvalidOption { field, reason } => err(&format!("observe.query.{field}"), reason),
             other => err("observe.query", other.to_string()),
         };
     }
@@ -1142,13 +901,7 @@ fn validate_config(c: &Config) -> Result<(), (String, String)> {
             other => other.to_string(),
         };
         // The message names the field; point at the first one it names.
-        let known = [
-            "short_rule_min_m",
-            "short_rule_target_m",
-            "short_rule",
-            "plan_step",
-            "beta",
-        ];
+        let known = ["short_rule_min_m", "short_rule_target_m", "short_rule", "plan_step", "beta"];
         let field = known
             .iter()
             .filter_map(|k| msg.find(k).map(|at| (at, std::cmp::Reverse(k.len()), *k)))
@@ -1162,10 +915,7 @@ fn validate_config(c: &Config) -> Result<(), (String, String)> {
     positive("control.control_hz", ctl.control_hz)?;
     non_negative("control.settle_s", ctl.settle_s)?;
     if !(ctl.limit_scale > 0.0 && ctl.limit_scale <= 1.0) {
-        return err(
-            "control.limit_scale",
-            format!("must be in (0, 1], got {}", ctl.limit_scale),
-        );
+        return err("control.limit_scale", format!("must be in (0, 1], got {}", ctl.limit_scale));
     }
     for (name, gains) in [("kp", &ctl.kp), ("kd", &ctl.kd)] {
         for (i, g) in gains.iter().enumerate() {
@@ -1188,18 +938,13 @@ fn validate_config(c: &Config) -> Result<(), (String, String)> {
 }
 
 fn read(path: &Path) -> Result<String, SpecError> {
-    std::fs::read_to_string(path).map_err(|source| SpecError::Read {
-        path: path.to_path_buf(),
-        source,
-    })
+    std::fs::read_to_string(path).map_err(|source| SpecError::Read { path: path.to_path_buf(), source })
 }
 
 fn read_yaml_value(path: &Path) -> Result<Value, SpecError> {
     let text = read(path)?;
-    serde_saphyr::from_str(&text).map_err(|e| SpecError::Parse {
-        path: path.to_path_buf(),
-        message: describe_yaml_error::<Value>(&e, &text),
-    })
+    serde_saphyr::from_str(&text)
+        .map_err(|e| SpecError::Parse { path: path.to_path_buf(), message: describe_yaml_error::<Value>(&e, &text) })
 }
 
 /// Deep merge: maps merge key by key, anything else replaces.
@@ -1221,41 +966,23 @@ fn merge(base: &mut Value, over: Value) {
 
 /// Applies one `key.path=value` to the tree; the key must exist (no silent typos).
 fn apply_set(tree: &mut Value, arg: &str, base: &Path) -> Result<(), SpecError> {
-    let invalid = |field: &str, reason: String| SpecError::Invalid {
-        path: base.to_path_buf(),
-        field: field.to_string(),
-        reason,
-    };
+    let invalid = |field: &str, reason: String| SpecError::Invalid { path: base.to_path_buf(), field: field.to_string(), reason };
     let Some((key, raw)) = arg.split_once('=') else {
-        return Err(invalid(
-            arg,
-            format!("--set {arg}: expected key.path=value"),
-        ));
+        return Err(invalid(arg, format!("--set {arg}: expected key.path=value")));
     };
     let key = key.trim();
     if key.is_empty() || key.split('.').any(str::is_empty) {
-        return Err(invalid(
-            key,
-            format!("--set {arg}: the key must be a dotted path such as policy.beta"),
-        ));
+        return Err(invalid(key, format!("--set {arg}: the key must be a dotted path such as policy.beta")));
     }
     let mut slot = &mut *tree;
     let mut walked: Vec<&str> = Vec::new();
     for seg in key.split('.') {
-        let here = if walked.is_empty() {
-            "the top level".to_string()
-        } else {
-            format!("`{}`", walked.join("."))
-        };
+        let here = if walked.is_empty() { "the top level".to_string() } else { format!("`{}`", walked.join(".")) };
         slot = match slot {
             Value::Object(map) => {
                 let mut known: Vec<&String> = map.keys().collect();
                 known.sort_unstable();
-                let known = known
-                    .iter()
-                    .map(|k| k.as_str())
-                    .collect::<Vec<_>>()
-                    .join(", ");
+                let known = known.iter().map(|k| k.as_str()).collect::<Vec<_>>().join(", ");
                 match map.get_mut(seg) {
                     Some(v) => v,
                     None => {
@@ -1284,29 +1011,15 @@ fn apply_set(tree: &mut Value, arg: &str, base: &Path) -> Result<(), SpecError> 
                     }
                 }
             }
-            _ => {
-                return Err(invalid(
-                    key,
-                    format!("--set {arg}: {here} is a value, it has no key `{seg}`"),
-                ))
-            }
+            _ => return Err(invalid(key, format!("--set {arg}: {here} is a value, it has no key `{seg}`"))),
         };
         walked.push(seg);
     }
-    let value: Value = serde_saphyr::from_str(raw).map_err(|e| {
-        invalid(
-            key,
-            format!(
-                "--set {arg}: the value is not YAML: {}",
-                e.without_snippet()
-            ),
-        )
-    })?;
+    let value: Value =
+        serde_saphyr::from_str(raw).map_err(|e| invalid(key, format!("--set {arg}: the value is not YAML: {}", e.without_snippet())))?;
     // A string knob takes the text as written: `run.model=null` is the null model.
     *slot = match (&*slot, value) {
-        (Value::String(_), Value::Null | Value::Bool(_) | Value::Number(_)) => {
-            Value::String(raw.trim().to_string())
-        }
+        (Value::String(_), Value::Null | Value::Bool(_) | Value::Number(_)) => Value::String(raw.trim().to_string()),
         (_, v) => v,
     };
     Ok(())
@@ -1314,13 +1027,7 @@ fn apply_set(tree: &mut Value, arg: &str, base: &Path) -> Result<(), SpecError> 
 
 /// `control.kp[3]` → [control, kp, 3].
 fn split_field(field: &str) -> Vec<String> {
-    field
-        .replace('[', ".")
-        .replace(']', "")
-        .split('.')
-        .filter(|s| !s.is_empty())
-        .map(str::to_string)
-        .collect()
+    field.replace('[', ".").replace(']', "").split('.').filter(|s| !s.is_empty()).map(str::to_string).collect()
 }
 
 /// Whether `tree` sets the value at `segs` (or replaces one of its ancestors).
@@ -1364,9 +1071,7 @@ fn locate_in_tree(tree: &Value) -> Option<(Option<String>, String)> {
 /// location when it can be found.
 fn describe_yaml_error<T: DeserializeOwned>(err: &serde_saphyr::Error, text: &str) -> String {
     let msg = err.without_snippet().to_string();
-    let field = err
-        .location()
-        .and_then(|loc| field_at::<T>(text, loc.line(), loc.column(), &msg));
+    let field = err.location().and_then(|loc| field_at::<T>(text, loc.line(), loc.column(), &msg));
     match field {
         Some(field) => format!("{field}: {msg}"),
         None => msg,
@@ -1541,16 +1246,8 @@ fn field_at<T: DeserializeOwned>(text: &str, line: u64, column: u64, msg: &str) 
         }
         candidates.sort_by_key(|p| std::cmp::Reverse(p.len()));
         candidates.dedup();
-        let fallback = found
-            .iter()
-            .map(|(is_key, p, _)| {
-                if *is_key {
-                    p[..p.len() - 1].to_vec()
-                } else {
-                    p.clone()
-                }
-            })
-            .max_by_key(Vec::len)?;
+        let fallback =
+            found.iter().map(|(is_key, p, _)| if *is_key { p[..p.len() - 1].to_vec() } else { p.clone() }).max_by_key(Vec::len)?;
         let tree: Option<Value> = serde_saphyr::from_str(text).ok();
         let needle = format!("missing field `{name}`");
         let fixes = |p: &[Seg]| -> bool {
@@ -1569,18 +1266,13 @@ fn field_at<T: DeserializeOwned>(text: &str, line: u64, column: u64, msg: &str) 
                 }
             }
         };
-        let mut p = candidates
-            .into_iter()
-            .find(|p| fixes(p))
-            .unwrap_or(fallback);
+        let mut p = candidates.into_iter().find(|p| fixes(p)).unwrap_or(fallback);
         p.push(Seg::Key(name.to_string()));
         p
     } else {
         // Anything else is reported preferably at a key (unknown fields), else at the value;
         // then the deepest wins.
-        let (_, mut p, node) = found
-            .into_iter()
-            .max_by_key(|(is_key, p, _)| (*is_key, p.len()))?;
+        let (_, mut p, node) = found.into_iter().max_by_key(|(is_key, p, _)| (*is_key, p.len()))?;
         if let Some(name) = unknown {
             if p.last() != Some(&Seg::Key(name.to_string())) {
                 if let Some(rel) = find_key(node, name) {
@@ -1611,8 +1303,7 @@ fn value_at_mut<'v>(v: &'v mut Value, path: &[Seg]) -> Option<&'v mut Value> {
 
 /// The shallowest path below `node` to a key named `name`.
 fn find_key(node: &Spanned<Node>, name: &str) -> Option<Vec<Seg>> {
-    let mut queue: std::collections::VecDeque<(&Spanned<Node>, Vec<Seg>)> =
-        std::collections::VecDeque::from([(node, Vec::new())]);
+    let mut queue: std::collections::VecDeque<(&Spanned<Node>, Vec<Seg>)> = std::collections::VecDeque::from([(node, Vec::new())]);
     while let Some((n, path)) = queue.pop_front() {
         match &n.value {
             Node::Map(entries) => {
@@ -1665,10 +1356,7 @@ mod tests {
 
     #[test]
     fn valid_cases_load() {
-        let valid: Vec<PathBuf> = cases()
-            .into_iter()
-            .filter(|p| name(p).starts_with("valid-"))
-            .collect();
+        let valid: Vec<PathBuf> = cases().into_iter().filter(|p| name(p).starts_with("valid-")).collect();
         assert!(!valid.is_empty(), "no valid-*.yaml fixtures");
         for p in valid {
             if let Err(e) = load_tasks(&p) {
@@ -1683,15 +1371,8 @@ mod tests {
 
     #[test]
     fn invalid_cases_name_the_field_and_the_file() {
-        let invalid: Vec<PathBuf> = cases()
-            .into_iter()
-            .filter(|p| name(p).starts_with("invalid-"))
-            .collect();
-        assert!(
-            invalid.len() >= 8,
-            "only {} invalid fixtures",
-            invalid.len()
-        );
+        let invalid: Vec<PathBuf> = cases().into_iter().filter(|p| name(p).starts_with("invalid-")).collect();
+        assert!(invalid.len() >= 8, "only {} invalid fixtures", invalid.len());
         for p in invalid {
             let text = std::fs::read_to_string(&p).unwrap();
             let expect = text
@@ -1705,16 +1386,8 @@ mod tests {
                 Ok(_) => panic!("{} should fail with `{expect}`", name(&p)),
                 Err(e) => e.to_string(),
             };
-            assert!(
-                err.contains(expect),
-                "{}: error does not contain `{expect}`:\n{err}",
-                name(&p)
-            );
-            assert!(
-                err.ends_with(&p.display().to_string()),
-                "{}: error does not end with the file's path:\n{err}",
-                name(&p)
-            );
+            assert!(err.contains(expect), "{}: error does not contain `{expect}`:\n{err}", name(&p));
+            assert!(err.ends_with(&p.display().to_string()), "{}: error does not end with the file's path:\n{err}", name(&p));
         }
     }
 
@@ -1744,71 +1417,35 @@ mod tests {
         let text = std::fs::read_to_string(root().join("tests/cases/valid-minimal.yaml"))
             .unwrap()
             .replace("    rgb: [0.30", "    colour: red\n    rgb: [0.30");
-        let e = parse_tasks(&text, Path::new("x.yaml"))
-            .unwrap_err()
-            .to_string();
-        assert!(
-            e.contains("objects[0].colour: unknown field `colour`"),
-            "{e}"
-        );
+        let e = parse_tasks(&text, Path::new("x.yaml")).unwrap_err().to_string();
+        assert!(e.contains("objects[0].colour: unknown field `colour`"), "{e}");
         assert!(e.contains("at line "), "{e}");
         // Inside the builder (an internally tagged enum) the unknown key is still found.
         let text = std::fs::read_to_string(root().join("tests/cases/valid-minimal.yaml"))
             .unwrap()
-            .replace(
-                "      wall_m: 0.015",
-                "      wall_m: 0.015\n      colour: 1",
-            );
-        let e = parse_tasks(&text, Path::new("x.yaml"))
-            .unwrap_err()
-            .to_string();
-        assert!(
-            e.contains("objects[0].builder.colour: unknown field"),
-            "{e}"
-        );
+            .replace("      wall_m: 0.015", "      wall_m: 0.015\n      colour: 1");
+        let e = parse_tasks(&text, Path::new("x.yaml")).unwrap_err().to_string();
+        assert!(e.contains("objects[0].builder.colour: unknown field"), "{e}");
     }
 
     #[test]
     fn missing_fields_are_placed_in_the_map_that_lacks_them() {
-        let minimal =
-            std::fs::read_to_string(root().join("tests/cases/valid-minimal.yaml")).unwrap();
+        let minimal = std::fs::read_to_string(root().join("tests/cases/valid-minimal.yaml")).unwrap();
         for (from, to, expect) in [
             // The builder (a tagged enum, the object's last key) lacks a field.
-            (
-                "      door_mass_kg: 1.0\n",
-                "",
-                "objects[0].builder.door_mass_kg: missing field",
-            ),
+            ("      door_mass_kg: 1.0\n", "", "objects[0].builder.door_mass_kg: missing field"),
             // The object lacks a field; its last key is the builder.
-            (
-                "    rgb: [0.30, 0.32, 0.35]\n",
-                "",
-                "objects[0].rgb: missing field",
-            ),
+            ("    rgb: [0.30, 0.32, 0.35]\n", "", "objects[0].rgb: missing field"),
             // A flow map lacks a field.
-            (
-                "{steps: 15, sim_time_s: 60}",
-                "{steps: 15}",
-                "tasks[0].budget.sim_time_s: missing field",
-            ),
-            (
-                "{kind: rotate, step_deg: 8}",
-                "{kind: rotate}",
-                "tasks[0].motion.step_deg: missing field",
-            ),
+            ("{steps: 15, sim_time_s: 60}", "{steps: 15}", "tasks[0].budget.sim_time_s: missing field"),
+            ("{kind: rotate, step_deg: 8}", "{kind: rotate}", "tasks[0].motion.step_deg: missing field"),
             ("version: 1\n", "", "version: missing field"),
             // A wrong type inside the builder is at least placed at the builder.
-            (
-                "wall_m: 0.015",
-                "wall_m: thin",
-                "objects[0].builder: invalid",
-            ),
+            ("wall_m: 0.015", "wall_m: thin", "objects[0].builder: invalid"),
         ] {
             assert!(minimal.contains(from), "{from}");
             let text = minimal.replacen(from, to, 1);
-            let e = parse_tasks(&text, Path::new("x.yaml"))
-                .unwrap_err()
-                .to_string();
+            let e = parse_tasks(&text, Path::new("x.yaml")).unwrap_err().to_string();
             assert!(e.contains(expect), "{from:?} -> {to:?}: {e}");
         }
     }
@@ -1819,30 +1456,36 @@ mod tests {
         for (from, to, expect) in [
             ("travel_m: 0.26", "travel_m: 0.2", "objects.drawer.builder.travel_m: the drawer's travel"),
             ("    assisted_grasp: true\n", "", "tasks.clothes-fold.assisted_grasp"),
-            ("initial: {joint_frac: [0.7, 0.85]}", "initial: {joint_frac: [0.5, 0.85]}",
-             "tasks.drawer-close.initial.joint_frac: a close task starts at least 70% of the travel"),
-            ("initial: {joint_frac: [0, 0.1]}", "initial: {joint_frac: [0, 0.2]}",
-             "tasks.drawer-open-pull.initial.joint_frac: an open task starts at most 10% of the travel"),
-            ("initial: {joint_frac: [0, 0.1]}", "initial: {joint_deg: [0, 5]}",
-             "tasks.drawer-open-pull.initial.joint_deg: is not used"),
-            ("initial: {held_height_m: [0.10, 0.18]}", "initial: {}",
-             "tasks.mug-putdown.initial.held_height_m: is required"),
-            ("mass_kg: 0.2, friction: 1.0}", "mass_kg: 0.2, friction: 2.0}",
-             "objects.toycar.builder.friction"),
-            ("mass_kg: 0.2, friction: 1.0}", "mass_kg: 0.5, friction: 1.0}",
-             "objects.toycar.builder.mass_kg: a realistic toy car weighs 0.15-0.3 kg"),
+            (
+                "initial: {joint_frac: [0.7, 0.85]}",
+                "initial: {joint_frac: [0.5, 0.85]}",
+                "tasks.drawer-close.initial.joint_frac: a close task starts at least 70% of the travel",
+            ),
+            (
+                "initial: {joint_frac: [0, 0.1]}",
+                "initial: {joint_frac: [0, 0.2]}",
+                "tasks.drawer-open-pull.initial.joint_frac: an open task starts at most 10% of the travel",
+            ),
+            ("initial: {joint_frac: [0, 0.1]}", "initial: {joint_deg: [0, 5]}", "tasks.drawer-open-pull.initial.joint_deg: is not used"),
+            ("initial: {held_height_m: [0.10, 0.18]}", "initial: {}", "tasks.mug-putdown.initial.held_height_m: is required"),
+            ("mass_kg: 0.2, friction: 1.0}", "mass_kg: 0.2, friction: 2.0}", "objects.toycar.builder.friction"),
+            (
+                "mass_kg: 0.2, friction: 1.0}",
+                "mass_kg: 0.5, friction: 1.0}",
+                "objects.toycar.builder.mass_kg: a realistic toy car weighs 0.15-0.3 kg",
+            ),
             ("grasp: behind", "grasp: body_closed", "tasks.toycar-push.grasp"),
-            ("success: {kind: pushed, min_m: 0.15}", "success: {kind: lifted, min_m: 0.15}",
-             "tasks.toycar-push.success.kind"),
-            ("motion: {kind: fold, step_deg: 20}", "motion: {kind: fold, step_deg: 0}",
-             "tasks.clothes-fold.motion.step_deg"),
+            ("success: {kind: pushed, min_m: 0.15}", "success: {kind: lifted, min_m: 0.15}", "tasks.toycar-push.success.kind"),
+            ("motion: {kind: fold, step_deg: 20}", "motion: {kind: fold, step_deg: 0}", "tasks.clothes-fold.motion.step_deg"),
             ("limit_deg: [0, 110]", "limit_deg: [110, 110]", "objects.safe.builder.limit_deg"),
             ("instruction: pickup Mug", "instruction: grab Mug", "tasks.mug-pickup.instruction"),
             ("    object: clothes\n", "    object: mug\n", "tasks.clothes-fold.action"),
-            ("success: {kind: revolute_open, min_deg: 80}", "success: {kind: revolute_open, min_deg: 120}",
-             "tasks.safe-open.success.min_deg"),
-            ("budget: {steps: 10, sim_time_s: 60}", "budget: {steps: 10, sim_time_s: 0}",
-             "tasks.mug-pickup.budget.sim_time_s"),
+            (
+                "success: {kind: revolute_open, min_deg: 80}",
+                "success: {kind: revolute_open, min_deg: 120}",
+                "tasks.safe-open.success.min_deg",
+            ),
+            ("budget: {steps: 10, sim_time_s: 60}", "budget: {steps: 10, sim_time_s: 0}", "tasks.mug-pickup.budget.sim_time_s"),
         ] {
             assert!(real.contains(from), "{from}");
             let text = real.replacen(from, to, 1);
@@ -1856,15 +1499,7 @@ mod tests {
         for ok in ["safe", "safe-open", "drawer-open-pull", "a1-2b"] {
             assert!(is_valid_id(ok), "{ok}");
         }
-        for bad in [
-            "",
-            "Safe",
-            "safe_open",
-            "-safe",
-            "safe-",
-            "safe--open",
-            "safe open",
-        ] {
+        for bad in ["", "Safe", "safe_open", "-safe", "safe-", "safe--open", "safe open"] {
             assert!(!is_valid_id(bad), "{bad}");
         }
     }
@@ -1878,8 +1513,7 @@ mod tests {
     }
 
     fn temp_file(tag: &str, text: &str) -> PathBuf {
-        let p =
-            std::env::temp_dir().join(format!("flowbench-load-{}-{tag}.yaml", std::process::id()));
+        let p = std::env::temp_dir().join(format!("flowbench-load-{}-{tag}.yaml", std::process::id()));
         std::fs::write(&p, text).unwrap();
         p
     }
@@ -1904,13 +1538,7 @@ mod tests {
         let (c, v) = load_config(
             &base(),
             None,
-            &sets(&[
-                "policy.beta=1",
-                "policy.short_rule=false",
-                "run.model=noisy:sigma=2",
-                "control.kp=[1,2,3,4,5,6,7]",
-                "control.kd.6=3",
-            ]),
+            &sets(&["policy.beta=1", "policy.short_rule=false", "run.model=noisy:sigma=2", "control.kp=[1,2,3,4,5,6,7]", "control.kd.6=3"]),
         )
         .unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(c.policy.beta, 1.0);
@@ -1924,8 +1552,7 @@ mod tests {
         let (c, _) = load_config(&base(), None, &sets(&["run.model=null"])).unwrap();
         assert_eq!(c.run.model, "null");
         // A later --set wins; a knob the file leaves to its default can be set too.
-        let (c, _) =
-            load_config(&base(), None, &sets(&["policy.beta=2", "policy.beta=3"])).unwrap();
+        let (c, _) = load_config(&base(), None, &sets(&["policy.beta=2", "policy.beta=3"])).unwrap();
         assert_eq!(c.policy.beta, 3.0);
         let o = temp_file("partial", "observe: {query: {radius_m: 0.2}}\n");
         let (c, _) = load_config(&base(), Some(&o), &sets(&["observe.query.cap=64"])).unwrap();
@@ -1947,18 +1574,10 @@ mod tests {
         ] {
             let e = load_config(&base(), None, &sets(&[arg])).unwrap_err();
             let msg = e.to_string();
-            assert!(
-                matches!(&e, SpecError::Invalid { field: f, .. } if f == field),
-                "{msg}"
-            );
-            assert!(
-                msg.contains(field) && msg.ends_with("flowbench.yaml"),
-                "{msg}"
-            );
+            assert!(matches!(&e, SpecError::Invalid { field: f, .. } if f == field), "{msg}");
+            assert!(msg.contains(field) && msg.ends_with("flowbench.yaml"), "{msg}");
         }
-        let msg = load_config(&base(), None, &sets(&["policy.beta"]))
-            .unwrap_err()
-            .to_string();
+        let msg = load_config(&base(), None, &sets(&["policy.beta"])).unwrap_err().to_string();
         assert!(msg.contains("key.path=value"), "{msg}");
     }
 
@@ -1978,10 +1597,7 @@ mod tests {
         ] {
             let e = load_config(&base(), None, &sets(&[arg])).unwrap_err();
             let msg = e.to_string();
-            assert!(
-                matches!(&e, SpecError::Invalid { field: f, .. } if f == field),
-                "{arg}: {msg}"
-            );
+            assert!(matches!(&e, SpecError::Invalid { field: f, .. } if f == field), "{arg}: {msg}");
             assert!(msg.contains(&format!("--set {arg}")), "{msg}");
         }
     }

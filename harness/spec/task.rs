@@ -74,22 +74,9 @@ pub enum Builder {
         handle: HandleSpec,
     },
     /// A cabinet with one drawer sliding out towards the robot.
-    Drawer {
-        size_m: [f64; 3],
-        wall_m: f64,
-        travel_m: f64,
-        drawer_mass_kg: f64,
-        damping: f64,
-        frictionloss: f64,
-        handle: HandleSpec,
-    },
+    Drawer { size_m: [f64; 3], wall_m: f64, travel_m: f64, drawer_mass_kg: f64, damping: f64, frictionloss: f64, handle: HandleSpec },
     /// A cylindrical mug with a handle; a free body.
-    Mug {
-        radius_m: f64,
-        height_m: f64,
-        mass_kg: f64,
-        friction: f64,
-    },
+    Mug { radius_m: f64, height_m: f64, mass_kg: f64, friction: f64 },
     /// A toy car: a body on four free-spinning wheels; a free body.
     ToyCar {
         /// Body length (x, forward), width, height.
@@ -99,13 +86,7 @@ pub enum Builder {
         friction: f64,
     },
     /// A square piece of cloth: a MuJoCo flex grid.
-    Cloth {
-        count: u32,
-        spacing_m: f64,
-        mass_kg: f64,
-        young: f64,
-        thickness_m: f64,
-    },
+    Cloth { count: u32, spacing_m: f64, mass_kg: f64, young: f64, thickness_m: f64 },
 }
 
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
@@ -245,12 +226,7 @@ pub enum Criterion {
     /// Object moved ≥ min_m along its initial forward axis.
     Pushed { min_m: f64 },
     /// Released, settled and resting on the table, upright within upright_deg.
-    Placed {
-        max_height_m: f64,
-        upright_deg: f64,
-        settle_speed_mps: f64,
-        settle_s: f64,
-    },
+    Placed { max_height_m: f64, upright_deg: f64, settle_speed_mps: f64, settle_s: f64 },
     /// Grasped edge's centroid within within_m (horizontally) of the far edge's centroid.
     Folded { within_m: f64 },
 }

@@ -41,7 +41,11 @@ fn every_task_builds_and_observes_cleanly() {
             let centre = pose * nalgebra::Point3::from((bbox[0].coords + bbox[1].coords) / 2.0);
             let pts: Vec<_> = c.points.iter().zip(&c.labels).filter(|(_, l)| labels.contains(l)).map(|(p, _)| camera * p).collect();
             let mean = pts.iter().fold(nalgebra::Vector3::zeros(), |acc, p| acc + p.coords) / pts.len() as f64;
-            assert!((mean - centre.coords).norm() < 0.05, "{id}: the object's points are centred {:.3} m from the object", (mean - centre.coords).norm());
+            assert!(
+                (mean - centre.coords).norm() < 0.05,
+                "{id}: the object's points are centred {:.3} m from the object",
+                (mean - centre.coords).norm()
+            );
         }
     }
 }

@@ -20,7 +20,12 @@ fn the_oracle_solves_each_task_and_reruns_identically() {
             let r = episode(&id, trial, "oracle");
             // The grasp phase stands in for manual placement: it must not do the task.
             let limit = if r.measure_unit == "deg" { 2.0 } else { 0.01 };
-            assert!(r.grasp_phase_delta < limit, "{id} #{trial}: the grasp phase moved the measure by {} {}", r.grasp_phase_delta, r.measure_unit);
+            assert!(
+                r.grasp_phase_delta < limit,
+                "{id} #{trial}: the grasp phase moved the measure by {} {}",
+                r.grasp_phase_delta,
+                r.measure_unit
+            );
             if r.success {
                 solved = Some((trial, r));
                 break;
