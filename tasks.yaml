@@ -127,7 +127,7 @@ objects:
       limit_deg: [0, 130]
       damping: 0.2
       frictionloss: 0.5
-      handle: {length_m: 0.08, radius_m: 0.007, standoff_m: 0.045, from_free_edge_m: 0.0, from_top_m: 0.0}
+      handle: {length_m: 0.08, radius_m: 0.01, standoff_m: 0.045, from_free_edge_m: 0.0, from_top_m: 0.0}
 
 # Budgets count policy steps; each step executes plan_step (3) flow steps of the motion's size.
 tasks:
@@ -282,7 +282,7 @@ tasks:
     action: open
     grasp: handle_hook
     initial: {joint_deg: [0, 8]}
-    pose: {x_m: [0.66, 0.72], y_m: [0.02, 0.12], yaw_deg: [-8, 8]}
+    pose: {x_m: [0.60, 0.66], y_m: [0.02, 0.12], yaw_deg: [-8, 8]}
     motion: {kind: rotate, step_deg: 8}
     success: {kind: revolute_open, min_deg: 80}
     budget: {steps: 15, sim_time_s: 60}

@@ -102,6 +102,17 @@ pub struct Built {
     pub root: Body,
     pub part: Part,
     pub grasp: Grasp,
+    /// The bodies that are the instructed object (what segmentation would call "the laptop"):
+    /// every body of `root` but a riser it stands on.
+    pub object_bodies: Vec<String>,
+}
+
+impl Built {
+    /// A built object whose every body is the object itself.
+    pub fn whole(root: Body, part: Part, grasp: Grasp) -> Self {
+        let object_bodies = root.names();
+        Self { root, part, grasp, object_bodies }
+    }
 }
 
 /// A box body with a door on its front face, hinged on a vertical edge; the door swings towards
@@ -150,7 +161,7 @@ pub fn hinged_door(
         limit: [limit_deg[0].to_radians(), limit_deg[1].to_radians()],
     };
     root.children.push(door);
-    Built { root, part, grasp }
+    Built::whole(root, part, grasp)
 }
 
 /// A box body with a lid on top hinged along its side edge (the axis points away from the robot),
@@ -174,7 +185,7 @@ pub fn hinged_lid(
 ) -> Built {
     let [d, w, hh] = size;
     let s = side.sign();
-    let mut root = Body::new(format!("{id}_body"), pose);
+    let mut root = Body::new(format!("{id}_stand"), pose);
     if stand > 0.0 {
         root.geoms.push(panel([d, w, stand], [d / 2.0, 0.0, stand / 2.0], [0.25, 0.25, 0.27, 1.0], 1.0));
     }
@@ -204,9 +215,11 @@ pub fn hinged_lid(
         joint: format!("{id}_hinge"),
         limit: [limit_deg[0].to_radians(), limit_deg[1].to_radians()],
     };
+    // The riser is furniture, not the object: the flow model's query points come from the object.
+    let object_bodies = vec![base.name.clone(), lid.name.clone()];
     root.children.push(base);
     root.children.push(lid);
-    Built { root, part, grasp }
+    Built { root, part, grasp, object_bodies }
 }
 
 /// A box open at the top, closed on all sides (a lidded box's body).
@@ -261,5 +274,5 @@ pub fn drawer(
     let grasp = handle_grasp(&dr.name, bar, 0.0, Vector3::x(), h, mode, DRAWER_LEAN_DEG.to_radians());
     let part = Part::Prismatic { body: dr.name.clone(), joint: format!("{id}_slide"), travel };
     root.children.push(dr);
-    Built { root, part, grasp }
+    Built::whole(root, part, grasp)
 }

@@ -52,7 +52,7 @@ pub fn mug(id: &str, pose: Isometry3<f64>, radius: f64, height: f64, mass: f64, 
     };
     let bbox = [Point3::new(-radius, -radius, 0.0), Point3::new(x_out + hr, radius, height)];
     let part = Part::Free { body: b.name.clone(), bbox, forward: Vector3::x() };
-    Built { root: b, part, grasp }
+    Built::whole(b, part, grasp)
 }
 
 /// How far the pushing hand leans back from vertical (see `toy_car`).
@@ -138,7 +138,7 @@ pub fn toy_car(
     };
     let bbox = [Point3::new(-l / 2.0, -w / 2.0 - wheel_w, 0.0), Point3::new(l / 2.0, w / 2.0 + wheel_w, zc + h * 1.1)];
     let part = Part::Free { body: b.name.clone(), bbox, forward: Vector3::x() };
-    Built { root: b, part, grasp }
+    Built::whole(b, part, grasp)
 }
 
 /// The cloth lies flat at `pose`; its near edge (local −x, towards the robot) is the grasped one.

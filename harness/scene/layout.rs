@@ -216,7 +216,7 @@ pub fn build_trial_from(
                 }
                 Builder::Cloth { .. } => unreachable!("handled above"),
             };
-            let names = built.root.names();
+            let names = built.object_bodies.clone();
             bodies.push(built.root);
             (built.part, built.grasp, names)
         }
