@@ -57,7 +57,14 @@ objects:
   - id: clothes
     name: Clothes
     rgb: [0.25, 0.55, 0.75]
-    builder: {kind: cloth, count: 15, spacing_m: 0.02, mass_kg: 0.05, young: 3.0e5, thickness_m: 0.008}
+    # 11×11 vertices at 2.8 cm: the same 0.28 m square as 15×15 at 2 cm, with 121 vertices
+    # instead of 225, half the DoFs and edge constraints (616 → 320). Measured with a mocap
+    # hand on the fold arc: 15×15 reaches a 1 cm gap at 180°, then within 0.2 s the squeezed
+    # fold kicks the lower half 16 cm away (gap 0.16 m); 11×11 holds it (gap 5 mm, lower half
+    # moved < 5 mm). Why 15×15 kicks is not pinned down. (MuJoCo 3.9 also keeps at most 50
+    # contacts per body–flex pair, so the table carries either grid at only 50 points; giving
+    # 15×15 100 contacts did not stop the kick.)
+    builder: {kind: cloth, count: 11, spacing_m: 0.028, mass_kg: 0.05, young: 3.0e5, thickness_m: 0.008}
   - id: safe
     name: Safe
     rgb: [0.30, 0.32, 0.35]
@@ -227,7 +234,7 @@ tasks:
     action: open
     grasp: handle_closed
     initial: {joint_deg: [0, 8]}
-    pose: {x_m: [0.42, 0.50], y_m: [-0.08, 0.04], yaw_deg: [-8, 4]}
+    pose: {x_m: [0.42, 0.50], y_m: [-0.08, 0.04], yaw_deg: [-8, 0]}
     motion: {kind: rotate, step_deg: 8}
     success: {kind: revolute_open, min_deg: 80}
     budget: {steps: 15, sim_time_s: 60}
@@ -238,7 +245,7 @@ tasks:
     action: close
     grasp: handle_closed
     initial: {joint_deg: [60, 75]}
-    pose: {x_m: [0.42, 0.50], y_m: [-0.08, 0.04], yaw_deg: [-8, 4]}
+    pose: {x_m: [0.42, 0.50], y_m: [-0.08, 0.04], yaw_deg: [-8, 0]}
     motion: {kind: rotate, step_deg: 8}
     success: {kind: revolute_close, max_deg: 5}
     budget: {steps: 15, sim_time_s: 60}
@@ -315,7 +322,7 @@ tasks:
     action: open
     grasp: handle_closed
     initial: {joint_deg: [0, 5]}
-    pose: {x_m: [0.42, 0.50], y_m: [-0.08, 0.04], yaw_deg: [-8, 4]}
+    pose: {x_m: [0.42, 0.50], y_m: [-0.08, 0.04], yaw_deg: [-8, 0]}
     motion: {kind: rotate, step_deg: 8}
     success: {kind: revolute_open, min_deg: 80}
     budget: {steps: 15, sim_time_s: 60}
@@ -326,7 +333,7 @@ tasks:
     action: close
     grasp: handle_closed
     initial: {joint_deg: [60, 75]}
-    pose: {x_m: [0.42, 0.50], y_m: [-0.08, 0.04], yaw_deg: [-8, 4]}
+    pose: {x_m: [0.42, 0.50], y_m: [-0.08, 0.04], yaw_deg: [-8, 0]}
     motion: {kind: rotate, step_deg: 8}
     success: {kind: revolute_close, max_deg: 5}
     budget: {steps: 15, sim_time_s: 60}

@@ -95,7 +95,11 @@ fn one_increment(motion: &Motion, action: Action, state: &PartState) -> (Isometr
         (Motion::Fold { step_deg }, PartState::Cloth { grasped, near_start, far_start }) => {
             let (c, u, r) = fold_arc(near_start, far_start);
             let rel = grasped - c;
-            let phi = rel.z.atan2(-rel.dot(&u)).clamp(0.0, PI);
+            // The arc's angle, 0 at the near edge and π on the far edge. A point at or below the
+            // arc's centre height counts as the nearer end: atan2 alone maps a point a hair below
+            // the far end to −π, which the clamp turned into 0, restarting the fold from the
+            // near edge once the grasped edge had sunk onto the table past the fold.
+            let phi = rel.z.max(0.0).atan2(-rel.dot(&u));
             let target = arc_point(&c, &u, r, (phi + step_deg.to_radians()).min(PI));
             let t = Isometry3::from_parts(Translation3::from(target - grasped), UnitQuaternion::identity());
             (t, PartState::Cloth { grasped: target, near_start: *near_start, far_start: *far_start })
@@ -171,5 +175,16 @@ mod tests {
         }
         assert!((p - far).norm() < 1e-9, "ends at {p:?}");
         assert!((top - 0.01 - 0.14).abs() < 0.01, "arc height {top}");
+    }
+
+    #[test]
+    fn a_finished_fold_stays_finished_even_below_the_arc_centre() {
+        let near = Point3::new(0.36, 0.0, 0.01);
+        let far = Point3::new(0.64, 0.0, 0.01);
+        // The grasped edge has landed on the far edge and sunk 2 mm below the start height.
+        let s = PartState::Cloth { grasped: Point3::new(0.64, 0.0, 0.008), near_start: near, far_start: far };
+        let inc = ideal_increments(&Motion::Fold { step_deg: 20.0 }, Action::Fold, &s, 3);
+        let total = inc[2] * inc[1] * inc[0];
+        assert!(total.translation.vector.norm() < 0.005, "the fold restarted: {:?}", total.translation.vector);
     }
 }

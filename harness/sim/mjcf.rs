@@ -84,7 +84,9 @@ fn cloth_xml(out: &mut String, c: &Cloth) {
     );
     let _ = writeln!(out, "<edge equality=\"true\"/>");
     let _ = writeln!(out, "<elasticity young=\"{}\" poisson=\"0\" thickness=\"{}\" elastic2d=\"bend\"/>", c.young, c.thickness_m);
-    let _ = writeln!(out, "<contact selfcollide=\"none\" condim=\"3\" solref=\"0.01 1\"/>");
+    // priority 1: the cloth's condim 3 wins over the table's condim 4 (torsional friction
+    // means nothing at a cloth element), one row fewer per contact.
+    let _ = writeln!(out, "<contact selfcollide=\"none\" condim=\"3\" priority=\"1\" solref=\"0.01 1\"/>");
     let _ = writeln!(out, "</flexcomp>");
 }
 

@@ -106,6 +106,17 @@ impl MujocoEngine {
             // implicitfast keeps the cloth's bending stable at 2 ms (DESIGN.md §3); same for every scene.
             let integ = mj.getattr("mjtIntegrator")?.getattr("mjINT_IMPLICITFAST")?;
             m.getattr("opt")?.setattr("integrator", integ)?;
+            // A cloth adds 3 DoFs per vertex (11×11: 363), and Newton factorizes the nv×nv
+            // constraint Hessian every step. Measured in the clothes-fold scene driven through the
+            // fold: 4.6 ms/step with Newton, 0.95 ms with CG, which folds the same (gap 2–3 mm).
+            // Only scenes with a flex switch; the rigid tasks keep Newton. Elliptic cones and
+            // robosuite's impratio stay for every scene: pyramidal cones cost more here (1.6 ms,
+            // more friction rows) and, with a mocap hand, let the cloth's lower half slide off.
+            let nflex: usize = m.getattr("nflex")?.extract()?;
+            if nflex > 0 {
+                let cg = mj.getattr("mjtSolver")?.getattr("mjSOL_CG")?;
+                m.getattr("opt")?.setattr("solver", cg)?;
+            }
             let vis_global = m.getattr("vis")?.getattr("global_")?;
             vis_global.setattr("offwidth", scene.camera.width.max(640))?;
             vis_global.setattr("offheight", scene.camera.height.max(480))?;
