@@ -234,7 +234,7 @@ tasks:
     action: open
     grasp: handle_closed
     initial: {joint_deg: [0, 8]}
-    pose: {x_m: [0.42, 0.50], y_m: [-0.08, 0.04], yaw_deg: [-8, 0]}
+    pose: {x_m: [0.42, 0.48], y_m: [-0.05, 0.04], yaw_deg: [-8, 0]}
     motion: {kind: rotate, step_deg: 8}
     success: {kind: revolute_open, min_deg: 80}
     budget: {steps: 15, sim_time_s: 60}
@@ -245,7 +245,7 @@ tasks:
     action: close
     grasp: handle_closed
     initial: {joint_deg: [60, 75]}
-    pose: {x_m: [0.42, 0.50], y_m: [-0.08, 0.04], yaw_deg: [-8, 0]}
+    pose: {x_m: [0.42, 0.48], y_m: [-0.05, 0.04], yaw_deg: [-8, 0]}
     motion: {kind: rotate, step_deg: 8}
     success: {kind: revolute_close, max_deg: 5}
     budget: {steps: 15, sim_time_s: 60}
@@ -322,7 +322,7 @@ tasks:
     action: open
     grasp: handle_closed
     initial: {joint_deg: [0, 5]}
-    pose: {x_m: [0.42, 0.50], y_m: [-0.08, 0.04], yaw_deg: [-8, 0]}
+    pose: {x_m: [0.42, 0.48], y_m: [-0.05, 0.04], yaw_deg: [-8, 0]}
     motion: {kind: rotate, step_deg: 8}
     success: {kind: revolute_open, min_deg: 80}
     budget: {steps: 15, sim_time_s: 60}
@@ -333,7 +333,7 @@ tasks:
     action: close
     grasp: handle_closed
     initial: {joint_deg: [60, 75]}
-    pose: {x_m: [0.42, 0.50], y_m: [-0.08, 0.04], yaw_deg: [-8, 0]}
+    pose: {x_m: [0.42, 0.48], y_m: [-0.05, 0.04], yaw_deg: [-8, 0]}
     motion: {kind: rotate, step_deg: 8}
     success: {kind: revolute_close, max_deg: 5}
     budget: {steps: 15, sim_time_s: 60}

@@ -240,8 +240,11 @@ fn drive_inner(
         q_start: kin.home,
         ik_failures: 0,
     };
-    let before = judge(engine, &l)?.measure;
     let (plan, in_hand) = plan_grasp(engine, &l.trial, task, kin, cfg, &rng)?;
+    // The measure once the trial's initial state is set (a putdown object already in the air):
+    // what the grasp phase itself changes is measured from here.
+    l.start = record_start(engine, &l.trial)?;
+    let before = judge(engine, &l)?.measure;
     execute_grasp(engine, &l.trial, &plan, in_hand.as_ref().map(|(b, p)| (b.as_str(), *p)), &cfg.control)?;
     l.q_cmd = plan.q;
     l.q_start = plan.q;
