@@ -32,8 +32,10 @@ build:
 bench: setup
 	./target/release/flowbench run --backend mujoco --model oracle --trials 10
 
+# One test thread: the end-to-end tests share one embedded interpreter, and each scene's GL
+# context belongs to the thread that made it.
 test: setup
-	$(CARGO) test --release --locked
+	$(CARGO) test --release --locked -- --test-threads=1
 
 clean-venv:
 	rm -rf $(VENV)

@@ -142,7 +142,7 @@ pub fn run_episode(spec: &EpisodeSpec<'_>, kin: &Kinematics, model: &mut dyn Flo
             return record;
         }
     };
-    let ending = drive(spec, kin, model, engine.as_mut(), trial, &mut record, &wall);
+    let ending = drive(spec, kin, model, engine.as_mut(), trial, &mut record, &wall).unwrap_or_else(|e| e.ending());
     record.success = ending.success;
     record.failure = if ending.success { None } else { ending.failure.or(Some(FailureLabel::Timeout)) };
     record.message = ending.message;
@@ -150,24 +150,7 @@ pub fn run_episode(spec: &EpisodeSpec<'_>, kin: &Kinematics, model: &mut dyn Flo
     record
 }
 
-fn drive(
-    spec: &EpisodeSpec<'_>,
-    kin: &Kinematics,
-    model: &mut dyn FlowPredictor,
-    engine: &mut dyn Engine,
-    trial: TrialScene,
-    record: &mut EpisodeRecord,
-    wall: &Instant,
-) -> Ending {
-    match drive_inner(spec, kin, model, engine, trial, record, wall) {
-        Ok(e) => e,
-        Err(StepError::Sim(e)) => Ending::fail(sim_label(&e), e.to_string()),
-        Err(StepError::Grasp(GraspError::Sim(e))) => Ending::fail(sim_label(&e), e.to_string()),
-        Err(StepError::Grasp(e)) => Ending::fail(FailureLabel::IkFailure, format!("grasp phase: {e}")),
-        Err(StepError::Observation(e)) => Ending::fail(FailureLabel::SimCrash, format!("observation: {e}")),
-    }
-}
-
+/// What stops an episode from inside the engine or the grasp phase, before it becomes a label.
 #[derive(Debug, thiserror::Error)]
 enum StepError {
     #[error(transparent)]
@@ -176,6 +159,16 @@ enum StepError {
     Grasp(#[from] GraspError),
     #[error(transparent)]
     Observation(#[from] ObservationError),
+}
+
+impl StepError {
+    fn ending(self) -> Ending {
+        match self {
+            StepError::Sim(e) | StepError::Grasp(GraspError::Sim(e)) => Ending::fail(sim_label(&e), e.to_string()),
+            StepError::Grasp(e) => Ending::fail(FailureLabel::IkFailure, format!("grasp phase: {e}")),
+            StepError::Observation(e) => Ending::fail(FailureLabel::SimCrash, format!("observation: {e}")),
+        }
+    }
 }
 
 fn labels_of(engine: &dyn Engine, names: &[String]) -> HashSet<i32> {
@@ -217,7 +210,7 @@ pub fn plan_grasp(
     Ok((plan, in_hand))
 }
 
-fn drive_inner(
+fn drive(
     spec: &EpisodeSpec<'_>,
     kin: &Kinematics,
     model: &mut dyn FlowPredictor,
