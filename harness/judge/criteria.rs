@@ -77,6 +77,8 @@ pub fn criterion_measure_unit(c: &Criterion) -> &'static str {
     }
 }
 
+/// The criterion's tasks.yaml `kind`, spelled out rather than read from serde: `JudgeError` carries
+/// a `&'static str`, and a serialized tag is an owned `String`.
 fn criterion_kind(c: &Criterion) -> &'static str {
     match c {
         Criterion::RevoluteOpen { .. } => "revolute_open",

@@ -1,8 +1,11 @@
 //! The spec layer: tasks.yaml types and validation, the config tree, and the seeds.
 
 pub mod config;
+pub mod config_load;
 pub mod load;
 pub mod seed;
 pub mod task;
+mod task_rules;
+pub mod validate;
 
 pub use load::{config_hash, load_config, load_tasks, parse_tasks, SpecError, Tasks};
