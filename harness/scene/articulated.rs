@@ -6,7 +6,7 @@ use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
 
 use super::desc::{along, at, Body, Geom, Joint, JointKind, Shape};
 use super::{Fingers, Grasp, Part};
-use crate::spec::task::{GraspMode, HandleSpec, Side};
+use crate::spec::task::{DrawerSpec, GraspMode, HandleSpec, HingedDoorSpec, HingedLidSpec};
 
 const PANEL_MASS_KG: f64 = 4.0;
 /// How far a closed grasp on the drawer's handle leans back from vertical (see `handle_grasp`).
@@ -117,23 +117,11 @@ impl Built {
 
 /// A box body with a door on its front face, hinged on a vertical edge; the door swings towards
 /// the robot. The object frame is at the middle of the front bottom edge.
-#[allow(clippy::too_many_arguments)]
-pub fn hinged_door(
-    id: &str,
-    pose: Isometry3<f64>,
-    size: [f64; 3],
-    wall: f64,
-    side: Side,
-    door_mass: f64,
-    limit_deg: [f64; 2],
-    damping: f64,
-    frictionloss: f64,
-    h: &HandleSpec,
-    rgba: [f64; 4],
-    mode: GraspMode,
-) -> Built {
-    let [d, w, hh] = size;
-    let s = side.sign();
+pub fn hinged_door(id: &str, pose: Isometry3<f64>, spec: &HingedDoorSpec, rgba: [f64; 4], mode: GraspMode) -> Built {
+    let HingedDoorSpec { size_m, wall_m: wall, hinge_side, door_mass_kg: door_mass, limit_deg, damping, frictionloss, handle: ref h } =
+        *spec;
+    let [d, w, hh] = size_m;
+    let s = hinge_side.sign();
     let t = wall;
     let mut root = Body::new(format!("{id}_body"), pose);
     root.geoms = shell(d, w, hh, wall, rgba, false);
@@ -166,25 +154,21 @@ pub fn hinged_door(
 
 /// A box body with a lid on top hinged along its side edge (the axis points away from the robot),
 /// standing on an optional riser. The lid's free edge swings up and over.
-#[allow(clippy::too_many_arguments)]
-pub fn hinged_lid(
-    id: &str,
-    pose: Isometry3<f64>,
-    size: [f64; 3],
-    wall: f64,
-    lid_t: f64,
-    side: Side,
-    lid_mass: f64,
-    stand: f64,
-    limit_deg: [f64; 2],
-    damping: f64,
-    frictionloss: f64,
-    h: &HandleSpec,
-    rgba: [f64; 4],
-    mode: GraspMode,
-) -> Built {
-    let [d, w, hh] = size;
-    let s = side.sign();
+pub fn hinged_lid(id: &str, pose: Isometry3<f64>, spec: &HingedLidSpec, rgba: [f64; 4], mode: GraspMode) -> Built {
+    let HingedLidSpec {
+        size_m,
+        wall_m: wall,
+        lid_thickness_m: lid_t,
+        hinge_side,
+        lid_mass_kg: lid_mass,
+        stand_m: stand,
+        limit_deg,
+        damping,
+        frictionloss,
+        handle: ref h,
+    } = *spec;
+    let [d, w, hh] = size_m;
+    let s = hinge_side.sign();
     let mut root = Body::new(format!("{id}_stand"), pose);
     if stand > 0.0 {
         root.geoms.push(panel([d, w, stand], [d / 2.0, 0.0, stand / 2.0], [0.25, 0.25, 0.27, 1.0], 1.0));
@@ -230,21 +214,9 @@ fn shell_closed_front(d: f64, w: f64, h: f64, wall: f64, rgba: [f64; 4]) -> Vec<
 }
 
 /// A cabinet with one drawer that slides out towards the robot.
-#[allow(clippy::too_many_arguments)]
-pub fn drawer(
-    id: &str,
-    pose: Isometry3<f64>,
-    size: [f64; 3],
-    wall: f64,
-    travel: f64,
-    mass: f64,
-    damping: f64,
-    frictionloss: f64,
-    h: &HandleSpec,
-    rgba: [f64; 4],
-    mode: GraspMode,
-) -> Built {
-    let [d, w, hh] = size;
+pub fn drawer(id: &str, pose: Isometry3<f64>, spec: &DrawerSpec, rgba: [f64; 4], mode: GraspMode) -> Built {
+    let DrawerSpec { size_m, wall_m: wall, travel_m: travel, drawer_mass_kg: mass, damping, frictionloss, handle: ref h } = *spec;
+    let [d, w, hh] = size_m;
     let mut root = Body::new(format!("{id}_body"), pose);
     root.geoms = shell(d, w, hh, wall, rgba, false);
     let (iw, ih, id_) = (w - 2.0 * wall - 0.006, hh - 2.0 * wall - 0.006, d - wall - 0.01);

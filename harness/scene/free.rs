@@ -8,7 +8,7 @@ use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
 use super::articulated::Built;
 use super::desc::{along, at, Body, Cloth, Geom, Joint, JointKind, Shape};
 use super::{Fingers, Grasp, Part};
-use crate::spec::task::GraspMode;
+use crate::spec::task::{ClothSpec, GraspMode, MugSpec, ToyCarSpec};
 
 fn free_joint(name: String) -> Option<Joint> {
     Some(Joint { name, kind: JointKind::Free, axis: Vector3::z(), range: [0.0, 0.0], damping: 0.0, frictionloss: 0.0 })
@@ -20,7 +20,8 @@ fn down_across_y() -> UnitQuaternion<f64> {
 }
 
 /// A mug: a cylinder with a C-shaped handle on its local +x side.
-pub fn mug(id: &str, pose: Isometry3<f64>, radius: f64, height: f64, mass: f64, friction: f64, rgba: [f64; 4], mode: GraspMode) -> Built {
+pub fn mug(id: &str, pose: Isometry3<f64>, spec: &MugSpec, rgba: [f64; 4], mode: GraspMode) -> Built {
+    let MugSpec { radius_m: radius, height_m: height, mass_kg: mass, friction } = *spec;
     let mut b = Body::new(format!("{id}_body"), pose);
     b.joint = free_joint(format!("{id}_free"));
     b.geoms.push(Geom {
@@ -59,18 +60,9 @@ pub fn mug(id: &str, pose: Isometry3<f64>, radius: f64, height: f64, mass: f64, 
 const PUSH_PITCH_DEG: f64 = 40.0;
 
 /// A toy car: a box body over four wheels on free-spinning hinges; forward is local +x.
-#[allow(clippy::too_many_arguments)]
-pub fn toy_car(
-    id: &str,
-    pose: Isometry3<f64>,
-    size: [f64; 3],
-    wheel_r: f64,
-    mass: f64,
-    friction: f64,
-    rgba: [f64; 4],
-    mode: GraspMode,
-) -> Built {
-    let [l, w, h] = size;
+pub fn toy_car(id: &str, pose: Isometry3<f64>, spec: &ToyCarSpec, rgba: [f64; 4], mode: GraspMode) -> Built {
+    let ToyCarSpec { size_m, wheel_radius_m: wheel_r, mass_kg: mass, friction } = *spec;
+    let [l, w, h] = size_m;
     let wheel_w = 0.012;
     let wheel_mass = mass * 0.05;
     let mut b = Body::new(format!("{id}_body"), pose);
@@ -143,17 +135,8 @@ pub fn toy_car(
 
 /// The cloth lies flat at `pose`; its near edge (local −x, towards the robot) is the grasped one.
 /// The assisted grasp attaches the middle three vertices of that edge.
-#[allow(clippy::too_many_arguments)]
-pub fn cloth(
-    id: &str,
-    pose: Isometry3<f64>,
-    count: u32,
-    spacing: f64,
-    mass: f64,
-    young: f64,
-    thickness: f64,
-    rgba: [f64; 4],
-) -> (Cloth, Part, Grasp) {
+pub fn cloth(id: &str, pose: Isometry3<f64>, spec: &ClothSpec, rgba: [f64; 4]) -> (Cloth, Part, Grasp) {
+    let ClothSpec { count, spacing_m: spacing, mass_kg: mass, young, thickness_m: thickness } = *spec;
     let mid = count / 2;
     let near_edge: Vec<u32> = (0..count).collect();
     let far_edge: Vec<u32> = (0..count).map(|j| (count - 1) * count + j).collect();

@@ -10,7 +10,7 @@ use super::free::{cloth, mug, toy_car};
 use super::{InitialState, TrialScene};
 use crate::spec::config::CameraConfig;
 use crate::spec::seed::SeedRng;
-use crate::spec::task::{Builder, ObjectSpec, SceneSpec, TaskSpec};
+use crate::spec::task::{Builder, ClothSpec, DrawerSpec, HingedDoorSpec, HingedLidSpec, ObjectSpec, SceneSpec, TaskSpec};
 
 /// The table top is the plane z = 0 of the robot base frame; the table reaches behind the robot.
 const TABLE_X: [f64; 2] = [-0.35, 1.15];
@@ -39,12 +39,14 @@ pub fn optical_pose(cam: &CameraConfig) -> Isometry3<f64> {
 /// Rough footprint radius of an object around its pose origin, for keeping distractors clear.
 fn footprint(builder: &Builder) -> (Vector3<f64>, f64) {
     match builder {
-        Builder::HingedDoor { size_m, .. } | Builder::HingedLid { size_m, .. } | Builder::Drawer { size_m, .. } => {
+        Builder::HingedDoor(HingedDoorSpec { size_m, .. })
+        | Builder::HingedLid(HingedLidSpec { size_m, .. })
+        | Builder::Drawer(DrawerSpec { size_m, .. }) => {
             let c = Vector3::new(size_m[0] / 2.0, 0.0, 0.0);
             (c, 0.5 * (size_m[0].powi(2) + size_m[1].powi(2)).sqrt() + 0.25)
         }
-        Builder::Mug { .. } | Builder::ToyCar { .. } => (Vector3::zeros(), 0.25),
-        Builder::Cloth { count, spacing_m, .. } => (Vector3::zeros(), spacing_m * f64::from(*count) * 0.75 + 0.1),
+        Builder::Mug(_) | Builder::ToyCar(_) => (Vector3::zeros(), 0.25),
+        Builder::Cloth(ClothSpec { count, spacing_m, .. }) => (Vector3::zeros(), spacing_m * f64::from(*count) * 0.75 + 0.1),
     }
 }
 
@@ -156,65 +158,20 @@ pub fn build_trial_from(
     let mut bodies = Vec::new();
     let mut cloth_desc = None;
     let (part, grasp, object_bodies) = match &object.builder {
-        Builder::Cloth { count, spacing_m, mass_kg, young, thickness_m } => {
-            let (c, part, grasp) = cloth(id, pose, *count, *spacing_m, *mass_kg, *young, *thickness_m, rgba);
+        Builder::Cloth(spec) => {
+            let (c, part, grasp) = cloth(id, pose, spec, rgba);
             let names = vec![c.name.clone()];
             cloth_desc = Some(c);
             (part, grasp, names)
         }
         b => {
             let built: Built = match b {
-                Builder::HingedDoor { size_m, wall_m, hinge_side, door_mass_kg, limit_deg, damping, frictionloss, handle } => hinged_door(
-                    id,
-                    pose,
-                    *size_m,
-                    *wall_m,
-                    *hinge_side,
-                    *door_mass_kg,
-                    *limit_deg,
-                    *damping,
-                    *frictionloss,
-                    handle,
-                    rgba,
-                    mode,
-                ),
-                Builder::HingedLid {
-                    size_m,
-                    wall_m,
-                    lid_thickness_m,
-                    hinge_side,
-                    lid_mass_kg,
-                    stand_m,
-                    limit_deg,
-                    damping,
-                    frictionloss,
-                    handle,
-                } => hinged_lid(
-                    id,
-                    pose,
-                    *size_m,
-                    *wall_m,
-                    *lid_thickness_m,
-                    *hinge_side,
-                    *lid_mass_kg,
-                    *stand_m,
-                    *limit_deg,
-                    *damping,
-                    *frictionloss,
-                    handle,
-                    rgba,
-                    mode,
-                ),
-                Builder::Drawer { size_m, wall_m, travel_m, drawer_mass_kg, damping, frictionloss, handle } => {
-                    drawer(id, pose, *size_m, *wall_m, *travel_m, *drawer_mass_kg, *damping, *frictionloss, handle, rgba, mode)
-                }
-                Builder::Mug { radius_m, height_m, mass_kg, friction } => {
-                    mug(id, pose, *radius_m, *height_m, *mass_kg, *friction, rgba, mode)
-                }
-                Builder::ToyCar { size_m, wheel_radius_m, mass_kg, friction } => {
-                    toy_car(id, pose, *size_m, *wheel_radius_m, *mass_kg, *friction, rgba, mode)
-                }
-                Builder::Cloth { .. } => unreachable!("handled above"),
+                Builder::HingedDoor(spec) => hinged_door(id, pose, spec, rgba, mode),
+                Builder::HingedLid(spec) => hinged_lid(id, pose, spec, rgba, mode),
+                Builder::Drawer(spec) => drawer(id, pose, spec, rgba, mode),
+                Builder::Mug(spec) => mug(id, pose, spec, rgba, mode),
+                Builder::ToyCar(spec) => toy_car(id, pose, spec, rgba, mode),
+                Builder::Cloth(_) => unreachable!("handled above"),
             };
             let names = built.object_bodies.clone();
             bodies.push(built.root);

@@ -43,50 +43,100 @@ pub struct ObjectSpec {
 
 /// The object builders: one per kind of object, parameterised by its dimensions.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Builder {
     /// A box body with a door on its front face (facing the robot), hinged on a vertical edge.
-    HingedDoor {
-        /// Outer size: depth (x), width (y), height (z).
-        size_m: [f64; 3],
-        wall_m: f64,
-        /// Which vertical edge carries the hinge, seen from the robot: `left` is +y.
-        hinge_side: Side,
-        door_mass_kg: f64,
-        limit_deg: Range,
-        damping: f64,
-        frictionloss: f64,
-        handle: HandleSpec,
-    },
+    HingedDoor(HingedDoorSpec),
     /// A box body with a lid on top, hinged along the edge on one side (the axis points away
     /// from the robot), so the lid's free edge swings up and over.
-    HingedLid {
-        size_m: [f64; 3],
-        wall_m: f64,
-        lid_thickness_m: f64,
-        hinge_side: Side,
-        lid_mass_kg: f64,
-        /// Height of the riser the object stands on (0 for none).
-        stand_m: f64,
-        limit_deg: Range,
-        damping: f64,
-        frictionloss: f64,
-        handle: HandleSpec,
-    },
+    HingedLid(HingedLidSpec),
     /// A cabinet with one drawer sliding out towards the robot.
-    Drawer { size_m: [f64; 3], wall_m: f64, travel_m: f64, drawer_mass_kg: f64, damping: f64, frictionloss: f64, handle: HandleSpec },
+    Drawer(DrawerSpec),
     /// A cylindrical mug with a handle; a free body.
-    Mug { radius_m: f64, height_m: f64, mass_kg: f64, friction: f64 },
+    Mug(MugSpec),
     /// A toy car: a body on four free-spinning wheels; a free body.
-    ToyCar {
-        /// Body length (x, forward), width, height.
-        size_m: [f64; 3],
-        wheel_radius_m: f64,
-        mass_kg: f64,
-        friction: f64,
-    },
+    ToyCar(ToyCarSpec),
     /// A square piece of cloth: a MuJoCo flex grid.
-    Cloth { count: u32, spacing_m: f64, mass_kg: f64, young: f64, thickness_m: f64 },
+    Cloth(ClothSpec),
+}
+
+/// A box body with a door on its front face (facing the robot), hinged on a vertical edge.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct HingedDoorSpec {
+    /// Outer size: depth (x), width (y), height (z).
+    pub size_m: [f64; 3],
+    pub wall_m: f64,
+    /// Which vertical edge carries the hinge, seen from the robot: `left` is +y.
+    pub hinge_side: Side,
+    pub door_mass_kg: f64,
+    pub limit_deg: Range,
+    pub damping: f64,
+    pub frictionloss: f64,
+    pub handle: HandleSpec,
+}
+
+/// A box body with a lid on top, hinged along the edge on one side (the axis points away from
+/// the robot), so the lid's free edge swings up and over.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct HingedLidSpec {
+    pub size_m: [f64; 3],
+    pub wall_m: f64,
+    pub lid_thickness_m: f64,
+    pub hinge_side: Side,
+    pub lid_mass_kg: f64,
+    /// Height of the riser the object stands on (0 for none).
+    pub stand_m: f64,
+    pub limit_deg: Range,
+    pub damping: f64,
+    pub frictionloss: f64,
+    pub handle: HandleSpec,
+}
+
+/// A cabinet with one drawer sliding out towards the robot.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct DrawerSpec {
+    pub size_m: [f64; 3],
+    pub wall_m: f64,
+    pub travel_m: f64,
+    pub drawer_mass_kg: f64,
+    pub damping: f64,
+    pub frictionloss: f64,
+    pub handle: HandleSpec,
+}
+
+/// A cylindrical mug with a handle; a free body.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct MugSpec {
+    pub radius_m: f64,
+    pub height_m: f64,
+    pub mass_kg: f64,
+    pub friction: f64,
+}
+
+/// A toy car: a body on four free-spinning wheels; a free body.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ToyCarSpec {
+    /// Body length (x, forward), width, height.
+    pub size_m: [f64; 3],
+    pub wheel_radius_m: f64,
+    pub mass_kg: f64,
+    pub friction: f64,
+}
+
+/// A square piece of cloth: a MuJoCo flex grid.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ClothSpec {
+    pub count: u32,
+    pub spacing_m: f64,
+    pub mass_kg: f64,
+    pub young: f64,
+    pub thickness_m: f64,
 }
 
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]

@@ -3,7 +3,7 @@
 use serde::Serialize;
 
 use super::load::SpecError;
-use super::task::{Action, Builder, Criterion, GraspMode, Motion, Range, TaskFile, TaskSpec};
+use super::task::{Action, Builder, Criterion, GraspMode, HingedDoorSpec, HingedLidSpec, Motion, Range, TaskFile, TaskSpec};
 use super::validate::{Ctx, EPS};
 
 /// Open tasks start at most this open, close tasks at least (DESIGN.md §1b).
@@ -26,10 +26,10 @@ enum Kind {
 
 fn kind_of(b: &Builder) -> Kind {
     match b {
-        Builder::HingedDoor { .. } | Builder::HingedLid { .. } => Kind::Revolute,
-        Builder::Drawer { .. } => Kind::Prismatic,
-        Builder::Mug { .. } | Builder::ToyCar { .. } => Kind::FreeBody,
-        Builder::Cloth { .. } => Kind::Cloth,
+        Builder::HingedDoor(_) | Builder::HingedLid(_) => Kind::Revolute,
+        Builder::Drawer(_) => Kind::Prismatic,
+        Builder::Mug(_) | Builder::ToyCar(_) => Kind::FreeBody,
+        Builder::Cloth(_) => Kind::Cloth,
     }
 }
 
@@ -195,7 +195,7 @@ pub(super) fn check_task(c: &Ctx, file: &TaskFile, t: &TaskSpec) -> Result<(), S
             };
             c.range(&field, &r)?;
             let limit = match &object.builder {
-                Builder::HingedDoor { limit_deg, .. } | Builder::HingedLid { limit_deg, .. } => *limit_deg,
+                Builder::HingedDoor(HingedDoorSpec { limit_deg, .. }) | Builder::HingedLid(HingedLidSpec { limit_deg, .. }) => *limit_deg,
                 _ => unreachable!("revolute builders carry limit_deg"),
             };
             if r[0] < limit[0] - EPS || r[1] > limit[1] + EPS {
@@ -242,7 +242,7 @@ pub(super) fn check_task(c: &Ctx, file: &TaskFile, t: &TaskSpec) -> Result<(), S
                 return Err(c.err(field, format!("is a fraction of the travel, in [0, 1], got [{}, {}]", r[0], r[1])));
             }
             let travel = match &object.builder {
-                Builder::Drawer { travel_m, .. } => *travel_m,
+                Builder::Drawer(d) => d.travel_m,
                 _ => unreachable!("prismatic builders carry travel_m"),
             };
             start_rule(c, &field, t.action, r, OPEN_START_MAX_FRAC, CLOSE_START_MIN_FRAC, "")?;
@@ -334,6 +334,7 @@ mod tests {
 
     use super::*;
     use crate::spec::load::parse_tasks;
+    use crate::spec::task::{MugSpec, ToyCarSpec};
 
     fn root() -> PathBuf {
         PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -341,9 +342,9 @@ mod tests {
 
     #[test]
     fn kind_tags_are_the_serde_names() {
-        let toy_car = Builder::ToyCar { size_m: [0.1, 0.05, 0.04], wheel_radius_m: 0.01, mass_kg: 0.2, friction: 1.0 };
+        let toy_car = Builder::ToyCar(ToyCarSpec { size_m: [0.1, 0.05, 0.04], wheel_radius_m: 0.01, mass_kg: 0.2, friction: 1.0 });
         assert_eq!(kind_tag(&toy_car), "toy_car");
-        assert_eq!(kind_tag(&Builder::Mug { radius_m: 0.04, height_m: 0.1, mass_kg: 0.3, friction: 1.0 }), "mug");
+        assert_eq!(kind_tag(&Builder::Mug(MugSpec { radius_m: 0.04, height_m: 0.1, mass_kg: 0.3, friction: 1.0 })), "mug");
         assert_eq!(kind_tag(&Criterion::PrismaticOpen { within_m: 0.05 }), "prismatic_open");
         // Every builder in the real file has a tag, and it is the one the file spells.
         let real = std::fs::read_to_string(root().join("tasks.yaml")).unwrap();

@@ -4,7 +4,9 @@ use std::collections::HashMap;
 use std::path::Path;
 
 use super::load::SpecError;
-use super::task::{Builder, HandleSpec, ObjectSpec, Range, SceneSpec, TaskFile};
+use super::task::{
+    Builder, ClothSpec, DrawerSpec, HandleSpec, HingedDoorSpec, HingedLidSpec, MugSpec, ObjectSpec, Range, SceneSpec, TaskFile, ToyCarSpec,
+};
 use super::task_rules::check_task;
 
 /// Checks the rules serde cannot: ids, references, ranges, and that each task's action, object,
@@ -143,7 +145,7 @@ fn check_object(c: &Ctx, o: &ObjectSpec) -> Result<(), SpecError> {
     let b = format!("{p}.builder");
     let f = |name: &str| format!("{b}.{name}");
     match &o.builder {
-        Builder::HingedDoor { size_m, wall_m, door_mass_kg, limit_deg, damping, frictionloss, handle, hinge_side: _ } => {
+        Builder::HingedDoor(HingedDoorSpec { size_m, wall_m, door_mass_kg, limit_deg, damping, frictionloss, handle, hinge_side: _ }) => {
             c.positive_all(&f("size_m"), size_m)?;
             c.positive(&f("wall_m"), *wall_m)?;
             c.positive(&f("door_mass_kg"), *door_mass_kg)?;
@@ -152,7 +154,7 @@ fn check_object(c: &Ctx, o: &ObjectSpec) -> Result<(), SpecError> {
             c.non_negative(&f("frictionloss"), *frictionloss)?;
             check_handle(c, &f("handle"), handle)?;
         }
-        Builder::HingedLid {
+        Builder::HingedLid(HingedLidSpec {
             size_m,
             wall_m,
             lid_thickness_m,
@@ -163,7 +165,7 @@ fn check_object(c: &Ctx, o: &ObjectSpec) -> Result<(), SpecError> {
             frictionloss,
             handle,
             hinge_side: _,
-        } => {
+        }) => {
             c.positive_all(&f("size_m"), size_m)?;
             c.positive(&f("wall_m"), *wall_m)?;
             c.positive(&f("lid_thickness_m"), *lid_thickness_m)?;
@@ -174,7 +176,7 @@ fn check_object(c: &Ctx, o: &ObjectSpec) -> Result<(), SpecError> {
             c.non_negative(&f("frictionloss"), *frictionloss)?;
             check_handle(c, &f("handle"), handle)?;
         }
-        Builder::Drawer { size_m, wall_m, travel_m, drawer_mass_kg, damping, frictionloss, handle } => {
+        Builder::Drawer(DrawerSpec { size_m, wall_m, travel_m, drawer_mass_kg, damping, frictionloss, handle }) => {
             c.positive_all(&f("size_m"), size_m)?;
             c.positive(&f("wall_m"), *wall_m)?;
             if !(travel_m.is_finite() && *travel_m >= MIN_DRAWER_TRAVEL_M) {
@@ -191,21 +193,21 @@ fn check_object(c: &Ctx, o: &ObjectSpec) -> Result<(), SpecError> {
             c.non_negative(&f("frictionloss"), *frictionloss)?;
             check_handle(c, &f("handle"), handle)?;
         }
-        Builder::Mug { radius_m, height_m, mass_kg, friction } => {
+        Builder::Mug(MugSpec { radius_m, height_m, mass_kg, friction }) => {
             c.positive(&f("radius_m"), *radius_m)?;
             c.positive(&f("height_m"), *height_m)?;
             fits_gripper(c, &f("radius_m"), 2.0 * radius_m, "a mug of diameter")?;
             realistic_mass(c, &f("mass_kg"), *mass_kg, MUG_MASS_KG, "mug")?;
             check_friction(c, &f("friction"), *friction)?;
         }
-        Builder::ToyCar { size_m, wheel_radius_m, mass_kg, friction } => {
+        Builder::ToyCar(ToyCarSpec { size_m, wheel_radius_m, mass_kg, friction }) => {
             c.positive_all(&f("size_m"), size_m)?;
             c.positive(&f("wheel_radius_m"), *wheel_radius_m)?;
             fits_gripper(c, &f("size_m"), size_m[1], "a toy car of width")?;
             realistic_mass(c, &f("mass_kg"), *mass_kg, TOY_CAR_MASS_KG, "toy car")?;
             check_friction(c, &f("friction"), *friction)?;
         }
-        Builder::Cloth { count, spacing_m, mass_kg, young, thickness_m } => {
+        Builder::Cloth(ClothSpec { count, spacing_m, mass_kg, young, thickness_m }) => {
             if *count < 2 {
                 return Err(c.err(f("count"), format!("must be at least 2, got {count}")));
             }
