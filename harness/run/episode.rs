@@ -223,25 +223,14 @@ fn drive(
     let task = spec.task;
     let rng = SeedRng::new(spec.seed);
 
-    let mut l = Loop {
-        spec,
-        start: record_start(engine, &trial)?,
-        trial,
-        released: false,
-        settled_s: 0.0,
-        q_cmd: kin.home,
-        q_start: kin.home,
-        ik_failures: 0,
-    };
-    let (plan, in_hand) = plan_grasp(engine, &l.trial, task, kin, cfg, &rng)?;
-    // The measure once the trial's initial state is set (a putdown object already in the air):
-    // what the grasp phase itself changes is measured from here.
-    l.start = record_start(engine, &l.trial)?;
+    let (plan, in_hand) = plan_grasp(engine, &trial, task, kin, cfg, &rng)?;
+    // The reference for every measure is the trial's initial state (a putdown object already in
+    // the air), before the grasp phase: what the grasp phase itself moves shows in the delta, and
+    // the loop gets no credit for it.
+    let start = record_start(engine, &trial)?;
+    let mut l = Loop { spec, start, trial, released: false, settled_s: 0.0, q_cmd: plan.q, q_start: plan.q, ik_failures: 0 };
     let before = judge(engine, &l)?.measure;
     execute_grasp(engine, &l.trial, &plan, in_hand.as_ref().map(|(b, p)| (b.as_str(), *p)), &cfg.control)?;
-    l.q_cmd = plan.q;
-    l.q_start = plan.q;
-    l.start = record_start(engine, &l.trial)?;
     let mut verdict = judge(engine, &l)?;
     record.grasp_phase_delta = (verdict.measure - before).abs();
     record.measure = Some(verdict.measure);

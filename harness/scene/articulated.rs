@@ -73,15 +73,20 @@ fn handle(h: &HandleSpec, center: Point3<f64>, dir: Vector3<f64>, back: Vector3<
 fn handle_grasp(body: &str, bar: Point3<f64>, yaw: f64, toward_face: Vector3<f64>, h: &HandleSpec, mode: GraspMode, lean: f64) -> Grasp {
     // Tool z down, tool x (finger closing) horizontal at `yaw`.
     let mut rot = UnitQuaternion::from_euler_angles(0.0, 0.0, yaw) * UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.0);
-    if mode != GraspMode::HandleHook && lean != 0.0 {
+    if lean != 0.0 {
         rot = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -lean) * rot;
     }
     // The middle of the gap between the bar and the part's face.
     let finger_at = h.radius_m + (h.standoff_m - h.radius_m) / 2.0;
     let (offset, fingers, start_opening_m) = match mode {
         GraspMode::HandleHook => {
-            // Open fingers are 4 cm either side of the TCP; centre the face-side finger in the gap.
-            (toward_face * (finger_at - 0.04), Fingers::Open, 0.04)
+            // Open fingers are 4 cm either side of the TCP along the tool's x axis (tilted by any
+            // lean); put the face-side finger in the middle of the gap, at the bar's height.
+            let mut closing = rot * Vector3::x();
+            if closing.dot(&toward_face) < 0.0 {
+                closing = -closing;
+            }
+            (toward_face * finger_at - closing * 0.04, Fingers::Open, 0.04)
         }
         // Closing on the bar, the fingers start only as wide open as the gap allows: fully open
         // (4 cm) the face-side finger would start inside the part's face (a 4.5 cm standoff) and

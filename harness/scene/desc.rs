@@ -44,6 +44,13 @@ pub struct Joint {
     pub frictionloss: f64,
 }
 
+impl Joint {
+    /// A free joint (6 DoF): the body moves only by contact and gravity.
+    pub fn free(name: impl Into<String>) -> Self {
+        Self { name: name.into(), kind: JointKind::Free, axis: Vector3::z(), range: [0.0, 0.0], damping: 0.0, frictionloss: 0.0 }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct Body {
     pub name: String,

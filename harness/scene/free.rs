@@ -10,10 +10,6 @@ use super::desc::{along, at, Body, Cloth, Geom, Joint, JointKind, Shape};
 use super::{Fingers, Grasp, Part};
 use crate::spec::task::{ClothSpec, GraspMode, MugSpec, ToyCarSpec};
 
-fn free_joint(name: String) -> Option<Joint> {
-    Some(Joint { name, kind: JointKind::Free, axis: Vector3::z(), range: [0.0, 0.0], damping: 0.0, frictionloss: 0.0 })
-}
-
 /// Tool z down, fingers closing along the body's local y (across the object).
 fn down_across_y() -> UnitQuaternion<f64> {
     UnitQuaternion::from_euler_angles(0.0, 0.0, FRAC_PI_2) * UnitQuaternion::from_euler_angles(PI, 0.0, 0.0)
@@ -23,7 +19,7 @@ fn down_across_y() -> UnitQuaternion<f64> {
 pub fn mug(id: &str, pose: Isometry3<f64>, spec: &MugSpec, rgba: [f64; 4], mode: GraspMode) -> Built {
     let MugSpec { radius_m: radius, height_m: height, mass_kg: mass, friction } = *spec;
     let mut b = Body::new(format!("{id}_body"), pose);
-    b.joint = free_joint(format!("{id}_free"));
+    b.joint = Some(Joint::free(format!("{id}_free")));
     b.geoms.push(Geom {
         shape: Shape::Cylinder { radius, length: height },
         pose: at(0.0, 0.0, height / 2.0),
@@ -66,7 +62,7 @@ pub fn toy_car(id: &str, pose: Isometry3<f64>, spec: &ToyCarSpec, rgba: [f64; 4]
     let wheel_w = 0.012;
     let wheel_mass = mass * 0.05;
     let mut b = Body::new(format!("{id}_body"), pose);
-    b.joint = free_joint(format!("{id}_free"));
+    b.joint = Some(Joint::free(format!("{id}_free")));
     let clearance = 0.004;
     let zc = wheel_r + clearance + h / 2.0;
     b.geoms.push(Geom { shape: Shape::Box { size: Vector3::new(l, w, h) }, pose: at(0.0, 0.0, zc), rgba, friction, mass_kg: mass * 0.7 });

@@ -5,7 +5,7 @@
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
 use super::articulated::{drawer, hinged_door, hinged_lid, Built};
-use super::desc::{at, pose_xyz_yaw, Body, Camera, Geom, Joint, JointKind, SceneDesc, Shape};
+use super::desc::{at, pose_xyz_yaw, Body, Camera, Geom, Joint, SceneDesc, Shape};
 use super::free::{cloth, mug, toy_car};
 use super::{InitialState, TrialScene};
 use crate::spec::config::CameraConfig;
@@ -75,14 +75,7 @@ fn distractors(scene: &SceneSpec, avoid: (Point3<f64>, f64), rng: &mut SeedRng) 
                 _ => h / 2.0,
             };
             let mut b = Body::new(format!("distractor{k}"), pose_xyz_yaw(p.x, p.y, 0.0, rng.range(0.0, std::f64::consts::TAU)));
-            b.joint = Some(Joint {
-                name: format!("distractor{k}_free"),
-                kind: JointKind::Free,
-                axis: Vector3::z(),
-                range: [0.0, 0.0],
-                damping: 0.0,
-                frictionloss: 0.0,
-            });
+            b.joint = Some(Joint::free(format!("distractor{k}_free")));
             b.geoms.push(Geom { shape, pose: at(0.0, 0.0, z), rgba, friction: 0.8, mass_kg: 0.15 });
             placed.push((p, r));
             out.push(b);
