@@ -50,8 +50,10 @@ observe:
   depth_noise_m: 0.0
   # Query points: radius = the <= cap nearest the TCP within radius_m (the official code);
   # anchor_knn = the cap nearest a seeded anchor drawn uniformly within radius_m of the TCP (the
-  # paper's QPS). Either way no object point within radius_m of the TCP is no_query_points.
-  query: {radius_m: 0.10, cap: 128, mode: radius}
+  # paper's QPS). source: scene = any non-robot scene point (the paper: no object segmentation);
+  # object = only the instructed object's points, from ground-truth segmentation (easier, not the
+  # paper's setting). Either way no candidate within radius_m of the TCP is no_query_points.
+  query: {radius_m: 0.10, cap: 128, mode: radius, source: scene}
   # Three steps in a row without query points end the episode (no_query_points).
   max_empty_queries: 3
 flow:

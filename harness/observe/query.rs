@@ -21,6 +21,19 @@ pub enum QueryMode {
     AnchorKnn,
 }
 
+/// Which cloud points may be query points.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum QuerySource {
+    /// Every point of the scene cloud (the robot is already removed), whatever it belongs to:
+    /// the paper's `Q ← Radius(P_scene, g, 10 cm)`, with no segmentation of the object.
+    #[default]
+    Scene,
+    /// Only the instructed object's points, from the engine's ground-truth segmentation: an
+    /// easier, non-paper setting (a learned model is spared the table and the distractors).
+    Object,
+}
+
 /// How query points are chosen.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -31,11 +44,12 @@ pub struct QueryConfig {
     /// Number of query points: the nearest `cap` candidates, padded up to `cap`.
     pub cap: usize,
     pub mode: QueryMode,
+    pub source: QuerySource,
 }
 
 impl Default for QueryConfig {
     fn default() -> Self {
-        Self { radius_m: 0.10, cap: 128, mode: QueryMode::Radius }
+        Self { radius_m: 0.10, cap: 128, mode: QueryMode::Radius, source: QuerySource::Scene }
     }
 }
 
@@ -151,7 +165,7 @@ mod tests {
     }
 
     fn cfg(radius_m: f64, cap: usize) -> QueryConfig {
-        QueryConfig { radius_m, cap, mode: QueryMode::Radius }
+        QueryConfig { radius_m, cap, mode: QueryMode::Radius, source: QuerySource::Scene }
     }
 
     fn origin() -> Point3<f64> {

@@ -9,7 +9,7 @@ use nalgebra::{Isometry3, Point3};
 use crate::observe::cloud::{backproject, BackprojectOptions};
 use crate::observe::depth_noise::add_depth_noise;
 use crate::observe::downsample::{farthest_point_sample, voxel_downsample};
-use crate::observe::query::select_query;
+use crate::observe::query::{select_query, QuerySource};
 use crate::observe::robot_mask::{removal_mask, robot_pixels};
 use crate::observe::{Cloud, Intrinsics, ObserveError};
 use crate::sim::{Engine, SimError};
@@ -43,7 +43,8 @@ pub struct Observation {
     pub tcp_cam: Point3<f64>,
 }
 
-/// Observes the scene. `object_labels` are the segments query points may come from.
+/// Observes the scene. `object_labels` are the instructed object's segments, which query points
+/// are restricted to under `observe.query.source: object`.
 ///
 /// The perception knobs (`observe.depth_noise_m`, `observe.robot_mask`, the `anchor_knn` query)
 /// each draw from their own stream, forked from `rng` before anything draws, so turning one on
@@ -71,6 +72,10 @@ pub fn observe(
     let cloud = farthest_point_sample(&voxel_downsample(&raw, cfg.observe.voxel_m), cfg.observe.max_points, rng);
     let tcp = engine.tcp_pose()?;
     let tcp_cam = camera.inverse_transform_point(&Point3::from(tcp.translation.vector));
-    let q = select_query(&cloud, &tcp_cam, |l| object_labels.contains(&l), &cfg.observe.query, rng, &mut anchor_rng);
+    let on_object = |l: i32| match cfg.observe.query.source {
+        QuerySource::Scene => true,
+        QuerySource::Object => object_labels.contains(&l),
+    };
+    let q = select_query(&cloud, &tcp_cam, on_object, &cfg.observe.query, rng, &mut anchor_rng);
     Ok(Observation { cloud, query: q.indices, tcp_cam })
 }

@@ -42,11 +42,15 @@ struct Grasped {
 
 impl Grasped {
     fn new(backend: &str) -> Self {
+        Self::at(backend, TASK, SEED)
+    }
+
+    fn at(backend: &str, task: &str, seed: u64) -> Self {
         let cfg = config_with(backend, &[]);
-        let t = tasks().task(TASK).unwrap();
-        let trial = build_trial(t, tasks().object(&t.object).unwrap(), tasks().scene(&t.scene).unwrap(), &cfg.camera, SEED);
+        let t = tasks().task(task).unwrap();
+        let trial = build_trial(t, tasks().object(&t.object).unwrap(), tasks().scene(&t.scene).unwrap(), &cfg.camera, seed);
         let mut engine = open(backend, &trial.desc).unwrap_or_else(|e| panic!("{backend}: {e}"));
-        let (plan, in_hand) = plan_grasp(engine.as_mut(), &trial, t, kinematics(), &cfg, &SeedRng::new(SEED)).unwrap();
+        let (plan, in_hand) = plan_grasp(engine.as_mut(), &trial, t, kinematics(), &cfg, &SeedRng::new(seed)).unwrap();
         execute_grasp(engine.as_mut(), &trial, &plan, in_hand.as_ref().map(|(b, p)| (b.as_str(), *p)), &cfg.control).unwrap();
         let object = trial.object_bodies.iter().filter_map(|b| engine.label(b)).collect();
         Self { engine, camera: trial.desc.camera.pose_optical, object }
@@ -197,4 +201,22 @@ fn the_oracle_runs_at_a_heavy_setting_and_reruns_identically() {
     // The heavy setting is a different observation, so a different episode.
     let plain = episode_in(&config_with("mujoco", &[]), TASK, 0, &mut Oracle::new());
     assert_ne!(without_timings(&first), without_timings(&plain), "the heavy setting changed nothing");
+}
+
+/// The paper's query points are scene points (`Q ← Radius(P_scene, g, 10 cm)`): with the hand
+/// on a mug standing on the table, the table's points near the gripper are query points too;
+/// the ground-truth `object` source leaves only the mug's.
+#[test]
+fn scene_queries_take_the_table_near_the_mug_and_object_queries_do_not() {
+    let mut g = Grasped::at("mujoco", "mug-pickup", 3);
+    let mug = g.object.clone();
+    let non_object = |o: &Observation| o.query.iter().filter(|&&i| !mug.contains(&o.cloud.labels[i])).count();
+    let scene = g.observe(&config_with("mujoco", &[]));
+    let object = g.observe(&config_with("mujoco", &["observe.query.source=object"]));
+    assert!(!scene.query.is_empty() && !object.query.is_empty());
+    assert!(non_object(&scene) > 0, "scene queries hold no point off the mug");
+    assert!(scene.query.iter().any(|&i| mug.contains(&scene.cloud.labels[i])), "scene queries hold no mug point");
+    assert_eq!(non_object(&object), 0, "object queries hold points off the mug");
+    let robot = g.robot();
+    assert!(scene.query.iter().all(|&i| !robot.contains(&scene.cloud.labels[i])), "the robot's points are never query points");
 }
