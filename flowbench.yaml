@@ -92,6 +92,9 @@ control:
     # the best joint margin; nearest: the solution nearest the home configuration.
     config_search: ideal_path
     seeds: 16
+    # ideal_path draws more seeds, up to max_seeds, while the best configuration so far has the
+    # arm in the camera's line of sight to the gripper (the query points would be hidden).
+    max_seeds: 48
 video:
   # flowbench render and run.videos: an animated GIF seen from a fixed viewer camera (MuJoCo only).
   # At most 640x480 (MuJoCo's offscreen buffer).

@@ -122,11 +122,25 @@ fn sight_clearance(kin: &Kinematics, q: &[f64; 7], eye: &Point3<f64>) -> Result<
     Ok(best)
 }
 
+/// Whether `ideal_path` should draw seeds beyond `control.grasp.seeds`: only while the best plan
+/// so far is infeasible or lets the arm into the camera's line of sight to the gripper (with the
+/// paper's camera behind the robot, a refrigerator door swinging towards it otherwise ends in
+/// `no_query_points`). A search that found a clear view stops where it always did, so its
+/// episodes do not change.
+fn needs_more_seeds(best: Option<&GraspPlan>, scores_sight: bool, search: ConfigSearch) -> bool {
+    match best {
+        _ if search == ConfigSearch::Nearest => false,
+        None => true,
+        Some(b) => !b.path_feasible || (scores_sight && b.clearance < CLEARANCE_ENOUGH_M),
+    }
+}
+
 /// Searches IK seeds for a configuration at `path[0]` from which the rest of the path stays
 /// solvable, keeping the best one (`ideal_path`), or the first solution found from the home
 /// configuration onwards (`nearest`). With a camera position `eye`, "best" scores the arm's
 /// clearance from the line of sight to the TCP along the path (up to `CLEARANCE_ENOUGH_M`) plus a
-/// small joint-margin term; without one, the joint margin alone.
+/// small joint-margin term; without one, the joint margin alone. `control.grasp.seeds` seeds are
+/// always tried, and more, up to `max_seeds`, while [`needs_more_seeds`].
 ///
 /// A parallel gripper is symmetric under a half turn about its approach axis, so both grasp
 /// orientations are tried: the wrist's last joint often has room for the motion in only one.
@@ -142,7 +156,13 @@ pub fn search_configuration(
     let mut best: Option<(f64, GraspPlan)> = None;
     let mut closest = (f64::INFINITY, f64::INFINITY);
     let seeds = cfg.grasp.seeds.max(1);
-    for k in 0..2 * seeds {
+    let max_seeds = cfg.grasp.max_seeds.max(seeds);
+    let mut tried = 0;
+    for k in 0..2 * max_seeds {
+        if k >= 2 * seeds && k % 2 == 0 && !needs_more_seeds(best.as_ref().map(|(_, b)| b), eye.is_some(), cfg.grasp.config_search) {
+            break;
+        }
+        tried = k / 2 + 1;
         let path = if k % 2 == 0 { path } else { &flipped[..] };
         let seed = if k < 2 { kin.home } else { kin.random_q(rng) };
         let sol = kin.ik(&path[0], &seed, &cfg.ik)?;
@@ -199,10 +219,10 @@ pub fn search_configuration(
     }
     match best {
         Some((_, mut b)) => {
-            b.seeds_tried = seeds;
+            b.seeds_tried = tried;
             Ok(b)
         }
-        None => Err(GraspError::Unreachable { seeds, pos_mm: closest.0 * 1000.0, rot_deg: closest.1 }),
+        None => Err(GraspError::Unreachable { seeds: tried, pos_mm: closest.0 * 1000.0, rot_deg: closest.1 }),
     }
 }
 

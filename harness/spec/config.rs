@@ -231,5 +231,9 @@ pub enum ConfigSearch {
 #[serde(deny_unknown_fields)]
 pub struct GraspConfig {
     pub config_search: ConfigSearch,
+    /// IK seeds always tried (each with the hand in both orientations).
     pub seeds: u32,
+    /// `ideal_path` goes on drawing seeds, up to this many, while no feasible configuration
+    /// keeps the arm out of the camera's line of sight to the gripper.
+    pub max_seeds: u32,
 }

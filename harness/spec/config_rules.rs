@@ -133,6 +133,9 @@ pub(super) fn validate_config(c: &Config) -> Result<(), (String, String)> {
     if ctl.grasp.seeds < 1 {
         return err("control.grasp.seeds", "must be at least 1");
     }
+    if ctl.grasp.max_seeds < ctl.grasp.seeds {
+        return err("control.grasp.max_seeds", format!("must be at least control.grasp.seeds ({})", ctl.grasp.seeds));
+    }
 
     // Only MuJoCo renders a viewer camera (sim::renders_views).
     if run.videos != super::config::VideoSelect::None && run.backend != "mujoco" {
