@@ -245,3 +245,24 @@ pub fn execute_grasp(
     }
     hold(engine, &plan.q, GRASP_SETTLE_S, cfg)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn plan(feasible: bool, clearance: f64) -> GraspPlan {
+        GraspPlan { q: [0.0; 7], path_feasible: feasible, path_len: 3, margin: 0.3, clearance, seeds_tried: 16 }
+    }
+
+    #[test]
+    fn more_seeds_only_while_the_view_is_blocked_or_nothing_is_feasible() {
+        use ConfigSearch::*;
+        assert!(needs_more_seeds(None, true, IdealPath));
+        assert!(needs_more_seeds(Some(&plan(false, 1.0)), true, IdealPath));
+        assert!(needs_more_seeds(Some(&plan(true, CLEARANCE_ENOUGH_M / 2.0)), true, IdealPath));
+        assert!(!needs_more_seeds(Some(&plan(true, CLEARANCE_ENOUGH_M)), true, IdealPath));
+        // Without a camera there is no line of sight to keep clear.
+        assert!(!needs_more_seeds(Some(&plan(true, 0.0)), false, IdealPath));
+        assert!(!needs_more_seeds(None, true, Nearest));
+    }
+}
