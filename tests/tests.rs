@@ -8,6 +8,8 @@ mod util;
 
 #[path = "e2e/cli.rs"]
 mod cli;
+#[path = "e2e/committed.rs"]
+mod committed;
 #[path = "e2e/compare.rs"]
 mod compare;
 #[path = "e2e/conformance.rs"]
