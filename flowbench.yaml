@@ -58,8 +58,13 @@ flow:
   horizon: 3
   # With M samples from a model: longest (the official code: the largest mean path length) or mean.
   sample_select: longest
-  # A model server must answer each request within this time, else the episode is a model_error.
+  # A model server (or a sealed plugin) must answer each request within this time, else the
+  # episode is a model_error.
   server_timeout_s: 30
+  # Where a python: plugin runs: process (sealed in a child process of its worker; it sees only
+  # its inputs) or in_process (in the worker's interpreter beside the simulator, for debugging;
+  # recorded as model_in_process in summary.json).
+  isolation: process
 policy:
   beta: 0.1
   plan_step: 3

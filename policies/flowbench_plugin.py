@@ -23,12 +23,14 @@ A plugin is any class with a ``predict`` method::
                          ``longest`` or ``mean``).
             '''
 
-flowbench constructs the class once per worker and calls ``predict`` once per policy step, in
-process through pyo3 (``--model python:path/to/file.py:MyModel`` or
-``python:package.module:MyModel``) or behind ``policies/serve.py`` (``--model server:URL``). Both
-paths go through this module, so they hand the plugin the same arrays and read its answer the
-same way. The harness then validates the answer (shape, NaN/Inf, start equal to the query, at
-most 1 m per step); a bad answer or an exception ends that episode as ``model_error``.
+flowbench constructs the class once per worker and calls ``predict`` once per policy step:
+sealed in a child process of the worker (``--model python:path/to/file.py:MyModel`` or
+``python:package.module:MyModel``; ``policies/sealed.py``), in the worker's own interpreter
+through pyo3 (``flow.isolation: in_process``, for debugging), or behind ``policies/serve.py``
+(``--model server:URL``). Every path goes through this module, so they hand the plugin the same
+arrays and read its answer the same way. The harness then validates the answer (shape, NaN/Inf,
+start equal to the query, at most 1 m per step); a bad answer or an exception ends that episode
+as ``model_error``.
 """
 
 import importlib
@@ -41,6 +43,8 @@ import numpy as np
 
 PROTOCOL = "flowbench-flow"
 VERSION = 1
+# The protocol's array types: little-endian, C order.
+DTYPES = {"float32": "<f4", "float64": "<f8"}
 
 
 def load(target, class_name, kwargs=None):
@@ -74,6 +78,41 @@ def load(target, class_name, kwargs=None):
 
 def needs_rgb(model):
     return bool(getattr(model, "needs_rgb", True))
+
+
+def plugin_name(target, class_name):
+    """The name a plugin reports in the handshake: ``file.py:Class`` or ``module:Class``."""
+    return f"{os.path.basename(target)}:{class_name}"
+
+
+def info(model, name):
+    """The protocol's handshake answer for a loaded plugin."""
+    return {"protocol": PROTOCOL, "version": VERSION, "model": name, "needs_rgb": needs_rgb(model)}
+
+
+def check_version(request):
+    """Refuses a request of another protocol version."""
+    if request.get("version") != VERSION:
+        raise ValueError(f"protocol version {request.get('version')} requested; this side speaks {VERSION}")
+
+
+def array_from_buffer(dtype, shape, buffer):
+    """The array a protocol ARRAY describes, over ``buffer`` (no copy: a writable buffer gives a
+    writable array). Checks the dtype and that the buffer holds exactly the shape."""
+    if dtype not in DTYPES:
+        raise ValueError(f"unsupported dtype {dtype!r} (expected float32 or float64)")
+    shape = tuple(int(n) for n in shape)
+    if any(n < 0 for n in shape):
+        raise ValueError(f"negative extent in shape {shape}")
+    itemsize = np.dtype(DTYPES[dtype]).itemsize
+    if len(buffer) != int(np.prod(shape, dtype=np.int64)) * itemsize:
+        raise ValueError(f"{len(buffer)} bytes for a {dtype} array of shape {shape}")
+    return np.frombuffer(buffer, dtype=DTYPES[dtype]).reshape(shape)
+
+
+def flow_to_wire(flow):
+    """A flow as the protocol sends it: C-contiguous little-endian float64."""
+    return np.ascontiguousarray(flow, dtype=DTYPES["float64"])
 
 
 def predict(model, scene, query, instruction, horizon, seed):

@@ -26,20 +26,17 @@ import os
 import sys
 from http.server import BaseHTTPRequestHandler, HTTPServer
 
-import numpy as np
-
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import flowbench_plugin  # noqa: E402
 
 
 def decode(a):
-    if a.get("dtype") not in ("float32", "float64"):
-        raise ValueError(f"unsupported dtype {a.get('dtype')!r}")
-    return np.frombuffer(base64.b64decode(a["data"]), dtype="<" + ("f4" if a["dtype"] == "float32" else "f8")).reshape(a["shape"]).copy()
+    # A bytearray, so the plugin gets a writable array as on the other paths.
+    return flowbench_plugin.array_from_buffer(a.get("dtype"), a["shape"], bytearray(base64.b64decode(a["data"])))
 
 
-def encode(x):
-    x = np.ascontiguousarray(x, dtype="<f8")
+def encode(flow):
+    x = flowbench_plugin.flow_to_wire(flow)
     return {"dtype": "float64", "shape": list(x.shape), "data": base64.b64encode(x.tobytes()).decode("ascii")}
 
 
@@ -61,15 +58,14 @@ def make_handler(model, name):
         def do_GET(self):
             if self.path != "/v1/info":
                 return self.reply(404, {"error": f"no endpoint {self.path}; try /v1/info"})
-            self.reply(200, {"protocol": flowbench_plugin.PROTOCOL, "version": flowbench_plugin.VERSION, "model": name, "needs_rgb": flowbench_plugin.needs_rgb(model)})
+            self.reply(200, flowbench_plugin.info(model, name))
 
         def do_POST(self):
             if self.path != "/v1/predict":
                 return self.reply(404, {"error": f"no endpoint {self.path}; try /v1/predict"})
             try:
                 req = json.loads(self.rfile.read(int(self.headers.get("Content-Length", 0))))
-                if req.get("version") != flowbench_plugin.VERSION:
-                    return self.reply(400, {"error": f"protocol version {req.get('version')} requested; this server speaks {flowbench_plugin.VERSION}"})
+                flowbench_plugin.check_version(req)
                 scene, query = decode(req["scene"]), decode(req["query"])
             except (ValueError, KeyError, TypeError) as e:
                 return self.reply(400, {"error": f"bad request: {flowbench_plugin.describe(e)}"})
@@ -93,7 +89,7 @@ def main():
     if not target:
         ap.error("--plugin must be PATH.py:Class or module:Class")
     model = flowbench_plugin.load(target, cls, json.loads(args.kwargs))
-    server = HTTPServer((args.host, args.port), make_handler(model, f"{os.path.basename(target)}:{cls}"))
+    server = HTTPServer((args.host, args.port), make_handler(model, flowbench_plugin.plugin_name(target, cls)))
     print(f"serving {flowbench_plugin.PROTOCOL}/{flowbench_plugin.VERSION} on http://{args.host}:{server.server_address[1]}", flush=True)
     try:
         server.serve_forever()

@@ -42,6 +42,8 @@ mod reachability;
 mod readme;
 #[path = "e2e/runs.rs"]
 mod runs;
+#[path = "e2e/sealed.rs"]
+mod sealed;
 #[path = "e2e/sweep.rs"]
 mod sweep;
 #[path = "e2e/video.rs"]

@@ -2,14 +2,16 @@
 
 use super::noisy::NoisyModel;
 use super::python::PythonModel;
+use super::sealed::SealedModel;
 use super::server::ServerModel;
 use super::{FlowError, FlowPredictor, NullModel, Oracle};
 use crate::scene::layout::optical_pose;
-use crate::spec::config::Config;
+use crate::spec::config::{Config, Isolation};
 use crate::spec::model::ModelSpec;
 
-/// The predictor for `spec`. Python plugins are imported and constructed here, and a model server
-/// is contacted for its handshake, so a bad model fails before any episode runs.
+/// The predictor for `spec`. Python plugins are imported and constructed here (in their own
+/// process unless `flow.isolation` is `in_process`), and a model server is contacted for its
+/// handshake, so a bad model fails before any episode runs.
 pub fn build_model(spec: &ModelSpec, cfg: &Config) -> Result<Box<dyn FlowPredictor>, FlowError> {
     Ok(match spec {
         ModelSpec::Oracle => Box::new(Oracle::new()),
@@ -20,7 +22,12 @@ pub fn build_model(spec: &ModelSpec, cfg: &Config) -> Result<Box<dyn FlowPredict
             let up_cam = optical_pose(&cfg.camera).inverse_transform_vector(&nalgebra::Vector3::z());
             Box::new(NoisyModel::new(params.clone(), build_model(base, cfg)?, up_cam, spec.label()))
         }
-        ModelSpec::Python { target, class, kwargs } => Box::new(PythonModel::load(target, class, kwargs, spec.label())?),
+        ModelSpec::Python { target, class, kwargs } => match cfg.flow.isolation {
+            Isolation::Process => {
+                Box::new(SealedModel::load(target, class, kwargs, spec.label(), cfg.flow.server_timeout_s, cfg.run.wall_timeout_s)?)
+            }
+            Isolation::InProcess => Box::new(PythonModel::load(target, class, kwargs, spec.label())?),
+        },
         ModelSpec::Server { url } => Box::new(ServerModel::connect(url, cfg.flow.server_timeout_s)?),
     })
 }

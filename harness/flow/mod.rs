@@ -1,12 +1,14 @@
 //! Flow predictors: the `FlowPredictor` trait, the validation every prediction passes, the
-//! built-in models (`oracle`, `null`, `reversed`), the `noisy` error model, Python plugins and the
-//! model-server client.
+//! built-in models (`oracle`, `null`, `reversed`), the `noisy` error model, Python plugins (sealed
+//! in a child process, or in process for debugging) and the model-server client.
 
 pub mod accuracy;
 pub mod build;
 pub mod builtin;
+pub mod frame;
 pub mod noisy;
 pub mod python;
+pub mod sealed;
 pub mod select;
 pub mod server;
 pub mod validate;

@@ -1,6 +1,8 @@
-//! In-process Python plugins (`python:PATH_OR_MODULE:Class`): the class is loaded once per worker
-//! through `policies/flowbench_plugin.py`, and each policy step hands it numpy arrays built from
-//! the harness's buffers, with no per-element Python objects.
+//! In-process Python plugins (`python:PATH_OR_MODULE:Class` under `flow.isolation: in_process`, a
+//! debugging switch: the plugin shares the simulator's interpreter and could reach its state; the
+//! default seals it in a child process, `sealed.rs`): the class is loaded once per worker through
+//! `policies/flowbench_plugin.py`, and each policy step hands it numpy arrays built from the
+//! harness's buffers, with no per-element Python objects.
 
 use std::collections::BTreeMap;
 

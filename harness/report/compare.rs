@@ -289,6 +289,7 @@ pub(crate) mod tests {
             packages: Default::default(),
             host: "h".to_string(),
             started_at: "t".to_string(),
+            model_in_process: false,
         }
     }
 

@@ -62,7 +62,8 @@ const NOT_EVALUATION: [&str; 3] = ["model", "record_flows", "videos"];
 
 /// The hash of what a run was evaluated on: its resolved config without the model and without
 /// the switches that only record or distribute (`NOT_EVALUATION`, and the `video` block), since
-/// those leave every episode as it was.
+/// those leave every episode as it was. Where the model ran (`flow.isolation`) is the model's
+/// side too: an in-process run ranks beside sealed ones, marked by its provenance.
 pub fn eval_hash(config: &serde_json::Value) -> String {
     // Through the typed config first, so a run saved before a knob existed (its config.json
     // lacks the key; the knob's default applies) ranks with runs that spell the default out.
@@ -77,6 +78,9 @@ pub fn eval_hash(config: &serde_json::Value) -> String {
     }
     if let Some(top) = c.as_object_mut() {
         top.remove("video");
+    }
+    if let Some(flow) = c.get_mut("flow").and_then(|f| f.as_object_mut()) {
+        flow.remove("isolation");
     }
     config_hash(&c)
 }
@@ -214,6 +218,10 @@ mod tests {
         // Videos change no episode: a run with them ranks with runs from before they existed.
         let d = serde_json::json!({"run": {"model": "oracle", "trials": 10, "videos": "failures"}, "policy": {"beta": 0.1}, "video": {"fps": 10}});
         assert_eq!(eval_hash(&a), eval_hash(&d));
+        // Nor does where a plugin ran.
+        let e = serde_json::json!({"run": {"model": "oracle", "trials": 10}, "policy": {"beta": 0.1}, "flow": {"isolation": "in_process"}});
+        let f = serde_json::json!({"run": {"model": "oracle", "trials": 10}, "policy": {"beta": 0.1}, "flow": {}});
+        assert_eq!(eval_hash(&e), eval_hash(&f));
     }
 
     #[test]

@@ -14,7 +14,7 @@ use super::protocol::Job;
 use super::record::EpisodeRecord;
 use super::store::{Provenance, RunSummary, Store, StoreError};
 use super::supervisor::{supervise, Event, JobSource, WorkerContext, WorkerStats};
-use crate::spec::config::{Config, ExecutorKind, RunConfig};
+use crate::spec::config::{Config, ExecutorKind, Isolation, RunConfig};
 use crate::spec::load::{config_hash, Tasks};
 use crate::spec::seed::trial_seed;
 
@@ -305,6 +305,7 @@ pub fn run(plan: &RunPlan, opts: &RunOptions) -> Result<RunOutcome, RunError> {
         packages,
         host,
         started_at: utc_timestamp(started),
+        model_in_process: cfg.flow.isolation == Isolation::InProcess && cfg.run.model.has_python(),
     };
     let title = format!(
         "flowbench: {model} on {} ({} controller), {} trials per task",

@@ -41,6 +41,10 @@ pub struct Provenance {
     pub packages: std::collections::BTreeMap<String, String>,
     pub host: String,
     pub started_at: String,
+    /// A Python plugin ran in the simulator's interpreter (`flow.isolation: in_process`), where
+    /// it could read or change simulator state.
+    #[serde(default)]
+    pub model_in_process: bool,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]

@@ -329,6 +329,16 @@ mod tests {
         // Configs saved before videos existed get flowbench.yaml's video block.
         assert_eq!(c.video, crate::spec::config::VideoConfig::default());
         assert_eq!(c.run.videos, crate::spec::config::VideoSelect::None);
+        // Plugins are sealed in a child process unless a run asks otherwise, and the switch is
+        // part of the recorded config, so of its hash.
+        assert_eq!(c.flow.isolation, crate::spec::config::Isolation::Process);
+        assert_eq!(v["flow"]["isolation"], serde_json::json!("process"));
+        let (c, w) = load_config(&base(), None, &sets(&["flow.isolation=in_process"])).unwrap();
+        assert_eq!(
+            (c.flow.isolation, &w["flow"]["isolation"]),
+            (crate::spec::config::Isolation::InProcess, &serde_json::json!("in_process"))
+        );
+        assert_ne!(config_hash(&w), h);
     }
 
     #[test]
@@ -421,6 +431,7 @@ mod tests {
             ("observe.robot_mask.dilate_px=2.5", "observe.robot_mask.dilate_px"),
             ("observe.robot_mask.missed_blobs=20000", "observe.robot_mask.missed_blobs"),
             ("observe.query.mode=knn", "observe.query.mode"),
+            ("flow.isolation=sandbox", "flow.isolation"),
         ] {
             let e = load_config(&base(), None, &sets(&[arg])).unwrap_err();
             let msg = e.to_string();

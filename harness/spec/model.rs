@@ -103,7 +103,7 @@ pub enum ModelSpec {
         params: NoiseParams,
         base: Box<ModelSpec>,
     },
-    /// An in-process Python class: `target` is a `.py` file path or a dotted module name.
+    /// A Python plugin class: `target` is a `.py` file path or a dotted module name.
     Python {
         target: String,
         class: String,
@@ -232,6 +232,15 @@ impl ModelSpec {
         }
     }
 
+    /// Whether a Python plugin runs, itself or as a nested model's base.
+    pub fn has_python(&self) -> bool {
+        match self {
+            Self::Python { .. } => true,
+            Self::Noisy { base, .. } => base.has_python(),
+            _ => false,
+        }
+    }
+
     /// The string form, when there is one (no keyword arguments, no base other than the oracle).
     pub fn as_string(&self) -> Option<String> {
         match self {
@@ -340,6 +349,9 @@ mod tests {
         assert!(m.as_string().is_none());
         assert_eq!(m.label(), "noisy:sigma=2[{\"class\":\"M\",\"kind\":\"python\",\"kwargs\":{\"gain\":3},\"path\":\"m.py\"}]");
         assert_eq!(ModelSpec::from_value(&m.to_value()).unwrap(), m);
+        // The provenance's `model_in_process` looks through the wrapper.
+        assert!(m.has_python() && ModelSpec::parse("python:m.py:M").unwrap().has_python());
+        assert!(!ModelSpec::parse("noisy:sigma=2").unwrap().has_python() && !ModelSpec::parse("server:http://h:1").unwrap().has_python());
     }
 
     #[test]

@@ -1,6 +1,6 @@
-//! Bring-your-own models: Python plugins in process and behind the model server give the same
-//! episodes as the built-in path, and every kind of bad model output becomes `model_error` with a
-//! helpful message while the run goes on.
+//! Bring-your-own models: Python plugins, sealed in their own process (the default), in process
+//! and behind the model server, give the same episodes as the built-in path, and every kind of
+//! bad model output becomes `model_error` with a helpful message while the run goes on.
 
 use std::io::{BufRead, BufReader};
 use std::path::Path;
@@ -80,17 +80,22 @@ fn a_plugin_replaying_the_oracles_flow_reproduces_the_oracle_exactly() {
 }
 
 #[test]
-fn the_server_path_gives_the_same_episodes_as_the_in_process_path() {
+fn the_sealed_the_in_process_and_the_server_paths_give_the_same_episodes() {
     let dir = scratch("server");
     let plugin = "policies/examples/surface_normal.py:SurfaceNormal";
     let tasks = "drawer-close,box-open";
-    let local = run(&dir.join("local"), &["--model", &format!("python:{plugin}"), "--tasks", tasks]);
+    let model = format!("python:{plugin}");
+    let sealed = run(&dir.join("sealed"), &["--model", &model, "--tasks", tasks]);
+    let inside = run(&dir.join("inside"), &["--model", &model, "--tasks", tasks, "--set", "flow.isolation=in_process"]);
     let server = Server::start(plugin, "{}");
     let remote = run(&dir.join("remote"), &["--model", &format!("server:{}", server.url), "--tasks", tasks]);
     assert!(remote[0].model.starts_with("server:http://127.0.0.1:"), "{}", remote[0].model);
-    for (a, b) in local.iter().zip(&remote) {
+    assert_eq!((sealed.len(), inside.len(), remote.len()), (2, 2, 2));
+    for ((a, b), c) in sealed.iter().zip(&inside).zip(&remote) {
         assert!(a.predictions > 0 && a.ade_cm.is_some(), "{a:?}");
-        assert_eq!(outcome(a), outcome(b), "{}: the server path changed the episode", a.task);
+        assert_eq!(a.model, b.model, "where a plugin runs does not rename it");
+        assert_eq!(outcome(a), outcome(b), "{}: the in-process path changed the episode", a.task);
+        assert_eq!(outcome(a), outcome(c), "{}: the server path changed the episode", a.task);
     }
 }
 

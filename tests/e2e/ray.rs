@@ -143,11 +143,12 @@ fn a_ray_run_and_a_ray_sweep_give_the_local_episodes() {
     assert!(ok, "{text}");
     assert!(text.contains("6 episodes in") && text.contains(&format!("on the Ray cluster at {}", cluster.address)), "{text}");
     assert_eq!(deterministic(&run_episodes(&out)), expected, "the Ray run changed an episode");
-    // A model that aborts its worker is the same `sim_crash` on Ray: the same supervisor.
+    // A model that aborts its worker (in process: a sealed one would cost only its episode) is
+    // the same `sim_crash` on Ray: the same supervisor.
     let dir = scratch("ray-crash");
     let cfg = dir.join("model.yaml");
     let model = r#"{kind: python, path: tests/plugins/faulty.py, class: Faulty, kwargs: {faults: {"open Safe": "abort"}}}"#;
-    std::fs::write(&cfg, format!("run:\n  model: {model}\n")).unwrap();
+    std::fs::write(&cfg, format!("run:\n  model: {model}\nflow: {{isolation: in_process}}\n")).unwrap();
     let crash = dir.join("run");
     let (code, text) = flowbench_in(
         &root(),

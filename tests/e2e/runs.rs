@@ -126,10 +126,12 @@ fn a_worker_that_aborts_or_hangs_costs_only_its_episode() {
     let dir = scratch("isolation");
     let faults = r#"{"open Safe": "abort", "close Safe": "sleep"}"#;
     let cfg = dir.join("model.yaml");
+    // In process, so that the plugin's abort and hang are the worker's own (a sealed plugin's
+    // cost only its episode: tests/e2e/sealed.rs).
     std::fs::write(
         &cfg,
         format!(
-            "run:\n  model: {{kind: python, path: tests/plugins/faulty.py, class: Faulty, kwargs: {{faults: {faults}, seconds: 600, chatty: true}}}}\n"
+            "run:\n  model: {{kind: python, path: tests/plugins/faulty.py, class: Faulty, kwargs: {{faults: {faults}, seconds: 600, chatty: true}}}}\nflow: {{isolation: in_process}}\n"
         ),
     )
     .unwrap();

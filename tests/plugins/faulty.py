@@ -12,8 +12,11 @@ import numpy as np
 class Faulty:
     needs_rgb = False
 
-    def __init__(self, faults, seconds=5.0, chatty=False):
+    def __init__(self, faults, seconds=5.0, chatty=False, pid_dir=None):
         self.faults, self.seconds = dict(faults), float(seconds)
+        if pid_dir:
+            # One file per process that constructed the class: a test checks they all ended.
+            open(os.path.join(pid_dir, str(os.getpid())), "w").close()
         if chatty:
             # A plugin that prints: its stdout must never reach the worker's protocol.
             print("Faulty: loaded with", self.faults, flush=True)
@@ -36,7 +39,7 @@ class Faulty:
             time.sleep(self.seconds)
             return still
         if fault == "exit":
-            os._exit(3)  # a server process that dies mid-run
+            os._exit(3)  # a server or plugin process that dies mid-run
         if fault == "abort":
             os.abort()  # SIGABRT: the process dies as in a segfault, with no Python exception
         raise ValueError(f"unknown fault {fault!r}")

@@ -1,0 +1,374 @@
+//! Sealed Python plugins (`python:PATH_OR_MODULE:Class` under `flow.isolation: process`, the
+//! default): the plugin runs in a child process of its worker, the venv's Python running
+//! `policies/sealed.py`, which imports only the plugin, numpy and the standard library. The
+//! simulator lives in the worker's interpreter, so the plugin sees only its inputs.
+//!
+//! The child speaks the model server's messages (`server.rs`) over its stdin and stdout, framed by
+//! `frame.rs`. One child per worker, started once with the class constructed once; a child that
+//! dies or does not answer within `flow.server_timeout_s` costs its episode (`model_error`), is
+//! killed, and is started afresh at the next prediction, so in the next episode. It is killed
+//! when the model is dropped, and by the kernel when its worker dies (`PR_SET_PDEATHSIG`).
+
+use std::collections::BTreeMap;
+use std::io::{self, Read, Write};
+use std::os::fd::{AsRawFd, RawFd};
+use std::os::unix::process::CommandExt;
+use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use serde::{Deserialize, Serialize};
+
+use super::frame::{f32_bytes, f64_bytes, read_message, write_message, ArrayHead, Dtype, FrameError};
+use super::python::flows_from_array;
+use super::server::{PROTOCOL, VERSION};
+use super::{Flow, FlowError, FlowInput, FlowPredictor};
+use crate::run::supervisor::describe_exit;
+use crate::sim::python::{project_root, venv_dir};
+
+/// The child script, relative to the project root.
+pub const CHILD_SCRIPT: &str = "policies/sealed.py";
+
+#[derive(Serialize)]
+struct LoadRequest<'a> {
+    #[serde(rename = "type")]
+    kind: &'static str,
+    version: u32,
+    target: &'a str,
+    class: &'a str,
+    kwargs: &'a BTreeMap<String, serde_json::Value>,
+}
+
+#[derive(Serialize)]
+struct PredictRequest<'a> {
+    #[serde(rename = "type")]
+    kind: &'static str,
+    version: u32,
+    instruction: &'a str,
+    horizon: usize,
+    seed: u64,
+}
+
+#[derive(Deserialize)]
+#[serde(tag = "type", rename_all = "lowercase")]
+enum Reply {
+    Info { protocol: String, version: u32, needs_rgb: bool },
+    Flow {},
+    Error { error: String },
+}
+
+/// Waits until `fd` is ready for `events` (or hung up), or the deadline passes (`TimedOut`).
+fn ready(fd: RawFd, events: libc::c_short, deadline: Instant) -> io::Result<()> {
+    loop {
+        let left = deadline.saturating_duration_since(Instant::now());
+        if left.is_zero() {
+            return Err(io::ErrorKind::TimedOut.into());
+        }
+        let mut p = libc::pollfd { fd, events, revents: 0 };
+        let ms = left.as_millis().clamp(1, i32::MAX as u128) as i32;
+        // SAFETY: one pollfd on the stack, on a descriptor this process owns.
+        match unsafe { libc::poll(&mut p, 1, ms) } {
+            n if n > 0 => return Ok(()),
+            0 => {}
+            _ => {
+                let e = io::Error::last_os_error();
+                if e.kind() != io::ErrorKind::Interrupted {
+                    return Err(e);
+                }
+            }
+        }
+    }
+}
+
+/// The child's stdin and stdout, read and written against one deadline at a time.
+struct Pipe {
+    to: ChildStdin,
+    from: ChildStdout,
+    deadline: Instant,
+}
+
+impl Read for Pipe {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        ready(self.from.as_raw_fd(), libc::POLLIN, self.deadline)?;
+        self.from.read(buf)
+    }
+}
+
+impl Write for Pipe {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        loop {
+            ready(self.to.as_raw_fd(), libc::POLLOUT, self.deadline)?;
+            // Non-blocking (set at spawn): a child that stops reading cannot stall the worker.
+            match self.to.write(buf) {
+                Err(e) if e.kind() == io::ErrorKind::WouldBlock => continue,
+                r => return r,
+            }
+        }
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        self.to.flush()
+    }
+}
+
+/// A running child with its pipe.
+struct Live {
+    process: Child,
+    pipe: Pipe,
+}
+
+impl Live {
+    /// Sends one message and reads the answer, both before `deadline`.
+    fn exchange(
+        &mut self,
+        header: &impl Serialize,
+        arrays: &[(ArrayHead, &[u8])],
+        deadline: Instant,
+    ) -> Result<(Reply, Vec<super::frame::Array>), FrameError> {
+        self.pipe.deadline = deadline;
+        write_message(&mut self.pipe, header, arrays)?;
+        let (header, arrays) = read_message(&mut self.pipe)?;
+        let reply = serde_json::from_value(header).map_err(|e| FrameError::Garbled(format!("an unknown reply: {e}")))?;
+        Ok((reply, arrays))
+    }
+
+    /// Ends the child after `e` and says what happened to it. A closed pipe means the child is
+    /// going: its exit status is waited for briefly, then it is killed regardless.
+    fn bury(mut self, e: &FrameError) -> String {
+        let closed = matches!(e, FrameError::Io(io) if matches!(io.kind(), io::ErrorKind::UnexpectedEof | io::ErrorKind::BrokenPipe));
+        let until = Instant::now() + Duration::from_secs(if closed { 2 } else { 0 });
+        let status = loop {
+            match self.process.try_wait() {
+                Ok(Some(s)) => break Some(s),
+                Ok(None) if Instant::now() < until => std::thread::sleep(Duration::from_millis(10)),
+                _ => {
+                    let _ = self.process.kill();
+                    break None;
+                }
+            }
+        };
+        let _ = self.process.wait();
+        match status {
+            Some(s) => format!("the plugin's process {}", describe_exit(Some(s))),
+            None => format!("the plugin's process was killed ({e})"),
+        }
+    }
+}
+
+impl Drop for Live {
+    fn drop(&mut self) {
+        let _ = self.process.kill();
+        let _ = self.process.wait();
+    }
+}
+
+pub struct SealedModel {
+    target: String,
+    class: String,
+    kwargs: BTreeMap<String, serde_json::Value>,
+    label: String,
+    needs_rgb: bool,
+    /// Each prediction's limit (`flow.server_timeout_s`).
+    timeout: Duration,
+    /// The limit for starting the child and constructing the class (`run.wall_timeout_s`).
+    load_timeout: Duration,
+    /// `None` after the child died or was killed; started again at the next prediction.
+    live: Option<Live>,
+}
+
+impl SealedModel {
+    /// Starts the child and constructs `class(**kwargs)` there; a plugin that cannot load is an
+    /// error here, before any episode runs.
+    pub fn load(
+        target: &str,
+        class: &str,
+        kwargs: &BTreeMap<String, serde_json::Value>,
+        label: String,
+        timeout_s: f64,
+        load_timeout_s: f64,
+    ) -> Result<Self, FlowError> {
+        let mut m = Self {
+            target: target.into(),
+            class: class.into(),
+            kwargs: kwargs.clone(),
+            label,
+            needs_rgb: true,
+            timeout: Duration::from_secs_f64(timeout_s),
+            load_timeout: Duration::from_secs_f64(load_timeout_s),
+            live: None,
+        };
+        let (live, needs_rgb) = m.start().map_err(FlowError::Load)?;
+        m.live = Some(live);
+        m.needs_rgb = needs_rgb;
+        Ok(m)
+    }
+
+    /// The venv's Python on the child script, its stdio piped, its stderr the worker's.
+    fn spawn(&self) -> Result<Live, String> {
+        let python = venv_dir().join("bin/python");
+        if !python.exists() {
+            return Err(format!("no Python at {} for the plugin's process: run `make setup`, or set FLOWBENCH_VENV", python.display()));
+        }
+        let parent = std::process::id();
+        let mut cmd = Command::new(&python);
+        cmd.arg(project_root().join(CHILD_SCRIPT)).stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::inherit());
+        // SAFETY: only async-signal-safe calls between fork and exec. The kernel kills the child
+        // when the thread that spawned it ends (the worker's main thread: its whole life).
+        unsafe {
+            cmd.pre_exec(move || {
+                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL);
+                if libc::getppid() as u32 != parent {
+                    libc::_exit(1);
+                }
+                Ok(())
+            });
+        }
+        let mut process = cmd.spawn().map_err(|e| format!("starting {} for the plugin's process: {e}", python.display()))?;
+        let (to, from) = (process.stdin.take().expect("piped"), process.stdout.take().expect("piped"));
+        // SAFETY: fcntl on the parent's end of a pipe this process owns.
+        unsafe {
+            let fd = to.as_raw_fd();
+            libc::fcntl(fd, libc::F_SETFL, libc::fcntl(fd, libc::F_GETFL) | libc::O_NONBLOCK);
+        }
+        Ok(Live { process, pipe: Pipe { to, from, deadline: Instant::now() } })
+    }
+
+    /// A child with the class constructed, and the plugin's `needs_rgb`.
+    fn start(&self) -> Result<(Live, bool), String> {
+        let mut live = self.spawn()?;
+        let what = format!("the plugin {} from {}", self.class, self.target);
+        let req = LoadRequest { kind: "load", version: VERSION, target: &self.target, class: &self.class, kwargs: &self.kwargs };
+        match live.exchange(&req, &[], Instant::now() + self.load_timeout) {
+            Ok((Reply::Info { protocol, version, needs_rgb }, _)) if protocol == PROTOCOL && version == VERSION => Ok((live, needs_rgb)),
+            Ok((Reply::Info { protocol, version, .. }, _)) => {
+                Err(format!("loading {what}: its process speaks {protocol} version {version}, not {PROTOCOL} version {VERSION}"))
+            }
+            Ok((Reply::Error { error }, _)) => Err(format!("loading {what}: {error}")),
+            Ok((Reply::Flow {}, _)) => Err(format!("loading {what}: its process answered with a flow")),
+            Err(FrameError::Io(e)) if e.kind() == io::ErrorKind::TimedOut => {
+                Err(format!("{what} did not load within {} s (run.wall_timeout_s)", self.load_timeout.as_secs_f64()))
+            }
+            Err(e) => {
+                let fate = live.bury(&e);
+                Err(format!("loading {what}: {fate} (its output is above)"))
+            }
+        }
+    }
+}
+
+impl FlowPredictor for SealedModel {
+    fn name(&self) -> String {
+        self.label.clone()
+    }
+
+    fn needs_rgb(&self) -> bool {
+        self.needs_rgb
+    }
+
+    fn predict(&mut self, input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
+        if self.live.is_none() {
+            let (live, _) = self.start().map_err(|e| FlowError::Model(format!("restarting the plugin's process: {e}")))?;
+            self.live = Some(live);
+        }
+        let live = self.live.as_mut().expect("started above");
+        let cloud = input.scene;
+        // Straight from the harness's buffers into the bytes that cross the pipe.
+        let scene =
+            f32_bytes(cloud.points.iter().zip(&cloud.colors).flat_map(|(p, c)| [p.x as f32, p.y as f32, p.z as f32, c[0], c[1], c[2]]));
+        let query = f64_bytes(input.query.iter().flat_map(|p| [p.x, p.y, p.z]));
+        let arrays = [
+            (ArrayHead { name: "scene".into(), dtype: Dtype::Float32, shape: vec![cloud.len(), 6] }, &scene[..]),
+            (ArrayHead { name: "query".into(), dtype: Dtype::Float64, shape: vec![input.query.len(), 3] }, &query[..]),
+        ];
+        let req =
+            PredictRequest { kind: "predict", version: VERSION, instruction: input.instruction, horizon: input.horizon, seed: input.seed };
+        let outcome = live.exchange(&req, &arrays, Instant::now() + self.timeout);
+        let (reply, arrays) = match outcome {
+            Ok(r) => r,
+            Err(e) => {
+                let timed_out = matches!(&e, FrameError::Io(io) if io.kind() == io::ErrorKind::TimedOut);
+                let fate = self.live.take().expect("live").bury(&e);
+                let what = if timed_out {
+                    format!(
+                        "the plugin did not answer within {} s (flow.server_timeout_s); its process was killed",
+                        self.timeout.as_secs_f64()
+                    )
+                } else {
+                    fate
+                };
+                return Err(FlowError::Model(format!("{what}; it restarts for the next episode")));
+            }
+        };
+        match reply {
+            Reply::Error { error } => Err(FlowError::Model(error)),
+            Reply::Flow {} => match arrays.as_slice() {
+                [flow] if flow.head.name == "flow" => flows_from_array(&flow.head.shape, &flow.to_f64()),
+                _ => Err(FlowError::Invalid("the plugin's process answered without its one `flow` array".into())),
+            },
+            Reply::Info { .. } => Err(FlowError::Invalid("the plugin's process answered a prediction with its info".into())),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::observe::Cloud;
+    use nalgebra::Point3;
+
+    fn faulty(kwargs: serde_json::Value, timeout_s: f64) -> Result<SealedModel, FlowError> {
+        let kwargs = serde_json::from_value(kwargs).unwrap();
+        SealedModel::load("tests/plugins/faulty.py", "Faulty", &kwargs, "faulty".into(), timeout_s, 60.0)
+    }
+
+    fn predict(m: &mut SealedModel, instruction: &str) -> Result<Vec<Flow>, FlowError> {
+        let scene = Cloud { points: vec![Point3::new(0.1, 0.2, 1.0); 5], colors: vec![[0.5, 0.5, 0.5]; 5], labels: vec![0; 5] };
+        let query = [Point3::new(0.0, 0.0, 0.8), Point3::new(0.01, 0.0, 0.8)];
+        m.predict(&FlowInput { scene: &scene, query: &query, instruction, horizon: 3, seed: 7, privileged: None })
+    }
+
+    fn alive(m: &SealedModel) -> Option<u32> {
+        m.live.as_ref().map(|l| l.process.id())
+    }
+
+    fn gone(pid: u32) -> bool {
+        !std::path::Path::new(&format!("/proc/{pid}")).exists()
+    }
+
+    #[test]
+    fn a_sealed_plugin_answers_and_its_errors_keep_it_alive() {
+        let mut m = faulty(serde_json::json!({"faults": {"open Safe": "raise"}}), 30.0).unwrap_or_else(|e| panic!("{e}"));
+        assert!(!m.needs_rgb(), "Faulty says needs_rgb = False");
+        let f = predict(&mut m, "close Safe").unwrap();
+        assert_eq!((f.len(), f[0].len(), f[0].horizon()), (1, 2, 3));
+        assert_eq!(f[0].tracks[1][3], Point3::new(0.01, 0.0, 0.8), "the still flow, bit for bit");
+        let pid = alive(&m).unwrap();
+        let e = predict(&mut m, "open Safe").unwrap_err().to_string();
+        assert!(e.contains("RuntimeError: the model's weights are missing (at faulty.py:"), "{e}");
+        assert_eq!(alive(&m), Some(pid), "an exception is the plugin's answer, not the process's end");
+        drop(m);
+        assert!(gone(pid), "the child outlived its model");
+    }
+
+    #[test]
+    fn a_dead_or_hung_child_costs_one_prediction_and_is_restarted() {
+        let mut m = faulty(serde_json::json!({"faults": {"open Safe": "abort", "close Safe": "sleep"}, "seconds": 60}), 0.5).unwrap();
+        let first = alive(&m).unwrap();
+        let e = predict(&mut m, "open Safe").unwrap_err().to_string();
+        assert!(e.contains("killed by signal 6 (SIGABRT)") && e.contains("restarts"), "{e}");
+        assert!(alive(&m).is_none() && gone(first));
+        let started = Instant::now();
+        let e = predict(&mut m, "close Safe").unwrap_err().to_string();
+        assert!(e.contains("did not answer within 0.5 s (flow.server_timeout_s)"), "{e}");
+        assert!(started.elapsed() < Duration::from_secs(20), "the hang was not cut short");
+        assert!(predict(&mut m, "open Laptop").is_ok(), "a fresh child serves the next episode");
+    }
+
+    #[test]
+    fn a_plugin_that_cannot_load_is_a_load_error() {
+        // Faulty needs `faults`: its constructor raises in the child.
+        let e = faulty(serde_json::json!({}), 1.0).err().expect("no faults").to_string();
+        assert!(e.contains("loading the plugin Faulty from tests/plugins/faulty.py: TypeError:") && e.contains("faults"), "{e}");
+        let e = SealedModel::load("no_such.py", "M", &BTreeMap::new(), "m".into(), 1.0, 60.0).err().expect("no file").to_string();
+        assert!(e.contains("no plugin file") && e.contains("no_such.py"), "{e}");
+    }
+}

@@ -1,0 +1,112 @@
+//! Sealed models: a Python plugin runs in a child process of its worker and cannot reach the
+//! simulator, while the debugging switch `flow.isolation: in_process` lets the same plugin find
+//! it and says so in the run's provenance; a child that dies or hangs costs only its episode.
+
+use std::path::Path;
+
+use flowbench::judge::failure::FailureLabel;
+use flowbench::run::record::EpisodeRecord;
+
+use crate::util::{flowbench_in, root, run_episodes, scratch};
+
+/// Runs flowbench from the project root into `out`; returns the log, asserting it exits 0.
+fn run(out: &Path, args: &[&str]) -> String {
+    let mut all = vec!["run", "--trials", "1", "--jobs", "1", "--out", out.to_str().unwrap()];
+    all.extend_from_slice(args);
+    let (code, text) = flowbench_in(&root(), &all);
+    assert!(code == 0, "flowbench {all:?} failed:\n{text}");
+    text
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+fn message(r: &EpisodeRecord) -> &str {
+    assert_eq!(r.failure, Some(FailureLabel::ModelError), "{r:?}");
+    r.message.as_deref().unwrap_or_default()
+}
+
+#[test]
+fn a_sealed_plugin_cannot_reach_the_simulator_and_an_in_process_one_can() {
+    let dir = scratch("snoop");
+    let model = ["--model", "python:tests/plugins/snoop.py:Snoop", "--tasks", "mug-pickup"];
+    run(&dir.join("sealed"), &model);
+    run(&dir.join("inside"), &[&model[..], &["--set", "flow.isolation=in_process"]].concat());
+    let sealed = run_episodes(&dir.join("sealed"));
+    let inside = run_episodes(&dir.join("inside"));
+    // The plugin reports what it found by raising at its first prediction.
+    let nothing = message(&sealed[0]);
+    assert!(nothing.starts_with("RuntimeError: snoop: 0 MjData, engine modules [] (at snoop.py:"), "{nothing}");
+    // The same search in the simulator's interpreter finds the engine and its state: the test
+    // can fail.
+    let found = message(&inside[0]);
+    assert!(found.contains("engine modules ['mujoco']") && !found.contains("snoop: 0 MjData"), "{found}");
+
+    // The switch is recorded: in config.json (so in the config hash) and in the provenance.
+    for (run, isolation, in_process) in [("sealed", "process", false), ("inside", "in_process", true)] {
+        assert_eq!(json(&dir.join(run).join("config.json"))["flow"]["isolation"], isolation, "{run}");
+        let provenance = &json(&dir.join(run).join("summary.json"))["provenance"];
+        assert_eq!(provenance["model_in_process"], in_process, "{run}: {provenance}");
+    }
+    let hash = |run: &str| json(&dir.join(run).join("summary.json"))["provenance"]["config_hash"].clone();
+    assert_ne!(hash("sealed"), hash("inside"));
+    // A run without a plugin has none in process, whatever the switch says.
+    run(&dir.join("oracle"), &["--model", "null", "--tasks", "mug-pickup", "--set", "flow.isolation=in_process"]);
+    assert_eq!(json(&dir.join("oracle/summary.json"))["provenance"]["model_in_process"], false);
+}
+
+#[test]
+fn a_plugin_process_that_dies_or_hangs_costs_its_episode_and_is_restarted() {
+    let dir = scratch("sealed-faults");
+    let pids = dir.join("pids");
+    std::fs::create_dir_all(&pids).unwrap();
+    let faults = r#"{"open Safe": "abort", "close Safe": "sleep"}"#;
+    let cfg = dir.join("model.yaml");
+    let model = format!(
+        "{{kind: python, path: tests/plugins/faulty.py, class: Faulty, kwargs: {{faults: {faults}, seconds: 600, chatty: true, pid_dir: {}}}}}",
+        pids.display()
+    );
+    std::fs::write(&cfg, format!("run:\n  model: {model}\n")).unwrap();
+    let out = dir.join("run");
+    // One worker, in this order: the child aborts in safe-open, hangs in safe-close, and a fresh
+    // one serves mug-pickup.
+    let text =
+        run(&out, &["--config", cfg.to_str().unwrap(), "--tasks", "safe-open,safe-close,mug-pickup", "--set", "flow.server_timeout_s=2"]);
+    let rs = run_episodes(&out);
+    let by = |t: &str| rs.iter().find(|r| r.task == t).unwrap_or_else(|| panic!("{t} missing: {rs:?}"));
+    let died = message(by("safe-open"));
+    assert!(died.contains("the plugin's process was killed by signal 6 (SIGABRT); it restarts for the next episode"), "{died}");
+    let hung = message(by("safe-close"));
+    assert!(hung.contains("did not answer within 2 s (flow.server_timeout_s)"), "{hung}");
+    let mug = by("mug-pickup");
+    assert!(mug.failure != Some(FailureLabel::ModelError) && mug.steps > 1, "{mug:?}");
+    // The worker itself never failed, and the plugin's print reached the log, not the protocol.
+    assert!(!text.contains("worker restart"), "{text}");
+    assert!(text.contains("Faulty: loaded with"), "{text}");
+    // Three processes constructed the class (the first, and one after each fault); none
+    // outlived the run.
+    let started: Vec<String> = std::fs::read_dir(&pids).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    assert_eq!(started.len(), 3, "{started:?}");
+    for pid in &started {
+        assert!(!Path::new("/proc").join(pid).exists(), "the plugin's process {pid} is still running");
+    }
+
+    // A plugin that cannot even be constructed stops the run before any episode, in one line.
+    let none = dir.join("none");
+    let (code, text) = flowbench_in(
+        &root(),
+        &["run", "--model", "python:tests/plugins/faulty.py:Faulty", "--trials", "1", "--out", none.to_str().unwrap()],
+    );
+    assert!(code == 2 && text.contains("loading the plugin Faulty from tests/plugins/faulty.py: TypeError:"), "{text}");
+    assert!(run_episodes_or_none(&none).is_empty(), "{text}");
+}
+
+/// The episodes of a run that may never have started.
+fn run_episodes_or_none(dir: &Path) -> Vec<EpisodeRecord> {
+    if dir.join("episodes.jsonl").exists() {
+        run_episodes(dir)
+    } else {
+        Vec::new()
+    }
+}
