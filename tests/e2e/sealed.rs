@@ -30,18 +30,28 @@ fn message(r: &EpisodeRecord) -> &str {
 #[test]
 fn a_sealed_plugin_cannot_reach_the_simulator_and_an_in_process_one_can() {
     let dir = scratch("snoop");
-    let model = ["--model", "python:tests/plugins/snoop.py:Snoop", "--tasks", "mug-pickup"];
+    // Under OSC robosuite's wrapper holds the engine's MjData where Python can reach it (under
+    // the joint controller only Rust does; the render scene's MjvGeoms stay reachable). The
+    // plugin snoops at its second prediction, once the controller exists.
+    let model = ["--model", "python:tests/plugins/snoop.py:Snoop", "--tasks", "mug-pickup", "--controller", "osc"];
     run(&dir.join("sealed"), &model);
     run(&dir.join("inside"), &[&model[..], &["--set", "flow.isolation=in_process"]].concat());
     let sealed = run_episodes(&dir.join("sealed"));
     let inside = run_episodes(&dir.join("inside"));
     // The plugin reports what it found by raising at its first prediction.
     let nothing = message(&sealed[0]);
-    assert!(nothing.starts_with("RuntimeError: snoop: 0 MjData, engine modules [] (at snoop.py:"), "{nothing}");
+    assert!(
+        nothing.ends_with(": RuntimeError: snoop: 0 MjData, 0 engine objects, engine modules [] (at snoop.py:43 in predict)"),
+        "{nothing}"
+    );
     // The same search in the simulator's interpreter finds the engine and its state: the test
     // can fail.
     let found = message(&inside[0]);
-    assert!(found.contains("engine modules ['mujoco']") && !found.contains("snoop: 0 MjData"), "{found}");
+    assert!(
+        found.contains("engine modules ['mujoco']") && !found.contains("snoop: 0 MjData") && !found.contains(" 0 engine objects"),
+        "{found}"
+    );
+    assert_eq!((sealed[0].predictions, inside[0].predictions), (1, 1), "the snoop raised at its second call");
 
     // The switch is recorded: in config.json (so in the config hash) and in the provenance.
     for (run, isolation, in_process) in [("sealed", "process", false), ("inside", "in_process", true)] {
@@ -82,7 +92,7 @@ fn a_plugin_process_that_dies_or_hangs_costs_its_episode_and_is_restarted() {
     let mug = by("mug-pickup");
     assert!(mug.failure != Some(FailureLabel::ModelError) && mug.steps > 1, "{mug:?}");
     // The worker itself never failed, and the plugin's print reached the log, not the protocol.
-    assert!(!text.contains("worker restart"), "{text}");
+    assert!(text.contains(" 0 worker restarts"), "{text}");
     assert!(text.contains("Faulty: loaded with"), "{text}");
     // Three processes constructed the class (the first, and one after each fault); none
     // outlived the run.
