@@ -250,7 +250,8 @@ fn render_command(args: RenderArgs) -> Result<()> {
     }
     sets.extend(args.config.sets.iter().cloned());
     let (cfg, _) = load_config(&args.config.base_config, args.config.config.as_deref(), &sets)?;
-    let tasks = load_tasks(&cfg.run.tasks_file)?;
+    // A recorded run's config.json as the config renders its episodes with its own task definitions.
+    let tasks = flowbench::spec::load::tasks_of(&cfg)?;
     let (trial, seed, default_name) = match (args.trial, args.seed) {
         (_, Some(s)) => (0, s, format!("{}-s{s}.gif", args.task)),
         (Some(t), None) => (t, flowbench::spec::seed::trial_seed(cfg.run.seed, &args.task, t), format!("{}-t{t}.gif", args.task)),

@@ -18,6 +18,8 @@ mod controllers;
 mod cross_engine;
 #[path = "e2e/gate.rs"]
 mod gate;
+#[path = "e2e/grasp_phase.rs"]
+mod grasp_phase;
 #[path = "e2e/honesty.rs"]
 mod honesty;
 #[path = "e2e/kinematics.rs"]

@@ -9,6 +9,9 @@ pub enum FailureLabel {
     TimeoutWall,
     ModelError,
     UnstableSim,
+    /// The harness's grasp phase moved the task measure past its limit (`judge::grasp_phase`):
+    /// the harness's fault, not the model's, so reports count it apart.
+    GraspDisturbed,
     IkFailure,
     JointLimit,
     ObjectDropped,
@@ -17,11 +20,12 @@ pub enum FailureLabel {
 }
 
 impl FailureLabel {
-    pub const ALL: [FailureLabel; 9] = [
+    pub const ALL: [FailureLabel; 10] = [
         FailureLabel::SimCrash,
         FailureLabel::TimeoutWall,
         FailureLabel::ModelError,
         FailureLabel::UnstableSim,
+        FailureLabel::GraspDisturbed,
         FailureLabel::IkFailure,
         FailureLabel::JointLimit,
         FailureLabel::ObjectDropped,
@@ -35,6 +39,7 @@ impl FailureLabel {
             FailureLabel::TimeoutWall => "timeout_wall",
             FailureLabel::ModelError => "model_error",
             FailureLabel::UnstableSim => "unstable_sim",
+            FailureLabel::GraspDisturbed => "grasp_disturbed",
             FailureLabel::IkFailure => "ik_failure",
             FailureLabel::JointLimit => "joint_limit",
             FailureLabel::ObjectDropped => "object_dropped",
@@ -58,10 +63,29 @@ mod tests {
         use FailureLabel::*;
         assert_eq!(FailureLabel::first(&[Timeout, ModelError, IkFailure]), Some(ModelError));
         assert_eq!(FailureLabel::first(&[NoQueryPoints, ObjectDropped]), Some(ObjectDropped));
+        assert_eq!(FailureLabel::first(&[ObjectDropped, JointLimit]), Some(JointLimit));
+        assert_eq!(FailureLabel::first(&[IkFailure, GraspDisturbed]), Some(GraspDisturbed));
         assert_eq!(FailureLabel::first(&[]), None);
         let names: Vec<_> = FailureLabel::ALL.iter().map(|l| l.as_str()).collect();
-        assert_eq!(names[0], "sim_crash");
-        assert_eq!(names[8], "timeout");
-        assert_eq!(serde_json::to_string(&UnstableSim).unwrap(), "\"unstable_sim\"");
+        assert_eq!(
+            names,
+            [
+                "sim_crash",
+                "timeout_wall",
+                "model_error",
+                "unstable_sim",
+                "grasp_disturbed",
+                "ik_failure",
+                "joint_limit",
+                "object_dropped",
+                "no_query_points",
+                "timeout"
+            ]
+        );
+        // `ALL` is in the enum's order, which `first` ranks by.
+        assert!(FailureLabel::ALL.windows(2).all(|w| w[0] < w[1]));
+        for l in FailureLabel::ALL {
+            assert_eq!(serde_json::to_string(&l).unwrap(), format!("\"{}\"", l.as_str()));
+        }
     }
 }

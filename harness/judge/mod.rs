@@ -1,4 +1,6 @@
-//! Judging: the paper's success criteria with their continuous measures, and the failure labels.
+//! Judging: the paper's success criteria with their continuous measures, the grasp phase's
+//! limit, and the failure labels.
 
 pub mod criteria;
 pub mod failure;
+pub mod grasp_phase;

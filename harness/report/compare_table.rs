@@ -4,6 +4,7 @@ use std::collections::BTreeSet;
 use std::fmt::Write;
 
 use crate::report::compare::{Comparison, Design, Difference, Rate, Side, Verdict, ALPHA};
+use crate::report::marks::{marked, marks};
 use crate::report::power::{min_detectable_drop_paired, min_detectable_drop_unpaired, Sides};
 use crate::report::table::{csv_field, pct};
 
@@ -14,10 +15,11 @@ p,p_holm,p_worse,p_worse_holm,verdict";
 
 const NA_NOTE: &str = "n/a: the task is unsupported on that run's backend, or was not run; never counted.";
 
-/// Provenance in one phrase: "oracle on mujoco, config c1b4…".
+/// Provenance in one phrase: "oracle [privileged] on mujoco, config c1b4…" (with the run's
+/// marks, `report::marks`).
 pub fn run_label(s: &Side) -> String {
     let p = &s.provenance;
-    format!("{} on {}, config {}", p.model, p.backend, p.config_hash)
+    format!("{} on {}, config {}", marked(&p.model, &marks(p)), p.backend, p.config_hash)
 }
 
 fn side_line(name: &str, s: &Side) -> String {
@@ -137,6 +139,10 @@ pub fn compare_markdown(c: &Comparison) -> String {
     let _ = writeln!(out, "{}  ", power_note(c, Sides::Two));
     if !c.na_tasks().is_empty() {
         let _ = writeln!(out, "{NA_NOTE}  ");
+    }
+    let (ma, mb) = (marks(&c.a.provenance), marks(&c.b.provenance));
+    for note in crate::report::marks::notes([&ma[..], &mb[..]]) {
+        let _ = writeln!(out, "{note}  ");
     }
     out
 }
@@ -327,6 +333,23 @@ mod tests {
         let row = csv.lines().nth(1).unwrap();
         assert!(row.contains(",-0.7000,fisher,,,"), "{row}");
         assert!(row.ends_with(",worse"), "{row}");
+    }
+
+    #[test]
+    fn a_privileged_or_dirty_side_is_marked() {
+        let a = run("oracle", task_eps("mug-pickup", 10, 10), &[]);
+        let b = run("mine", task_eps("mug-pickup", 10, 7), &[]);
+        assert!(!compare_markdown(&compare(&a, &b).unwrap()).contains("privileged"));
+        let mut a = a;
+        a.summary.provenance.privileged = true;
+        let mut b = b;
+        b.summary.provenance.git_dirty = true;
+        let md = compare_markdown(&compare(&a, &b).unwrap());
+        assert!(md.starts_with("## Compare: A = oracle [privileged] on mujoco, config 0123 vs B = mine [dirty tree] on mujoco"), "{md}");
+        assert!(
+            md.contains(crate::report::marks::Mark::Privileged.note()) && md.contains(crate::report::marks::Mark::DirtyTree.note()),
+            "{md}"
+        );
     }
 
     #[test]

@@ -4,10 +4,13 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use crate::report::marks::{marks, Mark};
 use crate::report::summary::Summary;
 use crate::run::store::{read_run, Provenance, StoreError};
 use crate::spec::config::Config;
 use crate::spec::config_hash;
+use crate::spec::config_load::TASK_DEFINITIONS_KEY;
+use crate::spec::model::ModelSpec;
 use crate::spec::seed::trial_seed;
 
 /// One run on the board.
@@ -16,6 +19,12 @@ pub struct Entry {
     pub dir: PathBuf,
     pub model: String,
     pub provenance: Provenance,
+    /// The run's marks (`report::marks`). A run recorded before provenance said whether its
+    /// model is privileged is judged by the model its config.json names.
+    pub marks: Vec<Mark>,
+    /// Its place among the group's ranked runs (equal scores share one); `None` for a privileged
+    /// model, which is listed under them as a reference, not ranked.
+    pub rank: Option<usize>,
     pub summary: Summary,
     /// Every trial seed of the run, by task, as `(task, seeds)`.
     pub seeds: Vec<(String, Vec<u64>)>,
@@ -41,7 +50,8 @@ pub struct Group {
     pub backend: String,
     /// `(task, trials)` of every counted task, in the paper's order.
     pub task_set: Vec<(String, u32)>,
-    /// Best first: overall rate, then the mean over tasks, then the model name.
+    /// The ranked runs best first (overall rate, then the mean over tasks, then the model
+    /// name), then the privileged ones in the same order.
     pub entries: Vec<Entry>,
 }
 
@@ -77,8 +87,20 @@ pub fn eval_hash(config: &serde_json::Value) -> String {
     }
     if let Some(top) = c.as_object_mut() {
         top.remove("video");
+        // With the task definitions recorded, where the tasks file lay says nothing more.
+        if top.contains_key(TASK_DEFINITIONS_KEY) {
+            if let Some(run) = top.get_mut("run").and_then(|r| r.as_object_mut()) {
+                run.remove("tasks_file");
+            }
+        }
     }
     config_hash(&c)
+}
+
+/// Whether the model a run's config names reads simulator state; `false` when it names none
+/// that parses.
+fn config_model_privileged(config: &serde_json::Value) -> bool {
+    config.get("run").and_then(|r| r.get("model")).and_then(|m| ModelSpec::from_value(m).ok()).is_some_and(|m| m.privileged())
 }
 
 /// The run directories among `paths`: each path is a run (it has summary.json) or a folder
@@ -152,15 +174,45 @@ fn read_entry(dir: &Path, out: &Path) -> Result<(Entry, String), LeaderboardErro
         })
         .collect();
     videos.sort_by(|a, b| (&a.task, a.trial).cmp(&(&b.task, b.trial)));
+    let mut provenance = p.clone();
+    provenance.privileged |= config_model_privileged(&config);
     let entry = Entry {
         dir: dir.to_path_buf(),
         model: p.model.clone(),
-        provenance: p.clone(),
+        marks: marks(&provenance),
+        rank: None,
+        provenance,
         summary: run.summary.summary.clone(),
         seeds,
         videos,
     };
     Ok((entry, eval_hash(&config)))
+}
+
+/// Orders a group's entries (the ranked ones best first, then the privileged ones) and ranks
+/// the non-privileged ones: a model that reads simulator state is a ceiling to measure against,
+/// as the paper's row is, not a competitor, so it gets no rank. Equal scores (the same overall
+/// rate and mean over tasks) share a rank, and the next rank skips as many (1, 1, 3).
+fn rank(entries: &mut [Entry]) {
+    let score = |e: &Entry| (e.summary.overall.rate, e.summary.mean_task_rate);
+    entries.sort_by(|a, b| {
+        let (ra, ta) = score(a);
+        let (rb, tb) = score(b);
+        a.provenance.privileged.cmp(&b.provenance.privileged).then(rb.total_cmp(&ra)).then(tb.total_cmp(&ta)).then(a.model.cmp(&b.model))
+    });
+    let mut previous: Option<((f64, f64), usize)> = None;
+    for (i, e) in entries.iter_mut().enumerate() {
+        if e.provenance.privileged {
+            e.rank = None;
+            continue;
+        }
+        let rank = match previous {
+            Some((s, r)) if s == score(e) => r,
+            _ => i + 1,
+        };
+        e.rank = Some(rank);
+        previous = Some((score(e), rank));
+    }
 }
 
 /// Reads every run and groups them, with video links relative to `out` (where the leaderboard
@@ -175,14 +227,7 @@ pub fn build(dirs: &[PathBuf], out: &Path) -> Result<Vec<Group>, LeaderboardErro
     let mut out: Vec<Group> = groups
         .into_iter()
         .map(|((eval_hash, backend, task_set), mut entries)| {
-            entries.sort_by(|a, b| {
-                b.summary
-                    .overall
-                    .rate
-                    .total_cmp(&a.summary.overall.rate)
-                    .then(b.summary.mean_task_rate.total_cmp(&a.summary.mean_task_rate))
-                    .then(a.model.cmp(&b.model))
-            });
+            rank(&mut entries);
             Group { eval_hash, backend, task_set, entries }
         })
         .collect();
@@ -214,6 +259,62 @@ mod tests {
         // Videos change no episode: a run with them ranks with runs from before they existed.
         let d = serde_json::json!({"run": {"model": "oracle", "trials": 10, "videos": "failures"}, "policy": {"beta": 0.1}, "video": {"fps": 10}});
         assert_eq!(eval_hash(&a), eval_hash(&d));
+    }
+
+    fn entry(model: &str, successes: u32, privileged: bool) -> Entry {
+        use crate::report::summary::tests::rec;
+        let eps = (0..10).map(|i| rec("safe-open", i, (i >= successes).then_some(crate::judge::failure::FailureLabel::Timeout))).collect();
+        let mut run = crate::report::compare::tests::run(model, eps, &[]);
+        run.summary.provenance.privileged = privileged;
+        Entry {
+            dir: run.dir,
+            model: model.into(),
+            marks: marks(&run.summary.provenance),
+            rank: None,
+            provenance: run.summary.provenance,
+            summary: run.summary.summary,
+            seeds: Vec::new(),
+            videos: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn privileged_models_are_not_ranked_and_ties_share_a_rank() {
+        let mut es =
+            vec![entry("c", 5, false), entry("oracle", 10, true), entry("b", 8, false), entry("a", 8, false), entry("noisy", 9, true)];
+        rank(&mut es);
+        let got: Vec<(&str, Option<usize>)> = es.iter().map(|e| (e.model.as_str(), e.rank)).collect();
+        assert_eq!(got, [("a", Some(1)), ("b", Some(1)), ("c", Some(3)), ("oracle", None), ("noisy", None)]);
+        assert_eq!(es[3].marks, [Mark::Privileged]);
+    }
+
+    #[test]
+    fn a_run_from_before_the_privileged_field_is_judged_by_its_configs_model() {
+        assert!(config_model_privileged(&serde_json::json!({"run": {"model": "oracle"}})));
+        assert!(config_model_privileged(&serde_json::json!({"run": {"model": "noisy:sigma=2"}})));
+        assert!(!config_model_privileged(&serde_json::json!({"run": {"model": "python:m.py:M"}})));
+        assert!(!config_model_privileged(&serde_json::json!({"run": {}})));
+    }
+
+    #[test]
+    fn the_task_definitions_are_evaluated_but_not_where_their_file_lay() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let (_, mut a) = crate::spec::load_config(&root.join("flowbench.yaml"), None, &[]).unwrap();
+        let tasks = crate::spec::load_tasks(&root.join("tasks.yaml")).unwrap();
+        let defs = tasks.definitions(&["safe-open".to_string()]);
+        a[TASK_DEFINITIONS_KEY] = serde_json::to_value(&defs).unwrap();
+        let mut moved = a.clone();
+        moved["run"]["tasks_file"] = serde_json::json!("/tmp/elsewhere/tasks.yaml");
+        assert_eq!(eval_hash(&a), eval_hash(&moved));
+        let mut edited = a.clone();
+        edited[TASK_DEFINITIONS_KEY]["tasks"][0]["success"]["min_deg"] = serde_json::json!(70.0);
+        assert_ne!(eval_hash(&a), eval_hash(&edited));
+        // Without recorded definitions the file's path is all there is to tell tasks apart.
+        let (_, old) = crate::spec::load_config(&root.join("flowbench.yaml"), None, &[]).unwrap();
+        let mut old_moved = old.clone();
+        old_moved["run"]["tasks_file"] = serde_json::json!("/tmp/elsewhere/tasks.yaml");
+        assert_ne!(eval_hash(&old), eval_hash(&old_moved));
+        assert_ne!(eval_hash(&old), eval_hash(&a));
     }
 
     #[test]

@@ -4,8 +4,9 @@
 use std::fmt::Write;
 
 use crate::report::leaderboard::{Entry, Group, VideoLink};
+use crate::report::marks::marked;
 use crate::report::paper::{paper_row, paper_total};
-use crate::report::table::pct;
+use crate::report::table::{pct, ASSISTED_MARK, ASSISTED_NOTE};
 
 /// Escapes the five characters that matter in HTML text and attribute values.
 pub fn html_escape(s: &str) -> String {
@@ -36,6 +37,60 @@ fn task_rate(e: &Entry, task: &str) -> Option<f64> {
     e.summary.tasks.iter().find(|t| t.task == task).map(|t| t.rate)
 }
 
+/// The rank cell: the entry's rank, or — for a privileged reference.
+fn rank_text(e: &Entry) -> String {
+    e.rank.map_or_else(|| "—".to_string(), |r| r.to_string())
+}
+
+/// A task's column header, with † when the cloth's assisted grasp ran in any of the group's runs
+/// (as the results table marks it).
+fn task_head(g: &Group, task: &str) -> String {
+    let assisted = g.entries.iter().any(|e| e.summary.tasks.iter().any(|t| t.task == task && t.assisted_grasp));
+    if assisted {
+        format!("{task}{ASSISTED_MARK}")
+    } else {
+        task.to_string()
+    }
+}
+
+/// The notes under a group's table: the † and every mark its runs carry.
+fn group_notes(g: &Group) -> Vec<String> {
+    let tasks: Vec<&str> = g.task_set.iter().map(|(t, _)| t.as_str()).collect();
+    let mut notes: Vec<String> = Vec::new();
+    if tasks.iter().any(|t| task_head(g, t) != *t) {
+        notes.push(ASSISTED_NOTE.to_string());
+    }
+    if g.entries.iter().any(|e| e.rank.is_none()) {
+        notes.push(
+            "Privileged models are listed under the ranked ones, unranked: they read simulator state, so they \
+                    are a ceiling to measure against, not competitors."
+                .to_string(),
+        );
+    }
+    notes.extend(crate::report::marks::notes(g.entries.iter().map(|e| &e.marks[..])).into_iter().map(String::from));
+    notes
+}
+
+/// The paper's real-robot row for the group's tasks: `(successes, trials)` pooled over them when
+/// the paper has every one of them (146/180 for all 18), else `None`, so that a pooled figure
+/// never stands beside a different task set.
+fn paper_pooled(g: &Group) -> Option<(u32, u32)> {
+    g.task_set.iter().try_fold((0, 0), |(s, n), (t, _)| paper_row(t).map(|r| (s + r.successes, n + r.trials)))
+}
+
+/// The paper row's model cell: the real robot, and over which tasks when not all 18.
+fn paper_label(g: &Group) -> String {
+    match paper_pooled(g) {
+        Some((_, n)) if n == paper_total().1 => "paper (real robot)".to_string(),
+        Some(_) => format!("paper (real robot), the same {} tasks", g.task_set.len()),
+        None => "paper (real robot), per task".to_string(),
+    }
+}
+
+fn paper_success(g: &Group) -> String {
+    paper_pooled(g).map_or_else(|| "—".to_string(), |(s, n)| format!("{s}/{n} ({})", pct(f64::from(s) / f64::from(n))))
+}
+
 /// A video link's text: the episode and how it ended.
 fn video_text(v: &VideoLink) -> String {
     format!("{} #{} ({})", v.task, v.trial, v.outcome)
@@ -55,20 +110,21 @@ fn group_title(g: &Group) -> String {
 pub fn leaderboard_markdown(groups: &[Group]) -> String {
     let mut out = String::from("# flowbench leaderboard\n\n");
     out.push_str(
-        "Runs are ranked only against runs evaluated the same way: the same resolved config apart from the \
-         model, the same backend, the same tasks and trial counts. Success is pooled over the group's tasks, with its \
+        "Runs are ranked only against runs evaluated the same way: the same resolved config (with the task \
+         definitions) apart from the model, the same backend, the same tasks and trial counts. Success is pooled over the group's tasks, with its \
          95% Wilson interval; ADE/FDE are against the oracle's flow (cm); latency is per model call.\n",
     );
     for g in groups {
         let _ = writeln!(out, "\n## {}\n", md_cell(&group_title(g)));
         let tasks: Vec<&str> = g.task_set.iter().map(|(t, _)| t.as_str()).collect();
+        let heads: Vec<String> = tasks.iter().map(|t| task_head(g, t)).collect();
         let _ = writeln!(
             out,
             "| rank | model | success | 95% CI | mean over tasks | ADE / FDE (cm) | latency median / p95 (ms) | {} |",
-            tasks.join(" | ")
+            heads.join(" | ")
         );
         let _ = writeln!(out, "|{}", "---|".repeat(7 + tasks.len()));
-        for (i, e) in g.entries.iter().enumerate() {
+        for e in &g.entries {
             let o = &e.summary.overall;
             let lat =
                 e.summary.model_latency.as_ref().map(|l| format!("{:.1} / {:.1}", l.median_ms, l.p95_ms)).unwrap_or_else(|| "—".into());
@@ -76,8 +132,8 @@ pub fn leaderboard_markdown(groups: &[Group]) -> String {
             let _ = writeln!(
                 out,
                 "| {} | {} | {}/{} ({}) | [{}, {}] | {} | {} / {} | {lat} | {} |",
-                i + 1,
-                md_cell(&e.model),
+                rank_text(e),
+                md_cell(&marked(&e.model, &e.marks)),
                 o.successes,
                 o.trials,
                 pct(o.rate),
@@ -89,17 +145,18 @@ pub fn leaderboard_markdown(groups: &[Group]) -> String {
                 cells.join(" | ")
             );
         }
-        let (ps, pn) = paper_total();
         let cells: Vec<String> = tasks
             .iter()
             .map(|t| paper_row(t).map(|r| pct(f64::from(r.successes) / f64::from(r.trials))).unwrap_or_else(|| "—".into()))
             .collect();
-        let _ = writeln!(
-            out,
-            "| — | *paper (real robot)* | {ps}/{pn} ({}) | — | — | — | — | {} |",
-            pct(f64::from(ps) / f64::from(pn)),
-            cells.join(" | ")
-        );
+        let _ = writeln!(out, "| — | *{}* | {} | — | — | — | — | {} |", paper_label(g), paper_success(g), cells.join(" | "));
+        let notes = group_notes(g);
+        if !notes.is_empty() {
+            out.push('\n');
+            for n in notes {
+                let _ = writeln!(out, "{n}  ");
+            }
+        }
         let filmed: Vec<&Entry> = g.entries.iter().filter(|e| !e.videos.is_empty()).collect();
         if !filmed.is_empty() {
             out.push_str("\nRollout videos:\n\n");
@@ -114,13 +171,15 @@ pub fn leaderboard_markdown(groups: &[Group]) -> String {
             let pkgs: Vec<String> = p.packages.iter().map(|(k, v)| format!("{k} {v}")).collect();
             let _ = writeln!(
                 out,
-                "- {}: `{}`; flowbench {} (git {}); {}; config {}; base seed {}, {} trials per task; started {}",
-                md_cell(&e.model),
+                "- {}: `{}`; flowbench {} (git {}{}); {}; config {}; tasks sha256 {}; base seed {}, {} trials per task; started {}",
+                md_cell(&marked(&e.model, &e.marks)),
                 md_cell(&e.dir.display().to_string()),
                 md_cell(&p.flowbench_version),
                 md_cell(&p.git_sha),
+                if p.git_dirty { ", dirty" } else { "" },
                 md_cell(&pkgs.join(", ")),
                 p.config_hash,
+                tasks_sha(p),
                 p.base_seed,
                 p.trials,
                 md_cell(&p.started_at)
@@ -166,6 +225,15 @@ const c = location.hash.match(/^#click=([\w-]+)$/);
 if (c) document.querySelectorAll('table.board th[data-key="' + c[1] + '"]').forEach(th => th.click());
 "#;
 
+/// The tasks' sha256, or a dash for a run recorded before it was.
+fn tasks_sha(p: &crate::run::store::Provenance) -> String {
+    if p.tasks_sha256.is_empty() {
+        "—".into()
+    } else {
+        p.tasks_sha256.clone()
+    }
+}
+
 fn td(key: &str, sort: &str, text: &str, class: &str) -> String {
     let class = if class.is_empty() { String::new() } else { format!(" class=\"{class}\"") };
     format!("<td data-key=\"{}\" data-sort=\"{}\"{class}>{}</td>", html_escape(key), html_escape(sort), html_escape(text))
@@ -178,7 +246,7 @@ fn sort_num(x: Option<f64>) -> String {
 /// leaderboard.html: the same content as the Markdown, sortable, with provenance in `<details>`.
 pub fn leaderboard_html(groups: &[Group]) -> String {
     let mut out = String::new();
-    let _ = write!(out, "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>flowbench leaderboard</title><style>{STYLE}</style></head><body>\n<h1>flowbench leaderboard</h1>\n<p>Runs are ranked only against runs evaluated the same way (the same resolved config apart from the model, backend, tasks and trial counts). Click a column to sort.</p>\n");
+    let _ = write!(out, "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>flowbench leaderboard</title><style>{STYLE}</style></head><body>\n<h1>flowbench leaderboard</h1>\n<p>Runs are ranked only against runs evaluated the same way (the same resolved config, with the task definitions, apart from the model; the same backend, tasks and trial counts). Privileged models, which read simulator state, are listed unranked under the ranked ones. Click a column to sort.</p>\n");
     for g in groups {
         let tasks: Vec<&str> = g.task_set.iter().map(|(t, _)| t.as_str()).collect();
         let _ = writeln!(out, "<h2>{}</h2>", html_escape(&group_title(g)));
@@ -197,18 +265,21 @@ pub fn leaderboard_html(groups: &[Group]) -> String {
         .iter()
         .map(|(k, h)| (k.to_string(), h.to_string()))
         .collect();
-        heads.extend(tasks.iter().map(|t| (t.to_string(), t.to_string())));
+        heads.extend(tasks.iter().map(|t| (t.to_string(), task_head(g, t))));
         for (k, h) in &heads {
             let class = if k == "model" { " class=\"model\"" } else { "" };
             let _ = write!(out, "<th data-key=\"{}\"{class}>{}</th>", html_escape(k), html_escape(h));
         }
         out.push_str("</tr></thead>\n<tbody class=\"ranked\">\n");
-        for (i, e) in g.entries.iter().enumerate() {
+        // The ranked rows sort on a click; the privileged ones stay below with the paper's row.
+        let mut reference_rows = Vec::new();
+        for e in &g.entries {
             let o = &e.summary.overall;
             let lat = e.summary.model_latency.as_ref();
+            let rank = e.rank.map(|r| r.to_string()).unwrap_or_default();
             let mut row = vec![
-                td("rank", &(i + 1).to_string(), &(i + 1).to_string(), ""),
-                td("model", &e.model, &e.model, "model"),
+                td("rank", &rank, &rank_text(e), ""),
+                td("model", &e.model, &marked(&e.model, &e.marks), "model"),
                 td("success", &o.rate.to_string(), &format!("{}/{} ({})", o.successes, o.trials, pct(o.rate)), ""),
                 td("ci", &o.ci_low.to_string(), &format!("[{}, {}]", pct(o.ci_low), pct(o.ci_high)), ""),
                 td("mean_task_rate", &e.summary.mean_task_rate.to_string(), &pct(e.summary.mean_task_rate), ""),
@@ -221,20 +292,26 @@ pub fn leaderboard_html(groups: &[Group]) -> String {
                 let r = task_rate(e, t);
                 td(t, &sort_num(r), &r.map(pct).unwrap_or_else(|| "—".into()), "")
             }));
-            let _ = writeln!(out, "<tr>{}</tr>", row.join(""));
+            let line = format!("<tr>{}</tr>", row.join(""));
+            if e.rank.is_some() {
+                let _ = writeln!(out, "{line}");
+            } else {
+                reference_rows.push(line);
+            }
         }
         out.push_str("</tbody>\n<tbody class=\"reference\">");
-        let (ps, pn) = paper_total();
-        let mut row = vec![
-            td("rank", "", "—", ""),
-            td("model", "", "paper (real robot)", "model"),
-            td("success", "", &format!("{ps}/{pn} ({})", pct(f64::from(ps) / f64::from(pn))), ""),
-        ];
+        for line in reference_rows {
+            let _ = writeln!(out, "{line}");
+        }
+        let mut row = vec![td("rank", "", "—", ""), td("model", "", &paper_label(g), "model"), td("success", "", &paper_success(g), "")];
         row.extend(["ci", "mean_task_rate", "ade_cm", "fde_cm", "latency_ms", "latency_p95_ms"].iter().map(|k| td(k, "", "—", "")));
         row.extend(tasks.iter().map(|t| {
             td(t, "", &paper_row(t).map(|r| pct(f64::from(r.successes) / f64::from(r.trials))).unwrap_or_else(|| "—".into()), "")
         }));
         let _ = writeln!(out, "<tr>{}</tr></tbody></table>", row.join(""));
+        for n in group_notes(g) {
+            let _ = writeln!(out, "<p class=\"note\">{}</p>", html_escape(&n));
+        }
         for e in g.entries.iter().filter(|e| !e.videos.is_empty()) {
             let links: Vec<String> =
                 e.videos.iter().map(|v| format!("<a href=\"{}\">{}</a>", html_escape(&v.href), html_escape(&video_text(v)))).collect();
@@ -242,10 +319,16 @@ pub fn leaderboard_html(groups: &[Group]) -> String {
         }
         for e in &g.entries {
             let p = &e.provenance;
-            let _ = write!(out, "<details><summary>provenance: {}</summary><ul>", html_escape(&e.model));
+            let _ = write!(out, "<details><summary>provenance: {}</summary><ul>", html_escape(&marked(&e.model, &e.marks)));
             let mut items = vec![
                 format!("run directory: <code>{}</code>", html_escape(&e.dir.display().to_string())),
-                format!("flowbench {} (git {})", html_escape(&p.flowbench_version), html_escape(&p.git_sha)),
+                format!(
+                    "flowbench {} (git {}{})",
+                    html_escape(&p.flowbench_version),
+                    html_escape(&p.git_sha),
+                    if p.git_dirty { ", with uncommitted changes" } else { "" }
+                ),
+                format!("tasks sha256 {}", html_escape(&tasks_sha(p))),
                 format!("packages: {}", html_escape(&p.packages.iter().map(|(k, v)| format!("{k} {v}")).collect::<Vec<_>>().join(", "))),
                 format!("config hash {}, evaluation hash {}", html_escape(&p.config_hash), html_escape(&g.eval_hash)),
                 format!("base seed {}, {} trials per task, started {}", p.base_seed, p.trials, html_escape(&p.started_at)),

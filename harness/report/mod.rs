@@ -7,6 +7,7 @@ pub mod gate;
 pub mod holm;
 pub mod leaderboard;
 pub mod leaderboard_page;
+pub mod marks;
 pub mod mcnemar;
 pub mod newcombe;
 pub mod paper;

@@ -77,6 +77,11 @@ pub struct Summary {
     pub mean_task_rate: f64,
     /// `model_error` episodes, kept apart because they point at the model plugin, not the policy.
     pub model_errors: u32,
+    /// `grasp_disturbed` episodes, kept apart because they are the harness's fault: its scripted
+    /// grasp phase moved the task measure. They count as failures in every rate (absent in
+    /// summaries written before the label existed).
+    #[serde(default)]
+    pub grasp_disturbed: u32,
     /// Failure label → episodes over all counted tasks.
     pub failures: BTreeMap<String, u32>,
     /// Tasks unsupported on this backend: shown as n/a, never counted. Same order as `tasks`.
@@ -222,6 +227,7 @@ pub fn summarize(records: &[EpisodeRecord], na_tasks: &[String]) -> Summary {
         }
     }
     let model_errors = failures.get(FailureLabel::ModelError.as_str()).copied().unwrap_or(0);
+    let grasp_disturbed = failures.get(FailureLabel::GraspDisturbed.as_str()).copied().unwrap_or(0);
     let mean_task_rate = if tasks.is_empty() { 0.0 } else { tasks.iter().map(|t| t.rate).sum::<f64>() / tasks.len() as f64 };
     let mut na_tasks: Vec<String> = na.iter().map(|t| t.to_string()).collect();
     na_tasks.sort_by(|a, b| task_order(a, b));
@@ -240,6 +246,7 @@ pub fn summarize(records: &[EpisodeRecord], na_tasks: &[String]) -> Summary {
         },
         mean_task_rate,
         model_errors,
+        grasp_disturbed,
         failures,
         na_tasks,
         model_latency,
@@ -292,6 +299,7 @@ pub(crate) mod tests {
             rec("laptop-close", 3, None),
             rec("safe-open", 0, Some(ModelError)),
             rec("safe-open", 1, None),
+            rec("safe-open", 2, Some(GraspDisturbed)),
             rec("zz-custom", 0, None),
             rec("aa-custom", 0, None),
         ];
@@ -304,11 +312,13 @@ pub(crate) mod tests {
         assert_eq!(lc.failures.get("timeout"), Some(&1));
         assert_eq!(lc.median_steps, 3.5);
         assert_eq!(lc.mean_measure, Some(1.5));
-        assert_eq!((s.overall.trials, s.overall.successes), (8, 6));
-        assert_eq!(s.overall.rate, 0.75);
-        assert!((s.mean_task_rate - (0.75 + 0.5 + 1.0 + 1.0) / 4.0).abs() < 1e-12);
-        assert_eq!(s.model_errors, 1);
-        assert_eq!(s.failures.len(), 2);
+        // A grasp_disturbed episode is a failure like any other in the rates.
+        assert_eq!((s.tasks[0].trials, s.tasks[0].successes), (3, 1));
+        assert_eq!((s.overall.trials, s.overall.successes), (9, 6));
+        assert!((s.overall.rate - 6.0 / 9.0).abs() < 1e-12);
+        assert!((s.mean_task_rate - (0.75 + 1.0 / 3.0 + 1.0 + 1.0) / 4.0).abs() < 1e-12);
+        assert_eq!((s.model_errors, s.grasp_disturbed), (1, 1));
+        assert_eq!(s.failures.len(), 3);
         // Tracking medians pool every step: laptop-close has 0, 1, 1, 1, 2, 1, 3, 1 mm.
         assert_eq!((lc.median_track_err_mm, lc.median_track_err_deg), (Some(1.0), Some(0.1)));
         assert_eq!(s.median_track_err_mm, Some(1.0));

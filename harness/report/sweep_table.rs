@@ -9,6 +9,7 @@ use serde_json::Value;
 
 use crate::report::compare::{compare, CompareError, Design, Rate, Verdict};
 use crate::report::compare_table::{fmt_p, points, power_note};
+use crate::report::marks::{marked, marks, notes, Mark};
 use crate::report::plot::{success_plot_svg, PlotError, Series, X};
 use crate::report::power::Sides;
 use crate::report::summary::task_order;
@@ -62,6 +63,8 @@ pub struct SweepRow {
     pub fde_cm: Option<f64>,
     /// `None` for the reference itself.
     pub vs_reference: Option<VsReference>,
+    /// The point's run's marks (`report::marks`), shown beside its label.
+    pub marks: Vec<Mark>,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -125,6 +128,7 @@ pub fn sweep_table(name: &str, runs: &[PointRun]) -> Result<SweepTable, SweepRep
             ade_cm: s.overall.ade_cm,
             fde_cm: s.overall.fde_cm,
             vs_reference,
+            marks: marks(&p.run.summary.provenance),
         });
     }
     // The reference's own pairing tells what a test at its trial counts can detect; a point whose
@@ -173,7 +177,7 @@ pub fn sweep_markdown(t: &SweepTable) -> String {
     let _ = writeln!(out, "| {} |", head.join(" | "));
     let _ = writeln!(out, "|{}", "---|".repeat(head.len()));
     for r in &t.rows {
-        let mut cells: Vec<String> = vec![format!("`{}`", r.label)];
+        let mut cells: Vec<String> = vec![marked(&format!("`{}`", r.label), &r.marks)];
         if t.has_variants {
             cells.push(r.variant.clone().unwrap_or_default());
         }
@@ -201,6 +205,9 @@ pub fn sweep_markdown(t: &SweepTable) -> String {
     }
     if !t.power.is_empty() {
         let _ = writeln!(out, "\n\"a / b pairs\": episodes only the reference / only this point solved. {}", t.power);
+    }
+    for note in notes(t.rows.iter().map(|r| &r.marks[..])) {
+        let _ = writeln!(out, "{note}  ");
     }
     out
 }
@@ -397,6 +404,17 @@ mod tests {
         assert!(md.contains("| reference | — | — |"), "{md}");
         assert!(md.contains("-25.0 pts, 5 / 0 pairs, p = 0.0625 | no detectable difference | — |"), "{md}");
         assert!(md.contains("Power (two-sided exact McNemar"), "{md}");
+        assert!(!md.contains("privileged"), "{md}");
+    }
+
+    #[test]
+    fn a_privileged_point_is_marked() {
+        let mut points = vec![point("model=oracle", 0.0, &[("safe-open", &ALL)]), point("model=mine", 2.0, &[("safe-open", &HALF)])];
+        points[0].run.summary.provenance.privileged = true;
+        let md = sweep_markdown(&sweep_table("models", &points).unwrap());
+        assert!(md.contains("| `model=oracle` [privileged] | 0.0 |"), "{md}");
+        assert!(md.contains("| `model=mine` | 2.0 |"), "{md}");
+        assert!(md.contains(Mark::Privileged.note()), "{md}");
     }
 
     #[test]

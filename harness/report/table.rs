@@ -4,15 +4,16 @@ use std::collections::BTreeMap;
 use std::fmt::Write;
 
 use crate::judge::failure::FailureLabel;
+use crate::report::marks::Mark;
 use crate::report::paper::{paper_row, paper_total};
 use crate::report::summary::{task_order, Summary, TaskSummary};
 
 /// The stable CSV header; scripts index by these names.
 pub const CSV_HEADER: &str = "task,object,action,trials,successes,rate,ci_low,ci_high,\
-paper_successes,paper_trials,assisted_grasp,failures,ade_cm,fde_cm,min_ade_cm,model_errors";
+paper_successes,paper_trials,assisted_grasp,failures,ade_cm,fde_cm,min_ade_cm,model_errors,grasp_disturbed";
 
-const ASSISTED_MARK: &str = "†";
-const ASSISTED_NOTE: &str = "† assisted_grasp: the cloth is held by a weld constraint.";
+pub(crate) const ASSISTED_MARK: &str = "†";
+pub(crate) const ASSISTED_NOTE: &str = "† assisted_grasp: the cloth is held by a weld constraint.";
 const NA_NOTE: &str = "n/a: unsupported on this backend; never counted.";
 
 /// Whole percent, rounding halves up (`{:.0}` would round them to even).
@@ -92,8 +93,9 @@ fn paper_md(task: &str) -> String {
 }
 
 /// The paper's layout: one row per task grouped by object (the object named on its first row),
-/// the paper's real-robot result alongside, and a pooled **Overall** row.
-pub fn table_markdown(s: &Summary, title: &str) -> String {
+/// the paper's real-robot result alongside, and a pooled **Overall** row. The run's `marks`
+/// (`report::marks`) are explained under the table; the title should carry them too.
+pub fn table_markdown(s: &Summary, title: &str, marks: &[Mark]) -> String {
     let mut out = String::new();
     let _ = writeln!(out, "## {title}\n");
     out.push_str("| object | action | success | 95% CI | paper (real robot) | ADE / FDE (cm) | failures |\n");
@@ -139,7 +141,7 @@ pub fn table_markdown(s: &Summary, title: &str) -> String {
         ade_md(o.ade_cm, o.fde_cm),
         failures_md(&s.failures)
     );
-    let mut notes = Vec::new();
+    let mut notes: Vec<String> = crate::report::marks::notes([marks]).into_iter().map(String::from).collect();
     if let (Some(mm), Some(deg)) = (s.median_track_err_mm, s.median_track_err_deg) {
         notes.push(format!("Tracking error (commanded vs reached TCP after each policy step), median: {mm:.1} mm, {deg:.2}°."));
     }
@@ -151,6 +153,13 @@ pub fn table_markdown(s: &Summary, title: &str) -> String {
     }
     if s.model_errors > 0 {
         notes.push(format!("model_error in {} episode(s): check the model plugin.", s.model_errors));
+    }
+    if s.grasp_disturbed > 0 {
+        notes.push(format!(
+            "grasp_disturbed in {} episode(s): the harness's grasp phase moved the task measure (≥ 1 cm or ≥ 2°); \
+             a harness fault, counted as failure.",
+            s.grasp_disturbed
+        ));
     }
     if let Some(l) = &s.model_latency {
         notes.push(format!("model latency: median {:.1} ms, p95 {:.1} ms over {} calls.", l.median_ms, l.p95_ms, l.calls));
@@ -179,8 +188,8 @@ fn opt_csv(x: Option<f64>) -> String {
     x.map(|v| format!("{v:.4}")).unwrap_or_default()
 }
 
-fn model_errors(f: &BTreeMap<String, u32>) -> u32 {
-    f.get(FailureLabel::ModelError.as_str()).copied().unwrap_or(0)
+fn count(f: &BTreeMap<String, u32>, label: FailureLabel) -> u32 {
+    f.get(label.as_str()).copied().unwrap_or(0)
 }
 
 /// Quotes a CSV field only when it needs it, so ordinary rows stay plain.
@@ -204,7 +213,7 @@ pub fn table_csv(s: &Summary) -> String {
         let (ps, pn) = paper_row(task).map(|r| (r.successes.to_string(), r.trials.to_string())).unwrap_or_default();
         let rest = match row {
             Row::Counted(t) => format!(
-                "{},{},{:.4},{:.4},{:.4},{ps},{pn},{},{},{},{},{},{}",
+                "{},{},{:.4},{:.4},{:.4},{ps},{pn},{},{},{},{},{},{},{}",
                 t.trials,
                 t.successes,
                 t.rate,
@@ -215,9 +224,10 @@ pub fn table_csv(s: &Summary) -> String {
                 opt_csv(t.ade_cm),
                 opt_csv(t.fde_cm),
                 opt_csv(t.min_ade_cm),
-                model_errors(&t.failures)
+                count(&t.failures, FailureLabel::ModelError),
+                count(&t.failures, FailureLabel::GraspDisturbed)
             ),
-            Row::Na(_) => format!("0,0,,,,{ps},{pn},false,n/a,,,,0"),
+            Row::Na(_) => format!("0,0,,,,{ps},{pn},false,n/a,,,,0,0"),
         };
         let _ = writeln!(out, "{},{},{},{rest}", csv_field(task), csv_field(&object), csv_field(&action));
     }
@@ -225,7 +235,7 @@ pub fn table_csv(s: &Summary) -> String {
     let (ps, pn) = paper_total();
     let _ = writeln!(
         out,
-        "overall,,,{},{},{:.4},{:.4},{:.4},{ps},{pn},{},{},{},{},{},{}",
+        "overall,,,{},{},{:.4},{:.4},{:.4},{ps},{pn},{},{},{},{},{},{},{}",
         o.trials,
         o.successes,
         o.rate,
@@ -236,7 +246,8 @@ pub fn table_csv(s: &Summary) -> String {
         opt_csv(o.ade_cm),
         opt_csv(o.fde_cm),
         opt_csv(o.min_ade_cm),
-        s.model_errors
+        s.model_errors,
+        s.grasp_disturbed
     );
     out
 }
@@ -274,7 +285,7 @@ mod tests {
     fn markdown_rows() {
         let s = synthetic();
         assert_eq!((s.overall.successes, s.overall.trials), (26, 30));
-        let md = table_markdown(&s, "oracle on mujoco");
+        let md = table_markdown(&s, "oracle on mujoco", &[]);
         let lines: Vec<&str> = md.lines().collect();
         assert_eq!(lines[0], "## oracle on mujoco");
         assert_eq!(lines[2], "| object | action | success | 95% CI | paper (real robot) | ADE / FDE (cm) | failures |");
@@ -301,6 +312,9 @@ mod tests {
         // Latency over every call: 1 ms and 2 + trial ms per episode (nearest-rank p95).
         assert!(md.contains("model latency: median 1.5 ms, p95 10.0 ms over 60 calls."), "{md}");
         assert!(md.contains("Tracking error (commanded vs reached TCP after each policy step), median: 1.0 mm, 0.10°."), "{md}");
+        assert!(!md.contains("privileged"), "{md}");
+        let md = table_markdown(&s, "oracle [privileged] on mujoco", &[Mark::Privileged]);
+        assert!(md.contains(Mark::Privileged.note()), "{md}");
     }
 
     #[test]
@@ -327,33 +341,43 @@ mod tests {
                 "ade_cm",
                 "fde_cm",
                 "min_ade_cm",
-                "model_errors"
+                "model_errors",
+                "grasp_disturbed"
             ]
         );
-        assert_eq!(lines[1], "mug-pickup,Mug,pickup,10,9,0.9000,0.5958,0.9821,10,10,false,timeout:1,0.4500,0.9000,,0");
+        assert_eq!(lines[1], "mug-pickup,Mug,pickup,10,9,0.9000,0.5958,0.9821,10,10,false,timeout:1,0.4500,0.9000,,0,0");
         assert!(lines[2].starts_with("mug-putdown,Mug,putdown,10,7,0.7000,"));
-        assert!(lines[2].ends_with(",9,10,false,ik_failure:2;timeout:1,0.4500,0.9000,,0"));
+        assert!(lines[2].ends_with(",9,10,false,ik_failure:2;timeout:1,0.4500,0.9000,,0,0"));
         assert!(lines[3].starts_with("clothes-fold,Clothes,fold,10,10,1.0000,"));
-        assert!(lines[3].ends_with(",8,10,true,,0.4500,0.9000,,0"));
-        assert_eq!(lines[4], "safe-open,Safe,open,0,0,,,,9,10,false,n/a,,,,0");
+        assert!(lines[3].ends_with(",8,10,true,,0.4500,0.9000,,0,0"));
+        assert_eq!(lines[4], "safe-open,Safe,open,0,0,,,,9,10,false,n/a,,,,0,0");
         assert!(lines[5].starts_with("overall,,,30,26,0.8667,"));
-        assert!(lines[5].ends_with(",146,180,true,ik_failure:2;timeout:2,0.4500,0.9000,,0"));
+        assert!(lines[5].ends_with(",146,180,true,ik_failure:2;timeout:2,0.4500,0.9000,,0,0"));
         assert_eq!(lines.len(), 6);
         for l in &lines {
-            assert_eq!(l.split(',').count(), 16, "{l}");
+            assert_eq!(l.split(',').count(), 17, "{l}");
         }
     }
 
     #[test]
     fn unknown_tasks_and_quoting() {
         let s = summarize(&[rec("kettle-pour", 0, Some(ModelError))], &[]);
-        let md = table_markdown(&s, "t");
+        let md = table_markdown(&s, "t", &[]);
         assert!(md.contains("| kettle | pour | 0/1 (0%) | [0%, 79%] | — | 0.00 / 0.00 | model_error×1 |"));
         assert!(md.contains("model_error in 1 episode(s)"));
         assert!(!md.contains(ASSISTED_NOTE));
         let csv = table_csv(&s);
-        assert!(csv.contains("kettle-pour,kettle,pour,1,0,0.0000,0.0000,0.7935,,,false,model_error:1,0.0000,0.0000,,1"));
+        assert!(csv.contains("kettle-pour,kettle,pour,1,0,0.0000,0.0000,0.7935,,,false,model_error:1,0.0000,0.0000,,1,0"));
         assert_eq!(csv_field("a,b"), "\"a,b\"");
+        // grasp_disturbed is the harness's fault: a failure in the rates, a note and a column apart.
+        let s = summarize(&[rec("toycar-putdown", 0, Some(GraspDisturbed)), rec("toycar-putdown", 1, None)], &[]);
+        let md = table_markdown(&s, "t", &[]);
+        assert!(md.contains("| 1/2 (50%) |") && md.contains("grasp_disturbed×1"), "{md}");
+        assert!(md.contains("grasp_disturbed in 1 episode(s)"), "{md}");
+        assert!(!md.contains("model_error in"), "{md}");
+        let csv = table_csv(&s);
+        assert!(csv.lines().nth(1).unwrap().ends_with(",grasp_disturbed:1,0.0500,0.1000,,0,1"), "{csv}");
+        assert!(csv.lines().last().unwrap().ends_with(",0,1"), "{csv}");
         assert_eq!(pct(0.125), "13%");
     }
 }

@@ -18,6 +18,7 @@ use crate::flow::select::choose;
 use crate::flow::{validate_flow, Flow, FlowError, FlowInput, FlowPredictor, Oracle, Privileged};
 use crate::judge::criteria::{evaluate, ObjectState, Verdict};
 use crate::judge::failure::FailureLabel;
+use crate::judge::grasp_phase::grasp_disturbance;
 use crate::policy::plan_from_flow;
 use crate::scene::motion::ideal_increments;
 use crate::scene::{build_trial, Fingers, Part, TrialScene};
@@ -35,6 +36,11 @@ use crate::video::{Film, Filming};
 pub const RELEASE_HEIGHT_M: f64 = 0.015;
 /// A held object farther than this from its grasp point has slipped out of the hand.
 const DROP_DISTANCE_M: f64 = 0.05;
+/// A held object keeps the fingers where they closed on it, to within this (each finger, from the
+/// middle): contacts give a millimetre or so under load, while an object that left the hand lets
+/// them close by its half-width (centimetres for a mug or a toy car) and a hand that opened moves
+/// them out by the slack the grasp left (8 mm or more).
+const GRIP_SLACK_M: f64 = 0.004;
 /// After a release, the object gets up to this long to come to rest while being judged.
 const RELEASE_WAIT_S: f64 = 1.5;
 const RELEASE_CHUNK_S: f64 = 0.1;
@@ -86,6 +92,9 @@ struct Loop<'a> {
     released: bool,
     settled_s: f64,
     ik_failures: u32,
+    /// The fingers' opening (each, from the middle) at the end of the grasp phase: where they
+    /// closed on what the hand holds.
+    grip_m: f64,
 }
 
 fn sim_label(e: &SimError) -> FailureLabel {
@@ -125,10 +134,45 @@ fn judge(engine: &dyn Engine, l: &Loop<'_>) -> Result<Verdict, SimError> {
     evaluate(&l.spec.task.success, &s).map_err(|e| SimError::Python(format!("judge: {e}")))
 }
 
+/// The hand holds the object: its grasp point is near the TCP, and the fingers are still as far
+/// apart as when they closed on it. The distance alone is fooled by an object that fell a few
+/// centimetres out of the hand and lies below it.
 fn is_held(engine: &dyn Engine, l: &Loop<'_>) -> Result<bool, SimError> {
     let want = grasp_pose(engine, &l.trial.grasp)?;
     let tcp = engine.tcp_pose()?;
-    Ok((want.translation.vector - tcp.translation.vector).norm() < DROP_DISTANCE_M)
+    let near = (want.translation.vector - tcp.translation.vector).norm() < DROP_DISTANCE_M;
+    Ok(near && (engine.finger_opening()? - l.grip_m).abs() <= GRIP_SLACK_M)
+}
+
+/// The failure checks after a policy step that did not succeed.
+#[derive(Debug, Clone, Copy, Default)]
+struct StepChecks {
+    /// An arm joint was pushed past its limit (with 0.02 rad of slack).
+    past_joint_limit: bool,
+    /// The object the hand carried left it.
+    dropped: bool,
+    /// The closed loop used up the task's sim-time budget.
+    over_sim_time: bool,
+}
+
+impl StepChecks {
+    /// The label the episode ends with: the first that applies, in the closed list's order.
+    fn label(&self) -> Option<FailureLabel> {
+        let applies = [
+            (self.past_joint_limit, FailureLabel::JointLimit),
+            (self.dropped, FailureLabel::ObjectDropped),
+            (self.over_sim_time, FailureLabel::Timeout),
+        ];
+        FailureLabel::first(&applies.iter().filter(|(on, _)| *on).map(|&(_, l)| l).collect::<Vec<_>>())
+    }
+
+    fn message(&self, label: FailureLabel, task: &TaskSpec) -> String {
+        match label {
+            FailureLabel::JointLimit => "an arm joint was pushed past its limit".into(),
+            FailureLabel::ObjectDropped => "the object left the gripper".into(),
+            _ => format!("over the {} s sim-time budget", task.budget.sim_time_s),
+        }
+    }
 }
 
 /// An episode's results: its record, and with `run.record_flows` every step's query and flow.
@@ -197,6 +241,26 @@ pub fn run_episode_filmed(
     model: &mut dyn FlowPredictor,
     film: Option<&RefCell<Film>>,
 ) -> Episode {
+    run_episode_on(spec, kin, model, film, None)
+}
+
+/// Makes the engine an episode runs on out of the one it opened for the trial.
+pub type EngineWrap<'w> = &'w mut dyn FnMut(Box<dyn Engine>, &TrialScene) -> Box<dyn Engine>;
+
+/// `run_episode` on the engine `wrap` makes of the trial's own: the end-to-end tests' way to have
+/// the physics do on cue what it does only by chance (a held object slipping out of the hand at
+/// a chosen height), so that the harness's handling of it is tested on a real engine.
+pub fn run_episode_wrapped(spec: &EpisodeSpec<'_>, kin: &Kinematics, model: &mut dyn FlowPredictor, wrap: EngineWrap<'_>) -> Episode {
+    run_episode_on(spec, kin, model, None, Some(wrap))
+}
+
+fn run_episode_on(
+    spec: &EpisodeSpec<'_>,
+    kin: &Kinematics,
+    model: &mut dyn FlowPredictor,
+    film: Option<&RefCell<Film>>,
+    wrap: Option<EngineWrap<'_>>,
+) -> Episode {
     let wall = Instant::now();
     let cfg = spec.cfg;
     let trial = build_trial(spec.task, spec.object, spec.scene, &cfg.camera, spec.seed);
@@ -205,7 +269,10 @@ pub fn run_episode_filmed(
     let (ik_before, ruckig_before) = (kin.ik_seconds(), crate::control::trajectory::planning_seconds());
     let opened = log.stages.time("scene", || sim::open(&cfg.run.backend, &trial.desc));
     let mut engine = match opened {
-        Ok(e) => e,
+        Ok(e) => match wrap {
+            Some(wrap) => wrap(e, &trial),
+            None => e,
+        },
         Err(e) => {
             record.failure = Some(FailureLabel::SimCrash);
             record.message = Some(format!("building the scene: {e}"));
@@ -351,12 +418,18 @@ fn drive(
     // the air), before the grasp phase: what the grasp phase itself moves shows in the delta, and
     // the loop gets no credit for it.
     let start = record_start(engine, &trial)?;
-    let mut l = Loop { spec, start, trial, released: false, settled_s: 0.0, ik_failures: 0 };
+    let mut l = Loop { spec, start, trial, released: false, settled_s: 0.0, ik_failures: 0, grip_m: 0.0 };
     let before = judge(engine, &l)?.measure;
     execute_grasp(engine, &l.trial, &plan, in_hand.as_ref().map(|(b, p)| (b.as_str(), *p)), &cfg.control)?;
+    l.grip_m = engine.finger_opening()?;
     let mut verdict = judge(engine, &l)?;
     record.grasp_phase_delta = (verdict.measure - before).abs();
     record.measure = Some(verdict.measure);
+    // The grasp phase must neither do nor undo the task; when it moved the measure, the
+    // episode says nothing about the model.
+    if let Some(message) = grasp_disturbance(&task.success, record.grasp_phase_delta) {
+        return Ok(Ending::fail(FailureLabel::GraspDisturbed, message));
+    }
     let mut ctl = controller_for(&cfg.control, kin, plan.q, engine)?;
     if let Some(f) = film {
         f.borrow_mut().start();
@@ -488,8 +561,12 @@ fn drive(
             }
         }
 
+        // Whether the hand still holds what it carries, judged before putdown's release: an
+        // object that slipped out earlier was dropped, wherever it landed.
+        let holding = task.action == Action::Pickup || (task.action == Action::Putdown && !l.released);
+        let dropped = holding && !is_held(engine, &l)?;
         // putdown's release rule: the harness opens the hand, and only near the table.
-        if task.action == Action::Putdown && !l.released {
+        if task.action == Action::Putdown && !l.released && !dropped {
             if let Part::Free { body, bbox, .. } = &l.trial.part {
                 if bottom_z(&engine.body_pose(body)?, bbox) <= RELEASE_HEIGHT_M {
                     engine.set_fingers(None, Fingers::Open)?;
@@ -523,17 +600,33 @@ fn drive(
         if verdict.success {
             return Ok(Ending { success: true, failure: None, message: None });
         }
-        let holds_object = matches!(task.action, Action::Pickup) || (task.action == Action::Putdown && !l.released);
-        if holds_object && !is_held(engine, &l)? {
-            return Ok(Ending::fail(FailureLabel::ObjectDropped, "the object left the gripper"));
-        }
         let arm = engine.arm_state()?;
-        if (0..7).any(|i| arm.q[i] < kin.lower[i] - 0.02 || arm.q[i] > kin.upper[i] + 0.02) {
-            return Ok(Ending::fail(FailureLabel::JointLimit, "an arm joint was pushed past its limit"));
-        }
-        if record.sim_time_s > task.budget.sim_time_s {
-            return Ok(Ending::fail(FailureLabel::Timeout, format!("over the {} s sim-time budget", task.budget.sim_time_s)));
+        let checks = StepChecks {
+            past_joint_limit: (0..7).any(|i| arm.q[i] < kin.lower[i] - 0.02 || arm.q[i] > kin.upper[i] + 0.02),
+            dropped,
+            over_sim_time: record.sim_time_s > task.budget.sim_time_s,
+        };
+        if let Some(label) = checks.label() {
+            return Ok(Ending::fail(label, checks.message(label, task)));
         }
     }
     Ok(Ending::fail(FailureLabel::Timeout, format!("{} policy steps without success", task.budget.steps)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    // Regression: object_dropped used to be checked before joint_limit, against the closed
+    // list's order (issue #12).
+    #[test]
+    fn step_checks_follow_the_closed_lists_order() {
+        let all = StepChecks { past_joint_limit: true, dropped: true, over_sim_time: true };
+        assert_eq!(all.label(), Some(FailureLabel::JointLimit));
+        let c = StepChecks { dropped: true, over_sim_time: true, ..Default::default() };
+        assert_eq!(c.label(), Some(FailureLabel::ObjectDropped));
+        let c = StepChecks { over_sim_time: true, ..Default::default() };
+        assert_eq!(c.label(), Some(FailureLabel::Timeout));
+        assert_eq!(StepChecks::default().label(), None);
+    }
 }

@@ -3,7 +3,7 @@
 //! driver itself never imports Python: each worker holds its own interpreter, engine and model.
 
 use std::collections::{BTreeMap, BTreeSet, VecDeque};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::mpsc::channel;
 use std::sync::Mutex;
 use std::time::Instant;
@@ -15,6 +15,7 @@ use super::record::EpisodeRecord;
 use super::store::{Provenance, RunSummary, Store, StoreError};
 use super::supervisor::{supervise, Event, JobSource, WorkerContext, WorkerStats};
 use crate::spec::config::{Config, ExecutorKind, RunConfig};
+use crate::spec::config_load::{config_diff, sha256_hex, TASK_DEFINITIONS_KEY};
 use crate::spec::load::{config_hash, Tasks};
 use crate::spec::seed::trial_seed;
 
@@ -28,6 +29,13 @@ pub enum RunError {
     Store(#[from] StoreError),
     #[error("{0}")]
     Worker(String),
+    #[error(
+        "--resume: the tasks file no longer defines the run's tasks as its config.json records them ({}); \
+         restore it, or start a new run, {}",
+        diff.join(", "),
+        file.display()
+    )]
+    TasksChanged { file: PathBuf, diff: Vec<String> },
 }
 
 pub struct RunPlan {
@@ -42,8 +50,12 @@ pub struct RunPlan {
 }
 
 impl RunPlan {
-    /// Checks the task ids and the backend before anything runs.
-    pub fn new(cfg: Config, resolved: serde_json::Value, tasks: Tasks, out: PathBuf, resume: bool) -> Result<Self, RunError> {
+    /// Checks the task ids and the backend before anything runs, and records the resolved
+    /// definitions of the tasks it runs in the config (`task_definitions`), so that the config's
+    /// hashes cover them and the workers run exactly them. A resumed run must still find its
+    /// recorded definitions in `tasks`; one recorded before definitions were keeps its config
+    /// as it was.
+    pub fn new(mut cfg: Config, mut resolved: serde_json::Value, tasks: Tasks, out: PathBuf, resume: bool) -> Result<Self, RunError> {
         if !crate::sim::BACKENDS.contains(&cfg.run.backend.as_str()) {
             return Err(RunError::UnknownBackend { name: cfg.run.backend.clone(), available: crate::sim::BACKENDS.join(", ") });
         }
@@ -59,6 +71,19 @@ impl RunPlan {
                 ids.clone()
             }
         };
+        let definitions = tasks.definitions(&task_ids);
+        match (&cfg.task_definitions, resume) {
+            (Some(recorded), true) if *recorded != definitions => {
+                let as_json = |d| serde_json::to_value(d).expect("task definitions serialise");
+                let diff = config_diff(&as_json(recorded), &as_json(&definitions));
+                return Err(RunError::TasksChanged { file: tasks.path.clone(), diff });
+            }
+            (Some(_), true) | (None, true) => {}
+            (_, false) => {
+                resolved[TASK_DEFINITIONS_KEY] = serde_json::to_value(&definitions).expect("task definitions serialise");
+                cfg.task_definitions = Some(definitions);
+            }
+        }
         Ok(Self { cfg, resolved, tasks, task_ids, out, resume })
     }
 
@@ -146,15 +171,26 @@ pub fn default_jobs() -> usize {
     std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
 }
 
-fn git_sha() -> String {
+/// What `git ARGS` prints in `dir`; `None` when git is missing or fails (not a checkout).
+fn git(dir: &Path, args: &[&str]) -> Option<String> {
     std::process::Command::new("git")
-        .args(["rev-parse", "--short=12", "HEAD"])
-        .current_dir(crate::sim::python::project_root())
+        .args(args)
+        .current_dir(dir)
         .output()
         .ok()
         .filter(|o| o.status.success())
         .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-        .unwrap_or_else(|| "unknown".into())
+}
+
+fn git_sha(dir: &Path) -> String {
+    git(dir, &["rev-parse", "--short=12", "HEAD"]).unwrap_or_else(|| "unknown".into())
+}
+
+/// The checkout in `dir` has uncommitted changes to tracked files (new untracked files, such
+/// as results, do not count): the code that ran is not the commit `git_sha` names. `false` when
+/// it is no checkout, where `git_sha` says `unknown`.
+fn git_dirty(dir: &Path) -> bool {
+    git(dir, &["status", "--porcelain", "--untracked-files=no"]).is_some_and(|s| !s.is_empty())
 }
 
 /// Seconds since the Unix epoch as an ISO-8601 UTC timestamp.
@@ -202,6 +238,9 @@ pub fn run(plan: &RunPlan, opts: &RunOptions) -> Result<RunOutcome, RunError> {
     let wall = Instant::now();
     let cpu_before = children_cpu_s();
     let started = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
+    // The code as it is when the run starts.
+    let root = crate::sim::python::project_root();
+    let (sha, dirty) = (git_sha(&root), git_dirty(&root));
     let (mut store, finished) =
         if plan.resume { Store::resume(&plan.out)? } else { (Store::create(&plan.out, &plan.resolved)?, BTreeSet::new()) };
     let all = plan.jobs();
@@ -296,18 +335,23 @@ pub fn run(plan: &RunPlan, opts: &RunOptions) -> Result<RunOutcome, RunError> {
     let host = std::fs::read_to_string("/etc/hostname").map(|s| s.trim().to_string()).unwrap_or_else(|_| "unknown".into());
     let provenance = Provenance {
         flowbench_version: env!("CARGO_PKG_VERSION").to_string(),
-        git_sha: git_sha(),
+        git_sha: sha,
+        git_dirty: dirty,
         backend: cfg.run.backend.clone(),
         model: model.clone(),
+        privileged: cfg.run.model.privileged(),
+        model_in_process: false,
         base_seed: cfg.run.seed,
         trials: cfg.run.trials,
         config_hash: config_hash(&plan.resolved),
+        tasks_sha256: cfg.task_definitions.as_ref().map(tasks_sha256).unwrap_or_default(),
         packages,
         host,
         started_at: utc_timestamp(started),
     };
     let title = format!(
-        "flowbench: {model} on {} ({} controller), {} trials per task",
+        "flowbench: {} on {} ({} controller), {} trials per task",
+        crate::report::marks::marked(&model, &crate::report::marks::marks(&provenance)),
         cfg.run.backend,
         cfg.control.controller.as_str(),
         cfg.run.trials
@@ -315,6 +359,12 @@ pub fn run(plan: &RunPlan, opts: &RunOptions) -> Result<RunOutcome, RunError> {
     let na: Vec<String> = na_tasks.into_iter().map(|(t, _)| t).collect();
     let (summary, table) = store.finish(provenance, &na, &title)?;
     Ok(RunOutcome { summary, table, ran, skipped, wall_s: wall.elapsed().as_secs_f64(), worker_cpu_s, workers })
+}
+
+/// sha256 of the task definitions' canonical JSON: equal for equal definitions, whatever file
+/// they came from.
+pub fn tasks_sha256(definitions: &crate::spec::task::TaskFile) -> String {
+    sha256_hex(&serde_json::to_value(definitions).expect("task definitions serialise"))
 }
 
 /// The tasks whose scene the backend cannot model, with what it lacks: they are `n/a`. Every
@@ -334,7 +384,112 @@ pub fn unsupported_tasks(tasks: &Tasks, ids: &[String], cfg: &Config) -> Vec<(St
 
 #[cfg(test)]
 mod tests {
-    use super::utc_timestamp;
+    use super::*;
+    use crate::report::leaderboard::eval_hash;
+    use crate::spec::load::{load_config, load_tasks};
+
+    fn root() -> PathBuf {
+        PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+    }
+
+    fn temp(tag: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("flowbench-runner-{}-{tag}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    /// A fresh plan of safe-open and mug-pickup from the tasks file `file`.
+    fn plan_from(file: &Path, out: &Path) -> RunPlan {
+        let sets = [format!("run.tasks_file={}", file.display()), "run.tasks=[safe-open, mug-pickup]".to_string()];
+        let (cfg, resolved) = load_config(&root().join("flowbench.yaml"), None, &sets).unwrap();
+        let tasks = load_tasks(&cfg.run.tasks_file).unwrap();
+        RunPlan::new(cfg, resolved, tasks, out.to_path_buf(), false).unwrap()
+    }
+
+    #[test]
+    fn editing_a_threshold_in_a_copy_of_the_tasks_file_changes_both_hashes() {
+        let dir = temp("hashes");
+        let original = std::fs::read_to_string(root().join("tasks.yaml")).unwrap();
+        let copy = dir.join("tasks.yaml");
+        // The config hash of the plan, the evaluation hash of the config.json a run writes (as the
+        // leaderboard reads it back), and the provenance's tasks_sha256.
+        let hashes = |text: &str| {
+            std::fs::write(&copy, text).unwrap();
+            let out = dir.join("run");
+            let _ = std::fs::remove_dir_all(&out);
+            let plan = plan_from(&copy, &out);
+            drop(Store::create(&out, &plan.resolved).unwrap());
+            let saved: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("config.json")).unwrap()).unwrap();
+            assert_eq!(saved, plan.resolved);
+            let sha = tasks_sha256(plan.cfg.task_definitions.as_ref().expect("a fresh plan records its tasks"));
+            (config_hash(&plan.resolved), eval_hash(&saved), sha)
+        };
+        let unedited = hashes(&original);
+        assert_eq!(hashes(&original), unedited, "the same tasks give the same hashes");
+        let threshold = "min_deg: 80}";
+        let at: Vec<usize> = original.match_indices(threshold).map(|(i, _)| i).collect();
+        let task_at = |i: usize| original[..at[i]].rsplit("- id: ").next().unwrap().lines().next().unwrap().to_string();
+        assert_eq!((task_at(0), task_at(1)), ("safe-open".to_string(), "box-open".to_string()), "tasks.yaml's layout changed");
+        let edit = |i: usize| format!("{}min_deg: 70}}{}", &original[..at[i]], &original[at[i] + threshold.len()..]);
+        let edited = hashes(&edit(0));
+        assert_ne!(edited.0, unedited.0, "config hash");
+        assert_ne!(edited.1, unedited.1, "evaluation hash");
+        assert_ne!(edited.2, unedited.2, "tasks_sha256");
+        assert_eq!(hashes(&edit(1)), unedited, "box-open is not run: its threshold changes nothing");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_resumed_run_refuses_changed_tasks_and_an_old_one_keeps_its_config() {
+        let dir = temp("resume");
+        let original = std::fs::read_to_string(root().join("tasks.yaml")).unwrap();
+        let copy = dir.join("tasks.yaml");
+        std::fs::write(&copy, &original).unwrap();
+        let plan = plan_from(&copy, &dir.join("run"));
+        let tasks = load_tasks(&copy).unwrap();
+        let again = RunPlan::new(plan.cfg.clone(), plan.resolved.clone(), tasks.clone(), dir.join("run"), true).unwrap();
+        assert_eq!(again.resolved, plan.resolved);
+        std::fs::write(&copy, original.replacen("min_deg: 80}", "min_deg: 70}", 1)).unwrap();
+        let edited = load_tasks(&copy).unwrap();
+        let e = RunPlan::new(plan.cfg.clone(), plan.resolved.clone(), edited, dir.join("run"), true).err().expect("refused");
+        let msg = e.to_string();
+        assert!(msg.contains("tasks[1].success.min_deg: 80.0 → 70.0") && msg.ends_with(&copy.display().to_string()), "{msg}");
+        // A run recorded before task definitions were resumes with its config.json as it is.
+        let (old_cfg, old) = load_config(&root().join("flowbench.yaml"), None, &[]).unwrap();
+        let resumed = RunPlan::new(old_cfg, old.clone(), tasks, dir.join("old"), true).unwrap();
+        assert_eq!(resumed.resolved, old);
+        assert!(resumed.cfg.task_definitions.is_none());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_tracked_change_makes_the_tree_dirty_and_an_untracked_file_does_not() {
+        let dir = temp("git");
+        let run = |args: &[&str]| {
+            let ok = std::process::Command::new("git")
+                .args(["-c", "user.name=t", "-c", "user.email=t@t", "-c", "commit.gpgsign=false"])
+                .args(args)
+                .current_dir(&dir)
+                .output()
+                .unwrap()
+                .status
+                .success();
+            assert!(ok, "git {args:?}");
+        };
+        assert!(!git_dirty(&dir), "not a checkout");
+        run(&["init", "-q"]);
+        std::fs::write(dir.join("a.txt"), "a").unwrap();
+        run(&["add", "a.txt"]);
+        run(&["commit", "-q", "-m", "a"]);
+        assert!(!git_dirty(&dir));
+        assert_eq!(git_sha(&dir).len(), 12);
+        std::fs::write(dir.join("results.json"), "{}").unwrap();
+        assert!(!git_dirty(&dir), "untracked files are not the code");
+        std::fs::write(dir.join("a.txt"), "b").unwrap();
+        assert!(git_dirty(&dir));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     #[test]
     fn timestamps_are_iso_utc() {

@@ -15,7 +15,7 @@ use super::protocol::{line, Hello, Job, Reply};
 use super::runner::blank_episode;
 use super::supervisor::{supervise, Event, JobSource, WorkerContext};
 use crate::spec::config::Config;
-use crate::spec::load::load_tasks;
+use crate::spec::load::tasks_of;
 
 /// Jobs as they arrive on stdin; the end of the input ends the slot.
 struct IncomingJobs<R> {
@@ -49,7 +49,7 @@ pub fn serve_slot(input: impl BufRead + Send, out: &mut impl Write, exe: PathBuf
     let hello = hello.map_err(|e| format!("reading the hello: {e}"))?;
     let hello: Hello = serde_json::from_str(&hello).map_err(|e| format!("the hello: {e}"))?;
     let cfg: Config = serde_json::from_value(hello.config.clone()).map_err(|e| format!("the hello's config: {e}"))?;
-    let tasks = load_tasks(&cfg.run.tasks_file).map_err(|e| e.to_string())?;
+    let tasks = tasks_of(&cfg).map_err(|e| e.to_string())?;
     // Worker output goes to this process's stderr, which the executor keeps in its logs.
     let videos = cfg.run.videos != crate::spec::config::VideoSelect::None;
     let progress = Progress::new(ProgressMode::Lines, 0, 0);

@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use super::record::{EpisodeRecord, StepFlow};
+use crate::report::marks::marks;
 use crate::report::summary::{summarize, Summary};
 use crate::report::table::{table_csv, table_markdown};
 
@@ -27,16 +28,33 @@ pub enum StoreError {
     Busy { path: PathBuf },
 }
 
-/// Where and how the run was made, for leaderboards and reruns.
+/// Where and how the run was made, for leaderboards and reruns. Fields added after the first
+/// committed runs default when a summary lacks them, so those summaries still load.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct Provenance {
     pub flowbench_version: String,
     pub git_sha: String,
+    /// The checkout had uncommitted changes to tracked files when the run started
+    /// (`git status --porcelain --untracked-files=no`): `git_sha` is not all of the code that ran.
+    #[serde(default)]
+    pub git_dirty: bool,
     pub backend: String,
     pub model: String,
+    /// The model reads simulator state (`ModelSpec::privileged`: the oracle and what is built
+    /// on it): a reference, not a model scored from its observations.
+    #[serde(default)]
+    pub privileged: bool,
+    /// The Python plugin ran inside the worker's interpreter, beside the simulator, instead of
+    /// in a process of its own (a debugging switch): it could have reached simulator state.
+    #[serde(default)]
+    pub model_in_process: bool,
     pub base_seed: u64,
     pub trials: u32,
     pub config_hash: String,
+    /// sha256 (64 hex digits) of the resolved task definitions the run ran (`config.json`'s
+    /// `task_definitions`, canonical JSON); empty for runs recorded before they were.
+    #[serde(default)]
+    pub tasks_sha256: String,
     /// Python package versions of the engine stack (mujoco, robosuite, pinocchio, numpy).
     pub packages: std::collections::BTreeMap<String, String>,
     pub host: String,
@@ -142,11 +160,12 @@ impl Store {
         self.episodes.sync_data().map_err(write_err(&path))
     }
 
-    /// Writes summary.json, table.md and table.csv from every episode in the file.
+    /// Writes summary.json, table.md and table.csv from every episode in the file; table.md
+    /// explains the provenance's marks (`report::marks`) under the table.
     pub fn finish(&self, provenance: Provenance, na_tasks: &[String], title: &str) -> Result<(RunSummary, String), StoreError> {
         let records = read_episodes(&self.dir.join("episodes.jsonl"))?;
         let summary = summarize(&records, na_tasks);
-        let md = table_markdown(&summary, title);
+        let md = table_markdown(&summary, title, &marks(&provenance));
         let rs = RunSummary { provenance, summary };
         let put = |name: &str, text: String| {
             let p = self.dir.join(name);
@@ -243,6 +262,35 @@ mod tests {
         let d = std::env::temp_dir().join(format!("flowbench-store-{}-{tag}", std::process::id()));
         let _ = std::fs::remove_dir_all(&d);
         d
+    }
+
+    #[test]
+    fn committed_summaries_and_configs_still_load() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let mut runs: Vec<PathBuf> = std::fs::read_dir(root.join("results/baselines")).unwrap().flatten().map(|e| e.path()).collect();
+        runs.push(root.join("tests/fixtures/oracle-mujoco-run"));
+        let mut read = 0;
+        for dir in runs.iter().filter(|d| d.join("summary.json").is_file()) {
+            let run = read_run(dir).unwrap_or_else(|e| panic!("{e}"));
+            let p = &run.summary.provenance;
+            // Written before the fields existed: they take their defaults.
+            assert!(p.tasks_sha256.is_empty() || p.tasks_sha256.len() == 64, "{}", dir.display());
+            // The leaderboard reads each config.json back (through the typed config when it can).
+            let text = std::fs::read_to_string(dir.join("config.json")).unwrap();
+            let config: serde_json::Value = serde_json::from_str(&text).unwrap();
+            assert_eq!(crate::report::leaderboard::eval_hash(&config).len(), 16);
+            match config.get(crate::spec::config_load::TASK_DEFINITIONS_KEY) {
+                None => assert!(!p.model_in_process && p.tasks_sha256.is_empty(), "{}", dir.display()),
+                // A run recorded with its task definitions: its summary names this very config
+                // (issue #12 found a config.json spliced under another run's summary).
+                Some(defs) => {
+                    assert_eq!(p.config_hash, crate::spec::config_hash(&config), "{}", dir.display());
+                    assert_eq!(p.tasks_sha256, crate::spec::config_load::sha256_hex(defs), "{}", dir.display());
+                }
+            }
+            read += 1;
+        }
+        assert!(read >= 2, "only {read} committed runs");
     }
 
     #[test]

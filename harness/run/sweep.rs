@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 
 use super::runner::{run, RunError, RunOptions, RunOutcome, RunPlan};
 use super::store::{read_episodes, RunSummary, StoreError};
+use crate::spec::config_load::without_task_definitions;
 use crate::spec::load::{config_diff, load_config, load_tasks, SpecError};
 use crate::spec::sweep::ResolvedPoint;
 
@@ -48,21 +49,26 @@ fn plan(out: &Path, p: &ResolvedPoint) -> Result<RunPlan, SweepError> {
     let dir = point_dir(out, p);
     let saved = dir.join("config.json");
     let resume = saved.is_file();
+    let (mut cfg, mut resolved) = (p.cfg.clone(), p.resolved.clone());
     if resume {
         // Through the loader, as `run --resume` reads it: a point saved before a knob existed
         // has the knob's default, not a change.
-        let (_, old) = load_config(&saved, None, &[]).map_err(|e| SweepError::SavedConfig {
+        let (saved_cfg, old) = load_config(&saved, None, &[]).map_err(|e| SweepError::SavedConfig {
             label: label(),
             path: saved.clone(),
             message: e.to_string(),
         })?;
-        let diff = config_diff(&old, &p.resolved);
+        // The task definitions the point recorded are checked against the tasks file by the
+        // run plan; the rest must be what the sweep resolves now.
+        let diff = config_diff(&without_task_definitions(&old), &p.resolved);
         if !diff.is_empty() {
             return Err(SweepError::ConfigChanged { label: label(), dir, diff });
         }
+        cfg.task_definitions = saved_cfg.task_definitions;
+        resolved = old;
     }
     let tasks = load_tasks(&p.cfg.run.tasks_file).map_err(|source| SweepError::Spec { label: label(), source })?;
-    RunPlan::new(p.cfg.clone(), p.resolved.clone(), tasks, dir, resume).map_err(|source| SweepError::Run { label: label(), source })
+    RunPlan::new(cfg, resolved, tasks, dir, resume).map_err(|source| SweepError::Run { label: label(), source })
 }
 
 /// Whether every episode of the plan is recorded and the summary counts them all (a run stopped

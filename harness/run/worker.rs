@@ -12,7 +12,7 @@ use super::video::{film_episode, same_outcome, video_path, write_video};
 use crate::control::kinematics::Kinematics;
 use crate::flow::{build_model, FlowPredictor};
 use crate::spec::config::{Config, VideoSelect};
-use crate::spec::load::{load_tasks, Tasks};
+use crate::spec::load::{tasks_of, Tasks};
 
 /// Keeps the protocol safe from anything that prints (a plugin's `print`, a library's banner):
 /// returns a close-on-exec copy of stdout for the protocol and points fd 1 at stderr.
@@ -59,7 +59,7 @@ struct Held {
 fn start(hello: &str) -> Result<Held, String> {
     let hello: Hello = serde_json::from_str(hello).map_err(|e| format!("the driver's hello: {e}"))?;
     let cfg: Config = serde_json::from_value(hello.config).map_err(|e| format!("the driver's config: {e}"))?;
-    let tasks = load_tasks(&cfg.run.tasks_file).map_err(|e| e.to_string())?;
+    let tasks = tasks_of(&cfg).map_err(|e| e.to_string())?;
     let model = build_model(&cfg.run.model, &cfg).map_err(|e| e.to_string())?;
     let xml = crate::sim::robot_mjcf().map_err(|e| e.to_string())?;
     let kin = Kinematics::from_mjcf(xml).map_err(|e| e.to_string())?;

@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use serde::{Deserialize, Serialize};
 
 use super::model::ModelSpec;
+use super::task::TaskFile;
 use crate::observe::query::QueryConfig;
 use crate::observe::robot_mask::RobotMaskConfig;
 use crate::policy::PolicyConfig;
@@ -22,6 +23,13 @@ pub struct Config {
     /// Rollout videos (`flowbench render`, `run.videos`): they never change an episode.
     #[serde(default)]
     pub video: VideoConfig,
+    /// The resolved definitions of the run's tasks (their tasks-file entries with the objects
+    /// and scenes they use, in the tasks file's schema). Never set in flowbench.yaml: the run
+    /// plan writes them into `config.json` (`run::runner::RunPlan`), so that its hashes cover
+    /// the thresholds, masses, step sizes and budgets, and the workers run exactly these. Absent
+    /// in runs recorded before they were.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub task_definitions: Option<TaskFile>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]

@@ -129,13 +129,30 @@ pub fn config_diff(old: &Value, new: &Value) -> Vec<String> {
 }
 
 /// The config's hash: sha256 of its canonical JSON (keys sorted at every level, no whitespace),
-/// in hex, first 16 characters.
+/// in hex, first 16 characters. A recorded config's `task_definitions` are part of it.
 pub fn config_hash(resolved: &Value) -> String {
+    sha256_hex(resolved)[..16].to_string()
+}
+
+/// sha256 of `v`'s canonical JSON (keys sorted at every level, no whitespace), all 64 hex digits.
+pub fn sha256_hex(v: &Value) -> String {
     let mut text = String::new();
-    canonical_json(resolved, &mut text);
+    canonical_json(v, &mut text);
     let digest = Sha256::digest(text.as_bytes());
-    let hex: String = digest.iter().map(|b| format!("{b:02x}")).collect();
-    hex[..16].to_string()
+    digest.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// The top-level key of `config.json` that holds the run's resolved task definitions
+/// (`Config::task_definitions`).
+pub const TASK_DEFINITIONS_KEY: &str = "task_definitions";
+
+/// `resolved` without its `task_definitions`: the config as the config files and flags make it.
+pub fn without_task_definitions(resolved: &Value) -> Value {
+    let mut v = resolved.clone();
+    if let Some(top) = v.as_object_mut() {
+        top.remove(TASK_DEFINITIONS_KEY);
+    }
+    v
 }
 
 fn canonical_json(v: &Value, out: &mut String) {
@@ -469,6 +486,25 @@ mod tests {
             ["control.kp[2]: 600.0 → 1.0", "run.tasks: null → [\"safe-open\"]", "run.trials: 10 → 5"].map(String::from).to_vec()
         );
         assert!(config_diff(&a, &a).is_empty());
+    }
+
+    #[test]
+    fn a_recorded_config_loads_back_with_its_task_definitions() {
+        let (mut c, mut v) = load_config(&base(), None, &[]).unwrap();
+        assert!(v.get(TASK_DEFINITIONS_KEY).is_none(), "flowbench.yaml records no task definitions");
+        let tasks = crate::spec::load_tasks(&root().join("tasks.yaml")).unwrap();
+        let d = tasks.definitions(&["safe-open".to_string()]);
+        c.task_definitions = Some(d.clone());
+        v[TASK_DEFINITIONS_KEY] = serde_json::to_value(&d).unwrap();
+        assert_eq!(serde_json::to_value(&c).unwrap()[TASK_DEFINITIONS_KEY], v[TASK_DEFINITIONS_KEY], "the typed config and the tree agree");
+        let saved = temp_file("with-tasks", &serde_json::to_string(&v).unwrap());
+        let (back, tree) = load_config(&saved, None, &[]).unwrap();
+        std::fs::remove_file(&saved).unwrap();
+        assert_eq!(back.task_definitions, Some(d));
+        assert_eq!(tree, v, "config.json loads back to itself, so --resume finds no difference");
+        assert_eq!(without_task_definitions(&tree), load_config(&base(), None, &[]).unwrap().1);
+        assert_eq!(sha256_hex(&v).len(), 64);
+        assert_eq!(config_hash(&v), sha256_hex(&v)[..16]);
     }
 
     #[test]

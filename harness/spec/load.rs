@@ -7,6 +7,7 @@ use serde::de::{Deserialize, DeserializeOwned, Deserializer, MapAccess, SeqAcces
 use serde_json::Value;
 use serde_saphyr::Spanned;
 
+use super::config::Config;
 use super::task::{ObjectSpec, SceneSpec, TaskFile, TaskSpec};
 
 // The config loader and the tasks-file rules live in their own files; their entry points are
@@ -65,6 +66,32 @@ impl Tasks {
     /// The task ids, in file order.
     pub fn ids(&self) -> Vec<&str> {
         self.file.tasks.iter().map(|t| t.id.as_str()).collect()
+    }
+
+    /// The resolved definitions of the tasks `ids`: their entries with the objects and scenes
+    /// they use, each in file order, as a tasks file of its own (what `config.json` records as
+    /// `task_definitions`). Ids the file lacks are left out.
+    pub fn definitions(&self, ids: &[String]) -> TaskFile {
+        let tasks: Vec<TaskSpec> = self.file.tasks.iter().filter(|t| ids.contains(&t.id)).cloned().collect();
+        TaskFile {
+            version: self.file.version,
+            scenes: self.file.scenes.iter().filter(|s| tasks.iter().any(|t| t.scene == s.id)).cloned().collect(),
+            objects: self.file.objects.iter().filter(|o| tasks.iter().any(|t| t.object == o.id)).cloned().collect(),
+            tasks,
+        }
+    }
+}
+
+/// The tasks a config runs: its recorded `task_definitions` when it has them (a worker runs
+/// what the driver recorded, whatever the tasks file on its machine says), else `run.tasks_file`.
+pub fn tasks_of(cfg: &Config) -> Result<Tasks, SpecError> {
+    match &cfg.task_definitions {
+        Some(file) => {
+            let path = cfg.run.tasks_file.clone();
+            validate_task_file(file, &path)?;
+            Ok(Tasks { file: file.clone(), path })
+        }
+        None => load_tasks(&cfg.run.tasks_file),
     }
 }
 
@@ -389,6 +416,30 @@ mod tests {
         assert_eq!(minimal.ids(), vec!["safe-open"]);
         assert_eq!(minimal.file.scenes.len(), 1);
         assert_eq!(minimal.file.objects.len(), 1);
+    }
+
+    #[test]
+    fn task_definitions_hold_the_tasks_run_with_their_objects_and_scenes_and_load_back() {
+        let tasks = load_tasks(&root().join("tasks.yaml")).unwrap();
+        let ids = vec!["laptop-close".to_string(), "mug-pickup".to_string(), "no-such-task".to_string()];
+        let d = tasks.definitions(&ids);
+        let names = |v: Vec<&str>| v.into_iter().map(String::from).collect::<Vec<_>>();
+        assert_eq!(names(d.tasks.iter().map(|t| t.id.as_str()).collect()), ["mug-pickup", "laptop-close"], "file order");
+        assert_eq!(names(d.objects.iter().map(|o| o.id.as_str()).collect()), ["mug", "laptop"]);
+        assert_eq!(names(d.scenes.iter().map(|s| s.id.as_str()).collect()), ["tabletop-mug", "office"]);
+        // Through JSON (config.json) and back, bit for bit, and valid on its own.
+        let all: Vec<String> = tasks.ids().into_iter().map(String::from).collect();
+        let full = tasks.definitions(&all);
+        assert_eq!(full, tasks.file);
+        let back: TaskFile = serde_json::from_str(&serde_json::to_string(&full).unwrap()).unwrap();
+        assert_eq!(back, tasks.file);
+        let mut cfg = load_config(&root().join("flowbench.yaml"), None, &[]).unwrap().0;
+        cfg.task_definitions = Some(d.clone());
+        let recorded = tasks_of(&cfg).unwrap();
+        assert_eq!(recorded.file, d);
+        assert_eq!(recorded.path, cfg.run.tasks_file);
+        cfg.task_definitions = None;
+        assert_eq!(tasks_of(&cfg).unwrap().file, load_tasks(&cfg.run.tasks_file).unwrap().file);
     }
 
     #[test]

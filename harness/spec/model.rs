@@ -278,6 +278,17 @@ impl ModelSpec {
         Value::Object(m)
     }
 
+    /// The model reads simulator state (the ground-truth motion of the task's part), so its
+    /// score is a reference, not a model's: the oracle, the reversed oracle, and the noisy
+    /// wrapper around either. A plugin, a server and the null model see only the observation.
+    pub fn privileged(&self) -> bool {
+        match self {
+            Self::Oracle | Self::Reversed => true,
+            Self::Noisy { base, .. } => base.privileged(),
+            Self::Null | Self::Python { .. } | Self::Server { .. } => false,
+        }
+    }
+
     /// The name results are reported under: the string form, or the map form as compact JSON.
     pub fn label(&self) -> String {
         self.as_string().unwrap_or_else(|| match self {
@@ -340,6 +351,25 @@ mod tests {
         assert!(m.as_string().is_none());
         assert_eq!(m.label(), "noisy:sigma=2[{\"class\":\"M\",\"kind\":\"python\",\"kwargs\":{\"gain\":3},\"path\":\"m.py\"}]");
         assert_eq!(ModelSpec::from_value(&m.to_value()).unwrap(), m);
+    }
+
+    #[test]
+    fn models_that_read_simulator_state_are_privileged() {
+        for (s, privileged) in [
+            ("oracle", true),
+            ("reversed", true),
+            ("noisy:sigma=2", true),
+            ("null", false),
+            ("python:pkg.mod:Cls", false),
+            ("server:http://127.0.0.1:8765", false),
+        ] {
+            assert_eq!(ModelSpec::parse(s).unwrap().privileged(), privileged, "{s}");
+        }
+        // The noisy wrapper is as privileged as what it wraps.
+        let plugin = serde_json::json!({"kind": "noisy", "sigma": 2, "base": {"kind": "python", "path": "m.py", "class": "M"}});
+        assert!(!ModelSpec::from_value(&plugin).unwrap().privileged());
+        let reversed = serde_json::json!({"kind": "noisy", "sigma": 2, "base": {"kind": "noisy", "base": {"kind": "reversed"}}});
+        assert!(ModelSpec::from_value(&reversed).unwrap().privileged());
     }
 
     #[test]

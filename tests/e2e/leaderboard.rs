@@ -59,40 +59,52 @@ fn ranked_models(dom: &str) -> Vec<String> {
 fn the_leaderboard_groups_escapes_and_sorts_in_a_browser() {
     let dir = scratch("leaderboard");
     let runs = dir.join("runs");
+    let unsafe_name = "python:<script>alert(1)</script>.py:MyModel";
     write_run(&runs.join("a-oracle"), "oracle", 0.1, |_| {});
-    write_run(&runs.join("b-noisy"), "noisy:sigma=<script>alert(1)</script>", 0.1, |r| {
+    write_run(&runs.join("b-noisy"), "noisy:sigma=2", 0.1, |r| {
         r.success = r.success && r.trial < 5;
-        r.ade_cm = Some(6.0);
+        r.ade_cm = Some(3.0);
     });
-    write_run(&runs.join("c-plugin"), "python:my_model.py:MyModel", 0.1, |r| {
+    write_run(&runs.join("c-plugin"), unsafe_name, 0.1, |r| {
         r.success = r.success && r.trial < 8;
         r.ade_cm = Some(2.0);
     });
-    write_run(&runs.join("d-other-beta"), "oracle", 1.0, |_| {});
+    write_run(&runs.join("d-plugin"), "python:other.py:Other", 0.1, |r| {
+        r.success = r.success && r.trial < 8;
+        r.ade_cm = Some(6.0);
+    });
+    write_run(&runs.join("e-other-beta"), "oracle", 1.0, |_| {});
     let out = dir.join("board");
     let (code, text) = flowbench(&["leaderboard", runs.to_str().unwrap(), "--out", out.to_str().unwrap()]);
     assert_eq!(code, 0, "{text}");
 
     let md = std::fs::read_to_string(out.join("leaderboard.md")).unwrap();
-    // Two groups: β = 0.1 (three runs, ranked) and β = 1 (one run, apart).
+    // Two groups: β = 0.1 (four runs) and β = 1 (one run, apart).
     assert_eq!(md.matches("\n## Runs on mujoco").count(), 2, "{md}");
-    assert!(md.contains("| 1 | oracle | 170/180") && md.contains("| 3 | noisy:sigma=<script>"), "{md}");
+    // The two plugins tie for first; the oracle and the noisy oracle read simulator state, so they
+    // stand under them unranked, marked, best first.
+    let at = |needle: &str| md.find(needle).unwrap_or_else(|| panic!("no `{needle}` in\n{md}"));
+    let (c, d) = (at(&format!("| 1 | {unsafe_name} |")), at("| 1 | python:other.py:Other |"));
+    let (oracle, noisy) = (at("| — | oracle [privileged] | 170/180"), at("| — | noisy:sigma=2 [privileged] |"));
+    assert!(c.max(d) < oracle && oracle < noisy, "{md}");
     assert!(md.contains("*paper (real robot)* | 146/180 (81%)"), "{md}");
+    assert!(md.contains("| clothes-fold† |") && md.contains("† assisted_grasp"), "{md}");
+    assert!(md.contains("privileged: the model reads simulator state"), "{md}");
 
     let html = std::fs::read_to_string(out.join("leaderboard.html")).unwrap();
     assert!(!html.contains("<script>alert(1)") && html.contains("&lt;script&gt;alert(1)&lt;/script&gt;"));
+    assert!(html.contains("oracle [privileged]") && html.contains("clothes-fold†"));
 
     let page = out.join("leaderboard.html");
     let (dom, log) = headless_dom(&page, "", &dir.join("profile-1"));
     assert!(!dom.contains("data-script-error=\"") && !log.contains("Uncaught"), "script error:\n{log}");
     assert!(dom.contains("paper (real robot)"));
     let first = ranked_models(&dom);
-    assert_eq!(first.len(), 3, "{first:?}");
-    assert_eq!(first[0], "oracle");
+    assert_eq!(first.len(), 2, "only models that see the observation are ranked: {first:?}");
     // Clicking the ADE header sorts the ranked rows by ADE, largest first.
     let (dom, log) = headless_dom(&page, "#click=ade_cm", &dir.join("profile-2"));
     assert!(!dom.contains("data-script-error=\""), "{log}");
     let by_ade = ranked_models(&dom);
-    assert!(by_ade[0].starts_with("noisy:") && by_ade[1].starts_with("python:") && by_ade[2] == "oracle", "{by_ade:?}");
+    assert!(by_ade[0] == "python:other.py:Other" && by_ade[1].ends_with("MyModel"), "{by_ade:?}");
     assert!(dom.contains("sorted-desc"));
 }
