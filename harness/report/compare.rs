@@ -281,15 +281,19 @@ pub(crate) mod tests {
         Provenance {
             flowbench_version: "0.1.0".to_string(),
             git_sha: "abc".to_string(),
+            git_dirty: false,
             backend: "mujoco".to_string(),
             model: model.to_string(),
+            privileged: false,
+            model_in_process: false,
             base_seed: 0,
             trials: 10,
             config_hash: "0123".to_string(),
+            tasks_sha256: String::new(),
             packages: Default::default(),
             host: "h".to_string(),
             started_at: "t".to_string(),
-            model_in_process: false,
+            cpu: "c".to_string(),
         }
     }
 
