@@ -262,7 +262,7 @@ mod tests {
     }
 
     fn anchor_cfg(radius_m: f64, cap: usize) -> QueryConfig {
-        QueryConfig { radius_m, cap, mode: QueryMode::AnchorKnn }
+        QueryConfig { radius_m, cap, mode: QueryMode::AnchorKnn, source: QuerySource::Scene }
     }
 
     /// A 21×21 grid at 1 cm spacing in the z = 0 plane, centred on the origin.
