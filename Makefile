@@ -46,10 +46,10 @@ build:
 bench: setup
 	./target/release/flowbench run --backend mujoco --model oracle --trials 10
 
-# criterion's pure-Rust benchmarks, then the speed benchmark, which files both under
-# results/perf/<date>-<machine>/.
+# criterion's pure-Rust and plugin-call benchmarks, then the speed benchmark, which files both
+# under results/perf/<date>-<machine>/.
 perf: setup
-	$(CARGO) bench --locked --bench pure
+	$(CARGO) bench --locked --bench pure --bench plugin
 	./target/release/flowbench perf
 
 # One test thread: the end-to-end tests share one embedded interpreter, and each scene's GL

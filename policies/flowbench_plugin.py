@@ -35,6 +35,7 @@ as ``model_error``.
 
 import importlib
 import importlib.util
+import math
 import os
 import sys
 import traceback
@@ -45,6 +46,7 @@ PROTOCOL = "flowbench-flow"
 VERSION = 1
 # The protocol's array types: little-endian, C order.
 DTYPES = {"float32": "<f4", "float64": "<f8"}
+ITEMSIZE = {"float32": 4, "float64": 8}
 
 
 def load(target, class_name, kwargs=None):
@@ -104,8 +106,7 @@ def array_from_buffer(dtype, shape, buffer):
     shape = tuple(int(n) for n in shape)
     if any(n < 0 for n in shape):
         raise ValueError(f"negative extent in shape {shape}")
-    itemsize = np.dtype(DTYPES[dtype]).itemsize
-    if len(buffer) != int(np.prod(shape, dtype=np.int64)) * itemsize:
+    if len(buffer) != math.prod(shape) * ITEMSIZE[dtype]:
         raise ValueError(f"{len(buffer)} bytes for a {dtype} array of shape {shape}")
     return np.frombuffer(buffer, dtype=DTYPES[dtype]).reshape(shape)
 

@@ -28,9 +28,10 @@ import os
 import struct
 import sys
 
-import numpy as np
-
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+POLICIES = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, POLICIES)
+# The project root, as on the in-process path: `python:policies.examples.x:Class` imports here too.
+sys.path.append(os.path.dirname(POLICIES))
 import flowbench_plugin  # noqa: E402
 
 # Limits that keep a garbled length from allocating the machine's memory.
@@ -83,7 +84,7 @@ def read_message(rx):
     for a in header.get("arrays", []):
         if a["dtype"] not in flowbench_plugin.DTYPES:
             raise ValueError(f"unsupported dtype {a['dtype']!r}")
-        nbytes = math.prod(int(n) for n in a["shape"]) * np.dtype(flowbench_plugin.DTYPES[a["dtype"]]).itemsize
+        nbytes = math.prod(int(n) for n in a["shape"]) * flowbench_plugin.ITEMSIZE[a["dtype"]]
         if not 0 <= nbytes <= MAX_ARRAY:
             raise ValueError(f"an array of {nbytes} bytes (at most {MAX_ARRAY})")
         buf = read_exactly(rx, nbytes)

@@ -364,6 +364,28 @@ mod tests {
     }
 
     #[test]
+    fn the_child_dies_with_the_thread_that_started_it() {
+        // What a worker killed by its supervisor leaves: a child nobody drops. The kernel ends it
+        // (PR_SET_PDEATHSIG); unreaped, it lingers only as a zombie.
+        let pid = std::thread::spawn(|| {
+            let m = faulty(serde_json::json!({"faults": {}}), 30.0).unwrap();
+            let pid = alive(&m).unwrap();
+            std::mem::forget(m);
+            pid
+        })
+        .join()
+        .unwrap();
+        let ended = || {
+            std::fs::read_to_string(format!("/proc/{pid}/stat")).map_or(true, |s| s.split(") ").nth(1).is_some_and(|r| r.starts_with('Z')))
+        };
+        let until = Instant::now() + Duration::from_secs(10);
+        while !ended() && Instant::now() < until {
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        assert!(ended(), "the plugin's process {pid} outlived the thread that started it");
+    }
+
+    #[test]
     fn a_plugin_that_cannot_load_is_a_load_error() {
         // Faulty needs `faults`: its constructor raises in the child.
         let e = faulty(serde_json::json!({}), 1.0).err().expect("no faults").to_string();
