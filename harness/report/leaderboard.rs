@@ -215,10 +215,14 @@ fn rank(entries: &mut [Entry]) {
     }
 }
 
+/// What runs ranked together share: the evaluation hash, the backend and `(task, trials)` of
+/// every counted task.
+type GroupKey = (String, String, Vec<(String, u32)>);
+
 /// Reads every run and groups them, with video links relative to `out` (where the leaderboard
 /// goes). Groups are ordered by size (largest first), then hash.
 pub fn build(dirs: &[PathBuf], out: &Path) -> Result<Vec<Group>, LeaderboardError> {
-    let mut groups: BTreeMap<(String, String, Vec<(String, u32)>), Vec<Entry>> = BTreeMap::new();
+    let mut groups: BTreeMap<GroupKey, Vec<Entry>> = BTreeMap::new();
     for d in dirs {
         let (e, hash) = read_entry(d, out)?;
         let task_set: Vec<(String, u32)> = e.summary.tasks.iter().map(|t| (t.task.clone(), t.trials)).collect();

@@ -353,6 +353,27 @@ pub fn leaderboard_html(groups: &[Group]) -> String {
 mod tests {
     use super::*;
 
+    fn group(tasks: &[&str]) -> Group {
+        Group {
+            eval_hash: "h".into(),
+            backend: "mujoco".into(),
+            task_set: tasks.iter().map(|t| (t.to_string(), 10)).collect(),
+            entries: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn the_papers_pooled_row_covers_the_groups_own_tasks() {
+        let all: Vec<&str> = crate::report::paper::PAPER.iter().map(|r| r.task).collect();
+        assert_eq!((paper_label(&group(&all)), paper_success(&group(&all))), ("paper (real robot)".into(), "146/180 (81%)".into()));
+        // SAPIEN's board lacks the fold (8/10 on the real robot).
+        let no_fold: Vec<&str> = all.iter().copied().filter(|t| *t != "clothes-fold").collect();
+        let g = group(&no_fold);
+        assert_eq!((paper_label(&g), paper_success(&g)), ("paper (real robot), the same 17 tasks".into(), "138/170 (81%)".into()));
+        let g = group(&["safe-open", "kettle-pour"]);
+        assert_eq!((paper_label(&g), paper_success(&g)), ("paper (real robot), per task".into(), "—".into()));
+    }
+
     #[test]
     fn text_from_results_is_escaped() {
         assert_eq!(

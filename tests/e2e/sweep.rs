@@ -44,7 +44,11 @@ fn a_sweep_runs_its_points_as_runs_and_resumes() {
     // The oracle's successes are the pairs only the reference solved.
     assert_eq!(rows[2][col("ref_only")], (2 - summary(&out.join("model=reversed"))["overall"]["successes"].as_u64().unwrap()).to_string());
     let md = std::fs::read_to_string(out.join("sweep.md")).unwrap();
-    assert!(md.contains("| `model=reversed` | reversed |") && md.contains("Power (two-sided exact McNemar"), "{md}");
+    // `reversed` reads simulator state: marked (and, run from a checkout with changes, `dirty tree` too).
+    assert!(
+        md.contains("| `model=reversed` [privileged") && md.contains("| reversed |") && md.contains("Power (two-sided exact McNemar"),
+        "{md}"
+    );
     let svg = std::fs::read_to_string(out.join("plot-run.model.svg")).unwrap();
     assert!(svg.starts_with("<svg") && svg.contains("success vs run.model"), "{svg}");
 
