@@ -82,6 +82,7 @@ fn paper_pooled(g: &Group) -> Option<(u32, u32)> {
 fn paper_label(g: &Group) -> String {
     match paper_pooled(g) {
         Some((_, n)) if n == paper_total().1 => "paper (real robot)".to_string(),
+        Some(_) if g.task_set.len() == 1 => "paper (real robot), the same task".to_string(),
         Some(_) => format!("paper (real robot), the same {} tasks", g.task_set.len()),
         None => "paper (real robot), per task".to_string(),
     }
@@ -370,6 +371,7 @@ mod tests {
         let no_fold: Vec<&str> = all.iter().copied().filter(|t| *t != "clothes-fold").collect();
         let g = group(&no_fold);
         assert_eq!((paper_label(&g), paper_success(&g)), ("paper (real robot), the same 17 tasks".into(), "138/170 (81%)".into()));
+        assert_eq!(paper_label(&group(&["safe-open"])), "paper (real robot), the same task");
         let g = group(&["safe-open", "kettle-pour"]);
         assert_eq!((paper_label(&g), paper_success(&g)), ("paper (real robot), per task".into(), "—".into()));
     }

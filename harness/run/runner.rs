@@ -223,7 +223,9 @@ fn episode_line(done: usize, total: usize, r: &EpisodeRecord, rate: f64) -> Stri
         100.0 * rate
     );
     if let (false, Some(m)) = (r.success, &r.message) {
-        if matches!(r.failure, Some(crate::judge::failure::FailureLabel::SimCrash | crate::judge::failure::FailureLabel::TimeoutWall)) {
+        // The harness's own faults say what happened right away.
+        use crate::judge::failure::FailureLabel::{GraspDisturbed, SimCrash, TimeoutWall};
+        if matches!(r.failure, Some(SimCrash | TimeoutWall | GraspDisturbed)) {
             line += &format!(": {m}");
         }
     }
