@@ -82,6 +82,7 @@ fn paper_pooled(g: &Group) -> Option<(u32, u32)> {
 fn paper_label(g: &Group) -> String {
     match paper_pooled(g) {
         Some((_, n)) if n == paper_total().1 => "paper (real robot)".to_string(),
+        Some(_) if g.task_set.len() == 1 => "paper (real robot), the same task".to_string(),
         Some(_) => format!("paper (real robot), the same {} tasks", g.task_set.len()),
         None => "paper (real robot), per task".to_string(),
     }
@@ -352,6 +353,28 @@ pub fn leaderboard_html(groups: &[Group]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn group(tasks: &[&str]) -> Group {
+        Group {
+            eval_hash: "h".into(),
+            backend: "mujoco".into(),
+            task_set: tasks.iter().map(|t| (t.to_string(), 10)).collect(),
+            entries: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn the_papers_pooled_row_covers_the_groups_own_tasks() {
+        let all: Vec<&str> = crate::report::paper::PAPER.iter().map(|r| r.task).collect();
+        assert_eq!((paper_label(&group(&all)), paper_success(&group(&all))), ("paper (real robot)".into(), "146/180 (81%)".into()));
+        // SAPIEN's board lacks the fold (8/10 on the real robot).
+        let no_fold: Vec<&str> = all.iter().copied().filter(|t| *t != "clothes-fold").collect();
+        let g = group(&no_fold);
+        assert_eq!((paper_label(&g), paper_success(&g)), ("paper (real robot), the same 17 tasks".into(), "138/170 (81%)".into()));
+        assert_eq!(paper_label(&group(&["safe-open"])), "paper (real robot), the same task");
+        let g = group(&["safe-open", "kettle-pour"]);
+        assert_eq!((paper_label(&g), paper_success(&g)), ("paper (real robot), per task".into(), "—".into()));
+    }
 
     #[test]
     fn text_from_results_is_escaped() {
