@@ -263,7 +263,8 @@ pub fn perf(args: &PerfArgs, exe: &Path, progress: ProgressMode) -> Result<PathB
     rows.push(Row::new("load_avg_1m_after", None, load_1m(), "load"));
     rows.push(Row::new("cores", None, super::runner::default_jobs() as f64, "cores"));
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
-    // The pure-Rust benchmarks, if `cargo bench --bench pure` has run (`make perf` runs it first).
+    // The criterion benchmarks, if `cargo bench --bench pure --bench plugin` has run (`make perf`
+    // runs it first): the pure-Rust parts and a plugin call, sealed and in process.
     if let Some(text) = criterion_csv(&crate::sim::python::project_root().join("target/criterion")) {
         std::fs::write(out.join("criterion.csv"), text).with_context(|| format!("writing {}", out.join("criterion.csv").display()))?;
     }
