@@ -25,6 +25,7 @@ The process ends when the worker closes its stdin.
 import json
 import math
 import os
+import signal
 import struct
 import sys
 
@@ -125,6 +126,9 @@ def serve(rx, tx, model):
 
 
 def main():
+    # Ctrl-C reaches the whole process group: the worker ends, and with it this process
+    # (PR_SET_PDEATHSIG), without a KeyboardInterrupt trace per worker in the log.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     rx, tx = protocol_streams()
     header, _ = read_message(rx)
     if header is None:
