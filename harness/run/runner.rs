@@ -504,9 +504,7 @@ mod tests {
 /// The CPU's vendor and model, from `/proc/cpuinfo` ("unknown" where it cannot be read).
 fn cpu_name() -> String {
     let info = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
-    let field = |key: &str| {
-        info.lines().find(|l| l.starts_with(key)).and_then(|l| l.split_once(':')).map(|(_, v)| v.trim().to_string())
-    };
+    let field = |key: &str| info.lines().find(|l| l.starts_with(key)).and_then(|l| l.split_once(':')).map(|(_, v)| v.trim().to_string());
     match (field("vendor_id"), field("model name")) {
         (Some(v), Some(m)) => format!("{v} {m}"),
         (None, Some(m)) => m,
