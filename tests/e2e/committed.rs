@@ -56,7 +56,15 @@ fn committed_grasp_phases_past_the_limit_are_grasp_disturbed_and_no_others() {
         for e in &run.episodes {
             let limit = if e.measure_unit == "deg" { 2.0 } else { 0.01 };
             let disturbed = e.failure == Some(FailureLabel::GraspDisturbed);
-            assert_eq!(disturbed, e.grasp_phase_delta >= limit, "{dir} {} #{}: delta {} {}", e.task, e.trial, e.grasp_phase_delta, e.measure_unit);
+            assert_eq!(
+                disturbed,
+                e.grasp_phase_delta >= limit,
+                "{dir} {} #{}: delta {} {}",
+                e.task,
+                e.trial,
+                e.grasp_phase_delta,
+                e.measure_unit
+            );
         }
     }
 }
