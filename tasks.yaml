@@ -53,7 +53,20 @@ objects:
   - id: toycar
     name: Toy Car
     rgb: [0.15, 0.35, 0.85]
-    builder: {kind: toy_car, size_m: [0.12, 0.06, 0.035], wheel_radius_m: 0.015, mass_kg: 0.2, friction: 1.0}
+    # The wheels' armature: 1e-5 kg·m², about 9× a wheel's own inertia (10 g at r = 1.5 cm:
+    # m r²/2 = 1.1e-6), the order of a toy wheel with its hub and axle. PhysX needs it for the
+    # wheels to roll: with the bare 1.1e-6 they slipped 5-15 % (measured pushing the car at
+    # 0.1 m/s); MuJoCo rolls either way. The axles' dry friction (1.2 mN·m, 0.32 N at the tyres
+    # for the whole car) makes a pushed car stop within 7 mm of where the pusher leaves it
+    # (tests/e2e/wheels.rs, docs/physics.md).
+    builder:
+      kind: toy_car
+      size_m: [0.12, 0.06, 0.035]
+      wheel_radius_m: 0.015
+      mass_kg: 0.2
+      friction: 1.0
+      wheel_armature_kgm2: 1.0e-5
+      axle_frictionloss_nm: 1.2e-3
   - id: clothes
     name: Clothes
     rgb: [0.25, 0.55, 0.75]
@@ -79,7 +92,7 @@ objects:
       limit_deg: [0, 110]
       damping: 0.5
       frictionloss: 0.3
-      handle: {length_m: 0.10, radius_m: 0.008, standoff_m: 0.05, from_free_edge_m: 0.07, from_top_m: 0.035}
+      handle: {length_m: 0.10, radius_m: 0.008, standoff_m: 0.05, from_free_edge_m: 0.07, from_top_m: 0.018}
   - id: box
     name: Box
     rgb: [0.72, 0.55, 0.32]
@@ -119,7 +132,7 @@ objects:
       limit_deg: [0, 110]
       damping: 0.8
       frictionloss: 0.4
-      handle: {length_m: 0.12, radius_m: 0.008, standoff_m: 0.05, from_free_edge_m: 0.08, from_top_m: 0.04}
+      handle: {length_m: 0.12, radius_m: 0.008, standoff_m: 0.05, from_free_edge_m: 0.08, from_top_m: 0.018}
   - id: laptop
     name: Laptop
     rgb: [0.20, 0.20, 0.22]
@@ -133,7 +146,7 @@ objects:
       stand_m: 0.05
       limit_deg: [0, 130]
       damping: 0.2
-      frictionloss: 0.5
+      frictionloss: 0.8
       handle: {length_m: 0.08, radius_m: 0.01, standoff_m: 0.045, from_free_edge_m: 0.0, from_top_m: 0.0}
 
 # Budgets count policy steps; each step executes plan_step (3) flow steps of the motion's size.
@@ -203,7 +216,14 @@ tasks:
     initial: {}
     pose: {x_m: [0.48, 0.54], y_m: [-0.05, 0.05], yaw_deg: [-10, 10]}
     motion: {kind: fold, step_deg: 20}
-    success: {kind: folded, within_m: 0.05}
+    # The flow carries no gripper command, so the harness lets the cloth go (switches the assisted
+    # grasp off) as part of the protocol, and only once the grasped edge lies over the far edge:
+    # its vertex centroid within within_m of the far edge's horizontally and at most
+    # release_height_m above it. Success is judged after that release, once the grasped edge has
+    # settled (every vertex below settle_speed_mps for settle_s): within within_m horizontally
+    # and height_within_m vertically. An edge held up over the far edge is never let go, so it
+    # never counts as folded.
+    success: {kind: folded, within_m: 0.05, height_within_m: 0.02, release_height_m: 0.03, settle_speed_mps: 0.01, settle_s: 0.5}
     budget: {steps: 10, sim_time_s: 60}
   - id: safe-open
     instruction: open Safe

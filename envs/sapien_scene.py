@@ -6,7 +6,8 @@ Why Python here: building articulations and render shapes is many small SAPIEN c
 numpy arrays; the stepping and the control law stay in Rust (harness/sim/sapien.rs).
 
 A body tree is plain data, the same for the robot and the objects:
-    {"name", "pose": [x, y, z, qw, qx, qy, qz] (in the parent), "joint": None | {"name",
+    {"name", "pose": [x, y, z, qw, qx, qy, qz] (in the parent), "kinematic" (a top-level body
+     that the harness moves), "joint": None | {"name",
      "kind": "hinge" | "slide" | "free", "axis", "range", "damping", "frictionloss",
      "armature"}, "mass", "com": [7], "inertia": [3] (principal, at "com"), "geoms": [...],
      "children": [...]}
@@ -462,7 +463,12 @@ class World:
             return
         shapes = {"collision": [], "visual": []}
         self._shapes(shapes, body, 0, 0)
-        if free:
+        if body.get("kinematic"):
+            # Moved by the harness (set_kinematic_target), not by contacts or gravity.
+            comp = sapien.physx.PhysxRigidDynamicComponent()
+            comp.kinematic = True
+            entity = self._component(body, comp, shapes)
+        elif free:
             comp = sapien.physx.PhysxRigidDynamicComponent()
             entity = self._component(body, comp, shapes)
             self.free[body["name"]] = None

@@ -283,7 +283,9 @@ fn criterion_text(c: &Criterion) -> String {
         Criterion::Lifted { min_m } => format!("lifted ≥ {} cm", min_m * 100.0),
         Criterion::Pushed { min_m } => format!("pushed ≥ {} cm forward", min_m * 100.0),
         Criterion::Placed { upright_deg, .. } => format!("released, resting on the table, upright within {upright_deg}°"),
-        Criterion::Folded { within_m } => format!("grasped edge within {} cm of the far edge", within_m * 100.0),
+        Criterion::Folded { within_m, height_within_m, .. } => {
+            format!("released, grasped edge within {} cm (and {} cm in height) of the far edge", within_m * 100.0, height_within_m * 100.0)
+        }
     }
 }
 

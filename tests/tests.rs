@@ -16,8 +16,12 @@ mod conformance;
 mod controllers;
 #[path = "e2e/cross_engine.rs"]
 mod cross_engine;
+#[path = "e2e/fold.rs"]
+mod fold;
 #[path = "e2e/gate.rs"]
 mod gate;
+#[path = "e2e/grasp_phase.rs"]
+mod grasp_phase;
 #[path = "e2e/honesty.rs"]
 mod honesty;
 #[path = "e2e/kinematics.rs"]
@@ -46,3 +50,5 @@ mod runs;
 mod sweep;
 #[path = "e2e/video.rs"]
 mod video;
+#[path = "e2e/wheels.rs"]
+mod wheels;

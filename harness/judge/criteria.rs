@@ -38,6 +38,8 @@ pub struct ObjectState {
     /// Cloth: horizontal distance in metres between the grasped edge's vertex centroid and the
     /// far edge's vertex centroid.
     pub fold_gap_m: Option<f64>,
+    /// Cloth: vertical distance in metres between the same two centroids.
+    pub fold_height_m: Option<f64>,
 }
 
 /// The outcome of judging one state against one criterion.
@@ -138,9 +140,25 @@ pub fn evaluate(c: &Criterion, s: &ObjectState) -> Result<Verdict, JudgeError> {
                 ("settled", at_least(s.settled_s, settle_s)),
             ],
         ),
-        Criterion::Folded { within_m } => {
+        Criterion::Folded {
+            within_m,
+            height_within_m,
+            // The run loop applies these when it lets go and accumulates `settled_s`.
+            release_height_m: _,
+            settle_speed_mps: _,
+            settle_s,
+        } => {
             let g = need(s.fold_gap_m, "fold_gap_m")?;
-            (g, vec![("folded", at_most(g, within_m))])
+            let h = need(s.fold_height_m, "fold_height_m")?;
+            (
+                g,
+                vec![
+                    ("released", s.released),
+                    ("folded", at_most(g, within_m)),
+                    ("laid_down", at_most(h, height_within_m)),
+                    ("settled", at_least(s.settled_s, settle_s)),
+                ],
+            )
         }
     };
     Ok(Verdict { success: conditions.iter().all(|&(_, ok)| ok), measure, unit: criterion_measure_unit(c), conditions })
@@ -262,14 +280,38 @@ mod tests {
         assert!(v.conditions[1..].iter().all(|&(_, b)| b));
     }
 
+    fn fold() -> Criterion {
+        Criterion::Folded { within_m: 0.05, height_within_m: 0.02, release_height_m: 0.03, settle_speed_mps: 0.01, settle_s: 0.5 }
+    }
+
+    fn laid(gap: f64, height: f64) -> ObjectState {
+        ObjectState { fold_gap_m: Some(gap), fold_height_m: Some(height), released: true, settled_s: 0.5, ..Default::default() }
+    }
+
     #[test]
-    fn folded_threshold() {
-        let c = Criterion::Folded { within_m: 0.05 };
-        let s = |g| ObjectState { fold_gap_m: Some(g), ..Default::default() };
-        assert!(ok(&c, &s(0.05)));
-        assert!(!ok(&c, &s(0.05 + D)));
-        assert!(ok(&c, &s(0.05 - D)));
-        assert_eq!(evaluate(&c, &s(0.3)).unwrap().unit, "m");
+    fn folded_thresholds_each_condition() {
+        let c = fold();
+        assert!(ok(&c, &laid(0.05, 0.02)));
+        assert!(!ok(&c, &laid(0.05 + D, 0.0)));
+        assert!(ok(&c, &laid(0.05 - D, 0.0)));
+        assert!(!ok(&c, &laid(0.0, 0.02 + D)));
+        assert_eq!(evaluate(&c, &laid(0.3, 0.0)).unwrap().unit, "m");
+        assert_eq!(evaluate(&c, &laid(0.3, 0.0)).unwrap().measure, 0.3);
+    }
+
+    #[test]
+    fn an_edge_held_over_the_far_edge_is_no_fold() {
+        // Regression (issue #12): the fold was judged horizontally only, so holding the grasped
+        // edge 10 cm above the far edge, never let go, counted as folded.
+        let c = fold();
+        let held_up = ObjectState { fold_gap_m: Some(0.0), fold_height_m: Some(0.10), released: false, ..Default::default() };
+        let v = evaluate(&c, &held_up).unwrap();
+        assert!(!v.success);
+        assert_eq!(v.conditions[0], ("released", false));
+        assert_eq!(v.conditions[2], ("laid_down", false));
+        // Laid down but still in the hand, or let go and still moving: not yet.
+        assert!(!ok(&c, &ObjectState { released: false, ..laid(0.0, 0.005) }));
+        assert!(!ok(&c, &ObjectState { settled_s: 0.5 - D, ..laid(0.0, 0.005) }));
     }
 
     #[test]
@@ -280,7 +322,7 @@ mod tests {
             (Criterion::RevoluteClose { max_deg: 5.0 }, "joint_deg"),
             (Criterion::PrismaticOpen { within_m: 0.05 }, "joint_m"),
             (Criterion::PrismaticClose { within_m: 0.05 }, "joint_m"),
-            (Criterion::Folded { within_m: 0.05 }, "fold_gap_m"),
+            (fold(), "fold_gap_m"),
         ];
         for (c, field) in cases {
             match evaluate(&c, &empty) {
@@ -318,6 +360,6 @@ mod tests {
     fn units() {
         assert_eq!(criterion_measure_unit(&Criterion::RevoluteClose { max_deg: 5.0 }), "deg");
         assert_eq!(criterion_measure_unit(&placed()), "m");
-        assert_eq!(criterion_measure_unit(&Criterion::Folded { within_m: 0.05 }), "m");
+        assert_eq!(criterion_measure_unit(&fold()), "m");
     }
 }

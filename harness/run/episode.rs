@@ -119,10 +119,54 @@ fn judge(engine: &dyn Engine, l: &Loop<'_>) -> Result<Verdict, SimError> {
             let a = cloth_centroid(engine, &l.trial, near_edge)?;
             let b = cloth_centroid(engine, &l.trial, far_edge)?;
             s.fold_gap_m = Some((a - b).xy().norm());
+            s.fold_height_m = Some((a.z - b.z).abs());
         }
     }
     // The criterion fits the part by tasks.yaml's validation, so a missing field is a harness bug.
     evaluate(&l.spec.task.success, &s).map_err(|e| SimError::Python(format!("judge: {e}")))
+}
+
+/// The harness's release rule, part of the protocol because the flow carries no gripper command:
+/// putdown opens the hand once the object is within `RELEASE_HEIGHT_M` of the table; the fold lets
+/// the cloth go (the assisted grasp) once the grasped edge lies over the far edge, within the
+/// criterion's horizontal reach and at most `release_height_m` above it. Nothing is let go
+/// higher up, so a model that holds the object or the edge in the air never succeeds.
+fn release_due(engine: &dyn Engine, l: &Loop<'_>) -> Result<bool, SimError> {
+    Ok(match (&l.trial.part, &l.spec.task.success) {
+        (Part::Free { body, bbox, .. }, Criterion::Placed { .. }) => bottom_z(&engine.body_pose(body)?, bbox) <= RELEASE_HEIGHT_M,
+        (Part::Cloth { near_edge, far_edge }, Criterion::Folded { within_m, release_height_m, .. }) => {
+            let a = cloth_centroid(engine, &l.trial, near_edge)?;
+            let b = cloth_centroid(engine, &l.trial, far_edge)?;
+            (a - b).xy().norm() <= *within_m && a.z - b.z <= *release_height_m
+        }
+        _ => false,
+    })
+}
+
+/// Opens the hand (putdown) or switches the assisted grasp off (the fold).
+fn let_go(engine: &mut dyn Engine, l: &Loop<'_>) -> Result<(), SimError> {
+    match l.trial.part {
+        Part::Cloth { .. } => engine.set_attached(&l.trial.grasp.attach, false),
+        _ => engine.set_fingers(None, Fingers::Open),
+    }
+}
+
+/// The cloth's grasped-edge centroid, whose motion over a settle chunk is the cloth's settle
+/// speed: its vertices jitter in their contacts at 0.1–0.2 m/s while the edge as a whole moves
+/// millimetres a second, so no single vertex's speed ever settles.
+fn released_edge(engine: &dyn Engine, l: &Loop<'_>) -> Result<Option<Point3<f64>>, SimError> {
+    match &l.trial.part {
+        Part::Cloth { near_edge, .. } => Ok(Some(cloth_centroid(engine, &l.trial, near_edge)?)),
+        _ => Ok(None),
+    }
+}
+
+/// The settle speed of a criterion that is judged after a release.
+fn settle_speed(c: &Criterion) -> Option<f64> {
+    match *c {
+        Criterion::Placed { settle_speed_mps, .. } | Criterion::Folded { settle_speed_mps, .. } => Some(settle_speed_mps),
+        _ => None,
+    }
 }
 
 fn is_held(engine: &dyn Engine, l: &Loop<'_>) -> Result<bool, SimError> {
@@ -488,28 +532,28 @@ fn drive(
             }
         }
 
-        // putdown's release rule: the harness opens the hand, and only near the table.
-        if task.action == Action::Putdown && !l.released {
-            if let Part::Free { body, bbox, .. } = &l.trial.part {
-                if bottom_z(&engine.body_pose(body)?, bbox) <= RELEASE_HEIGHT_M {
-                    engine.set_fingers(None, Fingers::Open)?;
-                    l.released = true;
-                }
-            }
+        // The release rule (putdown near the table, the fold over the far edge): see `release_due`.
+        if !l.released && release_due(engine, &l)? {
+            let_go(engine, &l)?;
+            l.released = true;
         }
         if l.released {
-            if let Criterion::Placed { settle_speed_mps, .. } = task.success {
-                let body = match &l.trial.part {
-                    Part::Free { body, .. } => body.clone(),
-                    _ => unreachable!("putdown tasks move free bodies"),
-                };
+            if let Some(settle_speed_mps) = settle_speed(&task.success) {
                 let mut waited = 0.0;
                 while waited < RELEASE_WAIT_S {
+                    let edge = released_edge(engine, &l)?;
                     ctl.hold(engine, RELEASE_CHUNK_S)?;
                     waited += RELEASE_CHUNK_S;
-                    let speed = engine.body_speed(&body)?;
+                    let speed = match (edge, &l.trial.part) {
+                        (Some(p), _) => (released_edge(engine, &l)?.unwrap_or(p) - p).norm() / RELEASE_CHUNK_S,
+                        (None, Part::Free { body, .. }) => engine.body_speed(body)?,
+                        _ => 0.0,
+                    };
                     l.settled_s = crate::judge::criteria::update_settled(l.settled_s, speed, settle_speed_mps, RELEASE_CHUNK_S);
                     verdict = judge(engine, &l)?;
+                    if std::env::var("FB_TRACE").is_ok() {
+                        eprintln!("trace step={step} waited={waited:.1} speed={speed:.4} settled={:.1} measure={:.4} {:?}", l.settled_s, verdict.measure, verdict.conditions);
+                    }
                     if verdict.success {
                         break;
                     }
@@ -518,6 +562,15 @@ fn drive(
         }
 
         verdict = judge(engine, &l)?;
+        if std::env::var("FB_TRACE").is_ok() {
+            let rel = match &l.trial.part {
+                Part::Cloth { near_edge, far_edge } => {
+                    (cloth_centroid(engine, &l.trial, near_edge)? - cloth_centroid(engine, &l.trial, far_edge)?).z
+                }
+                _ => 0.0,
+            };
+            eprintln!("trace step={step} released={} measure={:.4} dz={rel:.4} {:?}", l.released, verdict.measure, verdict.conditions);
+        }
         record.measure = Some(verdict.measure);
         record.sim_time_s = engine.time() - t0;
         if verdict.success {

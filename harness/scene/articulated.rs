@@ -9,6 +9,9 @@ use super::{Fingers, Grasp, Part};
 use crate::spec::task::{DrawerSpec, GraspMode, HandleSpec, HingedDoorSpec, HingedLidSpec};
 
 const PANEL_MASS_KG: f64 = 4.0;
+/// Doors, lids and drawers have no motor behind their joint, so nothing but the part itself turns
+/// with it: its inertia comes from its geoms, and the joint adds none (docs/physics.md).
+const PART_ARMATURE: f64 = 0.0;
 /// How far a closed grasp on the drawer's handle leans back from vertical (see `handle_grasp`).
 const DRAWER_LEAN_DEG: f64 = 40.0;
 
@@ -142,6 +145,7 @@ pub fn hinged_door(id: &str, pose: Isometry3<f64>, spec: &HingedDoorSpec, rgba: 
         range: [limit_deg[0].to_radians(), limit_deg[1].to_radians()],
         damping,
         frictionloss,
+        armature: PART_ARMATURE,
     });
     let door_rgba = [rgba[0] * 0.85, rgba[1] * 0.85, rgba[2] * 0.85, 1.0];
     door.geoms.push(panel([t, w - 0.004, hh - 0.004], [t / 2.0, -s * w / 2.0, hh / 2.0], door_rgba, door_mass));
@@ -193,6 +197,7 @@ pub fn hinged_lid(id: &str, pose: Isometry3<f64>, spec: &HingedLidSpec, rgba: [f
         range: [limit_deg[0].to_radians(), limit_deg[1].to_radians()],
         damping,
         frictionloss,
+        armature: PART_ARMATURE,
     });
     let lid_rgba = [rgba[0] * 0.8, rgba[1] * 0.8, rgba[2] * 0.8, 1.0];
     lid.geoms.push(panel([d, w, lid_t], [0.0, -s * w / 2.0, lid_t / 2.0 + 0.001], lid_rgba, lid_mass));
@@ -233,6 +238,7 @@ pub fn drawer(id: &str, pose: Isometry3<f64>, spec: &DrawerSpec, rgba: [f64; 4],
         range: [0.0, travel],
         damping,
         frictionloss,
+        armature: PART_ARMATURE,
     });
     let front_rgba = [rgba[0] * 0.85, rgba[1] * 0.85, rgba[2] * 0.85, 1.0];
     let t = wall;

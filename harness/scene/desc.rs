@@ -33,10 +33,6 @@ pub enum JointKind {
     Free,
 }
 
-/// The rotor inertia every hinge and slide carries (kg·m² or kg), in every engine: it keeps light
-/// parts (a toy car's wheels) stable at the 2 ms step.
-pub const JOINT_ARMATURE: f64 = 0.01;
-
 /// The floor, below the table, in the robot base frame (only the camera sees it).
 pub const FLOOR_Z: f64 = -0.75;
 
@@ -64,12 +60,24 @@ pub struct Joint {
     pub range: [f64; 2],
     pub damping: f64,
     pub frictionloss: f64,
+    /// Inertia added on the joint's own coordinate (kg·m² for a hinge, kg for a slide), in every
+    /// engine: a motor's rotor reflected through its gearing. Set per joint at physical scale
+    /// (docs/physics.md); a passive part's own inertia comes from its geoms, not from here.
+    pub armature: f64,
 }
 
 impl Joint {
     /// A free joint (6 DoF): the body moves only by contact and gravity.
     pub fn free(name: impl Into<String>) -> Self {
-        Self { name: name.into(), kind: JointKind::Free, axis: Vector3::z(), range: [0.0, 0.0], damping: 0.0, frictionloss: 0.0 }
+        Self {
+            name: name.into(),
+            kind: JointKind::Free,
+            axis: Vector3::z(),
+            range: [0.0, 0.0],
+            damping: 0.0,
+            frictionloss: 0.0,
+            armature: 0.0,
+        }
     }
 }
 
@@ -81,11 +89,15 @@ pub struct Body {
     pub joint: Option<Joint>,
     pub geoms: Vec<Geom>,
     pub children: Vec<Body>,
+    /// A top-level body without a joint that the harness moves (`Engine::move_kinematic`) and
+    /// physics does not: a mocap body in MuJoCo, a kinematic actor in SAPIEN. Contacts push other
+    /// bodies out of its way, and nothing pushes it back (a test's pusher).
+    pub kinematic: bool,
 }
 
 impl Body {
     pub fn new(name: impl Into<String>, pose: Isometry3<f64>) -> Self {
-        Self { name: name.into(), pose, joint: None, geoms: Vec::new(), children: Vec::new() }
+        Self { name: name.into(), pose, joint: None, geoms: Vec::new(), children: Vec::new(), kinematic: false }
     }
 
     /// Every body name in this subtree, depth first.

@@ -7,7 +7,7 @@ use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
 
 use super::articulated::Built;
 use super::desc::{along, at, Body, Cloth, Geom, Joint, JointKind, Shape};
-use super::{Fingers, Grasp, Part};
+use super::{Fingers, Grasp, Part, PAD_INSET_M, PALM_BEHIND_TCP_M, PALM_CLEARANCE_M};
 use crate::spec::task::{ClothSpec, GraspMode, MugSpec, ToyCarSpec};
 
 /// Tool z down, fingers closing along the body's local y (across the object).
@@ -41,9 +41,12 @@ pub fn mug(id: &str, pose: Isometry3<f64>, spec: &MugSpec, rgba: [f64; 4], mode:
     }
     let grasp = Grasp {
         body: b.name.clone(),
-        tcp_in_body: Isometry3::from_parts(Vector3::new(0.0, 0.0, height * 0.62).into(), down_across_y()),
+        // As high as the palm allows: at 0.62 of the height the palm started 5 mm inside the rim
+        // and pushed a held mug down 5 mm during the grasp phase (issue #12).
+        tcp_in_body: Isometry3::from_parts(Vector3::new(0.0, 0.0, height - PALM_BEHIND_TCP_M + PALM_CLEARANCE_M).into(), down_across_y()),
         fingers: Fingers::Closed,
-        start_opening_m: if mode == GraspMode::InHand { radius - 0.001 } else { 0.04 },
+        // In hand, the pads start on the mug's surface, not inside it.
+        start_opening_m: if mode == GraspMode::InHand { radius + PAD_INSET_M } else { 0.04 },
         attach: Vec::new(),
         position_only: false,
     };
@@ -57,7 +60,7 @@ const PUSH_PITCH_DEG: f64 = 40.0;
 
 /// A toy car: a box body over four wheels on free-spinning hinges; forward is local +x.
 pub fn toy_car(id: &str, pose: Isometry3<f64>, spec: &ToyCarSpec, rgba: [f64; 4], mode: GraspMode) -> Built {
-    let ToyCarSpec { size_m, wheel_radius_m: wheel_r, mass_kg: mass, friction } = *spec;
+    let ToyCarSpec { size_m, wheel_radius_m: wheel_r, mass_kg: mass, friction, wheel_armature_kgm2, axle_frictionloss_nm } = *spec;
     let [l, w, h] = size_m;
     let wheel_w = 0.012;
     let wheel_mass = mass * 0.05;
@@ -82,8 +85,11 @@ pub fn toy_car(id: &str, pose: Isometry3<f64>, spec: &ToyCarSpec, rgba: [f64; 4]
             kind: JointKind::Hinge,
             axis: Vector3::y(),
             range: [0.0, 0.0],
-            damping: 0.0005,
-            frictionloss: 0.0,
+            // Dry axle friction stops the car; viscous damping would brake it harder the faster
+            // it is pushed and still let it creep (docs/physics.md).
+            damping: 0.0,
+            frictionloss: axle_frictionloss_nm,
+            armature: wheel_armature_kgm2,
         });
         wheel.geoms.push(Geom {
             shape: Shape::Cylinder { radius: wheel_r, length: wheel_w },
@@ -94,14 +100,18 @@ pub fn toy_car(id: &str, pose: Isometry3<f64>, spec: &ToyCarSpec, rgba: [f64; 4]
         });
         b.children.push(wheel);
     }
+    let cabin_top = zc + h * 0.8 + h * 0.3;
     let tcp = match mode {
         // Closed fingers just behind the rear bumper, at the body's height.
         GraspMode::Behind => Vector3::new(-l / 2.0 - 0.022, 0.0, zc),
-        _ => Vector3::new(0.0, 0.0, zc + 0.005),
+        // From above, the palm clear of the cabin (at zc + 5 mm it started 2.5 mm inside it).
+        _ => Vector3::new(0.0, 0.0, cabin_top - PALM_BEHIND_TCP_M + PALM_CLEARANCE_M),
     };
     let start_opening_m = match mode {
         GraspMode::Behind => 0.0,
-        GraspMode::InHand => w / 2.0 - 0.001,
+        // The pads start on the car's sides, not inside them: 2 mm in, PhysX pushed the fingers
+        // apart while the car fell free (issue #12).
+        GraspMode::InHand => w / 2.0 + PAD_INSET_M,
         _ => 0.04,
     };
     // Pushing, the hand leans back towards the robot (and the camera, which looks down at about
@@ -159,4 +169,61 @@ pub fn cloth(id: &str, pose: Isometry3<f64>, spec: &ClothSpec, rgba: [f64; 4]) -
         position_only: true,
     };
     (cloth, Part::Cloth { near_edge, far_edge }, grasp)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::desc::Shape;
+
+    /// The highest point of a body's geoms, in its frame.
+    fn top(b: &Body) -> f64 {
+        b.geoms
+            .iter()
+            .map(|g| {
+                let half = match g.shape {
+                    Shape::Box { size } => size.z / 2.0,
+                    Shape::Cylinder { length, .. } | Shape::Capsule { length, .. } if g.pose.rotation.angle() < 1e-9 => length / 2.0,
+                    Shape::Capsule { radius, .. } | Shape::Cylinder { radius, .. } | Shape::Sphere { radius } => radius,
+                };
+                g.pose.translation.vector.z + half
+            })
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    fn car_spec() -> ToyCarSpec {
+        ToyCarSpec {
+            size_m: [0.12, 0.06, 0.035],
+            wheel_radius_m: 0.015,
+            mass_kg: 0.2,
+            friction: 1.0,
+            wheel_armature_kgm2: 1e-5,
+            axle_frictionloss_nm: 1.2e-3,
+        }
+    }
+
+    #[test]
+    fn grasps_from_above_keep_the_palm_clear_of_the_object() {
+        // Regression (issue #12): the palm started 5 mm inside a held mug's rim and 2.5 mm inside
+        // the car's cabin, and pushed the object down during the grasp phase.
+        let mug_spec = MugSpec { radius_m: 0.033, height_m: 0.095, mass_kg: 0.28, friction: 1.0 };
+        for mode in [GraspMode::InHand, GraspMode::BodyClosed] {
+            for built in [
+                mug("m", Isometry3::identity(), &mug_spec, [1.0; 4], mode),
+                toy_car("c", Isometry3::identity(), &car_spec(), [1.0; 4], mode),
+            ] {
+                let palm = built.grasp.tcp_in_body * Point3::new(0.0, 0.0, -PALM_BEHIND_TCP_M);
+                let t = top(&built.root);
+                assert!(palm.z >= t + PALM_CLEARANCE_M - 1e-12, "{}: palm at {:.4} m, object top at {t:.4} m", built.root.name, palm.z);
+                // The pads still close on the body's sides, below its top.
+                assert!(built.grasp.tcp_in_body.translation.vector.z < t - 0.01);
+            }
+        }
+    }
+
+    #[test]
+    fn in_hand_pads_start_on_the_surface() {
+        let built = toy_car("c", Isometry3::identity(), &car_spec(), [1.0; 4], GraspMode::InHand);
+        assert!((built.grasp.start_opening_m - PAD_INSET_M - 0.03).abs() < 1e-12);
+    }
 }

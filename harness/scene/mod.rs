@@ -13,6 +13,17 @@ use nalgebra::{Isometry3, Point3, Vector3};
 pub use desc::SceneDesc;
 pub use layout::{build_trial, build_trial_from, draw_trial, extreme_draws, TrialDraw};
 
+/// robosuite's Panda finger pads stand this far inside the finger joint's opening: at an opening
+/// of o (metres per finger) their faces are o − PAD_INSET_M from the TCP.
+pub const PAD_INSET_M: f64 = 0.001;
+
+/// robosuite's Panda hand: the underside of its palm stands this far behind the TCP along the
+/// approach axis (its collision mesh, measured in the compiled model). A grasp from above must
+/// keep the palm clear of the object's top, or the palm starts inside it and pushes it away.
+pub const PALM_BEHIND_TCP_M: f64 = 0.031;
+/// How far above an object's top a grasp from above keeps the palm.
+pub const PALM_CLEARANCE_M: f64 = 0.003;
+
 /// How the fingers are set when the grasp phase ends.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Fingers {

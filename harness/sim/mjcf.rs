@@ -5,7 +5,7 @@ use std::fmt::Write;
 
 use nalgebra::{Isometry3, UnitQuaternion};
 
-use crate::scene::desc::{Body, Cloth, Geom, JointKind, SceneDesc, Shape, FLOOR_Z, JOINT_ARMATURE, LIGHTS};
+use crate::scene::desc::{Body, Cloth, Geom, JointKind, SceneDesc, Shape, FLOOR_Z, LIGHTS};
 
 /// The hand body that the cloth's assisted grasp attaches vertices to.
 pub const HAND_BODY: &str = "gripper0_eef";
@@ -44,7 +44,8 @@ fn geom_xml(out: &mut String, g: &Geom, name: &str) {
 }
 
 fn body_xml(out: &mut String, b: &Body) {
-    let _ = writeln!(out, "<body name=\"{}\" {}>", b.name, pose_attrs(&b.pose));
+    let mocap = if b.kinematic { " mocap=\"true\"" } else { "" };
+    let _ = writeln!(out, "<body name=\"{}\" {}{mocap}>", b.name, pose_attrs(&b.pose));
     if let Some(j) = &b.joint {
         match j.kind {
             JointKind::Free => {
@@ -56,11 +57,12 @@ fn body_xml(out: &mut String, b: &Body) {
                 let range = if limited { format!(" range=\"{}\" limited=\"true\"", v3(&j.range)) } else { " limited=\"false\"".into() };
                 let _ = writeln!(
                     out,
-                    "<joint name=\"{}\" type=\"{kind}\" axis=\"{}\" pos=\"0 0 0\"{range} damping=\"{}\" frictionloss=\"{}\" armature=\"{JOINT_ARMATURE}\"/>",
+                    "<joint name=\"{}\" type=\"{kind}\" axis=\"{}\" pos=\"0 0 0\"{range} damping=\"{}\" frictionloss=\"{}\" armature=\"{}\"/>",
                     j.name,
                     v3(j.axis.as_slice()),
                     j.damping,
-                    j.frictionloss
+                    j.frictionloss,
+                    j.armature
                 );
             }
         }

@@ -120,6 +120,13 @@ pub trait Engine {
     fn tcp_pose(&self) -> Result<Isometry3<f64>, SimError>;
     /// Each finger's opening, metres.
     fn finger_opening(&self) -> Result<f64, SimError>;
+    /// Carries the weight of a free body and of every body jointed below it (a toy car's wheels)
+    /// while `on`: gravity then does not move it, contacts still do. The grasp phase holds an
+    /// in-hand object so until the fingers have closed on it.
+    fn set_weightless(&mut self, body: &str, on: bool) -> Result<(), SimError>;
+    /// Where a kinematic body (`Body::kinematic`) is to be after the next physics step: the
+    /// engine moves it there at the implied velocity, whatever is in its way.
+    fn move_kinematic(&mut self, body: &str, pose: &Isometry3<f64>) -> Result<(), SimError>;
     /// Switches the assisted grasp's constraints, holding the vertices where they are now.
     fn set_attached(&mut self, bodies: &[String], on: bool) -> Result<(), SimError>;
     /// Wall time spent rendering and stepping so far, for the per-stage timings.

@@ -548,6 +548,47 @@ impl Engine for MujocoEngine {
         .map_err(py_err)
     }
 
+    fn set_weightless(&mut self, body: &str, on: bool) -> Result<(), SimError> {
+        let root = self.body_id(body)?;
+        Python::attach(|py| -> PyResult<()> {
+            let m = self.m.bind(py);
+            let parent = ints(m, "body_parentid")?;
+            let mass = f64s(m, "body_mass")?;
+            let g = f64s(&m.getattr("opt")?, "gravity")?;
+            // A body is in the subtree if its chain of parents reaches `root` (parents come first).
+            let mut inside = vec![false; parent.len()];
+            inside[root] = true;
+            for b in root + 1..parent.len() {
+                inside[b] = inside[parent[b] as usize];
+            }
+            self.with_data(py, "xfrc_applied", |s| {
+                for (b, _) in inside.iter().enumerate().filter(|(_, &i)| i) {
+                    // xfrc_applied acts at the body's centre of mass, where its weight does.
+                    for k in 0..3 {
+                        s[6 * b + k] = if on { -mass[b] * g[k] } else { 0.0 };
+                    }
+                }
+            })
+        })
+        .map_err(py_err)
+    }
+
+    fn move_kinematic(&mut self, body: &str, pose: &Isometry3<f64>) -> Result<(), SimError> {
+        let b = self.body_id(body)?;
+        Python::attach(|py| -> PyResult<Result<(), SimError>> {
+            let mocap = ints(self.m.bind(py), "body_mocapid")?[b];
+            if mocap < 0 {
+                return Ok(Err(SimError::UnknownName { kind: "kinematic body", name: body.into() }));
+            }
+            let k = mocap as usize;
+            let (t, r) = (pose.translation.vector, pose.rotation);
+            self.with_data(py, "mocap_pos", |s| s[3 * k..3 * k + 3].copy_from_slice(&[t.x, t.y, t.z]))?;
+            self.with_data(py, "mocap_quat", |s| s[4 * k..4 * k + 4].copy_from_slice(&[r.w, r.i, r.j, r.k]))?;
+            Ok(Ok(()))
+        })
+        .map_err(py_err)?
+    }
+
     fn set_attached(&mut self, bodies: &[String], on: bool) -> Result<(), SimError> {
         let hand = self.body_pose(mjcf::HAND_BODY)?;
         let mut edits = Vec::new();

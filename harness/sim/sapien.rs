@@ -13,7 +13,7 @@ use serde_json::{json, Value};
 
 use super::python::describe;
 use super::{ArmState, Engine, Frame, SimError};
-use crate::scene::desc::{Body, Camera, Geom, JointKind, SceneDesc, Shape, FLOOR_Z, JOINT_ARMATURE, LIGHTS};
+use crate::scene::desc::{Body, Camera, Geom, JointKind, SceneDesc, Shape, FLOOR_Z, LIGHTS};
 use crate::scene::inertia::mass_properties;
 use crate::scene::Fingers;
 
@@ -74,10 +74,10 @@ fn body_json(b: &Body) -> Value {
         let limited = j.range[1] > j.range[0];
         json!({"name": j.name, "kind": kind, "axis": [j.axis.x, j.axis.y, j.axis.z], "pos": [0.0, 0.0, 0.0],
                "range": if limited { j.range } else { [0.0, 0.0] }, "damping": j.damping, "frictionloss": j.frictionloss,
-               "armature": if j.kind == JointKind::Free { 0.0 } else { JOINT_ARMATURE }})
+               "armature": j.armature})
     });
     json!({
-        "name": b.name, "pose": pose7(&b.pose), "joint": joint, "mass": mp.mass, "com": pose7(&com),
+        "name": b.name, "pose": pose7(&b.pose), "joint": joint, "kinematic": b.kinematic, "mass": mp.mass, "com": pose7(&com),
         "inertia": [moments.x, moments.y, moments.z],
         "geoms": b.geoms.iter().map(geom_json).collect::<Vec<_>>(),
         "children": b.children.iter().map(body_json).collect::<Vec<_>>(),
@@ -517,6 +517,42 @@ impl Engine for SapienEngine {
         .map_err(py_err)
     }
 
+    fn set_weightless(&mut self, body: &str, on: bool) -> Result<(), SimError> {
+        let art = self.free.get(body).ok_or_else(|| SimError::UnknownName { kind: "free body", name: body.into() })?;
+        Python::attach(|py| -> PyResult<()> {
+            let components: Vec<Bound<'_, PyAny>> = match art {
+                Some(a) => a.bind(py).call_method0("get_links")?.try_iter()?.collect::<PyResult<_>>()?,
+                None => {
+                    let rigid = py.import("sapien")?.getattr("physx")?.getattr("PhysxRigidDynamicComponent")?;
+                    vec![self.entities[body].bind(py).call_method1("find_component_by_type", (rigid,))?]
+                }
+            };
+            for c in components {
+                c.setattr("disable_gravity", on)?;
+            }
+            Ok(())
+        })
+        .map_err(py_err)
+    }
+
+    fn move_kinematic(&mut self, body: &str, pose: &Isometry3<f64>) -> Result<(), SimError> {
+        Python::attach(|py| -> Result<(), SimError> {
+            let e = self.entity(py, body)?;
+            (|| -> PyResult<bool> {
+                let physx = py.import("sapien")?.getattr("physx")?;
+                let c = e.call_method1("find_component_by_type", (physx.getattr("PhysxRigidDynamicComponent")?,))?;
+                if c.is_none() || !c.getattr("kinematic")?.extract::<bool>()? {
+                    return Ok(false);
+                }
+                c.call_method1("set_kinematic_target", (to_pose(py, pose)?,))?;
+                Ok(true)
+            })()
+            .map_err(py_err)?
+            .then_some(())
+            .ok_or_else(|| SimError::UnknownName { kind: "kinematic body", name: body.into() })
+        })
+    }
+
     fn set_attached(&mut self, _bodies: &[String], _on: bool) -> Result<(), SimError> {
         Err(SimError::Unsupported { backend: "sapien", what: "the cloth's assisted grasp" })
     }
@@ -568,7 +604,7 @@ mod tests {
         assert_eq!(v["joint"]["range"], json!(j.range));
         assert_eq!(v["joint"]["damping"], json!(j.damping));
         assert_eq!(v["joint"]["frictionloss"], json!(j.frictionloss));
-        assert_eq!(v["joint"]["armature"], json!(JOINT_ARMATURE));
+        assert_eq!(v["joint"]["armature"], json!(j.armature));
         assert_eq!(v["mass"], json!(door.geoms.iter().map(|g| g.mass_kg).sum::<f64>()));
         assert_eq!(v["geoms"].as_array().unwrap().len(), door.geoms.len());
         assert_eq!(spec["camera"]["pose"], pose7(&sapien_camera_pose(&trial.desc.camera.pose_optical)));

@@ -126,6 +126,10 @@ pub struct ToyCarSpec {
     pub wheel_radius_m: f64,
     pub mass_kg: f64,
     pub friction: f64,
+    /// Each wheel's armature (kg·m²): inertia its axle adds to the wheel's own (docs/physics.md).
+    pub wheel_armature_kgm2: f64,
+    /// Each axle's dry friction (N·m): what stops a pushed car once the pusher stops.
+    pub axle_frictionloss_nm: f64,
 }
 
 /// A square piece of cloth: a MuJoCo flex grid.
@@ -277,8 +281,11 @@ pub enum Criterion {
     Pushed { min_m: f64 },
     /// Released, settled and resting on the table, upright within upright_deg.
     Placed { max_height_m: f64, upright_deg: f64, settle_speed_mps: f64, settle_s: f64 },
-    /// Grasped edge's centroid within within_m (horizontally) of the far edge's centroid.
-    Folded { within_m: f64 },
+    /// After the harness has let the cloth go and it has settled: the grasped edge's centroid
+    /// within within_m horizontally and height_within_m vertically of the far edge's centroid.
+    /// The harness lets go once the grasped edge is within within_m horizontally and at most
+    /// release_height_m above the far edge; settled is a speed below settle_speed_mps for settle_s.
+    Folded { within_m: f64, height_within_m: f64, release_height_m: f64, settle_speed_mps: f64, settle_s: f64 },
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]

@@ -287,7 +287,13 @@ pub(super) fn check_task(c: &Ctx, file: &TaskFile, t: &TaskSpec) -> Result<(), S
             match t.success {
                 Criterion::Lifted { min_m } => c.positive(&f("success.min_m"), min_m)?,
                 Criterion::Pushed { min_m } => c.positive(&f("success.min_m"), min_m)?,
-                Criterion::Folded { within_m } => c.positive(&f("success.within_m"), within_m)?,
+                Criterion::Folded { within_m, height_within_m, release_height_m, settle_speed_mps, settle_s } => {
+                    c.positive(&f("success.within_m"), within_m)?;
+                    c.positive(&f("success.height_within_m"), height_within_m)?;
+                    c.positive(&f("success.release_height_m"), release_height_m)?;
+                    c.positive(&f("success.settle_speed_mps"), settle_speed_mps)?;
+                    c.positive(&f("success.settle_s"), settle_s)?;
+                }
                 Criterion::Placed { max_height_m, upright_deg, settle_speed_mps, settle_s } => {
                     c.non_negative(&f("success.max_height_m"), max_height_m)?;
                     if !(upright_deg > 0.0 && upright_deg <= 180.0) {
@@ -342,7 +348,14 @@ mod tests {
 
     #[test]
     fn kind_tags_are_the_serde_names() {
-        let toy_car = Builder::ToyCar(ToyCarSpec { size_m: [0.1, 0.05, 0.04], wheel_radius_m: 0.01, mass_kg: 0.2, friction: 1.0 });
+        let toy_car = Builder::ToyCar(ToyCarSpec {
+            size_m: [0.1, 0.05, 0.04],
+            wheel_radius_m: 0.01,
+            mass_kg: 0.2,
+            friction: 1.0,
+            wheel_armature_kgm2: 1e-5,
+            axle_frictionloss_nm: 1e-3,
+        });
         assert_eq!(kind_tag(&toy_car), "toy_car");
         assert_eq!(kind_tag(&Builder::Mug(MugSpec { radius_m: 0.04, height_m: 0.1, mass_kg: 0.3, friction: 1.0 })), "mug");
         assert_eq!(kind_tag(&Criterion::PrismaticOpen { within_m: 0.05 }), "prismatic_open");

@@ -200,9 +200,11 @@ fn check_object(c: &Ctx, o: &ObjectSpec) -> Result<(), SpecError> {
             realistic_mass(c, &f("mass_kg"), *mass_kg, MUG_MASS_KG, "mug")?;
             check_friction(c, &f("friction"), *friction)?;
         }
-        Builder::ToyCar(ToyCarSpec { size_m, wheel_radius_m, mass_kg, friction }) => {
+        Builder::ToyCar(ToyCarSpec { size_m, wheel_radius_m, mass_kg, friction, wheel_armature_kgm2, axle_frictionloss_nm }) => {
             c.positive_all(&f("size_m"), size_m)?;
             c.positive(&f("wheel_radius_m"), *wheel_radius_m)?;
+            c.non_negative(&f("wheel_armature_kgm2"), *wheel_armature_kgm2)?;
+            c.non_negative(&f("axle_frictionloss_nm"), *axle_frictionloss_nm)?;
             fits_gripper(c, &f("size_m"), size_m[1], "a toy car of width")?;
             realistic_mass(c, &f("mass_kg"), *mass_kg, TOY_CAR_MASS_KG, "toy car")?;
             check_friction(c, &f("friction"), *friction)?;
@@ -291,12 +293,13 @@ mod tests {
         let real = std::fs::read_to_string(root().join("tasks.yaml")).unwrap();
         for (from, to, expect) in [
             ("travel_m: 0.26", "travel_m: 0.2", "objects.drawer.builder.travel_m: the drawer's travel"),
-            ("mass_kg: 0.2, friction: 1.0}", "mass_kg: 0.2, friction: 2.0}", "objects.toycar.builder.friction"),
+            ("friction: 1.0\n      wheel_armature_kgm2", "friction: 2.0\n      wheel_armature_kgm2", "objects.toycar.builder.friction"),
             (
-                "mass_kg: 0.2, friction: 1.0}",
-                "mass_kg: 0.5, friction: 1.0}",
+                "mass_kg: 0.2\n      friction: 1.0\n      wheel_armature_kgm2",
+                "mass_kg: 0.5\n      friction: 1.0\n      wheel_armature_kgm2",
                 "objects.toycar.builder.mass_kg: a realistic toy car weighs 0.15-0.3 kg",
             ),
+            ("axle_frictionloss_nm: 1.2e-3", "axle_frictionloss_nm: -1.0", "objects.toycar.builder.axle_frictionloss_nm"),
             ("limit_deg: [0, 110]", "limit_deg: [110, 110]", "objects.safe.builder.limit_deg"),
         ] {
             assert!(real.contains(from), "{from}");

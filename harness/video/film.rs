@@ -219,6 +219,12 @@ impl Engine for Filming<'_> {
     fn set_attached(&mut self, bodies: &[String], on: bool) -> Result<(), SimError> {
         self.inner.set_attached(bodies, on)
     }
+    fn set_weightless(&mut self, body: &str, on: bool) -> Result<(), SimError> {
+        self.inner.set_weightless(body, on)
+    }
+    fn move_kinematic(&mut self, body: &str, pose: &Isometry3<f64>) -> Result<(), SimError> {
+        self.inner.move_kinematic(body, pose)
+    }
     fn busy(&self) -> EngineTime {
         self.inner.busy()
     }

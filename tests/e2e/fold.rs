@@ -1,0 +1,57 @@
+//! A fold must land: the harness lets the cloth go only once the grasped edge lies over the far
+//! edge, and success is judged after that, with the edge laid down within 2 cm in height.
+//!
+//! Regression (issue #12): the fold was judged horizontally only and the cloth was never let go,
+//! so holding the grasped edge 10 cm above the far edge counted as folded.
+
+use flowbench::flow::{Flow, FlowError, FlowInput, FlowPredictor, Oracle};
+use nalgebra::Vector3;
+
+use crate::util::{episode, episode_with};
+
+/// How high above the oracle's fold arc the hovering model keeps the grasped edge.
+const HOVER_M: f64 = 0.10;
+
+/// The oracle's fold, carried `HOVER_M` higher: the edge ends up over the far edge, in the air.
+struct Hover {
+    oracle: Oracle,
+}
+
+impl FlowPredictor for Hover {
+    fn name(&self) -> String {
+        "hover".into()
+    }
+
+    fn needs_privileged(&self) -> bool {
+        true
+    }
+
+    fn predict(&mut self, input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
+        let camera = input.privileged.expect("a privileged model gets the camera pose").camera_pose;
+        let up = camera.inverse_transform_vector(&(Vector3::z() * HOVER_M));
+        let mut flow = self.oracle.predict(input)?.remove(0);
+        // Each step ends HOVER_M above where the oracle's ends: the oracle pulls a raised edge
+        // back onto its arc, and the offset lifts it again.
+        let n = input.horizon as f64;
+        for track in &mut flow.tracks {
+            for (k, p) in track.iter_mut().enumerate() {
+                *p += up * (k as f64 / n);
+            }
+        }
+        Ok(vec![flow])
+    }
+}
+
+#[test]
+fn an_edge_held_over_the_far_edge_is_no_fold_and_the_oracles_fold_lands() {
+    let hover = episode_with("clothes-fold", 0, &mut Hover { oracle: Oracle::new() });
+    let gap = hover.measure.expect("a measure");
+    // The edge did get over the far edge: the horizontal rule alone would have called it folded.
+    assert!(gap < 0.05, "the hovering edge never reached the far edge (gap {gap:.3} m)");
+    assert!(!hover.success, "an edge held {HOVER_M} m up over the far edge counted as a fold");
+    assert!(!episode("clothes-fold", 0, "null").success, "null folded the cloth");
+    for trial in [0, 1] {
+        let r = episode("clothes-fold", trial, "oracle");
+        assert!(r.success, "#{trial}: the oracle's fold did not land: {:?} {:?} (gap {:?})", r.failure, r.message, r.measure);
+    }
+}
