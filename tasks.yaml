@@ -77,7 +77,11 @@ objects:
     # moved < 5 mm). Why 15×15 kicks is not pinned down. (MuJoCo 3.9 also keeps at most 50
     # contacts per body–flex pair, so the table carries either grid at only 50 points; giving
     # 15×15 100 contacts did not stop the kick.)
-    builder: {kind: cloth, count: 11, spacing_m: 0.028, mass_kg: 0.05, young: 3.0e5, thickness_m: 0.008}
+    # young sets only the bending stiffness (stretch is held by edge constraints): D = E t³ / 12 =
+    # 4.3e-4 N·m, a bending length (D / weight per area)^(1/3) of 4 cm, as a heavy cotton. At
+    # 3e5 (13 cm, a rubber mat) a fold laid down sprang back open to a 15 cm gap once the hand
+    # let it go (docs/physics.md).
+    builder: {kind: cloth, count: 11, spacing_m: 0.028, mass_kg: 0.05, young: 1.0e4, thickness_m: 0.008}
   - id: safe
     name: Safe
     rgb: [0.30, 0.32, 0.35]

@@ -551,9 +551,6 @@ fn drive(
                     };
                     l.settled_s = crate::judge::criteria::update_settled(l.settled_s, speed, settle_speed_mps, RELEASE_CHUNK_S);
                     verdict = judge(engine, &l)?;
-                    if std::env::var("FB_TRACE").is_ok() {
-                        eprintln!("trace step={step} waited={waited:.1} speed={speed:.4} settled={:.1} measure={:.4} {:?}", l.settled_s, verdict.measure, verdict.conditions);
-                    }
                     if verdict.success {
                         break;
                     }
@@ -562,15 +559,6 @@ fn drive(
         }
 
         verdict = judge(engine, &l)?;
-        if std::env::var("FB_TRACE").is_ok() {
-            let rel = match &l.trial.part {
-                Part::Cloth { near_edge, far_edge } => {
-                    (cloth_centroid(engine, &l.trial, near_edge)? - cloth_centroid(engine, &l.trial, far_edge)?).z
-                }
-                _ => 0.0,
-            };
-            eprintln!("trace step={step} released={} measure={:.4} dz={rel:.4} {:?}", l.released, verdict.measure, verdict.conditions);
-        }
         record.measure = Some(verdict.measure);
         record.sim_time_s = engine.time() - t0;
         if verdict.success {
