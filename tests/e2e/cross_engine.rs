@@ -139,6 +139,68 @@ fn joint_limits_are_the_same_numbers_in_both_engines() {
     }
 }
 
+/// A joint's (armature, damping, frictionloss) as MuJoCo compiled them and as PhysX holds them
+/// (armature on the joint; damping in the builder's damped list, applied as a joint force each
+/// step; frictionloss as a velocity drive of damping 1000 × frictionloss capped at frictionloss).
+type JointTerms = (f64, f64, f64);
+
+fn joint_terms(t: &TrialScene, names: &[String]) -> Vec<(JointTerms, JointTerms)> {
+    flowbench::sim::python::init().unwrap();
+    Python::attach(|py| -> PyResult<Vec<(JointTerms, JointTerms)>> {
+        let xml: String =
+            py.import("envs.mujoco_scene")?.getattr("compose")?.call1((flowbench::sim::mjcf::scene_fragment(&t.desc),))?.extract()?;
+        let m = py.import("mujoco")?.getattr("MjModel")?.call_method1("from_xml_string", (xml,))?;
+        let spec = flowbench::sim::sapien::scene_spec(&t.desc).to_string();
+        let world = py.import("envs.sapien_scene")?.getattr("build")?.call1((py.import("json")?.call_method1("loads", (spec,))?,))?;
+        let item = |o: &Bound<'_, PyAny>, attr: &str, i: usize| -> PyResult<f64> { o.getattr(attr)?.get_item(i)?.extract() };
+        let mut out = Vec::new();
+        for name in names {
+            let dof: usize = m.call_method1("joint", (name,))?.getattr("dofadr")?.get_item(0)?.extract()?;
+            let mj = (item(&m, "dof_armature", dof)?, item(&m, "dof_damping", dof)?, item(&m, "dof_frictionloss", dof)?);
+            let (art, index): (Bound<'_, PyAny>, usize) = world.getattr("joints")?.get_item(name)?.extract()?;
+            let joint = art.call_method0("get_active_joints")?.get_item(index)?;
+            let mut damping = 0.0;
+            for entry in world.getattr("damped")?.try_iter()? {
+                let (a, d): (Bound<'_, PyAny>, Bound<'_, PyAny>) = entry?.extract()?;
+                if a.is(&art) {
+                    damping = d.get_item(index)?.extract()?;
+                }
+            }
+            let drive = joint.getattr("force_limit")?.extract::<f64>()?;
+            let friction = if joint.getattr("stiffness")?.extract::<f64>()? == 0.0 && drive < 1e30 { drive } else { 0.0 };
+            out.push((mj, (item(&joint, "armature", 0)?, damping, friction)));
+        }
+        Ok(out)
+    })
+    .expect("both engines build the scene")
+}
+
+#[test]
+fn every_joint_carries_its_own_armature_damping_and_friction_in_both_engines() {
+    // Regression (issue #12): every hinge and slide carried one armature, 0.01, whatever it was;
+    // the toy car's wheels were flywheels. Each joint now carries its own (docs/physics.md).
+    let f32_eq = |a: f64, b: f64| (a as f32) == (b as f32);
+    let mut wheels = 0;
+    for id in task_ids_on("sapien") {
+        let t = trial(&id);
+        let joints: Vec<_> = bodies(&t).into_iter().filter_map(|b| b.joint.clone()).filter(|j| j.kind != JointKind::Free).collect();
+        let names: Vec<String> = joints.iter().map(|j| j.name.clone()).collect();
+        for (j, (mj, sp)) in joints.iter().zip(joint_terms(&t, &names)) {
+            let want = (j.armature, j.damping, j.frictionloss);
+            assert_eq!(mj, want, "{id} {}: MuJoCo's (armature, damping, frictionloss)", j.name);
+            assert!(f32_eq(sp.0, want.0) && sp.1 == want.1 && f32_eq(sp.2, want.2), "{id} {}: SAPIEN {sp:?}, want {want:?}", j.name);
+            if j.name.contains("_axle") {
+                // A wheel's own inertia is about 1.1e-6 kg·m²: its armature is of that order, not 0.01.
+                assert!(j.armature > 0.0 && j.armature <= 2e-5, "{id} {}: armature {}", j.name, j.armature);
+                wheels += 1;
+            } else {
+                assert_eq!(j.armature, 0.0, "{id} {}: a passive part's joint adds no inertia", j.name);
+            }
+        }
+    }
+    assert!(wheels >= 4, "only {wheels} wheels checked");
+}
+
 /// The joint waypoints of the task's ideal motion from the grasp, solved once (on MuJoCo's state),
 /// as rest-to-rest Ruckig segments: the motion both engines then track with the same controller.
 fn planned_motion(id: &str, t: &TrialScene) -> (flowbench::control::grasp::GraspPlan, Vec<Segment>) {
