@@ -96,6 +96,9 @@ objects:
       limit_deg: [0, 110]
       damping: 0.5
       frictionloss: 0.3
+      # 1.8 cm below the door's top edge, so that a hand closing on the bar from above keeps its
+      # palm (3.1 cm behind the TCP) and its fingers' roots clear of that edge: at 3.5 cm they
+      # started inside it and turned the door by up to 1.8° during the grasp phase.
       handle: {length_m: 0.10, radius_m: 0.008, standoff_m: 0.05, from_free_edge_m: 0.07, from_top_m: 0.018}
   - id: box
     name: Box
@@ -136,6 +139,7 @@ objects:
       limit_deg: [0, 110]
       damping: 0.8
       frictionloss: 0.4
+      # 1.8 cm below the top edge, as the safe's (at 4 cm the palm started inside the edge).
       handle: {length_m: 0.12, radius_m: 0.008, standoff_m: 0.05, from_free_edge_m: 0.08, from_top_m: 0.018}
   - id: laptop
     name: Laptop
@@ -150,6 +154,8 @@ objects:
       stand_m: 0.05
       limit_deg: [0, 130]
       damping: 0.2
+      # A laptop's friction hinge holds the screen at any angle: the lid's weight turns it with at
+      # most 0.61 N·m (at 0.5 N·m the lid fell shut from a few degrees open by itself).
       frictionloss: 0.8
       handle: {length_m: 0.08, radius_m: 0.01, standoff_m: 0.045, from_free_edge_m: 0.0, from_top_m: 0.0}
 
