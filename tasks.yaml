@@ -53,7 +53,20 @@ objects:
   - id: toycar
     name: Toy Car
     rgb: [0.15, 0.35, 0.85]
-    builder: {kind: toy_car, size_m: [0.12, 0.06, 0.035], wheel_radius_m: 0.015, mass_kg: 0.2, friction: 1.0}
+    # The wheels' armature: 1e-5 kg·m², about 9× a wheel's own inertia (10 g at r = 1.5 cm:
+    # m r²/2 = 1.1e-6), the order of a toy wheel with its hub and axle. PhysX needs it for the
+    # wheels to roll: with the bare 1.1e-6 they slipped 5-15 % (measured pushing the car at
+    # 0.1 m/s); MuJoCo rolls either way. The axles' dry friction (1.2 mN·m, 0.32 N at the tyres
+    # for the whole car) makes a pushed car stop within 7 mm of where the pusher leaves it
+    # (tests/e2e/wheels.rs, docs/physics.md).
+    builder:
+      kind: toy_car
+      size_m: [0.12, 0.06, 0.035]
+      wheel_radius_m: 0.015
+      mass_kg: 0.2
+      friction: 1.0
+      wheel_armature_kgm2: 1.0e-5
+      axle_frictionloss_nm: 1.2e-3
   - id: clothes
     name: Clothes
     rgb: [0.25, 0.55, 0.75]
@@ -64,7 +77,11 @@ objects:
     # moved < 5 mm). Why 15×15 kicks is not pinned down. (MuJoCo 3.9 also keeps at most 50
     # contacts per body–flex pair, so the table carries either grid at only 50 points; giving
     # 15×15 100 contacts did not stop the kick.)
-    builder: {kind: cloth, count: 11, spacing_m: 0.028, mass_kg: 0.05, young: 3.0e5, thickness_m: 0.008}
+    # young sets only the bending stiffness (stretch is held by edge constraints): D = E t³ / 12 =
+    # 4.3e-4 N·m, a bending length (D / weight per area)^(1/3) of 4 cm, as a heavy cotton. At
+    # 3e5 (13 cm, a rubber mat) a fold laid down sprang back open to a 15 cm gap once the hand
+    # let it go (docs/physics.md).
+    builder: {kind: cloth, count: 11, spacing_m: 0.028, mass_kg: 0.05, young: 1.0e4, thickness_m: 0.008}
   - id: safe
     name: Safe
     rgb: [0.30, 0.32, 0.35]
@@ -79,7 +96,10 @@ objects:
       limit_deg: [0, 110]
       damping: 0.5
       frictionloss: 0.3
-      handle: {length_m: 0.10, radius_m: 0.008, standoff_m: 0.05, from_free_edge_m: 0.07, from_top_m: 0.035}
+      # 1.8 cm below the door's top edge, so that a hand closing on the bar from above keeps its
+      # palm (3.1 cm behind the TCP) and its fingers' roots clear of that edge: at 3.5 cm they
+      # started inside it and turned the door by up to 1.8° during the grasp phase.
+      handle: {length_m: 0.10, radius_m: 0.008, standoff_m: 0.05, from_free_edge_m: 0.07, from_top_m: 0.018}
   - id: box
     name: Box
     rgb: [0.72, 0.55, 0.32]
@@ -119,7 +139,8 @@ objects:
       limit_deg: [0, 110]
       damping: 0.8
       frictionloss: 0.4
-      handle: {length_m: 0.12, radius_m: 0.008, standoff_m: 0.05, from_free_edge_m: 0.08, from_top_m: 0.04}
+      # 1.8 cm below the top edge, as the safe's (at 4 cm the palm started inside the edge).
+      handle: {length_m: 0.12, radius_m: 0.008, standoff_m: 0.05, from_free_edge_m: 0.08, from_top_m: 0.018}
   - id: laptop
     name: Laptop
     rgb: [0.20, 0.20, 0.22]
@@ -133,7 +154,9 @@ objects:
       stand_m: 0.05
       limit_deg: [0, 130]
       damping: 0.2
-      frictionloss: 0.5
+      # A laptop's friction hinge holds the screen at any angle: the lid's weight turns it with at
+      # most 0.61 N·m (at 0.5 N·m the lid fell shut from a few degrees open by itself).
+      frictionloss: 0.8
       handle: {length_m: 0.08, radius_m: 0.01, standoff_m: 0.045, from_free_edge_m: 0.0, from_top_m: 0.0}
 
 # Budgets count policy steps; each step executes plan_step (3) flow steps of the motion's size.
@@ -203,7 +226,14 @@ tasks:
     initial: {}
     pose: {x_m: [0.48, 0.54], y_m: [-0.05, 0.05], yaw_deg: [-10, 10]}
     motion: {kind: fold, step_deg: 20}
-    success: {kind: folded, within_m: 0.05}
+    # The flow carries no gripper command, so the harness lets the cloth go (switches the assisted
+    # grasp off) as part of the protocol, and only once the grasped edge lies over the far edge:
+    # its vertex centroid within within_m of the far edge's horizontally and at most
+    # release_height_m above it. Success is judged after that release, once the grasped edge has
+    # settled (every vertex below settle_speed_mps for settle_s): within within_m horizontally
+    # and height_within_m vertically. An edge held up over the far edge is never let go, so it
+    # never counts as folded.
+    success: {kind: folded, within_m: 0.05, height_within_m: 0.02, release_height_m: 0.03, settle_speed_mps: 0.01, settle_s: 0.5}
     budget: {steps: 10, sim_time_s: 60}
   - id: safe-open
     instruction: open Safe

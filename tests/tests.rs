@@ -18,6 +18,8 @@ mod conformance;
 mod controllers;
 #[path = "e2e/cross_engine.rs"]
 mod cross_engine;
+#[path = "e2e/fold.rs"]
+mod fold;
 #[path = "e2e/gate.rs"]
 mod gate;
 #[path = "e2e/grasp_phase.rs"]
@@ -52,3 +54,5 @@ mod sealed;
 mod sweep;
 #[path = "e2e/video.rs"]
 mod video;
+#[path = "e2e/wheels.rs"]
+mod wheels;

@@ -1,11 +1,79 @@
-//! The grasp phase may neither do nor undo the task: one that moves the task measure ends the
-//! episode as `grasp_disturbed` before any policy step, and the reports count it apart. The run
-//! also records the task definitions it ran, so both hashes see the edited tasks file.
+//! The grasp phase may neither do nor undo the task. On every task and both engines it moves the
+//! measure far less than the 1 cm / 2° limit, with a margin that no machine's rounding can cross;
+//! one that does move it ends the episode as `grasp_disturbed` before any policy step, and the
+//! reports count it apart. The run also records the task definitions it ran, so both hashes see
+//! the edited tasks file.
+//!
+//! Regression (issue #12): the held toy car slid 1.04–1.36 cm down between SAPIEN's fingers while
+//! they closed (gravity acted before the grip did), and handle grasps turned doors and lids by up
+//! to 1.8° as the fingers hit the bar.
 
+use flowbench::flow::{Flow, FlowError, FlowInput, FlowPredictor};
 use flowbench::judge::failure::FailureLabel;
 use flowbench::spec::config_load::{sha256_hex, TASK_DEFINITIONS_KEY};
 
-use crate::util::{flowbench, root, run_episodes, scratch};
+use crate::util::{config_on, episode_in, flowbench, root, run_episodes, scratch, task_ids_on};
+
+/// Far below the run-time limit (1 cm, 2°), so that a machine's rounding cannot cross it.
+const MAX_M: f64 = 0.003;
+const MAX_DEG: f64 = 0.6;
+/// The trials tried per task and engine (the committed baselines hold 10 each).
+const TRIALS: u32 = 3;
+
+/// Ends the episode at its first prediction: the grasp phase runs in full, the loop does not.
+struct StopAfterGrasp;
+
+impl FlowPredictor for StopAfterGrasp {
+    fn name(&self) -> String {
+        "stop-after-grasp".into()
+    }
+
+    fn needs_rgb(&self) -> bool {
+        false
+    }
+
+    fn predict(&mut self, _input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
+        Err(FlowError::Model("stopped after the grasp phase".into()))
+    }
+}
+
+/// The largest grasp-phase delta per task over `trials` trials, in the task's measure unit.
+pub fn max_deltas(backend: &str, tasks: &[String], trials: u32) -> Vec<(String, f64, String)> {
+    let cfg = config_on(backend);
+    tasks
+        .iter()
+        .map(|id| {
+            let mut worst: f64 = 0.0;
+            let mut unit = String::new();
+            for trial in 0..trials {
+                let r = episode_in(&cfg, id, trial, &mut StopAfterGrasp);
+                assert!(r.failure.is_some(), "{id} #{trial}: succeeded without a prediction");
+                worst = worst.max(r.grasp_phase_delta);
+                unit = r.measure_unit.clone();
+            }
+            (id.clone(), worst, unit)
+        })
+        .collect()
+}
+
+fn holds_far_below_the_limit(backend: &str) {
+    let trials = std::env::var("FLOWBENCH_GRASP_TRIALS").ok().and_then(|v| v.parse().ok()).unwrap_or(TRIALS);
+    let tasks = match std::env::var("FLOWBENCH_GRASP_TASKS") {
+        Ok(list) => list.split(',').map(String::from).collect(),
+        Err(_) => task_ids_on(backend),
+    };
+    let mut over = Vec::new();
+    for (id, delta, unit) in max_deltas(backend, &tasks, trials) {
+        let limit = if unit == "deg" { MAX_DEG } else { MAX_M };
+        println!("{backend} {id}: max grasp-phase delta {delta:.5} {unit} over {trials} trials");
+        if delta >= limit {
+            over.push(format!("{id}: {delta:.5} {unit}"));
+        }
+    }
+    assert!(over.is_empty(), "{backend}: grasp phases moved the measure by {over:?} (limit {MAX_M} m / {MAX_DEG}°)");
+}
+
+on_each_backend!(the_grasp_phase_moves_no_measure_near_the_limit, super::holds_far_below_the_limit);
 
 /// tasks.yaml with the laptop's lid twelve times heavier and swinging freely (no damping, no
 /// friction), so that it falls shut while the hand takes its handle.
@@ -13,9 +81,13 @@ fn free_heavy_lid() -> String {
     let text = std::fs::read_to_string(root().join("tasks.yaml")).unwrap();
     let at = text.find("  - id: laptop\n").expect("tasks.yaml has the laptop");
     let (before, laptop) = text.split_at(at);
-    let (mass, hinge) = ("lid_mass_kg: 0.25", "damping: 0.2\n      frictionloss: 0.5");
-    assert!(laptop.contains(mass) && laptop.contains(hinge), "the laptop's entry in tasks.yaml changed: update this edit");
-    let edited = laptop.replacen(mass, "lid_mass_kg: 3.0", 1).replacen(hinge, "damping: 0.0\n      frictionloss: 0.0", 1);
+    let edits =
+        [("lid_mass_kg: 0.25", "lid_mass_kg: 3.0"), ("damping: 0.2\n", "damping: 0.0\n"), ("frictionloss: 0.8\n", "frictionloss: 0.0\n")];
+    let mut edited = laptop.to_string();
+    for (from, to) in edits {
+        assert!(edited.contains(from), "the laptop's entry in tasks.yaml changed ({from:?}): update this edit");
+        edited = edited.replacen(from, to, 1);
+    }
     format!("{before}{edited}")
 }
 
