@@ -212,7 +212,11 @@ tasks:
     action: push
     grasp: behind
     initial: {}
-    pose: {x_m: [0.42, 0.47], y_m: [-0.08, 0.08], yaw_deg: [-15, 15]}
+    # The car faces the robot's left (the camera's side) and is pushed across the table, the car
+    # between the camera and the hand. Facing away from the robot, the wrist came between the
+    # camera and the car as the arm reached out: 3 of 10 oracle pushes lost every query point on
+    # the car after 10 cm, on both engines, once the wheels rolled freely (10/10 this way).
+    pose: {x_m: [0.42, 0.47], y_m: [-0.08, 0.08], yaw_deg: [75, 105]}
     motion: {kind: push, step_m: 0.03}
     success: {kind: pushed, min_m: 0.15}
     budget: {steps: 12, sim_time_s: 60}

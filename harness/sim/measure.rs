@@ -72,7 +72,10 @@ pub fn part_state(engine: &dyn Engine, trial: &TrialScene, start: &PartStart) ->
         }
         Part::Free { body, bbox, forward } => {
             let pose = engine.body_pose(body)?;
-            PartState::Free { pose, forward: pose.rotation * forward, bottom_z: bottom_z(&pose, bbox) }
+            // The heading at the start, along which the judge measures a push: the ideal push is
+            // a straight line, where following the current heading would steer it by any yaw the
+            // pusher's contact gives the car.
+            PartState::Free { pose, forward: start.pose.rotation * forward, bottom_z: bottom_z(&pose, bbox) }
         }
         Part::Cloth { near_edge, .. } => PartState::Cloth {
             grasped: cloth_vertex(engine, trial, middle(near_edge))?,

@@ -75,14 +75,16 @@ fn holds_far_below_the_limit(backend: &str) {
 
 on_each_backend!(the_grasp_phase_moves_no_measure_near_the_limit, super::holds_far_below_the_limit);
 
-/// tasks.yaml with the laptop's lid twelve times heavier and swinging freely (no damping, no
-/// friction), so that it falls shut while the hand takes its handle.
-fn free_heavy_lid() -> String {
+/// tasks.yaml with the laptop's lid swinging freely (no damping, no friction) and 120 times
+/// heavier (30 kg), more than the arm can hold by its handle: it sags shut by 12° during the
+/// settle. (At 3 kg it fell shut while the fingers closed, until the grasp phase held the joint
+/// still then; at 10 kg the arm holds it within 0.8°.)
+fn free_overweight_lid() -> String {
     let text = std::fs::read_to_string(root().join("tasks.yaml")).unwrap();
     let at = text.find("  - id: laptop\n").expect("tasks.yaml has the laptop");
     let (before, laptop) = text.split_at(at);
     let edits =
-        [("lid_mass_kg: 0.25", "lid_mass_kg: 3.0"), ("damping: 0.2\n", "damping: 0.0\n"), ("frictionloss: 0.8\n", "frictionloss: 0.0\n")];
+        [("lid_mass_kg: 0.25", "lid_mass_kg: 30.0"), ("damping: 0.2\n", "damping: 0.0\n"), ("frictionloss: 0.8\n", "frictionloss: 0.0\n")];
     let mut edited = laptop.to_string();
     for (from, to) in edits {
         assert!(edited.contains(from), "the laptop's entry in tasks.yaml changed ({from:?}): update this edit");
@@ -95,7 +97,7 @@ fn free_heavy_lid() -> String {
 fn a_grasp_phase_that_moves_the_measure_ends_the_episode_as_grasp_disturbed() {
     let dir = scratch("grasp-disturbed");
     let tasks = dir.join("tasks.yaml");
-    std::fs::write(&tasks, free_heavy_lid()).unwrap();
+    std::fs::write(&tasks, free_overweight_lid()).unwrap();
     let out = dir.join("run");
     let file = format!("run.tasks_file={}", tasks.display());
     let args = ["run", "--model", "null", "--tasks", "laptop-close", "--trials", "1", "--jobs", "1", "--set", &file];
@@ -126,7 +128,7 @@ fn a_grasp_phase_that_moves_the_measure_ends_the_episode_as_grasp_disturbed() {
     let defs = &config[TASK_DEFINITIONS_KEY];
     assert_eq!(defs["tasks"].as_array().unwrap().len(), 1, "{defs}");
     assert_eq!(defs["tasks"][0]["id"], "laptop-close");
-    assert_eq!(defs["objects"][0]["builder"]["lid_mass_kg"], 3.0);
+    assert_eq!(defs["objects"][0]["builder"]["lid_mass_kg"], 30.0);
     let p = &summary["provenance"];
     assert_eq!(p["tasks_sha256"].as_str().unwrap(), sha256_hex(defs));
     assert_eq!(p["config_hash"].as_str().unwrap(), flowbench::spec::config_hash(&config));
