@@ -47,39 +47,37 @@ fn every_committed_summary_carries_the_hash_of_its_own_config() {
 }
 
 /// The grasp phase stands in for the paper's manual placement and must not do or undo the task:
-/// in the committed baselines, every episode whose grasp phase moved the measure by the limit
-/// (1 cm or 2°) or more ends as `grasp_disturbed`, and no other does.
+/// no committed baseline episode ends as `grasp_disturbed`, and every one's grasp phase moved the
+/// measure by less than 3 mm or 0.6°, far enough below the limit (1 cm or 2°) that another
+/// machine's rounding cannot carry a rerun across it.
+///
+/// Regression (issue #12): 7 of 10 SAPIEN toycar-putdown trials moved the held car by 1.04–1.36 cm.
 #[test]
-fn committed_grasp_phases_past_the_limit_are_grasp_disturbed_and_no_others() {
+fn no_committed_grasp_phase_comes_near_the_limit() {
     for dir in BASELINES {
         let run = read_run(&root().join(dir)).unwrap_or_else(|e| panic!("{e}"));
         for e in &run.episodes {
-            let limit = if e.measure_unit == "deg" { 2.0 } else { 0.01 };
-            let disturbed = e.failure == Some(FailureLabel::GraspDisturbed);
-            assert_eq!(
-                disturbed,
-                e.grasp_phase_delta >= limit,
-                "{dir} {} #{}: delta {} {}",
-                e.task,
-                e.trial,
-                e.grasp_phase_delta,
-                e.measure_unit
-            );
+            let near = if e.measure_unit == "deg" { 0.6 } else { 0.003 };
+            assert!(e.failure != Some(FailureLabel::GraspDisturbed), "{dir} {} #{}: {:?}", e.task, e.trial, e.message);
+            assert!(e.grasp_phase_delta < near, "{dir} {} #{}: delta {} {}", e.task, e.trial, e.grasp_phase_delta, e.measure_unit);
         }
     }
 }
 
-/// The oracle's ceiling on MuJoCo with the paper's scene query points: at least 95% over the 180
-/// episodes, and at least 80% on every task.
+/// The oracle's ceiling with the paper's scene query points: at least 80% on every task on both
+/// engines (the fold is n/a on SAPIEN), and at least 95% over MuJoCo's 180 episodes.
 #[test]
-fn the_mujoco_oracle_baseline_reaches_the_ceiling_on_every_task() {
-    let dir = BASELINES[0];
-    let run = read_run(&root().join(dir)).unwrap_or_else(|e| panic!("{e}"));
-    let s = &run.summary.summary;
-    assert_eq!(s.tasks.len(), 18, "{dir}: every task counts on MuJoCo");
-    for t in &s.tasks {
-        assert!(t.trials >= 10, "{dir} {}: {} trials", t.task, t.trials);
-        assert!(t.successes * 10 >= t.trials * 8, "{dir} {}: {}/{}", t.task, t.successes, t.trials);
+fn the_oracle_baselines_reach_the_ceiling_on_every_task() {
+    for (dir, tasks) in BASELINES.into_iter().zip([18, 17]) {
+        let run = read_run(&root().join(dir)).unwrap_or_else(|e| panic!("{e}"));
+        let s = &run.summary.summary;
+        assert_eq!(s.tasks.len(), tasks, "{dir}: every task the engine supports counts");
+        for t in &s.tasks {
+            assert!(t.trials >= 10, "{dir} {}: {} trials", t.task, t.trials);
+            assert!(t.successes * 10 >= t.trials * 8, "{dir} {}: {}/{}", t.task, t.successes, t.trials);
+        }
     }
-    assert!(s.overall.successes * 100 >= s.overall.trials * 95, "{dir}: {}/{}", s.overall.successes, s.overall.trials);
+    let run = read_run(&root().join(BASELINES[0])).unwrap_or_else(|e| panic!("{e}"));
+    let o = &run.summary.summary.overall;
+    assert!(o.successes * 100 >= o.trials * 95, "{}: {}/{}", BASELINES[0], o.successes, o.trials);
 }
