@@ -5,7 +5,7 @@ CARGO ?= cargo
 APT_PACKAGES := libegl1 libegl-mesa0 libgl1-mesa-dri libgles2 libosmesa6 libvulkan1 chromium
 # SAPIEN renders through Vulkan and needs VK_KHR_external_semaphore_fd, which Debian 12's Mesa 22.3
 # lavapipe lacks ("failed to find a rendering device"); Mesa 25 from bookworm-backports has it. It
-# also replaces the llvmpipe that MuJoCo's EGL renders with (DESIGN.md §3). Pinned.
+# also replaces the llvmpipe that MuJoCo's EGL renders with (docs/backends.md). Pinned.
 MESA_VERSION := 25.0.7-2~bpo12+1
 BACKPORTS_SOURCES := /etc/apt/sources.list.d/flowbench-bookworm-backports.sources
 export PYO3_PYTHON := $(shell command -v $(PYTHON))
@@ -34,7 +34,7 @@ apt:
 venv: $(VENV)/.installed
 
 # --no-deps: the lock pins every transitive package; the resolver would otherwise downgrade numpy
-# for robosuite's mink pin (DESIGN.md §3).
+# for robosuite's mink pin (docs/backends.md).
 $(VENV)/.installed: requirements.lock
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install -q --disable-pip-version-check --no-deps -r requirements.lock

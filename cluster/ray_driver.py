@@ -35,7 +35,7 @@ def main():
     from cluster.ray_task import run_episode
 
     address = args.address or os.environ.get("RAY_ADDRESS") or "auto"
-    # What a worker on any node needs to find the same install (README "Running on a cluster").
+    # What a worker on any node needs to find the same install (docs/cluster.md).
     env = {
         "FLOWBENCH_EXE": args.exe,
         "FLOWBENCH_ROOT": args.root,
@@ -50,7 +50,7 @@ def main():
             socket.create_connection((host, int(port)), timeout=10).close()
         ray.init(address=address, runtime_env={"env_vars": env}, logging_level="WARNING")
     except Exception as e:  # noqa: BLE001 - any failure to connect ends the run with its message
-        reply({"fatal": {"error": f"cannot connect to the Ray cluster at {address}: {e} (README \"Running on a cluster\")"}})
+        reply({"fatal": {"error": f"cannot connect to the Ray cluster at {address}: {e} (docs/cluster.md)"}})
         return
     task = ray.remote(num_cpus=1, max_retries=args.max_retries)(run_episode)
     hello_ref = ray.put(hello)

@@ -2,7 +2,7 @@
 process (the supervisor that labels crashes and hangs, with its `flowbench worker` under it).
 The slot is kept for the life of this Ray worker process, so the model and the engine load once
 per process, not once per episode. Ray workers import this module by name: the driver puts the
-project root on their PYTHONPATH (README "Running on a cluster": a shared install)."""
+project root on their PYTHONPATH (docs/cluster.md: a shared install)."""
 
 import json
 import os

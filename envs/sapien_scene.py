@@ -251,7 +251,7 @@ class World:
 
         self.sapien = sapien
         cfg = sapien.physx.PhysxSceneConfig()
-        # Reruns must be bit-identical (DESIGN.md §1b).
+        # Reruns must be bit-identical (docs/conventions.md).
         cfg.enable_enhanced_determinism = True
         sapien.physx.set_scene_config(cfg)
         bc = sapien.physx.get_body_config()

@@ -1,8 +1,10 @@
 //! flowbench: a benchmark harness for robot-manipulation policies driven by predicted 3D flow.
 //!
-//! Layers, from the bottom up (dependencies point downward only):
+//! Layers, from the bottom up (dependencies are meant to point downward only; docs/architecture.md
+//! lists the imports that do not yet):
 //! `spec` → `scene`/`sim`/`observe` → `flow`/`policy`/`control`/`judge`/`video` → `run`; `report`
-//! reads results only. See DESIGN.md for the pipeline and the binding conventions.
+//! reads results only. docs/architecture.md has the pipeline, docs/conventions.md the binding
+//! conventions.
 
 pub mod control;
 pub mod flow;

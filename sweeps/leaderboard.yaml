@@ -6,7 +6,7 @@ variants:
   - label: oracle
     set: {run.model: oracle}
   # The oracle behind the `noisy` flow error model: Gaussian noise of σ = 2 cm on each predicted
-  # position (README "Flow error models").
+  # position (docs/models.md, the `noisy` error model).
   - label: noisy-sigma2
     set: {run.model: "noisy:sigma=2"}
   # The example plugin: rigid motion along the local surface normal, no learning.

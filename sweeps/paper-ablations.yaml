@@ -1,6 +1,6 @@
-# The paper's real-robot ablation axes as evaluation knobs (DESIGN.md §1b, "The paper's ablation
-# axes"), one knob at a time against `full` (the reference: every point is compared with it on
-# the same seeds). The paper ran its ablations on "open Safe" and "close Drawer", 10 trials each:
+# The paper's real-robot ablation axes as evaluation knobs (docs/cli.md, "Perception knobs"),
+# one knob at a time against `full` (the reference: every point is compared with it on the same
+# seeds). The paper ran its ablations on "open Safe" and "close Drawer", 10 trials each:
 # full 9 and 10, without hand-mask augmentation 8 and 6, without query-point sampling 5 and 4.
 # The oracle moves whatever points it is given rigidly, so it shrugs most of these off: sweep a
 # model, e.g. `flowbench sweep sweeps/paper-ablations.yaml --set run.model=noisy:sigma=2`.

@@ -1,5 +1,5 @@
 //! Joint tracking: joint impedance about the Ruckig reference plus the engine's own bias forces,
-//! evaluated at every physics step (DESIGN.md §1b).
+//! evaluated at every physics step (docs/conventions.md).
 
 use super::controller::steps_for;
 use super::trajectory::Segment;

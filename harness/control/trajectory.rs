@@ -1,6 +1,6 @@
 //! Jerk-limited trajectories with Ruckig (the reference implementation, through the `ruckig`
 //! crate): one rest-to-rest segment per waypoint, since community Ruckig has no intermediate
-//! waypoints (DESIGN.md §1b); in joint space, or along a Cartesian screw motion of the TCP.
+//! waypoints (docs/conventions.md); in joint space, or along a Cartesian screw motion of the TCP.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 

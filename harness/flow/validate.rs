@@ -1,5 +1,5 @@
 //! The checks every prediction passes, built-in or plugin: shape, finite values, the start equal to
-//! the query points, and no absurd jumps (DESIGN.md §1b: `model_error`).
+//! the query points, and no absurd jumps (docs/conventions.md: `model_error`).
 
 use super::{Flow, FlowError};
 use nalgebra::Point3;

@@ -1,4 +1,4 @@
-//! The closed set of failure labels (DESIGN.md §1b), in precedence order: the first that applies wins.
+//! The closed set of failure labels (docs/conventions.md), in precedence order: the first that applies wins.
 
 use serde::{Deserialize, Serialize};
 

@@ -15,7 +15,7 @@ use crate::flow::Flow;
 /// Plans whose TCP translation is below this (m) are rounding noise of a still flow.
 pub const NUMERICAL_ZERO_M: f64 = 1e-9;
 
-/// The policy's knobs (DESIGN.md §1). Missing keys take their defaults.
+/// The policy's knobs (`policy.*`, docs/cli.md). Missing keys take their defaults.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PolicyConfig {

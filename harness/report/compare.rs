@@ -46,7 +46,7 @@ impl Rate {
 #[derive(Debug, Clone, PartialEq)]
 pub enum Design {
     /// Every common task has the same trials with the same seeds in both runs: episodes pair up by
-    /// (task, trial, seed), the same scene in both (DESIGN.md §1b, "Randomness").
+    /// (task, trial, seed), the same scene in both (docs/conventions.md, "Seeds and determinism").
     Paired,
     /// Some common task's trials or seeds differ; `reason` names the first.
     Unpaired { reason: String },

@@ -8,7 +8,7 @@ use crate::report::marks::{marked, marks};
 use crate::report::power::{min_detectable_drop_paired, min_detectable_drop_unpaired, Sides};
 use crate::report::table::{csv_field, pct};
 
-/// The stable CSV header of `compare.csv`; scripts index by these names. README.md documents them.
+/// The stable CSV header of `compare.csv`; scripts index by these names. docs/results.md documents them.
 pub const COMPARE_CSV_HEADER: &str = "task,a_trials,a_successes,a_rate,a_ci_low,a_ci_high,\
 b_trials,b_successes,b_rate,b_ci_low,b_ci_high,diff,test,a_only,b_only,diff_ci_low,diff_ci_high,\
 p,p_holm,p_worse,p_worse_holm,verdict";

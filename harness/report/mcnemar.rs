@@ -1,7 +1,7 @@
 //! The exact McNemar test for two runs on the same seeds: a binomial test on the discordant pairs.
 //!
-//! Two runs A and B on the same trial seeds are paired episode by episode (DESIGN.md §1b,
-//! "Randomness"). Only the discordant pairs carry information: `b` = A succeeded and B failed,
+//! Two runs A and B on the same trial seeds are paired episode by episode (docs/conventions.md,
+//! "Seeds and determinism"). Only the discordant pairs carry information: `b` = A succeeded and B failed,
 //! `c` = A failed and B succeeded. With no difference between the runs each discordant pair goes
 //! either way with probability 1/2, so `b ~ Bin(b + c, 1/2)`. Exact rather than the χ²
 //! approximation, because benchmark cells have 10 trials and a handful of discordant pairs.
@@ -84,7 +84,7 @@ mod tests {
 
     #[test]
     fn two_sided_known_values() {
-        // Six discordant pairs all one way: the smallest count below 0.05 (DESIGN.md §1b).
+        // Six discordant pairs all one way: the smallest count below 0.05 (docs/statistics.md).
         assert!(close(mcnemar_two_sided(6, 0), 0.03125));
         assert!(close(mcnemar_two_sided(0, 6), 0.03125));
         assert!(close(mcnemar_two_sided(5, 0), 0.0625));

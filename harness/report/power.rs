@@ -29,7 +29,7 @@ impl Sides {
 /// McNemar test on `n` paired trials gives `p ≤ alpha / tests`: one-sided `2^-d`, two-sided
 /// `2 · 2^-d`. `None` when even `d = n` is not enough. The drop in points is `100 · d / n`.
 ///
-/// At α = 0.05 that is 5 pairs one-sided and 6 two-sided for one test (DESIGN.md §1b), and 9 and
+/// At α = 0.05 that is 5 pairs one-sided and 6 two-sided for one test (docs/statistics.md), and 9 and
 /// 10 with Holm over 18 tasks.
 pub fn min_detectable_drop_paired(n: u64, alpha: f64, tests: usize, sides: Sides) -> Option<u64> {
     let level = alpha / tests.max(1) as f64;
@@ -63,7 +63,7 @@ mod tests {
 
     #[test]
     fn paired_matches_the_design_figures() {
-        // DESIGN.md §1b: with 10 trials McNemar needs ≥ 5 (one-sided) / 6 (two-sided) pairs one way.
+        // docs/statistics.md: with 10 trials McNemar needs ≥ 5 (one-sided) / 6 (two-sided) pairs one way.
         assert_eq!(min_detectable_drop_paired(10, 0.05, 1, Sides::One), Some(5));
         assert_eq!(min_detectable_drop_paired(10, 0.05, 1, Sides::Two), Some(6));
         // Holm over 18 tasks: 2^-9 · 18 = 0.035 ≤ 0.05 < 2^-8 · 18.

@@ -16,7 +16,7 @@ use super::runner::{run, utc_timestamp, Executor, RunOptions, RunOutcome, RunPla
 use super::stages::{ENGINE_STAGES, STAGES};
 use crate::spec::load::{load_config, load_tasks};
 
-/// The issue's targets (DESIGN.md, issue 5).
+/// The targets of issue 5 (docs/perf.md).
 pub const FULL_RUN_TARGET_S: f64 = 90.0;
 pub const OVERHEAD_TARGET: f64 = 0.15;
 pub const SPEEDUP_TARGET: f64 = 1.8;
@@ -176,7 +176,7 @@ fn markdown(rows: &[Row], header: &str) -> String {
             // The run the note speaks of: the metric's own, or for the speed-up the larger one.
             let j = r.jobs.or_else(|| rows.iter().filter_map(|x| x.jobs).max());
             let why = if r.metric.starts_with("peak_rss") {
-                "; memory is not a stage: it is the worker's embedded interpreter with mujoco, robosuite and Pinocchio, one compiled scene (the Panda's 330k-vertex visual meshes) and their GPU copy (README, Speed)".to_string()
+                "; memory is not a stage: it is the worker's embedded interpreter with mujoco, robosuite and Pinocchio, one compiled scene (the Panda's 330k-vertex visual meshes) and their GPU copy (docs/perf.md)".to_string()
             } else {
                 let stage = j
                     .and_then(|j| dominant(rows, j))

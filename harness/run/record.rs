@@ -1,6 +1,6 @@
 //! One line of `episodes.jsonl`: what an episode did and how it ended. The schema is documented in
-//! README.md ("Results"); field names containing `wall` or `latency`, or ending in `_ms`, are the
-//! only ones allowed to differ between reruns (DESIGN.md §1b).
+//! docs/results.md; field names containing `wall` or `latency`, or ending in `_ms`, are the
+//! only ones allowed to differ between reruns (docs/conventions.md).
 
 use std::collections::BTreeMap;
 
@@ -31,7 +31,7 @@ pub struct EpisodeRecord {
     pub sim_time_s: f64,
     /// The task measure's change during the grasp phase (must stay < 2° or 1 cm).
     pub grasp_phase_delta: f64,
-    /// The cloth's weld-assisted grasp was on (DESIGN.md §1b, `assisted_grasp`).
+    /// The cloth's weld-assisted grasp was on (docs/conventions.md, `assisted_grasp`).
     pub assisted_grasp: bool,
     /// Closed-loop flow accuracy against the oracle's flow for the same query points, cm: the
     /// mean over the episode's predictions of each prediction's ADE (all points, steps 1..=T)

@@ -41,7 +41,7 @@ pub struct View {
 }
 
 /// The arm's joint positions, velocities and the engine's own bias forces (gravity, Coriolis),
-/// which the controller feeds forward (DESIGN.md §1b: compensate with the engine's own model).
+/// which the controller feeds forward (docs/backends.md: compensate with the engine's own model).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ArmState {
     pub q: [f64; 7],
@@ -94,7 +94,7 @@ pub trait Engine {
     /// Advances `steps` physics steps with the engine's own operational-space controller driving
     /// the TCP towards `reference(time)` (a base-frame pose, sampled before each step). Its torques
     /// carry their own gravity and bias compensation. On MuJoCo this is robosuite's OSC, whose
-    /// nullspace posture is the arm's configuration at the first call (README, "Controllers").
+    /// nullspace posture is the arm's configuration at the first call (docs/controllers.md).
     fn run_pose(&mut self, steps: usize, reference: &mut dyn FnMut(f64) -> Isometry3<f64>) -> Result<(), SimError>;
     fn render(&mut self, rgb: bool) -> Result<Frame, SimError>;
     /// An RGB image (row-major, row 0 at the top, 3 bytes a pixel) from a viewer camera, for

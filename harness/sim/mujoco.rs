@@ -113,7 +113,7 @@ impl MujocoEngine {
                 let _ = std::fs::write(path, &xml);
             }
             let m = mj.getattr("MjModel")?.call_method1("from_xml_string", (xml,))?;
-            // implicitfast keeps the cloth's bending stable at 2 ms (DESIGN.md §3); same for every scene.
+            // implicitfast keeps the cloth's bending stable at 2 ms (docs/backends.md); same for every scene.
             let integ = mj.getattr("mjtIntegrator")?.getattr("mjINT_IMPLICITFAST")?;
             m.getattr("opt")?.setattr("integrator", integ)?;
             // A cloth adds 3 DoFs per vertex (11×11: 363), and Newton factorizes the nv×nv

@@ -14,7 +14,7 @@ pub fn project_root() -> PathBuf {
     std::env::var_os("FLOWBENCH_ROOT").map(PathBuf::from).unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")))
 }
 
-/// The venv: `FLOWBENCH_VENV`, else `.venv` at the project root (DESIGN.md §3, setup notes).
+/// The venv: `FLOWBENCH_VENV`, else `.venv` at the project root (docs/cli.md, "Environment").
 pub fn venv_dir() -> PathBuf {
     std::env::var_os("FLOWBENCH_VENV").map(PathBuf::from).unwrap_or_else(|| project_root().join(".venv"))
 }
@@ -36,7 +36,7 @@ static INIT: OnceLock<Result<(), String>> = OnceLock::new();
 /// Prepares the interpreter once per process. Safe to call from anywhere, any number of times.
 pub fn init() -> Result<(), SimError> {
     let r = INIT.get_or_init(|| {
-        // The engines read MUJOCO_GL at import; EGL renders on the CPU through Mesa (DESIGN.md §3).
+        // The engines read MUJOCO_GL at import; EGL renders on the CPU through Mesa (docs/backends.md).
         if std::env::var_os("MUJOCO_GL").is_none() {
             std::env::set_var("MUJOCO_GL", "egl");
         }

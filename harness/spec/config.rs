@@ -201,7 +201,7 @@ pub enum SampleSelect {
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ControlConfig {
-    /// How the arm tracks the plan's TCP targets (DESIGN.md §1: the paper's OSC beside joint tracking).
+    /// How the arm tracks the plan's TCP targets: joint tracking or robosuite's OSC (docs/controllers.md).
     pub controller: ControllerKind,
     pub physics_dt_s: f64,
     pub control_hz: f64,

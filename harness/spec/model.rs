@@ -8,7 +8,7 @@ use std::fmt;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use serde_json::{Map, Value};
 
-/// The flow error model's parameters (DESIGN.md §1b, the `noisy` wrapper). All zero (and
+/// The flow error model's parameters (docs/models.md, the `noisy` wrapper). All zero (and
 /// `scale` 1) is the wrapped model unchanged.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]

@@ -1,6 +1,6 @@
 //! Seeds and the seeded random stream: every random draw in flowbench comes from here.
 //!
-//! The trial seed is `splitmix64(base_seed ^ fnv1a(task_id) ^ trial)` (DESIGN.md §1b), so a trial
+//! The trial seed is `splitmix64(base_seed ^ fnv1a(task_id) ^ trial)` (docs/conventions.md), so a trial
 //! is the same scene on every engine and for any number of workers.
 
 /// One step of the SplitMix64 mixer.

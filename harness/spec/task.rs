@@ -213,7 +213,7 @@ pub struct TaskSpec {
     pub scene: String,
     pub action: Action,
     pub grasp: GraspMode,
-    /// Hold the grasp with a constraint (cloth only, DESIGN.md §1b); reported in the results.
+    /// Hold the grasp with a constraint (cloth only, docs/conventions.md); reported in the results.
     #[serde(default)]
     pub assisted_grasp: bool,
     pub initial: Initial,
@@ -263,7 +263,7 @@ pub enum Motion {
     Fold { step_deg: f64 },
 }
 
-/// The success criterion (the paper's, DESIGN.md §1); each also yields a continuous measure.
+/// The success criterion (the paper's, docs/conventions.md); each also yields a continuous measure.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Criterion {

@@ -1,4 +1,4 @@
-//! That each task's action, object, grasp, motion, criterion and start state fit together (DESIGN.md §1b).
+//! That each task's action, object, grasp, motion, criterion and start state fit together (docs/conventions.md).
 
 use serde::Serialize;
 
@@ -6,7 +6,7 @@ use super::load::SpecError;
 use super::task::{Action, Builder, Criterion, GraspMode, HingedDoorSpec, HingedLidSpec, Motion, Range, TaskFile, TaskSpec};
 use super::validate::{Ctx, EPS};
 
-/// Open tasks start at most this open, close tasks at least (DESIGN.md §1b).
+/// Open tasks start at most this open, close tasks at least (docs/conventions.md).
 const OPEN_START_MAX_DEG: f64 = 10.0;
 const OPEN_START_MAX_FRAC: f64 = 0.10;
 const CLOSE_START_MIN_DEG: f64 = 60.0;
@@ -119,12 +119,12 @@ pub(super) fn check_task(c: &Ctx, file: &TaskFile, t: &TaskSpec) -> Result<(), S
         return Err(c.err(f("action"), format!("{action} needs {needs}, but object `{}` is a {bname}", object.id)));
     }
 
-    // The grasp (DESIGN.md §1b: assisted_grasp is the cloth's documented weld, nothing else's).
+    // The grasp (docs/conventions.md: assisted_grasp is the cloth's documented weld, nothing else's).
     if t.assisted_grasp && kind != Kind::Cloth {
         return Err(c.err(
             f("assisted_grasp"),
             format!(
-                "only a cloth may be held by the assisted grasp (DESIGN.md §1b), but object \
+                "only a cloth may be held by the assisted grasp, but object \
                  `{}` is a {bname}",
                 object.id
             ),
@@ -318,17 +318,17 @@ pub(super) fn check_task(c: &Ctx, file: &TaskFile, t: &TaskSpec) -> Result<(), S
     Ok(())
 }
 
-/// Open tasks start nearly closed, close tasks well open (DESIGN.md §1b).
+/// Open tasks start nearly closed, close tasks well open (docs/conventions.md).
 fn start_rule(c: &Ctx, field: &str, action: Action, r: Range, open_max: f64, close_min: f64, unit: &str) -> Result<(), SpecError> {
     let (scale, unit) = if unit.is_empty() { (100.0, "% of the travel") } else { (1.0, unit) };
     match action {
         Action::Open if r[1] > open_max + EPS => Err(c.err(
             field,
-            format!("an open task starts at most {}{unit} open (DESIGN.md §1b), got up to {}{unit}", open_max * scale, r[1] * scale),
+            format!("an open task starts at most {}{unit} open, got up to {}{unit}", open_max * scale, r[1] * scale),
         )),
         Action::Close if r[0] < close_min - EPS => Err(c.err(
             field,
-            format!("a close task starts at least {}{unit} open (DESIGN.md §1b), got from {}{unit}", close_min * scale, r[0] * scale),
+            format!("a close task starts at least {}{unit} open, got from {}{unit}", close_min * scale, r[0] * scale),
         )),
         _ => Ok(()),
     }

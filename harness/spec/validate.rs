@@ -1,4 +1,4 @@
-//! The tasks-file rules serde cannot check: ids, references, ranges and realistic objects (DESIGN.md §1b).
+//! The tasks-file rules serde cannot check: ids, references, ranges and realistic objects (docs/conventions.md).
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -10,7 +10,7 @@ use super::task::{
 use super::task_rules::check_task;
 
 /// Checks the rules serde cannot: ids, references, ranges, and that each task's action, object,
-/// grasp, motion, criterion and start state fit together (DESIGN.md §1b).
+/// grasp, motion, criterion and start state fit together (docs/conventions.md).
 pub fn validate_task_file(file: &TaskFile, path: &Path) -> Result<(), SpecError> {
     let c = Ctx { path };
     if file.version != 1 {
@@ -128,7 +128,7 @@ fn check_scene(c: &Ctx, s: &SceneSpec) -> Result<(), SpecError> {
     Ok(())
 }
 
-/// The widest the Panda gripper opens (DESIGN.md §1b).
+/// The widest the Panda gripper opens (docs/conventions.md).
 const GRIPPER_OPEN_M: f64 = 0.08;
 const MAX_FRICTION: f64 = 1.5;
 const MUG_MASS_KG: Range = [0.2, 0.35];
@@ -183,8 +183,8 @@ fn check_object(c: &Ctx, o: &ObjectSpec) -> Result<(), SpecError> {
                 return Err(c.err(
                     f("travel_m"),
                     format!(
-                        "the drawer's travel must be at least {MIN_DRAWER_TRAVEL_M} m \
-                         (DESIGN.md §1b), got {travel_m}"
+                        "the drawer's travel must be at least {MIN_DRAWER_TRAVEL_M} m, \
+                         got {travel_m}"
                     ),
                 ));
             }
@@ -255,7 +255,7 @@ fn fits_gripper(c: &Ctx, field: &str, width_m: f64, what: &str) -> Result<(), Sp
             field,
             format!(
                 "{what} {width_m} m does not fit the gripper, which opens at most \
-                 {GRIPPER_OPEN_M} m (DESIGN.md §1b)"
+                 {GRIPPER_OPEN_M} m"
             ),
         ))
     }
@@ -265,7 +265,7 @@ fn realistic_mass(c: &Ctx, field: &str, m: f64, r: Range, what: &str) -> Result<
     if m.is_finite() && r[0] - EPS <= m && m <= r[1] + EPS {
         Ok(())
     } else {
-        Err(c.err(field, format!("a realistic {what} weighs {}-{} kg (DESIGN.md §1b), got {m}", r[0], r[1])))
+        Err(c.err(field, format!("a realistic {what} weighs {}-{} kg, got {m}", r[0], r[1])))
     }
 }
 
@@ -273,7 +273,7 @@ fn check_friction(c: &Ctx, field: &str, mu: f64) -> Result<(), SpecError> {
     if mu.is_finite() && mu > 0.0 && mu <= MAX_FRICTION + EPS {
         Ok(())
     } else {
-        Err(c.err(field, format!("must be in (0, {MAX_FRICTION}] (DESIGN.md §1b), got {mu}")))
+        Err(c.err(field, format!("must be in (0, {MAX_FRICTION}], got {mu}")))
     }
 }
 

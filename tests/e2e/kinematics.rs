@@ -1,4 +1,4 @@
-//! Pinocchio's FK agrees with each engine's own TCP and link poses (DESIGN.md §3): one robot
+//! Pinocchio's FK agrees with each engine's own TCP and link poses: one robot
 //! description, three models of it.
 
 use flowbench::control::kinematics::pose_error;

@@ -1,5 +1,5 @@
 //! Before any physics: for every task and every corner of its randomisation, the grasp and the
-//! whole ideal motion have IK solutions from the chosen start configuration (DESIGN.md §3).
+//! whole ideal motion have IK solutions from the chosen start configuration.
 
 use flowbench::run::episode::plan_grasp;
 use flowbench::scene::{build_trial_from, extreme_draws};

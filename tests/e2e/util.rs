@@ -172,7 +172,7 @@ pub fn is_open_or_close(task_id: &str) -> bool {
     matches!(tasks().task(task_id).unwrap().action, Action::Open | Action::Close)
 }
 
-/// The record without the fields allowed to differ between reruns (DESIGN.md §1b: timings).
+/// The record without the fields allowed to differ between reruns (docs/conventions.md: timings).
 pub fn without_timings(r: &EpisodeRecord) -> EpisodeRecord {
     EpisodeRecord { wall_time_s: 0.0, model_latency_ms: Vec::new(), stage_wall_ms: Default::default(), ..r.clone() }
 }

@@ -223,7 +223,7 @@ impl DepthMap {
 }
 
 /// One GL context per thread, shared by every model rendered on it (a context costs a first
-/// frame of 0.3–1 s; DESIGN.md §3). EGL binds a context to one thread.
+/// frame of 0.3–1 s). EGL binds a context to one thread.
 fn gl_context(py: Python<'_>, width: usize, height: usize) -> PyResult<Bound<'_, PyAny>> {
     thread_local! {
         static GL: std::cell::RefCell<Option<Py<PyAny>>> = const { std::cell::RefCell::new(None) };
