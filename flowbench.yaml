@@ -18,7 +18,7 @@ run:
   # episode is re-run with frame capture, so successes cost nothing) or all.
   videos: none
   # Where the episodes run (--executor): local worker processes (--jobs N), or ray: one task per
-  # episode on a Ray cluster (README "Running on a cluster"). With ray_address (--ray-address
+  # episode on a Ray cluster (docs/cluster.md). With ray_address (--ray-address
   # HOST:PORT; null: RAY_ADDRESS, else the cluster started on this machine). Neither is recorded
   # in config.json: they change where episodes run, never what they give.
   executor: local
@@ -76,12 +76,13 @@ policy:
 control:
   # joint: Pinocchio IK per waypoint, Ruckig joint segments, joint impedance + the engine's bias
   # forces. osc: Ruckig Cartesian segments tracked by robosuite's own operational-space controller
-  # (MuJoCo only; README "Controllers").
+  # (MuJoCo only; docs/controllers.md).
   controller: joint
+  # Validated but not read yet: both engines step at the 2 ms of robosuite's world.
   physics_dt_s: 0.002
   control_hz: 20
   settle_s: 0.2
-  # Fraction of Franka's published velocity, acceleration and jerk limits (DESIGN.md §1b).
+  # Fraction of Franka's published velocity, acceleration and jerk limits (docs/conventions.md).
   limit_scale: 0.2
   kp: [600, 600, 600, 600, 250, 150, 50]
   kd: [50, 50, 50, 50, 30, 25, 15]

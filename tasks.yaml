@@ -2,7 +2,7 @@
 # in 6 scenes, as data. Units are in the key names (_m, _deg, _kg, _s). World = the robot base frame
 # panda_link0 on the table top (z = 0), x forward. An object's pose is that of its origin: the
 # middle of its robot-facing bottom edge (doors, lids, drawers), or the centre of its footprint
-# (mug, toy car, cloth). Layouts were chosen for reachability first (DESIGN.md §3): hinged doors
+# (mug, toy car, cloth). Layouts were chosen for reachability first: hinged doors
 # face the robot with their hinge 0.66-0.74 m out, lids hinge along an edge that points away from
 # the robot, so that a down-pointing gripper follows every ideal motion.
 version: 1
@@ -234,7 +234,7 @@ tasks:
     # grasp off) as part of the protocol, and only once the grasped edge lies over the far edge:
     # its vertex centroid within within_m of the far edge's horizontally and at most
     # release_height_m above it. Success is judged after that release, once the grasped edge has
-    # settled (every vertex below settle_speed_mps for settle_s): within within_m horizontally
+    # settled (its vertex centroid moving below settle_speed_mps for settle_s): within within_m horizontally
     # and height_within_m vertically. An edge held up over the far edge is never let go, so it
     # never counts as folded.
     success: {kind: folded, within_m: 0.05, height_within_m: 0.02, release_height_m: 0.03, settle_speed_mps: 0.01, settle_s: 0.5}
