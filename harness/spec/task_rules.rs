@@ -322,14 +322,12 @@ pub(super) fn check_task(c: &Ctx, file: &TaskFile, t: &TaskSpec) -> Result<(), S
 fn start_rule(c: &Ctx, field: &str, action: Action, r: Range, open_max: f64, close_min: f64, unit: &str) -> Result<(), SpecError> {
     let (scale, unit) = if unit.is_empty() { (100.0, "% of the travel") } else { (1.0, unit) };
     match action {
-        Action::Open if r[1] > open_max + EPS => Err(c.err(
-            field,
-            format!("an open task starts at most {}{unit} open, got up to {}{unit}", open_max * scale, r[1] * scale),
-        )),
-        Action::Close if r[0] < close_min - EPS => Err(c.err(
-            field,
-            format!("a close task starts at least {}{unit} open, got from {}{unit}", close_min * scale, r[0] * scale),
-        )),
+        Action::Open if r[1] > open_max + EPS => {
+            Err(c.err(field, format!("an open task starts at most {}{unit} open, got up to {}{unit}", open_max * scale, r[1] * scale)))
+        }
+        Action::Close if r[0] < close_min - EPS => {
+            Err(c.err(field, format!("a close task starts at least {}{unit} open, got from {}{unit}", close_min * scale, r[0] * scale)))
+        }
         _ => Ok(()),
     }
 }
