@@ -9,6 +9,8 @@ use nalgebra::{Isometry3, Point3, Vector3};
 
 use super::observation::{observe, ObservationError};
 use super::record::{EpisodeRecord, StepFlow};
+pub use super::release::RELEASE_HEIGHT_M;
+use super::release::{is_held, let_go, release_due, settle_chunk, settle_speed, RELEASE_CHUNK_S, RELEASE_WAIT_S};
 use super::stages::Stages;
 use crate::control::controller::{controller_for, ControlError, Reach};
 use crate::control::grasp::{execute_grasp, grasp_pose, ideal_tcp_path, search_configuration, steps_to_goal, GraspError, GraspPlan};
@@ -21,29 +23,16 @@ use crate::judge::failure::FailureLabel;
 use crate::judge::grasp_phase::grasp_disturbance;
 use crate::policy::plan_from_flow;
 use crate::scene::motion::ideal_increments;
-use crate::scene::{build_trial, Fingers, Part, TrialScene};
+use crate::scene::{build_trial, Part, TrialScene};
 use crate::sim::measure::{bottom_z, cloth_centroid, part_state, record_start, PartStart};
 use crate::sim::{self, Engine, SimError};
 use crate::spec::config::Config;
 use crate::spec::load::Tasks;
 use crate::spec::seed::trial_seed;
 use crate::spec::seed::{splitmix64, SeedRng};
-use crate::spec::task::{Action, Criterion, ObjectSpec, SceneSpec, TaskSpec};
+use crate::spec::task::{Action, ObjectSpec, SceneSpec, TaskSpec};
 use crate::video::draw::Overlay;
 use crate::video::{Film, Filming};
-
-/// putdown: the harness opens the gripper only once the object is this close to the table.
-pub const RELEASE_HEIGHT_M: f64 = 0.015;
-/// A held object farther than this from its grasp point has slipped out of the hand.
-const DROP_DISTANCE_M: f64 = 0.05;
-/// A held object keeps the fingers where they closed on it, to within this (each finger, from the
-/// middle): contacts give a millimetre or so under load, while an object that left the hand lets
-/// them close by its half-width (centimetres for a mug or a toy car) and a hand that opened moves
-/// them out by the slack the grasp left (8 mm or more).
-const GRIP_SLACK_M: f64 = 0.004;
-/// After a release, the object gets up to this long to come to rest while being judged.
-const RELEASE_WAIT_S: f64 = 1.5;
-const RELEASE_CHUNK_S: f64 = 0.1;
 
 /// Everything one episode needs; the model and the kinematics live as long as the worker.
 pub struct EpisodeSpec<'a> {
@@ -133,59 +122,6 @@ fn judge(engine: &dyn Engine, l: &Loop<'_>) -> Result<Verdict, SimError> {
     }
     // The criterion fits the part by tasks.yaml's validation, so a missing field is a harness bug.
     evaluate(&l.spec.task.success, &s).map_err(|e| SimError::Python(format!("judge: {e}")))
-}
-
-/// The harness's release rule, part of the protocol because the flow carries no gripper command:
-/// putdown opens the hand once the object is within `RELEASE_HEIGHT_M` of the table; the fold lets
-/// the cloth go (the assisted grasp) once the grasped edge lies over the far edge, within the
-/// criterion's horizontal reach and at most `release_height_m` above it. Nothing is let go
-/// higher up, so a model that holds the object or the edge in the air never succeeds.
-fn release_due(engine: &dyn Engine, l: &Loop<'_>) -> Result<bool, SimError> {
-    Ok(match (&l.trial.part, &l.spec.task.success) {
-        (Part::Free { body, bbox, .. }, Criterion::Placed { .. }) => bottom_z(&engine.body_pose(body)?, bbox) <= RELEASE_HEIGHT_M,
-        (Part::Cloth { near_edge, far_edge }, Criterion::Folded { within_m, release_height_m, .. }) => {
-            let a = cloth_centroid(engine, &l.trial, near_edge)?;
-            let b = cloth_centroid(engine, &l.trial, far_edge)?;
-            (a - b).xy().norm() <= *within_m && a.z - b.z <= *release_height_m
-        }
-        _ => false,
-    })
-}
-
-/// Opens the hand (putdown) or switches the assisted grasp off (the fold).
-fn let_go(engine: &mut dyn Engine, l: &Loop<'_>) -> Result<(), SimError> {
-    match l.trial.part {
-        Part::Cloth { .. } => engine.set_attached(&l.trial.grasp.attach, false),
-        _ => engine.set_fingers(None, Fingers::Open),
-    }
-}
-
-/// The cloth's grasped-edge centroid, whose motion over a settle chunk is the cloth's settle
-/// speed: its vertices jitter in their contacts at 0.1–0.2 m/s while the edge as a whole moves
-/// millimetres a second, so no single vertex's speed ever settles.
-fn released_edge(engine: &dyn Engine, l: &Loop<'_>) -> Result<Option<Point3<f64>>, SimError> {
-    match &l.trial.part {
-        Part::Cloth { near_edge, .. } => Ok(Some(cloth_centroid(engine, &l.trial, near_edge)?)),
-        _ => Ok(None),
-    }
-}
-
-/// The settle speed of a criterion that is judged after a release.
-fn settle_speed(c: &Criterion) -> Option<f64> {
-    match *c {
-        Criterion::Placed { settle_speed_mps, .. } | Criterion::Folded { settle_speed_mps, .. } => Some(settle_speed_mps),
-        _ => None,
-    }
-}
-
-/// The hand holds the object: its grasp point is near the TCP, and the fingers are still as far
-/// apart as when they closed on it. The distance alone is fooled by an object that fell a few
-/// centimetres out of the hand and lies below it.
-fn is_held(engine: &dyn Engine, l: &Loop<'_>) -> Result<bool, SimError> {
-    let want = grasp_pose(engine, &l.trial.grasp)?;
-    let tcp = engine.tcp_pose()?;
-    let near = (want.translation.vector - tcp.translation.vector).norm() < DROP_DISTANCE_M;
-    Ok(near && (engine.finger_opening()? - l.grip_m).abs() <= GRIP_SLACK_M)
 }
 
 /// The failure checks after a policy step that did not succeed.
@@ -608,24 +544,18 @@ fn drive(
         // Whether the hand still holds what it carries, judged before putdown's release: an
         // object that slipped out earlier was dropped, wherever it landed.
         let holding = task.action == Action::Pickup || (task.action == Action::Putdown && !l.released);
-        let dropped = holding && !is_held(engine, &l)?;
+        let dropped = holding && !is_held(engine, &l.trial, l.grip_m)?;
         // The release rule (putdown near the table, the fold over the far edge): see `release_due`.
-        if !l.released && !dropped && release_due(engine, &l)? {
-            let_go(engine, &l)?;
+        if !l.released && !dropped && release_due(engine, &l.trial, &task.success)? {
+            let_go(engine, &l.trial)?;
             l.released = true;
         }
         if l.released {
             if let Some(settle_speed_mps) = settle_speed(&task.success) {
                 let mut waited = 0.0;
                 while waited < RELEASE_WAIT_S {
-                    let edge = released_edge(engine, &l)?;
-                    ctl.hold(engine, RELEASE_CHUNK_S)?;
+                    let speed = settle_chunk(engine, ctl.as_mut(), &l.trial)?;
                     waited += RELEASE_CHUNK_S;
-                    let speed = match (edge, &l.trial.part) {
-                        (Some(p), _) => (released_edge(engine, &l)?.unwrap_or(p) - p).norm() / RELEASE_CHUNK_S,
-                        (None, Part::Free { body, .. }) => engine.body_speed(body)?,
-                        _ => 0.0,
-                    };
                     l.settled_s = crate::judge::criteria::update_settled(l.settled_s, speed, settle_speed_mps, RELEASE_CHUNK_S);
                     verdict = judge(engine, &l)?;
                     if verdict.success {

@@ -9,6 +9,7 @@ pub mod progress;
 pub mod protocol;
 pub mod ray;
 pub mod record;
+pub mod release;
 pub mod runner;
 pub mod slot;
 pub mod stages;

@@ -538,18 +538,21 @@ impl Engine for SapienEngine {
     fn move_kinematic(&mut self, body: &str, pose: &Isometry3<f64>) -> Result<(), SimError> {
         Python::attach(|py| -> Result<(), SimError> {
             let e = self.entity(py, body)?;
-            (|| -> PyResult<bool> {
-                let physx = py.import("sapien")?.getattr("physx")?;
-                let c = e.call_method1("find_component_by_type", (physx.getattr("PhysxRigidDynamicComponent")?,))?;
+            let moved = (|| -> PyResult<bool> {
+                let rigid = py.import("sapien")?.getattr("physx")?.getattr("PhysxRigidDynamicComponent")?;
+                let c = e.call_method1("find_component_by_type", (rigid,))?;
                 if c.is_none() || !c.getattr("kinematic")?.extract::<bool>()? {
                     return Ok(false);
                 }
                 c.call_method1("set_kinematic_target", (to_pose(py, pose)?,))?;
                 Ok(true)
             })()
-            .map_err(py_err)?
-            .then_some(())
-            .ok_or_else(|| SimError::UnknownName { kind: "kinematic body", name: body.into() })
+            .map_err(py_err)?;
+            if moved {
+                Ok(())
+            } else {
+                Err(SimError::UnknownName { kind: "kinematic body", name: body.into() })
+            }
         })
     }
 
