@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 /// Every layer of the library, bottom first, and the layers its code may name with `crate::`.
 /// A layer only lists layers before it, so the table itself cannot hold a cycle (tested below).
-/// `run` and `report` are peers: the CLI calls one, then the other.
+/// `run` and `report` are peers: the CLI calls one, then the other; `dataset` sits above both.
 pub const ALLOWED: &[(&str, &[&str])] = &[
     ("spec", &[]),
     ("scene", &["spec"]),
@@ -23,6 +23,9 @@ pub const ALLOWED: &[(&str, &[&str])] = &[
     ("results", &["spec", "scene", "sim", "observe", "flow", "policy", "control", "judge", "video", "config"]),
     ("run", &["spec", "scene", "sim", "observe", "flow", "policy", "control", "judge", "video", "config", "results"]),
     ("report", &["spec", "judge", "config", "results"]),
+    // Making and scoring datasets uses the episode's parts (scene, observe, the oracle's rule), the
+    // run's workers and progress, and report's statistics.
+    ("dataset", &["spec", "scene", "sim", "observe", "flow", "policy", "control", "judge", "video", "config", "results", "run", "report"]),
 ];
 
 /// The longest a function may be without a `// long: <reason>` comment on the line above it.

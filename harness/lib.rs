@@ -8,6 +8,7 @@
 
 pub mod config;
 pub mod control;
+pub mod dataset;
 pub mod flow;
 pub mod judge;
 #[cfg(test)]

@@ -5,6 +5,7 @@ pub mod articulated;
 pub mod config;
 pub mod desc;
 pub mod free;
+pub mod hand_proxy;
 pub mod inertia;
 pub mod layout;
 pub mod motion;

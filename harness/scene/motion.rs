@@ -56,6 +56,20 @@ pub fn ideal_increments(motion: &Motion, action: Action, state: &PartState, n: u
     out
 }
 
+/// The part carried `steps` flow steps (fractional allowed) along its ideal motion in one move:
+/// the increment and the state it leads to. Data generation poses the part here.
+pub fn advance(motion: &Motion, action: Action, state: &PartState, steps: f64) -> (Isometry3<f64>, PartState) {
+    let scaled = match *motion {
+        Motion::Rotate { step_deg } => Motion::Rotate { step_deg: step_deg * steps },
+        Motion::Slide { step_m } => Motion::Slide { step_m: step_m * steps },
+        Motion::Lift { step_m } => Motion::Lift { step_m: step_m * steps },
+        Motion::Lower { step_m } => Motion::Lower { step_m: step_m * steps },
+        Motion::Push { step_m } => Motion::Push { step_m: step_m * steps },
+        Motion::Fold { step_deg } => Motion::Fold { step_deg: step_deg * steps },
+    };
+    one_increment(&scaled, action, state)
+}
+
 fn one_increment(motion: &Motion, action: Action, state: &PartState) -> (Isometry3<f64>, PartState) {
     let id = Isometry3::identity();
     match (motion, state) {

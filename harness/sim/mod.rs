@@ -132,6 +132,18 @@ pub trait Engine {
     /// Where a kinematic body (`Body::kinematic`) is to be after the next physics step: the
     /// engine moves it there at the implied velocity, whatever is in its way.
     fn move_kinematic(&mut self, body: &str, pose: &Isometry3<f64>) -> Result<(), SimError>;
+    /// Puts a kinematic body at `pose` at once, without a physics step: data generation's posing,
+    /// never used in an episode.
+    fn place_kinematic(&mut self, body: &str, pose: &Isometry3<f64>) -> Result<(), SimError> {
+        let _ = (body, pose);
+        Err(SimError::Unsupported { backend: self.backend(), what: "placing a kinematic body" })
+    }
+    /// Puts the cloth's vertices at `positions` (world frame, vertex order), at rest, without a
+    /// physics step: data generation's posing of a fold in progress, never used in an episode.
+    fn set_cloth_vertices(&mut self, cloth: &str, positions: &[Point3<f64>]) -> Result<(), SimError> {
+        let _ = (cloth, positions);
+        Err(SimError::Unsupported { backend: self.backend(), what: "posing the cloth" })
+    }
     /// Switches the assisted grasp's constraints, holding the vertices where they are now.
     fn set_attached(&mut self, bodies: &[String], on: bool) -> Result<(), SimError>;
     /// Wall time spent rendering and stepping so far, for the per-stage timings.

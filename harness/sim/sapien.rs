@@ -517,6 +517,14 @@ impl Engine for SapienEngine {
         })
     }
 
+    fn place_kinematic(&mut self, body: &str, pose: &Isometry3<f64>) -> Result<(), SimError> {
+        Python::attach(|py| -> Result<(), SimError> {
+            let e = self.entity(py, body)?;
+            e.call_method1("set_pose", (to_pose(py, pose).map_err(py_err)?,)).map_err(py_err)?;
+            Ok(())
+        })
+    }
+
     fn set_attached(&mut self, _bodies: &[String], _on: bool) -> Result<(), SimError> {
         Err(SimError::Unsupported { backend: Backend::Sapien, what: "the cloth's assisted grasp" })
     }

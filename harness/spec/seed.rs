@@ -26,6 +26,12 @@ pub fn trial_seed(base_seed: u64, task_id: &str, trial: u32) -> u64 {
     splitmix64(base_seed ^ fnv1a(task_id) ^ u64::from(trial))
 }
 
+/// The seed of clip `clip` of `task` in an exported dataset's `split`: a namespace of its own
+/// (the split's name is hashed in), so that no clip is ever an evaluation trial's scene.
+pub fn export_seed(base_seed: u64, split: &str, task_id: &str, clip: u32) -> u64 {
+    splitmix64(splitmix64(base_seed ^ fnv1a(&format!("export/{split}"))) ^ fnv1a(task_id) ^ u64::from(clip))
+}
+
 /// A seeded random stream (SplitMix64 sequence). Passed explicitly into every component that
 /// draws, never global.
 #[derive(Debug, Clone)]
@@ -97,6 +103,27 @@ mod tests {
         assert_ne!(a, trial_seed(0, "safe-open", 1));
         assert_ne!(a, trial_seed(0, "safe-close", 0));
         assert_eq!(a, trial_seed(0, "safe-open", 0));
+    }
+
+    #[test]
+    fn export_seeds_never_meet_evaluation_seeds() {
+        let tasks = ["safe-open", "mug-pickup", "clothes-fold", "drawer-close"];
+        let mut trials = std::collections::HashSet::new();
+        for base in 0..4 {
+            for t in tasks {
+                trials.extend((0..2000).map(|k| trial_seed(base, t, k)));
+            }
+        }
+        let mut clips = std::collections::HashSet::new();
+        for base in 0..4 {
+            for split in ["train", "val", "test"] {
+                for t in tasks {
+                    clips.extend((0..2000).map(|k| export_seed(base, split, t, k)));
+                }
+            }
+        }
+        assert_eq!(clips.len(), 4 * 3 * 4 * 2000, "clip seeds collide among themselves");
+        assert!(trials.is_disjoint(&clips));
     }
 
     #[test]

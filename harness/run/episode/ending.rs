@@ -10,7 +10,7 @@ use crate::judge::criteria::JudgeError;
 use crate::judge::failure::FailureLabel;
 use crate::sim::SimError;
 
-use super::observe::ObservationError;
+use crate::observe::scan::ScanError;
 
 /// How an episode ended.
 #[derive(Debug)]
@@ -39,7 +39,7 @@ pub enum StepError {
     #[error(transparent)]
     Grasp(#[from] GraspError),
     #[error(transparent)]
-    Observation(#[from] ObservationError),
+    Observation(#[from] ScanError),
     #[error(transparent)]
     Control(#[from] ControlError),
     /// The criterion did not fit the measured state: tasks.yaml's validation rules that out, so
@@ -83,7 +83,7 @@ macro_rules! ends_the_episode {
         }
     )*};
 }
-ends_the_episode!(SimError, GraspError, ObservationError, ControlError, JudgeError);
+ends_the_episode!(SimError, GraspError, ScanError, ControlError, JudgeError);
 
 impl From<StepError> for Ending {
     fn from(e: StepError) -> Self {

@@ -25,6 +25,23 @@ use crate::spec::task::TaskSpec;
 /// putdown: the held object's body and its pose in the hand.
 pub type HeldObject = (String, Isometry3<f64>);
 
+/// Puts the task object in the trial's initial state: an articulated part at its drawn
+/// coordinate, a putdown object at its drawn height. Returns, for putdown, the held object's body
+/// and pose.
+pub fn set_initial_state(engine: &mut dyn Engine, trial: &TrialScene) -> Result<Option<HeldObject>, crate::sim::SimError> {
+    if let Some((joint, q)) = &trial.initial.joint {
+        engine.set_joint(joint, *q)?;
+    }
+    Ok(match (&trial.part, trial.initial.held_height_m) {
+        (Part::Free { body, .. }, Some(h)) => {
+            let pose = Isometry3::translation(0.0, 0.0, h) * engine.body_pose(body)?;
+            engine.set_free_pose(body, &pose)?;
+            Some((body.clone(), pose))
+        }
+        _ => None,
+    })
+}
+
 /// Sets the trial's initial object state and chooses the grasp configuration, before any physics:
 /// privileged placement of the arm, checked against the whole ideal motion. Returns the plan and,
 /// for putdown, the held object's body and pose.
@@ -36,17 +53,7 @@ pub fn plan_grasp(
     cfg: &Config,
     rng: &SeedRng,
 ) -> Result<(GraspPlan, Option<HeldObject>), GraspError> {
-    if let Some((joint, q)) = &trial.initial.joint {
-        engine.set_joint(joint, *q)?;
-    }
-    let in_hand = match (&trial.part, trial.initial.held_height_m) {
-        (Part::Free { body, .. }, Some(h)) => {
-            let pose = Isometry3::translation(0.0, 0.0, h) * engine.body_pose(body)?;
-            engine.set_free_pose(body, &pose)?;
-            Some((body.clone(), pose))
-        }
-        _ => None,
-    };
+    let in_hand = set_initial_state(engine, trial)?;
     let start = record_start(engine, trial)?;
     let target = grasp_pose(engine, &trial.grasp)?;
     let state = part_state(engine, trial, &start)?;

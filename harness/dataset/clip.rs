@@ -1,0 +1,337 @@
+//! One exported clip: a trial's scene (randomised as in evaluation, from the export's own seed),
+//! the task's part posed at a seeded progress along its ideal motion, an embodiment holding the
+//! grasp point, one scan through the evaluation's observe code, and the oracle's flow for the
+//! candidate query points on the active object. Posing is kinematic (no physics step): this is
+//! data generation, the one place where the harness may put the part where it likes.
+
+use std::collections::HashSet;
+
+use nalgebra::{Isometry3, Point3};
+
+use super::schema::{Clip, PointClass};
+use crate::config::Config;
+use crate::control::grasp::{grasp_pose, search_configuration, GraspError};
+use crate::control::kinematics::Kinematics;
+use crate::flow::{FlowError, FlowInput, FlowPredictor, Oracle, Privileged};
+use crate::observe::scan::{scan, ScanError, ScanOptions};
+use crate::observe::{Cloud, Intrinsics};
+use crate::run::episode::grasp_phase::set_initial_state;
+use crate::scene::hand_proxy::{hand_proxy, HAND_PROXY_BODY};
+use crate::scene::motion::{advance, ideal_increments, PartState};
+use crate::scene::{build_trial, Part, TrialScene};
+use crate::sim::measure::{part_state, record_start, PartStart};
+use crate::sim::{self, Engine, SimError};
+use crate::spec::seed::SeedRng;
+use crate::spec::task::{Action, Criterion, Motion, ObjectSpec, SceneSpec, TaskSpec};
+
+/// Clips are drawn from the start up to this fraction past the goal (`Clip::progress`).
+pub const MAX_PROGRESS: f64 = 1.1;
+
+/// The arm folded back and to the side, out of the camera's view, when it is not the embodiment.
+const PARKED_Q: [f64; 7] = [-2.6, -0.3, 0.0, -2.4, 0.0, 2.0, 0.8];
+
+/// What holds the grasp point in an exported clip.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum Embodiment {
+    /// A hand proxy of its own shape (`scene::hand_proxy`), not the Panda.
+    Hand,
+    /// The Panda, placed by IK at the grasp pose.
+    Robot,
+    /// Nothing: the grasp point is left empty.
+    None,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ClipError {
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    #[error(transparent)]
+    Scan(#[from] ScanError),
+    #[error("the robot cannot reach the grasp pose: {0}")]
+    Grasp(#[from] GraspError),
+    #[error("the oracle: {0}")]
+    Oracle(#[from] FlowError),
+    #[error("no point of the active object is in view")]
+    NoCandidates,
+}
+
+/// One clip to make.
+pub struct ClipRequest<'a> {
+    pub cfg: &'a Config,
+    pub task: &'a TaskSpec,
+    pub object: &'a ObjectSpec,
+    pub scene: &'a SceneSpec,
+    pub seed: u64,
+    pub embodiment: Embodiment,
+    /// At most this many candidate query points.
+    pub candidates: usize,
+}
+
+/// Makes the clip of `req` (`kin` places the robot embodiment).
+pub fn make_clip(req: &ClipRequest<'_>, kin: &Kinematics) -> Result<Clip, ClipError> {
+    let root = SeedRng::new(req.seed);
+    let mut trial = build_trial(req.task, req.object, req.scene, &req.cfg.camera, req.seed);
+    if req.embodiment == Embodiment::Hand {
+        trial.desc.bodies.push(hand_proxy(&Isometry3::translation(0.0, 0.0, -2.0), trial.grasp.start_opening_m));
+    }
+    let mut engine = sim::open(req.cfg.run.backend, &trial.desc)?;
+    let engine = engine.as_mut();
+    set_initial_state(engine, &trial)?;
+    let start = record_start(engine, &trial)?;
+    let progress = root.fork("progress").range(0.0, MAX_PROGRESS);
+    pose_part(engine, &trial, req.task, &start, progress)?;
+    let tcp = grasp_pose(engine, &trial.grasp)?;
+    place_embodiment(engine, kin, req, &trial, &tcp, &root)?;
+    let camera = trial.desc.camera.pose_optical;
+    let opts = ScanOptions {
+        observe: &req.cfg.observe,
+        fovy_deg: req.cfg.camera.fovy_deg,
+        camera: &camera,
+        rgb: true,
+        remove_robot: req.embodiment != Embodiment::Robot,
+    };
+    let (cloud, k) = scan(engine, &opts, &mut root.fork("scan"))?;
+    let classes = Classes::of(engine, &trial, req.embodiment);
+    let scene_label: Vec<u8> = cloud.labels.iter().map(|&l| classes.of_label(l).code()).collect();
+    let chosen = candidates(&scene_label, req.candidates, &mut root.fork("candidates"));
+    if chosen.is_empty() {
+        return Err(ClipError::NoCandidates);
+    }
+    let state = part_state(engine, &trial, &start)?;
+    let increments = ideal_increments(&req.task.motion, req.task.action, &state, req.cfg.flow.horizon);
+    let query: Vec<Point3<f64>> = chosen.iter().map(|&i| cloud.points[i]).collect();
+    let on_part: Vec<bool> = chosen.iter().map(|&i| scene_label[i] == PointClass::ActiveMoving.code()).collect();
+    let privileged = Privileged { increments_world: increments.clone(), camera_pose: camera, on_part };
+    let input = FlowInput {
+        scene: &cloud,
+        query: &query,
+        instruction: &req.task.instruction,
+        horizon: req.cfg.flow.horizon,
+        seed: 0,
+        privileged: Some(&privileged),
+    };
+    let flow = Oracle::new().predict(&input)?.remove(0);
+    Ok(Clip {
+        task: req.task.id.to_string(),
+        instruction: req.task.instruction.clone(),
+        seed: req.seed,
+        progress: progress as f32,
+        scene: scene_rows(&cloud),
+        query_label: chosen.iter().map(|&i| scene_label[i]).collect(),
+        scene_label,
+        query: query.iter().map(f32s).collect(),
+        flow: flow.tracks.iter().map(|t| t.iter().map(f32s).collect()).collect(),
+        camera_k: intrinsics_matrix(&k),
+        camera_pose: matrix_f32(&camera),
+        grasp_point: f32s(&camera.inverse_transform_point(&Point3::from(tcp.translation.vector))),
+        increments: increments.iter().map(matrix_f64).collect(),
+    })
+}
+
+/// How many flow steps of ideal motion lie between the part's start and the task's goal: the
+/// success distance for lifting and pushing, the joint's far limit for opening and closing, the
+/// table for lowering, the far edge for folding.
+fn steps_to_goal(task: &TaskSpec, state: &PartState) -> f64 {
+    let success_m = match task.success {
+        Criterion::Lifted { min_m } | Criterion::Pushed { min_m } => min_m,
+        _ => 0.0,
+    };
+    match (&task.motion, state) {
+        (Motion::Rotate { step_deg }, PartState::Joint { q, range, .. }) => (goal_q(task.action, range) - q).abs() / step_deg.to_radians(),
+        (Motion::Slide { step_m }, PartState::Joint { q, range, .. }) => (goal_q(task.action, range) - q).abs() / step_m,
+        (Motion::Lift { step_m } | Motion::Push { step_m }, _) => success_m / step_m,
+        (Motion::Lower { step_m }, PartState::Free { bottom_z, .. }) => bottom_z.max(0.0) / step_m,
+        (Motion::Fold { step_deg }, _) => 180.0 / step_deg,
+        _ => 0.0,
+    }
+}
+
+fn goal_q(action: Action, range: &[f64; 2]) -> f64 {
+    if action == Action::Close {
+        range[0]
+    } else {
+        range[1]
+    }
+}
+
+/// Carries the part `progress` of the way to the goal along its ideal motion.
+fn pose_part(engine: &mut dyn Engine, trial: &TrialScene, task: &TaskSpec, start: &PartStart, progress: f64) -> Result<(), SimError> {
+    let state = part_state(engine, trial, start)?;
+    let steps = progress * steps_to_goal(task, &state);
+    let (moved, after) = advance(&task.motion, task.action, &state, steps);
+    match (&trial.part, after) {
+        (Part::Revolute { joint, .. } | Part::Prismatic { joint, .. }, PartState::Joint { q, .. }) => engine.set_joint(joint, q),
+        (Part::Free { body, .. }, _) => {
+            let pose = moved * engine.body_pose(body)?;
+            engine.set_free_pose(body, &pose)
+        }
+        (Part::Cloth { .. }, PartState::Cloth { near_start, far_start, .. }) => {
+            let angle = (steps * fold_step_rad(&task.motion)).min(std::f64::consts::PI);
+            fold_cloth(engine, trial, &near_start, &far_start, angle)
+        }
+        _ => Ok(()),
+    }
+}
+
+fn fold_step_rad(motion: &Motion) -> f64 {
+    match motion {
+        Motion::Fold { step_deg } => step_deg.to_radians(),
+        _ => 0.0,
+    }
+}
+
+/// The cloth folded like a page turned by `angle` over the fold line (midway between the near
+/// and far edges): each near-half vertex swings on a circle about the line, so the grasped edge's
+/// middle runs along the ideal fold arc. A few millimetres of lift at the end keep the two halves
+/// apart.
+fn fold_cloth(engine: &mut dyn Engine, trial: &TrialScene, near: &Point3<f64>, far: &Point3<f64>, angle: f64) -> Result<(), SimError> {
+    let cloth = trial.desc.cloth.as_ref().ok_or_else(|| SimError::UnknownName { kind: "cloth", name: "(none)".into() })?;
+    let mut u = far - near;
+    u.z = 0.0;
+    let u = u.normalize();
+    let center = Point3::new((near.x + far.x) / 2.0, (near.y + far.y) / 2.0, near.z);
+    let lift = 0.004 * (1.0 - angle.cos()) / 2.0;
+    let mut positions = Vec::new();
+    for v in 0..cloth.count * cloth.count {
+        let p = Point3::from(engine.body_pose(&cloth.vertex_body(v))?.translation.vector);
+        let s = (p - center).dot(&u);
+        positions.push(if s < 0.0 {
+            let r = -s;
+            p + u * (r - r * angle.cos()) + nalgebra::Vector3::z() * (r * angle.sin() + lift)
+        } else {
+            p
+        });
+    }
+    engine.set_cloth_vertices(&cloth.name, &positions)
+}
+
+/// Puts the embodiment at the grasp TCP: the hand proxy, the Panda by IK, or nothing (the arm
+/// parked out of view unless it is the embodiment).
+fn place_embodiment(
+    engine: &mut dyn Engine,
+    kin: &Kinematics,
+    req: &ClipRequest<'_>,
+    trial: &TrialScene,
+    tcp: &Isometry3<f64>,
+    root: &SeedRng,
+) -> Result<(), ClipError> {
+    if req.embodiment != Embodiment::Robot {
+        engine.set_arm(&PARKED_Q)?;
+    }
+    match req.embodiment {
+        Embodiment::Hand => engine.place_kinematic(HAND_PROXY_BODY, tcp)?,
+        Embodiment::Robot => {
+            let eye = Point3::from(trial.desc.camera.pose_optical.translation.vector);
+            let plan = search_configuration(kin, std::slice::from_ref(tcp), &req.cfg.control, Some(&eye), &mut root.fork("embodiment-ik"))?;
+            engine.set_arm(&plan.q)?;
+            engine.set_fingers(Some(trial.grasp.start_opening_m), trial.grasp.fingers)?;
+        }
+        Embodiment::None => {}
+    }
+    Ok(())
+}
+
+/// The engine's segmentation labels sorted into the schema's classes.
+struct Classes {
+    moving: HashSet<i32>,
+    object: HashSet<i32>,
+    others: HashSet<i32>,
+    embodiment: HashSet<i32>,
+}
+
+fn labels_of(engine: &dyn Engine, names: &[String]) -> HashSet<i32> {
+    names.iter().filter_map(|n| engine.label(n)).collect()
+}
+
+impl Classes {
+    fn of(engine: &dyn Engine, trial: &TrialScene, embodiment: Embodiment) -> Self {
+        let other_names: Vec<String> = trial
+            .desc
+            .bodies
+            .iter()
+            .filter(|b| b.name != "table" && b.name != HAND_PROXY_BODY && !trial.object_bodies.contains(&b.name))
+            .flat_map(|b| b.names())
+            .filter(|n| !trial.object_bodies.contains(n))
+            .collect();
+        let embodiment = match embodiment {
+            Embodiment::Hand => labels_of(engine, &[HAND_PROXY_BODY.to_string()]),
+            Embodiment::Robot => engine.robot_labels().into_iter().collect(),
+            Embodiment::None => HashSet::new(),
+        };
+        Classes {
+            moving: labels_of(engine, &trial.moving_bodies),
+            object: labels_of(engine, &trial.object_bodies),
+            others: labels_of(engine, &other_names),
+            embodiment,
+        }
+    }
+
+    fn of_label(&self, label: i32) -> PointClass {
+        if self.embodiment.contains(&label) {
+            PointClass::Embodiment
+        } else if self.moving.contains(&label) {
+            PointClass::ActiveMoving
+        } else if self.object.contains(&label) {
+            PointClass::ActiveStatic
+        } else if self.others.contains(&label) {
+            PointClass::OtherObject
+        } else {
+            PointClass::Background
+        }
+    }
+}
+
+/// Up to `cap` points of the active object (moving and static parts), a seeded subset when there
+/// are more, in cloud order.
+fn candidates(scene_label: &[u8], cap: usize, rng: &mut SeedRng) -> Vec<usize> {
+    let active = [PointClass::ActiveMoving.code(), PointClass::ActiveStatic.code()];
+    let mut pool: Vec<usize> = (0..scene_label.len()).filter(|&i| active.contains(&scene_label[i])).collect();
+    if pool.len() > cap {
+        // A partial Fisher–Yates shuffle: the first `cap` entries are a uniform subset.
+        for k in 0..cap {
+            let j = k + rng.index(pool.len() - k);
+            pool.swap(k, j);
+        }
+        pool.truncate(cap);
+        pool.sort_unstable();
+    }
+    pool
+}
+
+fn f32s(p: &Point3<f64>) -> [f32; 3] {
+    [p.x as f32, p.y as f32, p.z as f32]
+}
+
+fn scene_rows(cloud: &Cloud) -> Vec<[f32; 6]> {
+    cloud.points.iter().zip(&cloud.colors).map(|(p, c)| [p.x as f32, p.y as f32, p.z as f32, c[0], c[1], c[2]]).collect()
+}
+
+fn intrinsics_matrix(k: &Intrinsics) -> [[f32; 3]; 3] {
+    [[k.fx as f32, 0.0, k.cx as f32], [0.0, k.fy as f32, k.cy as f32], [0.0, 0.0, 1.0]]
+}
+
+fn matrix_f64(t: &Isometry3<f64>) -> [[f64; 4]; 4] {
+    let m = t.to_homogeneous();
+    std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)]))
+}
+
+fn matrix_f32(t: &Isometry3<f64>) -> [[f32; 4]; 4] {
+    matrix_f64(t).map(|row| row.map(|x| x as f32))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn candidates_are_a_seeded_subset_of_the_active_points_only() {
+        let labels: Vec<u8> = (0..100).map(|i| PointClass::ALL[i % 5].code()).collect();
+        let a = candidates(&labels, 10, &mut SeedRng::new(3));
+        assert_eq!(a, candidates(&labels, 10, &mut SeedRng::new(3)));
+        assert_eq!(a.len(), 10);
+        assert!(a.iter().all(|&i| labels[i] == 1 || labels[i] == 2));
+        assert!(a.windows(2).all(|w| w[0] < w[1]));
+        assert_eq!(candidates(&labels, 1000, &mut SeedRng::new(3)).len(), 40);
+    }
+}

@@ -1,0 +1,67 @@
+//! One scan of the scene as a model sees it: render, add depth noise, back-project, leave the
+//! robot out (through the robot mask and its errors), crop to the workspace, voxelise and cap with
+//! FPS, in the camera's optical frame. The episode's observe step and the dataset export both scan
+//! through here, so training data and evaluation see the same camera and the same knobs.
+
+use nalgebra::Isometry3;
+
+use super::cloud::{backproject, BackprojectOptions};
+use super::config::ObserveConfig;
+use super::depth_noise::add_depth_noise;
+use super::downsample::{farthest_point_sample, voxel_downsample};
+use super::robot_mask::{removal_mask, robot_pixels};
+use super::{Cloud, Intrinsics, ObserveError};
+use crate::sim::{Engine, SimError};
+use crate::spec::seed::SeedRng;
+
+#[derive(Debug, thiserror::Error)]
+pub enum ScanError {
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    #[error(transparent)]
+    Observe(#[from] ObserveError),
+}
+
+/// How one scan is taken.
+pub struct ScanOptions<'a> {
+    pub observe: &'a ObserveConfig,
+    pub fovy_deg: f64,
+    /// The camera's optical frame in the robot base frame.
+    pub camera: &'a Isometry3<f64>,
+    pub rgb: bool,
+    /// Leave the robot's pixels out (`observe.remove_robot`; the export keeps a robot embodiment).
+    pub remove_robot: bool,
+}
+
+/// Keeps the points inside the workspace box (robot base frame, `[[x0, x1], [y0, y1], [z0, z1]]`):
+/// the floor and the room beyond the table are not part of the scene the model reasons about.
+fn crop_to_workspace(cloud: &Cloud, camera: &Isometry3<f64>, ws: &[[f64; 2]; 3]) -> Cloud {
+    let keep: Vec<usize> = (0..cloud.len())
+        .filter(|&i| {
+            let p = camera * cloud.points[i];
+            (0..3).all(|a| p[a] >= ws[a][0] && p[a] <= ws[a][1])
+        })
+        .collect();
+    cloud.select(&keep)
+}
+
+/// Scans the scene, with the intrinsics of the rendered frame.
+///
+/// The perception knobs (`observe.depth_noise_m`, `observe.robot_mask`) each draw from their own
+/// stream, forked from `rng` before anything draws, so turning one on leaves the other's draws
+/// (and FPS's, which uses `rng` itself) as they were; at their defaults they draw nothing.
+pub fn scan(engine: &mut dyn Engine, opts: &ScanOptions<'_>, rng: &mut SeedRng) -> Result<(Cloud, Intrinsics), ScanError> {
+    let cfg = opts.observe;
+    let (mut noise_rng, mut mask_rng) = (rng.fork("depth-noise"), rng.fork("robot-mask"));
+    let mut frame = engine.render(opts.rgb)?;
+    add_depth_noise(&mut frame.depth, cfg.depth_noise_m, &mut noise_rng);
+    let k = Intrinsics::from_fovy(frame.width, frame.height, opts.fovy_deg);
+    let bp = BackprojectOptions { min_depth: cfg.min_depth_m, max_depth: cfg.max_depth_m, stride: 1 };
+    let removed = opts.remove_robot.then(|| {
+        let robot = robot_pixels(&frame.labels, &engine.robot_labels());
+        removal_mask(&robot, frame.width, frame.height, &cfg.robot_mask, &mut mask_rng)
+    });
+    let raw = backproject(&frame.depth, &frame.labels, frame.rgb.as_deref(), removed.as_deref(), &k, &bp)?;
+    let raw = crop_to_workspace(&raw, opts.camera, &cfg.workspace_m);
+    Ok((farthest_point_sample(&voxel_downsample(&raw, cfg.voxel_m), cfg.max_points, rng), k))
+}
