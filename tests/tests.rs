@@ -18,6 +18,8 @@ mod conformance;
 mod controllers;
 #[path = "e2e/cross_engine.rs"]
 mod cross_engine;
+#[path = "e2e/dataset.rs"]
+mod dataset;
 #[path = "e2e/fold.rs"]
 mod fold;
 #[path = "e2e/gate.rs"]

@@ -9,6 +9,7 @@
 
 mod check;
 mod compare;
+mod export;
 mod flags;
 mod gate;
 mod leaderboard;
@@ -61,6 +62,12 @@ enum Command {
     /// Rerun a committed run from its own config.json and compare every episode with the
     /// recorded one, timings aside; exit 1 on any difference.
     Reproduce(reproduce::ReproduceArgs),
+    /// A flow-label dataset from the simulator: clips of each task's scene with the true future
+    /// positions of points on the active object, as npz shards and a manifest (docs/dataset.md).
+    Export(export::ExportArgs),
+    /// A worker process of `export` (not by hand): its share of the shards.
+    #[command(hide = true)]
+    ExportWorker(export::ExportWorkerArgs),
     /// A worker process, started by `run` (not by hand): episodes over a stdin/stdout protocol.
     #[command(hide = true)]
     Worker(worker::WorkerArgs),
@@ -96,6 +103,8 @@ fn dispatch(command: Command) -> Result<ExitCode> {
         Command::Render(args) => done(render::render_command(args)),
         Command::Perf(args) => done(perf::perf_command(args)),
         Command::Reproduce(args) => reproduce::reproduce_command(args),
+        Command::Export(args) => done(export::export_command(args)),
+        Command::ExportWorker(args) => done(export::export_worker_command(args)),
         Command::Worker(args) => done(worker::worker_command(args)),
         Command::Slot(args) => done(worker::slot_command(args)),
     }

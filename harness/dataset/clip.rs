@@ -54,35 +54,129 @@ pub enum ClipError {
     Oracle(#[from] FlowError),
     #[error("no point of the active object is in view")]
     NoCandidates,
+    #[error("the robot embodiment needs the robot's kinematics")]
+    NoKinematics,
 }
 
-/// One clip to make.
-pub struct ClipRequest<'a> {
+/// The clips of one scene to make: `views` states of the same randomised trial.
+pub struct SceneRequest<'a> {
     pub cfg: &'a Config,
     pub task: &'a TaskSpec,
     pub object: &'a ObjectSpec,
     pub scene: &'a SceneSpec,
+    /// The scene's seed (`spec::seed::export_seed`); each view draws from a fork of it.
     pub seed: u64,
+    pub views: u32,
     pub embodiment: Embodiment,
     /// At most this many candidate query points.
     pub candidates: usize,
 }
 
-/// Makes the clip of `req` (`kin` places the robot embodiment).
-pub fn make_clip(req: &ClipRequest<'_>, kin: &Kinematics) -> Result<Clip, ClipError> {
-    let root = SeedRng::new(req.seed);
+/// Wall time per stage, summed over clips.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ClipTimes {
+    /// Building and compiling the scene (once per scene).
+    pub scene_s: f64,
+    /// Posing the part and placing the embodiment.
+    pub pose_s: f64,
+    /// Rendering and the cloud.
+    pub scan_s: f64,
+    /// Candidates and their flow.
+    pub label_s: f64,
+}
+
+impl ClipTimes {
+    pub fn add(&mut self, o: &ClipTimes) {
+        self.scene_s += o.scene_s;
+        self.pose_s += o.pose_s;
+        self.scan_s += o.scan_s;
+        self.label_s += o.label_s;
+    }
+}
+
+fn timed<R>(acc: &mut f64, f: impl FnOnce() -> R) -> R {
+    let t = std::time::Instant::now();
+    let r = f();
+    *acc += t.elapsed().as_secs_f64();
+    r
+}
+
+/// What a scene starts from, to put every view back before posing it: the trial's scene as
+/// built, before its initial state.
+struct Rest {
+    free_pose: Option<(String, Isometry3<f64>)>,
+    cloth: Option<(String, Vec<Point3<f64>>)>,
+}
+
+impl Rest {
+    fn read(engine: &dyn Engine, trial: &TrialScene) -> Result<Self, SimError> {
+        let free_pose = match &trial.part {
+            Part::Free { body, .. } => Some((body.clone(), engine.body_pose(body)?)),
+            _ => None,
+        };
+        let cloth = match &trial.desc.cloth {
+            Some(c) => {
+                let vs = (0..c.count * c.count).map(|v| engine.body_pose(&c.vertex_body(v)).map(|p| Point3::from(p.translation.vector)));
+                Some((c.name.clone(), vs.collect::<Result<Vec<_>, _>>()?))
+            }
+            None => None,
+        };
+        Ok(Rest { free_pose, cloth })
+    }
+
+    /// The scene back as built, then in the trial's initial state.
+    fn restore(&self, engine: &mut dyn Engine, trial: &TrialScene) -> Result<(), SimError> {
+        if let Some((body, pose)) = &self.free_pose {
+            engine.set_free_pose(body, pose)?;
+        }
+        if let Some((name, vs)) = &self.cloth {
+            engine.set_cloth_vertices(name, vs)?;
+        }
+        set_initial_state(engine, trial).map(|_| ())
+    }
+}
+
+/// Makes the views of `req`'s scene, built and compiled once (`kin` places the robot
+/// embodiment, which needs it). A view that cannot be made is its error; `Err` when the scene
+/// cannot be built.
+pub fn make_scene_clips(
+    req: &SceneRequest<'_>,
+    kin: Option<&Kinematics>,
+    times: &mut ClipTimes,
+) -> Result<Vec<Result<Clip, ClipError>>, ClipError> {
     let mut trial = build_trial(req.task, req.object, req.scene, &req.cfg.camera, req.seed);
     if req.embodiment == Embodiment::Hand {
         trial.desc.bodies.push(hand_proxy(&Isometry3::translation(0.0, 0.0, -2.0), trial.grasp.start_opening_m));
     }
-    let mut engine = sim::open(req.cfg.run.backend, &trial.desc)?;
-    let engine = engine.as_mut();
-    set_initial_state(engine, &trial)?;
-    let start = record_start(engine, &trial)?;
+    let opened = timed(&mut times.scene_s, || -> Result<_, SimError> {
+        let engine = sim::open(req.cfg.run.backend, &trial.desc)?;
+        let rest = Rest::read(engine.as_ref(), &trial)?;
+        Ok((engine, rest))
+    });
+    let (mut engine, rest) = opened?;
+    Ok((0..req.views).map(|view| make_view(req, kin, engine.as_mut(), &trial, &rest, view, times)).collect())
+}
+
+/// One view of a built scene: the part at the view's progress, the embodiment, the scan, the labels.
+fn make_view(
+    req: &SceneRequest<'_>,
+    kin: Option<&Kinematics>,
+    engine: &mut dyn Engine,
+    trial: &TrialScene,
+    rest: &Rest,
+    view: u32,
+    times: &mut ClipTimes,
+) -> Result<Clip, ClipError> {
+    let root = SeedRng::new(req.seed).fork(&format!("view{view}"));
     let progress = root.fork("progress").range(0.0, MAX_PROGRESS);
-    pose_part(engine, &trial, req.task, &start, progress)?;
-    let tcp = grasp_pose(engine, &trial.grasp)?;
-    place_embodiment(engine, kin, req, &trial, &tcp, &root)?;
+    let (start, tcp) = timed(&mut times.pose_s, || -> Result<_, ClipError> {
+        rest.restore(engine, trial)?;
+        let start = record_start(engine, trial)?;
+        pose_part(engine, trial, req.task, &start, progress)?;
+        let tcp = grasp_pose(engine, &trial.grasp)?;
+        place_embodiment(engine, kin, req, trial, &tcp, &root)?;
+        Ok((start, tcp))
+    })?;
     let camera = trial.desc.camera.pose_optical;
     let opts = ScanOptions {
         observe: &req.cfg.observe,
@@ -91,20 +185,46 @@ pub fn make_clip(req: &ClipRequest<'_>, kin: &Kinematics) -> Result<Clip, ClipEr
         rgb: true,
         remove_robot: req.embodiment != Embodiment::Robot,
     };
-    let (cloud, k) = scan(engine, &opts, &mut root.fork("scan"))?;
-    let classes = Classes::of(engine, &trial, req.embodiment);
+    let (cloud, k) = timed(&mut times.scan_s, || scan(engine, &opts, &mut root.fork("scan")))?;
+    let labelled = timed(&mut times.label_s, || label(req, engine, trial, &start, &cloud, &root))?;
+    Ok(Clip {
+        task: req.task.id.to_string(),
+        instruction: req.task.instruction.clone(),
+        seed: req.seed,
+        view,
+        progress: progress as f32,
+        scene: scene_rows(&cloud),
+        camera_k: intrinsics_matrix(&k),
+        camera_pose: matrix_f32(&camera),
+        grasp_point: f32s(&camera.inverse_transform_point(&Point3::from(tcp.translation.vector))),
+        ..labelled
+    })
+}
+
+/// The scene's labels, the candidates and their flow by the oracle's rule (the fields of the clip
+/// that `make_view` does not fill).
+fn label(
+    req: &SceneRequest<'_>,
+    engine: &dyn Engine,
+    trial: &TrialScene,
+    start: &PartStart,
+    cloud: &Cloud,
+    root: &SeedRng,
+) -> Result<Clip, ClipError> {
+    let classes = Classes::of(engine, trial, req.embodiment);
     let scene_label: Vec<u8> = cloud.labels.iter().map(|&l| classes.of_label(l).code()).collect();
     let chosen = candidates(&scene_label, req.candidates, &mut root.fork("candidates"));
     if chosen.is_empty() {
         return Err(ClipError::NoCandidates);
     }
-    let state = part_state(engine, &trial, &start)?;
+    let state = part_state(engine, trial, start)?;
     let increments = ideal_increments(&req.task.motion, req.task.action, &state, req.cfg.flow.horizon);
     let query: Vec<Point3<f64>> = chosen.iter().map(|&i| cloud.points[i]).collect();
     let on_part: Vec<bool> = chosen.iter().map(|&i| scene_label[i] == PointClass::ActiveMoving.code()).collect();
+    let camera = trial.desc.camera.pose_optical;
     let privileged = Privileged { increments_world: increments.clone(), camera_pose: camera, on_part };
     let input = FlowInput {
-        scene: &cloud,
+        scene: cloud,
         query: &query,
         instruction: &req.task.instruction,
         horizon: req.cfg.flow.horizon,
@@ -113,19 +233,12 @@ pub fn make_clip(req: &ClipRequest<'_>, kin: &Kinematics) -> Result<Clip, ClipEr
     };
     let flow = Oracle::new().predict(&input)?.remove(0);
     Ok(Clip {
-        task: req.task.id.to_string(),
-        instruction: req.task.instruction.clone(),
-        seed: req.seed,
-        progress: progress as f32,
-        scene: scene_rows(&cloud),
         query_label: chosen.iter().map(|&i| scene_label[i]).collect(),
         scene_label,
         query: query.iter().map(f32s).collect(),
         flow: flow.tracks.iter().map(|t| t.iter().map(f32s).collect()).collect(),
-        camera_k: intrinsics_matrix(&k),
-        camera_pose: matrix_f32(&camera),
-        grasp_point: f32s(&camera.inverse_transform_point(&Point3::from(tcp.translation.vector))),
         increments: increments.iter().map(matrix_f64).collect(),
+        ..Clip::default()
     })
 }
 
@@ -210,8 +323,8 @@ fn fold_cloth(engine: &mut dyn Engine, trial: &TrialScene, near: &Point3<f64>, f
 /// parked out of view unless it is the embodiment).
 fn place_embodiment(
     engine: &mut dyn Engine,
-    kin: &Kinematics,
-    req: &ClipRequest<'_>,
+    kin: Option<&Kinematics>,
+    req: &SceneRequest<'_>,
     trial: &TrialScene,
     tcp: &Isometry3<f64>,
     root: &SeedRng,
@@ -222,6 +335,7 @@ fn place_embodiment(
     match req.embodiment {
         Embodiment::Hand => engine.place_kinematic(HAND_PROXY_BODY, tcp)?,
         Embodiment::Robot => {
+            let kin = kin.ok_or(ClipError::NoKinematics)?;
             let eye = Point3::from(trial.desc.camera.pose_optical.translation.vector);
             let plan = search_configuration(kin, std::slice::from_ref(tcp), &req.cfg.control, Some(&eye), &mut root.fork("embodiment-ik"))?;
             engine.set_arm(&plan.q)?;

@@ -3,6 +3,8 @@
 //! the active object, in numpy's npz format (docs/dataset.md).
 
 pub mod clip;
+pub mod export;
+pub mod manifest;
 pub mod schema;
 pub mod shard;
 
@@ -13,4 +15,13 @@ use std::path::PathBuf;
 pub enum DatasetError {
     #[error("{}: {source}", path.display())]
     Io { path: PathBuf, source: std::io::Error },
+    #[error("{}: {reason}", path.display())]
+    Manifest { path: PathBuf, reason: String },
+    #[error("unknown task {0:?} (flowbench list shows the tasks)")]
+    UnknownTask(String),
+    /// The interpreter, the robot's model or the tasks could not be set up.
+    #[error("cannot set up {0}")]
+    Setup(String),
+    #[error("export worker {worker}: {message}")]
+    Worker { worker: usize, message: String },
 }

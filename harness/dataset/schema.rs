@@ -47,12 +47,14 @@ impl PointClass {
 
 /// One clip. Points and flows are f32, as stored; the increments stay f64 so that a built-in
 /// reference model (the oracle) reproduces the labels exactly.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct Clip {
     pub task: String,
     pub instruction: String,
-    /// The clip's seed (the export namespace's, never an evaluation trial's).
+    /// The seed of the clip's scene (the export namespace's, never an evaluation trial's).
     pub seed: u64,
+    /// Which view of that scene: each view poses the part at its own progress.
+    pub view: u32,
     /// How far along the task's motion the part stands: 0 at the trial's start, 1 at the goal.
     pub progress: f32,
     /// XYZRGB, RGB in [0, 1].

@@ -98,6 +98,7 @@ fn write_arrays<W: Write + Seek>(zip: &mut ZipWriter<W>, clips: &[Clip], s: Shar
     strings(zip, "task", &clips.iter().map(|k| k.task.as_str()).collect::<Vec<_>>())?;
     strings(zip, "instruction", &clips.iter().map(|k| k.instruction.as_str()).collect::<Vec<_>>())?;
     plain(zip, "seed", &[c], clips.iter().map(|k| k.seed))?;
+    plain(zip, "view", &[c], clips.iter().map(|k| k.view))?;
     plain(zip, "progress", &[c], clips.iter().map(|k| k.progress))?;
     plain(zip, "camera_K", &[c, 3, 3], clips.iter().flat_map(|k| k.camera_k.iter().flatten().copied().collect::<Vec<_>>()))?;
     plain(zip, "camera_pose", &[c, 4, 4], clips.iter().flat_map(|k| k.camera_pose.iter().flatten().copied().collect::<Vec<_>>()))?;
@@ -158,6 +159,7 @@ fn read_arrays<R: Read + Seek>(a: &mut Arrays<R>) -> io::Result<Vec<Clip>> {
     let flow = per_clip(flow_flat, c);
     let t1 = flow_shape.get(2).copied().unwrap_or(1) as usize;
     let (_, seed) = a.get::<u64>("seed")?;
+    let (_, view) = a.get::<u32>("view")?;
     let (_, progress) = a.get::<f32>("progress")?;
     let k = per_clip(a.get::<f32>("camera_K")?.1, c);
     let pose = per_clip(a.get::<f32>("camera_pose")?.1, c);
@@ -170,6 +172,7 @@ fn read_arrays<R: Read + Seek>(a: &mut Arrays<R>) -> io::Result<Vec<Clip>> {
             task: task[i].clone(),
             instruction: instruction[i].clone(),
             seed: seed[i],
+            view: view[i],
             progress: progress[i],
             scene: rows::<6>(&scene[i], ns),
             scene_label: scene_label[i][..ns].to_vec(),
@@ -196,6 +199,7 @@ mod tests {
             task: "safe-open".into(),
             instruction: "open Safe".into(),
             seed,
+            view: 1,
             progress: 0.25,
             scene: (0..points).map(|i| [f(i), -f(i), 1.0, 0.5, 0.25, 1.0]).collect(),
             scene_label: (0..points).map(|i| PointClass::ALL[i % 5].code()).collect(),

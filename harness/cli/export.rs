@@ -1,0 +1,232 @@
+//! `flowbench export`: a flow-label dataset from the simulator (docs/dataset.md), resumable and
+//! the same bytes at any `--jobs`; and `export-worker`, the worker process it starts.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+use flowbench::config::hash::config_hash;
+use flowbench::config::load::tasks_of;
+use flowbench::config::Config;
+use flowbench::dataset::clip::{ClipTimes, Embodiment};
+use flowbench::dataset::export::{create_dirs, finished, plan, run_workers, shape_of, summarize, work, Progressed};
+use flowbench::dataset::manifest::{ExportRequest, Manifest};
+use flowbench::dataset::schema::SCHEMA_VERSION;
+use flowbench::results::provenance::{tasks_sha256, Checkout};
+use flowbench::run::plan::unsupported_tasks;
+use flowbench::run::progress::ProgressMode;
+use flowbench::spec::load::Tasks;
+
+use crate::flags::{current_exe, progress_mode, ConfigArgs};
+use crate::overrides::Overrides;
+
+#[derive(Args)]
+pub struct ExportArgs {
+    /// Comma-separated task ids (default: every task the backend models).
+    #[arg(long, value_delimiter = ',')]
+    tasks: Option<Vec<String>>,
+    /// Training clips per task; the val and test splits get a tenth as many (at least 1) unless
+    /// --val / --test say otherwise.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+    clips_per_task: u32,
+    /// Validation clips per task.
+    #[arg(long)]
+    val: Option<u32>,
+    /// Test clips per task.
+    #[arg(long)]
+    test: Option<u32>,
+    /// The export's base seed (its own namespace: no clip is an evaluation trial).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// The dataset directory; an existing export there is resumed.
+    #[arg(long)]
+    out: PathBuf,
+    /// What holds the grasp point: a hand proxy (not the Panda), the robot, or nothing.
+    #[arg(long, value_enum, default_value_t = Embodiment::Hand)]
+    embodiment: Embodiment,
+    /// Clips of each randomised scene (the part at different progress): the scene is built once
+    /// for them.
+    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..))]
+    clips_per_scene: u32,
+    /// At most this many candidate query points per clip.
+    #[arg(long, default_value_t = 512, value_parser = clap::value_parser!(u64).range(1..))]
+    candidates: u64,
+    /// Clips per shard file.
+    #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u64).range(1..))]
+    clips_per_shard: u64,
+    /// Physics backend (run.backend).
+    #[arg(long)]
+    backend: Option<String>,
+    /// Worker processes (default: the number of cores). The bytes do not depend on it.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+    jobs: Option<u32>,
+    #[command(flatten)]
+    config: ConfigArgs,
+}
+
+/// The export's task ids: the flag's (each one known and modelled by the backend), or every task
+/// the backend models.
+fn task_ids(args: &ExportArgs, tasks: &Tasks, cfg: &Config) -> Result<Vec<String>> {
+    let all: Vec<String> = tasks.file.tasks.iter().map(|t| t.id.to_string()).collect();
+    let Some(ids) = &args.tasks else {
+        let skip: Vec<String> = unsupported_tasks(tasks, &all, cfg).into_iter().map(|(id, _)| id).collect();
+        return Ok(all.into_iter().filter(|id| !skip.contains(id)).collect());
+    };
+    for id in ids {
+        if tasks.task(id).is_none() {
+            bail!("--tasks: unknown task {id:?} in {} (flowbench list shows the tasks)", tasks.path.display());
+        }
+        if ids.iter().filter(|x| *x == id).count() > 1 {
+            bail!("--tasks: {id:?} is given twice");
+        }
+    }
+    if let Some((id, what)) = unsupported_tasks(tasks, ids, cfg).into_iter().next() {
+        bail!("--tasks: {id} needs {what}, which the {} backend does not model", cfg.run.backend.as_str());
+    }
+    Ok(ids.clone())
+}
+
+fn request(args: &ExportArgs, ids: Vec<String>) -> ExportRequest {
+    let tenth = (args.clips_per_task / 10).max(1);
+    let clips_per_task = BTreeMap::from([
+        ("train".to_string(), args.clips_per_task),
+        ("val".to_string(), args.val.unwrap_or(tenth)),
+        ("test".to_string(), args.test.unwrap_or(tenth)),
+    ]);
+    ExportRequest {
+        tasks: ids,
+        seed: args.seed,
+        clips_per_task,
+        embodiment: args.embodiment,
+        clips_per_scene: args.clips_per_scene,
+        candidates: args.candidates as usize,
+        clips_per_shard: args.clips_per_shard as usize,
+    }
+}
+
+/// The manifest an export of `req` starts with (no clips counted yet).
+fn new_manifest(cfg: &Config, resolved: serde_json::Value, tasks: &Tasks, req: ExportRequest) -> Manifest {
+    let checkout = Checkout::of(Path::new("."));
+    Manifest {
+        schema_version: SCHEMA_VERSION,
+        flowbench_version: env!("CARGO_PKG_VERSION").into(),
+        git_sha: checkout.sha,
+        git_dirty: checkout.dirty,
+        shape: shape_of(cfg, req.candidates),
+        request: req,
+        backend: cfg.run.backend.as_str().into(),
+        classes: Manifest::classes(),
+        splits: BTreeMap::new(),
+        complete: false,
+        tasks_sha256: tasks_sha256(&tasks.file),
+        config_sha256: config_hash(&resolved),
+        config: resolved,
+    }
+}
+
+/// The manifest to export with: a new one, or the existing one when it asked for the same.
+fn start(out: &Path, fresh: Manifest) -> Result<Manifest> {
+    if !Manifest::path(out).exists() {
+        create_dirs(out)?;
+        fresh.write(out)?;
+        return Ok(fresh);
+    }
+    let old = Manifest::read(out)?;
+    if old.request != fresh.request {
+        bail!(
+            "{} holds an export of another request (tasks, clips, seed, embodiment or shard size differ); use another --out",
+            out.display()
+        );
+    }
+    if old.config_sha256 != fresh.config_sha256 || old.tasks_sha256 != fresh.tasks_sha256 {
+        bail!("{} was exported with another config or tasks file (its manifest.json has them); use another --out", out.display());
+    }
+    Ok(old)
+}
+
+fn progress_bar(total: usize, done: usize) -> ProgressBar {
+    let target = if progress_mode() == ProgressMode::Bar { ProgressDrawTarget::stderr() } else { ProgressDrawTarget::hidden() };
+    let bar = ProgressBar::with_draw_target(Some(total as u64), target);
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40.cyan/blue} {pos}/{len} clips · {elapsed_precise} elapsed · ETA {eta} · {per_sec}")
+            .expect("a valid template")
+            .progress_chars("##-"),
+    );
+    bar.set_position(done as u64);
+    bar.reset_eta();
+    bar.enable_steady_tick(Duration::from_millis(500));
+    bar
+}
+
+pub fn export_command(args: ExportArgs) -> Result<()> {
+    let (cfg, resolved) = args.config.load(Overrides::new().set("run.backend", args.backend.as_ref()))?;
+    let tasks = tasks_of(&cfg)?;
+    let ids = task_ids(&args, &tasks, &cfg)?;
+    let manifest = start(&args.out, new_manifest(&cfg, resolved, &tasks, request(&args, ids)))?;
+    let shards = plan(&manifest.request);
+    let total: usize = shards.iter().map(|s| s.clips()).sum();
+    let done: usize = shards.iter().filter(|s| finished(&args.out, s).is_some()).map(|s| s.clips()).sum();
+    let bar = progress_bar(total, done);
+    let started = Instant::now();
+    let jobs = args.jobs.map_or_else(flowbench::run::runner::default_jobs, |j| j as usize);
+    let times = Mutex::new(ClipTimes::default());
+    let progressed = |clips: usize, t: &ClipTimes| {
+        bar.inc(clips as u64);
+        times.lock().expect("no worker thread panics").add(t);
+    };
+    if jobs == 1 {
+        work(&args.out, 0, 1, &mut |c, t| progressed(c, t))?;
+    } else {
+        run_workers(&current_exe()?, &args.out, jobs, &progressed)?;
+    }
+    bar.finish_and_clear();
+    let times = times.into_inner().expect("no worker thread panics");
+    let (splits, complete) = summarize(&args.out, &manifest.request);
+    let made = total - done;
+    let secs = started.elapsed().as_secs_f64();
+    let line: Vec<String> = splits.iter().map(|(k, s)| format!("{k} {}", s.clips)).collect();
+    let skipped: usize = splits.values().map(|s| s.skipped.len()).sum();
+    Manifest { splits, complete, ..manifest }.write(&args.out)?;
+    println!(
+        "{}: {} clips ({}), {skipped} skipped; {made} made in {secs:.1} s ({:.1} clips/s at --jobs {jobs})",
+        args.out.display(),
+        total - skipped,
+        line.join(", "),
+        made as f64 / secs.max(1e-9)
+    );
+    if made > 0 {
+        let ms = |s: f64| 1e3 * s / made as f64;
+        println!(
+            "per clip: scene {:.0} ms, pose {:.0} ms, scan {:.0} ms, labels {:.0} ms (worker time)",
+            ms(times.scene_s),
+            ms(times.pose_s),
+            ms(times.scan_s),
+            ms(times.label_s)
+        );
+    }
+    Ok(())
+}
+
+#[derive(Args)]
+pub struct ExportWorkerArgs {
+    dir: PathBuf,
+    index: usize,
+    of: usize,
+}
+
+/// One worker of an export: its shards, a `Progressed` line on stdout after each scene.
+pub fn export_worker_command(args: ExportWorkerArgs) -> Result<()> {
+    use std::io::Write;
+    let mut out = std::io::stdout();
+    work(&args.dir, args.index, args.of, &mut |clips, times| {
+        let line = serde_json::to_string(&Progressed { clips, times: *times }).expect("progress serialises");
+        let _ = writeln!(out, "{line}");
+        let _ = out.flush();
+    })
+    .with_context(|| format!("exporting into {}", args.dir.display()))
+}

@@ -1,0 +1,288 @@
+//! `flowbench export`: the plan (clips numbered split by split, clip index by clip index, task by
+//! task, cut into shards of `clips_per_shard`), the shards made by worker processes (shard k by
+//! worker k mod N, so the bytes do not depend on N), and resuming (a shard whose `.npz` exists is
+//! done: it is renamed into place only once complete).
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+use serde::{Deserialize, Serialize};
+
+use super::clip::{make_scene_clips, ClipError, ClipTimes, Embodiment, SceneRequest};
+use super::manifest::{ExportRequest, Manifest, SkippedClip, SplitSummary, SPLITS};
+use super::shard::{write_shard, ShardShape};
+use super::DatasetError;
+use crate::config::Config;
+use crate::control::kinematics::Kinematics;
+use crate::spec::load::Tasks;
+use crate::spec::seed::export_seed;
+
+/// One scene of the plan and how many views (clips) it gives.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlannedScene {
+    pub task: String,
+    /// The scene's index among the task's scenes in its split.
+    pub scene: u32,
+    pub views: u32,
+    pub seed: u64,
+}
+
+/// One shard of the plan: `DIR/{split}/shard-{index:05}.npz`, whole scenes only.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlannedShard {
+    pub split: &'static str,
+    pub index: usize,
+    pub scenes: Vec<PlannedScene>,
+}
+
+impl PlannedShard {
+    pub fn file(&self) -> String {
+        format!("{}/shard-{:05}.npz", self.split, self.index)
+    }
+
+    /// What the shard's clips were, written beside it before the shard itself.
+    fn sidecar(&self) -> String {
+        format!("{}/shard-{:05}.json", self.split, self.index)
+    }
+
+    pub fn clips(&self) -> usize {
+        self.scenes.iter().map(|s| s.views as usize).sum()
+    }
+}
+
+/// What a finished shard holds, beside its `.npz`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct ShardReport {
+    pub clips: usize,
+    pub skipped: Vec<SkippedClip>,
+}
+
+/// The scenes of one split: scene by scene, task by task; a task's last scene has the views
+/// its clip count leaves.
+fn split_scenes(req: &ExportRequest, split: &str) -> Vec<PlannedScene> {
+    let n = req.clips_per_task.get(split).copied().unwrap_or(0);
+    let k = req.clips_per_scene.max(1);
+    (0..n.div_ceil(k))
+        .flat_map(|scene| {
+            let views = k.min(n - scene * k);
+            req.tasks.iter().map(move |t| PlannedScene { task: t.clone(), scene, views, seed: export_seed(req.seed, split, t, scene) })
+        })
+        .collect()
+}
+
+/// Every shard of `req`, in order: each split's scenes, as many whole scenes to a shard as
+/// `clips_per_shard` holds (at least one).
+pub fn plan(req: &ExportRequest) -> Vec<PlannedShard> {
+    let mut out = Vec::new();
+    for split in SPLITS {
+        let mut shard = PlannedShard { split, index: 0, scenes: Vec::new() };
+        for scene in split_scenes(req, split) {
+            if !shard.scenes.is_empty() && shard.clips() + scene.views as usize > req.clips_per_shard {
+                let index = shard.index + 1;
+                out.push(std::mem::replace(&mut shard, PlannedShard { split, index, scenes: Vec::new() }));
+            }
+            shard.scenes.push(scene);
+        }
+        if !shard.scenes.is_empty() {
+            out.push(shard);
+        }
+    }
+    out
+}
+
+/// Makes one shard: every scene's views (a clip that cannot be made is skipped, with its
+/// reason), the sidecar, then the shard. `on_clip` hears of each scene's clips as they are done.
+pub fn make_shard(
+    dir: &Path,
+    cfg: &Config,
+    tasks: &Tasks,
+    manifest: &Manifest,
+    shard: &PlannedShard,
+    kin: Option<&Kinematics>,
+    on_clips: &mut dyn FnMut(usize, &ClipTimes),
+) -> Result<ShardReport, DatasetError> {
+    let req = &manifest.request;
+    let mut clips = Vec::new();
+    let mut report = ShardReport::default();
+    for sc in &shard.scenes {
+        let task = tasks.task(&sc.task).ok_or_else(|| DatasetError::UnknownTask(sc.task.clone()))?;
+        let scene_req = SceneRequest {
+            cfg,
+            task,
+            object: tasks.object(&task.object).expect("validated: the task's object exists"),
+            scene: tasks.scene(&task.scene).expect("validated: the task's scene exists"),
+            seed: sc.seed,
+            views: sc.views,
+            embodiment: req.embodiment,
+            candidates: req.candidates,
+        };
+        let mut times = ClipTimes::default();
+        let skip =
+            |view: u32, e: &ClipError| SkippedClip { task: sc.task.clone(), scene: sc.scene, view, seed: sc.seed, reason: e.to_string() };
+        match make_scene_clips(&scene_req, kin, &mut times) {
+            Ok(views) => {
+                for (view, made) in (0u32..).zip(views) {
+                    match made {
+                        Ok(clip) => clips.push(clip),
+                        Err(e) => report.skipped.push(skip(view, &e)),
+                    }
+                }
+            }
+            Err(e) => report.skipped.extend((0..sc.views).map(|v| skip(v, &e))),
+        }
+        on_clips(sc.views as usize, &times);
+    }
+    report.clips = clips.len();
+    let sidecar = dir.join(shard.sidecar());
+    let text = serde_json::to_string_pretty(&report).expect("a report serialises") + "\n";
+    std::fs::write(&sidecar, text).map_err(|source| DatasetError::Io { path: sidecar, source })?;
+    write_shard(&dir.join(shard.file()), &clips, manifest.shape)?;
+    Ok(report)
+}
+
+/// A shard already made by an earlier (perhaps killed) export.
+pub fn finished(dir: &Path, shard: &PlannedShard) -> Option<ShardReport> {
+    if !dir.join(shard.file()).exists() {
+        return None;
+    }
+    let text = std::fs::read_to_string(dir.join(shard.sidecar())).ok()?;
+    serde_json::from_str(&text).ok()
+}
+
+/// The robot's kinematics, when the embodiment needs them.
+pub fn kinematics_for(embodiment: Embodiment) -> Result<Option<Kinematics>, DatasetError> {
+    if embodiment != Embodiment::Robot {
+        return Ok(None);
+    }
+    let xml = crate::sim::robot_mjcf().map_err(|e| DatasetError::Setup(format!("the robot's model: {e}")))?;
+    Ok(Some(Kinematics::from_mjcf(xml).map_err(|e| DatasetError::Setup(format!("the kinematics: {e}")))?))
+}
+
+/// Worker `k` of `n`: makes its shards of the plan that are not done yet; `on_clips` hears of
+/// each scene's clips as they are done, with their stage times.
+pub fn work(dir: &Path, k: usize, n: usize, on_clips: &mut dyn FnMut(usize, &ClipTimes)) -> Result<(), DatasetError> {
+    let manifest = Manifest::read(dir)?;
+    let cfg: Config = serde_json::from_value(manifest.config.clone())
+        .map_err(|e| DatasetError::Manifest { path: Manifest::path(dir), reason: format!("config: {e}") })?;
+    let tasks = crate::config::load::tasks_of(&cfg).map_err(|e| DatasetError::Setup(e.to_string()))?;
+    let kin = kinematics_for(manifest.request.embodiment)?;
+    for (i, shard) in plan(&manifest.request).iter().enumerate() {
+        if i % n == k && finished(dir, shard).is_none() {
+            make_shard(dir, &cfg, &tasks, &manifest, shard, kin.as_ref(), on_clips)?;
+        }
+    }
+    Ok(())
+}
+
+/// A worker's line on stdout after each scene: its clips and their stage times.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Progressed {
+    pub clips: usize,
+    pub times: ClipTimes,
+}
+
+/// Runs `jobs` worker processes (`exe export-worker DIR K N`) over the plan; `on_clips` hears of
+/// every scene any worker finishes. Fails when a worker fails, with its last words.
+pub fn run_workers(exe: &Path, dir: &Path, jobs: usize, on_clips: &(dyn Fn(usize, &ClipTimes) + Sync)) -> Result<(), DatasetError> {
+    std::thread::scope(|s| {
+        let handles: Vec<_> = (0..jobs).map(|k| s.spawn(move || one_worker(exe, dir, k, jobs, on_clips))).collect();
+        handles.into_iter().map(|h| h.join().expect("a worker thread does not panic")).collect::<Result<Vec<()>, _>>()
+    })?;
+    Ok(())
+}
+
+fn one_worker(exe: &Path, dir: &Path, k: usize, n: usize, on_clips: &(dyn Fn(usize, &ClipTimes) + Sync)) -> Result<(), DatasetError> {
+    let mut child = Command::new(exe)
+        .args(["export-worker".as_ref(), dir.as_os_str(), k.to_string().as_ref(), n.to_string().as_ref()])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .map_err(|e| DatasetError::Worker { worker: k, message: format!("cannot start {}: {e}", exe.display()) })?;
+    let stdout = child.stdout.take().expect("piped");
+    for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+        if let Ok(p) = serde_json::from_str::<Progressed>(&line) {
+            on_clips(p.clips, &p.times);
+        }
+    }
+    let output = child.wait_with_output().map_err(|e| DatasetError::Worker { worker: k, message: e.to_string() })?;
+    if output.status.success() {
+        return Ok(());
+    }
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    let last = stderr.lines().rev().find(|l| !l.trim().is_empty()).unwrap_or("no message").to_string();
+    Err(DatasetError::Worker { worker: k, message: format!("{} ({})", last, crate::flow::exit::describe_exit(Some(output.status))) })
+}
+
+/// The manifest's splits once every shard is done: the clips written and skipped.
+pub fn summarize(dir: &Path, req: &ExportRequest) -> (std::collections::BTreeMap<String, SplitSummary>, bool) {
+    let mut splits: std::collections::BTreeMap<String, SplitSummary> =
+        SPLITS.iter().map(|s| (s.to_string(), SplitSummary::default())).collect();
+    let mut complete = true;
+    for shard in plan(req) {
+        let s = splits.get_mut(shard.split).expect("every split is listed");
+        s.planned += shard.clips();
+        match finished(dir, &shard) {
+            Some(r) => {
+                s.clips += r.clips;
+                s.skipped.extend(r.skipped);
+                s.shards.push(shard.file());
+            }
+            None => complete = false,
+        }
+    }
+    (splits, complete)
+}
+
+/// The shard shape of a config: the scan's point cap, the candidates, the flow horizon.
+pub fn shape_of(cfg: &Config, candidates: usize) -> ShardShape {
+    ShardShape { scene_rows: cfg.observe.max_points, query_rows: candidates, horizon: cfg.flow.horizon }
+}
+
+/// The dataset directory's split folders.
+pub fn create_dirs(dir: &Path) -> Result<(), DatasetError> {
+    for split in SPLITS {
+        let p: PathBuf = dir.join(split);
+        std::fs::create_dir_all(&p).map_err(|source| DatasetError::Io { path: p, source })?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn request(train: u32, per_scene: u32, per_shard: usize) -> ExportRequest {
+        ExportRequest {
+            tasks: vec!["safe-open".into(), "mug-pickup".into()],
+            seed: 0,
+            clips_per_task: [("train".to_string(), train), ("val".to_string(), 0), ("test".to_string(), 1)].into(),
+            embodiment: Embodiment::Hand,
+            clips_per_scene: per_scene,
+            candidates: 512,
+            clips_per_shard: per_shard,
+        }
+    }
+
+    #[test]
+    fn the_plan_cuts_whole_scenes_into_shards_and_counts_every_clip() {
+        let shards = plan(&request(10, 4, 8));
+        // train: scenes of 4, 4, 2 views for each of two tasks; test: one scene of 1 view each.
+        let train: Vec<_> = shards.iter().filter(|s| s.split == "train").collect();
+        assert_eq!(train.iter().map(|s| s.clips()).collect::<Vec<_>>(), vec![8, 8, 4]);
+        assert_eq!(train[2].scenes.iter().map(|s| s.views).collect::<Vec<_>>(), vec![2, 2]);
+        assert_eq!(shards.iter().filter(|s| s.split == "test").map(|s| s.clips()).sum::<usize>(), 2);
+        assert!(shards.iter().all(|s| s.scenes.iter().all(|sc| sc.views >= 1)));
+        // A scene bigger than a shard still gets a shard of its own.
+        assert!(plan(&request(4, 4, 2)).iter().filter(|s| s.split == "train").all(|s| s.clips() == 4));
+        assert_eq!(plan(&request(10, 4, 8)), shards);
+    }
+
+    #[test]
+    fn splits_draw_different_scenes() {
+        let shards = plan(&request(1, 1, 64));
+        let seeds: Vec<u64> = shards.iter().flat_map(|s| s.scenes.iter().map(|sc| sc.seed)).collect();
+        let unique: std::collections::HashSet<_> = seeds.iter().collect();
+        assert_eq!(unique.len(), seeds.len());
+    }
+}

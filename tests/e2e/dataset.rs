@@ -1,0 +1,175 @@
+//! `flowbench export` on the real engine: the labels follow the oracle's rule, the bytes do not
+//! depend on `--jobs` and survive a kill, a resumed export refuses another request, and the
+//! docs' numpy example loads a shard.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+use nalgebra::{Matrix4, Point3, Vector4};
+
+use flowbench::dataset::schema::{Clip, PointClass};
+use flowbench::dataset::shard::read_shard;
+use flowbench::spec::task::Motion;
+
+use crate::util::{flowbench, root, scratch, tasks, venv_python};
+
+fn export(out: &Path, tasks: &str, extra: &[&str]) -> (i32, String) {
+    let out = out.to_str().unwrap();
+    let mut args = vec!["export", "--tasks", tasks, "--clips-per-task", "2", "--val", "0", "--test", "1", "--out", out];
+    args.extend_from_slice(extra);
+    flowbench(&args)
+}
+
+/// Every shard file of a dataset, by path relative to it, with its bytes.
+fn shard_bytes(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut out = Vec::new();
+    for split in ["train", "val", "test"] {
+        let Ok(entries) = std::fs::read_dir(dir.join(split)) else { continue };
+        let mut files: Vec<PathBuf> = entries.map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|x| x == "npz")).collect();
+        files.sort();
+        out.extend(
+            files.into_iter().map(|p| (format!("{split}/{}", p.file_name().unwrap().to_string_lossy()), std::fs::read(&p).unwrap())),
+        );
+    }
+    out
+}
+
+fn clips(dir: &Path) -> Vec<Clip> {
+    shard_bytes(dir).iter().flat_map(|(f, _)| read_shard(&dir.join(f)).unwrap()).collect()
+}
+
+fn matrix(m: &[[f64; 4]; 4]) -> Matrix4<f64> {
+    Matrix4::from_fn(|r, c| m[r][c])
+}
+
+/// Where the oracle's rule puts `q` after `t` steps: the increments, seen from the camera.
+fn expected(clip: &Clip, q: [f32; 3], moving: bool, t: usize) -> Point3<f64> {
+    let cam = Matrix4::from_fn(|r, c| f64::from(clip.camera_pose[r][c]));
+    let inv = cam.try_inverse().unwrap();
+    let mut x = Vector4::new(f64::from(q[0]), f64::from(q[1]), f64::from(q[2]), 1.0);
+    if moving {
+        for inc in &clip.increments[..t] {
+            x = inv * matrix(inc) * cam * x;
+        }
+    }
+    Point3::new(x.x, x.y, x.z)
+}
+
+#[test]
+fn exported_labels_follow_the_oracles_rule() {
+    let dir = scratch("export-labels");
+    let (code, text) = export(&dir, "toycar-push,mug-pickup,safe-open,clothes-fold", &["--jobs", "1", "--clips-per-scene", "2"]);
+    assert_eq!(code, 0, "{text}");
+    let all = clips(&dir);
+    assert_eq!(all.len(), 12, "4 tasks × (2 train + 1 test)");
+    for clip in &all {
+        let hand = clip.scene_label.iter().filter(|&&l| l == PointClass::Embodiment.code()).count();
+        assert!(hand > 0, "{}: the hand proxy is in view", clip.task);
+        assert!(!clip.query.is_empty() && clip.query.len() <= 512);
+        for (i, q) in clip.query.iter().enumerate() {
+            let label = clip.query_label[i];
+            assert!(label == 1 || label == 2, "{}: a candidate of class {label}", clip.task);
+            // Each candidate is a scene point of its own class: none is on the embodiment.
+            let row = clip.scene.iter().position(|p| p[..3] == q[..]).expect("a candidate is a scene point");
+            assert_eq!(clip.scene_label[row], label);
+            for t in 0..=clip.horizon() {
+                let got = clip.flow[i][t];
+                let want = expected(clip, *q, label == 1, t);
+                let err = (Point3::new(f64::from(got[0]), f64::from(got[1]), f64::from(got[2])) - want).norm();
+                assert!(err < 2e-5, "{} point {i} step {t}: {err} m from the oracle's rule", clip.task);
+            }
+        }
+    }
+    // Translations move every moving point by the step, static points not at all.
+    for clip in all.iter().filter(|c| c.task == "toycar-push" || c.task == "mug-pickup") {
+        let step = match tasks().task(&clip.task).unwrap().motion {
+            Motion::Push { step_m } | Motion::Lift { step_m } => step_m,
+            ref m => panic!("unexpected motion {m:?}"),
+        };
+        for (i, track) in clip.flow.iter().enumerate() {
+            for w in track.windows(2) {
+                let d = ((w[1][0] - w[0][0]).powi(2) + (w[1][1] - w[0][1]).powi(2) + (w[1][2] - w[0][2]).powi(2)).sqrt();
+                let want = if clip.query_label[i] == 1 { step } else { 0.0 };
+                // A push past the goal still pushes: the ideal motion has no end there.
+                assert!((f64::from(d) - want).abs() < 1e-5, "{}: a step of {d} m, want {want}", clip.task);
+            }
+        }
+    }
+}
+
+#[test]
+fn exports_are_the_same_bytes_at_any_jobs_and_after_a_kill() {
+    let (a, b, c) = (scratch("export-j1"), scratch("export-j2"), scratch("export-killed"));
+    let tasks = "drawer-close,mug-putdown,laptop-open";
+    let shard = ["--clips-per-shard", "2", "--clips-per-scene", "1"];
+    let (code, text) = export(&a, tasks, &[&shard[..], &["--jobs", "1"]].concat());
+    assert_eq!(code, 0, "{text}");
+    let (code, text) = export(&b, tasks, &[&shard[..], &["--jobs", "2"]].concat());
+    assert_eq!(code, 0, "{text}");
+    let reference = shard_bytes(&a);
+    assert_eq!(reference.len(), 5, "9 clips, 2 to a shard: train 3, test 2");
+    assert!(reference == shard_bytes(&b), "--jobs 2 wrote other bytes than --jobs 1");
+    assert_eq!(std::fs::read(a.join("manifest.json")).unwrap(), std::fs::read(b.join("manifest.json")).unwrap());
+
+    // Kill an export once its first shard is in place, then resume it.
+    let args =
+        ["export", "--tasks", tasks, "--clips-per-task", "2", "--val", "0", "--test", "1", "--out", c.to_str().unwrap(), "--jobs", "1"];
+    let mut child = Command::new(env!("CARGO_BIN_EXE_flowbench"))
+        .args(args)
+        .args(shard)
+        .current_dir(root())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    while !c.join("train/shard-00000.npz").exists() {
+        assert!(child.try_wait().unwrap().is_none(), "the export ended before it could be killed");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(shard_bytes(&c).len() < reference.len(), "the kill came after the export finished");
+    let (code, text) = export(&c, tasks, &[&shard[..], &["--jobs", "1"]].concat());
+    assert_eq!(code, 0, "{text}");
+    assert!(reference == shard_bytes(&c), "the resumed export wrote other bytes");
+
+    let (code, text) = export(&c, tasks, &[&shard[..], &["--seed", "1"]].concat());
+    assert_ne!(code, 0);
+    assert!(text.contains("another request"), "{text}");
+}
+
+#[test]
+fn the_docs_loading_example_loads_an_exported_shard() {
+    let dir = scratch("export-docs");
+    let (code, text) = export(&dir, "safe-close", &["--jobs", "1"]);
+    assert_eq!(code, 0, "{text}");
+    let docs = std::fs::read_to_string(root().join("docs/dataset.md")).unwrap();
+    let after = docs.split("### Loading a clip").nth(1).expect("the docs have the example");
+    let code = after.split("```python").nth(1).unwrap().split("```").next().unwrap();
+    let code = code.replace("data/mine", dir.to_str().unwrap());
+    let out = Command::new(venv_python()).arg("-c").arg(&code).output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{}{stdout}", String::from_utf8_lossy(&out.stderr));
+    assert!(stdout.contains("safe-close close Safe (2048, 6)"), "{stdout}");
+}
+
+#[test]
+fn the_committed_reference_shard_is_remade_byte_for_byte() {
+    use flowbench::dataset::export::{make_shard, plan};
+    use flowbench::dataset::manifest::Manifest;
+    let committed = root().join("results/datasets/reference");
+    let manifest = Manifest::read(&committed).unwrap();
+    let cfg: flowbench::config::Config = serde_json::from_value(manifest.config.clone()).unwrap();
+    let tasks = flowbench::config::load::tasks_of(&cfg).unwrap();
+    assert_eq!(
+        manifest.tasks_sha256,
+        flowbench::results::provenance::tasks_sha256(&tasks.file),
+        "tasks.yaml changed since the reference dataset was made: remake it with `make dataset`"
+    );
+    let shard = plan(&manifest.request).into_iter().find(|s| s.file() == "test/shard-00000.npz").unwrap();
+    let dir = scratch("export-reference");
+    std::fs::create_dir_all(dir.join("test")).unwrap();
+    make_shard(&dir, &cfg, &tasks, &manifest, &shard, None, &mut |_, _| {}).unwrap();
+    let remade = std::fs::read(dir.join(shard.file())).unwrap();
+    assert!(remade == std::fs::read(committed.join("test-shard-00000.npz")).unwrap(), "the remade shard differs from the committed one");
+}
