@@ -78,12 +78,12 @@ docs: build
 	./target/release/flowbench list --long --markdown > docs/tasks.md
 
 # The reference flow-label dataset (docs/dataset.md): every task on MuJoCo, the hand proxy, seed 0,
-# 64 training, 8 validation and 16 test clips per task, into data/reference/ (git-ignored; a rerun
+# 32 training, 4 validation and 8 test clips per task, into data/reference/ (git-ignored; a rerun
 # resumes it). Its manifest and first test shard are committed under results/datasets/reference/,
 # and a test remakes that shard byte for byte.
 DATASET_DIR ?= data/reference
 dataset: setup
-	./target/release/flowbench export --clips-per-task 64 --val 8 --test 16 --clips-per-scene 4 --clips-per-shard 16 --seed 0 --out $(DATASET_DIR)
+	./target/release/flowbench export --clips-per-task 32 --val 4 --test 8 --clips-per-scene 4 --clips-per-shard 16 --seed 0 --out $(DATASET_DIR)
 	mkdir -p results/datasets/reference
 	cp $(DATASET_DIR)/manifest.json results/datasets/reference/manifest.json
 	cp $(DATASET_DIR)/test/shard-00000.npz results/datasets/reference/test-shard-00000.npz
