@@ -19,6 +19,7 @@ mod perf;
 mod render;
 mod reproduce;
 mod run;
+mod score;
 mod sweep;
 mod worker;
 
@@ -61,6 +62,8 @@ enum Command {
     /// Rerun a committed run from its own config.json and compare every episode with the
     /// recorded one, timings aside; exit 1 on any difference.
     Reproduce(reproduce::ReproduceArgs),
+    /// A model's offline ADE/FDE (cm) on a split of an exported dataset; writes score.json and score.md.
+    Score(score::ScoreArgs),
     /// A worker process, started by `run` (not by hand): episodes over a stdin/stdout protocol.
     #[command(hide = true)]
     Worker(worker::WorkerArgs),
@@ -96,6 +99,7 @@ fn dispatch(command: Command) -> Result<ExitCode> {
         Command::Render(args) => done(render::render_command(args)),
         Command::Perf(args) => done(perf::perf_command(args)),
         Command::Reproduce(args) => reproduce::reproduce_command(args),
+        Command::Score(args) => done(score::score_command(args)),
         Command::Worker(args) => done(worker::worker_command(args)),
         Command::Slot(args) => done(worker::slot_command(args)),
     }
