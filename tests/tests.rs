@@ -50,6 +50,8 @@ mod readme;
 mod reproduce;
 #[path = "e2e/runs.rs"]
 mod runs;
+#[path = "e2e/score.rs"]
+mod score;
 #[path = "e2e/sealed.rs"]
 mod sealed;
 #[path = "e2e/sweep.rs"]
