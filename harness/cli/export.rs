@@ -17,7 +17,8 @@ use flowbench::dataset::clip::{ClipTimes, Embodiment};
 use flowbench::dataset::export::{create_dirs, finished, plan, run_workers, shape_of, summarize, work, Progressed};
 use flowbench::dataset::manifest::{ExportRequest, Manifest};
 use flowbench::dataset::schema::SCHEMA_VERSION;
-use flowbench::results::provenance::{tasks_sha256, Checkout};
+use flowbench::dataset::score_check::dataset_tasks_sha256;
+use flowbench::results::provenance::Checkout;
 use flowbench::run::plan::unsupported_tasks;
 use flowbench::run::progress::ProgressMode;
 use flowbench::spec::load::Tasks;
@@ -123,7 +124,7 @@ fn new_manifest(cfg: &Config, resolved: serde_json::Value, tasks: &Tasks, req: E
         classes: Manifest::classes(),
         splits: BTreeMap::new(),
         complete: false,
-        tasks_sha256: tasks_sha256(&tasks.file),
+        tasks_sha256: dataset_tasks_sha256(tasks),
         config_sha256: config_hash(&resolved),
         config: resolved,
     }

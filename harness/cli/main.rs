@@ -20,6 +20,7 @@ mod perf;
 mod render;
 mod reproduce;
 mod run;
+mod score;
 mod sweep;
 mod worker;
 
@@ -68,6 +69,8 @@ enum Command {
     /// A worker process of `export` (not by hand): its share of the shards.
     #[command(hide = true)]
     ExportWorker(export::ExportWorkerArgs),
+    /// A model's offline ADE/FDE (cm) on a split of an exported dataset; writes score.json and score.md.
+    Score(score::ScoreArgs),
     /// A worker process, started by `run` (not by hand): episodes over a stdin/stdout protocol.
     #[command(hide = true)]
     Worker(worker::WorkerArgs),
@@ -105,6 +108,7 @@ fn dispatch(command: Command) -> Result<ExitCode> {
         Command::Reproduce(args) => reproduce::reproduce_command(args),
         Command::Export(args) => done(export::export_command(args)),
         Command::ExportWorker(args) => done(export::export_worker_command(args)),
+        Command::Score(args) => done(score::score_command(args)),
         Command::Worker(args) => done(worker::worker_command(args)),
         Command::Slot(args) => done(worker::slot_command(args)),
     }

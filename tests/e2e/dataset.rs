@@ -163,7 +163,7 @@ fn the_committed_reference_shard_is_remade_byte_for_byte() {
     let tasks = flowbench::config::load::tasks_of(&cfg).unwrap();
     assert_eq!(
         manifest.tasks_sha256,
-        flowbench::results::provenance::tasks_sha256(&tasks.file),
+        flowbench::dataset::score_check::dataset_tasks_sha256(&tasks),
         "tasks.yaml changed since the reference dataset was made: remake it with `make dataset`"
     );
     let shard = plan(&manifest.request).into_iter().find(|s| s.file() == "test/shard-00000.npz").unwrap();
