@@ -238,6 +238,7 @@ pub(crate) mod tests {
             task: task.into(),
             instruction: "open Safe".into(),
             seed,
+            view: 0,
             progress: 0.5,
             scene,
             scene_label,

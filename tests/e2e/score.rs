@@ -33,6 +33,7 @@ fn clip(task: &str, seed: u64, candidates: usize) -> Clip {
         task: task.into(),
         instruction: "open Safe".into(),
         seed,
+        view: 0,
         progress: 0.3,
         scene,
         scene_label,
