@@ -3,6 +3,7 @@
 //! progress, per-stage timings, and rollout videos.
 
 pub mod episode;
+pub mod floor;
 pub mod perf;
 pub mod plan;
 pub mod progress;
@@ -14,5 +15,6 @@ pub mod slot;
 pub mod stages;
 pub mod supervisor;
 pub mod sweep;
+pub mod targets;
 pub mod usage;
 pub mod worker;

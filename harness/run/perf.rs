@@ -10,21 +10,28 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 
+use super::floor::{floor_tasks, measure_floor, summarize_floor, FloorError, FloorSample, FloorSummary};
 use super::plan::RunPlan;
 use super::progress::ProgressMode;
 use super::runner::{run, Executor, RunOptions, RunOutcome};
 use super::stages::{ENGINE_STAGES, STAGES};
+use super::targets::target_lines;
 use crate::config::Config;
 use crate::results::provenance::{unix_now, utc_timestamp};
 use crate::results::record::EpisodeRecord;
 use crate::results::store::read_episodes;
 use crate::spec::Tasks;
 
-/// The targets of issue 5 (docs/perf.md).
-pub const FULL_RUN_TARGET_S: f64 = 90.0;
+/// The targets (docs/perf.md): the full benchmark's wall time at `FULL_RUN_JOBS` workers, the
+/// harness's own overhead, the speed-up of a second worker, a worker's peak memory, episodes over
+/// their engine floor, and a sealed plugin call's overhead.
+pub const FULL_RUN_TARGET_S: f64 = 45.0;
+pub const FULL_RUN_JOBS: u32 = 2;
 pub const OVERHEAD_TARGET: f64 = 0.15;
 pub const SPEEDUP_TARGET: f64 = 1.8;
 pub const RSS_TARGET_MB: f64 = 600.0;
+pub const FLOOR_TARGET: f64 = 1.5;
+pub const PLUGIN_CALL_TARGET_MS: f64 = 2.0;
 /// The full benchmark: 18 tasks × 10 trials.
 const FULL_EPISODES: usize = 180;
 
@@ -54,11 +61,11 @@ pub struct Row {
 }
 
 impl Row {
-    fn new(metric: impl Into<String>, jobs: Option<u32>, value: f64, unit: &'static str) -> Self {
+    pub fn new(metric: impl Into<String>, jobs: Option<u32>, value: f64, unit: &'static str) -> Self {
         Self { metric: metric.into(), jobs, value, unit, target: None }
     }
 
-    fn target(mut self, cmp: &'static str, bound: f64) -> Self {
+    pub fn target(mut self, cmp: &'static str, bound: f64) -> Self {
         self.target = Some((cmp, bound));
         self
     }
@@ -93,6 +100,13 @@ fn stage_totals(records: &[EpisodeRecord]) -> (BTreeMap<String, f64>, f64, f64) 
     (ms, steps, wall_ms)
 }
 
+/// The full benchmark's wall time, only for a run of the full benchmark; its target is for
+/// `FULL_RUN_JOBS` workers, the row is there at every worker count.
+pub fn full_run_row(jobs: u32, episodes: usize, wall_s: f64) -> Option<Row> {
+    let row = Row::new("full_run_wall_s", Some(jobs), wall_s, "s");
+    (episodes == FULL_EPISODES).then(|| if jobs == FULL_RUN_JOBS { row.target("<=", FULL_RUN_TARGET_S) } else { row })
+}
+
 /// The metrics of one run at `jobs` workers.
 pub fn run_rows(jobs: u32, outcome: &RunOutcome, records: &[EpisodeRecord]) -> Vec<Row> {
     let j = Some(jobs);
@@ -109,9 +123,7 @@ pub fn run_rows(jobs: u32, outcome: &RunOutcome, records: &[EpisodeRecord]) -> V
         Row::new("peak_rss_per_worker_mb", j, outcome.workers.iter().map(|w| w.peak_rss_kb).max().unwrap_or(0) as f64 / 1024.0, "MB")
             .target("<=", RSS_TARGET_MB),
     ];
-    if records.len() == FULL_EPISODES {
-        rows.push(Row::new("full_run_wall_s", j, outcome.wall_s, "s").target("<=", FULL_RUN_TARGET_S));
-    }
+    rows.extend(full_run_row(jobs, records.len(), outcome.wall_s));
     let (ms, steps, wall_ms) = stage_totals(records);
     for s in STAGES {
         rows.push(Row::new(format!("stage_ms_per_step.{s}"), j, ms[s] / steps.max(1.0), "ms"));
@@ -144,15 +156,7 @@ pub fn csv(rows: &[Row]) -> String {
     out
 }
 
-/// The stage that takes the largest share of the run's episode time.
-fn dominant(rows: &[Row], jobs: u32) -> Option<(String, f64)> {
-    rows.iter()
-        .filter(|r| r.jobs == Some(jobs) && r.metric.starts_with("stage_share."))
-        .max_by(|a, b| a.value.total_cmp(&b.value))
-        .map(|r| (r.metric.trim_start_matches("stage_share.").to_string(), r.value))
-}
-
-fn markdown(rows: &[Row], header: &str) -> String {
+fn markdown(rows: &[Row], header: &str, floor: Option<(&[FloorSample], &FloorSummary)>) -> String {
     let mut md = format!("{header}\n\n| metric | jobs | value | unit | target | met |\n|---|---|---|---|---|---|\n");
     for r in rows {
         let target = r.target.map(|(c, b)| format!("{c} {b}")).unwrap_or_default();
@@ -164,37 +168,13 @@ fn markdown(rows: &[Row], header: &str) -> String {
         let jobs = r.jobs.map(|j| j.to_string()).unwrap_or_default();
         let _ = writeln!(md, "| {} | {jobs} | {:.3} | {} | {target} | {met} |", r.metric, r.value, r.unit);
     }
-    let missed: Vec<&Row> = rows.iter().filter(|r| r.met() == Some(false)).collect();
-    if !missed.is_empty() {
-        md += "\nMissed targets:\n";
-        for r in missed {
-            let value = |metric: &str, jobs: Option<u32>| rows.iter().find(|x| x.metric == metric && x.jobs == jobs).map(|x| x.value);
-            // The run the note speaks of: the metric's own, or for the speed-up the larger one.
-            let j = r.jobs.or_else(|| rows.iter().filter_map(|x| x.jobs).max());
-            let why = if r.metric.starts_with("peak_rss") {
-                "; memory is not a stage: it is the worker's embedded interpreter with mujoco, robosuite and Pinocchio, one compiled scene (the Panda's 330k-vertex visual meshes) and their GPU copy (docs/perf.md)".to_string()
-            } else {
-                let stage = j
-                    .and_then(|j| dominant(rows, j))
-                    .map(|(s, p)| format!("; the dominant stage is `{s}` ({p:.0}% of episode time)"))
-                    .unwrap_or_default();
-                let cores = match (value("cores_used", j), value("cores", None)) {
-                    (Some(u), Some(c)) => format!("; the workers got {u:.2} of the machine's {c:.0} cores (CPU time / wall time)"),
-                    _ => String::new(),
-                };
-                stage + &cores
-            };
-            let _ = writeln!(
-                md,
-                "- `{}`{}: {:.3} {} against {}{}",
-                r.metric,
-                r.jobs.map(|j| format!(" (jobs {j})")).unwrap_or_default(),
-                r.value,
-                r.unit,
-                r.target.map(|(c, b)| format!("{c} {b}")).unwrap_or_default(),
-                why
-            );
-        }
+    let lines = target_lines(rows, floor.map(|(_, f)| f));
+    if !lines.is_empty() {
+        md += "\nTargets:\n";
+        md += &(lines.join("\n") + "\n");
+    }
+    if let Some((samples, _)) = floor {
+        md += &floor_table(samples);
     }
     md
 }
@@ -224,6 +204,71 @@ pub fn criterion_csv(root: &Path) -> Option<String> {
     }
     rows.sort();
     (!rows.is_empty()).then(|| format!("bench,median_ns,median_low_ns,median_high_ns,mean_ns\n{}\n", rows.join("\n")))
+}
+
+/// The floor's rows (docs/perf.md): per-step and per-frame costs in the episodes and on the bare
+/// engine, their ratios, and episode / floor against its target.
+pub fn floor_rows(f: &FloorSummary) -> Vec<Row> {
+    vec![
+        Row::new("floor_episodes", None, f.episodes as f64, "episodes"),
+        Row::new("physics_us_per_step.episode", None, f.physics_us_harness, "us"),
+        Row::new("physics_us_per_step.floor", None, f.physics_us_floor, "us"),
+        Row::new("physics_over_floor", None, f.physics_over_floor(), "ratio"),
+        Row::new("render_ms_per_frame.episode", None, f.render_ms_harness, "ms"),
+        Row::new("render_ms_per_frame.floor", None, f.render_ms_floor, "ms"),
+        Row::new("render_over_floor", None, f.render_over_floor(), "ratio"),
+        Row::new("episode_over_floor", None, f.episode_over_floor, "ratio").target("<=", FLOOR_TARGET),
+    ]
+}
+
+/// The sealed plugin call's median from criterion's estimates (`criterion_csv`), as a row
+/// against its target, when `cargo bench --bench plugin` has run.
+pub fn plugin_row(criterion: &str) -> Option<Row> {
+    let ns: f64 = criterion.lines().find_map(|l| l.strip_prefix("plugin/sealed,"))?.split(',').next()?.parse().ok()?;
+    Some(Row::new("plugin_call_ms.sealed", None, ns / 1e6, "ms").target("<=", PLUGIN_CALL_TARGET_MS))
+}
+
+/// One line per floor episode, for perf.md.
+fn floor_table(samples: &[FloorSample]) -> String {
+    let mut md = "\nThe engine floor, per episode (trial 0, in the perf process; physics µs per step and render ms per frame, in the episode / on the bare engine):\n\n| task | physics steps | renders | physics | render | episode s | floor s | episode / floor |\n|---|---|---|---|---|---|---|---|\n".to_string();
+    for s in samples {
+        let (h, f) = (&s.harness, &s.floor);
+        let floor_s = f.physics_s + f.render_s;
+        let (steps, frames) = (h.physics_steps.max(1) as f64, h.renders.max(1) as f64);
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {:.1} / {:.1} | {:.1} / {:.1} | {:.3} | {:.3} | {:.2} |",
+            s.task,
+            h.physics_steps,
+            h.renders,
+            1e6 * h.physics_s / steps,
+            1e6 * f.physics_s / steps,
+            1e3 * h.render_s / frames,
+            1e3 * f.render_s / frames,
+            s.episode_s,
+            floor_s,
+            s.episode_s / floor_s.max(1e-12)
+        );
+    }
+    md
+}
+
+/// The floor episodes of the plan's tasks; `None`, with a note, on an engine without a floor.
+fn engine_floor(plan: &PerfPlan) -> Result<Option<(Vec<FloorSample>, FloorSummary)>> {
+    let planned: Vec<String> = match &plan.cfg.run.tasks {
+        Some(ids) => ids.iter().map(|t| t.as_str().to_string()).collect(),
+        None => plan.tasks.ids().into_iter().map(String::from).collect(),
+    };
+    let ids = floor_tasks(&planned);
+    eprintln!("perf: the engine floor on {}", ids.join(", "));
+    match measure_floor(&plan.cfg, &plan.tasks, &ids) {
+        Ok(samples) => Ok(summarize_floor(&samples).map(|s| (samples, s))),
+        Err(FloorError::Floor { source: source @ crate::sim::SimError::Unsupported { .. }, .. }) => {
+            eprintln!("perf: no engine floor: {source}");
+            Ok(None)
+        }
+        Err(e) => Err(e).context("the engine floor"),
+    }
 }
 
 /// Runs the benchmark and writes its folder; returns the folder. `summarize` writes each run's
@@ -257,6 +302,8 @@ pub fn perf(
     if let [(j1, a), (j2, b), ..] = speed[..] {
         rows.push(Row::new(format!("speedup_jobs{j2}_over_jobs{j1}"), None, b / a, "x").target(">=", SPEEDUP_TARGET));
     }
+    let floor = engine_floor(plan)?;
+    rows.extend(floor.as_ref().map(|(_, f)| floor_rows(f)).unwrap_or_default());
     rows.push(Row::new("load_avg_1m_before", None, load_before, "load"));
     rows.push(Row::new("load_avg_1m_after", None, load_1m(), "load"));
     rows.push(Row::new("cores", None, super::runner::default_jobs() as f64, "cores"));
@@ -264,11 +311,15 @@ pub fn perf(
     // The criterion benchmarks, if `cargo bench --bench pure --bench plugin` has run (`make perf`
     // runs it first): the pure-Rust parts and a plugin call, sealed and in process.
     if let Some(text) = criterion_csv(&crate::sim::python::project_root().join("target/criterion")) {
+        rows.extend(plugin_row(&text));
         std::fs::write(out.join("criterion.csv"), text).with_context(|| format!("writing {}", out.join("criterion.csv").display()))?;
+    }
+    for line in target_lines(&rows, floor.as_ref().map(|(_, f)| f)) {
+        eprintln!("perf: {}", line.trim_start_matches("- ").replace("**", ""));
     }
     std::fs::write(out.join("perf.csv"), csv(&rows)).with_context(|| format!("writing {}", out.join("perf.csv").display()))?;
     let header = format!(
-        "# flowbench perf, {} on {}\n\n`flowbench perf --trials {}{} --jobs {}`: the oracle on MuJoCo. Stage times are wall ms per policy step (setup amortised), summed over the run's episodes; `other` is what no named stage covers. `overhead_over_engine` = other / (scene + render + physics); `harness_over_engine` counts cloud, reference, kabsch, ik and ruckig as harness too; `worker_busy_share` is the share of the workers' wall time spent inside episodes; `cores_used` = the workers' CPU time / wall time (what the shared machine gave the run). The machine's 1-minute load average was {:.1} before and {:.1} after (2 cores, shared).",
+        "# flowbench perf, {} on {}\n\n`flowbench perf --trials {}{} --jobs {}`: the oracle on MuJoCo. Stage times are wall ms per policy step (setup amortised), summed over the run's episodes; `other` is what no named stage covers. `overhead_over_engine` = other / (scene + render + physics); `harness_over_engine` counts cloud, reference, kabsch, ik and ruckig as harness too; `worker_busy_share` is the share of the workers' wall time spent inside episodes; `cores_used` = the workers' CPU time / wall time (what the shared machine gave the run). The engine floor: a few tasks' trial 0 run again in the perf process, then the bare engine (a Python loop over `mj_step`, the observation's render pass) on the same scene for the same physics steps and renders; `episode_over_floor` = the episodes' wall time / the floor's. The machine's 1-minute load average was {:.1} before and {:.1} after (2 cores, shared).",
         utc_timestamp(started),
         machine(),
         cfg.run.trials,
@@ -277,7 +328,9 @@ pub fn perf(
         load_before,
         load_1m()
     );
-    std::fs::write(out.join("perf.md"), markdown(&rows, &header)).with_context(|| format!("writing {}", out.join("perf.md").display()))?;
+    let floor = floor.as_ref().map(|(samples, f)| (samples.as_slice(), f));
+    std::fs::write(out.join("perf.md"), markdown(&rows, &header, floor))
+        .with_context(|| format!("writing {}", out.join("perf.md").display()))?;
     Ok(out)
 }
 
@@ -293,6 +346,44 @@ mod tests {
         assert_eq!(lines[0], "metric,jobs,value,unit,target,met");
         assert_eq!(lines[1], "wall_s,2,80.0000,s,<=90,true");
         assert_eq!(lines[2], "speedup,,1.5000,x,>=1.8,false");
-        assert!(markdown(&rows, "# t").contains("`speedup`: 1.500 x against >= 1.8"));
+        assert!(markdown(&rows, "# t", None).contains("- **missed** `speedup`: 1.500 x against >= 1.8"));
+        assert!(markdown(&rows, "# t", None).contains("- met `wall_s` (jobs 2): 80.000 s against <= 90"));
+    }
+
+    #[test]
+    fn the_full_run_is_judged_only_when_it_ran_at_two_workers() {
+        assert_eq!(full_run_row(2, 179, 30.0), None, "not the full benchmark: no row");
+        let two = full_run_row(2, 180, 50.0).unwrap();
+        assert_eq!((two.target, two.met()), (Some(("<=", 45.0)), Some(false)));
+        assert_eq!(full_run_row(2, 180, 44.0).unwrap().met(), Some(true));
+        let one = full_run_row(1, 180, 40.0).unwrap();
+        assert_eq!((one.value, one.met()), (40.0, None));
+    }
+
+    #[test]
+    fn the_plugin_call_is_read_from_criterion_when_it_ran() {
+        let text = "bench,median_ns,median_low_ns,median_high_ns,mean_ns\nobserve/fps_2048,14910890,1,2,3\nplugin/in_process,400000,1,2,3\nplugin/sealed,2500000,1,2,3\n";
+        let row = plugin_row(text).unwrap();
+        assert_eq!((row.metric.as_str(), row.value, row.met()), ("plugin_call_ms.sealed", 2.5, Some(false)));
+        assert_eq!(plugin_row("bench,median_ns\nobserve/fps_2048,1,1,1,1\n"), None);
+    }
+
+    #[test]
+    fn the_floor_rows_carry_the_ratios_and_one_target() {
+        let f = FloorSummary {
+            episodes: 3,
+            physics_us_harness: 114.0,
+            physics_us_floor: 80.0,
+            render_ms_harness: 40.0,
+            render_ms_floor: 32.0,
+            episode_over_floor: 1.4,
+            gap_ms: Vec::new(),
+        };
+        let rows = floor_rows(&f);
+        let get = |m: &str| rows.iter().find(|r| r.metric == m).unwrap();
+        assert!((get("physics_over_floor").value - 1.425).abs() < 1e-12);
+        assert!((get("render_over_floor").value - 1.25).abs() < 1e-12);
+        assert_eq!(get("episode_over_floor").met(), Some(true));
+        assert_eq!(rows.iter().filter(|r| r.target.is_some()).count(), 1);
     }
 }

@@ -73,6 +73,10 @@ pub struct EngineTime {
     pub render_s: f64,
     /// Physics steps, with the control law evaluated at each.
     pub physics_s: f64,
+    /// How many physics steps and observation renders those seconds cover (the floor in
+    /// `flowbench perf` reruns the same counts on the bare engine).
+    pub physics_steps: u64,
+    pub renders: u64,
 }
 
 /// What the harness needs from a physics engine with the Panda in it.
@@ -137,6 +141,14 @@ pub trait Engine {
     /// Wall time spent rendering and stepping so far, for the per-stage timings.
     fn busy(&self) -> EngineTime {
         EngineTime::default()
+    }
+    /// The engine's floor, for `flowbench perf` (docs/perf.md): what the bare engine takes for
+    /// `steps` physics steps and `renders` observation renders from the present state, driven by
+    /// a plain loop with none of the harness around it. Works on a copy: changes nothing the
+    /// episode sees.
+    fn floor(&mut self, steps: u64, renders: u64) -> Result<EngineTime, SimError> {
+        let _ = (steps, renders);
+        Err(SimError::Unsupported { backend: self.backend(), what: "the bare-engine floor (flowbench perf)" })
     }
 }
 

@@ -13,6 +13,7 @@ use super::python::{describe, init};
 use super::{mjcf, ArmState, Backend, Engine, EngineTime, Frame, SimError};
 use crate::scene::{Fingers, SceneDesc};
 
+mod floor;
 mod model;
 mod render;
 use model::{f64s, ints, Names, RobotIndices};
@@ -332,6 +333,7 @@ impl Engine for MujocoEngine {
         let started = std::time::Instant::now();
         let result = self.step_loop(steps, &mut |_, t, s| Ok(law(t, s)));
         self.busy.physics_s += started.elapsed().as_secs_f64();
+        self.busy.physics_steps += steps as u64;
         result
     }
 
@@ -352,6 +354,7 @@ impl Engine for MujocoEngine {
             Ok(out)
         });
         self.busy.physics_s += started.elapsed().as_secs_f64();
+        self.busy.physics_steps += steps as u64;
         result
     }
 
@@ -359,6 +362,7 @@ impl Engine for MujocoEngine {
         let started = std::time::Instant::now();
         let frame = self.render_frame(rgb);
         self.busy.render_s += started.elapsed().as_secs_f64();
+        self.busy.renders += 1;
         frame
     }
 
@@ -368,6 +372,9 @@ impl Engine for MujocoEngine {
 
     fn busy(&self) -> EngineTime {
         self.busy
+    }
+    fn floor(&mut self, steps: u64, renders: u64) -> Result<EngineTime, SimError> {
+        self.bare_floor(steps, renders)
     }
     fn label(&self, name: &str) -> Option<i32> {
         if let Some(b) = self.bodies.get(name) {

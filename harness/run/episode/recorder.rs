@@ -143,6 +143,9 @@ impl Engine for RecordedEngine<'_> {
     fn busy(&self) -> EngineTime {
         self.inner.busy()
     }
+    fn floor(&mut self, steps: u64, renders: u64) -> Result<EngineTime, SimError> {
+        self.inner.floor(steps, renders)
+    }
 }
 
 #[cfg(test)]

@@ -155,7 +155,7 @@ impl MujocoEngine {
     /// This model's rendering state on the thread's GL context: its MjrContext (the meshes on
     /// the GPU, shared with earlier models of the same assets), a scene, the camera and the
     /// read-back buffers, made on the first render.
-    fn ensure_view(&mut self, py: Python<'_>) -> PyResult<()> {
+    pub(super) fn ensure_view(&mut self, py: Python<'_>) -> PyResult<()> {
         if self.view.is_some() {
             return Ok(());
         }
@@ -196,6 +196,14 @@ impl MujocoEngine {
     }
 }
 
+impl View {
+    /// The handles a bare render loop needs, in the order `envs/mujoco_floor.py` takes them.
+    pub(super) fn handles<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+        let all = [&self.con, &self.scn, &self.opt, &self.cam, &self.rect, &self.rgb, &self.depth];
+        pyo3::types::PyTuple::new(py, all.map(|h| h.bind(py)))
+    }
+}
+
 /// The image upside down: GL's rows start at the bottom, the harness's at the top.
 fn flip_rows<T: Copy>(pixels: &[T], width: usize, channels: usize) -> Vec<T> {
     pixels.chunks_exact(width * channels).rev().flatten().copied().collect()
@@ -225,7 +233,7 @@ impl DepthMap {
 
 /// One GL context per thread, shared by every model rendered on it (a context costs a first
 /// frame of 0.3–1 s). EGL binds a context to one thread.
-fn gl_context(py: Python<'_>, width: usize, height: usize) -> PyResult<Bound<'_, PyAny>> {
+pub(super) fn gl_context(py: Python<'_>, width: usize, height: usize) -> PyResult<Bound<'_, PyAny>> {
     thread_local! {
         static GL: std::cell::RefCell<Option<Py<PyAny>>> = const { std::cell::RefCell::new(None) };
     }

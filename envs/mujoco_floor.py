@@ -1,0 +1,52 @@
+"""The engine's floor for `flowbench perf`: what MuJoCo itself costs for the physics steps and the
+observation renders an episode ran, with none of the harness around it.
+
+Why Python here: the floor is the bare engine as any MuJoCo user drives it, a Python loop over
+the bindings, in the same embedded interpreter the episode used. Both loops work on a copy of the
+episode's last state, so they change nothing the episode recorded.
+"""
+
+import copy
+import time
+
+
+# Steps run from each fresh copy of the last state: with the controls held as they are, the arm
+# stays close to where the episode left it (in its grasp, its contacts as they were) over 0.2 s.
+CHUNK = 100
+
+
+def physics(mujoco, m, d, steps):
+    """Seconds for `steps` calls of `mj_step`, in chunks of `CHUNK` from copies of `d` (the copies
+    are not timed)."""
+    total, left = 0.0, steps
+    while left > 0:
+        n = min(CHUNK, left)
+        run = copy.copy(d)  # MjData's copy is a deep copy
+        started = time.perf_counter()
+        for _ in range(n):
+            mujoco.mj_step(m, run)
+        total += time.perf_counter() - started
+        left -= n
+    return total
+
+
+def render(mujoco, m, d, view, frames):
+    """Per-frame seconds of `frames` renders of the observation's pass (the scene update, the
+    segmentation render that also fills the depth buffer, the read-back), as the harness draws
+    it but without turning the pixels into depth and labels."""
+    con, scn, opt, cam, rect, rgb, depth = view
+    rnd = mujoco.mjtRndFlag
+    scn.flags[rnd.mjRND_SEGMENT] = True
+    scn.flags[rnd.mjRND_IDCOLOR] = True
+    times = []
+    try:
+        for _ in range(frames):
+            started = time.perf_counter()
+            mujoco.mjv_updateScene(m, d, opt, None, cam, mujoco.mjtCatBit.mjCAT_ALL.value, scn)
+            mujoco.mjr_render(rect, scn, con)
+            mujoco.mjr_readPixels(rgb, depth, rect, con)
+            times.append(time.perf_counter() - started)
+    finally:
+        scn.flags[rnd.mjRND_SEGMENT] = False
+        scn.flags[rnd.mjRND_IDCOLOR] = False
+    return times

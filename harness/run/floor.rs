@@ -1,0 +1,209 @@
+//! The engine's floor beside the benchmark (`flowbench perf`, docs/perf.md): a few tasks'
+//! episodes run in this process, then, in the same interpreter and on the same compiled scene,
+//! the bare engine runs the physics steps and renders those episodes ran (`Engine::floor`). The
+//! physics and render stages split into engine time and harness glue, and episode / floor is a
+//! ratio, which holds on a loaded machine where absolute times do not.
+
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+use super::episode::recorder::Recorder;
+use super::episode::{run_episode_recorded, EpisodeSpec};
+use super::stages::STAGES;
+use crate::config::Config;
+use crate::control::kinematics::{Kinematics, KinematicsError};
+use crate::flow::{build_model, FlowError};
+use crate::sim::{Engine, EngineTime, SimError};
+use crate::spec::Tasks;
+
+/// The tasks measured when the run has them: a hinge, a slide and a free object held in the hand.
+pub const FLOOR_TASKS: [&str; 3] = ["safe-open", "drawer-close", "mug-putdown"];
+
+#[derive(Debug, thiserror::Error)]
+pub enum FloorError {
+    #[error("the robot model for the floor episodes: {0}")]
+    Robot(SimError),
+    #[error(transparent)]
+    Kinematics(#[from] KinematicsError),
+    #[error(transparent)]
+    Model(#[from] FlowError),
+    #[error("unknown task `{0}` for the floor")]
+    UnknownTask(String),
+    #[error("the floor episode of {task} built no scene: {message}")]
+    NoScene { task: String, message: String },
+    #[error("the bare-engine floor of {task}: {source}")]
+    Floor { task: String, source: SimError },
+}
+
+/// One task's episode beside its floor.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FloorSample {
+    pub task: String,
+    /// The episode's wall time, s, without the floor's own measurement.
+    pub episode_s: f64,
+    /// The episode's stages, ms (its record's `stage_wall_ms`, the same correction in `other`).
+    pub stage_ms: BTreeMap<String, f64>,
+    /// What the engine spent inside the episode, and on how many steps and renders.
+    pub harness: EngineTime,
+    /// The bare engine on the same steps and renders.
+    pub floor: EngineTime,
+}
+
+/// Measures the floor at the episode's end, on the engine in its last state.
+#[derive(Default)]
+struct FloorRecorder {
+    measured: Option<Result<(EngineTime, EngineTime), SimError>>,
+    spent_s: f64,
+}
+
+impl Recorder for FloorRecorder {
+    fn episode_ended(&mut self, engine: &mut dyn Engine) {
+        let started = Instant::now();
+        let harness = engine.busy();
+        self.measured = Some(engine.floor(harness.physics_steps, harness.renders).map(|f| (harness, f)));
+        self.spent_s = started.elapsed().as_secs_f64();
+    }
+}
+
+/// The tasks to measure: those of `FLOOR_TASKS` in `planned`, else the first three planned.
+pub fn floor_tasks(planned: &[String]) -> Vec<String> {
+    let known: Vec<String> = FLOOR_TASKS.iter().filter(|t| planned.iter().any(|p| p == *t)).map(|t| t.to_string()).collect();
+    if known.is_empty() {
+        planned.iter().take(FLOOR_TASKS.len()).cloned().collect()
+    } else {
+        known
+    }
+}
+
+/// Trial 0 of each task with the configured model (perf's oracle), in this process, each beside
+/// its floor.
+pub fn measure_floor(cfg: &Config, tasks: &Tasks, ids: &[String]) -> Result<Vec<FloorSample>, FloorError> {
+    let kin = Kinematics::from_mjcf(crate::sim::robot_mjcf().map_err(FloorError::Robot)?)?;
+    let mut model = build_model(&cfg.run.model, &cfg.model_settings())?;
+    // The process's first episode makes its GL context and loads robosuite: one episode first,
+    // unmeasured, so that the measured ones cost what a warm worker's do.
+    if let Some(spec) = ids.first().and_then(|id| EpisodeSpec::of(cfg, tasks, id, 0)) {
+        run_episode_recorded(&spec, &kin, model.as_mut(), &mut super::episode::recorder::NoRecorder);
+    }
+    let mut samples = Vec::new();
+    for id in ids {
+        let spec = EpisodeSpec::of(cfg, tasks, id, 0).ok_or_else(|| FloorError::UnknownTask(id.clone()))?;
+        let mut rec = FloorRecorder::default();
+        let record = run_episode_recorded(&spec, &kin, model.as_mut(), &mut rec).record;
+        let Some(measured) = rec.measured else {
+            return Err(FloorError::NoScene { task: id.clone(), message: record.message.unwrap_or_default() });
+        };
+        let (harness, floor) = measured.map_err(|source| FloorError::Floor { task: id.clone(), source })?;
+        let mut stage_ms = record.stage_wall_ms;
+        if let Some(other) = stage_ms.get_mut("other") {
+            *other = (*other - 1e3 * rec.spent_s).max(0.0);
+        }
+        samples.push(FloorSample { task: id.clone(), episode_s: record.wall_time_s - rec.spent_s, stage_ms, harness, floor });
+    }
+    Ok(samples)
+}
+
+/// The samples together: per-step and per-frame costs, their ratios to the floor, and where the
+/// gap between the episodes and their floor goes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FloorSummary {
+    pub episodes: usize,
+    pub physics_us_harness: f64,
+    pub physics_us_floor: f64,
+    pub render_ms_harness: f64,
+    pub render_ms_floor: f64,
+    /// The episodes' wall time over their floor's (bare physics and bare renders).
+    pub episode_over_floor: f64,
+    /// ms per episode by which each stage exceeds its floor (physics and render: the glue; every
+    /// other stage in full, the floor has none of it), largest first.
+    pub gap_ms: Vec<(String, f64)>,
+}
+
+impl FloorSummary {
+    pub fn physics_over_floor(&self) -> f64 {
+        self.physics_us_harness / self.physics_us_floor
+    }
+    pub fn render_over_floor(&self) -> f64 {
+        self.render_ms_harness / self.render_ms_floor
+    }
+}
+
+/// `None` without samples. Sums over the samples, then ratios (each episode weighs its time).
+pub fn summarize_floor(samples: &[FloorSample]) -> Option<FloorSummary> {
+    if samples.is_empty() {
+        return None;
+    }
+    let sum = |f: &dyn Fn(&FloorSample) -> f64| samples.iter().map(f).sum::<f64>();
+    let steps = sum(&|s| s.harness.physics_steps as f64).max(1.0);
+    let frames = sum(&|s| s.harness.renders as f64).max(1.0);
+    let floor_s = sum(&|s| s.floor.physics_s + s.floor.render_s);
+    let n = samples.len() as f64;
+    let mut gap_ms: Vec<(String, f64)> = STAGES
+        .iter()
+        .map(|stage| {
+            let engine = |t: &EngineTime| match *stage {
+                "physics" => t.physics_s * 1e3,
+                "render" => t.render_s * 1e3,
+                _ => 0.0,
+            };
+            let excess = sum(&|s| s.stage_ms.get(*stage).copied().unwrap_or(0.0) - engine(&s.floor));
+            (stage.to_string(), excess / n)
+        })
+        .collect();
+    gap_ms.sort_by(|a, b| b.1.total_cmp(&a.1));
+    Some(FloorSummary {
+        episodes: samples.len(),
+        physics_us_harness: 1e6 * sum(&|s| s.harness.physics_s) / steps,
+        physics_us_floor: 1e6 * sum(&|s| s.floor.physics_s) / steps,
+        render_ms_harness: 1e3 * sum(&|s| s.harness.render_s) / frames,
+        render_ms_floor: 1e3 * sum(&|s| s.floor.render_s) / frames,
+        episode_over_floor: sum(&|s| s.episode_s) / floor_s.max(1e-12),
+        gap_ms,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample(task: &str, physics: (f64, f64), render: (f64, f64), scene_ms: f64) -> FloorSample {
+        let stage_ms: BTreeMap<String, f64> = [("scene", scene_ms), ("physics", physics.0 * 1e3), ("render", render.0 * 1e3)]
+            .iter()
+            .map(|(k, v)| (k.to_string(), *v))
+            .collect();
+        FloorSample {
+            task: task.into(),
+            episode_s: physics.0 + render.0 + scene_ms / 1e3,
+            stage_ms,
+            harness: EngineTime { physics_s: physics.0, render_s: render.0, physics_steps: 1000, renders: 4 },
+            floor: EngineTime { physics_s: physics.1, render_s: render.1, physics_steps: 1000, renders: 4 },
+        }
+    }
+
+    #[test]
+    fn the_summary_splits_physics_and_render_into_floor_and_glue() {
+        // 2 episodes: physics 0.12 s against a 0.08 s floor over 1000 steps each, renders 0.16 s
+        // against 0.12 s over 4 frames, and 0.2 s of scene building that the floor does not have.
+        let s = summarize_floor(&[sample("a", (0.12, 0.08), (0.16, 0.12), 200.0), sample("b", (0.12, 0.08), (0.16, 0.12), 200.0)]).unwrap();
+        assert_eq!(s.episodes, 2);
+        assert!((s.physics_us_harness - 120.0).abs() < 1e-9 && (s.physics_us_floor - 80.0).abs() < 1e-9, "{s:?}");
+        assert!((s.physics_over_floor() - 1.5).abs() < 1e-9);
+        assert!((s.render_ms_harness - 40.0).abs() < 1e-9 && (s.render_over_floor() - 4.0 / 3.0).abs() < 1e-9, "{s:?}");
+        // (0.12 + 0.16 + 0.2) / (0.08 + 0.12)
+        assert!((s.episode_over_floor - 2.4).abs() < 1e-9, "{s:?}");
+        // The gap per episode: scene 200 ms, physics glue 40 ms, render glue 40 ms, nothing else.
+        assert_eq!(s.gap_ms[0], ("scene".to_string(), 200.0));
+        let glue: Vec<f64> = s.gap_ms[1..3].iter().map(|(_, v)| v.round()).collect();
+        assert_eq!(glue, [40.0, 40.0]);
+        assert!(s.gap_ms[3..].iter().all(|(_, v)| *v == 0.0), "{:?}", s.gap_ms);
+        assert_eq!(summarize_floor(&[]), None);
+    }
+
+    #[test]
+    fn the_floor_tasks_are_the_planned_ones() {
+        let planned = |ids: &[&str]| ids.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+        assert_eq!(floor_tasks(&planned(&["mug-putdown", "laptop-open", "safe-open"])), ["safe-open", "mug-putdown"]);
+        assert_eq!(floor_tasks(&planned(&["a", "b", "c", "d"])), ["a", "b", "c"]);
+        assert!(floor_tasks(&[]).is_empty());
+    }
+}

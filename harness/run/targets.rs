@@ -1,0 +1,121 @@
+//! `flowbench perf`'s verdicts: one met / missed line for each row that carries a target
+//! (docs/perf.md has the targets), with the reason for a miss taken from the same run's figures.
+
+use super::floor::FloorSummary;
+use super::perf::Row;
+
+/// One line per targeted row, in the rows' order: `- met `metric` (jobs 2): 41.0 s against <= 45`,
+/// or `- **missed** …; <why>`.
+pub fn target_lines(rows: &[Row], floor: Option<&FloorSummary>) -> Vec<String> {
+    rows.iter()
+        .filter_map(|r| {
+            let met = r.met()?;
+            let (cmp, bound) = r.target?;
+            let jobs = r.jobs.map(|j| format!(" (jobs {j})")).unwrap_or_default();
+            let verdict = if met { "met" } else { "**missed**" };
+            let why = if met { String::new() } else { miss_reason(r, rows, floor) };
+            Some(format!("- {verdict} `{}`{jobs}: {:.3} {} against {cmp} {bound}{why}", r.metric, r.value, r.unit))
+        })
+        .collect()
+}
+
+/// Why `r` missed its target, from the run's other figures (`; …`, or empty).
+fn miss_reason(r: &Row, rows: &[Row], floor: Option<&FloorSummary>) -> String {
+    if r.metric.starts_with("peak_rss") {
+        return "; memory is not a stage: it is the worker's embedded interpreter with mujoco, robosuite and Pinocchio, one compiled scene (the Panda's 330k-vertex visual meshes) and their GPU copy (docs/perf.md)".into();
+    }
+    if r.metric == "episode_over_floor" {
+        return floor.map(floor_gap).unwrap_or_default();
+    }
+    if r.metric.starts_with("plugin_call_ms") {
+        return "; the figure is the whole call of a plugin that does almost nothing: the arrays' trip to the plugin's process and back"
+            .into();
+    }
+    let value = |metric: &str, jobs: Option<u32>| rows.iter().find(|x| x.metric == metric && x.jobs == jobs).map(|x| x.value);
+    // The run the note speaks of: the metric's own, or for the speed-up the larger one.
+    let j = r.jobs.or_else(|| rows.iter().filter_map(|x| x.jobs).max());
+    let stage = j
+        .and_then(|j| dominant(rows, j))
+        .map(|(s, p)| format!("; the dominant stage is `{s}` ({p:.0}% of episode time)"))
+        .unwrap_or_default();
+    let cores = match (value("cores_used", j), value("cores", None)) {
+        (Some(u), Some(c)) => format!("; the workers got {u:.2} of the machine's {c:.0} cores (CPU time / wall time)"),
+        _ => String::new(),
+    };
+    stage + &cores
+}
+
+/// The two stages that take most of the gap between the episodes and their floor.
+fn floor_gap(f: &FloorSummary) -> String {
+    let total: f64 = f.gap_ms.iter().map(|(_, v)| v.max(0.0)).sum();
+    let named = |stage: &str| match stage {
+        "physics" => "physics glue (the step loop's calls and control law over the bare mj_step)".to_string(),
+        "render" => "render glue (depth and labels from the pixels over the bare render)".to_string(),
+        "scene" => "`scene` (composing and compiling the scene, which the floor does not count)".to_string(),
+        s => format!("`{s}`"),
+    };
+    let top: Vec<String> = f
+        .gap_ms
+        .iter()
+        .take(2)
+        .filter(|(_, v)| *v > 0.0)
+        .map(|(s, v)| format!("{} {:.0} ms ({:.0}%)", named(s), v, 100.0 * v / total.max(1e-9)))
+        .collect();
+    format!("; per episode, the gap to the floor is mostly {}", top.join(" and "))
+}
+
+/// The stage that takes the largest share of the run's episode time.
+pub fn dominant(rows: &[Row], jobs: u32) -> Option<(String, f64)> {
+    rows.iter()
+        .filter(|r| r.jobs == Some(jobs) && r.metric.starts_with("stage_share."))
+        .max_by(|a, b| a.value.total_cmp(&b.value))
+        .map(|r| (r.metric.trim_start_matches("stage_share.").to_string(), r.value))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_targeted_row_gets_a_line_and_a_miss_its_reason() {
+        let rows = vec![
+            Row::new("episodes", Some(2), 180.0, "episodes"),
+            Row::new("full_run_wall_s", Some(2), 52.0, "s").target("<=", 45.0),
+            Row::new("stage_share.physics", Some(2), 56.0, "%"),
+            Row::new("stage_share.scene", Some(2), 16.0, "%"),
+            Row::new("cores_used", Some(2), 1.9, "cores"),
+            Row::new("peak_rss_per_worker_mb", Some(2), 580.0, "MB").target("<=", 600.0),
+            Row::new("episode_over_floor", None, 2.4, "ratio").target("<=", 1.5),
+            Row::new("plugin_call_ms.sealed", None, 0.9, "ms").target("<=", 2.0),
+            Row::new("cores", None, 2.0, "cores"),
+        ];
+        let floor = FloorSummary {
+            episodes: 2,
+            physics_us_harness: 120.0,
+            physics_us_floor: 80.0,
+            render_ms_harness: 40.0,
+            render_ms_floor: 30.0,
+            episode_over_floor: 2.4,
+            gap_ms: vec![("scene".into(), 300.0), ("physics".into(), 100.0), ("cloud".into(), 100.0)],
+        };
+        let lines = target_lines(&rows, Some(&floor));
+        assert_eq!(lines.len(), 4, "{lines:?}");
+        assert_eq!(
+            lines[0],
+            "- **missed** `full_run_wall_s` (jobs 2): 52.000 s against <= 45; the dominant stage is `physics` (56% of episode time); the workers got 1.90 of the machine's 2 cores (CPU time / wall time)"
+        );
+        assert_eq!(lines[1], "- met `peak_rss_per_worker_mb` (jobs 2): 580.000 MB against <= 600");
+        assert!(
+            lines[2].starts_with("- **missed** `episode_over_floor`: 2.400 ratio against <= 1.5; per episode, the gap"),
+            "{}",
+            lines[2]
+        );
+        assert!(
+            lines[2].contains("`scene` (composing") && lines[2].contains("300 ms (60%)") && lines[2].contains("physics glue"),
+            "{}",
+            lines[2]
+        );
+        assert!(!lines[2].contains("cloud"), "only the two largest: {}", lines[2]);
+        assert_eq!(lines[3], "- met `plugin_call_ms.sealed`: 0.900 ms against <= 2");
+    }
+}

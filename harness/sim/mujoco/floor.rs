@@ -1,0 +1,35 @@
+//! The engine's floor on MuJoCo (`Engine::floor`, for `flowbench perf`): the episode's physics
+//! steps and observation renders again, on the bare bindings in a plain Python loop
+//! (`envs/mujoco_floor.py`), from a copy of the episode's last state.
+
+use pyo3::prelude::*;
+
+use super::render::gl_context;
+use super::{py_err, MujocoEngine};
+use crate::sim::{EngineTime, SimError};
+
+/// Renders timed for the render floor: its median stands for every frame.
+const FLOOR_FRAMES: u64 = 5;
+
+impl MujocoEngine {
+    pub(super) fn bare_floor(&mut self, steps: u64, renders: u64) -> Result<EngineTime, SimError> {
+        Python::attach(|py| -> PyResult<EngineTime> {
+            let floor = py.import("envs.mujoco_floor")?;
+            if renders > 0 {
+                self.ensure_view(py)?;
+            }
+            let (mj, m, d) = (self.mj.bind(py), self.m.bind(py), self.d.bind(py));
+            let physics_s: f64 = floor.getattr("physics")?.call1((mj, m, d, steps))?.extract()?;
+            let mut render_s = 0.0;
+            if renders > 0 {
+                gl_context(py, self.width, self.height)?.call_method0("make_current")?;
+                let view = self.view.as_ref().expect("made above").handles(py)?;
+                let mut times: Vec<f64> = floor.getattr("render")?.call1((mj, m, d, view, FLOOR_FRAMES.min(renders)))?.extract()?;
+                times.sort_by(f64::total_cmp);
+                render_s = times[times.len() / 2] * renders as f64;
+            }
+            Ok(EngineTime { render_s, physics_s, physics_steps: steps, renders })
+        })
+        .map_err(py_err)
+    }
+}
