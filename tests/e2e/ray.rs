@@ -4,6 +4,7 @@
 //! there, and a Ray worker killed mid-episode only re-queues that episode.
 
 use std::collections::BTreeMap;
+use std::io::{BufRead, BufReader};
 use std::net::TcpListener;
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
@@ -196,7 +197,7 @@ fn a_ray_worker_killed_mid_episode_only_requeues_it() {
     let expected = deterministic(local());
     let cluster = Cluster::start("kill");
     let out = scratch("ray-kill").join("run");
-    let child = Command::new(env!("CARGO_BIN_EXE_flowbench"))
+    let mut child = Command::new(env!("CARGO_BIN_EXE_flowbench"))
         .args(["run", "--tasks", TASKS, "--trials", TRIALS, "--executor", "ray", "--ray-address", &cluster.address])
         .args(["--out", out.to_str().unwrap()])
         .current_dir(root())
@@ -206,21 +207,33 @@ fn a_ray_worker_killed_mid_episode_only_requeues_it() {
         .unwrap();
     // Once an episode is recorded, the slots have their models loaded: kill the Ray worker
     // process of a task that is running (its title is `ray::run_episode` only while it runs one).
+    // The driver prints a line per recorded episode (`[  1/6] …`), which the test waits for.
+    let mut log = BufReader::new(child.stderr.take().unwrap()).lines();
     let episodes = out.join("episodes.jsonl");
-    let until = Instant::now() + Duration::from_secs(120);
-    let mut killed = None;
-    while killed.is_none() && Instant::now() < until {
-        std::thread::sleep(Duration::from_millis(100));
-        if std::fs::read_to_string(&episodes).map(|t| t.lines().count()).unwrap_or(0) < 1 {
-            continue;
+    let mut text = String::new();
+    for line in log.by_ref().map_while(Result::ok) {
+        let recorded = line.starts_with('[') && line.contains("/6]");
+        text += &(line + "\n");
+        if recorded {
+            break;
         }
+    }
+    // A slot between two episodes has no such process for a moment: the process table has no
+    // event to wait on, so it is looked at again until one runs.
+    let until = Instant::now() + Duration::from_secs(60);
+    let mut killed = cluster.processes().into_iter().find(|(_, cmd)| cmd.starts_with("ray::run_episode"));
+    while killed.is_none() && Instant::now() < until {
+        std::thread::sleep(Duration::from_millis(20));
         killed = cluster.processes().into_iter().find(|(_, cmd)| cmd.starts_with("ray::run_episode"));
     }
-    let (pid, _) = killed.expect("a Ray worker running an episode, once one episode was recorded");
+    let (pid, _) = killed.unwrap_or_else(|| panic!("a Ray worker running an episode, once one episode was recorded:\n{text}"));
     // SAFETY: a signal to a worker of this test's own cluster.
     assert_eq!(unsafe { libc::kill(pid, libc::SIGKILL) }, 0);
+    for line in log.map_while(Result::ok) {
+        text += &(line + "\n");
+    }
     let run = child.wait_with_output().unwrap();
-    let text = String::from_utf8_lossy(&run.stderr).to_string() + &String::from_utf8_lossy(&run.stdout);
+    text += &String::from_utf8_lossy(&run.stdout);
     assert!(run.status.success(), "{text}");
     // Ray saw the worker die and reran its task (ray 2.60.1's words).
     assert!(text.contains("so the task will be retried"), "{text}");

@@ -3,6 +3,7 @@
 //! its own episode.
 
 use std::collections::BTreeMap;
+use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::OnceLock;
@@ -77,16 +78,19 @@ fn a_run_killed_with_sigkill_resumes_to_every_episode_exactly_once() {
         .args(["run", "--tasks", TASKS, "--trials", TRIALS, "--jobs", "2", "--out", dir.to_str().unwrap()])
         .current_dir(root())
         .stdout(Stdio::null())
-        .stderr(Stdio::null())
+        .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let episodes = dir.join("episodes.jsonl");
-    let until = Instant::now() + Duration::from_secs(300);
-    while lines_of(&episodes) < 2 && Instant::now() < until {
-        std::thread::sleep(Duration::from_millis(100));
-    }
+    // The driver prints one line per episode once it is recorded (`[  2/6] …`): the second line
+    // is the moment to kill it, with no polling of the file.
+    let mut log = BufReader::new(child.stderr.take().unwrap()).lines();
+    let recorded = |line: &str| line.strip_prefix('[').and_then(|l| l.split_once('/')).map(|(done, _)| done.trim() == "2");
+    let second = log.by_ref().map_while(Result::ok).find(|l| recorded(l) == Some(true));
+    assert!(second.is_some(), "the run ended before it recorded two episodes");
     child.kill().unwrap(); // SIGKILL: no chance to clean up
     child.wait().unwrap();
+    drop(log);
+    let episodes = dir.join("episodes.jsonl");
     let before = lines_of(&episodes);
     assert!((2..6).contains(&before), "kill the run midway: {before} episodes were recorded");
     assert!(!dir.join("summary.json").exists());
