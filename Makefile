@@ -52,10 +52,19 @@ perf: setup
 	$(CARGO) bench --locked --bench pure --bench plugin
 	./target/release/flowbench perf
 
-# One test thread: the end-to-end tests share one embedded interpreter, and each scene's GL
-# context belongs to the thread that made it.
+# The tests. One build for the binary and the tests (`--no-run` compiles what `make build` left
+# alone: the unit-test and end-to-end test executables; Cargo.toml's serde line keeps `cargo build`
+# and `cargo test` on the same dependency features, so the crate is not compiled twice), the unit
+# tests, then the end-to-end tests in two processes side by side, one test thread each: the
+# embedded interpreter is one per process and each scene's GL context belongs to the thread that
+# made it. E2E_SECOND are the second process's filters (SAPIEN's tests and the cross-engine ones,
+# balanced by measured cost: docs/testing.md); the first runs every other test. The target fails
+# if either process fails.
+E2E_SECOND := ::sapien cross_engine:: cli::a_sapien_run
 test: setup
-	$(CARGO) test --release --locked -- --test-threads=1
+	$(CARGO) test --release --locked --no-run
+	$(CARGO) test --release --locked --lib -- --test-threads=1
+	CARGO="$(CARGO)" setup/test-e2e.sh $(E2E_SECOND)
 
 # The regression gate as a user's CI runs it: sweeps/ci-gate.yaml (the oracle on the committed
 # ci-gate baseline's tasks, trials and seed), then `gate` on its one point (exit 1 on a

@@ -140,6 +140,9 @@ fn a_worker_that_aborts_or_hangs_costs_only_its_episode() {
     )
     .unwrap();
     let out = dir.join("run");
+    // The limit binds the healthy episodes too: 20 s was too little on a loaded machine
+    // (mug-pickup took 20.2 s, 10.7 s of it building the scene, at a load of 11 on 2 cores), and
+    // `make test` runs two test processes side by side.
     let started = Instant::now();
     let (ok, text) = ran(&[
         "run",
@@ -152,7 +155,7 @@ fn a_worker_that_aborts_or_hangs_costs_only_its_episode() {
         "--jobs",
         "2",
         "--set",
-        "run.wall_timeout_s=20",
+        "run.wall_timeout_s=45",
         "--out",
         out.to_str().unwrap(),
     ]);
