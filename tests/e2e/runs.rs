@@ -3,6 +3,7 @@
 //! its own episode.
 
 use std::collections::BTreeMap;
+use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::OnceLock;
@@ -77,16 +78,19 @@ fn a_run_killed_with_sigkill_resumes_to_every_episode_exactly_once() {
         .args(["run", "--tasks", TASKS, "--trials", TRIALS, "--jobs", "2", "--out", dir.to_str().unwrap()])
         .current_dir(root())
         .stdout(Stdio::null())
-        .stderr(Stdio::null())
+        .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let episodes = dir.join("episodes.jsonl");
-    let until = Instant::now() + Duration::from_secs(300);
-    while lines_of(&episodes) < 2 && Instant::now() < until {
-        std::thread::sleep(Duration::from_millis(100));
-    }
+    // The driver prints one line per episode once it is recorded (`[  2/6] …`): the second line
+    // is the moment to kill it, with no polling of the file.
+    let mut log = BufReader::new(child.stderr.take().unwrap()).lines();
+    let recorded = |line: &str| line.strip_prefix('[').and_then(|l| l.split_once('/')).map(|(done, _)| done.trim() == "2");
+    let second = log.by_ref().map_while(Result::ok).find(|l| recorded(l) == Some(true));
+    assert!(second.is_some(), "the run ended before it recorded two episodes");
     child.kill().unwrap(); // SIGKILL: no chance to clean up
     child.wait().unwrap();
+    drop(log);
+    let episodes = dir.join("episodes.jsonl");
     let before = lines_of(&episodes);
     assert!((2..6).contains(&before), "kill the run midway: {before} episodes were recorded");
     assert!(!dir.join("summary.json").exists());
@@ -136,6 +140,9 @@ fn a_worker_that_aborts_or_hangs_costs_only_its_episode() {
     )
     .unwrap();
     let out = dir.join("run");
+    // The limit binds the healthy episodes too: 20 s was too little on a loaded machine
+    // (mug-pickup took 20.2 s, 10.7 s of it building the scene, at a load of 11 on 2 cores), and
+    // `make test` runs two test processes side by side.
     let started = Instant::now();
     let (ok, text) = ran(&[
         "run",
@@ -148,7 +155,7 @@ fn a_worker_that_aborts_or_hangs_costs_only_its_episode() {
         "--jobs",
         "2",
         "--set",
-        "run.wall_timeout_s=20",
+        "run.wall_timeout_s=45",
         "--out",
         out.to_str().unwrap(),
     ]);
