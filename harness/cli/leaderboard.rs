@@ -6,13 +6,16 @@ use anyhow::Result;
 use clap::Args;
 
 use flowbench::report::leaderboard;
-use flowbench::report::leaderboard_page::{leaderboard_html, leaderboard_markdown};
+use flowbench::report::leaderboard_md::leaderboard_markdown;
+use flowbench::report::leaderboard_page::leaderboard_html;
+use flowbench::report::run_folders::find_runs;
 
 use crate::output::write_report;
 
 #[derive(Args)]
 pub struct LeaderboardArgs {
-    /// Run directories, or folders holding run directories (searched one level down).
+    /// Run directories, or folders holding run directories (searched one level down). A run's
+    /// notes.yaml and its folder's models.yaml name, link and size its model (docs/results.md).
     #[arg(required = true)]
     runs: Vec<PathBuf>,
     /// Where leaderboard.md and leaderboard.html go.
@@ -21,12 +24,15 @@ pub struct LeaderboardArgs {
 }
 
 pub fn leaderboard_command(args: LeaderboardArgs) -> Result<()> {
-    let dirs = leaderboard::find_runs(&args.runs);
-    if dirs.is_empty() {
+    let found = find_runs(&args.runs);
+    if found.runs.is_empty() {
+        for s in &found.skipped {
+            eprintln!("skipped {}: {}", s.dir.display(), s.why);
+        }
         let names: Vec<String> = args.runs.iter().map(|p| p.display().to_string()).collect();
         return Err(leaderboard::LeaderboardError::NoRuns(names.join(", ")).into());
     }
-    let groups = leaderboard::build(&dirs, &args.out)?;
-    let md = leaderboard_markdown(&groups);
-    write_report(&args.out, &md, [("leaderboard.md", md.clone()), ("leaderboard.html", leaderboard_html(&groups))])
+    let board = leaderboard::build(&found, &args.out)?;
+    let md = leaderboard_markdown(&board);
+    write_report(&args.out, &md, [("leaderboard.md", md.clone()), ("leaderboard.html", leaderboard_html(&board))])
 }

@@ -8,12 +8,17 @@ use crate::config::config_hash;
 use crate::config::Config;
 use crate::config::TASK_DEFINITIONS_KEY;
 use crate::report::marks::{marks, Mark};
+use crate::report::model_notes::{notes_for, ModelNotes};
+use crate::report::paper::{paper_row, paper_total};
+use crate::report::run_folders::{Found, Skipped};
 use crate::report::run_summary::read_run;
 use crate::report::summary::Summary;
+use crate::report::table::ASSISTED_MARK;
 use crate::results::provenance::Provenance;
 use crate::results::store::StoreError;
 use crate::spec::model::ModelSpec;
 use crate::spec::seed::trial_seed;
+use crate::spec::SpecError;
 
 /// One run on the board.
 #[derive(Debug, Clone)]
@@ -24,14 +29,45 @@ pub struct Entry {
     /// The run's marks (`report::marks`). A run recorded before provenance said whether its
     /// model is privileged is judged by the model its config.json names.
     pub marks: Vec<Mark>,
-    /// Its place among the group's ranked runs (equal scores share one); `None` for a privileged
-    /// model, which is listed under them as a reference, not ranked.
+    /// Its place among the group's ranked runs (equal k/n share one); `None` for a run that is
+    /// not ranked (`Entry::unranked`), listed under them.
     pub rank: Option<usize>,
+    /// What the user wrote of the model (`report::model_notes`).
+    pub notes: ModelNotes,
     pub summary: Summary,
     /// Every trial seed of the run, by task, as `(task, seeds)`.
     pub seeds: Vec<(String, Vec<u64>)>,
     /// The run's rollout videos (`run --videos`), in (task, trial) order.
     pub videos: Vec<VideoLink>,
+}
+
+/// Why a run on the board has no rank.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Unranked {
+    /// The model reads simulator state: a ceiling to measure against, as the paper's row is,
+    /// not a competitor.
+    Privileged,
+    /// Every counted episode ended in `model_error`: the model never produced a usable answer,
+    /// so the run measures the plugin's failure, not a policy's 0%.
+    AllModelErrors,
+}
+
+impl Entry {
+    pub fn unranked(&self) -> Option<Unranked> {
+        let s = &self.summary;
+        if self.provenance.privileged {
+            Some(Unranked::Privileged)
+        } else if s.overall.trials > 0 && s.model_errors == s.overall.trials {
+            Some(Unranked::AllModelErrors)
+        } else {
+            None
+        }
+    }
+
+    /// The model's name as the board shows it: its notes' name, or the model string.
+    pub fn display_name(&self) -> &str {
+        self.notes.display_name(&self.model)
+    }
 }
 
 /// One episode's video, linked relative to the leaderboard's folder.
@@ -52,9 +88,54 @@ pub struct Group {
     pub backend: String,
     /// `(task, trials)` of every counted task, in the paper's order.
     pub task_set: Vec<(String, u32)>,
-    /// The ranked runs best first (overall rate, then the mean over tasks, then the model
-    /// name), then the privileged ones in the same order.
+    /// The ranked runs best first (overall k/n, then the mean over tasks, then the model
+    /// string), then the unranked ones (privileged, then all model errors) in the same order.
     pub entries: Vec<Entry>,
+}
+
+impl Group {
+    /// The paper's real-robot row over the group's own tasks: `(successes, trials)` pooled over
+    /// them when the paper has every one of them (146/180 for all 18), else `None`, so that a
+    /// pooled figure never stands beside a different task set.
+    pub fn paper_pooled(&self) -> Option<(u32, u32)> {
+        self.task_set.iter().try_fold((0, 0), |(s, n), (t, _)| paper_row(t).map(|r| (s + r.successes, n + r.trials)))
+    }
+
+    /// The paper row's name: the real robot, and over which tasks when not all 18.
+    pub fn paper_label(&self) -> String {
+        match self.paper_pooled() {
+            Some((_, n)) if n == paper_total().1 => "paper (real robot)".to_string(),
+            Some(_) if self.task_set.len() == 1 => "paper (real robot), the same task".to_string(),
+            Some(_) => format!("paper (real robot), the same {} tasks", self.task_set.len()),
+            None => {
+                let missing: Vec<&str> = self.task_set.iter().map(|(t, _)| t.as_str()).filter(|t| paper_row(t).is_none()).collect();
+                format!("paper (real robot), per task (it has no {})", missing.join(", "))
+            }
+        }
+    }
+
+    /// A task's column heading, with † when the cloth's assisted grasp ran in any of the group's
+    /// runs (as the results table marks it).
+    pub fn task_head(&self, task: &str) -> String {
+        let assisted = self.entries.iter().any(|e| e.summary.tasks.iter().any(|t| t.task == task && t.assisted_grasp));
+        if assisted {
+            format!("{task}{ASSISTED_MARK}")
+        } else {
+            task.to_string()
+        }
+    }
+
+    /// The group's task ids, in order.
+    pub fn tasks(&self) -> Vec<&str> {
+        self.task_set.iter().map(|(t, _)| t.as_str()).collect()
+    }
+}
+
+/// Everything a leaderboard shows: the groups, and the folders left off with why.
+#[derive(Debug, Clone)]
+pub struct Board {
+    pub groups: Vec<Group>,
+    pub skipped: Vec<Skipped>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -65,6 +146,8 @@ pub enum LeaderboardError {
     Config { path: PathBuf, message: String },
     #[error("no finished runs (directories with summary.json) under {0}")]
     NoRuns(String),
+    #[error(transparent)]
+    Notes(#[from] SpecError),
 }
 
 /// Keys of `run` that say what was evaluated, or what was recorded, but not what it was evaluated
@@ -109,22 +192,6 @@ fn config_model_privileged(config: &serde_json::Value) -> bool {
     config.get("run").and_then(|r| r.get("model")).and_then(|m| ModelSpec::from_value(m).ok()).is_some_and(|m| m.privileged())
 }
 
-/// The run directories among `paths`: each path is a run (it has summary.json) or a folder
-/// searched one level down. Sorted, so the board does not depend on the file system's order.
-pub fn find_runs(paths: &[PathBuf]) -> Vec<PathBuf> {
-    let mut out = Vec::new();
-    for p in paths {
-        if p.join("summary.json").is_file() {
-            out.push(p.clone());
-        } else if let Ok(rd) = std::fs::read_dir(p) {
-            out.extend(rd.flatten().map(|e| e.path()).filter(|d| d.join("summary.json").is_file()));
-        }
-    }
-    out.sort();
-    out.dedup();
-    out
-}
-
 /// `target` as a relative path from the folder `base`, both taken from the working directory
 /// and normalised lexically (the leaderboard's folder need not exist yet).
 pub fn relative_to(target: &Path, base: &Path) -> PathBuf {
@@ -155,7 +222,7 @@ pub fn relative_to(target: &Path, base: &Path) -> PathBuf {
     rel
 }
 
-fn read_entry(dir: &Path, out: &Path) -> Result<(Entry, String), LeaderboardError> {
+fn read_entry(dir: &Path, out: &Path, notes: &mut NotesCache) -> Result<(Entry, String), LeaderboardError> {
     let run = read_run(dir)?;
     let cfg_path = dir.join("config.json");
     let cfg_err = |message: String| LeaderboardError::Config { path: cfg_path.clone(), message };
@@ -187,6 +254,7 @@ fn read_entry(dir: &Path, out: &Path) -> Result<(Entry, String), LeaderboardErro
         model: p.model.clone(),
         marks: marks(&provenance),
         rank: None,
+        notes: notes_for(dir, &p.model, notes)?,
         provenance,
         summary: run.summary.summary.clone(),
         seeds,
@@ -195,29 +263,43 @@ fn read_entry(dir: &Path, out: &Path) -> Result<(Entry, String), LeaderboardErro
     Ok((entry, eval_hash(&config)))
 }
 
-/// Orders a group's entries (the ranked ones best first, then the privileged ones) and ranks
-/// the non-privileged ones: a model that reads simulator state is a ceiling to measure against,
-/// as the paper's row is, not a competitor, so it gets no rank. Equal scores (the same overall
-/// rate and mean over tasks) share a rank, and the next rank skips as many (1, 1, 3).
+/// The folders' `models.yaml`, each read once.
+type NotesCache = BTreeMap<PathBuf, BTreeMap<String, ModelNotes>>;
+
+/// `a`'s success rate against `b`'s, from the counts (k/n), so equal fractions compare equal
+/// whatever their float rounding.
+fn by_rate(a: &Entry, b: &Entry) -> std::cmp::Ordering {
+    let (x, y) = (&a.summary.overall, &b.summary.overall);
+    if x.trials == 0 || y.trials == 0 {
+        return x.trials.min(1).cmp(&y.trials.min(1));
+    }
+    (u64::from(x.successes) * u64::from(y.trials)).cmp(&(u64::from(y.successes) * u64::from(x.trials)))
+}
+
+/// Orders a group's entries (the ranked ones best first, then the unranked ones: privileged,
+/// then all model errors) and ranks the ranked ones by competition ranking: runs with equal k/n
+/// share a rank, and the next rank skips as many (1, 1, 3). The mean over tasks and the model
+/// string only order the rows within a tie.
 fn rank(entries: &mut [Entry]) {
-    let score = |e: &Entry| (e.summary.overall.rate, e.summary.mean_task_rate);
     entries.sort_by(|a, b| {
-        let (ra, ta) = score(a);
-        let (rb, tb) = score(b);
-        a.provenance.privileged.cmp(&b.provenance.privileged).then(rb.total_cmp(&ra)).then(tb.total_cmp(&ta)).then(a.model.cmp(&b.model))
+        a.unranked()
+            .cmp(&b.unranked())
+            .then(by_rate(b, a))
+            .then(b.summary.mean_task_rate.total_cmp(&a.summary.mean_task_rate))
+            .then(a.model.cmp(&b.model))
     });
-    let mut previous: Option<((f64, f64), usize)> = None;
-    for (i, e) in entries.iter_mut().enumerate() {
-        if e.provenance.privileged {
-            e.rank = None;
+    let mut previous: Option<(usize, usize)> = None;
+    for i in 0..entries.len() {
+        if entries[i].unranked().is_some() {
+            entries[i].rank = None;
             continue;
         }
         let rank = match previous {
-            Some((s, r)) if s == score(e) => r,
+            Some((j, r)) if by_rate(&entries[j], &entries[i]).is_eq() => r,
             _ => i + 1,
         };
-        e.rank = Some(rank);
-        previous = Some((score(e), rank));
+        entries[i].rank = Some(rank);
+        previous = Some((i, rank));
     }
 }
 
@@ -225,12 +307,13 @@ fn rank(entries: &mut [Entry]) {
 /// every counted task.
 type GroupKey = (String, String, Vec<(String, u32)>);
 
-/// Reads every run and groups them, with video links relative to `out` (where the leaderboard
-/// goes). Groups are ordered by size (largest first), then hash.
-pub fn build(dirs: &[PathBuf], out: &Path) -> Result<Vec<Group>, LeaderboardError> {
+/// Reads every run found and groups them, with video links relative to `out` (where the
+/// leaderboard goes). Groups are ordered by size (largest first), then hash.
+pub fn build(found: &Found, out: &Path) -> Result<Board, LeaderboardError> {
     let mut groups: BTreeMap<GroupKey, Vec<Entry>> = BTreeMap::new();
-    for d in dirs {
-        let (e, hash) = read_entry(d, out)?;
+    let mut notes = NotesCache::new();
+    for d in &found.runs {
+        let (e, hash) = read_entry(d, out, &mut notes)?;
         let task_set: Vec<(String, u32)> = e.summary.tasks.iter().map(|t| (t.task.clone(), t.trials)).collect();
         groups.entry((hash, e.provenance.backend.clone(), task_set)).or_default().push(e);
     }
@@ -242,11 +325,11 @@ pub fn build(dirs: &[PathBuf], out: &Path) -> Result<Vec<Group>, LeaderboardErro
         })
         .collect();
     out.sort_by(|a, b| b.entries.len().cmp(&a.entries.len()).then(a.eval_hash.cmp(&b.eval_hash)));
-    Ok(out)
+    Ok(Board { groups: out, skipped: found.skipped.clone() })
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     #[test]
@@ -275,7 +358,8 @@ mod tests {
         assert_eq!(eval_hash(&e), eval_hash(&f));
     }
 
-    fn entry(model: &str, successes: u32, privileged: bool) -> Entry {
+    /// A run of `model` with `successes` of 10 safe-open trials.
+    pub(crate) fn entry(model: &str, successes: u32, privileged: bool) -> Entry {
         use crate::results::record::tests::rec;
         let eps = (0..10).map(|i| rec("safe-open", i, (i >= successes).then_some(crate::judge::failure::FailureLabel::Timeout))).collect();
         let mut run = crate::report::compare::tests::run(model, eps, &[]);
@@ -285,6 +369,7 @@ mod tests {
             model: model.into(),
             marks: marks(&run.summary.provenance),
             rank: None,
+            notes: ModelNotes::default(),
             provenance: run.summary.provenance,
             summary: run.summary.summary,
             seeds: Vec::new(),
@@ -300,6 +385,83 @@ mod tests {
         let got: Vec<(&str, Option<usize>)> = es.iter().map(|e| (e.model.as_str(), e.rank)).collect();
         assert_eq!(got, [("a", Some(1)), ("b", Some(1)), ("c", Some(3)), ("oracle", None), ("noisy", None)]);
         assert_eq!(es[3].marks, [Mark::Privileged]);
+    }
+
+    #[test]
+    fn equal_k_of_n_share_a_rank_whatever_the_mean_over_tasks() {
+        use crate::judge::failure::FailureLabel::Timeout;
+        use crate::results::record::tests::rec;
+        // 4/6 both, spread differently over a 4-trial and a 2-trial task: the means over tasks
+        // differ (0.625 vs 0.75), the pooled k/n does not, so they share rank 1 and order by mean.
+        let run = |model: &str, fails: &[(&str, u32)]| {
+            let mut eps = Vec::new();
+            for (task, n) in [("safe-open", 4), ("drawer-close", 2)] {
+                eps.extend((0..n).map(|i| rec(task, i, fails.contains(&(task, i)).then_some(Timeout))));
+            }
+            let mut e = entry(model, 0, false);
+            e.summary = crate::report::summary::summarize(&eps, &[]);
+            e
+        };
+        let spread = run("spread", &[("safe-open", 0), ("drawer-close", 0)]);
+        let lumped = run("lumped", &[("safe-open", 0), ("safe-open", 1)]);
+        assert_ne!(spread.summary.mean_task_rate, lumped.summary.mean_task_rate);
+        let mut es = vec![lumped, entry("worse", 0, false), spread];
+        es[1].summary = crate::report::summary::summarize(&[rec("safe-open", 0, Some(Timeout))], &[]);
+        rank(&mut es);
+        let got: Vec<(&str, Option<usize>)> = es.iter().map(|e| (e.model.as_str(), e.rank)).collect();
+        assert_eq!(got, [("lumped", Some(1)), ("spread", Some(1)), ("worse", Some(3))]);
+    }
+
+    #[test]
+    fn a_run_of_nothing_but_model_errors_is_listed_unranked_after_the_privileged() {
+        use crate::judge::failure::FailureLabel::{ModelError, Timeout};
+        use crate::results::record::tests::rec;
+        let mut broken = entry("broken", 0, false);
+        broken.summary =
+            crate::report::summary::summarize(&(0..10).map(|i| rec("safe-open", i, Some(ModelError))).collect::<Vec<_>>(), &[]);
+        // Some model errors among ordinary failures: ranked, the errors counted as failures.
+        let mut flaky = entry("flaky", 0, false);
+        let eps: Vec<_> = (0..10).map(|i| rec("safe-open", i, [Some(ModelError), Some(Timeout)][i as usize % 2])).collect();
+        flaky.summary = crate::report::summary::summarize(&eps, &[]);
+        let mut es = vec![broken, entry("oracle", 10, true), flaky, entry("ok", 3, false)];
+        rank(&mut es);
+        let got: Vec<(&str, Option<usize>, Option<Unranked>)> = es.iter().map(|e| (e.model.as_str(), e.rank, e.unranked())).collect();
+        assert_eq!(
+            got,
+            [
+                ("ok", Some(1), None),
+                ("flaky", Some(2), None),
+                ("oracle", None, Some(Unranked::Privileged)),
+                ("broken", None, Some(Unranked::AllModelErrors))
+            ]
+        );
+        assert_eq!(es[1].summary.model_errors, 5);
+    }
+
+    pub(crate) fn rank_them(entries: &mut [Entry]) {
+        rank(entries)
+    }
+
+    pub(crate) fn group(tasks: &[&str], entries: Vec<Entry>) -> Group {
+        Group { eval_hash: "h".into(), backend: "mujoco".into(), task_set: tasks.iter().map(|t| (t.to_string(), 10)).collect(), entries }
+    }
+
+    #[test]
+    fn the_papers_pooled_row_covers_the_groups_own_tasks() {
+        let all: Vec<&str> = crate::report::paper::PAPER.iter().map(|r| r.task).collect();
+        let g = group(&all, Vec::new());
+        assert_eq!((g.paper_label(), g.paper_pooled()), ("paper (real robot)".into(), Some((146, 180))));
+        // SAPIEN's board lacks the fold (8/10 on the real robot).
+        let no_fold: Vec<&str> = all.iter().copied().filter(|t| *t != "clothes-fold").collect();
+        let g = group(&no_fold, Vec::new());
+        assert_eq!((g.paper_label(), g.paper_pooled()), ("paper (real robot), the same 17 tasks".into(), Some((138, 170))));
+        // A 4-task group sets the paper's 4 tasks beside it (33/40), never its 146/180.
+        let g = group(&["mug-putdown", "safe-open", "drawer-close", "toycar-push"], Vec::new());
+        assert_eq!((g.paper_label(), g.paper_pooled()), ("paper (real robot), the same 4 tasks".into(), Some((33, 40))));
+        assert_eq!(group(&["safe-open"], Vec::new()).paper_label(), "paper (real robot), the same task");
+        // A task the paper lacks: no pooled figure at all, and the label says which.
+        let g = group(&["safe-open", "kettle-pour"], Vec::new());
+        assert_eq!((g.paper_label(), g.paper_pooled()), ("paper (real robot), per task (it has no kettle-pour)".into(), None));
     }
 
     #[test]
