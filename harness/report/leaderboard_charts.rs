@@ -220,10 +220,11 @@ pub fn ade_scatter_svg(g: &Group) -> String {
             px + 4.0
         );
         let _ = write!(s, "<circle cx=\"{px:.1}\" cy=\"{py:.1}\" r=\"5\"/>");
+        // A label right of its point, or left of it in the plot's right third, so it stays inside.
+        let (lx, anchor) = if px > l + (CHART_W - l - r) * 0.66 { (px - 8.0, "end") } else { (px + 8.0, "start") };
         let _ = write!(
             s,
-            "<text class=\"label\" x=\"{:.1}\" y=\"{:.1}\">{}</text></g>",
-            px + 8.0,
+            "<text class=\"label\" x=\"{lx:.1}\" y=\"{:.1}\" text-anchor=\"{anchor}\">{}</text></g>",
             py - 6.0,
             html_escape(&short(&row_label(e), 28))
         );
