@@ -44,9 +44,11 @@ import numpy as np
 
 PROTOCOL = "flowbench-flow"
 VERSION = 1
-# The protocol's array types: little-endian, C order.
-DTYPES = {"float32": "<f4", "float64": "<f8"}
-ITEMSIZE = {"float32": 4, "float64": 8}
+# The protocol's array types: little-endian, C order; numpy's own spellings of them
+# (``arr.dtype.str``) are accepted too, as on the harness's side (harness/flow/server.rs).
+DTYPES = {"float32": "<f4", "float64": "<f8", "<f4": "<f4", "<f8": "<f8"}
+ITEMSIZE = {"float32": 4, "float64": 8, "<f4": 4, "<f8": 8}
+DTYPE_WORDS = '"float32" or "float64" (numpy\'s "<f4" or "<f8" also), little-endian'
 
 
 def load(target, class_name, kwargs=None):
@@ -102,7 +104,7 @@ def array_from_buffer(dtype, shape, buffer):
     """The array a protocol ARRAY describes, over ``buffer`` (no copy: a writable buffer gives a
     writable array). Checks the dtype and that the buffer holds exactly the shape."""
     if dtype not in DTYPES:
-        raise ValueError(f"unsupported dtype {dtype!r} (expected float32 or float64)")
+        raise ValueError(f"unsupported dtype {dtype!r}: the protocol's dtype is {DTYPE_WORDS}")
     shape = tuple(int(n) for n in shape)
     if any(n < 0 for n in shape):
         raise ValueError(f"negative extent in shape {shape}")

@@ -11,7 +11,8 @@ Endpoints:
                        "horizon": T, "seed": INT}  ->  {"flow": ARRAY}
                       or a 4xx/5xx status with {"error": STR}
 An ARRAY is {"dtype": "float32" | "float64", "shape": [...], "data": BASE64 of the little-endian,
-C-order buffer}. The scene is (N_s, 6) float32 XYZRGB and the query (N_q, 3) float64, in the
+C-order buffer}; numpy's spellings "<f4" and "<f8" (``arr.dtype.str``) are accepted too. The
+scene is (N_s, 6) float32 XYZRGB and the query (N_q, 3) float64, in the
 camera's OpenCV optical frame; the flow is (N_q, T+1, 3) or (M, N_q, T+1, 3) float64.
 
 Only the standard library and numpy. It serves one request at a time (a plugin need not be

@@ -15,7 +15,10 @@ const MAX_ARRAY: usize = 1 << 30;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Dtype {
+    // numpy's own spellings (`arr.dtype.str`) of the same types, as on the server path.
+    #[serde(alias = "<f4")]
     Float32,
+    #[serde(alias = "<f8")]
     Float64,
 }
 
@@ -184,6 +187,8 @@ mod tests {
         assert!(read_message(&mut &huge[..]).unwrap_err().to_string().contains("at most"));
         assert!(read_message(&mut &framed(b"{nope")[..]).unwrap_err().to_string().contains("not JSON"));
         assert!(read_message(&mut &framed(b"[1]")[..]).unwrap_err().to_string().contains("not a JSON object"));
+        let numpy = framed(br#"{"arrays": [{"name": "x", "dtype": "<f8", "shape": [0]}]}"#);
+        assert_eq!(read_message(&mut &numpy[..]).unwrap().1[0].head.dtype, Dtype::Float64);
         let int8 = framed(br#"{"arrays": [{"name": "x", "dtype": "int8", "shape": [1]}]}"#);
         assert!(read_message(&mut &int8[..]).unwrap_err().to_string().contains("arrays"));
         let big = framed(br#"{"arrays": [{"name": "x", "dtype": "float64", "shape": [4294967296, 4294967296]}]}"#);

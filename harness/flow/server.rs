@@ -6,7 +6,9 @@
 //! - `POST /v1/predict` with `{"version": 1, "scene": ARRAY, "query": ARRAY, "instruction": STR,
 //!   "horizon": T, "seed": U64}` → `{"flow": ARRAY}`, or a non-200 status with `{"error": STR}`.
 //! - An ARRAY is `{"dtype": "float32" | "float64", "shape": [..], "data": BASE64}`, the raw
-//!   little-endian C-order buffer: exact, and ~40× smaller than JSON numbers.
+//!   little-endian C-order buffer: exact, and ~40× smaller than JSON numbers. numpy's own
+//!   spellings of the same types (`arr.dtype.str`: `"<f4"`, `"<f8"`) are accepted too
+//!   ([`DTYPE_SPELLINGS`]); a big-endian or any other type is refused with the accepted list.
 
 use std::time::Duration;
 
@@ -23,6 +25,10 @@ pub const VERSION: u32 = 1;
 const HANDSHAKE_TIMEOUT: Duration = Duration::from_secs(10);
 /// How long a refused connection is retried at start-up.
 const STARTUP_GRACE: Duration = Duration::from_secs(5);
+/// The accepted `dtype` spellings of an ARRAY, and the bytes per value of each.
+pub const DTYPE_SPELLINGS: [(&str, usize); 4] = [("float32", 4), ("float64", 8), ("<f4", 4), ("<f8", 8)];
+/// The accepted spellings in words, for the protocol's messages.
+const DTYPE_WORDS: &str = r#""float32" or "float64" (numpy's "<f4" or "<f8" also)"#;
 
 #[derive(Debug, Serialize, Deserialize)]
 pub struct WireArray {
@@ -41,13 +47,16 @@ impl WireArray {
     }
 
     fn to_f64(&self) -> Result<Vec<f64>, String> {
+        let Some(&(_, size)) = DTYPE_SPELLINGS.iter().find(|(name, _)| *name == self.dtype) else {
+            return Err(format!("flow dtype `{}`: the protocol's dtype is {DTYPE_WORDS}, little-endian", self.dtype));
+        };
         let bytes = B64.decode(&self.data).map_err(|e| format!("flow data is not base64: {e}"))?;
-        match self.dtype.as_str() {
-            "float64" if bytes.len() % 8 == 0 => Ok(bytes.chunks(8).map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes"))).collect()),
-            "float32" if bytes.len() % 4 == 0 => {
+        match size {
+            8 if bytes.len() % 8 == 0 => Ok(bytes.chunks(8).map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes"))).collect()),
+            4 if bytes.len() % 4 == 0 => {
                 Ok(bytes.chunks(4).map(|c| f64::from(f32::from_le_bytes(c.try_into().expect("4 bytes")))).collect())
             }
-            d => Err(format!("flow dtype `{d}` with {} bytes (expected float64 or float32)", bytes.len())),
+            _ => Err(format!("flow dtype `{}` with {} bytes, not a whole number of values", self.dtype, bytes.len())),
         }
     }
 }
@@ -132,7 +141,8 @@ impl ServerModel {
             .map_err(|e| FlowError::Load(format!("the model server at {url} sent an unreadable /v1/info: {e}")))?;
         if info.protocol != PROTOCOL || info.version != VERSION {
             return Err(FlowError::Load(format!(
-                "the model server at {url} speaks {} version {}; this flowbench speaks {PROTOCOL} version {VERSION}",
+                "the model server at {url} speaks {} version {}; this flowbench speaks {PROTOCOL} version {VERSION} \
+                 (docs/models.md, \"The model server\": arrays are {{\"dtype\", \"shape\", \"data\"}}, dtype {DTYPE_WORDS})",
                 info.protocol, info.version
             )));
         }
@@ -185,6 +195,17 @@ mod tests {
         assert_eq!(f.to_f64().unwrap(), vec![f64::from(0.1f32), 3.0]);
         let bad = WireArray { dtype: "int8".into(), shape: vec![1], data: B64.encode([1u8]) };
         assert!(bad.to_f64().unwrap_err().contains("int8"));
+    }
+
+    #[test]
+    fn numpy_spellings_are_the_same_types_and_others_say_what_is_accepted() {
+        let v = [0.1, 1.0 / 3.0];
+        let numpy = WireArray { dtype: "<f8".into(), ..WireArray::f64(vec![2], &v) };
+        assert_eq!(numpy.to_f64().unwrap(), v);
+        let numpy = WireArray { dtype: "<f4".into(), ..WireArray::f32(vec![1], &[0.5]) };
+        assert_eq!(numpy.to_f64().unwrap(), vec![0.5]);
+        let e = WireArray { dtype: ">f8".into(), ..WireArray::f64(vec![2], &v) }.to_f64().unwrap_err();
+        assert!(e.contains(">f8") && e.contains(r#""float64""#) && e.contains(r#""<f8""#), "{e}");
     }
 
     #[test]
