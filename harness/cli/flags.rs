@@ -9,7 +9,7 @@ use clap::Args;
 use serde_json::Value;
 
 use flowbench::config::run::RunConfig;
-use flowbench::config::{load_config, Config};
+use flowbench::config::{load_config_flagged, Config};
 use flowbench::run::progress::ProgressMode;
 use flowbench::run::runner::{default_jobs, Executor, RunOptions};
 
@@ -35,8 +35,15 @@ impl ConfigArgs {
     }
 
     /// The config the files, the command's `flags` and the `--set`s make, with its resolved tree.
+    /// A bad value of one of the command's flags is reported as that flag.
     pub fn load(&self, flags: Overrides) -> Result<(Config, Value)> {
-        Ok(load_config(&self.base_config, self.config.as_deref(), &self.sets(flags))?)
+        self.load_over(&self.base_config, flags)
+    }
+
+    /// [`Self::load`] over another base config (a run's saved config.json).
+    pub fn load_over(&self, base: &std::path::Path, flags: Overrides) -> Result<(Config, Value)> {
+        let (sets, flagged) = flags.then_flagged(&self.sets);
+        Ok(load_config_flagged(base, self.config.as_deref(), &sets, &flagged)?)
     }
 }
 

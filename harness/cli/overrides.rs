@@ -3,10 +3,24 @@
 
 use std::fmt::Display;
 
-/// The `--set`-style overrides a command's flags stand for, in the order they are given.
+/// The flag each config key a command's flag sets stands for (`--trials` is `run.trials`).
+const FLAGS: [(&str, &str); 7] = [
+    ("run.backend", "--backend"),
+    ("run.model", "--model"),
+    ("run.trials", "--trials"),
+    ("run.seed", "--seed"),
+    ("run.tasks", "--tasks"),
+    ("run.videos", "--videos"),
+    ("control.controller", "--controller"),
+];
+
+/// The `--set`-style overrides a command's flags stand for, in the order they are given, each
+/// with the flag as the user typed it, so that a bad value is reported as that flag.
 #[derive(Debug, Default)]
 pub struct Overrides {
     sets: Vec<String>,
+    /// (set, flag as typed), e.g. ("run.trials=0", "--trials 0").
+    flags: Vec<(String, String)>,
 }
 
 impl Overrides {
@@ -17,23 +31,49 @@ impl Overrides {
     /// `key=value` when the flag was given.
     pub fn set(mut self, key: &str, value: Option<impl Display>) -> Self {
         if let Some(v) = value {
-            self.sets.push(format!("{key}={v}"));
+            self.push(key, format!("{key}={v}"), v.to_string());
         }
         self
+    }
+
+    fn push(&mut self, key: &str, set: String, typed: String) {
+        let flag = FLAGS.iter().find(|(k, _)| *k == key).map_or("--set", |(_, f)| f);
+        self.flags.push((set.clone(), format!("{flag} {typed}")));
+        self.sets.push(set);
     }
 
     /// `run.tasks` as a YAML list (JSON is YAML): ids may hold nothing that needs quoting, but
     /// a list is what the key takes.
     pub fn tasks(mut self, ids: Option<&[String]>) -> Self {
         if let Some(ids) = ids {
-            self.sets.push(format!("run.tasks={}", serde_json::to_string(ids).expect("strings serialise")));
+            self.push("run.tasks", format!("run.tasks={}", serde_json::to_string(ids).expect("strings serialise")), ids.join(","));
         }
         self
     }
 
     /// The overrides, followed by the explicit `--set`s, which therefore win over the flags.
-    pub fn then(mut self, explicit: &[String]) -> Vec<String> {
+    pub fn then(self, explicit: &[String]) -> Vec<String> {
+        self.then_flagged(explicit).0
+    }
+
+    /// [`Self::then`], with the (set, flag as typed) pairs `load_config_flagged` takes.
+    pub fn then_flagged(mut self, explicit: &[String]) -> (Vec<String>, Vec<(String, String)>) {
         self.sets.extend(explicit.iter().cloned());
-        self.sets
+        (self.sets, self.flags)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_set_remembers_its_flag_as_typed() {
+        let ids = ["safe-open".to_string(), "mug-putdown".to_string()];
+        let (sets, flags) = Overrides::new().set("run.trials", Some(0)).tasks(Some(&ids)).then_flagged(&["policy.beta=1".into()]);
+        assert_eq!(sets, ["run.trials=0", r#"run.tasks=["safe-open","mug-putdown"]"#, "policy.beta=1"]);
+        assert_eq!(flags[0], ("run.trials=0".to_string(), "--trials 0".to_string()));
+        assert_eq!(flags[1].1, "--tasks safe-open,mug-putdown");
+        assert_eq!(flags.len(), 2, "an explicit --set is the user's own");
     }
 }

@@ -23,7 +23,20 @@ use crate::spec::yaml::{describe_yaml_error, field_at};
 /// so equal configs give equal trees, without the `run` keys of how it is carried out:
 /// [`EXECUTION_KEYS`]) for `config.json` and [`super::config_hash`].
 pub fn load_config(base: &Path, overlay: Option<&Path>, sets: &[String]) -> Result<(Config, Value), SpecError> {
-    let sources = Sources::read(base, overlay)?;
+    load_config_flagged(base, overlay, sets, &[])
+}
+
+/// [`load_config`], where some of the `sets` stand for a command's own flags: `flags` pairs such
+/// a set (`run.trials=0`) with the flag as typed (`--trials 0`), and an error in its value names
+/// the flag ([`SpecError::Flag`]), not a `--set` in flowbench.yaml the user never wrote.
+pub fn load_config_flagged(
+    base: &Path,
+    overlay: Option<&Path>,
+    sets: &[String],
+    flags: &[(String, String)],
+) -> Result<(Config, Value), SpecError> {
+    let mut sources = Sources::read(base, overlay)?;
+    sources.flags = flags.to_vec();
     // The files first; their typed tree has every key (defaults filled in), so a --set may
     // name any knob, and a typo cannot pass silently.
     let mut config = sources.typed(&sources.merged, &[])?;
@@ -62,6 +75,8 @@ struct Sources<'a> {
     base: &'a Path,
     overlay: Option<(&'a Path, Value)>,
     merged: Value,
+    /// (set, flag as typed) for the sets that stand for a command's flags.
+    flags: Vec<(String, String)>,
 }
 
 impl<'a> Sources<'a> {
@@ -88,7 +103,7 @@ impl<'a> Sources<'a> {
             }
             None => None,
         };
-        Ok(Self { base, overlay, merged })
+        Ok(Self { base, overlay, merged, flags: Vec::new() })
     }
 
     /// The typed config of `tree`; a schema error names its field and where that came from.
@@ -112,8 +127,28 @@ impl<'a> Sources<'a> {
 
     /// `error` as the file (or the `--set`) its field comes from.
     fn invalid(&self, error: FieldError, sets: &[String]) -> SpecError {
+        if let Some(flag) = self.flag_of(&error.field, sets) {
+            return SpecError::Flag { path: self.base.to_path_buf(), flag, field: error.field, reason: error.reason };
+        }
         let (path, note) = self.origin(&error.field, sets);
         self.invalid_at(path, error, note)
+    }
+
+    /// The flag as typed, when the set that gives `field` its value ([`Self::last_set_of`]) stands for one.
+    fn flag_of(&self, field: &str, sets: &[String]) -> Option<String> {
+        let arg = self.last_set_of(field, sets)?;
+        self.flags.iter().find(|(set, _)| set == arg).map(|(_, flag)| flag.clone())
+    }
+
+    /// The last `--set` of `field` or of a parent or child key.
+    fn last_set_of<'s>(&self, field: &str, sets: &'s [String]) -> Option<&'s String> {
+        let segs = split_field(field);
+        sets.iter().rev().find(|arg| {
+            let key = arg.split_once('=').map_or(arg.as_str(), |(k, _)| k);
+            let kseg = split_field(key);
+            let n = kseg.len().min(segs.len());
+            kseg[..n] == segs[..n]
+        })
     }
 
     fn invalid_at(&self, path: PathBuf, error: FieldError, note: String) -> SpecError {
@@ -123,15 +158,10 @@ impl<'a> Sources<'a> {
     /// Which file (or `--set`, noted) sets `field`: the last `--set` of it or of a parent or
     /// child key, else the overlay if it touches it, else the base.
     fn origin(&self, field: &str, sets: &[String]) -> (PathBuf, String) {
-        let segs = split_field(field);
-        for arg in sets.iter().rev() {
-            let key = arg.split_once('=').map_or(arg.as_str(), |(k, _)| k);
-            let kseg = split_field(key);
-            let n = kseg.len().min(segs.len());
-            if kseg[..n] == segs[..n] {
-                return (self.base.to_path_buf(), format!(" (from --set {arg})"));
-            }
+        if let Some(arg) = self.last_set_of(field, sets) {
+            return (self.base.to_path_buf(), format!(" (from --set {arg})"));
         }
+        let segs = split_field(field);
         match &self.overlay {
             Some((path, tree)) if touches(tree, &segs) => (path.to_path_buf(), String::new()),
             _ => (self.base.to_path_buf(), String::new()),
@@ -345,6 +375,8 @@ mod tests {
             ("flow.isolation=sandbox", "flow.isolation"),
             // --tasks is read through TaskId: a malformed id is refused with the config.
             ("run.tasks=[safe-open, Safe_Open]", "run.tasks[1]"),
+            // A task named twice would show [1/2] and record one episode.
+            ("run.tasks=[safe-open, drawer-close, safe-open]", "run.tasks"),
         ] {
             let e = load_config(&base(), None, &sets(&[arg])).unwrap_err();
             let msg = e.to_string();
@@ -354,6 +386,19 @@ mod tests {
         // robosuite's OSC exists only on MuJoCo.
         let e = load_config(&base(), None, &sets(&["control.controller=osc", "run.backend=sapien"])).unwrap_err();
         assert!(matches!(&e, SpecError::Invalid { field, .. } if field == "control.controller"), "{e}");
+    }
+
+    #[test]
+    fn a_bad_value_of_a_flag_names_the_flag_not_a_set() {
+        let flags = [("run.trials=0".to_string(), "--trials 0".to_string())];
+        let e = load_config_flagged(&base(), None, &sets(&["run.trials=0"]), &flags).unwrap_err();
+        assert!(matches!(&e, SpecError::Flag { field, .. } if field == "run.trials"), "{e}");
+        let msg = e.to_string();
+        assert!(msg.starts_with("--trials 0: ") && !msg.contains("--set") && !msg.contains("flowbench.yaml"), "{msg}");
+        // A later --set of the same key is the user's own, and is named as such.
+        let both = sets(&["run.trials=0", "run.trials=-1"]);
+        let msg = load_config_flagged(&base(), None, &both, &flags).unwrap_err().to_string();
+        assert!(msg.contains("--set run.trials=-1"), "{msg}");
     }
 
     #[test]

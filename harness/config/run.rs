@@ -50,6 +50,17 @@ impl RunConfig {
         if self.tasks.as_ref().is_some_and(|t| t.is_empty()) {
             return Err(FieldError::new("tasks", "must name at least one task (or be null for all)"));
         }
+        if let Some(ids) = &self.tasks {
+            let mut twice: Vec<String> = Vec::new();
+            for id in ids.iter().map(|id| id.to_string()) {
+                if ids.iter().filter(|o| o.to_string() == id).count() > 1 && !twice.contains(&id) {
+                    twice.push(id);
+                }
+            }
+            if !twice.is_empty() {
+                return Err(FieldError::new("tasks", format!("names {} more than once; give each task once", twice.join(", "))));
+            }
+        }
         positive("wall_timeout_s", self.wall_timeout_s)
     }
 }

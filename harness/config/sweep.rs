@@ -46,6 +46,7 @@ fn point_error(sweep: &Path, label: &str, e: SpecError) -> SpecError {
         SpecError::Invalid { field, reason, .. } => (field, reason.replace("--set ", "")),
         SpecError::Parse { message, .. } => ("config".to_string(), message),
         read @ SpecError::Read { .. } => return read,
+        flag @ SpecError::Flag { .. } => return flag,
     };
     SpecError::Invalid { path: sweep.to_path_buf(), field, reason: format!("point `{label}`: {reason}") }
 }

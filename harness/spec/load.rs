@@ -21,13 +21,20 @@ pub enum SpecError {
     /// Parsed, but a value breaks a rule.
     #[error("{field}: {reason}, in {}", path.display())]
     Invalid { path: PathBuf, field: String, reason: String },
+    /// A value a command's own flag gave (`--trials 0`) breaks a rule: named as the user typed
+    /// it, not as the config key it stands for. `path` is the config it was loaded over.
+    #[error("{flag}: {reason} ({field})")]
+    Flag { path: PathBuf, flag: String, field: String, reason: String },
 }
 
 impl SpecError {
     /// The file the error is about.
     pub fn path(&self) -> &Path {
         match self {
-            SpecError::Read { path, .. } | SpecError::Parse { path, .. } | SpecError::Invalid { path, .. } => path,
+            SpecError::Read { path, .. }
+            | SpecError::Parse { path, .. }
+            | SpecError::Invalid { path, .. }
+            | SpecError::Flag { path, .. } => path,
         }
     }
 }

@@ -24,6 +24,15 @@ fn bad_input_exits_non_zero_with_one_line_naming_the_problem() {
     refused(&["run", "--jbos", "2"], "--jbos");
     refused(&["run", "--jobs", "0"], "0");
     refused(&["run", "--trials", "many"], "many");
+    // A bad value of a flag is named as the flag typed, not as a --set in flowbench.yaml.
+    let (_, text) = flowbench(&["run", "--trials", "0", "--out", out]);
+    assert!(text.starts_with("error: --trials 0: ") && !text.contains("--set") && !text.contains("flowbench.yaml"), "{text}");
+    refused(&["run", "--trials", "0", "--out", out], "at least 1");
+    // A task named twice would show [1/2] and record one episode.
+    refused(
+        &["run", "--tasks", "safe-open,drawer-close,safe-open", "--out", out],
+        "--tasks safe-open,drawer-close,safe-open: names safe-open more than once",
+    );
     refused(&["frobnicate"], "frobnicate");
     refused(&["run", "--executor", "slurm"], "slurm");
     refused(&["run", "--ray-address", "127.0.0.1:1", "--trials", "1", "--out", out], "--executor ray");
@@ -48,6 +57,8 @@ fn bad_input_exits_non_zero_with_one_line_naming_the_problem() {
     assert!(code == 2 && text.contains("unknown noisy parameter `bias`"), "{text}");
     let (code, text) = flowbench(&["run", "--model", "python:no_such_model.py:M", "--out", out]);
     assert!(code == 2 && text.contains("no plugin file") && text.contains("no_such_model.py"), "{text}");
+    // A start that failed leaves no half-made run folder.
+    assert!(!std::path::Path::new(out).exists(), "{out} left behind");
     let bad = root().join("tests/cases/invalid-unknown-field.yaml");
     let (code, text) = flowbench(&["check", bad.to_str().unwrap()]);
     assert!(code == 2 && text.contains("invalid-unknown-field.yaml"), "{text}");
