@@ -11,6 +11,7 @@ mod check;
 mod compare;
 mod flags;
 mod gate;
+mod interrupt;
 mod leaderboard;
 mod list;
 mod output;

@@ -8,11 +8,13 @@ use serde_json::Value;
 
 use flowbench::config::{config_diff, load_config, Config};
 use flowbench::results::provenance::utc_timestamp;
+use flowbench::results::store::read_episodes;
 use flowbench::run::plan::RunPlan;
 use flowbench::run::runner::run;
 use flowbench::spec::load_tasks;
 
 use crate::flags::{ConfigArgs, RunnerArgs};
+use crate::interrupt::{on_interrupt, resume_hint};
 use crate::output::{outcome_line, summarize};
 use crate::overrides::Overrides;
 
@@ -40,7 +42,8 @@ pub struct RunArgs {
     /// Output directory (default: results/runs/<time>-<backend>-<model>).
     #[arg(long, conflicts_with = "resume")]
     out: Option<PathBuf>,
-    /// Continue the run in DIR: skip its recorded episodes. Other flags may only repeat its config.
+    /// Continue the run in DIR: skip its recorded episodes. Other flags may only repeat its
+    /// config, but for --trials, which may top the run up to more trials.
     #[arg(long, value_name = "DIR")]
     resume: Option<PathBuf>,
     /// Rollout videos in DIR/videos/: none, failures (failed episodes re-run filmed) or all (run.videos).
@@ -67,34 +70,57 @@ impl RunArgs {
 }
 
 pub fn run_command(args: RunArgs) -> Result<()> {
-    let (cfg, resolved, out) = match &args.resume {
+    let (cfg, resolved, out, top_up) = match &args.resume {
         Some(dir) => resumed_config(&args, dir)?,
         None => {
             let (cfg, resolved) = args.config.load(args.overrides())?;
             let out = args.out.clone().unwrap_or_else(|| default_out(&cfg));
-            (cfg, resolved, out)
+            (cfg, resolved, out, false)
         }
     };
     let tasks = load_tasks(&cfg.run.tasks_file)?;
-    let plan = RunPlan::new(cfg, resolved, tasks, out.clone(), args.resume.is_some())?;
+    let mut plan = RunPlan::new(cfg, resolved, tasks, out.clone(), args.resume.is_some())?;
+    plan.top_up = top_up;
     let opts = args.runner.options(Some(&plan.cfg.run))?;
+    on_interrupt(resume_hint(&out));
     let outcome = run(&plan, &opts).with_context(|| format!("running into {}", out.display()))?;
-    let (_, table) = summarize(&plan, &outcome).with_context(|| format!("running into {}", out.display()))?;
+    let (rs, table) = summarize(&plan, &outcome).with_context(|| format!("running into {}", out.display()))?;
     println!("{table}");
     eprintln!("{}", outcome_line(&outcome, &opts.executor));
     eprintln!("results: {}", out.display());
+    let overall = &rs.summary.overall;
+    if overall.trials > 0 && rs.summary.model_errors == overall.trials {
+        bail!("every episode ({}) ended as model_error: the model never gave a usable flow; {}", overall.trials, first_model_error(&out));
+    }
     Ok(())
 }
 
-/// The config of the run in `dir`: its saved config.json, which the flags may only repeat.
-fn resumed_config(args: &RunArgs, dir: &std::path::Path) -> Result<(Config, Value, PathBuf)> {
+/// The first model error's message, for the one-line reason of a run that had nothing else.
+fn first_model_error(dir: &std::path::Path) -> String {
+    let episodes = read_episodes(&dir.join("episodes.jsonl")).unwrap_or_default();
+    match episodes.iter().find_map(|r| r.message.as_deref()) {
+        Some(m) => format!("the first said: {m}"),
+        None => format!("see {}", dir.join("episodes.jsonl").display()),
+    }
+}
+
+/// The config of the run in `dir`: its saved config.json, which the flags may only repeat, or
+/// top up to more trials (`--trials N`, N above the recorded count: returned `true`).
+fn resumed_config(args: &RunArgs, dir: &std::path::Path) -> Result<(Config, Value, PathBuf, bool)> {
     let saved = dir.join("config.json");
     if !saved.is_file() {
         bail!("--resume: no run to resume (no config.json) in {}", dir.display());
     }
-    let (_, old) = load_config(&saved, None, &[])?;
-    let (cfg, new) = load_config(&saved, args.config.config.as_deref(), &args.config.sets(args.overrides()))?;
-    let diff = config_diff(&old, &new);
+    let (old_cfg, old) = load_config(&saved, None, &[])?;
+    let (cfg, new) = args.config.load_over(&saved, args.overrides())?;
+    let (was, now) = (old_cfg.run.trials, cfg.run.trials);
+    if now < was {
+        bail!("--resume: --trials {now} is fewer than the run's {was}; a run can be topped up, not cut down, {}", dir.display());
+    }
+    // Everything but the trial count must be the run's own.
+    let mut same_trials = new.clone();
+    same_trials["run"]["trials"] = old["run"]["trials"].clone();
+    let diff = config_diff(&old, &same_trials);
     if !diff.is_empty() {
         bail!(
             "--resume: the flags change the run's config ({}); resume without them, or start a new run, {}",
@@ -102,7 +128,7 @@ fn resumed_config(args: &RunArgs, dir: &std::path::Path) -> Result<(Config, Valu
             dir.display()
         );
     }
-    Ok((cfg, old, dir.to_path_buf()))
+    Ok((cfg, new, dir.to_path_buf(), now > was))
 }
 
 /// results/runs/<UTC time>-<backend>-<model label, made path-safe>.

@@ -12,6 +12,7 @@ use flowbench::run::sweep::{plan_points, point_dir, run_point, PointStatus};
 use flowbench::spec::sweep::load_sweep;
 
 use crate::flags::{ConfigArgs, RunnerArgs};
+use crate::interrupt::{on_interrupt, rerun_hint};
 use crate::output::{outcome_line, summarize};
 use crate::overrides::Overrides;
 
@@ -42,6 +43,7 @@ pub fn sweep_command(args: SweepArgs) -> Result<()> {
     // One executor for the whole sweep: the flags', else the first point's `run` keys.
     let opts = args.runner.options(points.first().map(|p| &p.cfg.run))?;
     let n = points.len();
+    on_interrupt(rerun_hint());
     for (index, (p, plan)) in points.iter().zip(&plan_points(&points, &out)?).enumerate() {
         let what = match run_point(p, plan, &opts)? {
             PointStatus::Finished => "already finished, skipped".to_string(),

@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
+use super::provenance::Provenance;
 use super::record::{EpisodeRecord, StepFlow};
 
 #[derive(Debug, thiserror::Error)]
@@ -31,20 +32,44 @@ pub struct Store {
     episodes: File,
     /// `flows.jsonl`, opened on the first recorded flow.
     flows: Option<File>,
-    /// `run.lock`, flock-ed for the store's life: one writer per run directory. The kernel
-    /// drops the lock with its process, so a killed run never leaves it stale.
-    _lock: File,
+    _lock: RunLock,
+    /// What [`Store::create`] made that a previous run had not: what [`Store::discard`] may remove.
+    made_dir: bool,
 }
 
-fn lock(dir: &Path) -> Result<File, StoreError> {
-    use std::os::fd::AsRawFd;
-    let path = dir.join("run.lock");
-    let f = OpenOptions::new().create(true).truncate(false).write(true).open(&path).map_err(write_err(&path))?;
-    // SAFETY: flock on a descriptor this function owns.
-    if unsafe { libc::flock(f.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) } != 0 {
-        return Err(StoreError::Busy { path: dir.to_path_buf() });
+/// `run.lock`, flock-ed for the store's life: one writer per run directory. The kernel drops
+/// the lock with its process, so a killed run never leaves it stale; a run that ends removes
+/// the file as well.
+struct RunLock {
+    path: PathBuf,
+    _file: File,
+}
+
+impl Drop for RunLock {
+    fn drop(&mut self) {
+        // Unlinked while still held: a flowbench that opens the old file now fails to lock it
+        // or, once it is closed, sees it is no longer the path's (`lock`), and tries again.
+        let _ = std::fs::remove_file(&self.path);
     }
-    Ok(f)
+}
+
+fn lock(dir: &Path) -> Result<RunLock, StoreError> {
+    use std::os::fd::AsRawFd;
+    use std::os::unix::fs::MetadataExt;
+    let path = dir.join("run.lock");
+    loop {
+        let f = OpenOptions::new().create(true).truncate(false).write(true).open(&path).map_err(write_err(&path))?;
+        // SAFETY: flock on a descriptor this function owns.
+        if unsafe { libc::flock(f.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) } != 0 {
+            return Err(StoreError::Busy { path: dir.to_path_buf() });
+        }
+        let held = f.metadata().map_err(write_err(&path))?;
+        // The file a finishing run removed between our open and our lock: lock the new one.
+        match std::fs::metadata(&path) {
+            Ok(now) if (now.dev(), now.ino()) == (held.dev(), held.ino()) => return Ok(RunLock { path, _file: f }),
+            _ => continue,
+        }
+    }
 }
 
 fn write_err(path: &Path) -> impl FnOnce(std::io::Error) -> StoreError + '_ {
@@ -55,8 +80,17 @@ impl Store {
     /// Creates the directory and writes the resolved config. A directory that already has
     /// episodes is refused: its run is continued with [`Store::resume`], never appended to blindly.
     pub fn create(dir: &Path, resolved_config: &serde_json::Value) -> Result<Self, StoreError> {
+        let made_dir = !dir.exists();
         std::fs::create_dir_all(dir).map_err(write_err(dir))?;
-        let lock = lock(dir)?;
+        let lock = match lock(dir) {
+            Ok(lock) => lock,
+            Err(e) => {
+                if made_dir {
+                    let _ = std::fs::remove_dir(dir);
+                }
+                return Err(e);
+            }
+        };
         let existing = dir.join("episodes.jsonl");
         if existing.is_file() {
             let episodes = read_episodes(&existing)?.len();
@@ -69,7 +103,32 @@ impl Store {
         std::fs::write(&cfg_path, text + "\n").map_err(write_err(&cfg_path))?;
         let ep_path = dir.join("episodes.jsonl");
         let episodes = OpenOptions::new().create(true).append(true).open(&ep_path).map_err(write_err(&ep_path))?;
-        Ok(Self { dir: dir.to_path_buf(), episodes, flows: None, _lock: lock })
+        Ok(Self { dir: dir.to_path_buf(), episodes, flows: None, _lock: lock, made_dir })
+    }
+
+    /// Undoes a [`Store::create`] whose run recorded nothing (a worker that could not start):
+    /// removes the config, the empty episodes file and the lock, and the directory if `create`
+    /// made it and nothing else is in it. Never removes an episode, nor a file another run made.
+    pub fn discard(self) {
+        let ep_path = self.dir.join("episodes.jsonl");
+        let empty = std::fs::metadata(&ep_path).is_ok_and(|m| m.len() == 0);
+        if !empty || self.flows.is_some() {
+            return;
+        }
+        let _ = std::fs::remove_file(&ep_path);
+        let _ = std::fs::remove_file(self.dir.join("config.json"));
+        let (dir, made_dir) = (self.dir.clone(), self.made_dir);
+        drop(self); // the lock, and its file
+        if made_dir {
+            let _ = std::fs::remove_dir(&dir); // only when empty
+        }
+    }
+
+    /// Writes the resolved config again: a run topped up to more trials records its new count.
+    pub fn rewrite_config(&self, resolved_config: &serde_json::Value) -> Result<(), StoreError> {
+        let cfg_path = self.dir.join("config.json");
+        let text = serde_json::to_string_pretty(resolved_config).expect("a JSON value serialises");
+        std::fs::write(&cfg_path, text + "\n").map_err(write_err(&cfg_path))
     }
 
     /// Reopens a run's directory to continue it: cuts a torn last line (a killed writer) off
@@ -88,7 +147,7 @@ impl Store {
         if flows_path.is_file() {
             keep_flows_of(&flows_path, &finished)?;
         }
-        Ok((Self { dir: dir.to_path_buf(), episodes, flows: None, _lock: lock }, finished))
+        Ok((Self { dir: dir.to_path_buf(), episodes, flows: None, _lock: lock, made_dir: false }, finished))
     }
 
     /// Appends an episode's recorded flows to `flows.jsonl` (written before its episode line, so
@@ -140,6 +199,17 @@ pub fn summarized_trials(dir: &Path) -> Result<Option<u32>, StoreError> {
     let text =
         std::fs::read_to_string(&path).map_err(|e| StoreError::Read { what: "summary", path: path.clone(), message: e.to_string() })?;
     Ok(serde_json::from_str::<Counted>(&text).ok().map(|c| c.overall.trials))
+}
+
+/// The provenance a run's `summary.json` recorded, if it has a readable one: what a resume that
+/// starts no worker keeps (the model's name and the package versions only a worker can tell).
+pub fn recorded_provenance(dir: &Path) -> Option<Provenance> {
+    #[derive(Deserialize)]
+    struct Recorded {
+        provenance: Provenance,
+    }
+    let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
+    serde_json::from_str::<Recorded>(&text).ok().map(|r| r.provenance)
 }
 
 /// Cuts everything after the last newline: a line without one was never confirmed (the writer
@@ -213,7 +283,27 @@ mod tests {
         let store = Store::create(&d, &serde_json::json!({})).unwrap();
         assert!(matches!(Store::resume(&d), Err(StoreError::Busy { .. })));
         drop(store);
+        assert!(!d.join("run.lock").exists(), "a finished run leaves no lock file");
         assert!(Store::resume(&d).is_ok(), "the lock goes with its store");
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn a_discarded_start_removes_what_it_made_and_nothing_else() {
+        let d = dir("discard");
+        Store::create(&d, &serde_json::json!({})).unwrap().discard();
+        assert!(!d.exists(), "a start that recorded nothing leaves no folder");
+        // A folder that was there keeps itself and what else it holds.
+        std::fs::create_dir_all(&d).unwrap();
+        std::fs::write(d.join("notes.txt"), "mine").unwrap();
+        Store::create(&d, &serde_json::json!({})).unwrap().discard();
+        let left: Vec<_> = std::fs::read_dir(&d).unwrap().map(|e| e.unwrap().file_name()).collect();
+        assert_eq!(left, ["notes.txt"]);
+        // Recorded episodes are never discarded.
+        let mut s = Store::create(&d, &serde_json::json!({})).unwrap();
+        s.append(&crate::results::record::tests::rec("safe-open", 0, None)).unwrap();
+        s.discard();
+        assert!(d.join("episodes.jsonl").is_file() && d.join("config.json").is_file());
         std::fs::remove_dir_all(&d).unwrap();
     }
 

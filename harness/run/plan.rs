@@ -33,6 +33,10 @@ pub struct RunPlan {
     pub out: PathBuf,
     /// Continue the run in `out`: its recorded episodes are kept and skipped.
     pub resume: bool,
+    /// A resumed run given more trials than it recorded (`--resume DIR --trials N`): its
+    /// config.json is rewritten with the new count. The new trials' seeds are those of a fresh
+    /// run with N trials (`spec::seed`), so the topped-up run is that run.
+    pub top_up: bool,
 }
 
 impl RunPlan {
@@ -68,7 +72,7 @@ impl RunPlan {
                 cfg.task_definitions = Some(definitions);
             }
         }
-        Ok(Self { cfg, resolved, tasks, task_ids, out, resume })
+        Ok(Self { cfg, resolved, tasks, task_ids, out, resume, top_up: false })
     }
 
     /// Every (task, trial) to run, in plan order: the backend's n/a tasks are never run.

@@ -21,7 +21,7 @@ use crate::config::run::{ExecutorKind, RunConfig};
 use crate::flow::config::Isolation;
 use crate::results::provenance::{cpu_name, host_name, tasks_sha256, unix_now, utc_timestamp, Checkout, Provenance};
 use crate::results::record::EpisodeRecord;
-use crate::results::store::{Store, StoreError};
+use crate::results::store::{recorded_provenance, Store, StoreError};
 
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
@@ -116,6 +116,9 @@ pub fn run(plan: &RunPlan, opts: &RunOptions) -> Result<RunOutcome, RunError> {
     let checkout = Checkout::of(&crate::sim::python::project_root());
     let (store, finished) =
         if plan.resume { Store::resume(&plan.out)? } else { (Store::create(&plan.out, &plan.resolved)?, BTreeSet::new()) };
+    if plan.top_up {
+        store.rewrite_config(&plan.resolved)?;
+    }
     let all = plan.jobs();
     let total = all.len();
     let pending: VecDeque<Job> = all.into_iter().filter(|j| !finished.contains(&(j.task.clone(), j.trial))).collect();
@@ -137,10 +140,19 @@ pub fn run(plan: &RunPlan, opts: &RunOptions) -> Result<RunOutcome, RunError> {
         return Err(e.into());
     }
     if let Some(e) = tally.fatal {
+        // A start that failed before any episode leaves no half-made run folder behind.
+        if !plan.resume && tally.recorded.is_empty() {
+            tally.store.discard();
+        }
         return Err(e.into());
     }
-    let model = tally.model.unwrap_or_else(|| cfg.run.model.label());
-    let provenance = provenance(plan, checkout, started, model, tally.packages);
+    // A resume with nothing left to run starts no worker: keep what the run recorded.
+    let (model, packages) = match (tally.model, plan.resume.then(|| recorded_provenance(&plan.out)).flatten()) {
+        (Some(model), _) => (model, tally.packages),
+        (None, Some(recorded)) => (recorded.model, recorded.packages),
+        (None, None) => (cfg.run.model.label(), tally.packages),
+    };
+    let provenance = provenance(plan, checkout, started, model, packages);
     let na_tasks = na_tasks.into_iter().map(|(t, _)| t).collect();
     Ok(RunOutcome { provenance, na_tasks, ran, skipped, wall_s: wall.elapsed().as_secs_f64(), worker_cpu_s, workers })
 }

@@ -125,6 +125,22 @@ fn each_bad_output_is_a_model_error_and_the_other_episodes_complete() {
 }
 
 #[test]
+fn a_run_whose_every_episode_is_a_model_error_exits_non_zero_with_the_reason() {
+    let dir = scratch("all-model-errors");
+    let cfg = write_model_config(
+        &dir,
+        r#"{kind: python, path: tests/plugins/faulty.py, class: Faulty, kwargs: {faults: {"open Safe": "raise"}}}"#,
+    );
+    let out = dir.join("run");
+    let (code, text) =
+        flowbench_in(&root(), &["run", "--config", &cfg, "--tasks", "safe-open", "--trials", "1", "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 2, "{text}");
+    let last = text.lines().find(|l| l.starts_with("error: ")).unwrap_or_default();
+    assert!(last.contains("every episode (1) ended as model_error") && last.contains("the model's weights are missing"), "{text}");
+    assert!(out.join("summary.json").is_file(), "the run's files are written all the same");
+}
+
+#[test]
 fn a_slow_or_dead_server_is_a_model_error_and_a_missing_one_stops_the_run() {
     let dir = scratch("server-faults");
     // One worker: the reference server answers one request at a time, so a second worker's

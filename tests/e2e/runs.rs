@@ -95,9 +95,11 @@ fn a_run_killed_with_sigkill_resumes_to_every_episode_exactly_once() {
     std::io::Write::write_all(&mut f, b"{\"task\":\"safe-open\",\"trial\":1,\"se").unwrap();
     drop(f);
 
-    // Flags that change the config are refused, naming the keys.
+    // Flags that change the config are refused, naming the keys (more trials is a top-up).
     let (ok, text) = ran(&["run", "--resume", dir.to_str().unwrap(), "--trials", "5", "--set", "policy.beta=1"]);
-    assert!(!ok && text.contains("run.trials: 2 → 5") && text.contains("policy.beta: 0.1 → 1.0") && text.lines().count() == 1, "{text}");
+    assert!(!ok && !text.contains("run.trials") && text.contains("policy.beta: 0.1 → 1.0") && text.lines().count() == 1, "{text}");
+    let (ok, text) = ran(&["run", "--resume", dir.to_str().unwrap(), "--trials", "1"]);
+    assert!(!ok && text.contains("topped up, not cut down") && text.lines().count() == 1, "{text}");
     // Flags that repeat it are fine.
     let (ok, text) = ran(&["run", "--resume", dir.to_str().unwrap(), "--trials", TRIALS, "--jobs", "2"]);
     assert!(ok, "{text}");
@@ -119,6 +121,57 @@ fn a_run_killed_with_sigkill_resumes_to_every_episode_exactly_once() {
     // A fresh run into a directory that has episodes is refused rather than appended to.
     let (ok, text) = run_into(&dir, &[]);
     assert!(!ok && text.contains("--resume") && text.lines().count() == 1, "{text}");
+}
+
+fn summary_of(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn a_run_topped_up_to_more_trials_is_the_run_with_that_many() {
+    let dir = scratch("top-up").join("run");
+    let (ok, text) = ran(&["run", "--tasks", TASKS, "--trials", "1", "--out", dir.to_str().unwrap()]);
+    assert!(ok, "{text}");
+    assert!(!dir.join("run.lock").exists(), "a finished run leaves no lock");
+    let (ok, text) = ran(&["run", "--resume", dir.to_str().unwrap(), "--trials", TRIALS]);
+    assert!(ok && text.contains("3 already recorded"), "{text}");
+    assert_eq!(deterministic(&run_episodes(&dir)), deterministic(&reference().1), "the new trials are a fresh run's");
+    let config: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("config.json")).unwrap()).unwrap();
+    let fresh: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(reference().0.join("config.json")).unwrap()).unwrap();
+    assert_eq!(config, fresh, "config.json records the new trial count and nothing else changed");
+    let summary = summary_of(&dir);
+    assert_eq!((summary["overall"]["trials"].as_u64(), summary["provenance"]["trials"].as_u64()), (Some(6), Some(2)), "{summary}");
+    assert_eq!(summary["provenance"]["config_hash"], summary_of(&reference().0)["provenance"]["config_hash"]);
+    // A resume with nothing left to run keeps what the run recorded about its workers.
+    let packages = summary["provenance"]["packages"].clone();
+    assert!(packages.as_object().is_some_and(|p| !p.is_empty()), "{summary}");
+    let (ok, text) = ran(&["run", "--resume", dir.to_str().unwrap()]);
+    assert!(ok && text.contains("0 episodes") && text.contains("6 already recorded"), "{text}");
+    assert_eq!(summary_of(&dir)["provenance"]["packages"], packages);
+    assert_eq!(summary_of(&dir)["provenance"]["model"], summary["provenance"]["model"]);
+}
+
+#[test]
+fn ctrl_c_says_how_to_resume() {
+    let dir = scratch("sigint").join("run");
+    let exe = env!("CARGO_BIN_EXE_flowbench");
+    let child = Command::new(exe)
+        .args(["run", "--tasks", TASKS, "--trials", TRIALS, "--jobs", "1", "--out", dir.to_str().unwrap()])
+        .current_dir(root())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let until = Instant::now() + Duration::from_secs(120);
+    while !dir.join("config.json").exists() && Instant::now() < until {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    // SAFETY: a signal to the child this test started.
+    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
+    let out = child.wait_with_output().unwrap();
+    let text = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{text}");
+    assert!(text.contains(&format!("run --resume {}", dir.display())), "{text}");
 }
 
 #[test]
