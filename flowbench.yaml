@@ -103,9 +103,10 @@ control:
     max_seeds: 48
 video:
   # flowbench render and run.videos: an animated GIF seen from a fixed viewer camera (MuJoCo only).
-  # At most 640x480 (MuJoCo's offscreen buffer).
-  width: 320
-  height: 240
+  # At most 640x480 (MuJoCo's offscreen buffer); the overlay's lines and dots grow with the
+  # height (harness/video/draw.rs), so they stay legible.
+  width: 640
+  height: 480
   # Frames per second of simulated time, captured during plan execution and settling.
   fps: 10
   # Draw the query points, the predicted flow (yellow → red along the horizon) and the planned TCP

@@ -6,6 +6,7 @@ use anyhow::Result;
 use clap::Args;
 
 use flowbench::spec::load::load_tasks;
+use flowbench::spec::words::count;
 
 use crate::flags::ConfigArgs;
 use crate::overrides::Overrides;
@@ -22,6 +23,13 @@ pub fn check_command(args: CheckArgs) -> Result<()> {
     let tasks = load_tasks(&args.file)?;
     args.config.load(Overrides::new())?;
     let f = &tasks.file;
-    println!("ok: {} tasks, {} scenes, {} objects in {}", f.tasks.len(), f.scenes.len(), f.objects.len(), args.file.display());
+    let n = |v: usize, noun| count(v as u64, noun);
+    println!(
+        "ok: {}, {}, {} in {}",
+        n(f.tasks.len(), "task"),
+        n(f.scenes.len(), "scene"),
+        n(f.objects.len(), "object"),
+        args.file.display()
+    );
     Ok(())
 }

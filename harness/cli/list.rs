@@ -12,6 +12,7 @@ use flowbench::spec::load::{load_tasks, Tasks};
 use flowbench::spec::task::{Criterion, TaskSpec};
 
 use crate::flags::ConfigArgs;
+use crate::output::print_out;
 use crate::overrides::Overrides;
 
 #[derive(Args)]
@@ -35,24 +36,25 @@ pub struct ListArgs {
 pub fn list_command(args: ListArgs) -> Result<()> {
     let tasks = load_tasks(&args.tasks_file)?;
     if args.markdown {
-        print!("{}", tasks_markdown(&tasks));
-        return Ok(());
+        return print_out(&tasks_markdown(&tasks));
     }
     // The config names the backend (and rejects an unknown one).
     let (cfg, _) = args.config.load(Overrides::new().set("run.backend", args.backend.as_ref()))?;
     let ids: Vec<String> = tasks.ids().into_iter().map(String::from).collect();
     let na = unsupported_tasks(&tasks, &ids, &cfg);
-    println!("{:<18} {:<26} {:<16} {:<14} success", "task", "instruction", "scene", "grasp");
+    let mut text = format!("{:<18} {:<26} {:<16} {:<14} success\n", "task", "instruction", "scene", "grasp");
     for t in &tasks.file.tasks {
         match na.iter().find(|(id, _)| *id == t.id) {
-            Some((_, what)) => println!("{:<18} n/a on {}: it cannot model {what} (not run, never counted)", t.id, cfg.run.backend),
-            None => println!("{}", list_line(t)),
+            Some((_, what)) => {
+                let _ = writeln!(text, "{:<18} n/a on {}: it cannot model {what} (not run, never counted)", t.id, cfg.run.backend);
+            }
+            None => text += &(list_line(t) + "\n"),
         }
         if args.long {
-            println!("{}\n", wrapped(description(t), "    ", 100));
+            text += &format!("{}\n\n", wrapped(description(t), "    ", 100));
         }
     }
-    Ok(())
+    print_out(&text)
 }
 
 /// The success criterion in words, with its thresholds.

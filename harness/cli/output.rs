@@ -8,6 +8,7 @@ use anyhow::{Context, Result};
 use flowbench::report::run_summary::{write_summary, RunSummary};
 use flowbench::run::plan::RunPlan;
 use flowbench::run::runner::{Executor, RunOutcome};
+use flowbench::spec::words::count;
 
 /// How many episodes ran, where, and at what cost, in one line.
 pub fn outcome_line(o: &RunOutcome, executor: &Executor) -> String {
@@ -15,20 +16,30 @@ pub fn outcome_line(o: &RunOutcome, executor: &Executor) -> String {
     let rss = o.workers.iter().map(|w| w.peak_rss_kb).max().unwrap_or(0) as f64 / 1024.0;
     // Ray restarts lost workers itself (its retries), out of this process's sight.
     let (on, restarts) = match executor {
-        Executor::Local => {
-            (format!("{} worker{}", o.workers.len(), if o.workers.len() == 1 { "" } else { "s" }), format!("{restarts} worker restarts, "))
-        }
+        Executor::Local => (count(o.workers.len() as u64, "worker"), format!("{}, ", count(restarts as u64, "worker restart"))),
         Executor::Ray { address } => {
             (format!("the Ray cluster at {}", address.as_deref().unwrap_or("RAY_ADDRESS or this machine's")), String::new())
         }
     };
-    format!("{} episodes in {:.1} s on {on} ({} already recorded, {restarts}peak RSS per worker {rss:.0} MB)", o.ran, o.wall_s, o.skipped)
+    let ran = count(o.ran as u64, "episode");
+    format!("{ran} in {:.1} s on {on} ({} already recorded, {restarts}peak RSS per worker {rss:.0} MB)", o.wall_s, o.skipped)
 }
 
 /// Writes the summary files of a run that has run (summary.json, table.md, table.csv); returns
 /// the summary and table.md's text.
 pub fn summarize(plan: &RunPlan, o: &RunOutcome) -> Result<(RunSummary, String)> {
     Ok(write_summary(&plan.out, o.provenance.clone(), &o.na_tasks, plan.cfg.control.controller.as_str())?)
+}
+
+/// Writes `text` to stdout; a reader that has gone (`flowbench list | head`) is no error: the
+/// rest is not wanted. `print!` would panic on the broken pipe instead.
+pub fn print_out(text: &str) -> Result<()> {
+    use std::io::Write as _;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e).context("cannot write to stdout"),
+        _ => Ok(()),
+    }
 }
 
 /// Prints a report's Markdown and writes it, with its other forms, into `out`.

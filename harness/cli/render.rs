@@ -7,6 +7,7 @@ use clap::Args;
 
 use flowbench::config::tasks_of;
 use flowbench::spec::seed::trial_seed;
+use flowbench::spec::words::count;
 
 use crate::flags::ConfigArgs;
 use crate::overrides::Overrides;
@@ -16,10 +17,10 @@ pub struct RenderArgs {
     /// The task id.
     #[arg(long)]
     task: String,
-    /// The trial, whose seed derives from run.seed as in `run`.
-    #[arg(long, conflicts_with = "seed", required_unless_present = "seed")]
+    /// The trial, whose seed derives from run.seed as in `run` (this or --seed).
+    #[arg(long, conflicts_with = "seed")]
     trial: Option<u32>,
-    /// The episode's own seed, as episodes.jsonl records it.
+    /// The episode's own seed, as episodes.jsonl records it (this or --trial).
     #[arg(long)]
     seed: Option<u64>,
     /// Flow model (run.model).
@@ -49,19 +50,21 @@ pub fn render_command(args: RenderArgs) -> Result<()> {
     let (trial, seed, default_name) = match (args.trial, args.seed) {
         (_, Some(s)) => (0, s, format!("{}-s{s}.gif", args.task)),
         (Some(t), None) => (t, trial_seed(cfg.run.seed, &args.task, t), format!("{}-t{t}.gif", args.task)),
-        (None, None) => bail!("render: give --trial K or --seed S"),
+        (None, None) => bail!(
+            "render: which episode? give --trial K (its seed derived from run.seed, as `run` does) or --seed S (an episode's own seed, as episodes.jsonl records it)"
+        ),
     };
     let out = args.out.unwrap_or_else(|| PathBuf::from(default_name));
     let filmed = flowbench::run::rollout_video::render(&cfg, &tasks, &args.task, trial, seed, &out)?;
     let r = &filmed.episode.record;
     eprintln!(
-        "{} seed {seed}: {} after {} steps (measure {:.3} {}); {} frames, {} kB, {:.1} s",
+        "{} seed {seed}: {} after {} (measure {:.3} {}); {}, {} kB, {:.1} s",
         r.task,
         r.outcome_word(),
-        r.steps,
+        count(r.steps as u64, "step"),
         r.measure.unwrap_or(f64::NAN),
         r.measure_unit,
-        filmed.frames,
+        count(filmed.frames as u64, "frame"),
         filmed.gif.len().div_ceil(1024),
         r.wall_time_s
     );

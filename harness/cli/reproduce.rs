@@ -15,6 +15,7 @@ use flowbench::results::provenance::tasks_sha256;
 use flowbench::results::store::read_episodes;
 use flowbench::run::plan::RunPlan;
 use flowbench::run::runner::run;
+use flowbench::spec::words::count;
 use flowbench::spec::{load_tasks, Tasks};
 
 use crate::flags::RunnerArgs;
@@ -44,7 +45,7 @@ pub fn reproduce_command(args: ReproduceArgs) -> Result<ExitCode> {
     let (recorded_cfg, recorded) = load_config(&saved, None, &[])?;
     check_config(&saved, &committed, &recorded)?;
     if let Some(n) = args.trials.filter(|n| *n > recorded_cfg.run.trials) {
-        bail!("--trials {n}: the run has only {} trials per task, {}", recorded_cfg.run.trials, args.run_dir.display());
+        bail!("--trials {n}: the run has only {} per task, {}", count(recorded_cfg.run.trials, "trial"), args.run_dir.display());
     }
     let sets = Overrides::new().set("run.trials", args.trials).tasks(args.tasks.as_deref()).then(&[]);
     let (cfg, resolved) = load_config(&saved, None, &sets)?;

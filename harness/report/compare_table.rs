@@ -151,7 +151,7 @@ fn drop_text(count: Option<u64>, n: u64, unit: &str) -> String {
     match count {
         Some(k) => format!("with ≥ {k} of {n} {unit} ({} points)", points(k as f64 / n as f64).trim_start_matches('+')),
         // Even every one of them changing would not reach α: say so rather than give a size.
-        None => format!("at no size, since {n} trials are too few"),
+        None => format!("at no size, since {} {} too few", crate::spec::words::count(n, "trial"), if n == 1 { "is" } else { "are" }),
     }
 }
 

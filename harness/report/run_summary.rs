@@ -23,7 +23,8 @@ pub struct RunSummary {
 
 /// The heading of a run's `table.md`.
 pub fn run_title(p: &Provenance, controller: &str) -> String {
-    format!("flowbench: {} on {} ({controller} controller), {} trials per task", marked(&p.model, &marks(p)), p.backend, p.trials)
+    let trials = crate::spec::words::count(p.trials, "trial");
+    format!("flowbench: {} on {} ({controller} controller), {trials} per task", marked(&p.model, &marks(p)), p.backend)
 }
 
 /// Writes summary.json, table.md and table.csv into the run directory `dir` from every episode

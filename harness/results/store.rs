@@ -11,6 +11,7 @@ use serde::Deserialize;
 
 use super::provenance::Provenance;
 use super::record::{EpisodeRecord, StepFlow};
+use crate::spec::words::count;
 
 #[derive(Debug, thiserror::Error)]
 pub enum StoreError {
@@ -19,7 +20,7 @@ pub enum StoreError {
     Write { path: PathBuf, error: std::io::Error },
     #[error("cannot read {what}: {message}, {path}")]
     Read { what: &'static str, path: PathBuf, message: String },
-    #[error("the directory already holds a run ({episodes} episodes); continue it with --resume, or write elsewhere with --out: {path}")]
+    #[error("the directory already holds a run ({}); continue it with --resume, or write elsewhere with --out: {path}", count(*episodes as u64, "episode"))]
     NotEmpty { path: PathBuf, episodes: usize },
     #[error("no run to resume (no config.json): {path}")]
     NoRun { path: PathBuf },

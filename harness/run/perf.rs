@@ -250,7 +250,7 @@ pub fn perf(
             .with_context(|| format!("the perf run at --jobs {jobs}, {}", dir.display()))?;
         summarize(&run_plan, &outcome).with_context(|| format!("the perf run at --jobs {jobs}, {}", dir.display()))?;
         let records = read_episodes(&dir.join("episodes.jsonl"))?;
-        eprintln!("perf: --jobs {jobs}: {} episodes in {:.1} s", records.len(), outcome.wall_s);
+        eprintln!("perf: --jobs {jobs}: {} in {:.1} s", crate::spec::words::count(records.len() as u64, "episode"), outcome.wall_s);
         speed.push((jobs, records.len() as f64 / outcome.wall_s));
         rows.extend(run_rows(jobs, &outcome, &records));
     }

@@ -83,13 +83,13 @@ pub fn default_jobs() -> usize {
 
 fn episode_line(done: usize, total: usize, r: &EpisodeRecord, rate: f64) -> String {
     let mut line = format!(
-        "[{done:>3}/{total}] {} #{}: {} (measure {:.3} {}, {} steps, {:.1} s) — running success {:.0}%",
+        "[{done:>3}/{total}] {} #{}: {} (measure {:.3} {}, {}, {:.1} s) — running success {:.0}%",
         r.task,
         r.trial,
         r.outcome_word(),
         r.measure.unwrap_or(f64::NAN),
         r.measure_unit,
-        r.steps,
+        crate::spec::words::count(r.steps as u64, "step"),
         r.wall_time_s,
         100.0 * rate
     );

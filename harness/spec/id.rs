@@ -71,7 +71,8 @@ macro_rules! id_type {
 
         impl fmt::Display for $name {
             fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-                f.write_str(&self.0)
+                // `pad`, not `write_str`: a table's `{:<18}` pads an id as it pads a string.
+                f.pad(&self.0)
             }
         }
 
@@ -142,6 +143,7 @@ mod tests {
         assert_eq!(serde_json::to_string(&id).unwrap(), "\"office\"");
         let owned = String::from("office");
         assert!(id == "office" && id == *"office" && id == owned && owned == id);
+        assert_eq!(format!("[{id:<8}]"), "[office  ]", "padded as a string is");
         let e = serde_json::from_str::<TaskId>("\"Safe_Open\"").unwrap_err().to_string();
         assert!(e.contains("`Safe_Open` is not a valid id"), "{e}");
     }

@@ -11,6 +11,7 @@ pub mod sweep;
 pub mod task;
 mod task_rules;
 pub mod validate;
+pub mod words;
 pub mod yaml;
 
 pub use load::{load_tasks, parse_tasks, SpecError, Tasks};

@@ -28,7 +28,8 @@ pub struct ViewerCameraConfig {
 }
 
 impl Default for VideoConfig {
-    /// flowbench.yaml's values, for configs saved before videos existed.
+    /// The values videos came with, for configs saved before videos existed (a recorded
+    /// config's hash must not change); flowbench.yaml's own size is larger.
     fn default() -> Self {
         Self {
             width: 320,

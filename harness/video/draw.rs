@@ -95,6 +95,12 @@ pub struct Overlay {
     pub path: Vec<Isometry3<f64>>,
 }
 
+/// How many pixels the overlay's half-widths grow by for a frame `height` pixels tall: none up
+/// to 240 rows, one more per further 240, so a line keeps its share of the frame.
+pub fn grow_px(height: usize) -> i64 {
+    (height / 240).saturating_sub(1) as i64
+}
+
 /// The colour of a track's segment `k` of `segments`, by its time along the horizon.
 pub fn horizon_colour(k: usize, segments: usize) -> Rgb {
     let at = (k as f64 + 0.5) / segments.max(1) as f64;
@@ -104,29 +110,30 @@ pub fn horizon_colour(k: usize, segments: usize) -> Rgb {
 /// Draws the planned path (a white polyline, an x/y/z = red/green/blue triad per waypoint), then
 /// the flow over it (segments coloured by time) and the query points (cyan dots).
 pub fn draw_overlay(canvas: &mut Canvas, cam: &ViewerCamera, overlay: &Overlay) {
+    let grow = grow_px(canvas.height);
     let segment = |canvas: &mut Canvas, a: &Point3<f64>, b: &Point3<f64>, r: i64, c: Rgb| {
         if let Some((pa, pb)) = cam.project_segment(a, b) {
             canvas.line(pa, pb, r, c);
         }
     };
     for w in overlay.path.windows(2) {
-        segment(canvas, &w[0].translation.vector.into(), &w[1].translation.vector.into(), 1, PATH);
+        segment(canvas, &w[0].translation.vector.into(), &w[1].translation.vector.into(), 1 + grow, PATH);
     }
     for x in &overlay.path {
         let o: Point3<f64> = x.translation.vector.into();
         for (axis, c) in [Vector3::x(), Vector3::y(), Vector3::z()].iter().zip(AXES) {
-            segment(canvas, &o, &(o + x.rotation * axis * TRIAD_M), 0, c);
+            segment(canvas, &o, &(o + x.rotation * axis * TRIAD_M), grow, c);
         }
     }
     for track in &overlay.tracks {
         let segments = track.len().saturating_sub(1);
         for (k, w) in track.windows(2).enumerate() {
-            segment(canvas, &w[0], &w[1], 0, horizon_colour(k, segments));
+            segment(canvas, &w[0], &w[1], grow, horizon_colour(k, segments));
         }
     }
     for track in &overlay.tracks {
         if let Some(p) = track.first().and_then(|q| cam.project(q)) {
-            canvas.dot(p, 1, QUERY);
+            canvas.dot(p, 1 + grow, QUERY);
         }
     }
 }
@@ -141,6 +148,26 @@ mod tests {
 
     fn lit(c: &Canvas, colour: Rgb) -> usize {
         c.rgb.chunks_exact(3).filter(|p| *p == colour).count()
+    }
+
+    #[test]
+    fn the_overlay_grows_with_the_frame() {
+        assert_eq!((grow_px(120), grow_px(240), grow_px(360), grow_px(480)), (0, 0, 0, 1));
+        // At flowbench.yaml's 480 rows a horizontal flow segment is 3 px tall, not 1.
+        let view = |width, height| crate::sim::View {
+            position: Point3::new(1.0, 0.0, 0.5),
+            look_at: Point3::new(0.0, 0.0, 0.5),
+            fovy_deg: 60.0,
+            width,
+            height,
+        };
+        let flat = vec![Point3::new(0.0, 0.1, 0.5), Point3::new(0.0, -0.1, 0.5)];
+        let rows_lit = |width, height| {
+            let mut c = blank(width, height);
+            draw_overlay(&mut c, &ViewerCamera::new(&view(width, height)), &Overlay { tracks: vec![flat.clone()], path: Vec::new() });
+            (0..height).filter(|&y| c.pixel(width / 2, y) == HORIZON[3]).count()
+        };
+        assert_eq!((rows_lit(320, 240), rows_lit(640, 480)), (1, 3));
     }
 
     #[test]
