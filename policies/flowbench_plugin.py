@@ -38,6 +38,7 @@ import importlib.util
 import math
 import os
 import sys
+import sysconfig
 import traceback
 
 import numpy as np
@@ -128,8 +129,32 @@ def predict(model, scene, query, instruction, horizon, seed):
     return out
 
 
+# The harness's own Python files: a location in one of them says nothing to a plugin's author.
+HARNESS_FILES = {os.path.join(os.path.dirname(os.path.abspath(__file__)), f) for f in ("flowbench_plugin.py", "sealed.py", "serve.py")}
+
+
+def user_frame(filename):
+    """Whether a traceback frame is the user's: not the harness's glue, not the import machinery
+    (``<frozen importlib._bootstrap>``, the standard library's importlib)."""
+    if filename.startswith("<"):
+        return False
+    path = os.path.abspath(filename)
+    return path not in HARNESS_FILES and f"{os.sep}importlib{os.sep}" not in path
+
+
+# Installed code (the standard library, site-packages): a plugin's author looks for their own line.
+LIBRARY_DIRS = tuple({os.path.abspath(p) + os.sep for k, p in sysconfig.get_paths().items() if k in ("stdlib", "platstdlib", "purelib", "platlib")})
+
+
 def describe(exc, tb=None):
-    """One line for an exception: its type and message, and where in the plugin it was raised."""
-    frames = traceback.extract_tb(tb or exc.__traceback__)
-    where = f" (at {os.path.basename(frames[-1].filename)}:{frames[-1].lineno} in {frames[-1].name})" if frames else ""
+    """One line for an exception: its type and message, and where in the user's code it was
+    raised: the innermost frame of their own files, else of the libraries they called; none when
+    the harness itself refused (no such class: its message says so). A syntax error is located
+    in the file it is in."""
+    if isinstance(exc, SyntaxError) and exc.filename:
+        return f"{type(exc).__name__}: {exc.msg} (at {os.path.basename(exc.filename)}:{exc.lineno})"
+    frames = [f for f in traceback.extract_tb(tb or exc.__traceback__) if user_frame(f.filename)]
+    own = [f for f in frames if not os.path.abspath(f.filename).startswith(LIBRARY_DIRS)]
+    at = (own or frames or [None])[-1]
+    where = f" (at {os.path.basename(at.filename)}:{at.lineno} in {at.name})" if at else ""
     return f"{type(exc).__name__}: {exc}{where}"

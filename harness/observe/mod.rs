@@ -8,6 +8,7 @@ pub mod depth_noise;
 pub mod downsample;
 pub mod query;
 pub mod robot_mask;
+pub mod shortfall;
 
 use nalgebra::Point3;
 

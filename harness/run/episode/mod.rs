@@ -200,7 +200,7 @@ impl<'a> Episode<'a> {
         let rng = SeedRng::new(splitmix64(self.spec.seed ^ u64::from(step)));
         let obs = self.observe(&rng)?;
         if obs.query.is_empty() {
-            self.hold_without_queries()?;
+            self.hold_without_queries(obs.shortfall)?;
         } else {
             self.empty_queries = 0;
             let flow = self.predict(&obs, step, &rng)?;

@@ -15,6 +15,7 @@ use crate::observe::depth_noise::add_depth_noise;
 use crate::observe::downsample::{farthest_point_sample, voxel_downsample};
 use crate::observe::query::{select_query, QuerySource};
 use crate::observe::robot_mask::{removal_mask, robot_pixels};
+use crate::observe::shortfall::{diagnose, Shortfall};
 use crate::observe::{Cloud, Intrinsics, ObserveError};
 use crate::sim::{Engine, SimError};
 use crate::spec::seed::SeedRng;
@@ -48,6 +49,8 @@ pub struct Observation {
     /// Indices into `cloud` (padded to the cap by resampling), empty when no point qualifies.
     pub query: Vec<usize>,
     pub tcp_cam: Point3<f64>,
+    /// Why `query` is empty, when it is (only words for the `no_query_points` message).
+    pub shortfall: Option<Shortfall>,
 }
 
 /// Observes the scene. `object_labels` are the instructed object's segments, which query points
@@ -84,7 +87,8 @@ pub fn observe_scene(
         QuerySource::Object => object_labels.contains(&l),
     };
     let q = select_query(&cloud, &tcp_cam, on_object, &cfg.observe.query, rng, &mut anchor_rng);
-    Ok(Observation { cloud, query: q.indices, tcp_cam })
+    let shortfall = q.is_empty().then(|| diagnose(&tcp_cam, &k, removed.as_deref(), &cloud, on_object, cfg.observe.query.radius_m));
+    Ok(Observation { cloud, query: q.indices, tcp_cam, shortfall })
 }
 
 impl Episode<'_> {
@@ -99,11 +103,14 @@ impl Episode<'_> {
     }
 
     /// A step without query points: the arm holds for one control period, and after
-    /// `observe.max_empty_queries` such steps in a row the episode ends.
-    pub(super) fn hold_without_queries(&mut self) -> Result<(), Ending> {
+    /// `observe.max_empty_queries` such steps in a row the episode ends, saying why the last
+    /// step found none (`shortfall`).
+    pub(super) fn hold_without_queries(&mut self, shortfall: Option<Shortfall>) -> Result<(), Ending> {
         self.empty_queries += 1;
         if self.empty_queries >= self.spec.cfg.observe.max_empty_queries {
-            return Err(Ending::fail(FailureLabel::NoQueryPoints, format!("{} steps in a row without query points", self.empty_queries)));
+            let why = shortfall.map(|s| format!(": {s}")).unwrap_or_default();
+            let steps = crate::spec::words::count(self.empty_queries, "step");
+            return Err(Ending::fail(FailureLabel::NoQueryPoints, format!("{steps} in a row without query points{why}")));
         }
         self.engine.recorder.step_planned(None);
         self.ctl.hold(&mut self.engine, 1.0 / self.spec.cfg.control.control_hz)?;
