@@ -1,5 +1,5 @@
 //! The flowbench command line: `run` the benchmark (resumable, on N worker processes), `list`
-//! the tasks, `check` a tasks file, `compare` two runs, `sweep` a grid or variants of config
+//! the tasks, `models` the model kinds, `check` a tasks file, `compare` two runs, `sweep` a grid or variants of config
 //! keys, `gate` a run against a baseline, `leaderboard`, `render` one episode's video, `perf` the
 //! speed benchmark, `reproduce` a committed run; `worker` and `slot` are the drivers' own. Exit
 //! codes: 0 ok, 1 the gate found a regression or a rerun differs, 2 an error.
@@ -14,6 +14,7 @@ mod gate;
 mod interrupt;
 mod leaderboard;
 mod list;
+mod models;
 mod output;
 mod overrides;
 mod perf;
@@ -42,6 +43,8 @@ enum Command {
     /// Print the tasks of a tasks file; with --backend, mark the tasks it cannot model as n/a;
     /// with --long, each task's description.
     List(list::ListArgs),
+    /// The built-in model kinds, their string and map forms, and the noisy wrapper's parameters.
+    Models(models::ModelsArgs),
     /// Validate a tasks file (and the config, with --config/--set).
     Check(check::CheckArgs),
     /// Compare two runs task by task (McNemar on shared seeds, else Newcombe/Fisher); write compare.md and compare.csv.
@@ -89,6 +92,7 @@ fn dispatch(command: Command) -> Result<ExitCode> {
     match command {
         Command::Run(args) => done(run::run_command(args)),
         Command::List(args) => done(list::list_command(args)),
+        Command::Models(args) => done(models::models_command(args)),
         Command::Check(args) => done(check::check_command(args)),
         Command::Compare(args) => done(compare::compare_command(args)),
         Command::Sweep(args) => done(sweep::sweep_command(args)),

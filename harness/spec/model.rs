@@ -8,18 +8,111 @@ use std::fmt;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use serde_json::{Map, Value};
 
+/// One built-in model kind: the parser takes its fields and its string form from here, and
+/// `flowbench models` prints this table.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ModelKind {
+    pub kind: &'static str,
+    /// The string form (`--model`), `None` for a kind written only as a map.
+    pub string_form: Option<&'static str>,
+    /// The fields of the map form besides `kind`.
+    pub fields: &'static [&'static str],
+    /// Whether it reads simulator state ([`ModelSpec::privileged`]).
+    pub privileged: bool,
+    pub about: &'static str,
+}
+
+/// Every model kind, in documentation order (docs/models.md).
+pub const MODEL_KINDS: [ModelKind; 6] = [
+    ModelKind {
+        kind: "oracle",
+        string_form: Some("oracle"),
+        fields: &[],
+        privileged: true,
+        about: "the ground-truth motion of the task's part: the reference ceiling",
+    },
+    ModelKind { kind: "null", string_form: Some("null"), fields: &[], privileged: false, about: "every point stays put: the floor" },
+    ModelKind {
+        kind: "reversed",
+        string_form: Some("reversed"),
+        fields: &[],
+        privileged: true,
+        about: "the oracle's motion backwards: a model that gets the direction wrong",
+    },
+    ModelKind {
+        kind: "noisy",
+        string_form: Some("noisy:KEY=VALUE,…"),
+        fields: &["sigma", "bias_deg", "scale", "leak_deg", "outlier_frac", "outlier_cm", "drop_frac", "base"],
+        privileged: true,
+        about: "the flow error model around `base` (the oracle unless given; privileged as its base is)",
+    },
+    ModelKind {
+        kind: "python",
+        string_form: Some("python:PATH.py:Class or python:package.module:Class"),
+        fields: &["path", "module", "class", "kwargs"],
+        privileged: false,
+        about: "a plugin class, sealed in its own process (flow.isolation)",
+    },
+    ModelKind {
+        kind: "server",
+        string_form: Some("server:http://HOST:PORT"),
+        fields: &["url"],
+        privileged: false,
+        about: "a model server speaking flowbench's HTTP protocol",
+    },
+];
+
+/// One parameter of the `noisy` wrapper, with its default.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NoiseParam {
+    pub key: &'static str,
+    pub default: f64,
+    pub about: &'static str,
+}
+
+/// The `noisy` wrapper's parameters, in documentation order: the parser's, the defaults', and
+/// `flowbench models`' one list.
+pub const NOISE_PARAMS: [NoiseParam; 7] = [
+    NoiseParam { key: "sigma", default: 0.0, about: "Gaussian noise on every predicted position after the start, σ in cm" },
+    NoiseParam {
+        key: "bias_deg",
+        default: 0.0,
+        about: "every displacement rotated by this angle about the horizontal axis across the motion",
+    },
+    NoiseParam { key: "scale", default: 1.0, about: "displacements multiplied by this factor" },
+    NoiseParam { key: "leak_deg", default: 0.0, about: "step k turns by k × this angle about the vertical through the points' centroid" },
+    NoiseParam { key: "outlier_frac", default: 0.0, about: "fraction of points whose track is a random walk, in [0, 1]" },
+    NoiseParam { key: "outlier_cm", default: 5.0, about: "length of each outlier step, cm" },
+    NoiseParam { key: "drop_frac", default: 0.0, about: "fraction of points the model drops (they stay at the start), in [0, 1]" },
+];
+
+/// The string forms, for messages.
+fn string_forms() -> String {
+    MODEL_KINDS.iter().filter_map(|k| k.string_form).collect::<Vec<_>>().join(", ")
+}
+
+/// The kind names, for messages.
+fn kind_names() -> String {
+    MODEL_KINDS.iter().map(|k| k.kind).collect::<Vec<_>>().join(", ")
+}
+
+/// The kind `kind` of the table.
+pub fn model_kind(kind: &str) -> Option<&'static ModelKind> {
+    MODEL_KINDS.iter().find(|k| k.kind == kind)
+}
+
 /// Why a `run.model` value names no model.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ModelSpecError {
-    #[error("unknown model `{0}` (models: oracle, null, reversed, noisy:k=v,…, python:PATH:Class, server:http://127.0.0.1:PORT)")]
+    #[error("unknown model `{0}` (models: {forms}; `flowbench models` lists them)", forms = string_forms())]
     UnknownModel(String),
-    #[error("unknown model kind `{0}` (oracle, null, reversed, noisy, python, server)")]
+    #[error("unknown model kind `{0}` ({kinds}; `flowbench models` lists them)", kinds = kind_names())]
     UnknownKind(String),
     #[error("model `{kind}` takes no arguments, got `{text}`")]
     TakesNoArguments { kind: String, text: String },
     #[error("a model is a string (e.g. `oracle`, `noisy:sigma=2`) or a map with `kind`")]
     NotAModel,
-    #[error("a model map needs `kind` (oracle, null, reversed, noisy, python, server)")]
+    #[error("a model map needs `kind` ({kinds})", kinds = kind_names())]
     NoKind,
     #[error("model kind `{kind}` has no field `{field}` (fields: {allowed})")]
     UnknownField { kind: String, field: String, allowed: String },
@@ -79,13 +172,26 @@ pub struct NoiseParams {
 }
 
 impl Default for NoiseParams {
+    /// [`NOISE_PARAMS`]' defaults.
     fn default() -> Self {
-        Self { sigma: 0.0, bias_deg: 0.0, scale: 1.0, leak_deg: 0.0, outlier_frac: 0.0, outlier_cm: 5.0, drop_frac: 0.0 }
+        let mut p = Self { sigma: 0.0, bias_deg: 0.0, scale: 0.0, leak_deg: 0.0, outlier_frac: 0.0, outlier_cm: 0.0, drop_frac: 0.0 };
+        for param in NOISE_PARAMS {
+            p.set(param.key, param.default).expect("the table's keys are the fields");
+        }
+        p
     }
 }
 
-/// The parameter names of `noisy:`, in documentation order.
-pub const NOISE_KEYS: [&str; 7] = ["sigma", "bias_deg", "scale", "leak_deg", "outlier_frac", "outlier_cm", "drop_frac"];
+/// The parameter names of `noisy:`, in documentation order ([`NOISE_PARAMS`]).
+pub const NOISE_KEYS: [&str; 7] = {
+    let mut keys = [""; 7];
+    let mut i = 0;
+    while i < keys.len() {
+        keys[i] = NOISE_PARAMS[i].key;
+        i += 1;
+    }
+    keys
+};
 
 impl NoiseParams {
     fn set(&mut self, key: &str, v: f64) -> Result<(), ModelSpecError> {
@@ -227,17 +333,12 @@ impl ModelSpec {
         let text = |key: &'static str| -> Result<&str, ModelSpecError> {
             map.get(key).and_then(Value::as_str).ok_or(ModelSpecError::NeedsString { kind: kind.to_string(), key })
         };
+        let Some(table) = model_kind(kind) else { return Err(ModelSpecError::UnknownKind(kind.to_string())) };
+        fields(table.fields)?;
         match kind {
-            "oracle" | "null" | "reversed" => {
-                fields(&[])?;
-                Self::parse(kind)
-            }
-            "noisy" => {
-                fields(&[NOISE_KEYS.as_slice(), &["base"]].concat())?;
-                Self::noisy_from_map(map)
-            }
+            "oracle" | "null" | "reversed" => Self::parse(kind),
+            "noisy" => Self::noisy_from_map(map),
             "python" => {
-                fields(&["path", "module", "class", "kwargs"])?;
                 let target = match (map.get("path"), map.get("module")) {
                     (Some(_), None) => text("path")?,
                     (None, Some(_)) => text("module")?,
@@ -250,10 +351,7 @@ impl ModelSpec {
                 };
                 Self::python(target, text("class")?, kwargs)
             }
-            "server" => {
-                fields(&["url"])?;
-                Self::server(text("url")?)
-            }
+            "server" => Self::server(text("url")?),
             other => Err(ModelSpecError::UnknownKind(other.to_string())),
         }
     }
@@ -384,6 +482,30 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_kinds_table_is_what_the_parser_takes() {
+        // Every kind of the table parses as a map, and nothing else does.
+        for k in MODEL_KINDS {
+            let mut m = Map::new();
+            m.insert("kind".into(), Value::String(k.kind.into()));
+            let needs = |f: &str| ["class", "url"].contains(&f);
+            for f in k.fields.iter().filter(|f| needs(f)) {
+                m.insert((*f).into(), Value::String(if *f == "url" { "http://h:1".into() } else { "M".into() }));
+            }
+            if k.kind == "python" {
+                m.insert("path".into(), Value::String("m.py".into()));
+            }
+            let spec = ModelSpec::from_map(&m).unwrap_or_else(|e| panic!("{}: {e}", k.kind));
+            assert_eq!(spec.privileged(), k.privileged, "{}", k.kind);
+            m.insert("no_such_field".into(), Value::Null);
+            assert!(matches!(ModelSpec::from_map(&m), Err(ModelSpecError::UnknownField { .. })), "{}", k.kind);
+        }
+        // The noisy fields are its parameters and `base`; the defaults are the table's.
+        assert_eq!(model_kind("noisy").unwrap().fields, [NOISE_KEYS.as_slice(), &["base"]].concat());
+        assert_eq!(NoiseParams::default().values(), NOISE_PARAMS.map(|p| p.default));
+        assert_eq!(NoiseParams::default().outlier_cm, 5.0);
+    }
+
+    #[test]
     fn string_forms_parse_and_print_back() {
         for s in [
             "oracle",
@@ -457,6 +579,9 @@ mod tests {
         let e = ModelSpec::from_value(&serde_json::json!({"kind": "noisy", "sigmaa": 1})).unwrap_err().to_string();
         assert!(e.contains("no field `sigmaa`"), "{e}");
         let e = ModelSpec::from_value(&serde_json::json!({"kind": "noisy", "base": {"kind": "nope"}})).unwrap_err();
-        assert_eq!(e.to_string(), "base: unknown model kind `nope` (oracle, null, reversed, noisy, python, server)");
+        assert_eq!(
+            e.to_string(),
+            "base: unknown model kind `nope` (oracle, null, reversed, noisy, python, server; `flowbench models` lists them)"
+        );
     }
 }

@@ -59,6 +59,15 @@ fn bad_input_exits_non_zero_with_one_line_naming_the_problem() {
     assert!(code == 2 && text.contains("no plugin file") && text.contains("no_such_model.py"), "{text}");
     // A start that failed leaves no half-made run folder.
     assert!(!std::path::Path::new(out).exists(), "{out} left behind");
+    // A plugin that does not load is located in the user's file, never in the harness's glue.
+    let broken = dir.join("broken.py");
+    std::fs::write(&broken, "import numpy\ndef oops(:\n").unwrap();
+    let model = format!("python:{}:M", broken.display());
+    let (code, text) = flowbench(&["run", "--model", &model, "--tasks", "safe-open", "--trials", "1", "--out", out]);
+    assert!(code == 2 && text.contains("SyntaxError") && text.contains("(at broken.py:2)") && !text.contains("<frozen"), "{text}");
+    let (code, text) =
+        flowbench(&["run", "--model", "python:tests/plugins/faulty.py:NoSuch", "--tasks", "safe-open", "--trials", "1", "--out", out]);
+    assert!(code == 2 && text.contains("has no class NoSuch") && !text.contains("flowbench_plugin.py"), "{text}");
     let bad = root().join("tests/cases/invalid-unknown-field.yaml");
     let (code, text) = flowbench(&["check", bad.to_str().unwrap()]);
     assert!(code == 2 && text.contains("invalid-unknown-field.yaml"), "{text}");
@@ -66,6 +75,10 @@ fn bad_input_exits_non_zero_with_one_line_naming_the_problem() {
     assert!(code == 0 && text.contains("18 tasks"), "{text}");
     let (code, text) = flowbench(&["list"]);
     assert!(code == 0 && text.lines().count() == 19 && text.contains("drawer-open-pull") && !text.contains("n/a"), "{text}");
+    // The columns line up: every instruction starts where the header's does.
+    assert!(text.lines().skip(1).all(|l| l.chars().nth(19) == Some('"')), "{text}");
+    // `render` asks for an episode by trial or by seed.
+    refused(&["render", "--task", "safe-open"], "--seed S");
     // SAPIEN has no cloth: the fold is listed as n/a, every other task as usual.
     let (code, text) = flowbench(&["list", "--backend", "sapien"]);
     assert!(code == 0 && text.lines().count() == 19, "{text}");
@@ -73,6 +86,36 @@ fn bad_input_exits_non_zero_with_one_line_naming_the_problem() {
     assert!(na.len() == 1 && na[0].starts_with("clothes-fold") && na[0].contains("cloth"), "{text}");
     let (code, text) = flowbench(&["list", "--backend", "bullet"]);
     assert!(code == 2 && text.contains("bullet"), "{text}");
+}
+
+#[test]
+fn models_lists_every_kind_and_noisy_parameter_of_the_parser_s_table() {
+    let text = stdout_of(&["models"]);
+    for k in flowbench::spec::model::MODEL_KINDS {
+        assert!(text.lines().any(|l| l.starts_with(&format!("{:<9} {}", k.kind, k.about))), "{}: {text}", k.kind);
+        assert!(
+            text.contains(&format!("map fields: {}", if k.fields.is_empty() { "(none)".into() } else { k.fields.join(", ") })),
+            "{text}"
+        );
+    }
+    for p in flowbench::spec::model::NOISE_PARAMS {
+        assert!(text.contains(&format!("  {:<13} {:<4} {}", p.key, p.default, p.about)), "{}: {text}", p.key);
+    }
+}
+
+#[test]
+fn list_into_a_closed_pipe_is_no_panic() {
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_flowbench"))
+        .args(["list", "--long"])
+        .current_dir(root())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take()); // `| head` that has read its lines and gone
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success() && !err.contains("panicked"), "{:?}: {err}", out.status);
 }
 
 #[test]
