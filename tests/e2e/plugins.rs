@@ -164,8 +164,14 @@ fn a_slow_or_dead_server_is_a_model_error_and_a_missing_one_stops_the_run() {
     drop(slow);
 
     let dying = Server::start("tests/plugins/faulty.py:Faulty", r#"{"faults": {"open Safe": "exit"}}"#);
-    // One worker, in this order: the server dies in safe-open, and mug-pickup finds it gone.
-    let rs = run(&dir.join("dying"), &["--jobs", "1", "--model", &format!("server:{}", dying.url), "--tasks", "safe-open,mug-pickup"]);
+    // One worker, in this order: the server dies in safe-open, and mug-pickup finds it gone. With
+    // every episode a model_error, the run exits 2 with the first one's message.
+    let out = dir.join("dying");
+    let model = format!("server:{}", dying.url);
+    let args = ["run", "--trials", "1", "--jobs", "1", "--model", &model, "--tasks", "safe-open,mug-pickup", "--out", out.to_str().unwrap()];
+    let (code, text) = flowbench_in(&root(), &args);
+    assert!(code == 2 && text.contains("every episode (2) ended as model_error"), "{text}");
+    let rs = run_episodes(&out);
     assert_model_error(&rs[1], "down or unreachable");
     assert_model_error(&rs[0], "model server");
 

@@ -11,11 +11,22 @@ use crate::util::{flowbench_in, root, run_episodes, scratch};
 
 /// Runs flowbench from the project root into `out`; returns the log, asserting it exits 0.
 fn run(out: &Path, args: &[&str]) -> String {
+    let (code, text) = run_code(out, args);
+    assert!(code == 0, "flowbench {args:?} failed:\n{text}");
+    text
+}
+
+/// Runs flowbench from the project root into `out`: its exit code and log.
+fn run_code(out: &Path, args: &[&str]) -> (i32, String) {
     let mut all = vec!["run", "--trials", "1", "--jobs", "1", "--out", out.to_str().unwrap()];
     all.extend_from_slice(args);
-    let (code, text) = flowbench_in(&root(), &all);
-    assert!(code == 0, "flowbench {all:?} failed:\n{text}");
-    text
+    flowbench_in(&root(), &all)
+}
+
+/// A run whose every episode is a `model_error`: its files are written, and it exits 2 saying so.
+fn run_of_model_errors(out: &Path, args: &[&str]) {
+    let (code, text) = run_code(out, args);
+    assert!(code == 2 && text.contains("ended as model_error"), "flowbench {args:?}:\n{text}");
 }
 
 fn json(path: &Path) -> serde_json::Value {
@@ -34,8 +45,8 @@ fn a_sealed_plugin_cannot_reach_the_simulator_and_an_in_process_one_can() {
     // the joint controller only Rust does; the render scene's MjvGeoms stay reachable). The
     // plugin snoops at its second prediction, once the controller exists.
     let model = ["--model", "python:tests/plugins/snoop.py:Snoop", "--tasks", "mug-pickup", "--controller", "osc"];
-    run(&dir.join("sealed"), &model);
-    run(&dir.join("inside"), &[&model[..], &["--set", "flow.isolation=in_process"]].concat());
+    run_of_model_errors(&dir.join("sealed"), &model);
+    run_of_model_errors(&dir.join("inside"), &[&model[..], &["--set", "flow.isolation=in_process"]].concat());
     let sealed = run_episodes(&dir.join("sealed"));
     let inside = run_episodes(&dir.join("inside"));
     // The plugin reports what it found by raising at its first prediction.
