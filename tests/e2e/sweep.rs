@@ -74,7 +74,7 @@ fn a_sweep_runs_its_points_as_runs_and_resumes() {
     std::fs::write(&saved, serde_json::to_string_pretty(&config).unwrap()).unwrap();
     let (code, text) = sweep(&file, &out);
     assert_eq!(code, 0, "{text}");
-    assert!(text.contains("1 episodes in") && text.contains("(1 already recorded"), "{text}");
+    assert!(text.contains("1 episode in") && text.contains("(1 already recorded"), "{text}");
     assert_eq!(run_episodes(&out.join("model=oracle")).len(), 2);
 
     // A changed config at a point is refused, naming the point and the change.
