@@ -128,7 +128,9 @@ fn resumed_config(args: &RunArgs, dir: &std::path::Path) -> Result<(Config, Valu
             dir.display()
         );
     }
-    Ok((cfg, new, dir.to_path_buf(), now > was))
+    // The saved tree as it is, unless the trial count grows (then config.json is rewritten).
+    let top_up = now > was;
+    Ok((cfg, if top_up { new } else { old }, dir.to_path_buf(), top_up))
 }
 
 /// results/runs/<UTC time>-<backend>-<model label, made path-safe>.
