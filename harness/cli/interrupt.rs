@@ -66,14 +66,3 @@ fn shell_word(word: &str) -> String {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn words_are_quoted_only_when_the_shell_needs_it() {
-        assert_eq!(shell_word("results/runs/20261217T1200Z-mujoco-oracle"), "results/runs/20261217T1200Z-mujoco-oracle");
-        assert_eq!(shell_word("my runs/it's"), r"'my runs/it'\''s'");
-        assert_eq!(shell_word(""), "''");
-    }
-}

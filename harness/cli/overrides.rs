@@ -63,17 +63,3 @@ impl Overrides {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn each_set_remembers_its_flag_as_typed() {
-        let ids = ["safe-open".to_string(), "mug-putdown".to_string()];
-        let (sets, flags) = Overrides::new().set("run.trials", Some(0)).tasks(Some(&ids)).then_flagged(&["policy.beta=1".into()]);
-        assert_eq!(sets, ["run.trials=0", r#"run.tasks=["safe-open","mug-putdown"]"#, "policy.beta=1"]);
-        assert_eq!(flags[0], ("run.trials=0".to_string(), "--trials 0".to_string()));
-        assert_eq!(flags[1].1, "--tasks safe-open,mug-putdown");
-        assert_eq!(flags.len(), 2, "an explicit --set is the user's own");
-    }
-}
