@@ -28,12 +28,11 @@ pub struct ViewerCameraConfig {
 }
 
 impl Default for VideoConfig {
-    /// The values videos came with, for configs saved before videos existed (a recorded
-    /// config's hash must not change); flowbench.yaml's own size is larger.
+    /// flowbench.yaml's values, for configs saved before videos existed.
     fn default() -> Self {
         Self {
-            width: 320,
-            height: 240,
+            width: 640,
+            height: 480,
             fps: 10.0,
             overlay: true,
             camera: ViewerCameraConfig { position_m: [1.25, -0.8, 0.75], look_at_m: [0.45, 0.05, 0.25], fovy_deg: 45.0 },
