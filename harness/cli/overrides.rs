@@ -62,4 +62,3 @@ impl Overrides {
         (self.sets, self.flags)
     }
 }
-

@@ -168,7 +168,8 @@ fn a_slow_or_dead_server_is_a_model_error_and_a_missing_one_stops_the_run() {
     // every episode a model_error, the run exits 2 with the first one's message.
     let out = dir.join("dying");
     let model = format!("server:{}", dying.url);
-    let args = ["run", "--trials", "1", "--jobs", "1", "--model", &model, "--tasks", "safe-open,mug-pickup", "--out", out.to_str().unwrap()];
+    let args =
+        ["run", "--trials", "1", "--jobs", "1", "--model", &model, "--tasks", "safe-open,mug-pickup", "--out", out.to_str().unwrap()];
     let (code, text) = flowbench_in(&root(), &args);
     assert!(code == 2 && text.contains("every episode (2) ended as model_error"), "{text}");
     let rs = run_episodes(&out);
