@@ -185,7 +185,8 @@ fn make_view(
         rgb: true,
         remove_robot: req.embodiment != Embodiment::Robot,
     };
-    let (cloud, k) = timed(&mut times.scan_s, || scan(engine, &opts, &mut root.fork("scan")))?;
+    let scanned = timed(&mut times.scan_s, || scan(engine, &opts, &mut root.fork("scan")))?;
+    let (cloud, k) = (scanned.cloud, scanned.intrinsics);
     let labelled = timed(&mut times.label_s, || label(req, engine, trial, &start, &cloud, &root))?;
     Ok(Clip {
         task: req.task.id.to_string(),

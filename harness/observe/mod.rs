@@ -9,6 +9,7 @@ pub mod downsample;
 pub mod query;
 pub mod robot_mask;
 pub mod scan;
+pub mod shortfall;
 
 use nalgebra::Point3;
 

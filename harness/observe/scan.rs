@@ -45,12 +45,20 @@ fn crop_to_workspace(cloud: &Cloud, camera: &Isometry3<f64>, ws: &[[f64; 2]; 3])
     cloud.select(&keep)
 }
 
-/// Scans the scene, with the intrinsics of the rendered frame.
+/// One scan: the cloud, the intrinsics of the rendered frame, and which pixels the robot mask
+/// removed (when it removed any), for saying why no query point was found.
+pub struct Scan {
+    pub cloud: Cloud,
+    pub intrinsics: Intrinsics,
+    pub removed: Option<Vec<bool>>,
+}
+
+/// Scans the scene.
 ///
 /// The perception knobs (`observe.depth_noise_m`, `observe.robot_mask`) each draw from their own
 /// stream, forked from `rng` before anything draws, so turning one on leaves the other's draws
 /// (and FPS's, which uses `rng` itself) as they were; at their defaults they draw nothing.
-pub fn scan(engine: &mut dyn Engine, opts: &ScanOptions<'_>, rng: &mut SeedRng) -> Result<(Cloud, Intrinsics), ScanError> {
+pub fn scan(engine: &mut dyn Engine, opts: &ScanOptions<'_>, rng: &mut SeedRng) -> Result<Scan, ScanError> {
     let cfg = opts.observe;
     let (mut noise_rng, mut mask_rng) = (rng.fork("depth-noise"), rng.fork("robot-mask"));
     let mut frame = engine.render(opts.rgb)?;
@@ -63,5 +71,6 @@ pub fn scan(engine: &mut dyn Engine, opts: &ScanOptions<'_>, rng: &mut SeedRng) 
     });
     let raw = backproject(&frame.depth, &frame.labels, frame.rgb.as_deref(), removed.as_deref(), &k, &bp)?;
     let raw = crop_to_workspace(&raw, opts.camera, &cfg.workspace_m);
-    Ok((farthest_point_sample(&voxel_downsample(&raw, cfg.voxel_m), cfg.max_points, rng), k))
+    let cloud = farthest_point_sample(&voxel_downsample(&raw, cfg.voxel_m), cfg.max_points, rng);
+    Ok(Scan { cloud, intrinsics: k, removed })
 }

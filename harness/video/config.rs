@@ -31,8 +31,8 @@ impl Default for VideoConfig {
     /// flowbench.yaml's values, for configs saved before videos existed.
     fn default() -> Self {
         Self {
-            width: 320,
-            height: 240,
+            width: 640,
+            height: 480,
             fps: 10.0,
             overlay: true,
             camera: ViewerCameraConfig { position_m: [1.25, -0.8, 0.75], look_at_m: [0.45, 0.05, 0.25], fovy_deg: 45.0 },

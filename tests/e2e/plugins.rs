@@ -125,6 +125,22 @@ fn each_bad_output_is_a_model_error_and_the_other_episodes_complete() {
 }
 
 #[test]
+fn a_run_whose_every_episode_is_a_model_error_exits_non_zero_with_the_reason() {
+    let dir = scratch("all-model-errors");
+    let cfg = write_model_config(
+        &dir,
+        r#"{kind: python, path: tests/plugins/faulty.py, class: Faulty, kwargs: {faults: {"open Safe": "raise"}}}"#,
+    );
+    let out = dir.join("run");
+    let (code, text) =
+        flowbench_in(&root(), &["run", "--config", &cfg, "--tasks", "safe-open", "--trials", "1", "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 2, "{text}");
+    let last = text.lines().find(|l| l.starts_with("error: ")).unwrap_or_default();
+    assert!(last.contains("every episode (1) ended as model_error") && last.contains("the model's weights are missing"), "{text}");
+    assert!(out.join("summary.json").is_file(), "the run's files are written all the same");
+}
+
+#[test]
 fn a_slow_or_dead_server_is_a_model_error_and_a_missing_one_stops_the_run() {
     let dir = scratch("server-faults");
     // One worker: the reference server answers one request at a time, so a second worker's
@@ -148,8 +164,15 @@ fn a_slow_or_dead_server_is_a_model_error_and_a_missing_one_stops_the_run() {
     drop(slow);
 
     let dying = Server::start("tests/plugins/faulty.py:Faulty", r#"{"faults": {"open Safe": "exit"}}"#);
-    // One worker, in this order: the server dies in safe-open, and mug-pickup finds it gone.
-    let rs = run(&dir.join("dying"), &["--jobs", "1", "--model", &format!("server:{}", dying.url), "--tasks", "safe-open,mug-pickup"]);
+    // One worker, in this order: the server dies in safe-open, and mug-pickup finds it gone. With
+    // every episode a model_error, the run exits 2 with the first one's message.
+    let out = dir.join("dying");
+    let model = format!("server:{}", dying.url);
+    let args =
+        ["run", "--trials", "1", "--jobs", "1", "--model", &model, "--tasks", "safe-open,mug-pickup", "--out", out.to_str().unwrap()];
+    let (code, text) = flowbench_in(&root(), &args);
+    assert!(code == 2 && text.contains("every episode (2) ended as model_error"), "{text}");
+    let rs = run_episodes(&out);
     assert_model_error(&rs[1], "down or unreachable");
     assert_model_error(&rs[0], "model server");
 

@@ -12,6 +12,7 @@ use nalgebra::{Isometry3, Point3};
 use crate::config::Config;
 use crate::observe::query::{select_query, QuerySource};
 use crate::observe::scan::{scan, ScanError, ScanOptions};
+use crate::observe::shortfall::{diagnose, Shortfall};
 use crate::observe::Cloud;
 use crate::sim::Engine;
 use crate::spec::seed::SeedRng;
@@ -25,6 +26,8 @@ pub struct Observation {
     /// Indices into `cloud` (padded to the cap by resampling), empty when no point qualifies.
     pub query: Vec<usize>,
     pub tcp_cam: Point3<f64>,
+    /// Why `query` is empty, when it is (only words for the `no_query_points` message).
+    pub shortfall: Option<Shortfall>,
 }
 
 /// Observes the scene (`observe::scan::scan`) and picks the query points around the TCP.
@@ -43,7 +46,8 @@ pub fn observe_scene(
 ) -> Result<Observation, ScanError> {
     let mut anchor_rng = rng.fork("query-anchor");
     let opts = ScanOptions { observe: &cfg.observe, fovy_deg: cfg.camera.fovy_deg, camera, rgb, remove_robot: cfg.observe.remove_robot };
-    let (cloud, _) = scan(engine, &opts, rng)?;
+    let scanned = scan(engine, &opts, rng)?;
+    let cloud = scanned.cloud;
     let tcp = engine.tcp_pose()?;
     let tcp_cam = camera.inverse_transform_point(&Point3::from(tcp.translation.vector));
     let on_object = |l: i32| match cfg.observe.query.source {
@@ -51,7 +55,9 @@ pub fn observe_scene(
         QuerySource::Object => object_labels.contains(&l),
     };
     let q = select_query(&cloud, &tcp_cam, on_object, &cfg.observe.query, rng, &mut anchor_rng);
-    Ok(Observation { cloud, query: q.indices, tcp_cam })
+    let removed = scanned.removed.as_deref();
+    let shortfall = q.is_empty().then(|| diagnose(&tcp_cam, &scanned.intrinsics, removed, &cloud, on_object, cfg.observe.query.radius_m));
+    Ok(Observation { cloud, query: q.indices, tcp_cam, shortfall })
 }
 
 impl Episode<'_> {
@@ -66,11 +72,14 @@ impl Episode<'_> {
     }
 
     /// A step without query points: the arm holds for one control period, and after
-    /// `observe.max_empty_queries` such steps in a row the episode ends.
-    pub(super) fn hold_without_queries(&mut self) -> Result<(), Ending> {
+    /// `observe.max_empty_queries` such steps in a row the episode ends, saying why the last
+    /// step found none (`shortfall`).
+    pub(super) fn hold_without_queries(&mut self, shortfall: Option<Shortfall>) -> Result<(), Ending> {
         self.empty_queries += 1;
         if self.empty_queries >= self.spec.cfg.observe.max_empty_queries {
-            return Err(Ending::fail(FailureLabel::NoQueryPoints, format!("{} steps in a row without query points", self.empty_queries)));
+            let why = shortfall.map(|s| format!(": {s}")).unwrap_or_default();
+            let steps = crate::spec::words::count(self.empty_queries, "step");
+            return Err(Ending::fail(FailureLabel::NoQueryPoints, format!("{steps} in a row without query points{why}")));
         }
         self.engine.recorder.step_planned(None);
         self.ctl.hold(&mut self.engine, 1.0 / self.spec.cfg.control.control_hz)?;
