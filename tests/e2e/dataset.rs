@@ -151,6 +151,38 @@ fn the_docs_loading_example_loads_an_exported_shard() {
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{}{stdout}", String::from_utf8_lossy(&out.stderr));
     assert!(stdout.contains("safe-close close Safe (2048, 6)"), "{stdout}");
+
+    // Scored on the real export: the oracle gets its own labels back, null gets the labels'
+    // mean displacement (computed here from the shard itself).
+    let data = dir.to_str().unwrap();
+    let (code, text) = flowbench(&["score", "--model", "oracle", "--data", data, "--split", "train"]);
+    assert_eq!(code, 0, "{text}");
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("scores/oracle-train/score.json")).unwrap()).unwrap();
+    assert_eq!(r["overall"]["clips"], 2);
+    assert!(r["overall"]["ade_cm"]["mean"].as_f64().unwrap() < 1e-3, "{}", r["overall"]);
+    assert!(r["overall"]["fde_cm"]["mean"].as_f64().unwrap() < 1e-3, "{}", r["overall"]);
+    let (code, text) = flowbench(&["score", "--model", "null", "--data", data, "--split", "train", "--queries", "512"]);
+    assert_eq!(code, 0, "{text}");
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("scores/null-train/score.json")).unwrap()).unwrap();
+    let clips = clips(&dir).into_iter().filter(|c| c.view < 2).take(2).collect::<Vec<_>>();
+    let mean_disp = |c: &Clip| {
+        let steps = c.horizon() as f64;
+        let total: f64 = c
+            .flow
+            .iter()
+            .map(|t| {
+                t[1..]
+                    .iter()
+                    .map(|p| f64::from(((p[0] - t[0][0]).powi(2) + (p[1] - t[0][1]).powi(2) + (p[2] - t[0][2]).powi(2)).sqrt()))
+                    .sum::<f64>()
+                    / steps
+            })
+            .sum();
+        100.0 * total / c.flow.len() as f64
+    };
+    let want = clips.iter().map(mean_disp).sum::<f64>() / clips.len() as f64;
+    let got = r["overall"]["ade_cm"]["mean"].as_f64().unwrap();
+    assert!((got - want).abs() < 1e-3, "null's ADE {got} cm, the labels' mean displacement {want} cm");
 }
 
 #[test]
