@@ -25,10 +25,10 @@ pub enum CheckError {
     Parse { path: PathBuf, message: String },
     #[error("{}: schema_version is {found}, this flowbench reads {SCHEMA_VERSION}; export the dataset again", path.display())]
     SchemaVersion { path: PathBuf, found: String },
-    #[error("{}: task `{task}` of `tasks` is not in {}", path.display(), tasks_file.display())]
+    #[error("{}: task `{task}` of `request.tasks` is not in {}", path.display(), tasks_file.display())]
     UnknownTask { path: PathBuf, task: String, tasks_file: PathBuf },
     #[error(
-        "{}: tasks_sha256 {found} does not match the definitions of its tasks in {} ({current}); the clips were made from other task definitions, export again",
+        "{}: tasks_sha256 {found} does not match the tasks file {} ({current}); the clips were made from other task definitions, export again",
         path.display(), tasks_file.display()
     )]
     TasksHash { path: PathBuf, found: String, current: String, tasks_file: PathBuf },
@@ -185,8 +185,8 @@ mod tests {
     fn other_task_definitions_are_refused_naming_the_hash() {
         let e = refusal("hash", "test", |m| m["tasks_sha256"] = json!("0".repeat(64)));
         assert!(e.contains("tasks_sha256 0000") && e.contains("tasks.yaml"), "{e}");
-        let e = refusal("task", "test", |m| m["tasks"] = json!(["safe-open", "no-such-task"]));
-        assert!(e.contains("task `no-such-task` of `tasks` is not in"), "{e}");
+        let e = refusal("task", "test", |m| m["request"]["tasks"] = json!(["safe-open", "no-such-task"]));
+        assert!(e.contains("task `no-such-task` of `request.tasks` is not in"), "{e}");
     }
 
     #[test]
