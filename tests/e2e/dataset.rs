@@ -205,3 +205,22 @@ fn the_committed_reference_shard_is_remade_byte_for_byte() {
     let remade = std::fs::read(dir.join(shard.file())).unwrap();
     assert!(remade == std::fs::read(committed.join("test-shard-00000.npz")).unwrap(), "the remade shard differs from the committed one");
 }
+
+#[test]
+fn the_robot_holds_the_grasp_point_or_nothing_does() {
+    let count = |dir: &Path| -> usize {
+        clips(dir).iter().map(|c| c.scene_label.iter().filter(|&&l| l == PointClass::Embodiment.code()).count()).sum()
+    };
+    let robot = scratch("export-robot");
+    let (code, text) = export(&robot, "safe-open", &["--jobs", "1", "--embodiment", "robot"]);
+    assert_eq!(code, 0, "{text}");
+    // The Panda, base to fingers, is far bigger in view than the hand proxy.
+    assert!(count(&robot) > 3 * 200, "{} robot points in 3 clips", count(&robot));
+    let none = scratch("export-none");
+    let (code, text) = export(&none, "safe-open", &["--jobs", "1", "--embodiment", "none"]);
+    assert_eq!(code, 0, "{text}");
+    assert_eq!(count(&none), 0);
+    // The part stands where it would with the hand: the same scenes, the same progress.
+    let (r, n) = (clips(&robot), clips(&none));
+    assert!(r.iter().zip(&n).all(|(a, b)| a.seed == b.seed && a.progress == b.progress && a.increments == b.increments));
+}
