@@ -57,10 +57,10 @@ perf: setup
 # and `cargo test` on the same dependency features, so the crate is not compiled twice), the unit
 # tests, then the end-to-end tests in two processes side by side, one test thread each: the
 # embedded interpreter is one per process and each scene's GL context belongs to the thread that
-# made it. E2E_SECOND are the second process's filters (SAPIEN's tests, the cross-engine ones and
-# the OSC setup's, balanced by measured cost: docs/testing.md); the first runs every other test.
+# made it. E2E_SECOND are the second process's filters (SAPIEN's tests, the cross-engine ones,
+# the OSC setup's and Ray's, balanced by measured cost: docs/testing.md); the first runs every other test.
 # The target fails if either process fails.
-E2E_SECOND := ::sapien ::mujoco_osc cross_engine:: cli::a_sapien_run
+E2E_SECOND := ::sapien ::mujoco_osc cross_engine:: cli::a_sapien_run ray::
 test: setup
 	$(CARGO) test --release --locked --no-run
 	$(CARGO) test --release --locked --lib -- --test-threads=1
