@@ -6,12 +6,12 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use clap::Args;
 
+use flowbench::config::load::tasks_of;
 use flowbench::dataset::bootstrap::RESAMPLES;
 use flowbench::dataset::score::{score_split, ScoreOptions, DEFAULT_QUERIES};
 use flowbench::dataset::score_check::check_dataset;
 use flowbench::dataset::score_report::{markdown, summarize, write_report, ScoreSource};
 use flowbench::flow::build_model;
-use flowbench::spec::load_tasks;
 
 use crate::flags::ConfigArgs;
 use crate::overrides::Overrides;
@@ -42,7 +42,7 @@ pub struct ScoreArgs {
 
 pub fn score_command(args: ScoreArgs) -> Result<()> {
     let (cfg, _) = args.config.load(Overrides::new().set("run.model", args.model.as_ref()))?;
-    let tasks = load_tasks(&cfg.run.tasks_file)?;
+    let tasks = tasks_of(&cfg)?;
     let data = check_dataset(&args.data, &tasks, &args.split)?;
     let label = cfg.run.model.label();
     let mut model = build_model(&cfg.run.model, &cfg.model_settings()).with_context(|| format!("model {label}"))?;

@@ -17,12 +17,12 @@ use crate::observe::scan::{scan, ScanError, ScanOptions};
 use crate::observe::{Cloud, Intrinsics};
 use crate::run::episode::grasp_phase::set_initial_state;
 use crate::scene::hand_proxy::{hand_proxy, HAND_PROXY_BODY};
-use crate::scene::motion::{advance, ideal_increments, PartState};
+use crate::scene::motion::{advance, ideal_increments, joint_goal, PartState};
 use crate::scene::{build_trial, Part, TrialScene};
 use crate::sim::measure::{part_state, record_start, PartStart};
-use crate::sim::{self, Engine, SimError};
+use crate::sim::{self, labels_of, Engine, SimError};
 use crate::spec::seed::SeedRng;
-use crate::spec::task::{Action, Criterion, Motion, ObjectSpec, SceneSpec, TaskSpec};
+use crate::spec::task::{Criterion, Motion, ObjectSpec, SceneSpec, TaskSpec};
 
 /// Clips are drawn from the start up to this fraction past the goal (`Clip::progress`).
 pub const MAX_PROGRESS: f64 = 1.1;
@@ -101,6 +101,13 @@ fn timed<R>(acc: &mut f64, f: impl FnOnce() -> R) -> R {
     r
 }
 
+/// A built scene's facts that every view reads.
+struct Built<'a> {
+    trial: &'a TrialScene,
+    rest: &'a Rest,
+    classes: &'a Classes,
+}
+
 /// What a scene starts from, to put every view back before posing it: the trial's scene as
 /// built, before its initial state.
 struct Rest {
@@ -154,7 +161,10 @@ pub fn make_scene_clips(
         Ok((engine, rest))
     });
     let (mut engine, rest) = opened?;
-    Ok((0..req.views).map(|view| make_view(req, kin, engine.as_mut(), &trial, &rest, view, times)).collect())
+    // The labels' classes are the scene's, the same for every view.
+    let classes = Classes::of(engine.as_ref(), &trial, req.embodiment);
+    let built = Built { trial: &trial, rest: &rest, classes: &classes };
+    Ok((0..req.views).map(|view| make_view(req, kin, engine.as_mut(), &built, view, times)).collect())
 }
 
 /// One view of a built scene: the part at the view's progress, the embodiment, the scan, the labels.
@@ -162,11 +172,11 @@ fn make_view(
     req: &SceneRequest<'_>,
     kin: Option<&Kinematics>,
     engine: &mut dyn Engine,
-    trial: &TrialScene,
-    rest: &Rest,
+    built: &Built<'_>,
     view: u32,
     times: &mut ClipTimes,
 ) -> Result<Clip, ClipError> {
+    let (trial, rest) = (built.trial, built.rest);
     let root = SeedRng::new(req.seed).fork(&format!("view{view}"));
     let progress = root.fork("progress").range(0.0, MAX_PROGRESS);
     let (start, tcp) = timed(&mut times.pose_s, || -> Result<_, ClipError> {
@@ -187,7 +197,7 @@ fn make_view(
     };
     let scanned = timed(&mut times.scan_s, || scan(engine, &opts, &mut root.fork("scan")))?;
     let (cloud, k) = (scanned.cloud, scanned.intrinsics);
-    let labelled = timed(&mut times.label_s, || label(req, engine, trial, &start, &cloud, &root))?;
+    let labelled = timed(&mut times.label_s, || label(req, engine, built, &start, &cloud, &root))?;
     Ok(Clip {
         task: req.task.id.to_string(),
         instruction: req.task.instruction.clone(),
@@ -207,13 +217,13 @@ fn make_view(
 fn label(
     req: &SceneRequest<'_>,
     engine: &dyn Engine,
-    trial: &TrialScene,
+    built: &Built<'_>,
     start: &PartStart,
     cloud: &Cloud,
     root: &SeedRng,
 ) -> Result<Clip, ClipError> {
-    let classes = Classes::of(engine, trial, req.embodiment);
-    let scene_label: Vec<u8> = cloud.labels.iter().map(|&l| classes.of_label(l).code()).collect();
+    let trial = built.trial;
+    let scene_label: Vec<u8> = cloud.labels.iter().map(|&l| built.classes.of_label(l).code()).collect();
     let chosen = candidates(&scene_label, req.candidates, &mut root.fork("candidates"));
     if chosen.is_empty() {
         return Err(ClipError::NoCandidates);
@@ -252,20 +262,14 @@ fn steps_to_goal(task: &TaskSpec, state: &PartState) -> f64 {
         _ => 0.0,
     };
     match (&task.motion, state) {
-        (Motion::Rotate { step_deg }, PartState::Joint { q, range, .. }) => (goal_q(task.action, range) - q).abs() / step_deg.to_radians(),
-        (Motion::Slide { step_m }, PartState::Joint { q, range, .. }) => (goal_q(task.action, range) - q).abs() / step_m,
+        (Motion::Rotate { step_deg }, PartState::Joint { q, range, .. }) => {
+            (joint_goal(task.action, range) - q).abs() / step_deg.to_radians()
+        }
+        (Motion::Slide { step_m }, PartState::Joint { q, range, .. }) => (joint_goal(task.action, range) - q).abs() / step_m,
         (Motion::Lift { step_m } | Motion::Push { step_m }, _) => success_m / step_m,
         (Motion::Lower { step_m }, PartState::Free { bottom_z, .. }) => bottom_z.max(0.0) / step_m,
         (Motion::Fold { step_deg }, _) => 180.0 / step_deg,
         _ => 0.0,
-    }
-}
-
-fn goal_q(action: Action, range: &[f64; 2]) -> f64 {
-    if action == Action::Close {
-        range[0]
-    } else {
-        range[1]
     }
 }
 
@@ -355,10 +359,6 @@ struct Classes {
     embodiment: HashSet<i32>,
 }
 
-fn labels_of(engine: &dyn Engine, names: &[String]) -> HashSet<i32> {
-    names.iter().filter_map(|n| engine.label(n)).collect()
-}
-
 impl Classes {
     fn of(engine: &dyn Engine, trial: &TrialScene, embodiment: Embodiment) -> Self {
         let other_names: Vec<String> = trial
@@ -401,17 +401,13 @@ impl Classes {
 /// are more, in cloud order.
 fn candidates(scene_label: &[u8], cap: usize, rng: &mut SeedRng) -> Vec<usize> {
     let active = [PointClass::ActiveMoving.code(), PointClass::ActiveStatic.code()];
-    let mut pool: Vec<usize> = (0..scene_label.len()).filter(|&i| active.contains(&scene_label[i])).collect();
-    if pool.len() > cap {
-        // A partial Fisher–Yates shuffle: the first `cap` entries are a uniform subset.
-        for k in 0..cap {
-            let j = k + rng.index(pool.len() - k);
-            pool.swap(k, j);
-        }
-        pool.truncate(cap);
-        pool.sort_unstable();
+    let pool: Vec<usize> = (0..scene_label.len()).filter(|&i| active.contains(&scene_label[i])).collect();
+    if pool.len() <= cap {
+        return pool;
     }
-    pool
+    let mut chosen: Vec<usize> = rng.distinct(pool.len(), cap).into_iter().map(|k| pool[k]).collect();
+    chosen.sort_unstable();
+    chosen
 }
 
 fn f32s(p: &Point3<f64>) -> [f32; 3] {

@@ -15,6 +15,8 @@ use super::shard::{write_shard, ShardShape};
 use super::DatasetError;
 use crate::config::Config;
 use crate::control::kinematics::Kinematics;
+use crate::run::progress::{Progress, ProgressMode};
+use crate::run::supervisor::{relay_stderr, tail_text};
 use crate::spec::load::Tasks;
 use crate::spec::seed::export_seed;
 
@@ -199,19 +201,19 @@ fn one_worker(exe: &Path, dir: &Path, k: usize, n: usize, on_clips: &(dyn Fn(usi
         .stderr(Stdio::piped())
         .spawn()
         .map_err(|e| DatasetError::Worker { worker: k, message: format!("cannot start {}: {e}", exe.display()) })?;
+    // Drained as it comes (a full stderr pipe would stall the worker); its tail names a failure.
+    let tail = relay_stderr(child.stderr.take().expect("piped"), String::new(), Progress::new(ProgressMode::Quiet, 0, 0));
     let stdout = child.stdout.take().expect("piped");
     for line in BufReader::new(stdout).lines().map_while(Result::ok) {
         if let Ok(p) = serde_json::from_str::<Progressed>(&line) {
             on_clips(p.clips, &p.times);
         }
     }
-    let output = child.wait_with_output().map_err(|e| DatasetError::Worker { worker: k, message: e.to_string() })?;
-    if output.status.success() {
+    let status = child.wait().map_err(|e| DatasetError::Worker { worker: k, message: e.to_string() })?;
+    if status.success() {
         return Ok(());
     }
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    let last = stderr.lines().rev().find(|l| !l.trim().is_empty()).unwrap_or("no message").to_string();
-    Err(DatasetError::Worker { worker: k, message: format!("{} ({})", last, crate::flow::exit::describe_exit(Some(output.status))) })
+    Err(DatasetError::Worker { worker: k, message: format!("{} ({})", tail_text(&tail), crate::flow::exit::describe_exit(Some(status))) })
 }
 
 /// The manifest's splits once every shard is done: the clips written and skipped.

@@ -17,7 +17,7 @@ use super::DatasetError;
 use crate::flow::accuracy::{ade_fde_cm, Accuracy};
 use crate::flow::config::SampleSelect;
 use crate::flow::select::choose;
-use crate::flow::{validate_flow, Flow, FlowError, FlowInput, FlowPredictor, Privileged};
+use crate::flow::{predict_checked, Flow, FlowInput, FlowPredictor, Privileged};
 use crate::observe::Cloud;
 use crate::spec::seed::SeedRng;
 
@@ -75,16 +75,11 @@ pub enum ScoreError {
 /// The query points of a call on `clip`: `n` of its candidates drawn without replacement from
 /// the clip's seed (all of them when it has no more than `n`), in candidate order.
 pub fn query_subset(clip: &Clip, n: usize) -> Vec<usize> {
-    let mut idx: Vec<usize> = (0..clip.query.len()).collect();
-    if idx.len() > n {
-        let mut rng = SeedRng::new(clip.seed).fork("score/queries");
-        for i in 0..n {
-            let j = i + rng.index(idx.len() - i);
-            idx.swap(i, j);
-        }
-        idx.truncate(n);
-        idx.sort_unstable();
+    if clip.query.len() <= n {
+        return (0..clip.query.len()).collect();
     }
+    let mut idx = SeedRng::new(clip.seed).fork("score/queries").distinct(clip.query.len(), n);
+    idx.sort_unstable();
     idx
 }
 
@@ -118,18 +113,6 @@ pub fn privileged(clip: &Clip, subset: &[usize]) -> Privileged {
         camera_pose: isometry(clip.camera_pose.map(|row| row.map(f64::from))),
         on_part: subset.iter().map(|&i| clip.query_label[i] == PointClass::ActiveMoving.code()).collect(),
     }
-}
-
-/// Calls the model and validates every sample it returns (as the closed loop does).
-fn predict_checked(model: &mut dyn FlowPredictor, input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
-    let samples = model.predict(input)?;
-    if samples.is_empty() {
-        return Err(FlowError::Invalid("the model returned no flow".into()));
-    }
-    for (m, s) in samples.iter().enumerate() {
-        validate_flow(s, input.query, input.horizon).map_err(|e| FlowError::Invalid(format!("sample {m}: {e}")))?;
-    }
-    Ok(samples)
 }
 
 /// Scores `model` on `clip` (which has at least one candidate).
@@ -192,6 +175,7 @@ pub fn score_split(
 pub(crate) mod tests {
     use super::*;
     use crate::flow::noisy::NoisyModel;
+    use crate::flow::FlowError;
     use crate::flow::{NullModel, Oracle};
     use crate::spec::model::NoiseParams;
 

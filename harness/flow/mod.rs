@@ -21,7 +21,7 @@ use crate::observe::Cloud;
 
 pub use build::build_model;
 pub use builtin::{NullModel, Oracle};
-pub use validate::validate_flow;
+pub use validate::{predict_checked, validate_flow};
 
 /// Predicted flow: `tracks[i][k]` is the position of query point `i` at step `k`, in the camera's
 /// OpenCV optical frame (x right, y down, z forward), metres. `tracks[i][0]` is the query point.

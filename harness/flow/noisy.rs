@@ -53,16 +53,9 @@ impl FlowPredictor for NoisyModel {
     }
 }
 
-/// `round(frac × n)` distinct indices of 0..n, drawn by a partial Fisher–Yates shuffle.
+/// `round(frac × n)` distinct indices of 0..n.
 fn pick(n: usize, frac: f64, rng: &mut SeedRng) -> Vec<usize> {
-    let k = ((frac * n as f64).round() as usize).min(n);
-    let mut idx: Vec<usize> = (0..n).collect();
-    for i in 0..k {
-        let j = i + rng.index(n - i);
-        idx.swap(i, j);
-    }
-    idx.truncate(k);
-    idx
+    rng.distinct(n, (frac * n as f64).round() as usize)
 }
 
 fn random_unit(rng: &mut SeedRng) -> Vector3<f64> {

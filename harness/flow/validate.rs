@@ -1,7 +1,7 @@
 //! The checks every prediction passes, built-in or plugin: shape, finite values, the start equal to
 //! the query points, and no absurd jumps (docs/conventions.md: `model_error`).
 
-use super::{Flow, FlowError};
+use super::{Flow, FlowError, FlowInput, FlowPredictor};
 use nalgebra::Point3;
 
 /// A flow step longer than this is not a motion a gripper can follow in one step.
@@ -31,6 +31,25 @@ pub fn validate_flow(flow: &Flow, query: &[Point3<f64>], horizon: usize) -> Resu
         }
     }
     Ok(())
+}
+
+/// Calls the model and validates every sample it returns (the closed loop and the offline score
+/// alike).
+pub fn predict_checked(model: &mut dyn FlowPredictor, input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
+    let samples = model.predict(input)?;
+    if samples.is_empty() {
+        return Err(FlowError::Invalid("the model returned no flow".into()));
+    }
+    for (m, s) in samples.iter().enumerate() {
+        validate_flow(s, input.query, input.horizon).map_err(|e| {
+            if samples.len() > 1 {
+                FlowError::Invalid(format!("sample {m}: {e}"))
+            } else {
+                e
+            }
+        })?;
+    }
+    Ok(samples)
 }
 
 #[cfg(test)]

@@ -70,13 +70,22 @@ pub fn advance(motion: &Motion, action: Action, state: &PartState, steps: f64) -
     one_increment(&scaled, action, state)
 }
 
+/// Where a joint's motion ends: closed for closing, fully open otherwise.
+pub fn joint_goal(action: Action, range: &[f64; 2]) -> f64 {
+    if action == Action::Close {
+        range[0]
+    } else {
+        range[1]
+    }
+}
+
 fn one_increment(motion: &Motion, action: Action, state: &PartState) -> (Isometry3<f64>, PartState) {
     let id = Isometry3::identity();
     match (motion, state) {
         (Motion::Rotate { step_deg: step }, PartState::Joint { q, axis, anchor, range, revolute: true })
         | (Motion::Slide { step_m: step }, PartState::Joint { q, axis, anchor, range, revolute: false }) => {
             let step = if matches!(motion, Motion::Rotate { .. }) { step.to_radians() } else { *step };
-            let goal = if action == Action::Close { range[0] } else { range[1] };
+            let goal = joint_goal(action, range);
             let dq = (goal - q).clamp(-step, step);
             let t = if let Motion::Rotate { .. } = motion {
                 rotation_about(anchor, axis, dq)

@@ -164,6 +164,11 @@ pub trait Engine {
     }
 }
 
+/// The segmentation labels of the bodies (or the cloth) named `names`, those the engine has.
+pub fn labels_of(engine: &dyn Engine, names: &[String]) -> std::collections::HashSet<i32> {
+    names.iter().filter_map(|n| engine.label(n)).collect()
+}
+
 /// The robot's description, robosuite's Panda MJCF: both engines build their robot from it, and
 /// Pinocchio its kinematics.
 pub fn robot_mjcf() -> Result<&'static str, SimError> {

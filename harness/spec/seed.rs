@@ -73,6 +73,19 @@ impl SeedRng {
         (self.uniform() * n as f64) as usize % n.max(1)
     }
 
+    /// `k` distinct indices of 0..n (all of them when k ≥ n), uniform, in the order drawn: a
+    /// partial Fisher–Yates shuffle.
+    pub fn distinct(&mut self, n: usize, k: usize) -> Vec<usize> {
+        let k = k.min(n);
+        let mut idx: Vec<usize> = (0..n).collect();
+        for i in 0..k {
+            let j = i + self.index(n - i);
+            idx.swap(i, j);
+        }
+        idx.truncate(k);
+        idx
+    }
+
     /// Standard normal (Box–Muller).
     pub fn normal(&mut self) -> f64 {
         let u1 = self.uniform().max(f64::MIN_POSITIVE);

@@ -42,7 +42,7 @@ use crate::judge::failure::FailureLabel;
 use crate::judge::state::ReleaseState;
 use crate::scene::{build_trial, TrialScene};
 use crate::sim::measure::PartStart;
-use crate::sim::{self, Engine};
+use crate::sim::{self, labels_of, Engine};
 use crate::spec::load::Tasks;
 use crate::spec::seed::{splitmix64, trial_seed, SeedRng};
 use crate::spec::task::{ObjectSpec, SceneSpec, TaskSpec};
@@ -132,10 +132,6 @@ pub struct Episode<'a> {
     /// Sim time when the closed loop started.
     t0: f64,
     tally: Tally,
-}
-
-fn labels_of(engine: &dyn Engine, names: &[String]) -> HashSet<i32> {
-    names.iter().filter_map(|n| engine.label(n)).collect()
 }
 
 impl<'a> Episode<'a> {

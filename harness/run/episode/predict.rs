@@ -11,30 +11,12 @@ use super::observe::Observation;
 use super::Episode;
 use crate::flow::accuracy::ade_fde_cm;
 use crate::flow::select::choose;
-use crate::flow::{validate_flow, Flow, FlowError, FlowInput, FlowPredictor, Oracle, Privileged};
+use crate::flow::{predict_checked, Flow, FlowInput, FlowPredictor, Oracle, Privileged};
 use crate::judge::failure::FailureLabel;
 use crate::results::record::StepFlow;
 use crate::scene::motion::ideal_increments;
 use crate::sim::measure::part_state;
 use crate::spec::seed::SeedRng;
-
-/// Calls the model and validates every sample it returns.
-fn predict_checked(model: &mut dyn FlowPredictor, input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
-    let samples = model.predict(input)?;
-    if samples.is_empty() {
-        return Err(FlowError::Invalid("the model returned no flow".into()));
-    }
-    for (m, s) in samples.iter().enumerate() {
-        validate_flow(s, input.query, input.horizon).map_err(|e| {
-            if samples.len() > 1 {
-                FlowError::Invalid(format!("sample {m}: {e}"))
-            } else {
-                e
-            }
-        })?;
-    }
-    Ok(samples)
-}
 
 impl Episode<'_> {
     /// The ideal motion's privileged state for the step: what the reference oracle (and only a
