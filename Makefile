@@ -10,7 +10,7 @@ MESA_VERSION := 25.0.7-2~bpo12+1
 BACKPORTS_SOURCES := /etc/apt/sources.list.d/flowbench-bookworm-backports.sources
 export PYO3_PYTHON := $(shell command -v $(PYTHON))
 
-.PHONY: setup apt venv build bench perf test gate leaderboard docs dataset clean-venv
+.PHONY: setup apt venv build bench perf test test-models gate leaderboard docs dataset train-venv train ablation sim-vs-real clean-venv
 
 setup: apt venv build
 
@@ -61,10 +61,17 @@ perf: setup
 # the OSC setup's and Ray's, balanced by measured cost: docs/testing.md); the first runs every other test.
 # The target fails if either process fails.
 E2E_SECOND := ::sapien ::mujoco_osc cross_engine:: cli::a_sapien_run ray::
-test: setup
+test: setup train-venv
 	$(CARGO) test --release --locked --no-run
 	$(CARGO) test --release --locked --lib -- --test-threads=1
+	$(MAKE) test-models
 	CARGO="$(CARGO)" setup/test-e2e.sh $(E2E_SECOND)
+
+# The learned baseline's own tests: its numpy side with the project venv (what a run loads), and
+# the training smoke test with the training venv (JAX).
+test-models:
+	cd models && OPENBLAS_NUM_THREADS=1 ../$(VENV)/bin/python -m unittest discover -s scaleflow/tests -t . -p 'test_*.py'
+	cd models && OPENBLAS_NUM_THREADS=1 ../$(TRAIN_VENV)/bin/python -m unittest scaleflow.tests.training_smoke
 
 # The regression gate as a user's CI runs it: sweeps/ci-gate.yaml (the oracle on the committed
 # ci-gate baseline's tasks, trials and seed), then `gate` on its one point (exit 1 on a
@@ -96,6 +103,40 @@ dataset: setup
 	mkdir -p results/datasets/reference
 	cp $(DATASET_DIR)/manifest.json results/datasets/reference/manifest.json
 	cp $(DATASET_DIR)/test/shard-00000.npz results/datasets/reference/test-shard-00000.npz
+
+# The training venv (JAX on the CPU, docs/baseline.md): apart from .venv, so a user who only
+# evaluates installs none of it.
+TRAIN_VENV ?= .venv-train
+train-venv: $(TRAIN_VENV)/.installed
+
+$(TRAIN_VENV)/.installed: requirements-train.lock
+	$(PYTHON) -m venv $(TRAIN_VENV)
+	$(TRAIN_VENV)/bin/pip install -q --disable-pip-version-check --no-deps -r requirements-train.lock
+	touch $@
+
+# The learned baseline's four training variants (the paper's augmentation ablation), seed 0, one
+# common budget of TRAIN_STEPS steps of 32 clips each, on the reference dataset. Each variant's
+# weights.npz, train.json and loss.svg go to models/scaleflow/weights/VARIANT/. One BLAS thread:
+# the validation pass is numpy, and XLA keeps the cores.
+TRAIN_STEPS ?= 600
+TRAIN_VARIANTS := full no-rebalance no-hma no-qps
+train: train-venv
+	@[ -f $(DATASET_DIR)/manifest.json ] || $(MAKE) dataset
+	for v in $(TRAIN_VARIANTS); do \
+	  (cd models && OPENBLAS_NUM_THREADS=1 ../$(TRAIN_VENV)/bin/python -m scaleflow.train --data ../$(DATASET_DIR) \
+	    --out scaleflow/weights/$$v --variant $$v --steps $(TRAIN_STEPS) --seed 0) || exit 1; \
+	done
+
+# The baseline on the paper's tasks (MuJoCo 18 × 10, SAPIEN 17 × 10), the four variants on the
+# paper's ablation tasks × 30 trials, and the report of both against the real robot.
+ablation: setup
+	./target/release/flowbench sweep sweeps/ablation.yaml --out results/sim-vs-real/ablation
+sim-vs-real: setup
+	./target/release/flowbench run --model baseline --backend mujoco --trials 10 --out results/leaderboard-runs/baseline
+	./target/release/flowbench run --model baseline --backend sapien --trials 10 --out results/sim-vs-real/baseline-sapien
+	$(MAKE) ablation
+	./target/release/flowbench sim-vs-real --tasks-run results/leaderboard-runs/baseline \
+	  --tasks-run results/sim-vs-real/baseline-sapien --ablation results/sim-vs-real/ablation --out results/sim-vs-real
 
 clean-venv:
 	rm -rf $(VENV)

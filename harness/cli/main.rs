@@ -23,6 +23,7 @@ mod render;
 mod reproduce;
 mod run;
 mod score;
+mod sim_vs_real;
 mod sweep;
 mod worker;
 
@@ -75,6 +76,9 @@ enum Command {
     ExportWorker(export::ExportWorkerArgs),
     /// A model's offline ADE/FDE (cm) on a split of an exported dataset; writes score.json and score.md.
     Score(score::ScoreArgs),
+    /// Simulated success against the paper's real-robot results: per task (Pearson r) and its
+    /// augmentation ablation (Pearson r, MMRV, McNemar against the full model).
+    SimVsReal(sim_vs_real::SimVsRealArgs),
     /// A worker process, started by `run` (not by hand): episodes over a stdin/stdout protocol.
     #[command(hide = true)]
     Worker(worker::WorkerArgs),
@@ -114,6 +118,7 @@ fn dispatch(command: Command) -> Result<ExitCode> {
         Command::Export(args) => done(export::export_command(args)),
         Command::ExportWorker(args) => done(export::export_worker_command(args)),
         Command::Score(args) => done(score::score_command(args)),
+        Command::SimVsReal(args) => done(sim_vs_real::sim_vs_real_command(args)),
         Command::Worker(args) => done(worker::worker_command(args)),
         Command::Slot(args) => done(worker::slot_command(args)),
     }

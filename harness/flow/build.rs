@@ -8,6 +8,7 @@ use super::{FlowError, FlowPredictor, NullModel, Oracle};
 use crate::flow::config::{FlowConfig, Isolation};
 use crate::scene::config::CameraConfig;
 use crate::scene::layout::optical_pose;
+use crate::sim::python::project_root;
 use crate::spec::model::ModelSpec;
 
 /// What building a model takes from the config besides the model string (`Config::model_settings`).
@@ -32,12 +33,19 @@ pub fn build_model(spec: &ModelSpec, cfg: &ModelSettings<'_>) -> Result<Box<dyn 
             let up_cam = optical_pose(cfg.camera).inverse_transform_vector(&nalgebra::Vector3::z());
             Box::new(NoisyModel::new(params.clone(), build_model(base, cfg)?, up_cam, spec.label()))
         }
-        ModelSpec::Python { target, class, kwargs } => match cfg.flow.isolation {
-            Isolation::Process => {
-                Box::new(SealedModel::load(target, class, kwargs, spec.label(), cfg.flow.server_timeout_s, cfg.wall_timeout_s)?)
+        ModelSpec::Python { .. } | ModelSpec::Baseline { .. } => {
+            let (mut target, class, kwargs) = spec.plugin().expect("a python model or the baseline");
+            if matches!(spec, ModelSpec::Baseline { .. }) {
+                // The harness's own plugin lives in the project, wherever the run starts.
+                target = project_root().join(target).to_string_lossy().into_owned();
             }
-            Isolation::InProcess => Box::new(PythonModel::load(target, class, kwargs, spec.label())?),
-        },
+            match cfg.flow.isolation {
+                Isolation::Process => {
+                    Box::new(SealedModel::load(&target, &class, &kwargs, spec.label(), cfg.flow.server_timeout_s, cfg.wall_timeout_s)?)
+                }
+                Isolation::InProcess => Box::new(PythonModel::load(&target, &class, &kwargs, spec.label())?),
+            }
+        }
         ModelSpec::Server { url } => Box::new(ServerModel::connect(url, cfg.flow.server_timeout_s)?),
     })
 }

@@ -29,6 +29,9 @@ use crate::sim::python::{project_root, venv_dir};
 /// The child script, relative to the project root.
 pub const CHILD_SCRIPT: &str = "policies/sealed.py";
 
+/// The thread-count variables a sealed plugin's process gets set to 1 (unless already set).
+const SINGLE_THREAD_VARS: [&str; 3] = ["OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"];
+
 /// Why the plugin's process could not be started with its class constructed.
 #[derive(Debug, thiserror::Error)]
 pub enum PluginStartError {
@@ -233,6 +236,15 @@ impl SealedModel {
         let parent = std::process::id();
         let mut cmd = Command::new(&python);
         cmd.arg(project_root().join(CHILD_SCRIPT)).stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::inherit());
+        // One BLAS / OpenMP thread per plugin unless the user says otherwise: every worker has a
+        // plugin of its own, so threads would only fight over the cores (on a loaded 2-core
+        // machine a numpy model ran 10× slower with two), and a fixed count keeps the
+        // arithmetic the same whatever `--jobs` is.
+        for var in SINGLE_THREAD_VARS {
+            if std::env::var_os(var).is_none() {
+                cmd.env(var, "1");
+            }
+        }
         // SAFETY: only async-signal-safe calls between fork and exec. The kernel kills the child
         // when the thread that spawned it ends (the worker's main thread: its whole life).
         unsafe {

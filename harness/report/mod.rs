@@ -2,6 +2,7 @@
 
 pub mod compare;
 pub mod compare_table;
+pub mod correlation;
 pub mod fisher;
 pub mod gate;
 pub mod holm;
@@ -20,6 +21,7 @@ pub mod power;
 pub mod reproduce;
 pub mod run_folders;
 pub mod run_summary;
+pub mod sim_vs_real;
 pub mod stats;
 pub mod summary;
 pub mod sweep_table;

@@ -44,6 +44,38 @@ pub fn paper_row(task: &str) -> Option<&'static PaperRow> {
     PAPER.iter().find(|r| r.task == task)
 }
 
+/// One variant of the paper's real-robot ablation of its training augmentations (successes of 10
+/// on safe-open and drawer-close), named as `models/scaleflow` names its training variants.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct AblationRow {
+    pub variant: &'static str,
+    pub what: &'static str,
+    pub safe_open: u32,
+    pub drawer_close: u32,
+}
+
+/// The tasks of the paper's ablation, in its column order.
+pub const ABLATION_TASKS: [&str; 2] = ["safe-open", "drawer-close"];
+
+/// The paper's ablation table (10 trials a cell), full model first.
+pub const PAPER_ABLATION: [AblationRow; 4] = [
+    AblationRow { variant: "full", what: "every augmentation", safe_open: 9, drawer_close: 10 },
+    AblationRow { variant: "no-rebalance", what: "without scale rebalance", safe_open: 7, drawer_close: 8 },
+    AblationRow { variant: "no-hma", what: "without hand-mask augmentation", safe_open: 8, drawer_close: 6 },
+    AblationRow { variant: "no-qps", what: "without query-point sampling", safe_open: 5, drawer_close: 4 },
+];
+
+impl AblationRow {
+    /// Successes of 10 on one of [`ABLATION_TASKS`].
+    pub fn successes(&self, task: &str) -> Option<u32> {
+        match task {
+            "safe-open" => Some(self.safe_open),
+            "drawer-close" => Some(self.drawer_close),
+            _ => None,
+        }
+    }
+}
+
 /// The paper's position of a task in its table, so reports can sort by it.
 pub fn paper_index(task: &str) -> Option<usize> {
     PAPER.iter().position(|r| r.task == task)

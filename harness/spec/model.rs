@@ -23,7 +23,7 @@ pub struct ModelKind {
 }
 
 /// Every model kind, in documentation order (docs/models.md).
-pub const MODEL_KINDS: [ModelKind; 6] = [
+pub const MODEL_KINDS: [ModelKind; 7] = [
     ModelKind {
         kind: "oracle",
         string_form: Some("oracle"),
@@ -45,6 +45,13 @@ pub const MODEL_KINDS: [ModelKind; 6] = [
         fields: &["sigma", "bias_deg", "scale", "leak_deg", "outlier_frac", "outlier_cm", "drop_frac", "base"],
         privileged: true,
         about: "the flow error model around `base` (the oracle unless given; privileged as its base is)",
+    },
+    ModelKind {
+        kind: "baseline",
+        string_form: Some("baseline or baseline:WEIGHTS.npz"),
+        fields: &["weights"],
+        privileged: false,
+        about: "the ScaleFlow-style learned baseline (models/scaleflow/), a sealed plugin; the committed full weights unless given",
     },
     ModelKind {
         kind: "python",
@@ -144,6 +151,8 @@ pub enum ModelSpecError {
     NotAClassName(String),
     #[error("`kwargs` must be a map of keyword arguments")]
     Kwargs,
+    #[error("`baseline:` needs a weights file after the colon (e.g. baseline:models/scaleflow/weights/no-hma.npz)")]
+    BaselineWeights,
     #[error("a model server is named by an http:// URL, got `{0}`")]
     ServerUrl(String),
 }
@@ -266,7 +275,16 @@ pub enum ModelSpec {
     Server {
         url: String,
     },
+    /// The learned baseline (`models/scaleflow/`): a Python plugin the harness ships, with the
+    /// committed full weights unless `weights` names others.
+    Baseline {
+        weights: Option<String>,
+    },
 }
+
+/// The learned baseline's plugin file, relative to the project root, and its class.
+pub const BASELINE_PLUGIN: &str = "models/scaleflow/plugin.py";
+pub const BASELINE_CLASS: &str = "ScaleFlow";
 
 impl ModelSpec {
     /// Parses the string form.
@@ -298,6 +316,8 @@ impl ModelSpec {
                 Self::python(target, class, BTreeMap::new())
             }
             "server" => Self::server(rest),
+            "baseline" if text == "baseline" => Ok(Self::Baseline { weights: None }),
+            "baseline" => Self::baseline(rest),
             _ => Err(ModelSpecError::UnknownModel(text.to_string())),
         }
     }
@@ -311,6 +331,25 @@ impl ModelSpec {
             return Err(ModelSpecError::NotAClassName(class.to_string()));
         }
         Ok(Self::Python { target: target.to_string(), class: class.to_string(), kwargs })
+    }
+
+    fn baseline(weights: &str) -> Result<Self, ModelSpecError> {
+        match weights.trim() {
+            "" => Err(ModelSpecError::BaselineWeights),
+            w => Ok(Self::Baseline { weights: Some(w.to_string()) }),
+        }
+    }
+
+    /// The Python plugin that runs: a `python` model's own, or the baseline's.
+    pub fn plugin(&self) -> Option<(String, String, BTreeMap<String, Value>)> {
+        match self {
+            Self::Python { target, class, kwargs } => Some((target.clone(), class.clone(), kwargs.clone())),
+            Self::Baseline { weights } => {
+                let kwargs = weights.iter().map(|w| ("weights".to_string(), Value::String(w.clone()))).collect();
+                Some((BASELINE_PLUGIN.to_string(), BASELINE_CLASS.to_string(), kwargs))
+            }
+            _ => None,
+        }
     }
 
     fn server(url: &str) -> Result<Self, ModelSpecError> {
@@ -352,6 +391,10 @@ impl ModelSpec {
                 Self::python(target, text("class")?, kwargs)
             }
             "server" => Self::server(text("url")?),
+            "baseline" => match map.get("weights") {
+                None | Some(Value::Null) => Ok(Self::Baseline { weights: None }),
+                Some(_) => Self::baseline(text("weights")?),
+            },
             other => Err(ModelSpecError::UnknownKind(other.to_string())),
         }
     }
@@ -383,7 +426,7 @@ impl ModelSpec {
     /// Whether a Python plugin runs, itself or as a nested model's base.
     pub fn has_python(&self) -> bool {
         match self {
-            Self::Python { .. } => true,
+            Self::Python { .. } | Self::Baseline { .. } => true,
             Self::Noisy { base, .. } => base.has_python(),
             _ => false,
         }
@@ -400,6 +443,8 @@ impl ModelSpec {
             Self::Python { target, class, kwargs } if kwargs.is_empty() => Some(format!("python:{target}:{class}")),
             Self::Python { .. } => None,
             Self::Server { url } => Some(format!("server:{url}")),
+            Self::Baseline { weights: None } => Some("baseline".into()),
+            Self::Baseline { weights: Some(w) } => Some(format!("baseline:{w}")),
         }
     }
 
@@ -430,6 +475,12 @@ impl ModelSpec {
                 m.insert("url".into(), Value::String(url.clone()));
                 "server"
             }
+            Self::Baseline { weights } => {
+                if let Some(w) = weights {
+                    m.insert("weights".into(), Value::String(w.clone()));
+                }
+                "baseline"
+            }
         };
         m.insert("kind".into(), Value::String(kind.into()));
         Value::Object(m)
@@ -442,7 +493,7 @@ impl ModelSpec {
         match self {
             Self::Oracle | Self::Reversed => true,
             Self::Noisy { base, .. } => base.privileged(),
-            Self::Null | Self::Python { .. } | Self::Server { .. } => false,
+            Self::Null | Self::Python { .. } | Self::Server { .. } | Self::Baseline { .. } => false,
         }
     }
 
@@ -515,6 +566,8 @@ mod tests {
             "python:policies/examples/x.py:MyModel",
             "python:pkg.mod:Cls",
             "server:http://127.0.0.1:8765",
+            "baseline",
+            "baseline:models/scaleflow/weights/no-hma/weights.npz",
         ] {
             let m = ModelSpec::parse(s).unwrap();
             assert_eq!(m.as_string().unwrap(), s);
@@ -538,6 +591,17 @@ mod tests {
     }
 
     #[test]
+    fn the_baseline_is_its_plugin_with_the_weights_given() {
+        let (target, class, kwargs) = ModelSpec::parse("baseline").unwrap().plugin().unwrap();
+        assert_eq!((target.as_str(), class.as_str(), kwargs.len()), (BASELINE_PLUGIN, BASELINE_CLASS, 0));
+        let (_, _, kwargs) = ModelSpec::parse("baseline:w.npz").unwrap().plugin().unwrap();
+        assert_eq!(kwargs["weights"], Value::String("w.npz".into()));
+        let map = ModelSpec::from_value(&serde_json::json!({"kind": "baseline", "weights": "w.npz"})).unwrap();
+        assert_eq!(map, ModelSpec::parse("baseline:w.npz").unwrap());
+        assert!(ModelSpec::parse("oracle").unwrap().plugin().is_none());
+    }
+
+    #[test]
     fn models_that_read_simulator_state_are_privileged() {
         for (s, privileged) in [
             ("oracle", true),
@@ -546,6 +610,7 @@ mod tests {
             ("null", false),
             ("python:pkg.mod:Cls", false),
             ("server:http://127.0.0.1:8765", false),
+            ("baseline", false),
         ] {
             assert_eq!(ModelSpec::parse(s).unwrap().privileged(), privileged, "{s}");
         }
@@ -569,6 +634,7 @@ mod tests {
             ("python:model.py", "python:PATH_OR_MODULE:Class"),
             ("python:model.py:My-Model", "not a Python class name"),
             ("server:127.0.0.1:80", "http:// URL"),
+            ("baseline:", "needs a weights file"),
         ];
         for (s, want) in cases {
             let e = ModelSpec::parse(s).unwrap_err().to_string();
@@ -581,7 +647,7 @@ mod tests {
         let e = ModelSpec::from_value(&serde_json::json!({"kind": "noisy", "base": {"kind": "nope"}})).unwrap_err();
         assert_eq!(
             e.to_string(),
-            "base: unknown model kind `nope` (oracle, null, reversed, noisy, python, server; `flowbench models` lists them)"
+            "base: unknown model kind `nope` (oracle, null, reversed, noisy, baseline, python, server; `flowbench models` lists them)"
         );
     }
 }
