@@ -5,6 +5,8 @@ Why Python here: robosuite's model classes (``MujocoWorldBase``, ``Panda``, ``Pa
 the supported way to assemble its shipped Panda MJCF, with its ``robot0_``/``gripper0_`` prefixes.
 """
 
+import copy
+import functools
 import os
 import sys
 import tempfile
@@ -58,16 +60,33 @@ def _robot_world():
     return world
 
 
+@functools.lru_cache(maxsize=1)
+def _cached_robot_world():
+    """The Panda's world, built once per process: robosuite reads and merges its robot and gripper
+    files each time it builds one (about 30 ms), and every scene starts from the same one."""
+    return _robot_world()
+
+
 def robot_xml() -> str:
     """The Panda alone, as the scene has it: Pinocchio is built from this same MJCF."""
-    return _robot_world().get_xml()
+    return _cached_robot_world().get_xml()
 
 
 def compose(objects_xml: str) -> str:
-    """The full scene MJCF: the Panda merged with the objects fragment (a ``<mujoco>`` document)."""
+    """The full scene MJCF: the Panda merged with the objects fragment (a ``<mujoco>`` document).
+    Merging edits the world in place, so each scene merges into a deep copy of the cached one
+    (1.5 ms): the same XML, text for text, as a freshly built world gives (`compose_fresh`)."""
+    return _merged(copy.deepcopy(_cached_robot_world()), objects_xml)
+
+
+def compose_fresh(objects_xml: str) -> str:
+    """`compose` from a newly built world: the reference the cached one is tested against."""
+    return _merged(_robot_world(), objects_xml)
+
+
+def _merged(world, objects_xml: str) -> str:
     from robosuite.models.base import MujocoXML
 
-    world = _robot_world()
     fd, path = tempfile.mkstemp(suffix=".xml", prefix="flowbench_objects_")
     try:
         with os.fdopen(fd, "w") as f:

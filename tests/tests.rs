@@ -52,6 +52,8 @@ mod readme;
 mod reproduce;
 #[path = "e2e/runs.rs"]
 mod runs;
+#[path = "e2e/scene_compose.rs"]
+mod scene_compose;
 #[path = "e2e/score.rs"]
 mod score;
 #[path = "e2e/sealed.rs"]

@@ -6,6 +6,7 @@ use std::time::Instant;
 
 use nalgebra::{Isometry3, Matrix6, SMatrix, Translation3, UnitQuaternion, Vector6};
 use numpy::{PyArray1, PyArrayDyn, PyArrayMethods};
+use pyo3::intern;
 use pyo3::prelude::*;
 
 use crate::control::config::IkConfig;
@@ -39,9 +40,11 @@ pub struct IkResult {
 }
 
 pub struct Kinematics {
-    pin: Py<PyModule>,
     model: Py<PyAny>,
     data: Py<PyAny>,
+    /// Pinocchio's functions and the Jacobian's reference frame, looked up once: an IK solve
+    /// calls them hundreds of times, and the lookups cost more than the 7-DoF kinematics.
+    calls: PinCalls,
     frame: usize,
     nq: usize,
     pub lower: [f64; 7],
@@ -77,17 +80,12 @@ impl Kinematics {
             upper.copy_from_slice(&hi[..7]);
             let pi = std::f64::consts::PI;
             let home = [0.0, pi / 16.0, 0.0, -pi / 2.0 - pi / 3.0, 0.0, pi - 0.2, pi / 4.0];
-            Ok(Ok(Self {
-                pin: pin.unbind(),
-                model: model.unbind(),
-                data: data.unbind(),
-                frame,
-                nq,
-                lower,
-                upper,
-                home,
-                ik_ns: AtomicU64::new(0),
-            }))
+            let calls = PinCalls {
+                frames_fk: pin.getattr("framesForwardKinematics")?.unbind(),
+                frame_jacobian: pin.getattr("computeFrameJacobian")?.unbind(),
+                local_world_aligned: pin.getattr("ReferenceFrame")?.getattr("LOCAL_WORLD_ALIGNED")?.unbind(),
+            };
+            Ok(Ok(Self { model: model.unbind(), calls, data: data.unbind(), frame, nq, lower, upper, home, ik_ns: AtomicU64::new(0) }))
         });
         let _ = std::fs::remove_file(&path);
         r.map_err(py_err)?
@@ -120,10 +118,9 @@ impl Kinematics {
 
     fn frame_fk(&self, frame: usize, q: &[f64; 7]) -> Result<Isometry3<f64>, KinematicsError> {
         Python::attach(|py| -> PyResult<Isometry3<f64>> {
-            let pin = self.pin.bind(py);
             let (m, d) = (self.model.bind(py), self.data.bind(py));
-            pin.getattr("framesForwardKinematics")?.call1((m, d, self.full_q(py, q)))?;
-            let f = d.getattr("oMf")?.get_item(frame)?;
+            self.calls.frames_fk.bind(py).call1((m, d, self.full_q(py, q)))?;
+            let f = d.getattr(intern!(py, "oMf"))?.get_item(frame)?;
             se3_to_iso(&f)
         })
         .map_err(py_err)
@@ -133,9 +130,8 @@ impl Kinematics {
     /// The grasp search uses the arm's link origins as a skeleton to score occlusion.
     pub fn frame_positions(&self, q: &[f64; 7], names: &[&str]) -> Result<Vec<nalgebra::Point3<f64>>, KinematicsError> {
         let r = Python::attach(|py| -> PyResult<Result<Vec<nalgebra::Point3<f64>>, KinematicsError>> {
-            let pin = self.pin.bind(py);
             let (m, d) = (self.model.bind(py), self.data.bind(py));
-            pin.getattr("framesForwardKinematics")?.call1((m, d, self.full_q(py, q)))?;
+            self.calls.frames_fk.bind(py).call1((m, d, self.full_q(py, q)))?;
             let mut out = Vec::with_capacity(names.len());
             for n in names {
                 let has: bool = m.call_method1("existFrame", (*n,))?.extract()?;
@@ -154,13 +150,12 @@ impl Kinematics {
     /// FK and the 6×7 Jacobian of the TCP (linear rows first, in world-aligned axes).
     fn fk_jacobian(&self, q: &[f64; 7]) -> Result<(Isometry3<f64>, SMatrix<f64, 6, 7>), KinematicsError> {
         Python::attach(|py| -> PyResult<(Isometry3<f64>, SMatrix<f64, 6, 7>)> {
-            let pin = self.pin.bind(py);
             let (m, d) = (self.model.bind(py), self.data.bind(py));
             let qa = self.full_q(py, q);
-            pin.getattr("framesForwardKinematics")?.call1((m, d, &qa))?;
-            let f = d.getattr("oMf")?.get_item(self.frame)?;
-            let ref_frame = pin.getattr("ReferenceFrame")?.getattr("LOCAL_WORLD_ALIGNED")?;
-            let j = pin.getattr("computeFrameJacobian")?.call1((m, d, &qa, self.frame, ref_frame))?;
+            self.calls.frames_fk.bind(py).call1((m, d, &qa))?;
+            let f = d.getattr(intern!(py, "oMf"))?.get_item(self.frame)?;
+            let ref_frame = self.calls.local_world_aligned.bind(py);
+            let j = self.calls.frame_jacobian.bind(py).call1((m, d, &qa, self.frame, ref_frame))?;
             let j = j.cast_into::<PyArrayDyn<f64>>()?;
             let jr = j.readonly();
             let js = jr.as_slice()?;
@@ -247,9 +242,17 @@ impl Kinematics {
     }
 }
 
+/// The Pinocchio functions the solver calls, bound once (see `Kinematics::calls`).
+struct PinCalls {
+    frames_fk: Py<PyAny>,
+    frame_jacobian: Py<PyAny>,
+    local_world_aligned: Py<PyAny>,
+}
+
 fn se3_to_iso(f: &Bound<'_, PyAny>) -> PyResult<Isometry3<f64>> {
-    let t = f.getattr("translation")?.cast_into::<PyArrayDyn<f64>>()?.readonly().as_slice()?.to_vec();
-    let r = f.getattr("rotation")?.cast_into::<PyArrayDyn<f64>>()?;
+    let py = f.py();
+    let t = f.getattr(intern!(py, "translation"))?.cast_into::<PyArrayDyn<f64>>()?.readonly().as_slice()?.to_vec();
+    let r = f.getattr(intern!(py, "rotation"))?.cast_into::<PyArrayDyn<f64>>()?;
     let r = r.readonly();
     let rs = r.as_array();
     let m = nalgebra::Matrix3::from_fn(|i, j| rs[[i, j]]);
