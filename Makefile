@@ -10,7 +10,7 @@ MESA_VERSION := 25.0.7-2~bpo12+1
 BACKPORTS_SOURCES := /etc/apt/sources.list.d/flowbench-bookworm-backports.sources
 export PYO3_PYTHON := $(shell command -v $(PYTHON))
 
-.PHONY: setup apt venv build bench perf test gate leaderboard docs dataset clean-venv
+.PHONY: setup apt venv build install bench perf test gate leaderboard docs dataset clean-venv
 
 setup: apt venv build
 
@@ -34,14 +34,26 @@ apt:
 venv: $(VENV)/.installed
 
 # --no-deps: the lock pins every transitive package; the resolver would otherwise downgrade numpy
-# for robosuite's mink pin (docs/backends.md).
-$(VENV)/.installed: requirements.lock
+# for robosuite's mink pin (docs/backends.md). Then the Python API (python/, docs/python.md),
+# editable, so the venv's `import flowbench` is the checkout's; pip builds it with setuptools from
+# PyPI (the venv's own setuptools cannot build a wheel).
+$(VENV)/.installed: requirements.lock python/pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install -q --disable-pip-version-check --no-deps -r requirements.lock
+	$(VENV)/bin/pip install -q --disable-pip-version-check --no-deps -e ./python
 	touch $@
 
 build:
 	$(CARGO) build --release --locked
+
+# `flowbench` on the PATH: the binary `make build` made, copied to $(PREFIX)/bin (default
+# ~/.local/bin). A copy, not `cargo install`, which would compile the same binary again in a
+# target folder of its own. It finds the project files (flowbench.yaml, tasks.yaml, envs/,
+# policies/, .venv) at the checkout it was built from, or FLOWBENCH_ROOT (docs/install.md).
+PREFIX ?= $(HOME)/.local
+install: setup
+	install -D -m 755 target/release/flowbench $(PREFIX)/bin/flowbench
+	@echo "installed $(PREFIX)/bin/flowbench; check it with: flowbench doctor"
 
 bench: setup
 	./target/release/flowbench run --backend mujoco --model oracle --trials 10

@@ -28,6 +28,8 @@ mod gate;
 mod grasp_phase;
 #[path = "e2e/honesty.rs"]
 mod honesty;
+#[path = "e2e/install.rs"]
+mod install;
 #[path = "e2e/kinematics.rs"]
 mod kinematics;
 #[path = "e2e/leaderboard.rs"]

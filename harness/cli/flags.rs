@@ -12,6 +12,7 @@ use flowbench::config::run::RunConfig;
 use flowbench::config::{load_config_flagged, Config};
 use flowbench::run::progress::ProgressMode;
 use flowbench::run::runner::{default_jobs, Executor, RunOptions};
+use flowbench::sim::python::project_root;
 
 use crate::overrides::Overrides;
 
@@ -23,9 +24,9 @@ pub struct ConfigArgs {
     /// Override one config key, e.g. `--set policy.beta=1` (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
-    /// The base config.
-    #[arg(long, default_value = "flowbench.yaml")]
-    pub base_config: PathBuf,
+    /// The base config (default: the project's flowbench.yaml, docs/cli.md "Paths").
+    #[arg(long)]
+    base_config: Option<PathBuf>,
 }
 
 impl ConfigArgs {
@@ -37,7 +38,12 @@ impl ConfigArgs {
     /// The config the files, the command's `flags` and the `--set`s make, with its resolved tree.
     /// A bad value of one of the command's flags is reported as that flag.
     pub fn load(&self, flags: Overrides) -> Result<(Config, Value)> {
-        self.load_over(&self.base_config, flags)
+        self.load_over(&self.base_config(), flags)
+    }
+
+    /// `--base-config`, else the project's flowbench.yaml.
+    pub fn base_config(&self) -> PathBuf {
+        self.base_config.clone().unwrap_or_else(project_config)
     }
 
     /// [`Self::load`] over another base config (a run's saved config.json).
@@ -84,6 +90,12 @@ impl RunnerArgs {
             executor,
         })
     }
+}
+
+/// The project's own flowbench.yaml, at the project root (docs/cli.md, "Paths"), wherever the
+/// command runs.
+pub fn project_config() -> PathBuf {
+    project_root().join("flowbench.yaml")
 }
 
 /// This executable, which the workers run as `flowbench worker`.

@@ -17,8 +17,9 @@ use crate::overrides::Overrides;
 
 #[derive(Args)]
 pub struct ListArgs {
-    #[arg(long, default_value = "tasks.yaml")]
-    tasks_file: PathBuf,
+    /// The tasks file (default: the config's run.tasks_file, the project's tasks.yaml).
+    #[arg(long)]
+    tasks_file: Option<PathBuf>,
     /// Physics backend whose unsupported tasks are marked n/a.
     #[arg(long)]
     backend: Option<String>,
@@ -34,12 +35,12 @@ pub struct ListArgs {
 }
 
 pub fn list_command(args: ListArgs) -> Result<()> {
-    let tasks = load_tasks(&args.tasks_file)?;
+    // The config names the backend (and rejects an unknown one) and the default tasks file.
+    let (cfg, _) = args.config.load(Overrides::new().set("run.backend", args.backend.as_ref()))?;
+    let tasks = load_tasks(&args.tasks_file.clone().unwrap_or_else(|| cfg.run.tasks_path()))?;
     if args.markdown {
         return print_out(&tasks_markdown(&tasks));
     }
-    // The config names the backend (and rejects an unknown one).
-    let (cfg, _) = args.config.load(Overrides::new().set("run.backend", args.backend.as_ref()))?;
     let ids: Vec<String> = tasks.ids().into_iter().map(String::from).collect();
     let na = unsupported_tasks(&tasks, &ids, &cfg);
     let mut text = format!("{:<18} {:<26} {:<16} {:<14} success\n", "task", "instruction", "scene", "grasp");

@@ -1,5 +1,5 @@
 //! The flowbench command line: `run` the benchmark (resumable, on N worker processes), `list`
-//! the tasks, `models` the model kinds, `check` a tasks file, `compare` two runs, `sweep` a grid or variants of config
+//! the tasks, `models` the model kinds, `doctor` the install, `check` a tasks file, `compare` two runs, `sweep` a grid or variants of config
 //! keys, `gate` a run against a baseline, `leaderboard`, `render` one episode's video, `perf` the
 //! speed benchmark, `reproduce` a committed run; `worker` and `slot` are the drivers' own. Exit
 //! codes: 0 ok, 1 the gate found a regression or a rerun differs, 2 an error.
@@ -9,6 +9,7 @@
 
 mod check;
 mod compare;
+mod doctor;
 mod export;
 mod flags;
 mod gate;
@@ -47,6 +48,9 @@ enum Command {
     List(list::ListArgs),
     /// The built-in model kinds, their string and map forms, and the noisy wrapper's parameters.
     Models(models::ModelsArgs),
+    /// Check this install: the project files, the venv, MuJoCo and SAPIEN (import and step),
+    /// Mesa's GL (a rendered frame), Pinocchio; print the versions; exit 1 when a check fails.
+    Doctor(doctor::DoctorArgs),
     /// Validate a tasks file (and the config, with --config/--set).
     Check(check::CheckArgs),
     /// Compare two runs task by task (McNemar on shared seeds, else Newcombe/Fisher); write compare.md and compare.csv.
@@ -103,6 +107,7 @@ fn dispatch(command: Command) -> Result<ExitCode> {
         Command::Run(args) => done(run::run_command(args)),
         Command::List(args) => done(list::list_command(args)),
         Command::Models(args) => done(models::models_command(args)),
+        Command::Doctor(args) => doctor::doctor_command(args),
         Command::Check(args) => done(check::check_command(args)),
         Command::Compare(args) => done(compare::compare_command(args)),
         Command::Sweep(args) => done(sweep::sweep_command(args)),

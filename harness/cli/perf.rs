@@ -9,7 +9,7 @@ use flowbench::config::load_config;
 use flowbench::run::perf::{perf, PerfPlan};
 use flowbench::spec::load_tasks;
 
-use crate::flags::{current_exe, progress_mode};
+use crate::flags::{current_exe, progress_mode, project_config};
 use crate::output::summarize;
 use crate::overrides::Overrides;
 
@@ -27,17 +27,17 @@ pub struct PerfArgs {
     /// The output folder (default: results/perf/<YYYY-MM-DD>-<machine>).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// The base config.
-    #[arg(long, default_value = "flowbench.yaml")]
-    base_config: PathBuf,
+    /// The base config (default: the project's flowbench.yaml).
+    #[arg(long)]
+    base_config: Option<PathBuf>,
 }
 
 pub fn perf_command(args: PerfArgs) -> Result<()> {
     // Always the oracle: perf measures the harness and the engine, not a model.
     let sets =
         Overrides::new().set("run.model", Some("oracle")).set("run.trials", Some(args.trials)).tasks(args.tasks.as_deref()).then(&[]);
-    let (cfg, resolved) = load_config(&args.base_config, None, &sets)?;
-    let tasks = load_tasks(&cfg.run.tasks_file)?;
+    let (cfg, resolved) = load_config(&args.base_config.clone().unwrap_or_else(project_config), None, &sets)?;
+    let tasks = load_tasks(&cfg.run.tasks_path())?;
     let plan = PerfPlan { cfg, resolved, tasks, jobs: args.jobs, out: args.out };
     let dir = perf(&plan, &current_exe()?, progress_mode(), |run, o| summarize(run, o).map(|_| ()))?;
     eprintln!("perf: {}", dir.display());

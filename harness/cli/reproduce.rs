@@ -49,7 +49,7 @@ pub fn reproduce_command(args: ReproduceArgs) -> Result<ExitCode> {
     }
     let sets = Overrides::new().set("run.trials", args.trials).tasks(args.tasks.as_deref()).then(&[]);
     let (cfg, resolved) = load_config(&saved, None, &sets)?;
-    let tasks = load_tasks(&cfg.run.tasks_file)?;
+    let tasks = load_tasks(&cfg.run.tasks_path())?;
     check_tasks(&args.run_dir, &committed, &recorded_cfg, &tasks)?;
     let out = args.out.clone().unwrap_or_else(|| std::env::temp_dir().join(format!("flowbench-reproduce-{}", std::process::id())));
     let plan = RunPlan::new(cfg, resolved, tasks, out.clone(), false)?;

@@ -78,7 +78,7 @@ pub fn run_command(args: RunArgs) -> Result<()> {
             (cfg, resolved, out, false)
         }
     };
-    let tasks = load_tasks(&cfg.run.tasks_file)?;
+    let tasks = load_tasks(&cfg.run.tasks_path())?;
     let mut plan = RunPlan::new(cfg, resolved, tasks, out.clone(), args.resume.is_some())?;
     plan.top_up = top_up;
     let opts = args.runner.options(Some(&plan.cfg.run))?;

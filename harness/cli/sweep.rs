@@ -38,7 +38,7 @@ pub struct SweepArgs {
 pub fn sweep_command(args: SweepArgs) -> Result<()> {
     let sweep = load_sweep(&args.file)?;
     let sets = args.config.sets(Overrides::new().set("run.trials", args.trials).tasks(args.tasks.as_deref()));
-    let points = resolve_points(&sweep, &args.config.base_config, args.config.config.as_deref(), &sets)?;
+    let points = resolve_points(&sweep, &args.config.base_config(), args.config.config.as_deref(), &sets)?;
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from("results/sweeps").join(&sweep.file.name));
     // One executor for the whole sweep: the flags', else the first point's `run` keys.
     let opts = args.runner.options(points.first().map(|p| &p.cfg.run))?;

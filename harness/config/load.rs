@@ -8,7 +8,8 @@ use serde_json::Value;
 use super::overrides::apply_set;
 use super::rules::validate_config;
 use super::run::EXECUTION_KEYS;
-use super::Config;
+use super::{Config, TASK_DEFINITIONS_KEY};
+use crate::sim::python::project_root;
 use crate::spec::field::FieldError;
 use crate::spec::load::{read, SpecError, Tasks};
 use crate::spec::load_tasks;
@@ -48,6 +49,9 @@ pub fn load_config_flagged(
         config = sources.typed(&tree, sets)?;
     }
     validate_config(&config).map_err(|e| sources.invalid(e, sets))?;
+    if let Some(folder) = sources.folder_of(TASKS_FILE, sets) {
+        config.run.tasks_file = project_relative(&folder.join(&config.run.tasks_file));
+    }
     let mut resolved = sources.to_tree(&config)?;
     if let Some(run) = resolved.get_mut("run").and_then(Value::as_object_mut) {
         for key in EXECUTION_KEYS {
@@ -62,11 +66,29 @@ pub fn load_config_flagged(
 pub fn tasks_of(cfg: &Config) -> Result<Tasks, SpecError> {
     match &cfg.task_definitions {
         Some(file) => {
-            let path = cfg.run.tasks_file.clone();
+            let path = cfg.run.tasks_path();
             validate_task_file(file, &path)?;
             Ok(Tasks { file: file.clone(), path })
         }
-        None => load_tasks(&cfg.run.tasks_file),
+        None => load_tasks(&cfg.run.tasks_path()),
+    }
+}
+
+/// The config's one path field.
+const TASKS_FILE: &str = "run.tasks_file";
+
+/// `path` as a config records it (docs/cli.md, "Paths"): relative to the project root when it
+/// lies inside it, so the default `tasks.yaml` records as itself wherever the command runs (and
+/// committed config hashes stay), else absolute. A relative `path` is taken from the current folder.
+fn project_relative(path: &Path) -> PathBuf {
+    let absolute = std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf());
+    // Symbolic links and `..` resolved when the file is there; else the error names `absolute`.
+    let real = std::fs::canonicalize(&absolute).unwrap_or(absolute);
+    let root = project_root();
+    let root = std::fs::canonicalize(&root).unwrap_or(root);
+    match real.strip_prefix(&root) {
+        Ok(inside) => inside.to_path_buf(),
+        Err(_) => real,
     }
 }
 
@@ -118,6 +140,21 @@ impl<'a> Sources<'a> {
     fn to_tree(&self, config: &Config) -> Result<Value, SpecError> {
         serde_json::to_value(config)
             .map_err(|e| SpecError::Parse { path: self.base.to_path_buf(), message: format!("cannot serialize the resolved config: {e}") })
+    }
+
+    /// The folder a relative path at `field` is relative to: the current folder's for a `--set`,
+    /// else the folder of the file that sets it. `None` for a run's recorded config (it has
+    /// `task_definitions`), which records its paths as [`project_relative`] made them.
+    fn folder_of(&self, field: &str, sets: &[String]) -> Option<PathBuf> {
+        if self.last_set_of(field, sets).is_some() {
+            return Some(PathBuf::new());
+        }
+        let file = match &self.overlay {
+            Some((path, tree)) if touches(tree, &split_field(field)) => path,
+            _ if self.merged.get(TASK_DEFINITIONS_KEY).is_some() => return None,
+            _ => self.base,
+        };
+        Some(file.parent().map(Path::to_path_buf).unwrap_or_default())
     }
 
     /// The file named for an error no field can be found for: the overlay when there is one.
@@ -460,6 +497,37 @@ mod tests {
     }
 
     #[test]
+    fn a_tasks_file_is_relative_to_the_config_file_that_names_it() {
+        // The project's flowbench.yaml: the project's tasks.yaml, recorded as ever.
+        let (c, v) = load_config(&base(), None, &[]).unwrap();
+        assert_eq!((c.run.tasks_file.as_path(), &v["run"]["tasks_file"]), (Path::new("tasks.yaml"), &serde_json::json!("tasks.yaml")));
+        assert_eq!(c.run.tasks_path(), root().join("tasks.yaml"));
+        // An overlay in a folder of its own: a file beside it, recorded absolute.
+        let dir = std::env::temp_dir().join(format!("flowbench-load-{}-folder", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("overlay.yaml"), "run: {tasks_file: mine.yaml}\n").unwrap();
+        std::fs::write(dir.join("mine.yaml"), "").unwrap();
+        let (c, v) = load_config(&base(), Some(&dir.join("overlay.yaml")), &[]).unwrap();
+        let beside = std::fs::canonicalize(dir.join("mine.yaml")).unwrap();
+        assert_eq!((c.run.tasks_path(), v["run"]["tasks_file"].as_str()), (beside.clone(), beside.to_str()));
+        // A --set's path is relative to the current folder (the project root under cargo test).
+        let (c, _) =
+            load_config(&base(), Some(&dir.join("overlay.yaml")), &sets(&["run.tasks_file=tests/cases/valid-minimal.yaml"])).unwrap();
+        assert_eq!(c.run.tasks_file, Path::new("tests/cases/valid-minimal.yaml"), "inside the project: relative to its root");
+        // A recorded config keeps what it recorded: read back, the same tree and the same file.
+        let (mut recorded, mut tree) = load_config(&base(), Some(&dir.join("overlay.yaml")), &[]).unwrap();
+        let tasks = load_tasks(&root().join("tasks.yaml")).unwrap();
+        tree[TASK_DEFINITIONS_KEY] = serde_json::to_value(tasks.definitions(&["safe-open".to_string()])).unwrap();
+        recorded.task_definitions = Some(tasks.definitions(&["safe-open".to_string()]));
+        let saved = dir.join("runs/config.json");
+        std::fs::create_dir_all(saved.parent().unwrap()).unwrap();
+        std::fs::write(&saved, serde_json::to_string(&tree).unwrap()).unwrap();
+        let (back, back_tree) = load_config(&saved, None, &[]).unwrap();
+        assert_eq!((back.run.tasks_path(), back_tree), (recorded.run.tasks_path(), tree));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
     fn a_config_runs_its_recorded_task_definitions_else_its_tasks_file() {
         let tasks = load_tasks(&root().join("tasks.yaml")).unwrap();
         let d = tasks.definitions(&["laptop-close".to_string(), "mug-pickup".to_string()]);
@@ -467,8 +535,8 @@ mod tests {
         cfg.task_definitions = Some(d.clone());
         let recorded = tasks_of(&cfg).unwrap();
         assert_eq!(recorded.file, d);
-        assert_eq!(recorded.path, cfg.run.tasks_file);
+        assert_eq!(recorded.path, cfg.run.tasks_path());
         cfg.task_definitions = None;
-        assert_eq!(tasks_of(&cfg).unwrap().file, load_tasks(&cfg.run.tasks_file).unwrap().file);
+        assert_eq!(tasks_of(&cfg).unwrap().file, load_tasks(&cfg.run.tasks_path()).unwrap().file);
     }
 }

@@ -41,6 +41,12 @@ pub struct RunConfig {
 }
 
 impl RunConfig {
+    /// The tasks file to read: `tasks_file` is recorded relative to the project root, or
+    /// absolute (the loader makes it so; docs/cli.md, "Paths").
+    pub fn tasks_path(&self) -> PathBuf {
+        crate::sim::python::project_root().join(&self.tasks_file)
+    }
+
     /// The rules serde cannot check; fields relative to `run`.
     pub fn validate(&self) -> Result<(), FieldError> {
         at_least_one("trials", self.trials.into())?;

@@ -133,7 +133,7 @@ mod tests {
     fn plan_from(file: &Path, out: &Path) -> RunPlan {
         let sets = [format!("run.tasks_file={}", file.display()), "run.tasks=[safe-open, mug-pickup]".to_string()];
         let (cfg, resolved) = load_config(&root().join("flowbench.yaml"), None, &sets).unwrap();
-        let tasks = load_tasks(&cfg.run.tasks_file).unwrap();
+        let tasks = load_tasks(&cfg.run.tasks_path()).unwrap();
         RunPlan::new(cfg, resolved, tasks, out.to_path_buf(), false).unwrap()
     }
 

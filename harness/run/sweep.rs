@@ -72,7 +72,7 @@ fn plan(out: &Path, p: &ResolvedPoint) -> Result<RunPlan, SweepError> {
         cfg.task_definitions = saved_cfg.task_definitions;
         resolved = old;
     }
-    let tasks = load_tasks(&p.cfg.run.tasks_file).map_err(|source| SweepError::Spec { label: label(), source })?;
+    let tasks = load_tasks(&p.cfg.run.tasks_path()).map_err(|source| SweepError::Spec { label: label(), source })?;
     RunPlan::new(cfg, resolved, tasks, dir, resume).map_err(|source| SweepError::Plan { label: label(), source })
 }
 

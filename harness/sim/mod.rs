@@ -2,6 +2,7 @@
 //! engine runs. No engine type leaks above this layer.
 
 pub mod backend;
+pub mod doctor;
 pub mod measure;
 pub mod mjcf;
 pub mod mujoco;

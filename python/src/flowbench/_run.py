@@ -1,0 +1,198 @@
+"""``evaluate``: serve a model object from this process and run the flowbench binary against it.
+
+The model is served with the project's own ``policies/serve.py`` handler (so the protocol is the
+one the binary speaks, whatever its version) on a loopback port, in a thread of this process;
+the binary runs ``flowbench run --model server:URL`` in a session of its own, so Ctrl-C here is
+passed on to it once, as a terminal would, and the run stays resumable.
+"""
+
+import importlib.util
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+from http.server import HTTPServer
+from pathlib import Path
+from socketserver import ThreadingMixIn
+
+from ._results import load
+
+
+class RunError(RuntimeError):
+    """The flowbench binary exited with an error; ``run_dir`` holds what it recorded."""
+
+    def __init__(self, message, run_dir):
+        super().__init__(message)
+        self.run_dir = run_dir
+
+
+def find_binary():
+    """The flowbench executable: ``FLOWBENCH_BIN``, else ``flowbench`` on the PATH (``make
+    install``), else the checkout's ``target/release/flowbench`` when this package is that
+    checkout's ``python/`` folder."""
+    named = os.environ.get("FLOWBENCH_BIN")
+    if named:
+        if not os.access(named, os.X_OK):
+            raise FileNotFoundError(f"FLOWBENCH_BIN={named} is not an executable file")
+        return named
+    on_path = shutil.which("flowbench")
+    if on_path:
+        return on_path
+    checkout = Path(__file__).resolve().parents[3] / "target" / "release" / "flowbench"
+    if os.access(checkout, os.X_OK):
+        return str(checkout)
+    raise FileNotFoundError("no flowbench binary: put it on the PATH (make install), build the checkout (make build), or set FLOWBENCH_BIN")
+
+
+def install_paths(binary):
+    """Where the binary finds its files (``flowbench doctor --paths``): root, config, venv, ..."""
+    out = subprocess.run([binary, "doctor", "--paths"], capture_output=True, text=True)
+    if out.returncode != 0:
+        raise RuntimeError(f"{binary} doctor --paths failed: {out.stderr.strip()}")
+    return dict(line.split(": ", 1) for line in out.stdout.splitlines() if ": " in line)
+
+
+def serve_module(root):
+    """The project's ``policies/serve.py``, imported from the binary's project root."""
+    path = Path(root) / "policies" / "serve.py"
+    name = "flowbench_serve"
+    if name not in sys.modules:
+        spec = importlib.util.spec_from_file_location(name, path)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        sys.modules[name] = module
+    return sys.modules[name]
+
+
+class Serialized:
+    """The model behind a lock: the workers' requests are answered in threads, the model is
+    called by one at a time (it need not be thread-safe). Every other attribute is the model's."""
+
+    def __init__(self, model):
+        self._model = model
+        self._lock = threading.Lock()
+
+    def predict(self, *args, **kwargs):
+        with self._lock:
+            return self._model.predict(*args, **kwargs)
+
+    def __getattr__(self, name):
+        return getattr(self._model, name)
+
+
+class ThreadingServer(ThreadingMixIn, HTTPServer):
+    # One thread per connection: each worker keeps its connection open between requests.
+    daemon_threads = True
+
+
+class Served:
+    """``model`` on http://127.0.0.1:PORT (``port`` 0: any free one) while the block runs."""
+
+    def __init__(self, model, name, root, port=0):
+        handler = serve_module(root).make_handler(Serialized(model), name)
+        try:
+            self.server = ThreadingServer(("127.0.0.1", port), handler)
+        except OSError as e:
+            raise RuntimeError(f"cannot serve the model on 127.0.0.1:{port} ({e})") from e
+        self.url = f"http://127.0.0.1:{self.server.server_address[1]}"
+        self.thread = threading.Thread(target=self.server.serve_forever, name="flowbench-model-server", daemon=True)
+
+    def __enter__(self):
+        self.thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self.server.shutdown()
+        self.server.server_close()
+
+
+def relay(stream, sink, keep):
+    """Copies the binary's output to this process's stream line by line (a notebook shows
+    sys.stderr, not the file descriptor the binary inherits), keeping the last lines."""
+    for line in stream:
+        keep.append(line)
+        del keep[:-20]
+        if sink is not None:
+            sink.write(line)
+            sink.flush()
+
+
+def run_flags(tasks, trials, backend, seed, jobs, config, sets):
+    """The ``flowbench run`` flags of ``evaluate``'s arguments."""
+    flags = []
+    if tasks is not None:
+        flags += ["--tasks", ",".join([tasks] if isinstance(tasks, str) else tasks)]
+    for flag, value in (("--trials", trials), ("--backend", backend), ("--seed", seed), ("--jobs", jobs), ("--config", config)):
+        if value is not None:
+            flags += [flag, str(value)]
+    for key, value in (sets or {}).items():
+        flags += ["--set", f"{key}={json.dumps(value) if not isinstance(value, str) else value}"]
+    return flags
+
+
+def recorded_port(run_dir):
+    """The loopback port a run in ``run_dir`` recorded its model server at (``run.model``)."""
+    model = json.loads((run_dir / "config.json").read_text())["run"]["model"]
+    prefix = "server:http://127.0.0.1:"
+    if not isinstance(model, str) or not model.startswith(prefix):
+        raise ValueError(f"{run_dir} is not a run of flowbench.evaluate (its model is {model!r}); resume it with `flowbench run --resume`")
+    return int(model[len(prefix):].rstrip("/"))
+
+
+def default_out(backend, name):
+    stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+    safe = "".join(c if c.isalnum() or c in "=.-" else "_" for c in name)[:60]
+    return Path("results") / "runs" / f"{stamp}-{backend or 'default'}-{safe}"
+
+
+def evaluate(model, tasks=None, trials=None, backend=None, *, seed=None, jobs=None, out=None, resume=False, config=None, sets=None, name=None, quiet=False):
+    """Runs flowbench on ``model`` (any object with ``predict(scene, query, instruction, horizon,
+    rng)``, as a plugin class's instance) and returns the run's :class:`Result`.
+
+    tasks: task ids (a list or "a,b"; default every task); trials, backend, seed, jobs: as the
+    CLI's flags (default: the config's); config: a YAML file merged over flowbench.yaml; sets:
+    {"policy.beta": 1, ...} as ``--set``s; out: the run folder (default
+    results/runs/<time>-<backend>-<class>); resume: continue the run in ``out`` when it has one
+    (a run stopped by Ctrl-C, or one to top up with more trials), else start it there; name: the
+    model's name in the handshake (default its class name); quiet: no progress lines.
+    """
+    if not callable(getattr(model, "predict", None)):
+        raise TypeError(f"{type(model).__name__} has no predict(scene, query, instruction, horizon, rng) method")
+    name = name or type(model).__name__
+    binary = find_binary()
+    root = install_paths(binary)["root"]
+    out = Path(out) if out is not None else default_out(backend, name)
+    resuming = resume and (out / "config.json").is_file()
+    port = recorded_port(out) if resuming else 0
+    flags = run_flags(tasks, trials, backend, seed, jobs, config, sets)
+    with Served(model, name, root, port) as served:
+        where = ["--resume", str(out)] if resuming else ["--out", str(out)]
+        args = [binary, "run", "--model", f"server:{served.url}", *where, *flags]
+        proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, bufsize=1, start_new_session=True)
+        last_err, last_out = [], []
+        relays = [
+            threading.Thread(target=relay, args=(proc.stderr, None if quiet else sys.stderr, last_err), daemon=True),
+            threading.Thread(target=relay, args=(proc.stdout, None if quiet else sys.stdout, last_out), daemon=True),
+        ]
+        for t in relays:
+            t.start()
+        try:
+            code = proc.wait()
+        except KeyboardInterrupt:
+            # As a terminal's Ctrl-C: the binary and its workers; it keeps what it recorded.
+            os.killpg(proc.pid, signal.SIGINT)
+            proc.wait()
+            for t in relays:
+                t.join()
+            print(f"flowbench: interrupted; continue with flowbench.evaluate(model, out={str(out)!r}, resume=True)", file=sys.stderr)
+            raise
+        for t in relays:
+            t.join()
+    if code != 0:
+        said = next((line.strip() for line in reversed(last_err) if line.startswith("error:")), f"exit status {code}")
+        raise RunError(f"flowbench run failed ({said}); its folder is {out}", out)
+    return load(out)

@@ -1,0 +1,131 @@
+//! The installed CLI and the Python API (docs/install.md, docs/python.md): the binary run from a
+//! folder outside the checkout finds the project's files through its compiled-in project root
+//! (as an installed copy does), a config's relative tasks_file resolves against the config's
+//! folder, `doctor` passes here and fails clearly without a venv, and a script using
+//! `flowbench.evaluate` scores a model object it holds.
+
+use std::path::Path;
+use std::process::Command;
+
+use crate::util::{flowbench_in, root, scratch, venv_python};
+
+/// The binary's exit code and stderr then stdout, run in `dir` with FLOWBENCH_ROOT unset (the
+/// project root is the one compiled in) and `env` set.
+fn installed_in(dir: &Path, args: &[&str], env: &[(&str, &str)]) -> (i32, String) {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_flowbench"));
+    cmd.args(args).current_dir(dir).env_remove("FLOWBENCH_ROOT");
+    for (k, v) in env {
+        cmd.env(k, v);
+    }
+    let out = cmd.output().expect("the binary runs");
+    let text = String::from_utf8_lossy(&out.stderr).to_string() + &String::from_utf8_lossy(&out.stdout);
+    (out.status.code().expect("the binary exits"), text)
+}
+
+/// The task lines of `flowbench list` (the header aside).
+fn listed_tasks(text: &str) -> Vec<String> {
+    text.lines().skip_while(|l| !l.starts_with("task ")).skip(1).filter_map(|l| l.split_whitespace().next()).map(String::from).collect()
+}
+
+#[test]
+fn list_and_a_short_run_work_from_a_folder_outside_the_checkout() {
+    let dir = scratch("install-elsewhere");
+    assert!(!dir.starts_with(root()), "the scratch folder is outside the checkout");
+    let (code, text) = installed_in(&dir, &["list"], &[]);
+    assert_eq!(code, 0, "{text}");
+    assert_eq!(listed_tasks(&text).len(), 18, "the project's tasks.yaml: {text}");
+    let (code, text) =
+        installed_in(&dir, &["run", "--model", "oracle", "--tasks", "drawer-close", "--trials", "1", "--jobs", "1", "--out", "run"], &[]);
+    assert_eq!(code, 0, "{text}");
+    let episodes = crate::util::run_episodes(&dir.join("run"));
+    assert_eq!(episodes.len(), 1, "--out is relative to the current folder");
+    assert!(episodes[0].success, "the oracle closes the drawer: {:?}", episodes[0]);
+    let config: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("run/config.json")).unwrap()).unwrap();
+    assert_eq!(config["run"]["tasks_file"], "tasks.yaml", "recorded relative to the project root, as from the checkout");
+}
+
+#[test]
+fn a_configs_relative_tasks_file_resolves_against_the_configs_folder() {
+    let dir = scratch("install-config");
+    let configs = dir.join("configs");
+    std::fs::create_dir_all(&configs).unwrap();
+    std::fs::copy(root().join("tests/cases/valid-minimal.yaml"), configs.join("mine.yaml")).unwrap();
+    std::fs::write(configs.join("overlay.yaml"), "run:\n  tasks_file: mine.yaml\n").unwrap();
+    let cwd = dir.join("work");
+    std::fs::create_dir_all(&cwd).unwrap();
+    // The overlay's file, from a folder where `mine.yaml` means nothing.
+    let (code, text) = installed_in(&cwd, &["list", "--config", "../configs/overlay.yaml"], &[]);
+    assert_eq!(code, 0, "{text}");
+    assert_eq!(listed_tasks(&text), ["safe-open"], "configs/mine.yaml's one task: {text}");
+    // A --set's path is the command line's: relative to the current folder.
+    let (code, text) = installed_in(&cwd, &["list", "--set", "run.tasks_file=mine.yaml"], &[]);
+    assert_eq!(code, 2, "{text}");
+    assert!(text.contains(&cwd.join("mine.yaml").display().to_string()), "the error names the file it looked for: {text}");
+    let (code, text) = installed_in(&cwd, &["list", "--set", "run.tasks_file=../configs/mine.yaml"], &[]);
+    assert_eq!((code, listed_tasks(&text)), (0, vec!["safe-open".to_string()]), "{text}");
+}
+
+#[test]
+fn doctor_passes_here_and_names_each_failed_check() {
+    let dir = scratch("install-doctor");
+    let (code, text) = installed_in(&dir, &["doctor"], &[]);
+    assert_eq!(code, 0, "{text}");
+    for check in ["project", "venv", "numpy", "mujoco", "gl", "sapien", "pinocchio"] {
+        assert!(text.lines().any(|l| l.starts_with("ok") && l.split_whitespace().nth(1) == Some(check)), "{check} passes: {text}");
+    }
+    assert!(text.contains("not blank") && text.contains("Mesa"), "the frame and the Mesa version: {text}");
+    let (code, text) = installed_in(&dir, &["doctor"], &[("FLOWBENCH_VENV", "/nonexistent-venv")]);
+    assert_eq!(code, 1, "{text}");
+    let venv = text.lines().find(|l| l.starts_with("FAIL  venv")).unwrap_or_else(|| panic!("a venv line: {text}"));
+    assert!(venv.contains("/nonexistent-venv") && venv.contains("FLOWBENCH_VENV"), "{venv}");
+    assert!(text.contains("doctor: 6 of 7 checks failed"), "{text}");
+    let (code, text) = flowbench_in(&dir, &["doctor", "--paths"]);
+    assert_eq!(code, 0, "{text}");
+    assert!(text.contains(&format!("root: {}", root().display())), "{text}");
+}
+
+const SCRIPT: &str = r#"
+import sys
+import numpy as np
+import flowbench
+
+class Still:
+    """No motion: every query point stays put (the episode runs and fails)."""
+    needs_rgb = False
+
+    def __init__(self):
+        self.calls = 0
+
+    def predict(self, scene, query, instruction, horizon, rng):
+        self.calls += 1
+        return np.repeat(query[:, None, :], horizon + 1, axis=1)
+
+model = Still()
+res = flowbench.evaluate(model, tasks=["drawer-close"], trials=1, backend="mujoco", jobs=1, out="run")
+back = flowbench.load("run")
+print("result", res.trials, len(res.episodes), res.success_rate, model.calls, back.episodes[0]["task"])
+print("table", res.table_md.splitlines()[0])
+"#;
+
+#[test]
+fn a_script_scores_a_model_object_it_holds_through_the_python_api() {
+    let dir = scratch("install-python-api");
+    std::fs::write(dir.join("score.py"), SCRIPT).unwrap();
+    let out = Command::new(venv_python())
+        .arg("score.py")
+        .current_dir(&dir)
+        .env("PYTHONPATH", root().join("python/src"))
+        .env("FLOWBENCH_BIN", env!("CARGO_BIN_EXE_flowbench"))
+        .env_remove("FLOWBENCH_ROOT")
+        .output()
+        .expect("the script runs");
+    let (stdout, stderr) = (String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success(), "{stderr}{stdout}");
+    let result = stdout.lines().find(|l| l.starts_with("result ")).unwrap_or_else(|| panic!("{stdout}"));
+    let words: Vec<&str> = result.split_whitespace().collect();
+    assert_eq!(&words[1..4], ["1", "1", "0.0"], "one episode, which a still model fails: {result}");
+    assert!(words[4].parse::<u32>().unwrap() > 0, "the model object in the script's process was called: {result}");
+    assert_eq!(words[5], "drawer-close");
+    assert!(stderr.contains("drawer-close #0: "), "progress shows: {stderr}");
+    assert!(stdout.contains("table ## flowbench: server:http://127.0.0.1:"), "{stdout}");
+}
