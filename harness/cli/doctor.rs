@@ -32,7 +32,7 @@ pub fn doctor_command(args: DoctorArgs) -> Result<ExitCode> {
     }
     let failed = all.iter().filter(|c| !c.ok).count();
     if failed > 0 {
-        eprintln!("doctor: {failed} of {} checks failed (docs/cli.md, \"Paths\" and \"Environment\")", all.len());
+        eprintln!("doctor: {failed} of {} checks failed (docs/install.md)", all.len());
         return Ok(ExitCode::from(1));
     }
     println!("doctor: all {} checks passed", all.len());

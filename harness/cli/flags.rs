@@ -24,7 +24,7 @@ pub struct ConfigArgs {
     /// Override one config key, e.g. `--set policy.beta=1` (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
-    /// The base config (default: the project's flowbench.yaml, docs/cli.md "Paths").
+    /// The base config (default: the project's flowbench.yaml, docs/install.md).
     #[arg(long)]
     base_config: Option<PathBuf>,
 }
@@ -92,7 +92,7 @@ impl RunnerArgs {
     }
 }
 
-/// The project's own flowbench.yaml, at the project root (docs/cli.md, "Paths"), wherever the
+/// The project's own flowbench.yaml, at the project root (docs/install.md, "Which paths are whose"), wherever the
 /// command runs.
 pub fn project_config() -> PathBuf {
     project_root().join("flowbench.yaml")

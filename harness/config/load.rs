@@ -77,7 +77,7 @@ pub fn tasks_of(cfg: &Config) -> Result<Tasks, SpecError> {
 /// The config's one path field.
 const TASKS_FILE: &str = "run.tasks_file";
 
-/// `path` as a config records it (docs/cli.md, "Paths"): relative to the project root when it
+/// `path` as a config records it (docs/install.md, "Which paths are whose"): relative to the project root when it
 /// lies inside it, so the default `tasks.yaml` records as itself wherever the command runs (and
 /// committed config hashes stay), else absolute. A relative `path` is taken from the current folder.
 fn project_relative(path: &Path) -> PathBuf {

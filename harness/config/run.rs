@@ -42,7 +42,7 @@ pub struct RunConfig {
 
 impl RunConfig {
     /// The tasks file to read: `tasks_file` is recorded relative to the project root, or
-    /// absolute (the loader makes it so; docs/cli.md, "Paths").
+    /// absolute (the loader makes it so; docs/install.md).
     pub fn tasks_path(&self) -> PathBuf {
         crate::sim::python::project_root().join(&self.tasks_file)
     }

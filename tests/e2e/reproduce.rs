@@ -1,7 +1,7 @@
 //! `flowbench reproduce` on a committed run: its episodes rerun identically (timings aside), and a
 //! tasks file that no longer defines the run's tasks is refused before anything runs.
 
-use crate::util::{flowbench, flowbench_in, root, scratch};
+use crate::util::{flowbench, root, scratch};
 
 const BASELINE: &str = "results/baselines/oracle-mujoco";
 
@@ -34,7 +34,15 @@ fn an_edited_tasks_file_or_too_many_trials_is_refused_in_one_line() {
     assert_ne!(edited, tasks);
     std::fs::write(dir.join("tasks.yaml"), edited).unwrap();
     let baseline = root().join(BASELINE);
-    let (code, text) = flowbench_in(&dir, &["reproduce", baseline.to_str().unwrap(), "--tasks", "safe-open", "--trials", "1"]);
+    // The recorded `tasks.yaml` is the project root's (docs/install.md): here a root whose tasks
+    // file was edited.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_flowbench"))
+        .args(["reproduce", baseline.to_str().unwrap(), "--tasks", "safe-open", "--trials", "1"])
+        .env("FLOWBENCH_ROOT", &dir)
+        .output()
+        .unwrap();
+    let (code, text) =
+        (out.status.code().unwrap(), String::from_utf8_lossy(&out.stderr).to_string() + &String::from_utf8_lossy(&out.stdout));
     assert_eq!((code, text.lines().count()), (2, 1), "{text}");
     assert!(text.contains("no longer defines the run's tasks") && text.contains("tasks.mug-pickup.success.min_m: 0.15 → 0.16"), "{text}");
     let (code, text) = flowbench(&["reproduce", BASELINE, "--trials", "11"]);

@@ -184,7 +184,10 @@ def evaluate(model, tasks=None, trials=None, backend=None, *, seed=None, jobs=No
             code = proc.wait()
         except KeyboardInterrupt:
             # As a terminal's Ctrl-C: the binary and its workers; it keeps what it recorded.
-            os.killpg(proc.pid, signal.SIGINT)
+            try:
+                os.killpg(proc.pid, signal.SIGINT)
+            except ProcessLookupError:  # it had just ended
+                pass
             proc.wait()
             for t in relays:
                 t.join()
