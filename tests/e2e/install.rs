@@ -129,3 +129,71 @@ fn a_script_scores_a_model_object_it_holds_through_the_python_api() {
     assert!(stderr.contains("drawer-close #0: "), "progress shows: {stderr}");
     assert!(stdout.contains("table ## flowbench: server:http://127.0.0.1:"), "{stdout}");
 }
+
+const INTERRUPTIBLE: &str = r#"
+import sys
+import numpy as np
+import flowbench
+
+class Still:
+    needs_rgb = False
+
+    def predict(self, scene, query, instruction, horizon, rng):
+        return np.repeat(query[:, None, :], horizon + 1, axis=1)
+
+try:
+    res = flowbench.evaluate(Still(), tasks=["drawer-close"], trials=3, backend="mujoco", jobs=1, out="run", resume=True)
+    print("finished", len(res.episodes))
+except KeyboardInterrupt:
+    print("interrupted")
+    sys.exit(130)
+"#;
+
+/// The script in `dir`, its stderr read as it comes; `on_line` sees each line and may signal.
+fn script_in(dir: &Path, mut on_line: impl FnMut(u32, &str)) -> (i32, String, String) {
+    use std::io::{BufRead, Read};
+    let mut child = Command::new(venv_python())
+        .arg("interruptible.py")
+        .current_dir(dir)
+        .env("PYTHONPATH", root().join("python/src"))
+        .env("FLOWBENCH_BIN", env!("CARGO_BIN_EXE_flowbench"))
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("the script starts");
+    let pid = child.id();
+    let mut stderr = String::new();
+    for line in std::io::BufReader::new(child.stderr.take().unwrap()).lines() {
+        let line = line.unwrap();
+        on_line(pid, &line);
+        stderr += &(line + "\n");
+    }
+    let mut stdout = String::new();
+    child.stdout.take().unwrap().read_to_string(&mut stdout).unwrap();
+    (child.wait().unwrap().code().unwrap_or(-1), stdout, stderr)
+}
+
+#[test]
+fn ctrl_c_in_the_python_api_stops_the_run_and_the_same_call_resumes_it() {
+    let dir = scratch("install-python-ctrl-c");
+    std::fs::write(dir.join("interruptible.py"), INTERRUPTIBLE).unwrap();
+    let mut sent = false;
+    let (code, stdout, stderr) = script_in(&dir, |pid, line| {
+        // After the first episode, as a user pressing Ctrl-C (or a notebook's interrupt).
+        if !sent && line.contains("drawer-close #0: ") {
+            // SAFETY: a signal to the child this test started.
+            unsafe { libc::kill(pid as libc::pid_t, libc::SIGINT) };
+            sent = true;
+        }
+    });
+    assert!(sent, "an episode line came: {stderr}");
+    assert_eq!((code, stdout.trim()), (130, "interrupted"), "{stderr}");
+    assert!(stderr.contains("out='run', resume=True"), "how to continue: {stderr}");
+    let kept = crate::util::run_episodes(&dir.join("run")).len();
+    assert!(kept >= 1, "the first episode is kept");
+    let (code, stdout, stderr) = script_in(&dir, |_, _| {});
+    assert_eq!((code, stdout.trim()), (0, "finished 3"), "{stderr}");
+    assert!(stderr.contains(&format!("({kept} already recorded")), "resumed, not rerun: {stderr}");
+    let trials: Vec<u32> = crate::util::run_episodes(&dir.join("run")).iter().map(|r| r.trial).collect();
+    assert_eq!(trials, [0, 1, 2]);
+}
