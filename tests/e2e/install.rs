@@ -187,12 +187,13 @@ fn ctrl_c_in_the_python_api_stops_the_run_and_the_same_call_resumes_it() {
         }
     });
     assert!(sent, "an episode line came: {stderr}");
-    assert_eq!((code, stdout.trim()), (130, "interrupted"), "{stderr}");
+    // The script's own last line, after the binary's output it relays.
+    assert_eq!((code, stdout.lines().last()), (130, Some("interrupted")), "{stderr}");
     assert!(stderr.contains("out='run', resume=True"), "how to continue: {stderr}");
     let kept = crate::util::run_episodes(&dir.join("run")).len();
     assert!(kept >= 1, "the first episode is kept");
     let (code, stdout, stderr) = script_in(&dir, |_, _| {});
-    assert_eq!((code, stdout.trim()), (0, "finished 3"), "{stderr}");
+    assert_eq!((code, stdout.lines().last()), (0, Some("finished 3")), "{stderr}");
     assert!(stderr.contains(&format!("({kept} already recorded")), "resumed, not rerun: {stderr}");
     let trials: Vec<u32> = crate::util::run_episodes(&dir.join("run")).iter().map(|r| r.trial).collect();
     assert_eq!(trials, [0, 1, 2]);
