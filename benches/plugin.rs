@@ -34,7 +34,7 @@ fn inputs() -> (Cloud, Vec<Point3<f64>>) {
 
 fn per_call(c: &mut Criterion) {
     let (cloud, query) = inputs();
-    let input = FlowInput { scene: &cloud, query: &query, instruction: "open Drawer", horizon: 3, seed: 1, privileged: None };
+    let input = FlowInput { scene: &cloud, query: &query, instruction: "open Drawer", horizon: 3, seed: 1, privileged: None, view: None };
     let none = BTreeMap::new();
     let sealed = SealedModel::load(TARGET, CLASS, &none, "sealed".into(), 30.0, 60.0).expect("the sealed plugin loads");
     let in_process = PythonModel::load(TARGET, CLASS, &none, "in_process".into()).expect("the in-process plugin loads");

@@ -4,6 +4,7 @@ A plugin is any class with a ``predict`` method::
 
     class MyModel:
         needs_rgb = True            # optional; False lets the harness skip colour rendering
+        wants = set()               # optional; any of {"camera", "rgbd", "pixels"} (below)
 
         def __init__(self, **kwargs):   # kwargs from the config's model map (``kwargs:``)
             ...
@@ -20,8 +21,24 @@ A plugin is any class with a ``predict`` method::
                          any sampling so results are reproducible.
             returns      (N_q, T+1, 3) positions, index 0 equal to ``query``; or (M, N_q, T+1, 3)
                          samples, from which the harness keeps one (``flow.sample_select``:
-                         ``longest`` or ``mean``).
+                         ``longest`` or ``mean``). Or pixels: (N_q, T+1, 2) or (M, N_q, T+1, 2),
+                         (u, v) per point and step, index 0 equal to ``context["query_pixels"]``;
+                         the harness lifts them to 3D (docs/models.md, "2D-track models").
             '''
+
+A plugin that declares ``wants`` is called with one more keyword, ``context``, a dict holding
+exactly what it declared (a plugin without ``wants`` is called as above, with five arguments):
+
+    "camera"  intrinsics   (3, 3) float64 K: u = fx x / z + cx, v = fy y / z + cy, in pixels;
+                           pixel (row r, column c) has its centre at (c + 0.5, r + 0.5), so
+                           ``depth[int(v), int(u)]`` is the pixel a point projects into
+              image_size   (width, height)
+              camera_pose  (4, 4) float64: the camera's optical frame in the robot base frame
+                           (base z up, the table top at z = 0)
+              gravity      (3,) float64 unit vector: the direction of gravity, camera frame
+    "rgbd"    depth        (H, W) float32 metres along z (depth noise included), 0 = no depth
+              rgb          (H, W, 3) uint8, or None when ``needs_rgb`` is False
+    "pixels"  query_pixels (N_q, 2) float64: the (u, v) of each query point
 
 flowbench constructs the class once per worker and calls ``predict`` once per policy step:
 sealed in a child process of the worker (``--model python:path/to/file.py:MyModel`` or
@@ -44,11 +61,16 @@ import traceback
 import numpy as np
 
 PROTOCOL = "flowbench-flow"
-VERSION = 1
+# Version 2 adds the camera, the image, the query pixels and 2D answers; a version-1 request
+# (an older flowbench) is still served, as before, without them.
+VERSION = 2
+VERSIONS = (1, 2)
+# The inputs a plugin may declare in ``wants``, in the order the harness lists them.
+WANTS = ("camera", "rgbd", "pixels")
 # The protocol's array types: little-endian, C order; numpy's own spellings of them
 # (``arr.dtype.str``) are accepted too, as on the harness's side (harness/flow/server.rs).
-DTYPES = {"float32": "<f4", "float64": "<f8", "<f4": "<f4", "<f8": "<f8"}
-ITEMSIZE = {"float32": 4, "float64": 8, "<f4": 4, "<f8": 8}
+DTYPES = {"float32": "<f4", "float64": "<f8", "uint8": "|u1", "<f4": "<f4", "<f8": "<f8", "|u1": "|u1"}
+ITEMSIZE = {"float32": 4, "float64": 8, "uint8": 1, "<f4": 4, "<f8": 8, "|u1": 1}
 DTYPE_WORDS = '"float32" or "float64" (numpy\'s "<f4" or "<f8" also), little-endian'
 
 
@@ -78,6 +100,7 @@ def load(target, class_name, kwargs=None):
     model = cls(**(kwargs or {}))
     if not callable(getattr(model, "predict", None)):
         raise TypeError(f"{class_name} has no predict(scene, query, instruction, horizon, rng) method")
+    wants(model)  # an unknown name stops the run here, before any episode
     return model
 
 
@@ -85,20 +108,34 @@ def needs_rgb(model):
     return bool(getattr(model, "needs_rgb", True))
 
 
+def wants(model):
+    """The inputs the plugin declared (``wants``), as a list in ``WANTS`` order."""
+    declared = getattr(model, "wants", ())
+    if isinstance(declared, str) or not all(isinstance(w, str) for w in declared):
+        raise TypeError(f"wants must be a set of names from {', '.join(WANTS)}; got {declared!r}")
+    unknown = sorted(set(declared) - set(WANTS))
+    if unknown:
+        raise ValueError(f"wants names {', '.join(unknown)}, which is not an input; the inputs are {', '.join(WANTS)}")
+    return [w for w in WANTS if w in declared]
+
+
 def plugin_name(target, class_name):
     """The name a plugin reports in the handshake: ``file.py:Class`` or ``module:Class``."""
     return f"{os.path.basename(target)}:{class_name}"
 
 
-def info(model, name):
-    """The protocol's handshake answer for a loaded plugin."""
-    return {"protocol": PROTOCOL, "version": VERSION, "model": name, "needs_rgb": needs_rgb(model)}
+def info(model, name, version=VERSION):
+    """The protocol's handshake answer for a loaded plugin, in ``version``'s words."""
+    answer = {"protocol": PROTOCOL, "version": version, "model": name, "needs_rgb": needs_rgb(model)}
+    if version >= 2:
+        answer["wants"] = wants(model)
+    return answer
 
 
 def check_version(request):
-    """Refuses a request of another protocol version."""
-    if request.get("version") != VERSION:
-        raise ValueError(f"protocol version {request.get('version')} requested; this side speaks {VERSION}")
+    """Refuses a request of a protocol version this side does not speak."""
+    if request.get("version") not in VERSIONS:
+        raise ValueError(f"protocol version {request.get('version')} requested; this side speaks {', '.join(map(str, VERSIONS))}")
 
 
 def array_from_buffer(dtype, shape, buffer):
@@ -119,13 +156,45 @@ def flow_to_wire(flow):
     return np.ascontiguousarray(flow, dtype=DTYPES["float64"])
 
 
-def predict(model, scene, query, instruction, horizon, seed):
-    """Calls the plugin and returns its answer as a C-contiguous float64 array of 3 or 4
-    dimensions. The content is checked by the harness, not here."""
+def context(model, camera, arrays):
+    """The ``context`` keyword for a plugin that declared ``wants``: exactly what it declared.
+    ``camera`` is the request's camera (a dict, None from a version-1 client) and ``arrays`` its
+    extra arrays (``depth``, ``rgb``, ``query_pixels``)."""
+    ctx = {}
+    for want in wants(model):
+        if want == "camera":
+            if camera is None:
+                raise ValueError("the plugin wants the camera, which this request does not carry (a version-1 client, or the offline score)")
+            ctx["intrinsics"] = np.array(camera["intrinsics"], dtype=np.float64)
+            ctx["image_size"] = (int(camera["width"]), int(camera["height"]))
+            ctx["camera_pose"] = np.array(camera["pose"], dtype=np.float64)
+            ctx["gravity"] = np.array(camera["gravity"], dtype=np.float64)
+        elif want == "rgbd":
+            if "depth" not in arrays:
+                raise ValueError("the plugin wants the depth image, which this request does not carry")
+            ctx["depth"], ctx["rgb"] = arrays["depth"], arrays.get("rgb")
+        elif "query_pixels" not in arrays:
+            raise ValueError("the plugin wants the query pixels, which this request does not carry")
+        else:
+            ctx["query_pixels"] = arrays["query_pixels"]
+    return ctx
+
+
+def predict(model, scene, query, instruction, horizon, seed, camera=None, arrays=None):
+    """Calls the plugin (with ``context`` when it declared ``wants``) and returns its answer as a
+    C-contiguous float64 array of 3 or 4 dimensions, positions or pixels. The content is checked
+    by the harness, not here."""
     rng = np.random.default_rng(seed)
-    out = np.ascontiguousarray(np.asarray(model.predict(scene, query, instruction, horizon, rng), dtype=np.float64))
-    if out.ndim not in (3, 4):
-        raise ValueError(f"predict returned an array of shape {out.shape}; expected (N_q, T+1, 3) or (M, N_q, T+1, 3)")
+    if wants(model):
+        answer = model.predict(scene, query, instruction, horizon, rng, context=context(model, camera, arrays or {}))
+    else:
+        answer = model.predict(scene, query, instruction, horizon, rng)
+    out = np.ascontiguousarray(np.asarray(answer, dtype=np.float64))
+    if out.ndim not in (3, 4) or out.shape[-1] not in (2, 3):
+        raise ValueError(
+            f"predict returned an array of shape {out.shape}; expected (N_q, T+1, 3) or (M, N_q, T+1, 3), "
+            "or pixels (N_q, T+1, 2) or (M, N_q, T+1, 2)"
+        )
     return out
 
 

@@ -4,17 +4,22 @@
 simulator lives in the worker's interpreter, out of reach. Only the standard library, numpy and
 the plugin are imported here, never an engine.
 
-The worker and this process speak flowbench's flow protocol (version 1, the messages of
+The worker and this process speak flowbench's flow protocol (version 2, the messages of
 ``policies/serve.py``) over this process's stdin and stdout, one message at a time:
 
-    worker -> child   {"type": "load", "version": 1, "target": PATH_OR_MODULE, "class": NAME,
+    worker -> child   {"type": "load", "version": 2, "target": PATH_OR_MODULE, "class": NAME,
                        "kwargs": {...}}
-    child -> worker   {"type": "info", "protocol": "flowbench-flow", "version": 1, "model": NAME,
-                       "needs_rgb": BOOL}  or  {"type": "error", "error": STR}
-    worker -> child   {"type": "predict", "version": 1, "instruction": STR, "horizon": T,
-                       "seed": INT} + arrays scene (N_s, 6) float32, query (N_q, 3) float64
-    child -> worker   {"type": "flow"} + array flow (N_q, T+1, 3) or (M, N_q, T+1, 3) float64,
-                       or {"type": "error", "error": STR}
+    child -> worker   {"type": "info", "protocol": "flowbench-flow", "version": 2, "model": NAME,
+                       "needs_rgb": BOOL, "wants": [NAME, ...]}  or  {"type": "error", "error": STR}
+    worker -> child   {"type": "predict", "version": 2, "instruction": STR, "horizon": T,
+                       "seed": INT, "camera": CAMERA} + arrays scene (N_s, 6) float32, query
+                       (N_q, 3) float64, and as the plugin wants them depth (H, W) float32,
+                       rgb (H, W, 3) uint8, query_pixels (N_q, 2) float64
+    child -> worker   {"type": "flow"} + array flow (N_q, T+1, 3|2) or (M, N_q, T+1, 3|2)
+                       float64, or {"type": "error", "error": STR}
+
+CAMERA is ``{"intrinsics": 3x3, "width", "height", "pose": 4x4, "gravity": [3]}`` in JSON numbers
+(docs/models.md, "Inputs").
 
 Each message is framed as a 4-byte little-endian length, a JSON header of that many bytes, and
 then the raw bytes of the arrays the header lists under "arrays" (``[{"name", "dtype",
@@ -117,7 +122,14 @@ def serve(rx, tx, model):
             if header.get("type") != "predict":
                 raise ValueError(f"a {header.get('type')!r} message where a predict request belongs")
             flow = flowbench_plugin.predict(
-                model, arrays["scene"], arrays["query"], header["instruction"], int(header["horizon"]), int(header["seed"])
+                model,
+                arrays.pop("scene"),
+                arrays.pop("query"),
+                header["instruction"],
+                int(header["horizon"]),
+                int(header["seed"]),
+                header.get("camera"),
+                arrays,
             )
         except Exception as e:  # the plugin's own failure: model_error for that episode
             write_message(tx, {"type": "error", "error": flowbench_plugin.describe(e)})

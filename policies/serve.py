@@ -1,19 +1,28 @@
 #!/usr/bin/env python3
 """The reference flowbench model server: wraps any plugin class behind flowbench's flow protocol
-(version 1, HTTP on loopback), for models that need their own environment or machine.
+(version 2, HTTP on loopback; version 1 still served), for models that need their own
+environment or machine.
 
     python policies/serve.py --plugin policies/examples/toward_camera.py:TowardCamera --port 8765
     flowbench run --model server:http://127.0.0.1:8765
 
-Endpoints:
-    GET  /v1/info     {"protocol": "flowbench-flow", "version": 1, "model": NAME, "needs_rgb": BOOL}
-    POST /v1/predict  {"version": 1, "scene": ARRAY, "query": ARRAY, "instruction": STR,
-                       "horizon": T, "seed": INT}  ->  {"flow": ARRAY}
+Endpoints (version 2; a client first asks /v2/info, and an older server's 404 there means
+version 1):
+    GET  /v2/info     {"protocol": "flowbench-flow", "version": 2, "model": NAME, "needs_rgb": BOOL,
+                       "wants": [NAME, ...]}
+    POST /v2/predict  {"version": 2, "scene": ARRAY, "query": ARRAY, "instruction": STR,
+                       "horizon": T, "seed": INT, "camera": CAMERA, and as the model wants them
+                       "depth": ARRAY, "rgb": ARRAY, "query_pixels": ARRAY}  ->  {"flow": ARRAY}
                       or a 4xx/5xx status with {"error": STR}
-An ARRAY is {"dtype": "float32" | "float64", "shape": [...], "data": BASE64 of the little-endian,
-C-order buffer}; numpy's spellings "<f4" and "<f8" (``arr.dtype.str``) are accepted too. The
-scene is (N_s, 6) float32 XYZRGB and the query (N_q, 3) float64, in the
-camera's OpenCV optical frame; the flow is (N_q, T+1, 3) or (M, N_q, T+1, 3) float64.
+    GET  /v1/info, POST /v1/predict: version 1, the same without "wants", "camera" and the image
+                      (an older flowbench); a plugin that wants them cannot be served there.
+An ARRAY is {"dtype": "float32" | "float64" | "uint8", "shape": [...], "data": BASE64 of the
+little-endian, C-order buffer}; numpy's spellings "<f4", "<f8", "|u1" (``arr.dtype.str``) are
+accepted too. The scene is (N_s, 6) float32 XYZRGB and the query (N_q, 3) float64, in the
+camera's OpenCV optical frame; CAMERA is {"intrinsics": 3x3, "width", "height", "pose": 4x4,
+"gravity": [3]} in JSON numbers; the depth (H, W) float32, the rgb (H, W, 3) uint8, the
+query_pixels (N_q, 2) float64. The flow is (N_q, T+1, 3) or (M, N_q, T+1, 3) float64 positions,
+or (N_q, T+1, 2) or (M, N_q, T+1, 2) pixels (docs/models.md).
 
 Only the standard library and numpy. It serves one request at a time (a plugin need not be
 thread-safe) and binds to 127.0.0.1 unless told otherwise. `--port 0` picks a free port; the
@@ -41,6 +50,10 @@ def encode(flow):
     return {"dtype": "float64", "shape": list(x.shape), "data": base64.b64encode(x.tobytes()).decode("ascii")}
 
 
+# The endpoints' path prefix of each protocol version served.
+VERSION_OF = {"/v1": 1, "/v2": 2}
+
+
 def make_handler(model, name):
     class Handler(BaseHTTPRequestHandler):
         protocol_version = "HTTP/1.1"
@@ -57,21 +70,28 @@ def make_handler(model, name):
             pass
 
         def do_GET(self):
-            if self.path != "/v1/info":
-                return self.reply(404, {"error": f"no endpoint {self.path}; try /v1/info"})
-            self.reply(200, flowbench_plugin.info(model, name))
+            version = VERSION_OF.get(self.path.removesuffix("/info"))
+            if version is None or not self.path.endswith("/info"):
+                return self.reply(404, {"error": f"no endpoint {self.path}; try /v2/info"})
+            self.reply(200, flowbench_plugin.info(model, name, version))
 
         def do_POST(self):
-            if self.path != "/v1/predict":
-                return self.reply(404, {"error": f"no endpoint {self.path}; try /v1/predict"})
+            version = VERSION_OF.get(self.path.removesuffix("/predict"))
+            if version is None or not self.path.endswith("/predict"):
+                return self.reply(404, {"error": f"no endpoint {self.path}; try /v2/predict"})
             try:
                 req = json.loads(self.rfile.read(int(self.headers.get("Content-Length", 0))))
                 flowbench_plugin.check_version(req)
+                if req["version"] != version:
+                    raise ValueError(f"a version-{req['version']} request at /v{version}/predict")
                 scene, query = decode(req["scene"]), decode(req["query"])
+                extra = {k: decode(req[k]) for k in ("depth", "rgb", "query_pixels") if k in req}
             except (ValueError, KeyError, TypeError) as e:
                 return self.reply(400, {"error": f"bad request: {flowbench_plugin.describe(e)}"})
             try:
-                flow = flowbench_plugin.predict(model, scene, query, req["instruction"], int(req["horizon"]), int(req["seed"]))
+                flow = flowbench_plugin.predict(
+                    model, scene, query, req["instruction"], int(req["horizon"]), int(req["seed"]), req.get("camera"), extra
+                )
             except Exception as e:  # the plugin's own failure, reported to the harness as model_error
                 return self.reply(500, {"error": flowbench_plugin.describe(e)})
             self.reply(200, {"flow": encode(flow)})

@@ -32,6 +32,8 @@ mod honesty;
 mod kinematics;
 #[path = "e2e/leaderboard.rs"]
 mod leaderboard;
+#[path = "e2e/lift2d.rs"]
+mod lift2d;
 #[path = "e2e/noisy.rs"]
 mod noisy;
 #[path = "e2e/oracle.rs"]

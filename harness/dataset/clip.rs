@@ -241,6 +241,7 @@ fn label(
         horizon: req.cfg.flow.horizon,
         seed: 0,
         privileged: Some(&privileged),
+        view: None,
     };
     let flow = Oracle::new().predict(&input)?.remove(0);
     Ok(Clip {

@@ -129,6 +129,7 @@ pub fn score_clip(model: &mut dyn FlowPredictor, clip: &Clip, opts: &ScoreOption
         horizon: clip.horizon(),
         seed: SeedRng::new(clip.seed).fork("score/model").next_u64(),
         privileged: model.needs_privileged().then_some(&truth),
+        view: None,
     };
     let mut score =
         ClipScore { task: clip.task.clone(), seed: clip.seed, queries: query.len(), samples: 0, k: 0, accuracy: None, model_error: None };

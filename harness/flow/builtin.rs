@@ -117,7 +117,8 @@ mod tests {
     fn the_oracle_moves_only_points_on_the_part() {
         let (q, p) = request(vec![true, false]);
         let scene = Cloud::default();
-        let input = FlowInput { scene: &scene, query: &q, instruction: "pickup Mug", horizon: 3, seed: 0, privileged: Some(&p) };
+        let input =
+            FlowInput { scene: &scene, query: &q, instruction: "pickup Mug", horizon: 3, seed: 0, privileged: Some(&p), view: None };
         let f = Oracle::new().predict(&input).unwrap().remove(0);
         // World +z is camera −z for a camera looking straight down.
         assert!((f.tracks[0][3].z - (1.0 - 0.12)).abs() < 1e-12);
@@ -132,7 +133,7 @@ mod tests {
     fn the_oracle_refuses_without_privileged_state() {
         let (q, _) = request(vec![true, true]);
         let scene = Cloud::default();
-        let input = FlowInput { scene: &scene, query: &q, instruction: "x", horizon: 3, seed: 0, privileged: None };
+        let input = FlowInput { scene: &scene, query: &q, instruction: "x", horizon: 3, seed: 0, privileged: None, view: None };
         assert!(Oracle::new().predict(&input).is_err());
     }
 }

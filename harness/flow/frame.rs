@@ -20,6 +20,9 @@ pub enum Dtype {
     Float32,
     #[serde(alias = "<f8")]
     Float64,
+    /// The colour image's bytes.
+    #[serde(alias = "|u1")]
+    Uint8,
 }
 
 impl Dtype {
@@ -27,6 +30,7 @@ impl Dtype {
         match self {
             Dtype::Float32 => 4,
             Dtype::Float64 => 8,
+            Dtype::Uint8 => 1,
         }
     }
 }
@@ -54,11 +58,12 @@ pub struct Array {
 }
 
 impl Array {
-    /// The values as f64 (float32 widened exactly).
+    /// The values as f64 (float32 and uint8 widened exactly).
     pub fn to_f64(&self) -> Vec<f64> {
         match self.head.dtype {
             Dtype::Float64 => self.bytes.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes"))).collect(),
             Dtype::Float32 => self.bytes.chunks_exact(4).map(|c| f64::from(f32::from_le_bytes(c.try_into().expect("4 bytes")))).collect(),
+            Dtype::Uint8 => self.bytes.iter().map(|&b| f64::from(b)).collect(),
         }
     }
 }

@@ -1,6 +1,7 @@
 //! Flow predictors: the `FlowPredictor` trait, the validation every prediction passes, the
 //! built-in models (`oracle`, `null`, `reversed`), the `noisy` error model, Python plugins (sealed
-//! in a child process, or in process for debugging) and the model-server client.
+//! in a child process, or in process for debugging), the model-server client, and the lifting of
+//! a 2D-track model's pixels to 3D (`lift.rs`).
 
 pub mod accuracy;
 pub mod build;
@@ -8,6 +9,7 @@ pub mod builtin;
 pub mod config;
 pub mod exit;
 pub mod frame;
+pub mod lift;
 pub mod noisy;
 pub mod python;
 pub mod sealed;
@@ -15,9 +17,9 @@ pub mod select;
 pub mod server;
 pub mod validate;
 
-use nalgebra::{Isometry3, Point3};
+use nalgebra::{Isometry3, Point3, Vector3};
 
-use crate::observe::Cloud;
+use crate::observe::{Cloud, Intrinsics};
 
 pub use build::build_model;
 pub use builtin::{NullModel, Oracle};
@@ -63,6 +65,71 @@ pub struct Privileged {
     pub on_part: Vec<bool>,
 }
 
+/// What a model may ask for beyond the cloud and the query points (docs/models.md, "Inputs"):
+/// each is sent only to a model that declares it, so a model written before these existed is
+/// called as it always was.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Wants {
+    /// The intrinsics, the camera's pose in the robot base frame and the gravity direction.
+    pub camera: bool,
+    /// The step's depth image (and the colour image, when the model reads RGB).
+    pub rgbd: bool,
+    /// The query points' pixels.
+    pub pixels: bool,
+}
+
+impl Wants {
+    /// The names a model declares them by, in order: `camera`, `rgbd`, `pixels`.
+    pub const NAMES: [&'static str; 3] = ["camera", "rgbd", "pixels"];
+
+    pub fn names(&self) -> Vec<&'static str> {
+        Self::NAMES.into_iter().zip([self.camera, self.rgbd, self.pixels]).filter(|(_, on)| *on).map(|(n, _)| n).collect()
+    }
+
+    /// From declared names; a name that is not one of [`Wants::NAMES`] is refused.
+    pub fn from_names<'n>(names: impl IntoIterator<Item = &'n str>) -> Result<Self, FlowError> {
+        let mut w = Wants::default();
+        for n in names {
+            match n {
+                "camera" => w.camera = true,
+                "rgbd" => w.rgbd = true,
+                "pixels" => w.pixels = true,
+                other => {
+                    return Err(FlowError::Load(format!(
+                        "the model wants `{other}`, which is not an input; the inputs are {}",
+                        Self::NAMES.join(", ")
+                    )))
+                }
+            }
+        }
+        Ok(w)
+    }
+}
+
+/// The camera of a policy step: what every model may know about it, and the image it took.
+pub struct View<'a> {
+    pub intrinsics: Intrinsics,
+    /// The camera's optical frame in the robot base frame.
+    pub pose: Isometry3<f64>,
+    /// H×W linear depth (z, metres), row 0 at the top, the depth noise included; 0 where the
+    /// cloud took no point (no surface, or outside `observe.min_depth_m`..`max_depth_m`).
+    pub depth: &'a [f32],
+    /// H×W×3 colour bytes, when the step rendered colour (the model reads RGB).
+    pub rgb: Option<&'a [u8]>,
+}
+
+impl View<'_> {
+    /// The direction of gravity in the camera's optical frame (the base frame's z is up).
+    pub fn gravity(&self) -> Vector3<f64> {
+        self.pose.inverse_transform_vector(&-Vector3::z())
+    }
+
+    /// The pixel (u, v) of each point (`lift::project`).
+    pub fn pixels(&self, points: &[Point3<f64>]) -> Vec<[f64; 2]> {
+        points.iter().map(|p| lift::project(&self.intrinsics, p)).map(|px| [px.x, px.y]).collect()
+    }
+}
+
 /// One prediction request: what the paper's model gets, in the camera frame.
 pub struct FlowInput<'a> {
     /// The scene cloud (XYZ in `scene.points`, RGB in `scene.colors`).
@@ -73,6 +140,8 @@ pub struct FlowInput<'a> {
     /// Seed for any sampling the model does, fixed per (trial, step).
     pub seed: u64,
     pub privileged: Option<&'a Privileged>,
+    /// The step's camera and image; `None` where there is none (the offline score).
+    pub view: Option<&'a View<'a>>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -97,6 +166,10 @@ pub trait FlowPredictor {
     /// Whether the model is a built-in reference that reads simulator truth.
     fn needs_privileged(&self) -> bool {
         false
+    }
+    /// The inputs beyond the cloud the model declared (`Wants`).
+    fn wants(&self) -> Wants {
+        Wants::default()
     }
     fn predict(&mut self, input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError>;
 }

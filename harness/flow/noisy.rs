@@ -46,6 +46,10 @@ impl FlowPredictor for NoisyModel {
         self.base.needs_privileged()
     }
 
+    fn wants(&self) -> super::Wants {
+        self.base.wants()
+    }
+
     fn predict(&mut self, input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
         let mut rng = SeedRng::new(input.seed).fork("noisy");
         let samples = self.base.predict(input)?;

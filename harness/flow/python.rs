@@ -9,8 +9,11 @@ use std::collections::BTreeMap;
 use nalgebra::Point3;
 use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
-use super::{Flow, FlowError, FlowInput, FlowPredictor};
+use super::lift::answer_flows;
+use super::server::{Extras, WireCamera};
+use super::{Flow, FlowError, FlowInput, FlowPredictor, Wants};
 use crate::observe::Cloud;
 
 pub struct PythonModel {
@@ -18,6 +21,7 @@ pub struct PythonModel {
     model: Py<PyAny>,
     label: String,
     needs_rgb: bool,
+    wants: Wants,
 }
 
 /// The plugin glue module, on the interpreter's path once `sim::python::init` has run.
@@ -51,7 +55,12 @@ impl PythonModel {
                 .call_method1("needs_rgb", (&model,))
                 .and_then(|v| v.extract::<bool>())
                 .map_err(|e| FlowError::Load(format!("{class}.needs_rgb: {}", describe(&glue, &e))))?;
-            Ok(Self { glue: glue.unbind(), model: model.unbind(), label, needs_rgb })
+            let wants = glue
+                .call_method1("wants", (&model,))
+                .and_then(|v| v.extract::<Vec<String>>())
+                .map_err(|e| FlowError::Load(format!("{class}.wants: {}", describe(&glue, &e))))?;
+            let wants = Wants::from_names(wants.iter().map(String::as_str))?;
+            Ok(Self { glue: glue.unbind(), model: model.unbind(), label, needs_rgb, wants })
         })
     }
 }
@@ -75,7 +84,9 @@ pub(crate) fn flows_from_array(shape: &[usize], data: &[f64]) -> Result<Vec<Flow
     let (m, n, t1) = match *shape {
         [n, t1, 3] => (1, n, t1),
         [m, n, t1, 3] => (m, n, t1),
-        _ => return Err(FlowError::Invalid(format!("the model returned shape {shape:?}; expected (N_q, T+1, 3) or (M, N_q, T+1, 3)"))),
+        _ => return Err(FlowError::Invalid(format!(
+            "the model returned shape {shape:?}; expected (N_q, T+1, 3) or (M, N_q, T+1, 3), or pixels (N_q, T+1, 2) or (M, N_q, T+1, 2)"
+        ))),
     };
     if m == 0 {
         return Err(FlowError::Invalid("the model returned zero samples".into()));
@@ -100,6 +111,10 @@ impl FlowPredictor for PythonModel {
         self.needs_rgb
     }
 
+    fn wants(&self) -> Wants {
+        self.wants
+    }
+
     fn predict(&mut self, input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
         Python::attach(|py| {
             let glue = self.glue.bind(py);
@@ -107,15 +122,34 @@ impl FlowPredictor for PythonModel {
             // from_vec hands the Vec's buffer to numpy; reshape makes a view, not a copy.
             let scene = PyArray1::from_vec(py, scene_buffer(input.scene)).reshape([input.scene.len(), 6]).map_err(to_model)?;
             let query = PyArray1::from_vec(py, query_buffer(input.query)).reshape([input.query.len(), 3]).map_err(to_model)?;
-            let out = glue
-                .call_method1("predict", (self.model.bind(py), scene, query, input.instruction, input.horizon, input.seed))
-                .map_err(to_model)?;
+            let camera = match input.view {
+                Some(v) => {
+                    let json = serde_json::to_string(&WireCamera::of(v)).expect("JSON numbers serialise");
+                    Some(py.import("json").and_then(|j| j.call_method1("loads", (json,))).map_err(to_model)?)
+                }
+                None => None,
+            };
+            let extras = Extras::of(self.wants, input);
+            let (w, h) = (extras.width, extras.height);
+            let arrays = PyDict::new(py);
+            if let Some(d) = extras.depth {
+                arrays.set_item("depth", PyArray1::from_vec(py, d).reshape([h, w]).map_err(to_model)?).map_err(to_model)?;
+            }
+            if let Some(c) = extras.rgb {
+                arrays.set_item("rgb", PyArray1::from_vec(py, c).reshape([h, w, 3]).map_err(to_model)?).map_err(to_model)?;
+            }
+            if let Some(p) = extras.query_pixels {
+                let p = PyArray1::from_vec(py, p).reshape([input.query.len(), 2]).map_err(to_model)?;
+                arrays.set_item("query_pixels", p).map_err(to_model)?;
+            }
+            let args = (self.model.bind(py), scene, query, input.instruction, input.horizon, input.seed, camera, arrays);
+            let out = glue.call_method1("predict", args).map_err(to_model)?;
             let arr = out
                 .cast_into::<PyArrayDyn<f64>>()
                 .map_err(|e| FlowError::Model(format!("the plugin glue returned no float64 array: {e}")))?;
             let ro = arr.readonly();
             let data = ro.as_slice().map_err(|e| FlowError::Model(format!("reading the model's array: {e}")))?;
-            flows_from_array(ro.shape(), data)
+            answer_flows(ro.shape(), data, input)
         })
     }
 }

@@ -21,9 +21,9 @@ use serde::{Deserialize, Serialize};
 
 use super::exit::describe_exit;
 use super::frame::{f32_bytes, f64_bytes, read_message, write_message, ArrayHead, Dtype, FrameError};
-use super::python::flows_from_array;
-use super::server::{PROTOCOL, VERSION};
-use super::{Flow, FlowError, FlowInput, FlowPredictor};
+use super::lift::answer_flows;
+use super::server::{Extras, WireCamera, PROTOCOL, VERSION};
+use super::{Flow, FlowError, FlowInput, FlowPredictor, Wants};
 use crate::sim::python::{project_root, venv_dir};
 
 /// The child script, relative to the project root.
@@ -68,14 +68,24 @@ struct PredictRequest<'a> {
     instruction: &'a str,
     horizon: usize,
     seed: u64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    camera: Option<WireCamera>,
 }
 
 #[derive(Deserialize)]
 #[serde(tag = "type", rename_all = "lowercase")]
 enum Reply {
-    Info { protocol: String, version: u32, needs_rgb: bool },
+    Info {
+        protocol: String,
+        version: u32,
+        needs_rgb: bool,
+        #[serde(default)]
+        wants: Vec<String>,
+    },
     Flow {},
-    Error { error: String },
+    Error {
+        error: String,
+    },
 }
 
 /// Waits until `fd` is ready for `events` (or hung up), or the deadline passes (`TimedOut`).
@@ -189,6 +199,7 @@ pub struct SealedModel {
     kwargs: BTreeMap<String, serde_json::Value>,
     label: String,
     needs_rgb: bool,
+    wants: Wants,
     /// Each prediction's limit (`flow.server_timeout_s`).
     timeout: Duration,
     /// The limit for starting the child and constructing the class (`run.wall_timeout_s`).
@@ -214,13 +225,15 @@ impl SealedModel {
             kwargs: kwargs.clone(),
             label,
             needs_rgb: true,
+            wants: Wants::default(),
             timeout: Duration::from_secs_f64(timeout_s),
             load_timeout: Duration::from_secs_f64(load_timeout_s),
             live: None,
         };
-        let (live, needs_rgb) = m.start().map_err(|e| FlowError::Load(e.to_string()))?;
+        let (live, needs_rgb, wants) = m.start().map_err(|e| FlowError::Load(e.to_string()))?;
         m.live = Some(live);
         m.needs_rgb = needs_rgb;
+        m.wants = Wants::from_names(wants.iter().map(String::as_str))?;
         Ok(m)
     }
 
@@ -254,13 +267,15 @@ impl SealedModel {
         Ok(Live { process, pipe: Pipe { to, from, deadline: Instant::now() } })
     }
 
-    /// A child with the class constructed, and the plugin's `needs_rgb`.
-    fn start(&self) -> Result<(Live, bool), PluginStartError> {
+    /// A child with the class constructed, and the plugin's `needs_rgb` and `wants`.
+    fn start(&self) -> Result<(Live, bool, Vec<String>), PluginStartError> {
         let mut live = self.spawn()?;
         let plugin = format!("the plugin {} from {}", self.class, self.target);
         let req = LoadRequest { kind: "load", version: VERSION, target: &self.target, class: &self.class, kwargs: &self.kwargs };
         match live.exchange(&req, &[], Instant::now() + self.load_timeout) {
-            Ok((Reply::Info { protocol, version, needs_rgb }, _)) if protocol == PROTOCOL && version == VERSION => Ok((live, needs_rgb)),
+            Ok((Reply::Info { protocol, version, needs_rgb, wants }, _)) if protocol == PROTOCOL && version == VERSION => {
+                Ok((live, needs_rgb, wants))
+            }
             Ok((Reply::Info { protocol, version, .. }, _)) => Err(PluginStartError::Protocol { plugin, protocol, version }),
             Ok((Reply::Error { error }, _)) => Err(PluginStartError::Refused { plugin, error }),
             Ok((Reply::Flow {}, _)) => Err(PluginStartError::AnsweredFlow { plugin }),
@@ -281,9 +296,13 @@ impl FlowPredictor for SealedModel {
         self.needs_rgb
     }
 
+    fn wants(&self) -> Wants {
+        self.wants
+    }
+
     fn predict(&mut self, input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
         if self.live.is_none() {
-            let (live, _) = self.start().map_err(|e| FlowError::Model(format!("restarting the plugin's process: {e}")))?;
+            let (live, ..) = self.start().map_err(|e| FlowError::Model(format!("restarting the plugin's process: {e}")))?;
             self.live = Some(live);
         }
         let live = self.live.as_mut().expect("started above");
@@ -292,12 +311,31 @@ impl FlowPredictor for SealedModel {
         let scene =
             f32_bytes(cloud.points.iter().zip(&cloud.colors).flat_map(|(p, c)| [p.x as f32, p.y as f32, p.z as f32, c[0], c[1], c[2]]));
         let query = f64_bytes(input.query.iter().flat_map(|p| [p.x, p.y, p.z]));
-        let arrays = [
+        let extras = Extras::of(self.wants, input);
+        let (depth, rgb) = (extras.depth.map(f32_bytes), extras.rgb);
+        let pixels = extras.query_pixels.map(f64_bytes);
+        let (w, h) = (extras.width, extras.height);
+        let mut arrays = vec![
             (ArrayHead { name: "scene".into(), dtype: Dtype::Float32, shape: vec![cloud.len(), 6] }, &scene[..]),
             (ArrayHead { name: "query".into(), dtype: Dtype::Float64, shape: vec![input.query.len(), 3] }, &query[..]),
         ];
-        let req =
-            PredictRequest { kind: "predict", version: VERSION, instruction: input.instruction, horizon: input.horizon, seed: input.seed };
+        let wanted = [("depth", Dtype::Float32, vec![h, w], &depth), ("rgb", Dtype::Uint8, vec![h, w, 3], &rgb)];
+        for (name, dtype, shape, bytes) in wanted {
+            if let Some(b) = bytes {
+                arrays.push((ArrayHead { name: name.into(), dtype, shape }, &b[..]));
+            }
+        }
+        if let Some(p) = &pixels {
+            arrays.push((ArrayHead { name: "query_pixels".into(), dtype: Dtype::Float64, shape: vec![input.query.len(), 2] }, &p[..]));
+        }
+        let req = PredictRequest {
+            kind: "predict",
+            version: VERSION,
+            instruction: input.instruction,
+            horizon: input.horizon,
+            seed: input.seed,
+            camera: input.view.map(WireCamera::of),
+        };
         let outcome = live.exchange(&req, &arrays, Instant::now() + self.timeout);
         let (reply, arrays) = match outcome {
             Ok(r) => r,
@@ -318,7 +356,7 @@ impl FlowPredictor for SealedModel {
         match reply {
             Reply::Error { error } => Err(FlowError::Model(error)),
             Reply::Flow {} => match arrays.as_slice() {
-                [flow] if flow.head.name == "flow" => flows_from_array(&flow.head.shape, &flow.to_f64()),
+                [flow] if flow.head.name == "flow" => answer_flows(&flow.head.shape, &flow.to_f64(), input),
                 _ => Err(FlowError::Invalid("the plugin's process answered without its one `flow` array".into())),
             },
             Reply::Info { .. } => Err(FlowError::Invalid("the plugin's process answered a prediction with its info".into())),
@@ -340,7 +378,7 @@ mod tests {
     fn predict(m: &mut SealedModel, instruction: &str) -> Result<Vec<Flow>, FlowError> {
         let scene = Cloud { points: vec![Point3::new(0.1, 0.2, 1.0); 5], colors: vec![[0.5, 0.5, 0.5]; 5], labels: vec![0; 5] };
         let query = [Point3::new(0.0, 0.0, 0.8), Point3::new(0.01, 0.0, 0.8)];
-        m.predict(&FlowInput { scene: &scene, query: &query, instruction, horizon: 3, seed: 7, privileged: None })
+        m.predict(&FlowInput { scene: &scene, query: &query, instruction, horizon: 3, seed: 7, privileged: None, view: None })
     }
 
     fn alive(m: &SealedModel) -> Option<u32> {
@@ -400,6 +438,62 @@ mod tests {
             std::thread::sleep(Duration::from_millis(20));
         }
         assert!(ended(), "the plugin's process {pid} outlived the thread that started it");
+    }
+
+    /// A camera 1 m up, looking along the base's y: its optical y is the base's −z (down).
+    fn level_camera() -> nalgebra::Isometry3<f64> {
+        let r = nalgebra::Matrix3::new(1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, -1.0, 0.0);
+        let rot = nalgebra::UnitQuaternion::from_matrix(&r);
+        nalgebra::Isometry3::from_parts(nalgebra::Translation3::new(0.0, 0.0, 1.0), rot)
+    }
+
+    fn patch() -> Vec<Point3<f64>> {
+        (0..6).map(|i| Point3::new(0.02 * f64::from(i % 3), 0.03 * f64::from(i / 3), 0.8 + 0.01 * f64::from(i))).collect()
+    }
+
+    #[test]
+    fn a_plugin_gets_the_inputs_it_wants_and_its_pixels_are_lifted() {
+        let k = crate::observe::Intrinsics::from_fovy(64, 48, 45.0);
+        let (mut depth, mut rgb) = (vec![0.5f32; 64 * 48], vec![0u8; 64 * 48 * 3]);
+        depth[5 * 64 + 7] = 1.25;
+        rgb[(5 * 64 + 7) * 3..][..3].copy_from_slice(&[10, 20, 30]);
+        let view = super::super::View { intrinsics: k, pose: level_camera(), depth: &depth, rgb: Some(&rgb) };
+        let pose: Vec<Vec<f64>> = (0..4).map(|r| (0..4).map(|c| level_camera().to_homogeneous()[(r, c)]).collect()).collect();
+        let expect = serde_json::json!({"expect": {
+            "keys": ["intrinsics", "image_size", "camera_pose", "gravity", "depth", "rgb", "query_pixels"],
+            "image_size": [64, 48], "gravity": [0.0, 1.0, 0.0], "camera_pose": pose,
+            "depth_at": [5, 7, 1.25], "rgb_at": [5, 7, [10, 20, 30]]}});
+        let kwargs = serde_json::from_value(expect).unwrap();
+        let mut m =
+            SealedModel::load("tests/plugins/inputs.py", "Inputs", &kwargs, "inputs".into(), 30.0, 60.0).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(m.wants(), Wants { camera: true, rgbd: true, pixels: true });
+        let scene = Cloud { points: patch(), colors: vec![[0.5; 3]; 6], labels: vec![0; 6] };
+        let query = patch();
+        let input = FlowInput { scene: &scene, query: &query, instruction: "x", horizon: 3, seed: 1, privileged: None, view: Some(&view) };
+        let f = m.predict(&input).unwrap_or_else(|e| panic!("{e}"));
+        // Still pixels lift to no motion.
+        let moved = f[0].tracks.iter().flatten().zip(query.iter().flat_map(|q| [q; 4])).map(|(p, q)| (p - q).norm()).fold(0.0, f64::max);
+        assert!(moved < 1e-9, "{moved} m");
+        // Without a camera (the offline score) the pixel answer cannot be lifted.
+        let e = m.predict(&FlowInput { view: None, ..input }).unwrap_err().to_string();
+        assert!(e.contains("wants the camera"), "{e}");
+    }
+
+    #[test]
+    fn the_example_2d_plugin_rises_once_lifted() {
+        let k = crate::observe::Intrinsics::from_fovy(640, 480, 45.0);
+        let view = super::super::View { intrinsics: k, pose: level_camera(), depth: &[], rgb: None };
+        let mut m = SealedModel::load("policies/examples/lift_in_image.py", "LiftInImage", &BTreeMap::new(), "lift".into(), 30.0, 60.0)
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(m.wants(), Wants { camera: true, rgbd: false, pixels: true });
+        let scene = Cloud { points: patch(), colors: vec![[0.5; 3]; 6], labels: vec![0; 6] };
+        let query = patch();
+        let input = FlowInput { scene: &scene, query: &query, instruction: "x", horizon: 3, seed: 1, privileged: None, view: Some(&view) };
+        let f = m.predict(&input).unwrap_or_else(|e| panic!("{e}")).remove(0);
+        // 3 cm a step against gravity: the camera's −y here, 9 cm at the last step.
+        for (t, q) in f.tracks.iter().zip(&query) {
+            assert!((t[3] - q - nalgebra::Vector3::new(0.0, -0.09, 0.0)).norm() < 1e-6, "{:?}", t[3] - q);
+        }
     }
 
     #[test]

@@ -1,10 +1,15 @@
-//! The model-server client (`server:http://127.0.0.1:PORT`): flowbench's flow protocol, version 1,
-//! over HTTP, for models that need their own environment or machine.
+//! The model-server client (`server:http://127.0.0.1:PORT`): flowbench's flow protocol, version 2
+//! (version 1 still spoken to an older server), over HTTP, for models that need their own
+//! environment or machine.
 //!
-//! - `GET /v1/info` → `{"protocol": "flowbench-flow", "version": 1, "model": NAME, "needs_rgb": BOOL}`;
-//!   the client checks both at start-up (the handshake).
-//! - `POST /v1/predict` with `{"version": 1, "scene": ARRAY, "query": ARRAY, "instruction": STR,
-//!   "horizon": T, "seed": U64}` → `{"flow": ARRAY}`, or a non-200 status with `{"error": STR}`.
+//! - `GET /v2/info` → `{"protocol": "flowbench-flow", "version": 2, "model": NAME, "needs_rgb": BOOL,
+//!   "wants": [NAME]}`; the client checks both at start-up (the handshake). A 404 there is a
+//!   version-1 server: the client asks `/v1/info` and speaks version 1 to it.
+//! - `POST /v2/predict` with `{"version": 2, "scene": ARRAY, "query": ARRAY, "instruction": STR,
+//!   "horizon": T, "seed": U64, "camera": CAMERA}`, plus `"depth"`, `"rgb"`, `"query_pixels"`
+//!   ARRAYs as the model wants them, → `{"flow": ARRAY}` (positions, or pixels to lift: `lift.rs`),
+//!   or a non-200 status with `{"error": STR}`. Version 1 (`/v1/…`) is the same without
+//!   `"wants"`, `"camera"` and the extra arrays.
 //! - An ARRAY is `{"dtype": "float32" | "float64", "shape": [..], "data": BASE64}`, the raw
 //!   little-endian C-order buffer: exact, and ~40× smaller than JSON numbers. numpy's own
 //!   spellings of the same types (`arr.dtype.str`: `"<f4"`, `"<f8"`) are accepted too
@@ -16,11 +21,15 @@ use base64::engine::general_purpose::STANDARD as B64;
 use base64::Engine as _;
 use serde::{Deserialize, Serialize};
 
-use super::python::{flows_from_array, query_buffer, scene_buffer};
-use super::{Flow, FlowError, FlowInput, FlowPredictor};
+use super::lift::answer_flows;
+use super::python::{query_buffer, scene_buffer};
+use super::{Flow, FlowError, FlowInput, FlowPredictor, View, Wants};
 
 pub const PROTOCOL: &str = "flowbench-flow";
-pub const VERSION: u32 = 1;
+/// Version 2 added the camera, the image, the query pixels and 2D answers (docs/models.md).
+pub const VERSION: u32 = 2;
+/// The versions this client speaks to a server.
+pub const VERSIONS: [u32; 2] = [1, 2];
 /// The handshake gets its own short limit: a server that is up answers `info` at once.
 const HANDSHAKE_TIMEOUT: Duration = Duration::from_secs(10);
 /// How long a refused connection is retried at start-up.
@@ -38,6 +47,10 @@ pub struct WireArray {
 }
 
 impl WireArray {
+    fn u8(shape: Vec<usize>, v: &[u8]) -> Self {
+        Self { dtype: "uint8".into(), shape, data: B64.encode(v) }
+    }
+
     fn f32(shape: Vec<usize>, v: &[f32]) -> Self {
         Self { dtype: "float32".into(), shape, data: B64.encode(v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>()) }
     }
@@ -68,6 +81,62 @@ struct Info {
     model: String,
     #[serde(default = "yes")]
     needs_rgb: bool,
+    #[serde(default)]
+    wants: Vec<String>,
+}
+
+/// The camera as a version-2 request carries it, in JSON numbers (exact: shortest round trip).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WireCamera {
+    /// K, row-major: u = fx x / z + cx, v = fy y / z + cy (pixel centres at c + 0.5).
+    pub intrinsics: [[f64; 3]; 3],
+    pub width: usize,
+    pub height: usize,
+    /// The camera's optical frame in the robot base frame, a 4×4 row-major matrix.
+    pub pose: [[f64; 4]; 4],
+    /// The direction of gravity, a unit vector in the camera's optical frame.
+    pub gravity: [f64; 3],
+}
+
+impl WireCamera {
+    pub fn of(view: &View<'_>) -> Self {
+        let k = &view.intrinsics;
+        let m = view.pose.to_homogeneous();
+        let g = view.gravity();
+        Self {
+            intrinsics: [[k.fx, 0.0, k.cx], [0.0, k.fy, k.cy], [0.0, 0.0, 1.0]],
+            width: k.width,
+            height: k.height,
+            pose: std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)])),
+            gravity: [g.x, g.y, g.z],
+        }
+    }
+}
+
+/// The arrays a model that wants them gets besides the scene and the query, by protocol name:
+/// `depth` (H, W) float32, `rgb` (H, W, 3) uint8, `query_pixels` (N_q, 2) float64.
+pub struct Extras {
+    pub depth: Option<Vec<f32>>,
+    pub rgb: Option<Vec<u8>>,
+    pub query_pixels: Option<Vec<f64>>,
+    pub width: usize,
+    pub height: usize,
+}
+
+impl Extras {
+    /// What `wants` asks of `input` (nothing without a view: the offline score has none).
+    pub fn of(wants: Wants, input: &FlowInput<'_>) -> Self {
+        let view = input.view;
+        let (width, height) = view.map_or((0, 0), |v| (v.intrinsics.width, v.intrinsics.height));
+        let image = view.filter(|_| wants.rgbd);
+        Self {
+            depth: image.map(|v| v.depth.to_vec()),
+            rgb: image.and_then(|v| v.rgb.map(<[u8]>::to_vec)),
+            query_pixels: view.filter(|_| wants.pixels).map(|v| v.pixels(input.query).into_iter().flatten().collect()),
+            width,
+            height,
+        }
+    }
 }
 
 fn yes() -> bool {
@@ -82,6 +151,15 @@ struct Request<'a> {
     instruction: &'a str,
     horizon: usize,
     seed: u64,
+    // Version 2's: absent from a version-1 request.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    camera: Option<WireCamera>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    depth: Option<WireArray>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    rgb: Option<WireArray>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    query_pixels: Option<WireArray>,
 }
 
 #[derive(Deserialize)]
@@ -95,6 +173,9 @@ pub struct ServerModel {
     timeout: Duration,
     label: String,
     needs_rgb: bool,
+    /// The protocol version the server speaks (1 or 2).
+    version: u32,
+    wants: Wants,
 }
 
 /// What went wrong with a request, in words that say what to do.
@@ -120,34 +201,64 @@ fn explain(url: &str, e: ureq::Error, timeout: Duration) -> String {
 }
 
 impl ServerModel {
-    /// Connects and checks the protocol version (the handshake).
+    /// Connects and checks the protocol version (the handshake): `/v2/info`, and `/v1/info` when
+    /// the server has no version-2 endpoint (404).
     pub fn connect(url: &str, timeout_s: f64) -> Result<Self, FlowError> {
         let timeout = Duration::from_secs_f64(timeout_s);
         let probe = ureq::AgentBuilder::new().timeout(HANDSHAKE_TIMEOUT).build();
-        // A server started just before the run (`serve.py … &`) may not listen yet: retry a
-        // refused connection for a few seconds before giving up.
-        let started = std::time::Instant::now();
-        let reply = loop {
-            match probe.get(&format!("{url}/v1/info")).call() {
-                Err(ureq::Error::Transport(t)) if t.kind() == ureq::ErrorKind::ConnectionFailed && started.elapsed() < STARTUP_GRACE => {
-                    std::thread::sleep(Duration::from_millis(100));
-                }
-                r => break r,
-            }
+        let info = match ask_info(&probe, url, 2) {
+            Err(ureq::Error::Status(404, _)) => ask_info(&probe, url, 1),
+            r => r,
         };
-        let info: Info = reply
+        let info: Info = info
             .map_err(|e| FlowError::Load(format!("cannot reach the model server: {}", explain(url, e, HANDSHAKE_TIMEOUT))))?
             .into_json()
-            .map_err(|e| FlowError::Load(format!("the model server at {url} sent an unreadable /v1/info: {e}")))?;
-        if info.protocol != PROTOCOL || info.version != VERSION {
+            .map_err(|e| FlowError::Load(format!("the model server at {url} sent an unreadable info: {e}")))?;
+        if info.protocol != PROTOCOL || !VERSIONS.contains(&info.version) {
             return Err(FlowError::Load(format!(
-                "the model server at {url} speaks {} version {}; this flowbench speaks {PROTOCOL} version {VERSION} \
+                "the model server at {url} speaks {} version {}; this flowbench speaks {PROTOCOL} version 1 or 2 \
                  (docs/models.md, \"The model server\": arrays are {{\"dtype\", \"shape\", \"data\"}}, dtype {DTYPE_WORDS})",
                 info.protocol, info.version
             )));
         }
+        let wants = Wants::from_names(info.wants.iter().map(String::as_str))
+            .map_err(|e| FlowError::Load(format!("the model server at {url}: {e}")))?;
         let agent = ureq::AgentBuilder::new().timeout(timeout).build();
-        Ok(Self { url: url.to_string(), agent, timeout, label: format!("server:{url}[{}]", info.model), needs_rgb: info.needs_rgb })
+        let label = format!("server:{url}[{}]", info.model);
+        Ok(Self { url: url.to_string(), agent, timeout, label, needs_rgb: info.needs_rgb, version: info.version, wants })
+    }
+
+    /// The request for `input` in the server's version: version 1 carries none of the camera.
+    fn request<'a>(&self, input: &FlowInput<'a>) -> Request<'a> {
+        let v2 = self.version >= 2;
+        let extras = Extras::of(if v2 { self.wants } else { Wants::default() }, input);
+        let (w, h) = (extras.width, extras.height);
+        Request {
+            version: self.version,
+            scene: WireArray::f32(vec![input.scene.len(), 6], &scene_buffer(input.scene)),
+            query: WireArray::f64(vec![input.query.len(), 3], &query_buffer(input.query)),
+            instruction: input.instruction,
+            horizon: input.horizon,
+            seed: input.seed,
+            camera: input.view.filter(|_| v2).map(WireCamera::of),
+            depth: extras.depth.map(|d| WireArray::f32(vec![h, w], &d)),
+            rgb: extras.rgb.map(|c| WireArray::u8(vec![h, w, 3], &c)),
+            query_pixels: extras.query_pixels.map(|p| WireArray::f64(vec![input.query.len(), 2], &p)),
+        }
+    }
+}
+
+/// `GET /v{version}/info`, a refused connection retried for a few seconds: a server started just
+/// before the run (`serve.py … &`) may not listen yet.
+fn ask_info(probe: &ureq::Agent, url: &str, version: u32) -> Result<ureq::Response, ureq::Error> {
+    let started = std::time::Instant::now();
+    loop {
+        match probe.get(&format!("{url}/v{version}/info")).call() {
+            Err(ureq::Error::Transport(t)) if t.kind() == ureq::ErrorKind::ConnectionFailed && started.elapsed() < STARTUP_GRACE => {
+                std::thread::sleep(Duration::from_millis(100));
+            }
+            r => return r,
+        }
     }
 }
 
@@ -160,25 +271,22 @@ impl FlowPredictor for ServerModel {
         self.needs_rgb
     }
 
+    fn wants(&self) -> Wants {
+        self.wants
+    }
+
     fn predict(&mut self, input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
-        let req = Request {
-            version: VERSION,
-            scene: WireArray::f32(vec![input.scene.len(), 6], &scene_buffer(input.scene)),
-            query: WireArray::f64(vec![input.query.len(), 3], &query_buffer(input.query)),
-            instruction: input.instruction,
-            horizon: input.horizon,
-            seed: input.seed,
-        };
+        let req = self.request(input);
         let timeout = self.timeout;
         let reply: Reply = self
             .agent
-            .post(&format!("{}/v1/predict", self.url))
+            .post(&format!("{}/v{}/predict", self.url, self.version))
             .send_json(&req)
             .map_err(|e| FlowError::Model(explain(&self.url, e, timeout)))?
             .into_json()
             .map_err(|e| FlowError::Model(format!("the model server at {} sent an unreadable reply: {e}", self.url)))?;
         let data = reply.flow.to_f64().map_err(FlowError::Invalid)?;
-        flows_from_array(&reply.flow.shape, &data)
+        answer_flows(&reply.flow.shape, &data, input)
     }
 }
 

@@ -11,7 +11,7 @@ use super::depth_noise::add_depth_noise;
 use super::downsample::{farthest_point_sample, voxel_downsample};
 use super::robot_mask::{removal_mask, robot_pixels};
 use super::{Cloud, Intrinsics, ObserveError};
-use crate::sim::{Engine, SimError};
+use crate::sim::{Engine, Frame, SimError};
 use crate::spec::seed::SeedRng;
 
 #[derive(Debug, thiserror::Error)]
@@ -45,12 +45,14 @@ fn crop_to_workspace(cloud: &Cloud, camera: &Isometry3<f64>, ws: &[[f64; 2]; 3])
     cloud.select(&keep)
 }
 
-/// One scan: the cloud, the intrinsics of the rendered frame, and which pixels the robot mask
-/// removed (when it removed any), for saying why no query point was found.
+/// One scan: the cloud, the intrinsics of the rendered frame, which pixels the robot mask
+/// removed (when it removed any), for saying why no query point was found, and the frame itself
+/// (its depth noise added), for a model that wants the image.
 pub struct Scan {
     pub cloud: Cloud,
     pub intrinsics: Intrinsics,
     pub removed: Option<Vec<bool>>,
+    pub frame: Frame,
 }
 
 /// Scans the scene.
@@ -72,5 +74,5 @@ pub fn scan(engine: &mut dyn Engine, opts: &ScanOptions<'_>, rng: &mut SeedRng) 
     let raw = backproject(&frame.depth, &frame.labels, frame.rgb.as_deref(), removed.as_deref(), &k, &bp)?;
     let raw = crop_to_workspace(&raw, opts.camera, &cfg.workspace_m);
     let cloud = farthest_point_sample(&voxel_downsample(&raw, cfg.voxel_m), cfg.max_points, rng);
-    Ok(Scan { cloud, intrinsics: k, removed })
+    Ok(Scan { cloud, intrinsics: k, removed, frame })
 }

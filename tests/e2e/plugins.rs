@@ -12,13 +12,13 @@ use flowbench::results::record::EpisodeRecord;
 use crate::util::{flowbench_in, outcome, root, run_episodes, scratch, venv_python};
 
 /// `policies/serve.py` on a free loopback port, stopped when dropped.
-struct Server {
+pub(crate) struct Server {
     child: Child,
-    url: String,
+    pub(crate) url: String,
 }
 
 impl Server {
-    fn start(plugin: &str, kwargs: &str) -> Server {
+    pub(crate) fn start(plugin: &str, kwargs: &str) -> Server {
         let mut child = Command::new(venv_python())
             .args(["policies/serve.py", "--plugin", plugin, "--kwargs", kwargs, "--port", "0"])
             .current_dir(root())

@@ -13,8 +13,8 @@ use crate::config::Config;
 use crate::observe::query::{select_query, QuerySource};
 use crate::observe::scan::{scan, ScanError, ScanOptions};
 use crate::observe::shortfall::{diagnose, Shortfall};
-use crate::observe::Cloud;
-use crate::sim::Engine;
+use crate::observe::{Cloud, Intrinsics};
+use crate::sim::{Engine, Frame};
 use crate::spec::seed::SeedRng;
 
 use super::ending::Ending;
@@ -28,6 +28,9 @@ pub struct Observation {
     pub tcp_cam: Point3<f64>,
     /// Why `query` is empty, when it is (only words for the `no_query_points` message).
     pub shortfall: Option<Shortfall>,
+    /// The rendered frame and its intrinsics, for a model that wants the image or pixels.
+    pub frame: Frame,
+    pub intrinsics: Intrinsics,
 }
 
 /// Observes the scene (`observe::scan::scan`) and picks the query points around the TCP.
@@ -57,7 +60,7 @@ pub fn observe_scene(
     let q = select_query(&cloud, &tcp_cam, on_object, &cfg.observe.query, rng, &mut anchor_rng);
     let removed = scanned.removed.as_deref();
     let shortfall = q.is_empty().then(|| diagnose(&tcp_cam, &scanned.intrinsics, removed, &cloud, on_object, cfg.observe.query.radius_m));
-    Ok(Observation { cloud, query: q.indices, tcp_cam, shortfall })
+    Ok(Observation { cloud, query: q.indices, tcp_cam, shortfall, frame: scanned.frame, intrinsics: scanned.intrinsics })
 }
 
 impl Episode<'_> {

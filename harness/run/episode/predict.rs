@@ -11,8 +11,9 @@ use super::observe::Observation;
 use super::Episode;
 use crate::flow::accuracy::ade_fde_cm;
 use crate::flow::select::choose;
-use crate::flow::{predict_checked, Flow, FlowInput, FlowPredictor, Oracle, Privileged};
+use crate::flow::{predict_checked, Flow, FlowInput, FlowPredictor, Oracle, Privileged, View};
 use crate::judge::failure::FailureLabel;
+use crate::observe::config::ObserveConfig;
 use crate::results::record::StepFlow;
 use crate::scene::motion::ideal_increments;
 use crate::sim::measure::part_state;
@@ -38,6 +39,9 @@ impl Episode<'_> {
         let query: Vec<Point3<f64>> = obs.query.iter().map(|&i| obs.cloud.points[i]).collect();
         let referencing = Instant::now();
         let privileged = self.privileged(obs)?;
+        // The image only for a model that asked for it (a copy, its no-point pixels zeroed).
+        let depth = if self.model.wants().rgbd { model_depth(&obs.frame.depth, &cfg.observe) } else { Vec::new() };
+        let view = View { intrinsics: obs.intrinsics, pose: self.camera, depth: &depth, rgb: obs.frame.rgb.as_deref() };
         let mut input = FlowInput {
             scene: &obs.cloud,
             query: &query,
@@ -45,6 +49,7 @@ impl Episode<'_> {
             horizon: cfg.flow.horizon,
             seed: step_rng.fork("model").next_u64(),
             privileged: Some(&privileged),
+            view: Some(&view),
         };
         let reference = Oracle::new().predict(&input).map_err(StepError::Reference)?.remove(0);
         self.tally.stages.add("reference", referencing.elapsed().as_secs_f64());
@@ -80,4 +85,11 @@ impl Episode<'_> {
             self.tally.min_ade.push(samples.iter().map(|s| ade_fde_cm(s, reference).ade_cm).fold(f64::INFINITY, f64::min));
         }
     }
+}
+
+/// The depth image as a model gets it: metres, 0 where the cloud takes no point (not finite, or
+/// outside `observe.min_depth_m`..`max_depth_m`), so "no depth" has one spelling.
+fn model_depth(depth: &[f32], cfg: &ObserveConfig) -> Vec<f32> {
+    let range = cfg.min_depth_m..=cfg.max_depth_m;
+    depth.iter().map(|&z| if z.is_finite() && range.contains(&f64::from(z)) { z } else { 0.0 }).collect()
 }
