@@ -12,9 +12,13 @@
 //!    (perspective-n-point: T_k minimises the squared pixel distance between the projection of
 //!    T_k · q_i and the model's pixel, Levenberg–Marquardt from T_{k−1}). The planner aligns the
 //!    flow by rigid transforms anyway, so the rigidity assumed here is the one it applies.
-//! 3. Each known track's 3D point at step k lies on its own pixel's ray, at the depth (z) of
-//!    T_k · q_i: the lifted flow projects exactly onto the model's pixels; the fit supplies only
-//!    the depth the image cannot.
+//!    The fit is trimmed: the tracks it leaves more than max(2 px, 3 × the median) away are
+//!    left out and it is fitted again, so the part's motion is not dragged by tracks that move
+//!    otherwise (the still frame around an opening door).
+//! 3. Each known track's 3D point at step k lies on its own pixel's ray: at the depth (z) of
+//!    T_k · q_i when the fit explains the track, at the track's previous depth when it does not.
+//!    The lifted flow projects exactly onto the model's pixels; the fit supplies only the depth
+//!    the image cannot.
 //!
 //! A NaN pixel means "unknown" (occluded, say): that point is left out of the step's fit and
 //! follows the fitted motion, T_k · q_i. A pixel outside the image is still a ray and is lifted
@@ -35,6 +39,9 @@ pub const MIN_KNOWN: usize = 3;
 /// Points nearer the camera than this are refused: a ray's depth must be positive.
 const MIN_DEPTH_M: f64 = 1e-3;
 const MAX_ITERATIONS: usize = 100;
+/// A track within this many pixels of the fitted motion's projection follows that motion.
+pub const INLIER_PX: f64 = 2.0;
+const TRIM_ROUNDS: usize = 5;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum LiftError {
@@ -85,26 +92,59 @@ pub fn lift_tracks(pixels: &[Vec<[f64; 2]>], query: &[Point3<f64>], k: &Intrinsi
     let mut tracks: Vec<Vec<Point3<f64>>> = query.iter().map(|q| vec![*q]).collect();
     let mut motion = Isometry3::identity();
     for step in 1..steps {
-        let known: Vec<(Point3<f64>, Point2<f64>)> = pixels
-            .iter()
-            .zip(query)
-            .filter(|(t, _)| t[step].iter().all(|x| x.is_finite()))
-            .map(|(t, q)| (*q, Point2::from(t[step])))
-            .collect();
+        let known: Vec<usize> = (0..query.len()).filter(|&i| pixels[i][step].iter().all(|x| x.is_finite())).collect();
         if known.len() < MIN_KNOWN {
             return Err(LiftError::TooFewKnown { step, known: known.len(), total: query.len() });
         }
-        motion = fit_motion(&known, k, motion);
+        let pairs: Vec<(Point3<f64>, Point2<f64>)> = known.iter().map(|&i| (query[i], Point2::from(pixels[i][step]))).collect();
+        let (fitted, follows) = fit_robust(&pairs, k, motion);
+        motion = fitted;
+        let mut follows_fit = vec![true; query.len()];
+        for (&i, &f) in known.iter().zip(&follows) {
+            follows_fit[i] = f;
+        }
         for (i, (track, q)) in pixels.iter().zip(query).enumerate() {
             let moved = motion * q;
-            if moved.z < MIN_DEPTH_M {
+            let px = Point2::from(track[step]);
+            let known = px.coords.iter().all(|x| x.is_finite());
+            // A known track the motion explains takes its depth; one it does not (another part,
+            // the still surroundings) keeps its previous depth; an unknown one follows the motion.
+            let point = match (known, follows_fit[i]) {
+                (true, true) => on_ray(k, &px, moved.z),
+                (true, false) => on_ray(k, &px, tracks[i][step - 1].z),
+                (false, _) => moved,
+            };
+            if point.z < MIN_DEPTH_M {
                 return Err(LiftError::BehindCamera { step, track: i });
             }
-            let px = Point2::from(track[step]);
-            tracks[i].push(if px.coords.iter().all(|x| x.is_finite()) { on_ray(k, &px, moved.z) } else { moved });
+            tracks[i].push(point);
         }
     }
     Ok(Flow { tracks })
+}
+
+/// The rigid motion of the tracks that share one, and which tracks it explains: fitted to all,
+/// then refitted to those within max([`INLIER_PX`], 3 × the median residual of the last fit's
+/// set), until the set settles ([`TRIM_ROUNDS`] at most). A track that moves unlike the rest
+/// cannot drag the fit: the depth of a small patch is weakly seen in pixels, and one rigid fit to
+/// a door and the still frame around it would slide along the rays to split the difference.
+fn fit_robust(pairs: &[(Point3<f64>, Point2<f64>)], k: &Intrinsics, start: Isometry3<f64>) -> (Isometry3<f64>, Vec<bool>) {
+    let mut inside = vec![true; pairs.len()];
+    let mut motion = fit_motion(pairs, k, start);
+    for _ in 0..TRIM_ROUNDS {
+        let residual: Vec<f64> = pairs.iter().map(|(q, px)| (project(k, &(motion * q)) - px).norm()).collect();
+        let mut kept: Vec<f64> = residual.iter().zip(&inside).filter(|(_, &i)| i).map(|(r, _)| *r).collect();
+        kept.sort_by(f64::total_cmp);
+        let tau = INLIER_PX.max(3.0 * kept[kept.len() / 2]);
+        let next: Vec<bool> = residual.iter().map(|&r| r <= tau).collect();
+        if next == inside || next.iter().filter(|&&i| i).count() < MIN_KNOWN {
+            break;
+        }
+        inside = next;
+        let subset: Vec<(Point3<f64>, Point2<f64>)> = pairs.iter().zip(&inside).filter(|(_, &i)| i).map(|(p, _)| *p).collect();
+        motion = fit_motion(&subset, k, start);
+    }
+    (motion, inside)
 }
 
 /// A model's answer as flows: positions, (N_q, T+1, 3) or (M, N_q, T+1, 3), as they are; pixels,
@@ -275,6 +315,19 @@ mod tests {
         px[7][3] = [-30.0, 100.0];
         let lifted = lift_tracks(&px, &q, &k()).unwrap();
         assert!((project(&k(), &lifted.tracks[7][3]) - Point2::new(-30.0, 100.0)).norm() < 1e-9);
+    }
+
+    #[test]
+    fn a_moving_part_beside_still_points_lifts_both_exactly() {
+        // A quarter of the points stay (the frame round a door); the fit follows the rest.
+        let q = patch();
+        let mut truth = rigid_flow(&q, 3);
+        for t in truth.tracks.iter_mut().step_by(4) {
+            let start = t[0];
+            t.iter_mut().for_each(|p| *p = start);
+        }
+        let lifted = lift_tracks(&pixels_of(&truth), &q, &k()).unwrap();
+        assert!(max_error(&lifted, &truth) < 1e-6, "{} m", max_error(&lifted, &truth));
     }
 
     #[test]

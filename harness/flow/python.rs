@@ -84,9 +84,11 @@ pub(crate) fn flows_from_array(shape: &[usize], data: &[f64]) -> Result<Vec<Flow
     let (m, n, t1) = match *shape {
         [n, t1, 3] => (1, n, t1),
         [m, n, t1, 3] => (m, n, t1),
-        _ => return Err(FlowError::Invalid(format!(
+        _ => {
+            return Err(FlowError::Invalid(format!(
             "the model returned shape {shape:?}; expected (N_q, T+1, 3) or (M, N_q, T+1, 3), or pixels (N_q, T+1, 2) or (M, N_q, T+1, 2)"
-        ))),
+        )))
+        }
     };
     if m == 0 {
         return Err(FlowError::Invalid("the model returned zero samples".into()));

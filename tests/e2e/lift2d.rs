@@ -50,6 +50,9 @@ fn the_oracle_projected_to_pixels_and_lifted_back_solves_what_the_oracle_solves(
         );
         assert!(oracle.success, "{task} #0: the oracle itself fails: {:?} {:?}", oracle.failure, oracle.message);
         assert!(lifted.success, "{task} #0: the lifted 2D oracle fails: {:?} {:?} (ADE {ade:.3} cm)", lifted.failure, lifted.message);
+        // Exact pixels lift back to the oracle's flow (safe-open's still door frame included: the
+        // trimmed fit leaves it out), so the episode is the oracle's but for rounding.
+        assert!(ade < 0.01 && lifted.steps == oracle.steps, "{task} #0: ADE {ade} cm in {steps} steps");
     }
 }
 
