@@ -85,7 +85,7 @@ pub fn lift_tracks(pixels: &[Vec<[f64; 2]>], query: &[Point3<f64>], k: &Intrinsi
             return Err(LiftError::Infinite { track: i, step });
         }
         let px = (Point2::from(track[0]) - project(k, q)).norm();
-        if !(px <= START_TOL_PX) {
+        if px.is_nan() || px > START_TOL_PX {
             return Err(LiftError::Start { track: i, px });
         }
     }

@@ -207,11 +207,11 @@ impl ServerModel {
         let timeout = Duration::from_secs_f64(timeout_s);
         let probe = ureq::AgentBuilder::new().timeout(HANDSHAKE_TIMEOUT).build();
         let info = match ask_info(&probe, url, 2) {
-            Err(ureq::Error::Status(404, _)) => ask_info(&probe, url, 1),
+            Err(e) if matches!(*e, ureq::Error::Status(404, _)) => ask_info(&probe, url, 1),
             r => r,
         };
         let info: Info = info
-            .map_err(|e| FlowError::Load(format!("cannot reach the model server: {}", explain(url, e, HANDSHAKE_TIMEOUT))))?
+            .map_err(|e| FlowError::Load(format!("cannot reach the model server: {}", explain(url, *e, HANDSHAKE_TIMEOUT))))?
             .into_json()
             .map_err(|e| FlowError::Load(format!("the model server at {url} sent an unreadable info: {e}")))?;
         if info.protocol != PROTOCOL || !VERSIONS.contains(&info.version) {
@@ -250,14 +250,14 @@ impl ServerModel {
 
 /// `GET /v{version}/info`, a refused connection retried for a few seconds: a server started just
 /// before the run (`serve.py … &`) may not listen yet.
-fn ask_info(probe: &ureq::Agent, url: &str, version: u32) -> Result<ureq::Response, ureq::Error> {
+fn ask_info(probe: &ureq::Agent, url: &str, version: u32) -> Result<ureq::Response, Box<ureq::Error>> {
     let started = std::time::Instant::now();
     loop {
         match probe.get(&format!("{url}/v{version}/info")).call() {
             Err(ureq::Error::Transport(t)) if t.kind() == ureq::ErrorKind::ConnectionFailed && started.elapsed() < STARTUP_GRACE => {
                 std::thread::sleep(Duration::from_millis(100));
             }
-            r => return r,
+            r => return r.map_err(Box::new),
         }
     }
 }
@@ -314,6 +314,71 @@ mod tests {
         assert_eq!(numpy.to_f64().unwrap(), vec![0.5]);
         let e = WireArray { dtype: ">f8".into(), ..WireArray::f64(vec![2], &v) }.to_f64().unwrap_err();
         assert!(e.contains(">f8") && e.contains(r#""float64""#) && e.contains(r#""<f8""#), "{e}");
+    }
+
+    /// A version-1 server, as an older `serve.py`: 404 at /v2/info; at /v1/predict it answers a
+    /// still flow for two points, and records each request's body.
+    fn old_server() -> (String, std::sync::mpsc::Receiver<serde_json::Value>) {
+        use std::io::{BufRead, BufReader, Read, Write};
+        let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+        let url = format!("http://{}", listener.local_addr().unwrap());
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            for stream in listener.incoming() {
+                let mut stream = stream.unwrap();
+                let mut reader = BufReader::new(stream.try_clone().unwrap());
+                let (mut line, mut length) = (String::new(), 0);
+                reader.read_line(&mut line).unwrap();
+                let path = line.split_whitespace().nth(1).unwrap_or_default().to_string();
+                loop {
+                    let mut h = String::new();
+                    reader.read_line(&mut h).unwrap();
+                    if let Some(n) = h.to_ascii_lowercase().strip_prefix("content-length:") {
+                        length = n.trim().parse().unwrap();
+                    }
+                    if h == "\r\n" {
+                        break;
+                    }
+                }
+                let mut body = vec![0; length];
+                reader.read_exact(&mut body).unwrap();
+                let (code, reply) = match path.as_str() {
+                    "/v1/info" => (200, serde_json::json!({"protocol": PROTOCOL, "version": 1, "model": "old", "needs_rgb": false})),
+                    "/v1/predict" => {
+                        let _ = tx.send(serde_json::from_slice(&body).unwrap());
+                        (
+                            200,
+                            serde_json::json!({"flow": WireArray::f64(vec![2, 2, 3], &[0.0, 0.0, 0.8, 0.0, 0.0, 0.8, 0.01, 0.0, 0.8, 0.01, 0.0, 0.8])}),
+                        )
+                    }
+                    _ => (404, serde_json::json!({"error": "no endpoint"})),
+                };
+                let text = reply.to_string();
+                let head = format!(
+                    "HTTP/1.1 {code} X\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n",
+                    text.len()
+                );
+                let _ = stream.write_all((head + &text).as_bytes());
+            }
+        });
+        (url, rx)
+    }
+
+    #[test]
+    fn a_version_1_server_is_spoken_to_in_version_1() {
+        let (url, requests) = old_server();
+        let mut m = ServerModel::connect(&url, 5.0).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!((m.version, m.wants), (1, Wants::default()));
+        let scene = crate::observe::Cloud { points: vec![nalgebra::Point3::new(0.0, 0.0, 0.8)], colors: vec![[0.5; 3]], labels: vec![0] };
+        let query = [nalgebra::Point3::new(0.0, 0.0, 0.8), nalgebra::Point3::new(0.01, 0.0, 0.8)];
+        let k = crate::observe::Intrinsics::from_fovy(64, 48, 45.0);
+        let view = View { intrinsics: k, pose: nalgebra::Isometry3::identity(), depth: &[], rgb: None };
+        let input = FlowInput { scene: &scene, query: &query, instruction: "x", horizon: 1, seed: 3, privileged: None, view: Some(&view) };
+        let f = m.predict(&input).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(f[0].tracks[1][1], query[1]);
+        let body = requests.recv().unwrap();
+        assert_eq!(body["version"], 1);
+        assert!(body.get("camera").is_none() && body.get("query_pixels").is_none(), "a version-1 request: {body}");
     }
 
     #[test]
