@@ -6,6 +6,8 @@
 #[macro_use]
 mod util;
 
+#[path = "e2e/baseline.rs"]
+mod baseline;
 #[path = "e2e/cli.rs"]
 mod cli;
 #[path = "e2e/committed.rs"]
