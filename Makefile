@@ -139,16 +139,22 @@ train: train-venv
 	    --out scaleflow/weights/$$v --variant $$v --steps $(TRAIN_STEPS) --seed 0) || exit 1; \
 	done
 
-# The baseline on the paper's tasks (MuJoCo 18 × 10, SAPIEN 17 × 10), the four variants on the
-# paper's ablation tasks × 30 trials, and the report of both against the real robot.
+# The baseline on the paper's tasks (MuJoCo 18 × 10 beside the leaderboard's runs, SAPIEN 17 × 10),
+# the four training variants on the paper's ablation tasks × 30 trials (seed 0: every variant meets
+# the same 30 scenes, so they pair trial by trial), and the report of both against the real robot.
+# Each run resumes if interrupted.
+ABLATION_RUNS := results/sim-vs-real/ablation
 ablation: setup
-	./target/release/flowbench sweep sweeps/ablation.yaml --out results/sim-vs-real/ablation
+	for v in $(TRAIN_VARIANTS); do \
+	  ./target/release/flowbench run --model baseline:models/scaleflow/weights/$$v/weights.npz --backend mujoco \
+	    --tasks safe-open,drawer-close --trials 30 --seed 0 --jobs 2 --out $(ABLATION_RUNS)/$$v || exit 1; \
+	done
 sim-vs-real: setup
 	./target/release/flowbench run --model baseline --backend mujoco --trials 10 --out results/leaderboard-runs/baseline
 	./target/release/flowbench run --model baseline --backend sapien --trials 10 --out results/sim-vs-real/baseline-sapien
 	$(MAKE) ablation
 	./target/release/flowbench sim-vs-real --tasks-run results/leaderboard-runs/baseline \
-	  --tasks-run results/sim-vs-real/baseline-sapien --ablation results/sim-vs-real/ablation --out results/sim-vs-real
+	  --tasks-run results/sim-vs-real/baseline-sapien --ablation $(ABLATION_RUNS) --out results/sim-vs-real
 
 clean-venv:
 	rm -rf $(VENV)
