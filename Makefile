@@ -93,8 +93,8 @@ gate: setup
 	./target/release/flowbench sweep sweeps/ci-gate.yaml --out results/sweeps/ci-gate
 	./target/release/flowbench gate --baseline results/baselines/ci-gate --run results/sweeps/ci-gate/oracle
 
-# The committed leaderboard: sweeps/leaderboard.yaml (the oracle, the noisy oracle at σ = 2 cm and
-# the surface-normal example plugin, 18 tasks × 10 trials each) into results/leaderboard-runs/,
+# The committed leaderboard: sweeps/leaderboard.yaml (the oracle, the noisy oracle at σ = 2 cm,
+# the surface-normal example plugin and the learned baseline, 18 tasks × 10 trials each) into results/leaderboard-runs/,
 # then results/leaderboard.md and .html from those runs. A rerun resumes the sweep.
 leaderboard: setup
 	./target/release/flowbench sweep sweeps/leaderboard.yaml --out results/leaderboard-runs

@@ -1,4 +1,4 @@
-# The committed leaderboard's runs (results/leaderboard.md and .html): three models on the main
+# The committed leaderboard's runs (results/leaderboard.md and .html): four models on the main
 # benchmark (all 18 tasks × 10 trials, MuJoCo, seed 0), evaluated identically, so they rank in one
 # group. Regenerate with `make leaderboard`.
 name: leaderboard
@@ -12,3 +12,7 @@ variants:
   # The example plugin: rigid motion along the local surface normal, no learning.
   - label: surface-normal
     set: {run.model: "python:policies/examples/surface_normal.py:SurfaceNormal"}
+  # The learned baseline (docs/baseline.md): the ScaleFlow-style model trained on the simulator's
+  # clips, the committed full weights.
+  - label: baseline
+    set: {run.model: baseline}

@@ -9,3 +9,7 @@ oracle:
 "python:policies/examples/surface_normal.py:SurfaceNormal":
   name: surface normal (example plugin)
   params: 0
+baseline:
+  name: ScaleFlow-style baseline (full weights, trained in simulation)
+  link: docs/baseline.md
+  params: 207490
