@@ -10,7 +10,7 @@ MESA_VERSION := 25.0.7-2~bpo12+1
 BACKPORTS_SOURCES := /etc/apt/sources.list.d/flowbench-bookworm-backports.sources
 export PYO3_PYTHON := $(shell command -v $(PYTHON))
 
-.PHONY: setup apt venv build bench perf test test-models gate leaderboard docs dataset train-venv train ablation sim-vs-real clean-venv
+.PHONY: setup apt venv build install bench perf test test-models gate leaderboard docs dataset train-venv train ablation sim-vs-real clean-venv
 
 setup: apt venv build
 
@@ -34,14 +34,26 @@ apt:
 venv: $(VENV)/.installed
 
 # --no-deps: the lock pins every transitive package; the resolver would otherwise downgrade numpy
-# for robosuite's mink pin (docs/backends.md).
-$(VENV)/.installed: requirements.lock
+# for robosuite's mink pin (docs/backends.md). Then the Python API (python/, docs/python.md),
+# editable, so the venv's `import flowbench` is the checkout's; pip builds it with setuptools from
+# PyPI (the venv's own setuptools cannot build a wheel).
+$(VENV)/.installed: requirements.lock python/pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install -q --disable-pip-version-check --no-deps -r requirements.lock
+	$(VENV)/bin/pip install -q --disable-pip-version-check --no-deps -e ./python
 	touch $@
 
 build:
 	$(CARGO) build --release --locked
+
+# `flowbench` on the PATH: the binary `make build` made, copied to $(PREFIX)/bin (default
+# ~/.local/bin). A copy, not `cargo install`, which would compile the same binary again in a
+# target folder of its own. It finds the project files (flowbench.yaml, tasks.yaml, envs/,
+# policies/, .venv) at the checkout it was built from, or FLOWBENCH_ROOT (docs/install.md).
+PREFIX ?= $(HOME)/.local
+install: setup
+	install -D -m 755 target/release/flowbench $(PREFIX)/bin/flowbench
+	@echo "installed $(PREFIX)/bin/flowbench; check it with: flowbench doctor"
 
 bench: setup
 	./target/release/flowbench run --backend mujoco --model oracle --trials 10
@@ -81,8 +93,8 @@ gate: setup
 	./target/release/flowbench sweep sweeps/ci-gate.yaml --out results/sweeps/ci-gate
 	./target/release/flowbench gate --baseline results/baselines/ci-gate --run results/sweeps/ci-gate/oracle
 
-# The committed leaderboard: sweeps/leaderboard.yaml (the oracle, the noisy oracle at σ = 2 cm and
-# the surface-normal example plugin, 18 tasks × 10 trials each) into results/leaderboard-runs/,
+# The committed leaderboard: sweeps/leaderboard.yaml (the oracle, the noisy oracle at σ = 2 cm,
+# the surface-normal example plugin and the learned baseline, 18 tasks × 10 trials each) into results/leaderboard-runs/,
 # then results/leaderboard.md and .html from those runs. A rerun resumes the sweep.
 leaderboard: setup
 	./target/release/flowbench sweep sweeps/leaderboard.yaml --out results/leaderboard-runs
@@ -127,16 +139,22 @@ train: train-venv
 	    --out scaleflow/weights/$$v --variant $$v --steps $(TRAIN_STEPS) --seed 0) || exit 1; \
 	done
 
-# The baseline on the paper's tasks (MuJoCo 18 × 10, SAPIEN 17 × 10), the four variants on the
-# paper's ablation tasks × 30 trials, and the report of both against the real robot.
+# The baseline on the paper's tasks (MuJoCo 18 × 10 beside the leaderboard's runs, SAPIEN 17 × 10),
+# the four training variants on the paper's ablation tasks × 30 trials (seed 0: every variant meets
+# the same 30 scenes, so they pair trial by trial), and the report of both against the real robot.
+# Each run resumes if interrupted.
+ABLATION_RUNS := results/sim-vs-real/ablation
 ablation: setup
-	./target/release/flowbench sweep sweeps/ablation.yaml --out results/sim-vs-real/ablation
+	for v in $(TRAIN_VARIANTS); do \
+	  ./target/release/flowbench run --model baseline:models/scaleflow/weights/$$v/weights.npz --backend mujoco \
+	    --tasks safe-open,drawer-close --trials 30 --seed 0 --jobs 2 --out $(ABLATION_RUNS)/$$v || exit 1; \
+	done
 sim-vs-real: setup
 	./target/release/flowbench run --model baseline --backend mujoco --trials 10 --out results/leaderboard-runs/baseline
 	./target/release/flowbench run --model baseline --backend sapien --trials 10 --out results/sim-vs-real/baseline-sapien
 	$(MAKE) ablation
 	./target/release/flowbench sim-vs-real --tasks-run results/leaderboard-runs/baseline \
-	  --tasks-run results/sim-vs-real/baseline-sapien --ablation results/sim-vs-real/ablation --out results/sim-vs-real
+	  --tasks-run results/sim-vs-real/baseline-sapien --ablation $(ABLATION_RUNS) --out results/sim-vs-real
 
 clean-venv:
 	rm -rf $(VENV)

@@ -6,6 +6,8 @@
 #[macro_use]
 mod util;
 
+#[path = "e2e/baseline.rs"]
+mod baseline;
 #[path = "e2e/cli.rs"]
 mod cli;
 #[path = "e2e/committed.rs"]
@@ -28,10 +30,14 @@ mod gate;
 mod grasp_phase;
 #[path = "e2e/honesty.rs"]
 mod honesty;
+#[path = "e2e/install.rs"]
+mod install;
 #[path = "e2e/kinematics.rs"]
 mod kinematics;
 #[path = "e2e/leaderboard.rs"]
 mod leaderboard;
+#[path = "e2e/lift2d.rs"]
+mod lift2d;
 #[path = "e2e/noisy.rs"]
 mod noisy;
 #[path = "e2e/oracle.rs"]
@@ -52,6 +58,8 @@ mod readme;
 mod reproduce;
 #[path = "e2e/runs.rs"]
 mod runs;
+#[path = "e2e/scene_compose.rs"]
+mod scene_compose;
 #[path = "e2e/score.rs"]
 mod score;
 #[path = "e2e/sealed.rs"]
