@@ -11,5 +11,4 @@ oracle:
   params: 0
 baseline:
   name: ScaleFlow-style baseline (full weights, trained in simulation)
-  link: docs/baseline.md
   params: 207490
