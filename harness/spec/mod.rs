@@ -6,6 +6,7 @@ pub mod field;
 pub mod id;
 pub mod load;
 pub mod model;
+pub mod noise;
 pub mod seed;
 pub mod sweep;
 pub mod task;

@@ -13,7 +13,7 @@ import numpy as np
 import optax
 from tqdm import tqdm
 
-from .. import network, text, weights
+from .. import geometry, network, text, weights
 from . import augment, batch, clips, svg
 
 WEIGHT_DECAY = 1e-4
@@ -72,8 +72,6 @@ def batches(train_clips, variant, vocab, cfg, steps, size, seed):
 def validation_ade_cm(params, cfg, val_samples, seed):
     """Mean over clips and VAL_SAMPLES latents of the ADE (cm), with numpy inference: the same
     code path the plugin runs."""
-    from .. import geometry
-
     z = np.random.default_rng([seed, 1]).standard_normal((VAL_SAMPLES, cfg["latent"])).astype(np.float32)
     errors = []
     for s in val_samples:
