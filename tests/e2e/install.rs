@@ -152,7 +152,18 @@ except KeyboardInterrupt:
 /// The script in `dir`, its stderr read as it comes; `on_line` sees each line and may signal.
 fn script_in(dir: &Path, mut on_line: impl FnMut(u32, &str)) -> (i32, String, String) {
     use std::io::{BufRead, Read};
-    let mut child = Command::new(venv_python())
+    use std::os::unix::process::CommandExt;
+    let mut command = Command::new(venv_python());
+    // Python turns SIGINT into KeyboardInterrupt only when it starts with SIGINT not ignored, and
+    // a CI runner's background job inherits it ignored; a user at a terminal has the default.
+    // SAFETY: between fork and exec this only resets one signal's disposition.
+    unsafe {
+        command.pre_exec(|| {
+            libc::signal(libc::SIGINT, libc::SIG_DFL);
+            Ok(())
+        })
+    };
+    let mut child = command
         .arg("interruptible.py")
         .current_dir(dir)
         .env("PYTHONPATH", root().join("python/src"))
