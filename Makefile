@@ -67,17 +67,20 @@ perf: setup
 # The tests. One build for the binary and the tests (`--no-run` compiles what `make build` left
 # alone: the unit-test and end-to-end test executables; Cargo.toml's serde line keeps `cargo build`
 # and `cargo test` on the same dependency features, so the crate is not compiled twice), the unit
-# tests, then the end-to-end tests in two processes side by side, one test thread each: the
+# tests, then the end-to-end tests in three processes side by side, one test thread each: the
 # embedded interpreter is one per process and each scene's GL context belongs to the thread that
-# made it. E2E_SECOND are the second process's filters (SAPIEN's tests, the cross-engine ones,
-# the OSC setup's and Ray's, balanced by measured cost: docs/testing.md); the first runs every other test.
-# The target fails if either process fails.
-E2E_SECOND := ::sapien ::mujoco_osc cross_engine:: cli::a_sapien_run ray::
+# made it. E2E_SECOND are the second process's filters (SAPIEN's tests, the cross-engine ones, the
+# OSC setup's and the MuJoCo oracle's), E2E_WAITING the third's (Ray's and the tests that wait
+# out a hung worker, plugin or server: little CPU, so they run beside the other two); the first
+# runs every other test. Balanced by measured cost: docs/testing.md. The target fails if any
+# process fails.
+E2E_SECOND := ::sapien ::mujoco_osc cross_engine:: cli::a_sapien_run oracle::
+E2E_WAITING := ray:: runs::a_worker_that_aborts_or_hangs plugins::a_slow_or_dead_server sealed::a_plugin_process_that_dies_or_hangs
 test: setup train-venv
 	$(CARGO) test --release --locked --no-run
 	$(CARGO) test --release --locked --lib -- --test-threads=1
 	$(MAKE) test-models
-	CARGO="$(CARGO)" setup/test-e2e.sh $(E2E_SECOND)
+	CARGO="$(CARGO)" setup/test-e2e.sh "$(E2E_SECOND)" "$(E2E_WAITING)"
 
 # The learned baseline's own tests: its numpy side with the project venv (what a run loads), and
 # the training smoke test with the training venv (JAX).

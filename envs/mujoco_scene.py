@@ -84,6 +84,22 @@ def compose_fresh(objects_xml: str) -> str:
     return _merged(_robot_world(), objects_xml)
 
 
+@functools.lru_cache(maxsize=1)
+def _bare_world():
+    """robosuite's world with no robot: its compiler settings, options and defaults."""
+    quiet_robosuite()
+    from robosuite.models import MujocoWorldBase
+
+    return MujocoWorldBase()
+
+
+def objects_alone(objects_xml: str) -> str:
+    """The objects fragment in robosuite's world without the Panda: the same compiler settings and
+    defaults as the full scene, so each object compiles to the same numbers as it does there
+    (envs/mujoco_models.py)."""
+    return _merged(copy.deepcopy(_bare_world()), objects_xml)
+
+
 def _merged(world, objects_xml: str) -> str:
     from robosuite.models.base import MujocoXML
 

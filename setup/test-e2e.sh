@@ -1,19 +1,22 @@
 #!/bin/sh
-# The end-to-end tests in two processes at once, one test thread each: the embedded interpreter is
-# one per process, and each scene's GL context belongs to the thread that made it, so the tests
-# can share no process but two processes can run side by side. The arguments are the second
-# process's filters (libtest's substring match); the first runs every other test (`--skip` for
-# each), so every test runs once. Each process writes its own log, printed when both have ended;
-# the script fails if either failed. `make test` builds the test binary first (`--no-run`), so
-# neither process compiles. docs/testing.md has the split and what each side costs.
+# The end-to-end tests in several processes at once, one test thread each: the embedded
+# interpreter is one per process, and each scene's GL context belongs to the thread that made it,
+# so the tests can share no process but processes can run side by side. Each argument is one
+# process's group of filters (libtest's substring match, separated by spaces); the first process
+# runs every other test (`--skip` for each filter), so every test runs once. Each process writes
+# its own log, printed when all have ended; the script fails if any failed. `make test` builds the
+# test binary first (`--no-run`), so no process compiles. docs/testing.md has the split and what
+# each group costs.
 #
-# usage: setup/test-e2e.sh FILTER...   (CARGO: the cargo to run, default `cargo`)
+# usage: setup/test-e2e.sh "FILTER..." ["FILTER..." ...]   (CARGO: the cargo to run, default `cargo`)
 set -u
 cargo=${CARGO:-cargo}
 logs=$(mktemp -d "${TMPDIR:-/tmp}/flowbench-e2e.XXXXXX")
 skips=""
-for f in "$@"; do
-  skips="$skips --skip $f"
+for group in "$@"; do
+  for f in $group; do
+    skips="$skips --skip $f"
+  done
 done
 # Runs the test binary with these arguments into the log $1, and notes its wall time there.
 run() {
@@ -26,19 +29,32 @@ run() {
   return $rc
 }
 started=$(date +%s)
-# shellcheck disable=SC2086 # the skips are words
-run "$logs/first.log" $skips &
-first=$!
-run "$logs/second.log" "$@" &
-second=$!
-rc_first=0
-wait $first || rc_first=$?
-rc_second=0
-wait $second || rc_second=$?
+# shellcheck disable=SC2086 # the skips and filters are words
+run "$logs/0.log" $skips &
+pids=$!
+n=0
+for group in "$@"; do
+  n=$((n + 1))
+  # shellcheck disable=SC2086
+  run "$logs/$n.log" $group &
+  pids="$pids $!"
+done
+rc=0
+codes=""
+for pid in $pids; do
+  code=0
+  wait "$pid" || code=$?
+  codes="$codes $code"
+  [ "$code" -eq 0 ] || rc=1
+done
 ended=$(date +%s)
-echo "=== end-to-end tests, first process (every test but: $*) ==="
-cat "$logs/first.log"
-echo "=== end-to-end tests, second process ($*) ==="
-cat "$logs/second.log"
-echo "=== first process: exit $rc_first; second: exit $rc_second; $((ended - started)) s in all (logs in $logs) ==="
-[ "$rc_first" -eq 0 ] && [ "$rc_second" -eq 0 ]
+echo "=== end-to-end tests, process 0 (every test but those of the others) ==="
+cat "$logs/0.log"
+n=0
+for group in "$@"; do
+  n=$((n + 1))
+  echo "=== end-to-end tests, process $n ($group) ==="
+  cat "$logs/$n.log"
+done
+echo "=== exit codes:$codes; $((ended - started)) s in all (logs in $logs) ==="
+exit $rc

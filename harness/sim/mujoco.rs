@@ -45,6 +45,8 @@ pub struct MujocoEngine {
     mj: Py<PyModule>,
     m: Py<PyAny>,
     d: Py<PyAny>,
+    /// The handle `m` goes back to the worker's kept models with (`model::give_back`).
+    kept: Py<PyAny>,
     view: Option<View>,
     /// The viewer camera of rollout videos, made on the first video frame.
     viewer: Option<ViewerState>,
@@ -74,6 +76,15 @@ pub struct MujocoEngine {
     osc: Option<Py<PyAny>>,
 }
 
+impl Drop for MujocoEngine {
+    fn drop(&mut self) {
+        // Only a cache: a model not given back is compiled afresh the next time.
+        Python::attach(|py| {
+            let _ = model::give_back(py, self.m.bind(py), self.kept.bind(py));
+        });
+    }
+}
+
 impl MujocoEngine {
     /// Builds the model of one trial's scene: robosuite's Panda merged with the scene fragment.
     pub fn new(scene: &SceneDesc) -> Result<Self, SimError> {
@@ -81,7 +92,7 @@ impl MujocoEngine {
         let fragment = mjcf::scene_fragment(scene);
         Python::attach(|py| -> PyResult<Self> {
             let mj = py.import("mujoco")?;
-            let m = model::compose(py, &mj, fragment, scene)?;
+            let (m, kept) = model::take(py, &mj, fragment, scene)?;
             let depth_map = model::depth_map(&m)?;
             let d = mj.getattr("MjData")?.call1((&m,))?;
             let RobotIndices { arm_qpos, arm_dof, arm_ctrl, arm_ctrl_range, finger_qpos, finger_dof, finger_ctrl, tcp_site } =
@@ -93,6 +104,7 @@ impl MujocoEngine {
                 mj: mj.unbind(),
                 m: m.unbind(),
                 d: d.unbind(),
+                kept: kept.unbind(),
                 view: None,
                 viewer: None,
                 depth_map,

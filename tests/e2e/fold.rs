@@ -7,7 +7,7 @@
 use flowbench::flow::{Flow, FlowError, FlowInput, FlowPredictor, Oracle};
 use nalgebra::Vector3;
 
-use crate::util::{episode, episode_with};
+use crate::util::episode_with;
 
 /// How high above the oracle's fold arc the hovering model keeps the grasped edge.
 const HOVER_M: f64 = 0.10;
@@ -43,15 +43,12 @@ impl FlowPredictor for Hover {
 }
 
 #[test]
-fn an_edge_held_over_the_far_edge_is_no_fold_and_the_oracles_fold_lands() {
+fn an_edge_held_over_the_far_edge_is_no_fold() {
     let hover = episode_with("clothes-fold", 0, &mut Hover { oracle: Oracle::new() });
     let gap = hover.measure.expect("a measure");
     // The edge did get over the far edge: the horizontal rule alone would have called it folded.
     assert!(gap < 0.05, "the hovering edge never reached the far edge (gap {gap:.3} m)");
     assert!(!hover.success, "an edge held {HOVER_M} m up over the far edge counted as a fold");
-    assert!(!episode("clothes-fold", 0, "null").success, "null folded the cloth");
-    for trial in [0, 1] {
-        let r = episode("clothes-fold", trial, "oracle");
-        assert!(r.success, "#{trial}: the oracle's fold did not land: {:?} {:?} (gap {:?})", r.failure, r.message, r.measure);
-    }
+    // The other side, that the oracle's fold lands and that `null` folds nothing, is the cloth's
+    // case of `oracle.rs` and `honesty.rs` (a cloth episode costs about 20 s: not run twice).
 }

@@ -41,14 +41,35 @@ pub(super) fn ints(obj: &Bound<'_, PyAny>, attr: &str) -> PyResult<Vec<i64>> {
     Ok(a.readonly().as_slice()?.to_vec())
 }
 
-/// The composed model, with the integrator, solver and offscreen buffer every scene gets.
-pub(super) fn compose<'py>(py: Python<'py>, mj: &Bound<'py, PyModule>, fragment: String, scene: &SceneDesc) -> PyResult<Bound<'py, PyAny>> {
-    let xml: String = py.import("envs.mujoco_scene")?.getattr("compose")?.call1((fragment,))?.extract()?;
+/// The trial's model, with the integrator, solver and offscreen buffer every scene gets, and the
+/// handle to give it back with when the engine is done (`envs/mujoco_models.py`: a model kept
+/// from an earlier trial of the same structure, edited to this one, else a fresh compile).
+pub(super) fn take<'py>(
+    py: Python<'py>,
+    mj: &Bound<'py, PyModule>,
+    fragment: String,
+    scene: &SceneDesc,
+) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
     // A debugging aid: the composed model, to open in MuJoCo's viewer.
     if let Some(path) = std::env::var_os("FLOWBENCH_DUMP_MJCF") {
+        let xml: String = py.import("envs.mujoco_scene")?.getattr("compose")?.call1((&fragment,))?.extract()?;
         let _ = std::fs::write(path, &xml);
     }
-    let m = mj.getattr("MjModel")?.call_method1("from_xml_string", (xml,))?;
+    // The cloth's equality constraints name the robot's hand, which the objects alone lack.
+    let editable = scene.cloth.is_none();
+    let (m, handle): (Bound<'py, PyAny>, Bound<'py, PyAny>) =
+        py.import("envs.mujoco_models")?.getattr("take")?.call1((fragment, editable))?.extract()?;
+    set_options(mj, &m, scene)?;
+    Ok((m, handle))
+}
+
+/// Gives a model back to the worker's kept models, to be edited for a later trial.
+pub(super) fn give_back(py: Python<'_>, m: &Bound<'_, PyAny>, handle: &Bound<'_, PyAny>) -> PyResult<()> {
+    py.import("envs.mujoco_models")?.getattr("give_back")?.call1((m, handle))?;
+    Ok(())
+}
+
+fn set_options(mj: &Bound<'_, PyModule>, m: &Bound<'_, PyAny>, scene: &SceneDesc) -> PyResult<()> {
     // implicitfast keeps the cloth's bending stable at 2 ms (docs/backends.md); same for every scene.
     let integ = mj.getattr("mjtIntegrator")?.getattr("mjINT_IMPLICITFAST")?;
     m.getattr("opt")?.setattr("integrator", integ)?;
@@ -69,7 +90,7 @@ pub(super) fn compose<'py>(py: Python<'py>, mj: &Bound<'py, PyModule>, fragment:
     // No multisampling: the segmentation pass draws without it anyway (the same pixels,
     // measured), and resolving a 4× buffer on every read-back tripled its cost on the CPU.
     m.getattr("vis")?.getattr("quality")?.setattr("offsamples", 0)?;
-    Ok(m)
+    Ok(())
 }
 
 /// The model's depth-buffer mapping, for linear depth.

@@ -1,0 +1,214 @@
+"""A worker's compiled MuJoCo models, kept between trials and edited for the next one.
+
+Compiling a scene is mostly copying the Panda's meshes into a new 38 MB model, the same meshes
+every trial. Two trials whose scenes have the same structure (the same bodies, joints, geoms,
+cameras and lights, by name and tree, in the same number) differ only in numbers: placements,
+sizes, colours, masses, joint start states and a distractor's shape. So a trial whose structure a
+kept model has is made by compiling its objects alone, without the robot (a few ms), copying
+their compiled numbers into the kept model, and letting MuJoCo recompute what it derives at
+``qpos0`` (``mj_setConst``). The result equals a fresh compile of the trial, array for array
+(tests/e2e/scene_compose.rs); anything the copy would not cover makes the structures differ,
+which means a fresh compile.
+
+A model is taken out while an engine uses it and given back when the engine is dropped, so no
+two engines ever share one.
+"""
+
+import functools
+import hashlib
+import os
+from collections import OrderedDict
+
+import mujoco
+import numpy as np
+
+from envs.mujoco_scene import compose, objects_alone
+
+# Models kept per worker, besides the one in use: each is ~38 MB (the Panda's meshes). Two cover
+# consecutive trials of a scene that draws 1-3 distractors more often than not.
+KEPT = 2
+
+# The object types whose compiled numbers the edit copies, by their field prefix.
+OBJECTS = {
+    "body": mujoco.mjtObj.mjOBJ_BODY,
+    "geom": mujoco.mjtObj.mjOBJ_GEOM,
+    "jnt": mujoco.mjtObj.mjOBJ_JOINT,
+    "cam": mujoco.mjtObj.mjOBJ_CAMERA,
+    "light": mujoco.mjtObj.mjOBJ_LIGHT,
+    "site": mujoco.mjtObj.mjOBJ_SITE,
+}
+COUNTS = {"body": "nbody", "geom": "ngeom", "jnt": "njnt", "cam": "ncam", "light": "nlight", "site": "nsite"}
+
+# Integer fields that are numbers of the trial rather than structure: copied, not compared.
+EDITED_INTS = ("geom_type",)
+
+# Position and velocity coordinates per joint type (free, ball, slide, hinge).
+NQ = (7, 4, 1, 1)
+NV = (6, 3, 1, 1)
+
+
+class NotEditable(Exception):
+    """The objects' model cannot stand for the scene's (an unnamed object, a flex)."""
+
+
+def structure_key(objects):
+    """A digest of everything in the objects' compiled model that is not a number of the trial:
+    its sizes, names and every integer array but the edited ones."""
+    h = hashlib.sha256()
+    h.update(bytes(objects.names))
+    for attr in sorted(dir(objects)):
+        if attr.startswith("_") or attr in EDITED_INTS:
+            continue
+        value = getattr(objects, attr)
+        if isinstance(value, int):
+            h.update(f"{attr}={value};".encode())
+        elif isinstance(value, np.ndarray) and value.dtype.kind in "iub":
+            h.update(attr.encode())
+            h.update(np.ascontiguousarray(value).tobytes())
+    return h.hexdigest()
+
+
+def _per_object_fields(model, prefix, count):
+    """The fields of one object type that hold a row of numbers per object."""
+    out = []
+    for attr in dir(model):
+        if not attr.startswith(prefix + "_"):
+            continue
+        value = getattr(model, attr)
+        if isinstance(value, np.ndarray) and value.shape[:1] == (count,):
+            if value.dtype.kind == "f" or attr in EDITED_INTS:
+                out.append(attr)
+    return out
+
+
+class Edit:
+    """Where each of the objects' rows lands in the full model: computed once per kept model,
+    since every trial of its structure has the same names in the same places."""
+
+    def __init__(self, full, objects):
+        if objects.nflex or objects.neq:
+            raise NotEditable("a flex or an equality constraint")
+        self.rows = []  # (field, rows in the objects' model, rows in the full model)
+        for prefix, obj in OBJECTS.items():
+            n = getattr(objects, COUNTS[prefix])
+            src = np.arange(n)
+            dst = np.array([mujoco.mj_name2id(full, obj, mujoco.mj_id2name(objects, obj, i) or "") for i in src], dtype=int)
+            if (dst < 0).any():
+                raise NotEditable(f"a {prefix} without a name the full model has")
+            for attr in _per_object_fields(objects, prefix, n):
+                self.rows.append((attr, src, dst))
+            if prefix == "jnt":
+                self._joint_coordinates(full, objects, src, dst)
+            if prefix == "body":
+                self._bounding_volumes(full, objects, src, dst)
+
+    def _joint_coordinates(self, full, objects, src, dst):
+        q_src, q_dst, v_src, v_dst = [], [], [], []
+        for i, j in zip(src, dst):
+            t = objects.jnt_type[i]
+            q_src += range(objects.jnt_qposadr[i], objects.jnt_qposadr[i] + NQ[t])
+            q_dst += range(full.jnt_qposadr[j], full.jnt_qposadr[j] + NQ[t])
+            v_src += range(objects.jnt_dofadr[i], objects.jnt_dofadr[i] + NV[t])
+            v_dst += range(full.jnt_dofadr[j], full.jnt_dofadr[j] + NV[t])
+        for attr in ("qpos0", "qpos_spring"):
+            self.rows.append((attr, np.array(q_src, dtype=int), np.array(q_dst, dtype=int)))
+        for attr in _per_object_fields(objects, "dof", objects.nv):
+            self.rows.append((attr, np.array(v_src, dtype=int), np.array(v_dst, dtype=int)))
+
+    def _bounding_volumes(self, full, objects, src, dst):
+        b_src, b_dst = [], []
+        for i, j in zip(src, dst):
+            if objects.body_bvhnum[i] != full.body_bvhnum[j]:
+                raise NotEditable("a body whose bounding-volume tree differs")
+            b_src += range(objects.body_bvhadr[i], objects.body_bvhadr[i] + objects.body_bvhnum[i])
+            b_dst += range(full.body_bvhadr[j], full.body_bvhadr[j] + full.body_bvhnum[j])
+        self.rows.append(("bvh_aabb", np.array(b_src, dtype=int), np.array(b_dst, dtype=int)))
+
+    def apply(self, full, objects):
+        for attr, src, dst in self.rows:
+            getattr(full, attr)[dst] = getattr(objects, attr)[src]
+        # Body masses and inertias feed what MuJoCo derives at qpos0 (dof_M0, invweight0, the
+        # model's statistics), which the compiler would have computed last.
+        mujoco.mj_setConst(full, mujoco.MjData(full))
+
+
+class KeptModels:
+    """The worker's kept models, most recently given back last."""
+
+    def __init__(self, kept=KEPT):
+        self.kept = kept
+        self.models = OrderedDict()  # structure key -> (model, Edit)
+        self.compiled = 0
+        self.edited = 0
+
+    def take(self, objects_xml, editable):
+        """The model of a scene (its objects fragment), and the handle to give it back with (None:
+        not to be kept). ``editable`` is False for a scene the edit does not cover (the cloth)."""
+        if not editable or self.kept == 0:
+            self.compiled += 1
+            return _compiled(objects_xml), None
+        objects = mujoco.MjModel.from_xml_string(objects_alone(objects_xml))
+        key = structure_key(objects)
+        if key in self.models:
+            full, edit = self.models.pop(key)
+            edit.apply(full, objects)
+            self.edited += 1
+            return full, (key, edit)
+        while len(self.models) >= self.kept:
+            self.models.popitem(last=False)  # freed before the compile, so memory stays bounded
+        self.compiled += 1
+        full = _compiled(objects_xml)
+        try:
+            return full, (key, Edit(full, objects))
+        except NotEditable:
+            return full, None
+
+    def give_back(self, model, handle):
+        if handle is None:
+            return
+        key, edit = handle
+        self.models[key] = (model, edit)
+        self.models.move_to_end(key)
+        while len(self.models) > self.kept:
+            self.models.popitem(last=False)
+
+
+def _compiled(objects_xml):
+    return mujoco.MjModel.from_xml_string(compose(objects_xml))
+
+
+@functools.lru_cache(maxsize=1)
+def worker_models():
+    """The process's kept models (one worker per process). FLOWBENCH_KEPT_MODELS sets how many
+    (0: every trial compiles afresh, as a reference for speed)."""
+    return KeptModels(int(os.environ.get("FLOWBENCH_KEPT_MODELS", KEPT)))
+
+
+def take(objects_xml, editable):
+    return worker_models().take(objects_xml, editable)
+
+
+def give_back(model, key):
+    worker_models().give_back(model, key)
+
+
+def fresh(objects_xml):
+    """A newly compiled model of the scene: the reference the kept ones are tested against."""
+    return _compiled(objects_xml)
+
+
+def differences(a, b):
+    """The fields in which two models differ: every array, and the statistics MuJoCo derives."""
+    out = []
+    for attr in dir(a):
+        if attr.startswith("_"):
+            continue
+        value = getattr(a, attr)
+        if isinstance(value, np.ndarray):
+            other = getattr(b, attr)
+            if value.shape != other.shape or not np.array_equal(value, other, equal_nan=True):
+                out.append(attr)
+    for attr in ("meaninertia", "meanmass", "meansize", "extent", "center"):
+        if not np.array_equal(np.asarray(getattr(a.stat, attr)), np.asarray(getattr(b.stat, attr))):
+            out.append("stat." + attr)
+    return out
