@@ -10,7 +10,7 @@ MESA_VERSION := 25.0.7-2~bpo12+1
 BACKPORTS_SOURCES := /etc/apt/sources.list.d/flowbench-bookworm-backports.sources
 export PYO3_PYTHON := $(shell command -v $(PYTHON))
 
-.PHONY: setup apt venv build install bench perf test test-models gate leaderboard docs dataset train-venv train ablation sim-vs-real clean-venv
+.PHONY: setup apt venv build build-tests install bench perf test test-models gate leaderboard docs dataset train-venv train ablation sim-vs-real clean-venv
 
 setup: apt venv build
 
@@ -46,6 +46,9 @@ $(VENV)/.installed: requirements.lock python/pyproject.toml
 build:
 	$(CARGO) build --release --locked
 
+build-tests: build
+	$(CARGO) test --release --locked --no-run
+
 # `flowbench` on the PATH: the binary `make build` made, copied to $(PREFIX)/bin (default
 # ~/.local/bin). A copy, not `cargo install`, which would compile the same binary again in a
 # target folder of its own. It finds the project files (flowbench.yaml, tasks.yaml, envs/,
@@ -61,7 +64,7 @@ bench: setup
 # criterion's pure-Rust and plugin-call benchmarks, then the speed benchmark, which files both
 # under results/perf/<date>-<machine>/.
 perf: setup
-	$(CARGO) bench --locked --bench pure --bench plugin
+	$(CARGO) bench --locked --features bench --bench pure --bench plugin
 	./target/release/flowbench perf
 
 # The tests. One build for the binary and the tests (`--no-run` compiles what `make build` left
@@ -76,8 +79,11 @@ perf: setup
 # process fails.
 E2E_SECOND := ::sapien ::mujoco_osc cross_engine:: cli::a_sapien_run oracle::
 E2E_WAITING := ray:: runs::a_worker_that_aborts_or_hangs plugins::a_slow_or_dead_server sealed::a_plugin_process_that_dies_or_hangs
-test: setup train-venv
-	$(CARGO) test --release --locked --no-run
+# The venvs install (pip: mostly one core, unpacking and byte-compiling) while Cargo compiles the
+# binary and the test executables, so the first `make test` of a clone waits for the longer of the
+# two rather than their sum.
+test: apt
+	$(MAKE) -j3 venv train-venv build-tests
 	$(CARGO) test --release --locked --lib -- --test-threads=1
 	$(MAKE) test-models
 	CARGO="$(CARGO)" setup/test-e2e.sh "$(E2E_SECOND)" "$(E2E_WAITING)"

@@ -3,7 +3,7 @@
 //! of 2048 points and 128 query points, T = 3. The plugin (`policies/examples/toward_camera.py`)
 //! does almost nothing, so the figure is the path's overhead: the arrays' trip and the call.
 //!
-//! `cargo bench --bench plugin` (the venv: `FLOWBENCH_VENV`, else `.venv`); `flowbench perf`
+//! `cargo bench --features bench --bench plugin` (the venv: `FLOWBENCH_VENV`, else `.venv`); `flowbench perf`
 //! copies the medians into its `criterion.csv` as `plugin/sealed` and `plugin/in_process`.
 
 use std::collections::BTreeMap;

@@ -2,7 +2,7 @@
 //! (back-projection, 1 cm voxels, FPS to 2048), weighted Kabsch, plan_from_flow, and flow
 //! validation, on inputs the size of the real ones (a 640×360 frame, 128 query points, T = 3).
 //!
-//! `cargo bench --bench pure -- --save-baseline <name>` keeps a named baseline; the `csv_output`
+//! `cargo bench --features bench --bench pure -- --save-baseline <name>` keeps a named baseline; the `csv_output`
 //! feature writes `target/criterion/<group>/<bench>/new/raw.csv` with criterion's stable columns.
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
