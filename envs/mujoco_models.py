@@ -89,6 +89,7 @@ class Edit:
         if objects.nflex or objects.neq:
             raise NotEditable("a flex or an equality constraint")
         self.rows = []  # (field, rows in the objects' model, rows in the full model)
+        self.scratch = None  # the MjData mj_setConst works in, made at the first edit
         for prefix, obj in OBJECTS.items():
             n = getattr(objects, COUNTS[prefix])
             src = np.arange(n)
@@ -128,8 +129,12 @@ class Edit:
         for attr, src, dst in self.rows:
             getattr(full, attr)[dst] = getattr(objects, attr)[src]
         # Body masses and inertias feed what MuJoCo derives at qpos0 (dof_M0, invweight0, the
-        # model's statistics), which the compiler would have computed last.
-        mujoco.mj_setConst(full, mujoco.MjData(full))
+        # model's statistics), which the compiler would have computed last. Reset first: the
+        # mocap poses a fresh MjData would take from this trial's body_pos.
+        if self.scratch is None:
+            self.scratch = mujoco.MjData(full)
+        mujoco.mj_resetData(full, self.scratch)
+        mujoco.mj_setConst(full, self.scratch)
 
 
 class KeptModels:
@@ -146,7 +151,7 @@ class KeptModels:
         not to be kept). ``editable`` is False for a scene the edit does not cover (the cloth)."""
         if not editable or self.kept == 0:
             self.compiled += 1
-            return _compiled(objects_xml), None
+            return fresh(objects_xml), None
         objects = mujoco.MjModel.from_xml_string(objects_alone(objects_xml))
         key = structure_key(objects)
         if key in self.models:
@@ -157,7 +162,7 @@ class KeptModels:
         while len(self.models) >= self.kept:
             self.models.popitem(last=False)  # freed before the compile, so memory stays bounded
         self.compiled += 1
-        full = _compiled(objects_xml)
+        full = fresh(objects_xml)
         try:
             return full, (key, Edit(full, objects))
         except NotEditable:
@@ -173,10 +178,6 @@ class KeptModels:
             self.models.popitem(last=False)
 
 
-def _compiled(objects_xml):
-    return mujoco.MjModel.from_xml_string(compose(objects_xml))
-
-
 @functools.lru_cache(maxsize=1)
 def worker_models():
     """The process's kept models (one worker per process). FLOWBENCH_KEPT_MODELS sets how many
@@ -188,13 +189,14 @@ def take(objects_xml, editable):
     return worker_models().take(objects_xml, editable)
 
 
-def give_back(model, key):
-    worker_models().give_back(model, key)
+def give_back(model, handle):
+    worker_models().give_back(model, handle)
 
 
 def fresh(objects_xml):
-    """A newly compiled model of the scene: the reference the kept ones are tested against."""
-    return _compiled(objects_xml)
+    """A newly compiled model of the scene: what a miss makes, and the reference the kept ones
+    are tested against."""
+    return mujoco.MjModel.from_xml_string(compose(objects_xml))
 
 
 def differences(a, b):

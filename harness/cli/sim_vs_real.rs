@@ -47,7 +47,7 @@ pub fn sim_vs_real_command(args: SimVsRealArgs) -> Result<()> {
             }
             runs.insert(row.variant.to_string(), read_run(&run_dir)?);
         }
-        tasks = ablation(&runs);
+        tasks = ablation(&runs)?;
         md.push_str("## The paper's augmentation ablation\n\n");
         md.push_str(&ablation_md(&tasks));
     }

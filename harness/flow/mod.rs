@@ -82,10 +82,6 @@ impl Wants {
     /// The names a model declares them by, in order: `camera`, `rgbd`, `pixels`.
     pub const NAMES: [&'static str; 3] = ["camera", "rgbd", "pixels"];
 
-    pub fn names(&self) -> Vec<&'static str> {
-        Self::NAMES.into_iter().zip([self.camera, self.rgbd, self.pixels]).filter(|(_, on)| *on).map(|(n, _)| n).collect()
-    }
-
     /// From declared names; a name that is not one of [`Wants::NAMES`] is refused.
     pub fn from_names<'n>(names: impl IntoIterator<Item = &'n str>) -> Result<Self, FlowError> {
         let mut w = Wants::default();

@@ -124,7 +124,8 @@ impl FlowPredictor for PythonModel {
             // from_vec hands the Vec's buffer to numpy; reshape makes a view, not a copy.
             let scene = PyArray1::from_vec(py, scene_buffer(input.scene)).reshape([input.scene.len(), 6]).map_err(to_model)?;
             let query = PyArray1::from_vec(py, query_buffer(input.query)).reshape([input.query.len(), 3]).map_err(to_model)?;
-            let camera = match input.view {
+            // The camera only for a plugin that declared it: `context` reads it for no other.
+            let camera = match input.view.filter(|_| self.wants.camera) {
                 Some(v) => {
                     let json = serde_json::to_string(&WireCamera::of(v)).expect("JSON numbers serialise");
                     Some(py.import("json").and_then(|j| j.call_method1("loads", (json,))).map_err(to_model)?)

@@ -8,13 +8,14 @@ use std::fmt::Write;
 
 use serde::Serialize;
 
+use super::compare::{compare, CompareError, Comparison, Design};
 use super::correlation::{fisher_interval, mmrv, pearson};
-use super::mcnemar::mcnemar_two_sided;
-use super::paper::{paper_row, ABLATION_TASKS, PAPER, PAPER_ABLATION};
+use super::paper::{paper_row, AblationRow as PaperAblationRow, ABLATION_TASKS, PAPER, PAPER_ABLATION};
 use super::run_summary::RunDir;
+use super::summary::counted_records;
 
-/// Successes and trials of a task in one run (every recorded episode counts; a model error is a
-/// failure).
+/// Successes and trials of a task in one run, over the run's counted episodes (a trial recorded
+/// twice by a resume counts once; a model error is a failure).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
 pub struct Count {
     pub successes: u32,
@@ -34,8 +35,8 @@ impl Count {
 /// Each task's count in a run.
 pub fn task_counts(run: &RunDir) -> BTreeMap<String, Count> {
     let mut out: BTreeMap<String, Count> = BTreeMap::new();
-    for e in &run.episodes {
-        let c = out.entry(e.task.clone()).or_default();
+    for ((task, _), e) in counted_records(&run.episodes, &run.summary.summary.na_tasks) {
+        let c = out.entry(task.to_string()).or_default();
         c.trials += 1;
         c.successes += u32::from(e.success);
     }
@@ -59,10 +60,9 @@ pub fn task_agreement(run: &RunDir) -> TaskAgreement {
     let sim: Vec<f64> = tasks.iter().map(|(_, c, _)| c.rate()).collect();
     let real: Vec<f64> = tasks.iter().map(|(_, _, k)| f64::from(*k) / 10.0).collect();
     let r = pearson(&sim, &real);
-    let backend = run.episodes.first().map(|e| e.backend.clone()).unwrap_or_default();
     TaskAgreement {
         run: run.dir.display().to_string(),
-        backend,
+        backend: run.summary.provenance.backend.clone(),
         interval95: r.and_then(|r| fisher_interval(r, tasks.len())),
         pearson_r: r,
         tasks,
@@ -90,28 +90,46 @@ pub struct AblationTask {
     pub mmrv: Option<f64>,
 }
 
-fn outcomes(run: &RunDir, task: &str) -> BTreeMap<u32, bool> {
-    run.episodes.iter().filter(|e| e.task == task).map(|e| (e.trial, e.success)).collect()
+/// The ablation from one run per variant (`runs[variant]` for every variant of the paper's
+/// table, the full model's among them). Each variant is compared with the full model by
+/// [`compare`], which pairs trials only when their seeds agree; an ablation run that does not
+/// pair with the full model's is an error naming the first trial that differs.
+pub fn ablation(runs: &BTreeMap<String, RunDir>) -> Result<Vec<AblationTask>, AblationError> {
+    let full = &runs["full"];
+    let mut by_variant = Vec::new();
+    for row in PAPER_ABLATION {
+        let c = compare(full, &runs[row.variant])?;
+        if let Design::Unpaired { reason } = &c.design {
+            return Err(AblationError::Unpaired { variant: row.variant.to_string(), reason: reason.clone() });
+        }
+        by_variant.push((row, c));
+    }
+    Ok(ABLATION_TASKS.iter().map(|task| ablation_task(task, &by_variant)).collect())
 }
 
-/// The ablation from one run per variant (`runs[variant]`, the full model's among them).
-pub fn ablation(runs: &BTreeMap<String, RunDir>) -> Vec<AblationTask> {
-    let Some(full) = runs.get("full") else { return Vec::new() };
-    ABLATION_TASKS.iter().map(|task| ablation_task(task, full, runs)).collect()
+/// Why the ablation cannot be reported.
+#[derive(Debug, thiserror::Error)]
+pub enum AblationError {
+    #[error(transparent)]
+    Compare(#[from] CompareError),
+    #[error("variant `{variant}` does not pair with the full model's run ({reason}): the ablation compares the same trials")]
+    Unpaired { variant: String, reason: String },
 }
 
-fn ablation_task(task: &str, full: &RunDir, runs: &BTreeMap<String, RunDir>) -> AblationTask {
-    let base = outcomes(full, task);
+fn ablation_task(task: &str, by_variant: &[(PaperAblationRow, Comparison)]) -> AblationTask {
     let mut variants = Vec::new();
-    for row in PAPER_ABLATION.iter().filter(|r| runs.contains_key(r.variant)) {
-        let mine = outcomes(&runs[row.variant], task);
-        let common: Vec<(bool, bool)> = base.iter().filter_map(|(t, a)| mine.get(t).map(|b| (*a, *b))).collect();
-        let full_only = common.iter().filter(|(a, b)| *a && !*b).count() as u32;
-        let variant_only = common.iter().filter(|(a, b)| !*a && *b).count() as u32;
-        let sim = Count { successes: mine.values().filter(|s| **s).count() as u32, trials: mine.len() as u32 };
-        let p = mcnemar_two_sided(u64::from(full_only), u64::from(variant_only));
-        let real_successes = row.successes(task).expect("an ablation task");
-        variants.push(Paired { variant: row.variant.to_string(), sim, real_successes, full_only, variant_only, mcnemar_p: p });
+    for (row, c) in by_variant {
+        let Some((rates, test)) = c.common().find(|(r, _)| r.task == task) else { continue };
+        let b = rates.b.expect("a common task has both sides");
+        let (full_only, variant_only) = test.difference.discordant.expect("a paired comparison");
+        variants.push(Paired {
+            variant: row.variant.to_string(),
+            sim: Count { successes: b.successes as u32, trials: b.trials as u32 },
+            real_successes: row.successes(task).expect("an ablation task"),
+            full_only: full_only as u32,
+            variant_only: variant_only as u32,
+            mcnemar_p: test.difference.p,
+        });
     }
     let sim: Vec<f64> = variants.iter().map(|v| v.sim.rate()).collect();
     let real: Vec<f64> = variants.iter().map(|v| f64::from(v.real_successes) / 10.0).collect();

@@ -69,7 +69,6 @@ def hand_mask(xyz, label, rng, hand_mask_aug):
     if rule == 0:
         keep[hand] = False
     elif rule == 2:
-        keep[hand] = False
         keep[hand] = np.linalg.norm(xyz[hand] - xyz[rng.choice(hand)], axis=1) > HMA_RADIUS_M
     return keep
 
