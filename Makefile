@@ -10,7 +10,7 @@ MESA_VERSION := 25.0.7-2~bpo12+1
 BACKPORTS_SOURCES := /etc/apt/sources.list.d/flowbench-bookworm-backports.sources
 export PYO3_PYTHON := $(shell command -v $(PYTHON))
 
-.PHONY: setup apt venv build build-tests install bench perf test test-models gate leaderboard docs dataset train-venv train ablation sim-vs-real clean-venv
+.PHONY: setup apt venv build build-tests install bench perf test test-unit test-e2e test-models gate leaderboard docs dataset train-venv train ablation sim-vs-real clean-venv
 
 setup: apt venv build
 
@@ -82,10 +82,17 @@ E2E_WAITING := ray:: runs::a_worker_that_aborts_or_hangs plugins::a_slow_or_dead
 # The venvs install (pip: mostly one core, unpacking and byte-compiling) while Cargo compiles the
 # binary and the test executables, so the first `make test` of a clone waits for the longer of the
 # two rather than their sum.
+# Then the unit and the model tests run beside the end-to-end processes (a minute of CPU that
+# would otherwise be the suite's serial start).
 test: apt
 	$(MAKE) -j3 venv train-venv build-tests
+	$(MAKE) -j2 test-unit test-e2e
+
+test-unit: build-tests venv train-venv
 	$(CARGO) test --release --locked --lib -- --test-threads=1
 	$(MAKE) test-models
+
+test-e2e: build-tests venv
 	CARGO="$(CARGO)" setup/test-e2e.sh "$(E2E_SECOND)" "$(E2E_WAITING)"
 
 # The learned baseline's own tests: its numpy side with the project venv (what a run loads), and

@@ -164,11 +164,47 @@ fn progress_bar(total: usize, done: usize) -> ProgressBar {
     bar
 }
 
+/// What an export made and how long it took.
+pub struct ExportReport {
+    /// Clips in the dataset (every split, skipped clips not counted), and those skipped.
+    pub clips: usize,
+    pub skipped: usize,
+    /// Clips per split, `train 72, val 8, …`.
+    pub per_split: String,
+    /// Clips this call made (not those an earlier call had), in `secs` of wall time.
+    pub made: usize,
+    pub secs: f64,
+    pub jobs: usize,
+    /// The workers' time per stage, summed over the clips made.
+    pub times: ClipTimes,
+}
+
 pub fn export_command(args: ExportArgs) -> Result<()> {
+    let r = export(&args)?;
+    println!(
+        "{}: {} clips ({}), {} skipped; {} made in {:.1} s ({:.1} clips/s at --jobs {})",
+        args.out.display(),
+        r.clips,
+        r.per_split,
+        r.skipped,
+        r.made,
+        r.secs,
+        r.made as f64 / r.secs.max(1e-9),
+        r.jobs
+    );
+    if r.made > 0 {
+        let stages: Vec<String> = r.times.ms_per_clip(r.made).iter().map(|(s, ms)| format!("{s} {ms:.0} ms")).collect();
+        println!("per clip: {} (worker time)", stages.join(", "));
+    }
+    Ok(())
+}
+
+/// Makes (or resumes) the export `args` asks for, with a progress bar, and writes its manifest.
+pub fn export(args: &ExportArgs) -> Result<ExportReport> {
     let (cfg, resolved) = args.config.load(Overrides::new().set("run.backend", args.backend.as_ref()))?;
     let tasks = tasks_of(&cfg)?;
-    let ids = task_ids(&args, &tasks, &cfg)?;
-    let manifest = start(&args.out, new_manifest(&cfg, resolved, &tasks, request(&args, ids)))?;
+    let ids = task_ids(args, &tasks, &cfg)?;
+    let manifest = start(&args.out, new_manifest(&cfg, resolved, &tasks, request(args, ids)))?;
     let shards = plan(&manifest.request);
     let total: usize = shards.iter().map(|s| s.clips()).sum();
     let done: usize = shards.iter().filter(|s| finished(&args.out, s).is_some()).map(|s| s.clips()).sum();
@@ -186,31 +222,13 @@ pub fn export_command(args: ExportArgs) -> Result<()> {
         run_workers(&current_exe()?, &args.out, jobs, &progressed)?;
     }
     bar.finish_and_clear();
-    let times = times.into_inner().expect("no worker thread panics");
-    let (splits, complete) = summarize(&args.out, &manifest.request);
-    let made = total - done;
     let secs = started.elapsed().as_secs_f64();
-    let line: Vec<String> = splits.iter().map(|(k, s)| format!("{k} {}", s.clips)).collect();
+    let (splits, complete) = summarize(&args.out, &manifest.request);
+    let per_split = splits.iter().map(|(k, s)| format!("{k} {}", s.clips)).collect::<Vec<_>>().join(", ");
     let skipped: usize = splits.values().map(|s| s.skipped.len()).sum();
     Manifest { splits, complete, ..manifest }.write(&args.out)?;
-    println!(
-        "{}: {} clips ({}), {skipped} skipped; {made} made in {secs:.1} s ({:.1} clips/s at --jobs {jobs})",
-        args.out.display(),
-        total - skipped,
-        line.join(", "),
-        made as f64 / secs.max(1e-9)
-    );
-    if made > 0 {
-        let ms = |s: f64| 1e3 * s / made as f64;
-        println!(
-            "per clip: scene {:.0} ms, pose {:.0} ms, scan {:.0} ms, labels {:.0} ms (worker time)",
-            ms(times.scene_s),
-            ms(times.pose_s),
-            ms(times.scan_s),
-            ms(times.label_s)
-        );
-    }
-    Ok(())
+    let times = times.into_inner().expect("no worker thread panics");
+    Ok(ExportReport { clips: total - skipped, skipped, per_split, made: total - done, secs, jobs, times })
 }
 
 #[derive(Args)]

@@ -1,14 +1,15 @@
 //! `flowbench perf`: the speed and memory benchmark (docs/perf.md).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
-use anyhow::Result;
-use clap::Args;
+use anyhow::{Context, Result};
+use clap::{Args, Parser};
 
 use flowbench::config::load_config;
-use flowbench::run::perf::{perf, PerfPlan};
+use flowbench::run::perf::{perf, ExportSpeed, PerfPlan, EXPORT_JOBS};
 use flowbench::spec::load_tasks;
 
+use crate::export::{export, ExportArgs};
 use crate::flags::{current_exe, progress_mode, project_config};
 use crate::output::summarize;
 use crate::overrides::Overrides;
@@ -39,7 +40,33 @@ pub fn perf_command(args: PerfArgs) -> Result<()> {
     let (cfg, resolved) = load_config(&args.base_config.clone().unwrap_or_else(project_config), None, &sets)?;
     let tasks = load_tasks(&cfg.run.tasks_path())?;
     let plan = PerfPlan { cfg, resolved, tasks, jobs: args.jobs, out: args.out };
-    let dir = perf(&plan, &current_exe()?, progress_mode(), |run, o| summarize(run, o).map(|_| ()))?;
+    let measure_export = |dir: &Path| export_speed(dir, args.tasks.as_deref(), args.base_config.as_deref());
+    let dir = perf(&plan, &current_exe()?, progress_mode(), |run, o| summarize(run, o).map(|_| ()), measure_export)?;
     eprintln!("perf: {}", dir.display());
     Ok(())
+}
+
+/// `flowbench export`'s own arguments, parsed from a command line.
+#[derive(Parser)]
+struct ExportLine {
+    #[command(flatten)]
+    args: ExportArgs,
+}
+
+/// A small export as `flowbench export` makes it: 4 training clips (one scene) of each task, at
+/// `EXPORT_JOBS` workers, into `dir` (replaced).
+fn export_speed(dir: &Path, tasks: Option<&[String]>, base_config: Option<&Path>) -> Result<ExportSpeed> {
+    let _ = std::fs::remove_dir_all(dir);
+    let jobs = EXPORT_JOBS.to_string();
+    let mut line: Vec<String> = ["export", "--clips-per-task", "4", "--val", "0", "--test", "0", "--jobs", &jobs].map(String::from).into();
+    line.extend(["--out".into(), dir.display().to_string()]);
+    if let Some(t) = tasks {
+        line.extend(["--tasks".into(), t.join(",")]);
+    }
+    if let Some(c) = base_config {
+        line.extend(["--base-config".into(), c.display().to_string()]);
+    }
+    let args = ExportLine::try_parse_from(&line).context("the perf export's arguments")?.args;
+    let r = export(&args)?;
+    Ok(ExportSpeed { jobs: EXPORT_JOBS, clips: r.made, wall_s: r.secs, ms_per_clip: r.times.ms_per_clip(r.made).to_vec() })
 }

@@ -1,7 +1,9 @@
 //! Kinematics of the Panda with Pinocchio (through pyo3), built from the engine's own robot MJCF
 //! so it matches by construction: FK of the TCP, its Jacobian, and damped-least-squares IK.
 
+use std::collections::HashMap;
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Mutex;
 use std::time::Instant;
 
 use nalgebra::{Isometry3, Matrix6, SMatrix, Translation3, UnitQuaternion, Vector6};
@@ -53,6 +55,8 @@ pub struct Kinematics {
     pub home: [f64; 7],
     /// Wall time spent in IK solves since the model was built, ns (for the per-stage timings).
     ik_ns: AtomicU64,
+    /// Frame names already looked up (`frame_ids`).
+    frame_ids: Mutex<HashMap<String, usize>>,
 }
 
 impl Kinematics {
@@ -85,7 +89,18 @@ impl Kinematics {
                 frame_jacobian: pin.getattr("computeFrameJacobian")?.unbind(),
                 local_world_aligned: pin.getattr("ReferenceFrame")?.getattr("LOCAL_WORLD_ALIGNED")?.unbind(),
             };
-            Ok(Ok(Self { model: model.unbind(), calls, data: data.unbind(), frame, nq, lower, upper, home, ik_ns: AtomicU64::new(0) }))
+            Ok(Ok(Self {
+                model: model.unbind(),
+                calls,
+                data: data.unbind(),
+                frame,
+                nq,
+                lower,
+                upper,
+                home,
+                ik_ns: AtomicU64::new(0),
+                frame_ids: Mutex::default(),
+            }))
         });
         let _ = std::fs::remove_file(&path);
         r.map_err(py_err)?
@@ -104,16 +119,7 @@ impl Kinematics {
 
     /// The pose of any named frame (a body of the robot MJCF) in the base frame.
     pub fn frame_pose(&self, name: &str, q: &[f64; 7]) -> Result<Isometry3<f64>, KinematicsError> {
-        let id = Python::attach(|py| -> PyResult<Option<usize>> {
-            let m = self.model.bind(py);
-            if !m.call_method1("existFrame", (name,))?.extract::<bool>()? {
-                return Ok(None);
-            }
-            Ok(Some(m.call_method1("getFrameId", (name,))?.extract()?))
-        })
-        .map_err(py_err)?
-        .ok_or_else(|| KinematicsError::NoFrame(name.into()))?;
-        self.frame_fk(id, q)
+        self.frame_fk(self.frame_id(name)?, q)
     }
 
     fn frame_fk(&self, frame: usize, q: &[f64; 7]) -> Result<Isometry3<f64>, KinematicsError> {
@@ -127,40 +133,68 @@ impl Kinematics {
     }
 
     /// World positions of the named frames at `q` (one FK pass); a missing frame is an error.
-    /// The grasp search uses the arm's link origins as a skeleton to score occlusion.
+    /// The grasp search uses the arm's link origins as a skeleton to score occlusion, at every
+    /// waypoint of every seed, so the names are looked up once (`frame_ids`).
     pub fn frame_positions(&self, q: &[f64; 7], names: &[&str]) -> Result<Vec<nalgebra::Point3<f64>>, KinematicsError> {
-        let r = Python::attach(|py| -> PyResult<Result<Vec<nalgebra::Point3<f64>>, KinematicsError>> {
+        let ids = self.frame_ids(names)?;
+        Python::attach(|py| -> PyResult<Vec<nalgebra::Point3<f64>>> {
             let (m, d) = (self.model.bind(py), self.data.bind(py));
             self.calls.frames_fk.bind(py).call1((m, d, self.full_q(py, q)))?;
-            let mut out = Vec::with_capacity(names.len());
-            for n in names {
-                let has: bool = m.call_method1("existFrame", (*n,))?.extract()?;
-                if !has {
-                    return Ok(Err(KinematicsError::NoFrame((*n).to_string())));
-                }
-                let id: usize = m.call_method1("getFrameId", (*n,))?.extract()?;
-                let f = d.getattr("oMf")?.get_item(id)?;
-                out.push(nalgebra::Point3::from(se3_to_iso(&f)?.translation.vector));
+            let placements = d.getattr(intern!(py, "oMf"))?;
+            let mut out = Vec::with_capacity(ids.len());
+            for id in ids {
+                let t = placements.get_item(id)?.getattr(intern!(py, "translation"))?.cast_into::<PyArrayDyn<f64>>()?;
+                let t = t.readonly();
+                let t = t.as_slice()?;
+                out.push(nalgebra::Point3::new(t[0], t[1], t[2]));
             }
-            Ok(Ok(out))
-        });
-        r.map_err(py_err)?
+            Ok(out)
+        })
+        .map_err(py_err)
     }
 
-    /// FK and the 6×7 Jacobian of the TCP (linear rows first, in world-aligned axes).
+    /// Pinocchio's ids of the named frames, remembered after the first lookup.
+    fn frame_ids(&self, names: &[&str]) -> Result<Vec<usize>, KinematicsError> {
+        let mut known = self.frame_ids.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        let mut ids = Vec::with_capacity(names.len());
+        for name in names {
+            if let Some(id) = known.get(*name) {
+                ids.push(*id);
+                continue;
+            }
+            let id = self.frame_id(name)?;
+            known.insert((*name).to_string(), id);
+            ids.push(id);
+        }
+        Ok(ids)
+    }
+
+    fn frame_id(&self, name: &str) -> Result<usize, KinematicsError> {
+        Python::attach(|py| -> PyResult<Option<usize>> {
+            let m = self.model.bind(py);
+            if !m.call_method1("existFrame", (name,))?.extract::<bool>()? {
+                return Ok(None);
+            }
+            Ok(Some(m.call_method1("getFrameId", (name,))?.extract()?))
+        })
+        .map_err(py_err)?
+        .ok_or_else(|| KinematicsError::NoFrame(name.into()))
+    }
+
+    /// FK and the 6×7 Jacobian of the TCP (linear rows first, in world-aligned axes). One
+    /// Pinocchio call: `computeFrameJacobian` runs the forward kinematics and places the TCP frame
+    /// (`oMf`) itself, the same arithmetic `framesForwardKinematics` does for it.
     fn fk_jacobian(&self, q: &[f64; 7]) -> Result<(Isometry3<f64>, SMatrix<f64, 6, 7>), KinematicsError> {
         Python::attach(|py| -> PyResult<(Isometry3<f64>, SMatrix<f64, 6, 7>)> {
             let (m, d) = (self.model.bind(py), self.data.bind(py));
-            let qa = self.full_q(py, q);
-            self.calls.frames_fk.bind(py).call1((m, d, &qa))?;
-            let f = d.getattr(intern!(py, "oMf"))?.get_item(self.frame)?;
             let ref_frame = self.calls.local_world_aligned.bind(py);
-            let j = self.calls.frame_jacobian.bind(py).call1((m, d, &qa, self.frame, ref_frame))?;
+            let j = self.calls.frame_jacobian.bind(py).call1((m, d, self.full_q(py, q), self.frame, ref_frame))?;
             let j = j.cast_into::<PyArrayDyn<f64>>()?;
             let jr = j.readonly();
             let js = jr.as_slice()?;
             let nv = js.len() / 6;
             let jac = SMatrix::<f64, 6, 7>::from_fn(|r, c| js[r * nv + c]);
+            let f = d.getattr(intern!(py, "oMf"))?.get_item(self.frame)?;
             Ok((se3_to_iso(&f)?, jac))
         })
         .map_err(py_err)

@@ -92,6 +92,12 @@ impl ClipTimes {
         self.scan_s += o.scan_s;
         self.label_s += o.label_s;
     }
+
+    /// Milliseconds per clip by stage, named as `flowbench export` prints them, for `clips` clips.
+    pub fn ms_per_clip(&self, clips: usize) -> [(&'static str, f64); 4] {
+        let ms = |s: f64| 1e3 * s / clips.max(1) as f64;
+        [("scene", ms(self.scene_s)), ("pose", ms(self.pose_s)), ("scan", ms(self.scan_s)), ("labels", ms(self.label_s))]
+    }
 }
 
 fn timed<R>(acc: &mut f64, f: impl FnOnce() -> R) -> R {

@@ -369,6 +369,8 @@ mod tests {
         let (url, requests) = old_server();
         let mut m = ServerModel::connect(&url, 5.0).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!((m.version, m.wants), (1, Wants::default()));
+        // Even a client that wanted everything sends a version-1 server none of the camera.
+        m.wants = Wants { camera: true, rgbd: true, pixels: true };
         let scene = crate::observe::Cloud { points: vec![nalgebra::Point3::new(0.0, 0.0, 0.8)], colors: vec![[0.5; 3]], labels: vec![0] };
         let query = [nalgebra::Point3::new(0.0, 0.0, 0.8), nalgebra::Point3::new(0.01, 0.0, 0.8)];
         let k = crate::observe::Intrinsics::from_fovy(64, 48, 45.0);
@@ -378,7 +380,9 @@ mod tests {
         assert_eq!(f[0].tracks[1][1], query[1]);
         let body = requests.recv().unwrap();
         assert_eq!(body["version"], 1);
-        assert!(body.get("camera").is_none() && body.get("query_pixels").is_none(), "a version-1 request: {body}");
+        for key in ["camera", "depth", "rgb", "query_pixels"] {
+            assert!(body.get(key).is_none(), "a version-1 request has no {key}: {body}");
+        }
     }
 
     #[test]

@@ -1,6 +1,8 @@
 //! How well simulated success rates track real ones across models or tasks: Pearson's r with a
 //! Fisher-z interval, and SimplerEnv's mean maximum rank violation (MMRV).
 
+use crate::report::stats::Z95;
+
 /// Pearson's correlation of `x` and `y`; `None` with fewer than 2 pairs or a constant side.
 pub fn pearson(x: &[f64], y: &[f64]) -> Option<f64> {
     if x.len() != y.len() || x.len() < 2 {
@@ -24,7 +26,7 @@ pub fn fisher_interval(r: f64, n: usize) -> Option<(f64, f64)> {
         return None;
     }
     let z = r.clamp(-0.999_999, 0.999_999).atanh();
-    let half = 1.959_963_984_540_054 / ((n - 3) as f64).sqrt();
+    let half = Z95 / ((n - 3) as f64).sqrt();
     Some(((z - half).tanh(), (z + half).tanh()))
 }
 

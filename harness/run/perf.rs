@@ -32,6 +32,9 @@ pub const SPEEDUP_TARGET: f64 = 1.8;
 pub const RSS_TARGET_MB: f64 = 600.0;
 pub const FLOOR_TARGET: f64 = 1.5;
 pub const PLUGIN_CALL_TARGET_MS: f64 = 2.0;
+/// The dataset export's throughput, at `EXPORT_JOBS` workers.
+pub const EXPORT_TARGET_CLIPS_PER_S: f64 = 20.0;
+pub const EXPORT_JOBS: u32 = 2;
 /// The full benchmark: 18 tasks × 10 trials.
 const FULL_EPISODES: usize = 180;
 
@@ -47,6 +50,17 @@ pub struct PerfPlan {
     pub jobs: Vec<u32>,
     /// The output folder (default: results/perf/<YYYY-MM-DD>-<machine>).
     pub out: Option<PathBuf>,
+}
+
+/// A dataset export's speed. The export sits above `run` in the layers, so `perf`'s caller makes
+/// it (the CLI's `export`, the same code as `flowbench export`) and hands over what it measured.
+pub struct ExportSpeed {
+    pub jobs: u32,
+    /// Clips made, in `wall_s` seconds.
+    pub clips: usize,
+    pub wall_s: f64,
+    /// The workers' time per clip by stage (`scene`, `pose`, `scan`, `labels`), ms.
+    pub ms_per_clip: Vec<(&'static str, f64)>,
 }
 
 /// One CSV row.
@@ -221,6 +235,18 @@ pub fn floor_rows(f: &FloorSummary) -> Vec<Row> {
     ]
 }
 
+/// The export's rows: clips per second against its target at `EXPORT_JOBS` workers, and the
+/// workers' time per clip by stage, which the miss line reads.
+pub fn export_rows(e: &ExportSpeed) -> Vec<Row> {
+    let rate = Row::new("export_clips_per_s", Some(e.jobs), e.clips as f64 / e.wall_s.max(1e-9), "1/s");
+    let mut rows = vec![
+        Row::new("export_clips", Some(e.jobs), e.clips as f64, "clips"),
+        if e.jobs == EXPORT_JOBS { rate.target(">=", EXPORT_TARGET_CLIPS_PER_S) } else { rate },
+    ];
+    rows.extend(e.ms_per_clip.iter().map(|(stage, ms)| Row::new(format!("export_ms_per_clip.{stage}"), Some(e.jobs), *ms, "ms")));
+    rows
+}
+
 /// The sealed plugin call's median from criterion's estimates (`criterion_csv`), as a row
 /// against its target, when `cargo bench --bench plugin` has run.
 pub fn plugin_row(criterion: &str) -> Option<Row> {
@@ -273,11 +299,13 @@ fn engine_floor(plan: &PerfPlan) -> Result<Option<(Vec<FloorSample>, FloorSummar
 
 /// Runs the benchmark and writes its folder; returns the folder. `summarize` writes each run's
 /// summary files once it has run (the CLI's `report::run_summary`, as after `flowbench run`).
+/// `export(dir)` makes a small dataset export in `dir` and says how fast it went.
 pub fn perf(
     plan: &PerfPlan,
     exe: &Path,
     progress: ProgressMode,
     mut summarize: impl FnMut(&RunPlan, &RunOutcome) -> Result<()>,
+    export: impl FnOnce(&Path) -> Result<ExportSpeed>,
 ) -> Result<PathBuf> {
     let started = unix_now();
     let out =
@@ -302,6 +330,9 @@ pub fn perf(
     if let [(j1, a), (j2, b), ..] = speed[..] {
         rows.push(Row::new(format!("speedup_jobs{j2}_over_jobs{j1}"), None, b / a, "x").target(">=", SPEEDUP_TARGET));
     }
+    let speed = export(&out.join("export")).context("the perf export")?;
+    eprintln!("perf: export at --jobs {}: {} clips in {:.1} s", speed.jobs, speed.clips, speed.wall_s);
+    rows.extend(export_rows(&speed));
     let floor = engine_floor(plan)?;
     rows.extend(floor.as_ref().map(|(_, f)| floor_rows(f)).unwrap_or_default());
     rows.push(Row::new("load_avg_1m_before", None, load_before, "load"));
@@ -366,6 +397,16 @@ mod tests {
         let row = plugin_row(text).unwrap();
         assert_eq!((row.metric.as_str(), row.value, row.met()), ("plugin_call_ms.sealed", 2.5, Some(false)));
         assert_eq!(plugin_row("bench,median_ns\nobserve/fps_2048,1,1,1,1\n"), None);
+    }
+
+    #[test]
+    fn the_export_is_judged_at_two_workers_only() {
+        let speed = |jobs| ExportSpeed { jobs, clips: 72, wall_s: 12.0, ms_per_clip: vec![("scene", 120.0), ("scan", 180.0)] };
+        let rows = export_rows(&speed(2));
+        let rate = rows.iter().find(|r| r.metric == "export_clips_per_s").unwrap();
+        assert_eq!((rate.value, rate.met()), (6.0, Some(false)));
+        assert_eq!(rows.iter().filter(|r| r.metric.starts_with("export_ms_per_clip.")).count(), 2);
+        assert!(export_rows(&speed(1)).iter().all(|r| r.target.is_none()));
     }
 
     #[test]

@@ -27,6 +27,9 @@ fn miss_reason(r: &Row, rows: &[Row], floor: Option<&FloorSummary>) -> String {
     if r.metric == "episode_over_floor" {
         return floor.map(floor_gap).unwrap_or_default();
     }
+    if r.metric == "export_clips_per_s" {
+        return export_gap(r, rows);
+    }
     if r.metric.starts_with("plugin_call_ms") {
         return "; the figure is the whole call of a plugin that does almost nothing: the arrays' trip to the plugin's process and back"
             .into();
@@ -62,6 +65,32 @@ fn floor_gap(f: &FloorSummary) -> String {
         .map(|(s, v)| format!("{} {:.0} ms ({:.0}%)", named(s), v, 100.0 * v / total.max(1e-9)))
         .collect();
     format!("; per episode, the gap to the floor is mostly {}", top.join(" and "))
+}
+
+/// Where an export's clips spend their time: the two largest stages per clip, against the worker
+/// time per clip the target allows.
+fn export_gap(r: &Row, rows: &[Row]) -> String {
+    let mut stages: Vec<(&str, f64)> = rows
+        .iter()
+        .filter(|x| x.jobs == r.jobs && x.metric.starts_with("export_ms_per_clip."))
+        .map(|x| (x.metric.trim_start_matches("export_ms_per_clip."), x.value))
+        .collect();
+    stages.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let named = |stage: &str| match stage {
+        "scene" => "`scene` (building and compiling a scene, shared by its clips)".to_string(),
+        "scan" => "`scan` (the render and the cloud)".to_string(),
+        "pose" => "`pose` (posing the part and the embodiment)".to_string(),
+        "labels" => "`labels` (candidates and their flow)".to_string(),
+        s => format!("`{s}`"),
+    };
+    let top: Vec<String> = stages.iter().take(2).map(|(s, ms)| format!("{} {ms:.0} ms", named(s))).collect();
+    let budget = match (r.jobs, r.target) {
+        (Some(j), Some((_, rate))) => {
+            format!("; {rate} clips/s at {j} workers leaves {:.0} ms of worker time per clip", 1e3 * f64::from(j) / rate)
+        }
+        _ => String::new(),
+    };
+    format!("; per clip the workers spend most in {}{budget}", top.join(" and "))
 }
 
 /// The stage that takes the largest share of the run's episode time.
@@ -117,5 +146,21 @@ mod tests {
         );
         assert!(!lines[2].contains("cloud"), "only the two largest: {}", lines[2]);
         assert_eq!(lines[3], "- met `plugin_call_ms.sealed`: 0.900 ms against <= 2");
+    }
+
+    #[test]
+    fn an_export_miss_names_its_two_largest_stages_and_the_budget() {
+        let rows = vec![
+            Row::new("export_clips_per_s", Some(2), 6.0, "1/s").target(">=", 20.0),
+            Row::new("export_ms_per_clip.scene", Some(2), 120.0, "ms"),
+            Row::new("export_ms_per_clip.pose", Some(2), 2.0, "ms"),
+            Row::new("export_ms_per_clip.scan", Some(2), 180.0, "ms"),
+            Row::new("export_ms_per_clip.labels", Some(2), 1.0, "ms"),
+        ];
+        let lines = target_lines(&rows, None);
+        assert_eq!(
+            lines,
+            ["- **missed** `export_clips_per_s` (jobs 2): 6.000 1/s against >= 20; per clip the workers spend most in `scan` (the render and the cloud) 180 ms and `scene` (building and compiling a scene, shared by its clips) 120 ms; 20 clips/s at 2 workers leaves 100 ms of worker time per clip"]
+        );
     }
 }

@@ -129,7 +129,7 @@ pub enum ModelSpecError {
     NotAClassName(String),
     #[error("`kwargs` must be a map of keyword arguments")]
     Kwargs,
-    #[error("`baseline:` needs a weights file after the colon (e.g. baseline:models/scaleflow/weights/no-hma.npz)")]
+    #[error("`baseline:` needs a weights file after the colon (e.g. baseline:models/scaleflow/weights/no-hma/weights.npz)")]
     BaselineWeights,
     #[error("a model server is named by an http:// URL, got `{0}`")]
     ServerUrl(String),

@@ -63,7 +63,15 @@ impl Cluster {
             cmd.arg(format!("{flag}={port}"));
         }
         // Its own process group: the daemons `ray start` leaves behind stay in it.
-        cmd.process_group(0).env_remove("RAY_ADDRESS").env("RAY_USAGE_STATS_ENABLED", "0").stdout(Stdio::null()).stderr(Stdio::piped());
+        // Ray runs its workers, and so the episodes under them, at nice 15 by default: beside the
+        // other end-to-end processes they got a thirtieth of a core, and this file's first test
+        // took 910 s instead of 71. At nice 0 they get their share (docs/cluster.md).
+        cmd.process_group(0)
+            .env_remove("RAY_ADDRESS")
+            .env("RAY_USAGE_STATS_ENABLED", "0")
+            .env("RAY_worker_niceness", "0")
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped());
         let child = cmd.spawn().unwrap_or_else(|e| panic!("{}: {e}", ray.display()));
         let pgid = child.id() as i32;
         let cluster = Cluster { address: format!("127.0.0.1:{}", p[0]), pgid, temp };
