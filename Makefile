@@ -72,13 +72,14 @@ perf: setup
 # and `cargo test` on the same dependency features, so the crate is not compiled twice), the unit
 # tests, then the end-to-end tests in three processes side by side, one test thread each: the
 # embedded interpreter is one per process and each scene's GL context belongs to the thread that
-# made it. E2E_SECOND are the second process's filters (SAPIEN's tests, the cross-engine ones, the
-# OSC setup's and the MuJoCo oracle's), E2E_WAITING the third's (Ray's and the tests that wait
-# out a hung worker, plugin or server: little CPU, so they run beside the other two); the first
-# runs every other test. Balanced by measured cost: docs/testing.md. The target fails if any
-# process fails.
-E2E_SECOND := ::sapien ::mujoco_osc cross_engine:: cli::a_sapien_run oracle::
-E2E_WAITING := ray:: runs::a_worker_that_aborts_or_hangs plugins::a_slow_or_dead_server sealed::a_plugin_process_that_dies_or_hangs
+# made it. E2E_SECOND are the second process's filters (SAPIEN's tests, the cross-engine ones and
+# the OSC setup's), E2E_THIRD the third's (Ray's, the tests that wait out a hung worker, plugin or
+# server, and the MuJoCo oracle, reachability, the baseline, the dataset and the gate, which make
+# its CPU time the others'); the first runs every other test. Balanced by measured cost:
+# docs/testing.md. The target fails if any process fails.
+E2E_SECOND := ::sapien ::mujoco_osc cross_engine:: cli::a_sapien_run
+E2E_THIRD := ray:: runs::a_worker_that_aborts_or_hangs plugins::a_slow_or_dead_server sealed::a_plugin_process_that_dies_or_hangs \
+	oracle::the_oracle_solves_each_task_and_reruns_identically::mujoco reachability:: baseline:: dataset:: gate::
 # The venvs install (pip: mostly one core, unpacking and byte-compiling) while Cargo compiles the
 # binary and the test executables, so the first `make test` of a clone waits for the longer of the
 # two rather than their sum.
@@ -93,7 +94,7 @@ test-unit: build-tests venv train-venv
 	$(MAKE) test-models
 
 test-e2e: build-tests venv
-	CARGO="$(CARGO)" setup/test-e2e.sh "$(E2E_SECOND)" "$(E2E_WAITING)"
+	CARGO="$(CARGO)" setup/test-e2e.sh "$(E2E_SECOND)" "$(E2E_THIRD)"
 
 # The learned baseline's own tests: its numpy side with the project venv (what a run loads), and
 # the training smoke test with the training venv (JAX).
