@@ -69,8 +69,8 @@ perf: setup
 
 # The tests. One build for the binary and the tests (`--no-run` compiles what `make build` left
 # alone: the unit-test and end-to-end test executables; Cargo.toml's serde line keeps `cargo build`
-# and `cargo test` on the same dependency features, so the crate is not compiled twice), the unit
-# tests, then the end-to-end tests in three processes side by side, one test thread each: the
+# and `cargo test` on the same dependency features, so the crate is not compiled twice), then the
+# unit tests beside the end-to-end tests, which run in three processes, one test thread each: the
 # embedded interpreter is one per process and each scene's GL context belongs to the thread that
 # made it. E2E_SECOND are the second process's filters (SAPIEN's tests, the cross-engine ones and
 # the OSC setup's), E2E_THIRD the third's (Ray's, the tests that wait out a hung worker, plugin or

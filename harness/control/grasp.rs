@@ -104,11 +104,18 @@ fn point_segment_distance(p: &Point3<f64>, a: &Point3<f64>, b: &Point3<f64>) -> 
     (p - (a + ab * t)).norm()
 }
 
+/// The camera's position and the Pinocchio ids of the `SKELETON` frames, for `sight_clearance`.
+struct Sight<'a> {
+    eye: &'a Point3<f64>,
+    skeleton: Vec<usize>,
+}
+
 /// How far the arm's skeleton (without the hand) stays from the camera's line of sight to the
 /// TCP, sampled along each link: the paper's camera stands behind the robot, and an elbow or a
 /// forearm in that line hides the gripper's surroundings, which are the flow model's query points.
-fn sight_clearance(kin: &Kinematics, q: &[f64; 7], eye: &Point3<f64>) -> Result<f64, KinematicsError> {
-    let pts = kin.frame_positions(q, &SKELETON)?;
+fn sight_clearance(kin: &Kinematics, q: &[f64; 7], sight: &Sight<'_>) -> Result<f64, KinematicsError> {
+    let eye = sight.eye;
+    let pts = kin.frame_positions(q, &sight.skeleton)?;
     let tcp = pts[pts.len() - 1];
     let dir = (eye - tcp).try_normalize(1e-9).unwrap_or_else(nalgebra::Vector3::z);
     let near = tcp + dir * SIGHT_SKIP_M;
@@ -144,13 +151,13 @@ fn follow_path(
     path: &[Isometry3<f64>],
     q0: [f64; 7],
     cfg: &ControlConfig,
-    eye: Option<&Point3<f64>>,
+    sight: Option<&Sight<'_>>,
     seeds_tried: u32,
 ) -> Result<GraspPlan, GraspError> {
     let mut q = q0;
     let mut margin = kin.margin(&q);
-    let mut clearance = match eye {
-        Some(e) => sight_clearance(kin, &q, e)?,
+    let mut clearance = match sight {
+        Some(v) => sight_clearance(kin, &q, v)?,
         None => f64::INFINITY,
     };
     let mut feasible = true;
@@ -162,8 +169,8 @@ fn follow_path(
         }
         q = s.q;
         margin = margin.min(kin.margin(&q));
-        if let Some(e) = eye {
-            clearance = clearance.min(sight_clearance(kin, &q, e)?);
+        if let Some(v) = sight {
+            clearance = clearance.min(sight_clearance(kin, &q, v)?);
         }
     }
     Ok(GraspPlan {
@@ -206,6 +213,10 @@ pub fn search_configuration(
 ) -> Result<GraspPlan, GraspError> {
     let half_turn = Isometry3::rotation(nalgebra::Vector3::z() * std::f64::consts::PI);
     let flipped: Vec<Isometry3<f64>> = path.iter().map(|x| x * half_turn).collect();
+    let sight = match eye {
+        Some(eye) => Some(Sight { eye, skeleton: kin.frame_ids(&SKELETON)? }),
+        None => None,
+    };
     let mut best: Option<(f64, GraspPlan)> = None;
     let mut closest = (f64::INFINITY, f64::INFINITY);
     let seeds = cfg.grasp.seeds.max(1);
@@ -225,7 +236,7 @@ pub fn search_configuration(
             }
             continue;
         }
-        let plan = follow_path(kin, path, sol.q, cfg, eye, k / 2 + 1)?;
+        let plan = follow_path(kin, path, sol.q, cfg, sight.as_ref(), k / 2 + 1)?;
         if cfg.grasp.config_search == ConfigSearch::Nearest && (plan.path_feasible || k % 2 == 1) {
             return Ok(plan);
         }

@@ -1,9 +1,7 @@
 //! Kinematics of the Panda with Pinocchio (through pyo3), built from the engine's own robot MJCF
 //! so it matches by construction: FK of the TCP, its Jacobian, and damped-least-squares IK.
 
-use std::collections::HashMap;
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::Mutex;
 use std::time::Instant;
 
 use nalgebra::{Isometry3, Matrix6, SMatrix, Translation3, UnitQuaternion, Vector6};
@@ -55,8 +53,6 @@ pub struct Kinematics {
     pub home: [f64; 7],
     /// Wall time spent in IK solves since the model was built, ns (for the per-stage timings).
     ik_ns: AtomicU64,
-    /// Frame names already looked up (`frame_ids`).
-    frame_ids: Mutex<HashMap<String, usize>>,
 }
 
 impl Kinematics {
@@ -89,18 +85,7 @@ impl Kinematics {
                 frame_jacobian: pin.getattr("computeFrameJacobian")?.unbind(),
                 local_world_aligned: pin.getattr("ReferenceFrame")?.getattr("LOCAL_WORLD_ALIGNED")?.unbind(),
             };
-            Ok(Ok(Self {
-                model: model.unbind(),
-                calls,
-                data: data.unbind(),
-                frame,
-                nq,
-                lower,
-                upper,
-                home,
-                ik_ns: AtomicU64::new(0),
-                frame_ids: Mutex::default(),
-            }))
+            Ok(Ok(Self { model: model.unbind(), calls, data: data.unbind(), frame, nq, lower, upper, home, ik_ns: AtomicU64::new(0) }))
         });
         let _ = std::fs::remove_file(&path);
         r.map_err(py_err)?
@@ -132,17 +117,16 @@ impl Kinematics {
         .map_err(py_err)
     }
 
-    /// World positions of the named frames at `q` (one FK pass); a missing frame is an error.
+    /// World positions of the frames `ids` (from [`Kinematics::frame_ids`]) at `q`, one FK pass.
     /// The grasp search uses the arm's link origins as a skeleton to score occlusion, at every
-    /// waypoint of every seed, so the names are looked up once (`frame_ids`).
-    pub fn frame_positions(&self, q: &[f64; 7], names: &[&str]) -> Result<Vec<nalgebra::Point3<f64>>, KinematicsError> {
-        let ids = self.frame_ids(names)?;
+    /// waypoint of every seed, so it looks the names up once per search.
+    pub fn frame_positions(&self, q: &[f64; 7], ids: &[usize]) -> Result<Vec<nalgebra::Point3<f64>>, KinematicsError> {
         Python::attach(|py| -> PyResult<Vec<nalgebra::Point3<f64>>> {
             let (m, d) = (self.model.bind(py), self.data.bind(py));
             self.calls.frames_fk.bind(py).call1((m, d, self.full_q(py, q)))?;
             let placements = d.getattr(intern!(py, "oMf"))?;
             let mut out = Vec::with_capacity(ids.len());
-            for id in ids {
+            for &id in ids {
                 let t = placements.get_item(id)?.getattr(intern!(py, "translation"))?.cast_into::<PyArrayDyn<f64>>()?;
                 let t = t.readonly();
                 let t = t.as_slice()?;
@@ -153,20 +137,9 @@ impl Kinematics {
         .map_err(py_err)
     }
 
-    /// Pinocchio's ids of the named frames, remembered after the first lookup.
-    fn frame_ids(&self, names: &[&str]) -> Result<Vec<usize>, KinematicsError> {
-        let mut known = self.frame_ids.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-        let mut ids = Vec::with_capacity(names.len());
-        for name in names {
-            if let Some(id) = known.get(*name) {
-                ids.push(*id);
-                continue;
-            }
-            let id = self.frame_id(name)?;
-            known.insert((*name).to_string(), id);
-            ids.push(id);
-        }
-        Ok(ids)
+    /// Pinocchio's ids of the named frames; a missing frame is an error.
+    pub fn frame_ids(&self, names: &[&str]) -> Result<Vec<usize>, KinematicsError> {
+        names.iter().map(|n| self.frame_id(n)).collect()
     }
 
     fn frame_id(&self, name: &str) -> Result<usize, KinematicsError> {
