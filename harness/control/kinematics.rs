@@ -81,7 +81,8 @@ impl Kinematics {
             let pi = std::f64::consts::PI;
             let home = [0.0, pi / 16.0, 0.0, -pi / 2.0 - pi / 3.0, 0.0, pi - 0.2, pi / 4.0];
             let calls = PinCalls {
-                frames_fk: pin.getattr("framesForwardKinematics")?.unbind(),
+                joints_fk: pin.getattr("forwardKinematics")?.unbind(),
+                frame_placement: pin.getattr("updateFramePlacement")?.unbind(),
                 frame_jacobian: pin.getattr("computeFrameJacobian")?.unbind(),
                 local_world_aligned: pin.getattr("ReferenceFrame")?.getattr("LOCAL_WORLD_ALIGNED")?.unbind(),
             };
@@ -110,9 +111,8 @@ impl Kinematics {
     fn frame_fk(&self, frame: usize, q: &[f64; 7]) -> Result<Isometry3<f64>, KinematicsError> {
         Python::attach(|py| -> PyResult<Isometry3<f64>> {
             let (m, d) = (self.model.bind(py), self.data.bind(py));
-            self.calls.frames_fk.bind(py).call1((m, d, self.full_q(py, q)))?;
-            let f = d.getattr(intern!(py, "oMf"))?.get_item(frame)?;
-            se3_to_iso(&f)
+            self.calls.joints_fk.bind(py).call1((m, d, self.full_q(py, q)))?;
+            self.frame_placement(py, frame)
         })
         .map_err(py_err)
     }
@@ -123,16 +123,8 @@ impl Kinematics {
     pub fn frame_positions(&self, q: &[f64; 7], ids: &[usize]) -> Result<Vec<nalgebra::Point3<f64>>, KinematicsError> {
         Python::attach(|py| -> PyResult<Vec<nalgebra::Point3<f64>>> {
             let (m, d) = (self.model.bind(py), self.data.bind(py));
-            self.calls.frames_fk.bind(py).call1((m, d, self.full_q(py, q)))?;
-            let placements = d.getattr(intern!(py, "oMf"))?;
-            let mut out = Vec::with_capacity(ids.len());
-            for &id in ids {
-                let t = placements.get_item(id)?.getattr(intern!(py, "translation"))?.cast_into::<PyArrayDyn<f64>>()?;
-                let t = t.readonly();
-                let t = t.as_slice()?;
-                out.push(nalgebra::Point3::new(t[0], t[1], t[2]));
-            }
-            Ok(out)
+            self.calls.joints_fk.bind(py).call1((m, d, self.full_q(py, q)))?;
+            ids.iter().map(|&id| Ok(self.frame_placement(py, id)?.translation.vector.into())).collect()
         })
         .map_err(py_err)
     }
@@ -154,9 +146,9 @@ impl Kinematics {
         .ok_or_else(|| KinematicsError::NoFrame(name.into()))
     }
 
-    /// FK and the 6×7 Jacobian of the TCP (linear rows first, in world-aligned axes). One
-    /// Pinocchio call: `computeFrameJacobian` runs the forward kinematics and places the TCP frame
-    /// (`oMf`) itself, the same arithmetic `framesForwardKinematics` does for it.
+    /// FK and the 6×7 Jacobian of the TCP (linear rows first, in world-aligned axes):
+    /// `computeFrameJacobian` runs the forward kinematics itself, so only the TCP's placement is
+    /// read after it.
     fn fk_jacobian(&self, q: &[f64; 7]) -> Result<(Isometry3<f64>, SMatrix<f64, 6, 7>), KinematicsError> {
         Python::attach(|py| -> PyResult<(Isometry3<f64>, SMatrix<f64, 6, 7>)> {
             let (m, d) = (self.model.bind(py), self.data.bind(py));
@@ -167,10 +159,25 @@ impl Kinematics {
             let js = jr.as_slice()?;
             let nv = js.len() / 6;
             let jac = SMatrix::<f64, 6, 7>::from_fn(|r, c| js[r * nv + c]);
-            let f = d.getattr(intern!(py, "oMf"))?.get_item(self.frame)?;
-            Ok((se3_to_iso(&f)?, jac))
+            Ok((self.frame_placement(py, self.frame)?, jac))
         })
         .map_err(py_err)
+    }
+
+    /// The placement of `frame` from the joint placements of the last kinematics pass, as
+    /// `updateFramePlacement` computes it: the same product `framesForwardKinematics` and
+    /// `computeFrameJacobian` store in `oMf`, bit for bit, read as one 4×4 array. Reading it
+    /// through `data.oMf[i]` wraps the frame vector and converts translation and rotation
+    /// separately, which cost more than the kinematics (docs/perf.md).
+    fn frame_placement(&self, py: Python<'_>, frame: usize) -> PyResult<Isometry3<f64>> {
+        let (m, d) = (self.model.bind(py), self.data.bind(py));
+        let f = self.calls.frame_placement.bind(py).call1((m, d, frame))?;
+        let h = f.getattr(intern!(py, "homogeneous"))?.cast_into::<PyArrayDyn<f64>>()?;
+        let h = h.readonly();
+        let h = h.as_array();
+        let rot = nalgebra::Matrix3::from_fn(|i, j| h[[i, j]]);
+        let rot = UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(rot));
+        Ok(Isometry3::from_parts(Translation3::new(h[[0, 3]], h[[1, 3]], h[[2, 3]]), rot))
     }
 
     /// Damped least squares from `seed`, clamped to the joint limits (less a small margin), with
@@ -251,20 +258,10 @@ impl Kinematics {
 
 /// The Pinocchio functions the solver calls, bound once (see `Kinematics::calls`).
 struct PinCalls {
-    frames_fk: Py<PyAny>,
+    joints_fk: Py<PyAny>,
+    frame_placement: Py<PyAny>,
     frame_jacobian: Py<PyAny>,
     local_world_aligned: Py<PyAny>,
-}
-
-fn se3_to_iso(f: &Bound<'_, PyAny>) -> PyResult<Isometry3<f64>> {
-    let py = f.py();
-    let t = f.getattr(intern!(py, "translation"))?.cast_into::<PyArrayDyn<f64>>()?.readonly().as_slice()?.to_vec();
-    let r = f.getattr(intern!(py, "rotation"))?.cast_into::<PyArrayDyn<f64>>()?;
-    let r = r.readonly();
-    let rs = r.as_array();
-    let m = nalgebra::Matrix3::from_fn(|i, j| rs[[i, j]]);
-    let rot = UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(m));
-    Ok(Isometry3::from_parts(Translation3::new(t[0], t[1], t[2]), rot))
 }
 
 /// Distance between two poses: (metres, degrees).
