@@ -1,6 +1,7 @@
 //! Simulation engines behind one trait, so the loop, the policy and the judge never know which
 //! engine runs. No engine type leaks above this layer.
 
+mod allocator;
 pub mod backend;
 pub mod doctor;
 pub mod measure;

@@ -38,6 +38,7 @@ static INIT: OnceLock<Result<(), String>> = OnceLock::new();
 /// Prepares the interpreter once per process. Safe to call from anywhere, any number of times.
 pub fn init() -> Result<(), SimError> {
     let r = INIT.get_or_init(|| {
+        super::allocator::keep_freed_buffers();
         // The engines read MUJOCO_GL at import; EGL renders on the CPU through Mesa (docs/backends.md).
         if std::env::var_os("MUJOCO_GL").is_none() {
             std::env::set_var("MUJOCO_GL", "egl");

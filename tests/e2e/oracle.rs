@@ -1,14 +1,27 @@
 //! The oracle solves every task on a fixed seed, its grasp phase does not do the task, and the
 //! same seed gives the same episode, bit for bit (timings aside).
+//!
+//! How "the same" is checked depends on the engine. MuJoCo's episodes are the same on every
+//! machine of a kind (docs/reproducibility.md), so each live episode must equal the committed
+//! oracle baseline's record of that trial, field by field: a check across machines and commits,
+//! at half the cost of running each episode twice. SAPIEN's are the same only on the machine that
+//! ran them, so there the solving episode is run a second time in this process.
 
-use crate::util::{model_episode, task_ids_on, without_timings};
+use flowbench::report::reproduce::differing_fields;
+use flowbench::report::run_summary::read_run;
+use flowbench::results::record::EpisodeRecord;
+
+use crate::util::{model_episode, root, task_ids_on, without_timings};
 
 /// The fixed seeds (trials) tried in order until the oracle succeeds.
 const TRIALS: [u32; 3] = [0, 1, 2];
+/// MuJoCo's committed oracle run (seed 0, the project's config).
+const MUJOCO_BASELINE: &str = "results/baselines/oracle-mujoco";
 
 on_each_backend!(the_oracle_solves_each_task_and_reruns_identically, super::oracle_solves);
 
 fn oracle_solves(backend: &str) {
+    let committed = (backend == "mujoco").then(|| read_run(&root().join(MUJOCO_BASELINE)).unwrap_or_else(|e| panic!("{e}")).episodes);
     for id in task_ids_on(backend) {
         let mut solved = None;
         let mut tried = Vec::new();
@@ -22,6 +35,9 @@ fn oracle_solves(backend: &str) {
                 r.grasp_phase_delta,
                 r.measure_unit
             );
+            if let Some(runs) = &committed {
+                same_as_committed(runs, &r);
+            }
             if r.success {
                 solved = Some((trial, r));
                 break;
@@ -29,7 +45,24 @@ fn oracle_solves(backend: &str) {
             tried.push(format!("#{trial}: {:?} {:?}", r.failure, r.message));
         }
         let (trial, first) = solved.unwrap_or_else(|| panic!("{id}: the oracle failed every fixed seed: {tried:?}"));
-        let again = model_episode(backend, &id, trial, "oracle");
-        assert_eq!(without_timings(&first), without_timings(&again), "{id} #{trial}: a rerun differs");
+        if committed.is_none() {
+            let again = model_episode(backend, &id, trial, "oracle");
+            assert_eq!(without_timings(&first), without_timings(&again), "{id} #{trial}: a rerun differs");
+        }
     }
+}
+
+/// The live episode equals the committed baseline's record of its (task, trial), timings aside.
+fn same_as_committed(committed: &[EpisodeRecord], live: &EpisodeRecord) {
+    let (id, trial) = (&live.task, live.trial);
+    let recorded = committed
+        .iter()
+        .find(|e| &e.task == id && e.trial == trial)
+        .unwrap_or_else(|| panic!("{MUJOCO_BASELINE} has no {id} #{trial}"));
+    let diffs = differing_fields(recorded, live);
+    assert!(
+        diffs.is_empty(),
+        "{id} #{trial} differs from {MUJOCO_BASELINE} (the harness or flowbench.yaml changed what the oracle does; \
+         if that is intended, remake the baseline as docs/results.md's \"Committed results\" says): {diffs:?}"
+    );
 }
