@@ -28,7 +28,7 @@
 
 use nalgebra::{Isometry3, Matrix2x3, Matrix6, Point2, Point3, Vector3, Vector6};
 
-use super::python::flows_from_array;
+use super::python::{answer_dims, flows_from_array};
 use super::{Flow, FlowError, FlowInput};
 use crate::observe::Intrinsics;
 
@@ -59,17 +59,6 @@ pub enum LiftError {
     BehindCamera { step: usize, track: usize },
 }
 
-/// The pixel (u, v) of a camera-frame point; pixel (row r, column c) has its centre at
-/// (c + 0.5, r + 0.5), as the cloud's back-projection has it.
-pub fn project(k: &Intrinsics, p: &Point3<f64>) -> Point2<f64> {
-    Point2::new(k.fx * p.x / p.z + k.cx, k.fy * p.y / p.z + k.cy)
-}
-
-/// The point on pixel `px`'s ray at depth `z`.
-pub fn on_ray(k: &Intrinsics, px: &Point2<f64>, z: f64) -> Point3<f64> {
-    Point3::new((px.x - k.cx) / k.fx * z, (px.y - k.cy) / k.fy * z, z)
-}
-
 /// Lifts one sample of 2D tracks, `pixels[i][k]` the pixel of query point `i` at step `k`
 /// (NaN: unknown), by the rule in this module's header.
 pub fn lift_tracks(pixels: &[Vec<[f64; 2]>], query: &[Point3<f64>], k: &Intrinsics) -> Result<Flow, LiftError> {
@@ -84,7 +73,7 @@ pub fn lift_tracks(pixels: &[Vec<[f64; 2]>], query: &[Point3<f64>], k: &Intrinsi
         if let Some(step) = track.iter().position(|p| p.iter().any(|x| x.is_infinite())) {
             return Err(LiftError::Infinite { track: i, step });
         }
-        let px = (Point2::from(track[0]) - project(k, q)).norm();
+        let px = (Point2::from(track[0]) - k.pixel(q)).norm();
         if px.is_nan() || px > START_TOL_PX {
             return Err(LiftError::Start { track: i, px });
         }
@@ -110,8 +99,8 @@ pub fn lift_tracks(pixels: &[Vec<[f64; 2]>], query: &[Point3<f64>], k: &Intrinsi
             // A known track the motion explains takes its depth; one it does not (another part,
             // the still surroundings) keeps its previous depth; an unknown one follows the motion.
             let point = match (known, follows_fit[i]) {
-                (true, true) => on_ray(k, &px, moved.z),
-                (true, false) => on_ray(k, &px, tracks[i][step - 1].z),
+                (true, true) => k.on_ray(&px, moved.z),
+                (true, false) => k.on_ray(&px, tracks[i][step - 1].z),
                 (false, _) => moved,
             };
             if point.z < MIN_DEPTH_M {
@@ -132,7 +121,7 @@ fn fit_robust(pairs: &[(Point3<f64>, Point2<f64>)], k: &Intrinsics, start: Isome
     let mut inside = vec![true; pairs.len()];
     let mut motion = fit_motion(pairs, k, start);
     for _ in 0..TRIM_ROUNDS {
-        let residual: Vec<f64> = pairs.iter().map(|(q, px)| (project(k, &(motion * q)) - px).norm()).collect();
+        let residual: Vec<f64> = pairs.iter().map(|(q, px)| (k.pixel(&(motion * q)) - px).norm()).collect();
         let mut kept: Vec<f64> = residual.iter().zip(&inside).filter(|(_, &i)| i).map(|(r, _)| *r).collect();
         kept.sort_by(f64::total_cmp);
         let tau = INLIER_PX.max(3.0 * kept[kept.len() / 2]);
@@ -151,20 +140,13 @@ fn fit_robust(pairs: &[(Point3<f64>, Point2<f64>)], k: &Intrinsics, start: Isome
 /// (N_q, T+1, 2) or (M, N_q, T+1, 2), lifted sample by sample by this module's rule, which takes
 /// the step's camera (`input.view`).
 pub fn answer_flows(shape: &[usize], data: &[f64], input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
-    let (m, n, t1) = match *shape {
-        [n, t1, 2] => (1, n, t1),
-        [m, n, t1, 2] => (m, n, t1),
-        _ => return flows_from_array(shape, data),
+    let Some(dims) = answer_dims(shape, data.len(), 2) else {
+        return flows_from_array(shape, data);
     };
     let Some(view) = input.view else {
         return Err(FlowError::Invalid("the model answered with 2D tracks, which need the step's camera, and here there is none".into()));
     };
-    if m == 0 {
-        return Err(FlowError::Invalid("the model returned zero samples".into()));
-    }
-    if data.len() != m * n * t1 * 2 {
-        return Err(FlowError::Invalid(format!("the model returned {} values for shape {shape:?}", data.len())));
-    }
+    let (m, n, t1) = dims?;
     data.chunks(n * t1 * 2)
         .enumerate()
         .map(|(s, sample)| {
@@ -187,7 +169,7 @@ fn cost(known: &[(Point3<f64>, Point2<f64>)], k: &Intrinsics, motion: &Isometry3
             if p.z < MIN_DEPTH_M {
                 f64::INFINITY
             } else {
-                (project(k, &p) - px).norm_squared()
+                (k.pixel(&p) - px).norm_squared()
             }
         })
         .sum()
@@ -202,7 +184,7 @@ fn fit_motion(known: &[(Point3<f64>, Point2<f64>)], k: &Intrinsics, start: Isome
         let (mut h, mut g) = (Matrix6::<f64>::zeros(), Vector6::<f64>::zeros());
         for (q, px) in known {
             let p = motion * q;
-            let r = project(k, &p) - px;
+            let r = k.pixel(&p) - px;
             // d(pixel)/d(point), then d(point)/dξ = [I | −[p]×].
             let dpi = Matrix2x3::new(k.fx / p.z, 0.0, -k.fx * p.x / (p.z * p.z), 0.0, k.fy / p.z, -k.fy * p.y / (p.z * p.z));
             let mut dp = nalgebra::Matrix3x6::<f64>::zeros();
@@ -284,7 +266,7 @@ mod tests {
     }
 
     fn pixels_of(flow: &Flow) -> Vec<Vec<[f64; 2]>> {
-        flow.tracks.iter().map(|t| t.iter().map(|p| project(&k(), p)).map(|px| [px.x, px.y]).collect()).collect()
+        flow.tracks.iter().map(|t| t.iter().map(|p| k().pixel(p)).map(|px| [px.x, px.y]).collect()).collect()
     }
 
     fn max_error(a: &Flow, b: &Flow) -> f64 {
@@ -309,12 +291,12 @@ mod tests {
         px[5][3][0] += 4.0;
         let lifted = lift_tracks(&px, &q, &k()).unwrap();
         assert!((lifted.tracks[3][2] - truth.tracks[3][2]).norm() < 1e-4);
-        let back = project(&k(), &lifted.tracks[5][3]);
+        let back = k().pixel(&lifted.tracks[5][3]);
         assert!((back - Point2::from(px[5][3])).norm() < 1e-9);
         // A track leaving the image is still a ray.
         px[7][3] = [-30.0, 100.0];
         let lifted = lift_tracks(&px, &q, &k()).unwrap();
-        assert!((project(&k(), &lifted.tracks[7][3]) - Point2::new(-30.0, 100.0)).norm() < 1e-9);
+        assert!((k().pixel(&lifted.tracks[7][3]) - Point2::new(-30.0, 100.0)).norm() < 1e-9);
     }
 
     #[test]
@@ -333,7 +315,7 @@ mod tests {
     #[test]
     fn a_still_answer_lifts_to_no_motion() {
         let q = patch();
-        let px: Vec<Vec<[f64; 2]>> = q.iter().map(|p| vec![[project(&k(), p).x, project(&k(), p).y]; 4]).collect();
+        let px: Vec<Vec<[f64; 2]>> = q.iter().map(|p| vec![[k().pixel(p).x, k().pixel(p).y]; 4]).collect();
         let lifted = lift_tracks(&px, &q, &k()).unwrap();
         let still = Flow { tracks: q.iter().map(|p| vec![*p; 4]).collect() };
         assert!(max_error(&lifted, &still) < 1e-9);

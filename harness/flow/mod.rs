@@ -120,9 +120,9 @@ impl View<'_> {
         self.pose.inverse_transform_vector(&-Vector3::z())
     }
 
-    /// The pixel (u, v) of each point (`lift::project`).
+    /// The pixel (u, v) of each point (`Intrinsics::pixel`).
     pub fn pixels(&self, points: &[Point3<f64>]) -> Vec<[f64; 2]> {
-        points.iter().map(|p| lift::project(&self.intrinsics, p)).map(|px| [px.x, px.y]).collect()
+        points.iter().map(|p| self.intrinsics.pixel(p)).map(|px| [px.x, px.y]).collect()
     }
 }
 

@@ -79,23 +79,31 @@ pub(crate) fn query_buffer(query: &[Point3<f64>]) -> Vec<f64> {
     query.iter().flat_map(|p| [p.x, p.y, p.z]).collect()
 }
 
+/// The (samples, tracks, steps) of an answer of shape (N_q, T+1, `width`) or
+/// (M, N_q, T+1, `width`), checked against its number of values; `None` for any other shape.
+pub(crate) fn answer_dims(shape: &[usize], values: usize, width: usize) -> Option<Result<(usize, usize, usize), FlowError>> {
+    let (m, n, t1) = match *shape {
+        [n, t1, w] if w == width => (1, n, t1),
+        [m, n, t1, w] if w == width => (m, n, t1),
+        _ => return None,
+    };
+    Some(if m == 0 {
+        Err(FlowError::Invalid("the model returned zero samples".into()))
+    } else if values != m * n * t1 * width {
+        Err(FlowError::Invalid(format!("the model returned {values} values for shape {shape:?}")))
+    } else {
+        Ok((m, n, t1))
+    })
+}
+
 /// Splits a (N, T+1, 3) or (M, N, T+1, 3) array into flows.
 pub(crate) fn flows_from_array(shape: &[usize], data: &[f64]) -> Result<Vec<Flow>, FlowError> {
-    let (m, n, t1) = match *shape {
-        [n, t1, 3] => (1, n, t1),
-        [m, n, t1, 3] => (m, n, t1),
-        _ => {
-            return Err(FlowError::Invalid(format!(
+    let Some(dims) = answer_dims(shape, data.len(), 3) else {
+        return Err(FlowError::Invalid(format!(
             "the model returned shape {shape:?}; expected (N_q, T+1, 3) or (M, N_q, T+1, 3), or pixels (N_q, T+1, 2) or (M, N_q, T+1, 2)"
-        )))
-        }
+        )));
     };
-    if m == 0 {
-        return Err(FlowError::Invalid("the model returned zero samples".into()));
-    }
-    if data.len() != m * n * t1 * 3 {
-        return Err(FlowError::Invalid(format!("the model returned {} values for shape {shape:?}", data.len())));
-    }
+    let (_, n, t1) = dims?;
     Ok(data
         .chunks(n * t1 * 3)
         .map(|sample| Flow {
@@ -170,5 +178,17 @@ mod tests {
         assert_eq!(flows_from_array(&[3, 4, 3], &data[..36]).unwrap().len(), 1);
         assert!(flows_from_array(&[3, 4, 2], &data[..24]).unwrap_err().to_string().contains("expected (N_q"));
         assert!(flows_from_array(&[0, 3, 4, 3], &[]).is_err());
+    }
+
+    #[test]
+    fn answer_dims_match_the_width_and_count_the_values() {
+        assert_eq!(answer_dims(&[5, 4, 2], 40, 2).unwrap().unwrap(), (1, 5, 4));
+        assert_eq!(answer_dims(&[2, 5, 4, 3], 120, 3).unwrap().unwrap(), (2, 5, 4));
+        assert!(answer_dims(&[5, 4, 3], 60, 2).is_none());
+        assert!(answer_dims(&[5, 4], 20, 2).is_none());
+        let zero = answer_dims(&[0, 5, 4, 2], 0, 2).unwrap().unwrap_err().to_string();
+        assert!(zero.contains("zero samples"), "{zero}");
+        let short = answer_dims(&[5, 4, 2], 39, 2).unwrap().unwrap_err().to_string();
+        assert!(short.contains("39 values for shape [5, 4, 2]"), "{short}");
     }
 }

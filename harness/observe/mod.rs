@@ -11,7 +11,7 @@ pub mod robot_mask;
 pub mod scan;
 pub mod shortfall;
 
-use nalgebra::Point3;
+use nalgebra::{Point2, Point3};
 
 /// Errors of the observation stage: inconsistent render buffers or an invalid option.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -70,5 +70,16 @@ impl Intrinsics {
     pub fn from_fovy(width: usize, height: usize, fovy_deg: f64) -> Self {
         let f = height as f64 / 2.0 / (fovy_deg.to_radians() / 2.0).tan();
         Self { width, height, fx: f, fy: f, cx: width as f64 / 2.0, cy: height as f64 / 2.0 }
+    }
+
+    /// The pixel (u, v) of a camera-frame point; pixel (row r, column c) has its centre at
+    /// (c + 0.5, r + 0.5), as the cloud's back-projection has it.
+    pub fn pixel(&self, p: &Point3<f64>) -> Point2<f64> {
+        Point2::new(self.fx * p.x / p.z + self.cx, self.fy * p.y / p.z + self.cy)
+    }
+
+    /// The point on pixel `px`'s ray at depth `z`.
+    pub fn on_ray(&self, px: &Point2<f64>, z: f64) -> Point3<f64> {
+        Point3::new((px.x - self.cx) / self.fx * z, (px.y - self.cy) / self.fy * z, z)
     }
 }

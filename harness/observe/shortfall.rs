@@ -51,7 +51,8 @@ pub fn diagnose(
     candidate: impl Fn(i32) -> bool,
     radius_m: f64,
 ) -> Shortfall {
-    let (u, v) = (k.fx * tcp.x / tcp.z + k.cx, k.fy * tcp.y / tcp.z + k.cy);
+    let px = k.pixel(tcp);
+    let (u, v) = (px.x, px.y);
     if !(tcp.z > 0.0 && (0.0..k.width as f64).contains(&u) && (0.0..k.height as f64).contains(&v)) {
         return Shortfall::OutOfView;
     }

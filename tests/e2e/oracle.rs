@@ -55,10 +55,8 @@ fn oracle_solves(backend: &str) {
 /// The live episode equals the committed baseline's record of its (task, trial), timings aside.
 fn same_as_committed(committed: &[EpisodeRecord], live: &EpisodeRecord) {
     let (id, trial) = (&live.task, live.trial);
-    let recorded = committed
-        .iter()
-        .find(|e| &e.task == id && e.trial == trial)
-        .unwrap_or_else(|| panic!("{MUJOCO_BASELINE} has no {id} #{trial}"));
+    let recorded =
+        committed.iter().find(|e| &e.task == id && e.trial == trial).unwrap_or_else(|| panic!("{MUJOCO_BASELINE} has no {id} #{trial}"));
     let diffs = differing_fields(recorded, live);
     assert!(
         diffs.is_empty(),
