@@ -1,8 +1,8 @@
 //! The allocator settings of a process that runs engines. Every policy step allocates and frees
 //! buffers of 1–6 MB: the frame's depth and labels, the back-projected cloud, numpy's arrays.
-//! glibc's malloc serves such sizes from fresh mappings and unmaps them when freed (its adaptive
-//! threshold rises, but trimming the heap's top hands the pages back anyway), so each step
-//! page-faults and zeroes the same amount of memory again. Fixed thresholds keep freed buffers in
+//! With its default, adaptive thresholds glibc's malloc gives such memory back to the system
+//! (unmapping a block, or trimming the heap's top), so each step page-faults and zeroes it again:
+//! the kernel was about a tenth of a null episode's profile. Fixed thresholds keep freed buffers in
 //! the heap for the next step. Three null MuJoCo episodes in one worker, before and after
 //! alternately, three times: CPU 12.7 → 12.0 s (system time 1.6 → 1.0 s), medians; peak RSS 8 MB
 //! higher.

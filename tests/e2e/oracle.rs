@@ -35,8 +35,8 @@ fn oracle_solves(backend: &str) {
                 r.grasp_phase_delta,
                 r.measure_unit
             );
-            if let Some(runs) = &committed {
-                same_as_committed(runs, &r);
+            if let Some(episodes) = &committed {
+                same_as_committed(episodes, &r);
             }
             if r.success {
                 solved = Some((trial, r));
