@@ -28,6 +28,12 @@ run() {
   echo "(this process: $(($(date +%s) - t0)) s)" >>"$log"
   return $rc
 }
+# What the machine gave the run: a VM's steal time (its host's cores serving other machines) and
+# the load, so that a slow run can be told from slower tests. /proc/stat counts in 1/100 s.
+steal() { awk '/^cpu /{print $9}' /proc/stat 2>/dev/null || echo 0; }
+load() { cut -d' ' -f1 /proc/loadavg 2>/dev/null || echo "?"; }
+steal0=$(steal)
+load0=$(load)
 started=$(date +%s)
 # shellcheck disable=SC2086 # the skips and filters are words
 run "$logs/0.log" $skips &
@@ -57,4 +63,5 @@ for group in "$@"; do
   cat "$logs/$n.log"
 done
 echo "=== exit codes:$codes; $((ended - started)) s in all (logs in $logs) ==="
+echo "=== the machine: $((($(steal) - steal0) / 100)) s of CPU stolen by the host; 1-minute load $load0 before, $(load) after ==="
 exit $rc

@@ -26,6 +26,7 @@ impl MujocoEngine {
             let flags = scn.getattr("flags")?;
             let cat_all = mj.getattr("mjtCatBit")?.getattr("mjCAT_ALL")?.getattr("value")?;
             mj.getattr("mjv_updateScene")?.call1((m, d, v.opt.bind(py), py.None(), v.cam.bind(py), cat_all, scn))?;
+            check_scene_room(scn)?;
             // One segmentation pass gives both images: its depth buffer is the depth (mujoco's
             // Renderer draws its depth pass with these same flags), its colours the segment ids.
             flags.set_item(&segment, true)?;
@@ -165,7 +166,7 @@ impl MujocoEngine {
         let con = render_context(py, mj, m)?;
         let kwargs = pyo3::types::PyDict::new(py);
         kwargs.set_item("model", m)?;
-        kwargs.set_item("maxgeom", 10_000)?;
+        kwargs.set_item("maxgeom", scene_capacity(m)?)?;
         let scn = mj.getattr("MjvScene")?.call((), Some(&kwargs))?;
         // Shadows, reflections and the skybox cost ~6× on the CPU and add nothing to depth.
         let flags = scn.getattr("flags")?;
@@ -231,6 +232,26 @@ impl DepthMap {
     }
 }
 
+/// Room in the observation's scene for every geom, flex, skin and tendon of the model, with some to
+/// spare. MuJoCo's scene drops what does not fit (a warning, not an error), so
+/// `check_scene_room` refuses a full scene. Making the scene costs about 3.5 µs per slot in the
+/// bindings: the 10 000 of a default-sized scene were 35 ms of every episode.
+fn scene_capacity(m: &Bound<'_, PyAny>) -> PyResult<usize> {
+    let count = |field: &str| -> PyResult<usize> { m.getattr(field)?.extract() };
+    Ok(count("ngeom")? + count("nflex")? + count("nskin")? + count("ntendon")? + count("nwrap")? + 64)
+}
+
+/// A scene with every slot taken may have lost geoms: an error rather than a wrong image.
+fn check_scene_room(scn: &Bound<'_, PyAny>) -> PyResult<()> {
+    let (used, room): (usize, usize) = (scn.getattr("ngeom")?.extract()?, scn.getattr("maxgeom")?.extract()?);
+    if used >= room {
+        return Err(pyo3::exceptions::PyRuntimeError::new_err(format!(
+            "the observation's scene is full ({used} of {room} geoms): some geoms would not be drawn"
+        )));
+    }
+    Ok(())
+}
+
 /// One GL context per thread, shared by every model rendered on it (a context costs a first
 /// frame of 0.3–1 s). EGL binds a context to one thread.
 pub(super) fn gl_context(py: Python<'_>, width: usize, height: usize) -> PyResult<Bound<'_, PyAny>> {
@@ -250,10 +271,13 @@ pub(super) fn gl_context(py: Python<'_>, width: usize, height: usize) -> PyResul
 /// The model's GPU assets: what `MjrContext` uploads (meshes, textures, height fields, skins)
 /// and the offscreen buffer it sizes, hashed. Two models with the same assets can share one
 /// context: every task's scene is the same Panda meshes plus primitives.
+///
+/// xxh3, not std's SipHash: the arrays are about 16 MB (the Panda's meshes), hashed once per
+/// episode, and SipHash took about 8 ms of it.
 fn render_assets_key(py: Python<'_>, m: &Bound<'_, PyAny>) -> PyResult<u64> {
     use std::hash::{Hash, Hasher};
     let np = py.import("numpy")?;
-    let mut h = std::collections::hash_map::DefaultHasher::new();
+    let mut h = xxhash_rust::xxh3::Xxh3::new();
     for count in [
         "nmesh",
         "nmeshvert",
@@ -362,4 +386,43 @@ pub(super) struct ViewerState {
     cam: Py<PyAny>,
     rect: Py<PyAny>,
     rgb: Py<PyAny>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A scene sized by `scene_capacity` holds every geom; a full one is refused instead of
+    /// drawn without some of them.
+    #[test]
+    fn a_full_scene_is_an_error_and_a_sized_one_is_not() {
+        crate::sim::python::init().unwrap();
+        Python::attach(|py| -> PyResult<()> {
+            let mj = py.import("mujoco")?;
+            let xml = "<mujoco><worldbody><geom type='plane' size='1 1 .1'/>\
+                       <body><freejoint/><geom size='.1'/><geom type='box' size='.1 .1 .1' pos='.3 0 0'/></body>\
+                       </worldbody></mujoco>";
+            let m = mj.getattr("MjModel")?.call_method1("from_xml_string", (xml,))?;
+            let d = mj.getattr("MjData")?.call1((&m,))?;
+            let update = |maxgeom: usize| -> PyResult<Bound<'_, PyAny>> {
+                let kwargs = pyo3::types::PyDict::new(py);
+                kwargs.set_item("model", &m)?;
+                kwargs.set_item("maxgeom", maxgeom)?;
+                let scn = mj.getattr("MjvScene")?.call((), Some(&kwargs))?;
+                let (opt, cam) = (mj.getattr("MjvOption")?.call0()?, mj.getattr("MjvCamera")?.call0()?);
+                let cat_all = mj.getattr("mjtCatBit")?.getattr("mjCAT_ALL")?.getattr("value")?;
+                mj.getattr("mjv_updateScene")?.call1((&m, &d, opt, py.None(), cam, cat_all, &scn))?;
+                Ok(scn)
+            };
+            let sized = update(scene_capacity(&m)?)?;
+            assert_eq!(sized.getattr("ngeom")?.extract::<usize>()?, 3);
+            assert!(check_scene_room(&sized).is_ok());
+            // Exactly full, which cannot be told from overflowing (and does not make MuJoCo write
+            // its warning to MUJOCO_LOG.TXT, as an overflow would).
+            let err = check_scene_room(&update(3)?).unwrap_err();
+            assert!(err.to_string().contains("scene is full (3 of 3 geoms)"), "{err}");
+            Ok(())
+        })
+        .unwrap();
+    }
 }
