@@ -11,7 +11,7 @@ use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
 use super::python::describe;
-use super::{ArmState, Backend, Engine, Frame, SimError};
+use super::{ArmState, Backend, Engine, EngineTime, Frame, SimError};
 use crate::scene::desc::SceneDesc;
 use crate::scene::Fingers;
 
@@ -60,6 +60,8 @@ pub struct SapienEngine {
     robot_xml: &'static str,
     steps: u64,
     dt: f64,
+    /// Time spent rendering and stepping, for the episode's `render` and `physics` stages.
+    busy: EngineTime,
 }
 
 fn f64s(obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
@@ -196,6 +198,7 @@ impl SapienEngine {
                 robot_xml,
                 steps: 0,
                 dt,
+                busy: EngineTime::default(),
             })
         })
         .map_err(py_err)
@@ -253,6 +256,63 @@ impl SapienEngine {
             }
         }
         Ok(true)
+    }
+
+    /// The physics steps with the law evaluated at each; `Some(time)` when the state blew up.
+    fn step_loop(&mut self, steps: usize, law: &mut dyn FnMut(f64, &ArmState) -> [f64; 7]) -> Result<Option<f64>, SimError> {
+        Python::attach(|py| -> PyResult<Option<f64>> {
+            let robot = self.robot.bind(py);
+            let scene = self.scene.bind(py);
+            let mut qf = vec![0.0; self.robot_dof];
+            for _ in 0..steps {
+                let time = self.time();
+                let (q, qd, bias) = self.robot_state(robot)?;
+                let s = self.arm_from(&q, &qd, &bias);
+                if s.q.iter().chain(s.qd.iter()).any(|x| !x.is_finite()) {
+                    return Ok(Some(time));
+                }
+                let tau = law(time, &s);
+                // The torque motors' range clamps the law, as MuJoCo's ctrlrange does; the
+                // joints' own viscous damping acts on top, as it does in MuJoCo.
+                for (i, f) in qf.iter_mut().enumerate() {
+                    *f = -self.robot_damping[i] * qd[i];
+                }
+                for i in 0..7 {
+                    let [lo, hi] = self.torque_range[i];
+                    qf[self.arm[i]] += if tau[i].is_finite() { tau[i].clamp(lo, hi) } else { 0.0 };
+                }
+                robot.call_method1("set_qf", (f32_array(py, &qf)?,))?;
+                for (art, d) in &self.damped {
+                    let art = art.bind(py);
+                    let v = f64s(&art.call_method0("get_qvel")?)?;
+                    let f: Vec<f64> = v.iter().zip(d).map(|(v, d)| -d * v).collect();
+                    art.call_method1("set_qf", (f32_array(py, &f)?,))?;
+                }
+                scene.call_method0("step")?;
+                self.steps += 1;
+            }
+            if !self.objects_finite(py)? {
+                return Ok(Some(self.time()));
+            }
+            Ok(None)
+        })
+        .map_err(py_err)
+    }
+
+    /// Depth, labels and (when asked) RGB of the observation camera.
+    fn render_frame(&mut self, rgb: bool) -> Result<Frame, SimError> {
+        Python::attach(|py| -> PyResult<Frame> {
+            let world = self.world.bind(py);
+            let (depth, labels): (Bound<'_, PyAny>, Bound<'_, PyAny>) = world.call_method0("render")?.extract()?;
+            let depth = depth.cast_into::<PyArrayDyn<f32>>()?;
+            let (height, width) = (depth.shape()[0], depth.shape()[1]);
+            let depth = depth.readonly().as_slice()?.to_vec();
+            let labels = labels.cast_into::<PyArrayDyn<i32>>()?.readonly().as_slice()?.to_vec();
+            let rgb =
+                if rgb { Some(world.call_method0("rgb")?.cast_into::<PyArrayDyn<u8>>()?.readonly().as_slice()?.to_vec()) } else { None };
+            Ok(Frame { width, height, depth, labels, rgb })
+        })
+        .map_err(py_err)
     }
 }
 
@@ -347,64 +407,27 @@ impl Engine for SapienEngine {
     }
 
     fn run(&mut self, steps: usize, law: &mut dyn FnMut(f64, &ArmState) -> [f64; 7]) -> Result<(), SimError> {
-        let unstable = Python::attach(|py| -> PyResult<Option<f64>> {
-            let robot = self.robot.bind(py);
-            let scene = self.scene.bind(py);
-            let mut qf = vec![0.0; self.robot_dof];
-            for _ in 0..steps {
-                let time = self.time();
-                let (q, qd, bias) = self.robot_state(robot)?;
-                let s = self.arm_from(&q, &qd, &bias);
-                if s.q.iter().chain(s.qd.iter()).any(|x| !x.is_finite()) {
-                    return Ok(Some(time));
-                }
-                let tau = law(time, &s);
-                // The torque motors' range clamps the law, as MuJoCo's ctrlrange does; the
-                // joints' own viscous damping acts on top, as it does in MuJoCo.
-                for (i, f) in qf.iter_mut().enumerate() {
-                    *f = -self.robot_damping[i] * qd[i];
-                }
-                for i in 0..7 {
-                    let [lo, hi] = self.torque_range[i];
-                    qf[self.arm[i]] += if tau[i].is_finite() { tau[i].clamp(lo, hi) } else { 0.0 };
-                }
-                robot.call_method1("set_qf", (f32_array(py, &qf)?,))?;
-                for (art, d) in &self.damped {
-                    let art = art.bind(py);
-                    let v = f64s(&art.call_method0("get_qvel")?)?;
-                    let f: Vec<f64> = v.iter().zip(d).map(|(v, d)| -d * v).collect();
-                    art.call_method1("set_qf", (f32_array(py, &f)?,))?;
-                }
-                scene.call_method0("step")?;
-                self.steps += 1;
-            }
-            if !self.objects_finite(py)? {
-                return Ok(Some(self.time()));
-            }
-            Ok(None)
-        })
-        .map_err(py_err)?;
-        match unstable {
+        let started = std::time::Instant::now();
+        let unstable = self.step_loop(steps, law);
+        self.busy.physics_s += started.elapsed().as_secs_f64();
+        self.busy.physics_steps += steps as u64;
+        match unstable? {
             Some(time_s) => Err(SimError::Unstable { time_s }),
             None => Ok(()),
         }
     }
 
     fn render(&mut self, rgb: bool) -> Result<Frame, SimError> {
-        Python::attach(|py| -> PyResult<Frame> {
-            let world = self.world.bind(py);
-            let (depth, labels): (Bound<'_, PyAny>, Bound<'_, PyAny>) = world.call_method0("render")?.extract()?;
-            let depth = depth.cast_into::<PyArrayDyn<f32>>()?;
-            let (height, width) = (depth.shape()[0], depth.shape()[1]);
-            let depth = depth.readonly().as_slice()?.to_vec();
-            let labels = labels.cast_into::<PyArrayDyn<i32>>()?.readonly().as_slice()?.to_vec();
-            let rgb =
-                if rgb { Some(world.call_method0("rgb")?.cast_into::<PyArrayDyn<u8>>()?.readonly().as_slice()?.to_vec()) } else { None };
-            Ok(Frame { width, height, depth, labels, rgb })
-        })
-        .map_err(py_err)
+        let started = std::time::Instant::now();
+        let frame = self.render_frame(rgb);
+        self.busy.render_s += started.elapsed().as_secs_f64();
+        self.busy.renders += 1;
+        frame
     }
 
+    fn busy(&self) -> EngineTime {
+        self.busy
+    }
     fn label(&self, name: &str) -> Option<i32> {
         self.labels.get(name).copied()
     }

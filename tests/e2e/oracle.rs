@@ -1,5 +1,5 @@
-//! The oracle solves every task on a fixed seed, its grasp phase does not do the task, and the
-//! same seed gives the same episode, bit for bit (timings aside).
+//! The oracle solves every task on a fixed seed, its grasp phase does not do the task, the same
+//! seed gives the same episode, bit for bit (timings aside), and the engine's stages are timed.
 //!
 //! How "the same" is checked depends on the engine. MuJoCo's episodes are the same on every
 //! machine of a kind (docs/reproducibility.md), so each live episode must equal the committed
@@ -38,6 +38,7 @@ fn oracle_solves(backend: &str) {
             if let Some(episodes) = &committed {
                 same_as_committed(episodes, &r);
             }
+            engine_stages_are_timed(&r);
             if r.success {
                 solved = Some((trial, r));
                 break;
@@ -49,6 +50,16 @@ fn oracle_solves(backend: &str) {
             let again = model_episode(backend, &id, trial, "oracle");
             assert_eq!(without_timings(&first), without_timings(&again), "{id} #{trial}: a rerun differs");
         }
+    }
+}
+
+/// Every engine times its own stages: an episode renders and steps, so both are above zero, and
+/// neither is left to `cloud` and `other`. Regression: SAPIEN timed neither, and its renders were
+/// counted as the cloud's time.
+fn engine_stages_are_timed(r: &EpisodeRecord) {
+    for stage in ["render", "physics", "scene"] {
+        let ms = r.stage_wall_ms.get(stage).copied().unwrap_or(0.0);
+        assert!(ms > 0.0, "{} #{}: the `{stage}` stage is {ms} ms: {:?}", r.task, r.trial, r.stage_wall_ms);
     }
 }
 
