@@ -18,8 +18,12 @@ sizes; sphere [r]; capsule and cylinder [r, half length], along the local z axis
 """
 
 import functools
+import os
 
 import numpy as np
+
+# The observation camera's shader (see `World.__init__`): position and segmentation only.
+OBSERVATION_SHADER = os.path.join(os.path.dirname(os.path.abspath(__file__)), "sapien_observation_shader")
 
 # MuJoCo's capsules and cylinders lie along their local z, PhysX's and SAPIEN's along x: this
 # rotation (−90° about y) takes x to z.
@@ -296,9 +300,19 @@ class World:
         for body in spec["bodies"]:
             self._top_level(body)
 
+        # Two cameras at the observation's pose: one with the project's own shader, which draws
+        # only position and segmentation (about 2.5× faster on lavapipe than SAPIEN's default
+        # shaders, whose lighting, deferred and composite passes it skips, and the same depth and
+        # labels to the bit), and one with SAPIEN's default shaders for RGB, rendered only when
+        # a model asks for colour.
         cam = spec["camera"]
-        self.camera = self.scene.add_camera(cam["name"], int(cam["width"]), int(cam["height"]), float(np.deg2rad(cam["fovy_deg"])), 0.01, 10.0)
-        self.camera.entity.set_pose(_pose(sapien, cam["pose"]))
+        size = (int(cam["width"]), int(cam["height"]), float(np.deg2rad(cam["fovy_deg"])), 0.01, 10.0)
+        sapien.render.set_camera_shader_dir(OBSERVATION_SHADER)
+        self.camera = self.scene.add_camera(cam["name"], *size)
+        sapien.render.set_camera_shader_dir("default")
+        self.rgb_camera = self.scene.add_camera(cam["name"] + "_rgb", *size)
+        for c in (self.camera, self.rgb_camera):
+            c.entity.set_pose(_pose(sapien, cam["pose"]))
 
     def _lights(self, spec):
         # MuJoCo lights the scene with its headlight (ambient 0.1, diffuse 0.4 from the camera)
@@ -487,14 +501,16 @@ class World:
         pos = self.camera.get_picture("Position")
         seg = self.camera.get_picture("Segmentation")
         # SAPIEN's camera space is OpenGL's (x right, y up, looking along −z); the 4th channel is
-        # the depth-buffer value, 1 where nothing was drawn.
-        depth = np.where(pos[..., 3] < 1.0, -pos[..., 2], np.nan).astype(np.float32)
+        # 1 where something was drawn, 0 elsewhere (envs/sapien_observation_shader/).
+        depth = np.where(pos[..., 3] > 0.0, -pos[..., 2], np.nan).astype(np.float32)
         labels = seg[..., 1].astype(np.int32)
         labels[labels == 0] = -1
         return np.ascontiguousarray(depth), np.ascontiguousarray(labels)
 
     def rgb(self):
-        c = self.camera.get_picture("Color")
+        """The observation's colours, after `render` (which updated the scene's render state)."""
+        self.rgb_camera.take_picture()
+        c = self.rgb_camera.get_picture("Color")
         return np.ascontiguousarray((np.clip(c[..., :3], 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8))
 
 

@@ -58,6 +58,8 @@ mod readme;
 mod reproduce;
 #[path = "e2e/runs.rs"]
 mod runs;
+#[path = "e2e/sapien_shader.rs"]
+mod sapien_shader;
 #[path = "e2e/scene_compose.rs"]
 mod scene_compose;
 #[path = "e2e/score.rs"]

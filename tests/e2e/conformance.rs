@@ -41,6 +41,10 @@ fn conformance(setup: Setup) {
         assert_eq!(c.points.len(), c.labels.len());
         assert!(c.points.iter().all(|p| p.coords.iter().all(|x| x.is_finite()) && p.z > 0.0), "{id}: non-finite or behind-camera points");
         assert!(c.colors.iter().all(|rgb| rgb.iter().all(|x| (0.0..=1.0).contains(x))), "{id}: colours outside [0, 1]");
+        // The colours come from a lit render, not from a pass that draws none (SAPIEN's
+        // observation camera draws position and labels only; RGB is another camera's).
+        let shades: HashSet<[u32; 3]> = c.colors.iter().map(|rgb| rgb.map(f32::to_bits)).collect();
+        assert!(shades.len() > 10, "{id}: {} distinct colours in the cloud", shades.len());
         assert!(c.labels.iter().any(|l| labels.contains(l)), "{id}: the task object is not in view");
         let robot: HashSet<i32> = engine.robot_labels().into_iter().collect();
         assert!(!c.labels.iter().any(|l| robot.contains(l)), "{id}: robot points were left in the cloud");

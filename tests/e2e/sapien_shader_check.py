@@ -1,0 +1,49 @@
+"""For tests/e2e/sapien_shader.rs: builds each SAPIEN scene given (builder inputs as JSON files),
+takes its observation (the project's shader, envs/sapien_observation_shader/), then the same
+frame from a camera with SAPIEN's default shaders at the same pose, and compares depth, labels and
+RGB. One line per scene; exit 1 if any differs."""
+
+import json
+import sys
+
+import numpy as np
+
+
+def default_shader_frame(sapien, world, cam, pose):
+    """Depth, labels and RGB as SAPIEN's default shaders draw them."""
+    sapien.render.set_camera_shader_dir("default")
+    size = (int(cam["width"]), int(cam["height"]), float(np.deg2rad(cam["fovy_deg"])), 0.01, 10.0)
+    camera = world.scene.add_camera("reference", *size)
+    camera.entity.set_pose(pose)
+    world.scene.update_render()
+    camera.take_picture()
+    pos, seg = camera.get_picture("Position"), camera.get_picture("Segmentation")
+    # Here the fourth channel is the depth-buffer value, 1 where nothing was drawn.
+    depth = np.where(pos[..., 3] < 1.0, -pos[..., 2], np.nan).astype(np.float32)
+    labels = seg[..., 1].astype(np.int32)
+    labels[labels == 0] = -1
+    rgb = (np.clip(camera.get_picture("Color")[..., :3], 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
+    return depth, labels, rgb
+
+
+def main(root, paths):
+    sys.path.insert(0, root)
+    import sapien
+    from envs.sapien_scene import _pose, build
+
+    failed = False
+    for path in paths:
+        spec = json.load(open(path))
+        world = build(spec)
+        depth, labels = world.render()
+        rgb = world.rgb()
+        ref = default_shader_frame(sapien, world, spec["camera"], _pose(sapien, spec["camera"]["pose"]))
+        same = [np.array_equal(ref[0], depth, equal_nan=True), np.array_equal(ref[1], labels), np.array_equal(ref[2], rgb)]
+        drawn = float(np.isfinite(depth).mean())
+        print(f"{path}: depth {str(same[0]).lower()}, labels {str(same[1]).lower()}, rgb {str(same[2]).lower()}, {drawn:.3f} of the pixels drawn")
+        failed |= not all(same) or drawn < 0.5
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1], sys.argv[2:]))
