@@ -300,19 +300,25 @@ class World:
         for body in spec["bodies"]:
             self._top_level(body)
 
-        # Two cameras at the observation's pose: one with the project's own shader, which draws
-        # only position and segmentation (about 2.5× faster on lavapipe than SAPIEN's default
-        # shaders, whose lighting, deferred and composite passes it skips, and the same depth and
-        # labels to the bit), and one with SAPIEN's default shaders for RGB, rendered only when
-        # a model asks for colour.
+        # The observation camera draws with the project's own shader: position and segmentation
+        # only (about 2.5× faster on lavapipe than SAPIEN's default shaders, whose lighting,
+        # deferred and composite passes it skips, and the same depth and labels to the bit). RGB
+        # is a second camera's at the same pose, with SAPIEN's default shaders, made the first
+        # time a model asks for colour (`rgb`).
         cam = spec["camera"]
-        size = (int(cam["width"]), int(cam["height"]), float(np.deg2rad(cam["fovy_deg"])), 0.01, 10.0)
-        sapien.render.set_camera_shader_dir(OBSERVATION_SHADER)
-        self.camera = self.scene.add_camera(cam["name"], *size)
+        self.camera_spec = cam
+        self.camera = self._camera(cam["name"], OBSERVATION_SHADER)
+        self.rgb_camera = None
+
+    def _camera(self, name, shader):
+        """A camera at the observation's pose and intrinsics, drawing with `shader` (a SAPIEN
+        shader folder; later cameras get the default shaders again)."""
+        sapien, cam = self.sapien, self.camera_spec
+        sapien.render.set_camera_shader_dir(shader)
+        camera = self.scene.add_camera(name, int(cam["width"]), int(cam["height"]), float(np.deg2rad(cam["fovy_deg"])), 0.01, 10.0)
         sapien.render.set_camera_shader_dir("default")
-        self.rgb_camera = self.scene.add_camera(cam["name"] + "_rgb", *size)
-        for c in (self.camera, self.rgb_camera):
-            c.entity.set_pose(_pose(sapien, cam["pose"]))
+        camera.entity.set_pose(_pose(sapien, cam["pose"]))
+        return camera
 
     def _lights(self, spec):
         # MuJoCo lights the scene with its headlight (ambient 0.1, diffuse 0.4 from the camera)
@@ -509,6 +515,9 @@ class World:
 
     def rgb(self):
         """The observation's colours, after `render` (which updated the scene's render state)."""
+        if self.rgb_camera is None:
+            self.rgb_camera = self._camera(self.camera_spec["name"] + "_rgb", "default")
+            self.scene.update_render()
         self.rgb_camera.take_picture()
         c = self.rgb_camera.get_picture("Color")
         return np.ascontiguousarray((np.clip(c[..., :3], 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8))
