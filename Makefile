@@ -78,7 +78,7 @@ perf: setup
 # dataset, the gate and the OSC setup's null model, which make its CPU time the others'); the first
 # runs every other test. The filters must not overlap: a test two of them match runs twice.
 # Balanced by measured cost: docs/testing.md. The target fails if any process fails.
-E2E_SECOND := ::sapien conformance::every_task_builds_and_observes_cleanly::mujoco_osc \
+E2E_SECOND := ::sapien sapien_shader:: conformance::every_task_builds_and_observes_cleanly::mujoco_osc \
 	honesty::reversed_flow_fails_every_open_and_close_task::mujoco_osc cross_engine:: cli::a_sapien_run
 E2E_THIRD := ray:: runs::a_worker_that_aborts_or_hangs plugins::a_slow_or_dead_server sealed::a_plugin_process_that_dies_or_hangs \
 	oracle::the_oracle_solves_each_task_and_reruns_identically::mujoco reachability:: baseline:: dataset:: gate:: \

@@ -302,21 +302,25 @@ class World:
 
         # The observation camera draws with the project's own shader: position and segmentation
         # only (about 2.5× faster on lavapipe than SAPIEN's default shaders, whose lighting,
-        # deferred and composite passes it skips, and the same depth and labels to the bit). RGB
-        # is a second camera's at the same pose, with SAPIEN's default shaders, made the first
-        # time a model asks for colour (`rgb`).
+        # deferred and composite passes it skips, and the same depth and labels to the bit). A
+        # frame with colour comes from a second camera at the same pose with SAPIEN's default
+        # shaders, made the first time a model asks for colour (`render`).
         cam = spec["camera"]
         self.camera_spec = cam
         self.camera = self._camera(cam["name"], OBSERVATION_SHADER)
         self.rgb_camera = None
 
     def _camera(self, name, shader):
-        """A camera at the observation's pose and intrinsics, drawing with `shader` (a SAPIEN
-        shader folder; later cameras get the default shaders again)."""
+        """A camera at the observation's pose and intrinsics, drawing with ``shader`` (a SAPIEN
+        shader folder). The folder is SAPIEN's global setting for new cameras: it is put back
+        as it was, whatever happens."""
         sapien, cam = self.sapien, self.camera_spec
+        before = sapien.render.get_camera_shader_dir()
         sapien.render.set_camera_shader_dir(shader)
-        camera = self.scene.add_camera(name, int(cam["width"]), int(cam["height"]), float(np.deg2rad(cam["fovy_deg"])), 0.01, 10.0)
-        sapien.render.set_camera_shader_dir("default")
+        try:
+            camera = self.scene.add_camera(name, int(cam["width"]), int(cam["height"]), float(np.deg2rad(cam["fovy_deg"])), 0.01, 10.0)
+        finally:
+            sapien.render.set_camera_shader_dir(before)
         camera.entity.set_pose(_pose(sapien, cam["pose"]))
         return camera
 
@@ -499,28 +503,33 @@ class World:
 
     # -----------------------------------------------------------------------------------------
 
-    def render(self):
+    def render(self, rgb=False):
         """Linear depth along the optical axis (NaN where nothing was hit), entity labels (−1
-        for none) and RGB bytes, each row-major with row 0 at the top."""
+        for none) and, with ``rgb``, the colours as bytes (else None), each row-major with row 0
+        at the top.
+
+        Without colour the observation camera draws (the project's shader); with it, the camera
+        with SAPIEN's default shaders draws all three in one render rather than two. Both give
+        the same depth and labels to the bit (tests/e2e/sapien_shader.rs)."""
+        if rgb and self.rgb_camera is None:
+            self.rgb_camera = self._camera(self.camera_spec["name"] + "_rgb", "default")
+        camera = self.rgb_camera if rgb else self.camera
         self.scene.update_render()
-        self.camera.take_picture()
-        pos = self.camera.get_picture("Position")
-        seg = self.camera.get_picture("Segmentation")
-        # SAPIEN's camera space is OpenGL's (x right, y up, looking along −z); the 4th channel is
-        # 1 where something was drawn, 0 elsewhere (envs/sapien_observation_shader/).
-        depth = np.where(pos[..., 3] > 0.0, -pos[..., 2], np.nan).astype(np.float32)
+        camera.take_picture()
+        pos = camera.get_picture("Position")
+        seg = camera.get_picture("Segmentation")
+        # SAPIEN's camera space is OpenGL's (x right, y up, looking along −z). The 4th channel is
+        # the default shaders' depth-buffer value, 1 where nothing was drawn, and the project
+        # shader's 1 where something was drawn, 0 elsewhere (envs/sapien_observation_shader/).
+        drawn = pos[..., 3] < 1.0 if rgb else pos[..., 3] > 0.0
+        depth = np.where(drawn, -pos[..., 2], np.nan).astype(np.float32)
         labels = seg[..., 1].astype(np.int32)
         labels[labels == 0] = -1
-        return np.ascontiguousarray(depth), np.ascontiguousarray(labels)
-
-    def rgb(self):
-        """The observation's colours, after `render` (which updated the scene's render state)."""
-        if self.rgb_camera is None:
-            self.rgb_camera = self._camera(self.camera_spec["name"] + "_rgb", "default")
-            self.scene.update_render()
-        self.rgb_camera.take_picture()
-        c = self.rgb_camera.get_picture("Color")
-        return np.ascontiguousarray((np.clip(c[..., :3], 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8))
+        colours = None
+        if rgb:
+            c = camera.get_picture("Color")
+            colours = np.ascontiguousarray((np.clip(c[..., :3], 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8))
+        return np.ascontiguousarray(depth), np.ascontiguousarray(labels), colours
 
 
 def _names(body):

@@ -2,8 +2,8 @@
 // See gbuffer.vert. "Position" is the view-space point, with 1 as its fourth channel where
 // something was drawn (0, the target's clear value, elsewhere); "Segmentation" the object's ids.
 
-// The material set, which SAPIEN binds for every object drawn: declared so that the pipeline's
-// layout is the one SAPIEN builds, though nothing here reads it.
+// The material set, which SAPIEN binds for every object drawn: only its colour's alpha is read
+// here (a transparent surface is not drawn).
 layout(set = 2, binding = 0) uniform MaterialBuffer {
   vec4 emission;
   vec4 baseColor;
@@ -47,6 +47,7 @@ layout(set = 3, binding = 0) uniform SceneBuffer {
 
 layout(location = 0) in vec4 viewPosition;
 layout(location = 1) in flat uvec4 segment;
+layout(location = 2) in vec2 texCoord;
 
 // SAPIEN's cameras require a "Color" target; it stays black here (RGB comes from a camera with
 // SAPIEN's default shaders).
@@ -55,6 +56,16 @@ layout(location = 1) out vec4 outPosition;
 layout(location = 2) out uvec4 outSegmentation;
 
 void main() {
+  // A fully transparent surface (its colour, or its colour texture's texel, at alpha 0) is not
+  // drawn, as SAPIEN's default shaders do not draw it: it must not appear in depth or labels.
+  float alpha = materialBuffer.baseColor.a;
+  if ((materialBuffer.textureMask & 1) != 0) {
+    vec4 t = materialBuffer.textureTransforms[0];
+    alpha = texture(colorTexture, texCoord * t.zw + t.xy).a;
+  }
+  if (alpha == 0) {
+    discard;
+  }
   outColor = vec4(0, 0, 0, 1);
   // SAPIEN blends its colour targets by their alpha: 1 keeps the point as it is.
   outPosition = vec4(viewPosition.xyz, 1);

@@ -31,10 +31,12 @@ layout(location = 4) in vec3 bitangent;
 
 layout(location = 0) out vec4 viewPosition;
 layout(location = 1) out flat uvec4 segment;
+layout(location = 2) out vec2 texCoord;
 
 void main() {
   mat4 modelView = cameraBuffer.viewMatrix * objectTransformBuffer.modelMatrix;
   viewPosition = modelView * vec4(position, 1);
   segment = objectDataBuffer.segmentation;
+  texCoord = uv;
   gl_Position = cameraBuffer.projectionMatrix * viewPosition;
 }

@@ -299,17 +299,18 @@ impl SapienEngine {
         .map_err(py_err)
     }
 
-    /// Depth, labels and (when asked) RGB of the observation camera.
+    /// Depth, labels and (when asked) RGB of the observation, in one render
+    /// (`envs/sapien_scene.py`'s `World.render`).
     fn render_frame(&mut self, rgb: bool) -> Result<Frame, SimError> {
         Python::attach(|py| -> PyResult<Frame> {
             let world = self.world.bind(py);
-            let (depth, labels): (Bound<'_, PyAny>, Bound<'_, PyAny>) = world.call_method0("render")?.extract()?;
+            let (depth, labels, colours): (Bound<'_, PyAny>, Bound<'_, PyAny>, Bound<'_, PyAny>) =
+                world.call_method1("render", (rgb,))?.extract()?;
             let depth = depth.cast_into::<PyArrayDyn<f32>>()?;
             let (height, width) = (depth.shape()[0], depth.shape()[1]);
             let depth = depth.readonly().as_slice()?.to_vec();
             let labels = labels.cast_into::<PyArrayDyn<i32>>()?.readonly().as_slice()?.to_vec();
-            let rgb =
-                if rgb { Some(world.call_method0("rgb")?.cast_into::<PyArrayDyn<u8>>()?.readonly().as_slice()?.to_vec()) } else { None };
+            let rgb = if rgb { Some(colours.cast_into::<PyArrayDyn<u8>>()?.readonly().as_slice()?.to_vec()) } else { None };
             Ok(Frame { width, height, depth, labels, rgb })
         })
         .map_err(py_err)

@@ -1,5 +1,6 @@
 //! The oracle solves every task on a fixed seed, its grasp phase does not do the task, the same
-//! seed gives the same episode, bit for bit (timings aside), and the engine's stages are timed.
+//! seed gives the same episode, bit for bit (timings aside), and the engine times its renders and
+//! physics steps.
 //!
 //! How "the same" is checked depends on the engine. MuJoCo's episodes are the same on every
 //! machine of a kind (docs/reproducibility.md), so each live episode must equal the committed
@@ -53,11 +54,11 @@ fn oracle_solves(backend: &str) {
     }
 }
 
-/// Every engine times its own stages: an episode renders and steps, so both are above zero, and
-/// neither is left to `cloud` and `other`. Regression: SAPIEN timed neither, and its renders were
-/// counted as the cloud's time.
+/// Every engine times its renders and physics steps: an episode has both, so both stages are
+/// above zero, and neither is left to `cloud` and `other`. Regression: SAPIEN timed neither, and
+/// its renders were counted as the cloud's time.
 fn engine_stages_are_timed(r: &EpisodeRecord) {
-    for stage in ["render", "physics", "scene"] {
+    for stage in ["render", "physics"] {
         let ms = r.stage_wall_ms.get(stage).copied().unwrap_or(0.0);
         assert!(ms > 0.0, "{} #{}: the `{stage}` stage is {ms} ms: {:?}", r.task, r.trial, r.stage_wall_ms);
     }

@@ -1,7 +1,8 @@
 //! SAPIEN's observation camera draws with the project's own shader (position and segmentation in
-//! one pass, `envs/sapien_observation_shader/`), and RGB comes from a second camera with SAPIEN's
-//! default shaders. The observation must be what the default shaders draw, to the bit: the depth
-//! and labels of every task's first trial, and its RGB (`sapien_shader_check.py` compares them).
+//! one pass, `envs/sapien_observation_shader/`), and a frame with colour comes from a second
+//! camera with SAPIEN's default shaders. Either way the observation must be what the default
+//! shaders draw, to the bit: the depth and labels of every task's first trial, and its RGB
+//! (`sapien_shader_check.py` compares them).
 
 use flowbench::scene::build_trial;
 use flowbench::sim::sapien::builder_input::scene_spec;
@@ -20,6 +21,7 @@ fn sapien_s_observation_shader_draws_the_default_shaders_depth_labels_and_colour
         std::fs::write(&path, scene_spec(&trial.desc).to_string()).unwrap();
         specs.push(path);
     }
+    assert!(!specs.is_empty(), "no task runs on SAPIEN");
     let out = std::process::Command::new(venv_python())
         .arg(root().join("tests/e2e/sapien_shader_check.py"))
         .arg(root())

@@ -1,7 +1,9 @@
 """For tests/e2e/sapien_shader.rs: builds each SAPIEN scene given (builder inputs as JSON files),
-takes its observation (the project's shader, envs/sapien_observation_shader/), then the same
-frame from a camera with SAPIEN's default shaders at the same pose, and compares depth, labels and
-RGB. One line per scene; exit 1 if any differs."""
+lets it move for a few physics steps, and takes its observation three ways: without colour (the
+project's shader, envs/sapien_observation_shader/), with colour (the camera with SAPIEN's default
+shaders, made on that first request), and from a fresh default-shader camera at the same pose.
+Depth and labels must agree to the bit across all three, and RGB between the last two. One line
+per scene; exit 1 if any differs."""
 
 import json
 import sys
@@ -10,7 +12,7 @@ import numpy as np
 
 
 def default_shader_frame(sapien, world, cam, pose):
-    """Depth, labels and RGB as SAPIEN's default shaders draw them."""
+    """Depth, labels and RGB as SAPIEN's default shaders draw them, from a camera of its own."""
     sapien.render.set_camera_shader_dir("default")
     size = (int(cam["width"]), int(cam["height"]), float(np.deg2rad(cam["fovy_deg"])), 0.01, 10.0)
     camera = world.scene.add_camera("reference", *size)
@@ -31,14 +33,21 @@ def main(root, paths):
     import sapien
     from envs.sapien_scene import _pose, build
 
-    failed = False
+    failed = not paths
     for path in paths:
         spec = json.load(open(path))
         world = build(spec)
-        depth, labels = world.render()
-        rgb = world.rgb()
+        # Not the state the cameras were made in: the free objects settle.
+        for _ in range(50):
+            world.scene.step()
+        depth, labels, none = world.render(False)
+        depth_c, labels_c, rgb = world.render(True)
         ref = default_shader_frame(sapien, world, spec["camera"], _pose(sapien, spec["camera"]["pose"]))
-        same = [np.array_equal(ref[0], depth, equal_nan=True), np.array_equal(ref[1], labels), np.array_equal(ref[2], rgb)]
+        same = [
+            none is None and all(np.array_equal(ref[0], d, equal_nan=True) for d in (depth, depth_c)),
+            all(np.array_equal(ref[1], l) for l in (labels, labels_c)),
+            np.array_equal(ref[2], rgb),
+        ]
         drawn = float(np.isfinite(depth).mean())
         print(f"{path}: depth {str(same[0]).lower()}, labels {str(same[1]).lower()}, rgb {str(same[2]).lower()}, {drawn:.3f} of the pixels drawn")
         failed |= not all(same) or drawn < 0.5

@@ -273,7 +273,7 @@ pub(super) fn gl_context(py: Python<'_>, width: usize, height: usize) -> PyResul
 /// context: every task's scene is the same Panda meshes plus primitives.
 ///
 /// xxh3, not std's SipHash: the arrays are about 16 MB (the Panda's meshes), hashed once per
-/// episode, and SipHash took about 8 ms of it.
+/// episode; on a loaded machine SipHash took 40–68 ms for them and xxh3 1.7 ms.
 fn render_assets_key(py: Python<'_>, m: &Bound<'_, PyAny>) -> PyResult<u64> {
     use std::hash::{Hash, Hasher};
     let np = py.import("numpy")?;
