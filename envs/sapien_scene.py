@@ -307,10 +307,10 @@ class World:
         # shaders, made the first time a model asks for colour (`render`).
         cam = spec["camera"]
         self.camera_spec = cam
-        self.camera = self._camera(cam["name"], OBSERVATION_SHADER)
+        self.camera = self.add_camera(cam["name"], OBSERVATION_SHADER)
         self.rgb_camera = None
 
-    def _camera(self, name, shader):
+    def add_camera(self, name, shader):
         """A camera at the observation's pose and intrinsics, drawing with ``shader`` (a SAPIEN
         shader folder). The folder is SAPIEN's global setting for new cameras: it is put back
         as it was, whatever happens."""
@@ -512,24 +512,30 @@ class World:
         with SAPIEN's default shaders draws all three in one render rather than two. Both give
         the same depth and labels to the bit (tests/e2e/sapien_shader.rs)."""
         if rgb and self.rgb_camera is None:
-            self.rgb_camera = self._camera(self.camera_spec["name"] + "_rgb", "default")
+            self.rgb_camera = self.add_camera(self.camera_spec["name"] + "_rgb", "default")
         camera = self.rgb_camera if rgb else self.camera
         self.scene.update_render()
         camera.take_picture()
-        pos = camera.get_picture("Position")
-        seg = camera.get_picture("Segmentation")
-        # SAPIEN's camera space is OpenGL's (x right, y up, looking along −z). The 4th channel is
-        # the default shaders' depth-buffer value, 1 where nothing was drawn, and the project
-        # shader's 1 where something was drawn, 0 elsewhere (envs/sapien_observation_shader/).
-        drawn = pos[..., 3] < 1.0 if rgb else pos[..., 3] > 0.0
-        depth = np.where(drawn, -pos[..., 2], np.nan).astype(np.float32)
-        labels = seg[..., 1].astype(np.int32)
-        labels[labels == 0] = -1
-        colours = None
-        if rgb:
-            c = camera.get_picture("Color")
-            colours = np.ascontiguousarray((np.clip(c[..., :3], 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8))
-        return np.ascontiguousarray(depth), np.ascontiguousarray(labels), colours
+        return pictures(camera, default_shaders=rgb, rgb=rgb)
+
+
+def pictures(camera, default_shaders, rgb):
+    """A camera's last picture as `World.render` returns it; ``default_shaders`` says which
+    shaders drew it, which decides how an undrawn pixel is told."""
+    pos = camera.get_picture("Position")
+    seg = camera.get_picture("Segmentation")
+    # SAPIEN's camera space is OpenGL's (x right, y up, looking along −z). The 4th channel is
+    # the default shaders' depth-buffer value, 1 where nothing was drawn, and the project
+    # shader's 1 where something was drawn, 0 elsewhere (envs/sapien_observation_shader/).
+    drawn = pos[..., 3] < 1.0 if default_shaders else pos[..., 3] > 0.0
+    depth = np.where(drawn, -pos[..., 2], np.nan).astype(np.float32)
+    labels = seg[..., 1].astype(np.int32)
+    labels[labels == 0] = -1
+    colours = None
+    if rgb:
+        c = camera.get_picture("Color")
+        colours = np.ascontiguousarray((np.clip(c[..., :3], 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8))
+    return np.ascontiguousarray(depth), np.ascontiguousarray(labels), colours
 
 
 def _names(body):

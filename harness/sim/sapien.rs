@@ -429,6 +429,7 @@ impl Engine for SapienEngine {
     fn busy(&self) -> EngineTime {
         self.busy
     }
+
     fn label(&self, name: &str) -> Option<i32> {
         self.labels.get(name).copied()
     }

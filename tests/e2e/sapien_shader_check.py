@@ -11,27 +11,19 @@ import sys
 import numpy as np
 
 
-def default_shader_frame(sapien, world, cam, pose):
+def default_shader_frame(world):
     """Depth, labels and RGB as SAPIEN's default shaders draw them, from a camera of its own."""
-    sapien.render.set_camera_shader_dir("default")
-    size = (int(cam["width"]), int(cam["height"]), float(np.deg2rad(cam["fovy_deg"])), 0.01, 10.0)
-    camera = world.scene.add_camera("reference", *size)
-    camera.entity.set_pose(pose)
+    from envs.sapien_scene import pictures
+
+    camera = world.add_camera("reference", "default")
     world.scene.update_render()
     camera.take_picture()
-    pos, seg = camera.get_picture("Position"), camera.get_picture("Segmentation")
-    # Here the fourth channel is the depth-buffer value, 1 where nothing was drawn.
-    depth = np.where(pos[..., 3] < 1.0, -pos[..., 2], np.nan).astype(np.float32)
-    labels = seg[..., 1].astype(np.int32)
-    labels[labels == 0] = -1
-    rgb = (np.clip(camera.get_picture("Color")[..., :3], 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
-    return depth, labels, rgb
+    return pictures(camera, default_shaders=True, rgb=True)
 
 
 def main(root, paths):
     sys.path.insert(0, root)
-    import sapien
-    from envs.sapien_scene import _pose, build
+    from envs.sapien_scene import build
 
     failed = not paths
     for path in paths:
@@ -42,7 +34,7 @@ def main(root, paths):
             world.scene.step()
         depth, labels, none = world.render(False)
         depth_c, labels_c, rgb = world.render(True)
-        ref = default_shader_frame(sapien, world, spec["camera"], _pose(sapien, spec["camera"]["pose"]))
+        ref = default_shader_frame(world)
         same = [
             none is None and all(np.array_equal(ref[0], d, equal_nan=True) for d in (depth, depth_c)),
             all(np.array_equal(ref[1], l) for l in (labels, labels_c)),
