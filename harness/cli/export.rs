@@ -14,7 +14,7 @@ use flowbench::config::hash::config_hash;
 use flowbench::config::load::tasks_of;
 use flowbench::config::Config;
 use flowbench::dataset::clip::{ClipTimes, Embodiment};
-use flowbench::dataset::export::{create_dirs, finished, plan, run_workers, shape_of, summarize, work, Progressed};
+use flowbench::dataset::export::{create_dirs, finished, pending, plan, run_workers, shape_of, summarize, Exporter, WorkerEvent};
 use flowbench::dataset::manifest::{ExportRequest, Manifest};
 use flowbench::dataset::schema::SCHEMA_VERSION;
 use flowbench::dataset::score_check::dataset_tasks_sha256;
@@ -216,10 +216,14 @@ pub fn export(args: &ExportArgs) -> Result<ExportReport> {
         bar.inc(clips as u64);
         times.lock().expect("no worker thread panics").add(t);
     };
-    if jobs == 1 {
-        work(&args.out, 0, 1, &mut |c, t| progressed(c, t))?;
+    let todo = pending(&args.out, &shards);
+    if jobs == 1 && !todo.is_empty() {
+        let exporter = Exporter::open(&args.out)?;
+        for i in todo {
+            exporter.make(i, &mut |c, t| progressed(c, t))?;
+        }
     } else {
-        run_workers(&current_exe()?, &args.out, jobs, &progressed)?;
+        run_workers(&current_exe()?, &args.out, jobs, todo, &progressed)?;
     }
     bar.finish_and_clear();
     let secs = started.elapsed().as_secs_f64();
@@ -234,18 +238,26 @@ pub fn export(args: &ExportArgs) -> Result<ExportReport> {
 #[derive(Args)]
 pub struct ExportWorkerArgs {
     dir: PathBuf,
-    index: usize,
-    of: usize,
 }
 
-/// One worker of an export: its shards, a `Progressed` line on stdout after each scene.
+/// One worker of an export: makes each shard whose index (in the plan) it reads on stdin, saying
+/// on stdout what each scene gave and when the shard is written; ends when stdin closes.
 pub fn export_worker_command(args: ExportWorkerArgs) -> Result<()> {
-    use std::io::Write;
+    use std::io::{BufRead, Write};
+    let exporter = Exporter::open(&args.dir).with_context(|| format!("exporting into {}", args.dir.display()))?;
     let mut out = std::io::stdout();
-    work(&args.dir, args.index, args.of, &mut |clips, times| {
-        let line = serde_json::to_string(&Progressed { clips, times: *times }).expect("progress serialises");
+    let mut say = |event: &WorkerEvent| {
+        let line = serde_json::to_string(event).expect("an event serialises");
         let _ = writeln!(out, "{line}");
         let _ = out.flush();
-    })
-    .with_context(|| format!("exporting into {}", args.dir.display()))
+    };
+    for line in std::io::stdin().lock().lines() {
+        let line = line.context("reading the next shard from stdin")?;
+        let shard: usize = line.trim().parse().with_context(|| format!("stdin: {line:?} is not a shard index"))?;
+        exporter
+            .make(shard, &mut |clips, times| say(&WorkerEvent::Clips { clips, times: *times }))
+            .with_context(|| format!("exporting into {}", args.dir.display()))?;
+        say(&WorkerEvent::ShardDone { shard });
+    }
+    Ok(())
 }

@@ -53,12 +53,15 @@ struct ExportLine {
     args: ExportArgs,
 }
 
-/// A small export as `flowbench export` makes it: 4 training clips (one scene) of each task, at
-/// `EXPORT_JOBS` workers, into `dir` (replaced).
+/// A small export as `flowbench export` makes it: 4 training clips (one scene) of each task, two
+/// scenes to a shard (so that both workers have shards to take), at `EXPORT_JOBS` workers, into
+/// `dir` (replaced).
 fn export_speed(dir: &Path, tasks: Option<&[String]>, base_config: Option<&Path>) -> Result<ExportSpeed> {
     let _ = std::fs::remove_dir_all(dir);
     let jobs = EXPORT_JOBS.to_string();
-    let mut line: Vec<String> = ["export", "--clips-per-task", "4", "--val", "0", "--test", "0", "--jobs", &jobs].map(String::from).into();
+    let mut line: Vec<String> = ["export", "--clips-per-task", "4", "--val", "0", "--test", "0", "--clips-per-shard", "8", "--jobs", &jobs]
+        .map(String::from)
+        .into();
     line.extend(["--out".into(), dir.display().to_string()]);
     if let Some(t) = tasks {
         line.extend(["--tasks".into(), t.join(",")]);

@@ -1,11 +1,14 @@
 //! `flowbench export`: the plan (clips numbered split by split, clip index by clip index, task by
-//! task, cut into shards of `clips_per_shard`), the shards made by worker processes (shard k by
-//! worker k mod N, so the bytes do not depend on N), and resuming (a shard whose `.npz` exists is
-//! done: it is renamed into place only once complete).
+//! task, cut into shards of `clips_per_shard`), the shards made by worker processes (each worker
+//! is handed the next shard not yet made when it finishes one; a shard depends only on its
+//! scenes, so the bytes do not depend on which worker made it or how many there were), and
+//! resuming (a shard whose `.npz` exists is done: it is renamed into place only once complete).
 
-use std::io::{BufRead, BufReader};
+use std::collections::VecDeque;
+use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::{ChildStdin, Command, Stdio};
+use std::sync::Mutex;
 
 use serde::{Deserialize, Serialize};
 
@@ -161,54 +164,110 @@ pub fn kinematics_for(embodiment: Embodiment) -> Result<Option<Kinematics>, Data
     Ok(Some(Kinematics::from_mjcf(xml).map_err(|e| DatasetError::Setup(format!("the kinematics: {e}")))?))
 }
 
-/// Worker `k` of `n`: makes its shards of the plan that are not done yet; `on_clips` hears of
-/// each scene's clips as they are done, with their stage times.
-pub fn work(dir: &Path, k: usize, n: usize, on_clips: &mut dyn FnMut(usize, &ClipTimes)) -> Result<(), DatasetError> {
-    let manifest = Manifest::read(dir)?;
-    let cfg: Config = serde_json::from_value(manifest.config.clone())
-        .map_err(|e| DatasetError::Manifest { path: Manifest::path(dir), reason: format!("config: {e}") })?;
-    let tasks = crate::config::load::tasks_of(&cfg).map_err(|e| DatasetError::Setup(e.to_string()))?;
-    let kin = kinematics_for(manifest.request.embodiment)?;
-    for (i, shard) in plan(&manifest.request).iter().enumerate() {
-        if i % n == k && finished(dir, shard).is_none() {
-            make_shard(dir, &cfg, &tasks, &manifest, shard, kin.as_ref(), on_clips)?;
-        }
+/// What making shards needs, read once per worker: the manifest, its config and tasks, the
+/// robot's kinematics when the embodiment needs them, and the plan.
+pub struct Exporter {
+    dir: PathBuf,
+    manifest: Manifest,
+    cfg: Config,
+    tasks: Tasks,
+    kin: Option<Kinematics>,
+    shards: Vec<PlannedShard>,
+}
+
+impl Exporter {
+    pub fn open(dir: &Path) -> Result<Self, DatasetError> {
+        let manifest = Manifest::read(dir)?;
+        let cfg: Config = serde_json::from_value(manifest.config.clone())
+            .map_err(|e| DatasetError::Manifest { path: Manifest::path(dir), reason: format!("config: {e}") })?;
+        let tasks = crate::config::load::tasks_of(&cfg).map_err(|e| DatasetError::Setup(e.to_string()))?;
+        let kin = kinematics_for(manifest.request.embodiment)?;
+        let shards = plan(&manifest.request);
+        Ok(Self { dir: dir.to_path_buf(), manifest, cfg, tasks, kin, shards })
     }
-    Ok(())
+
+    /// Makes shard `index` of the plan; `on_clips` hears of each scene's clips as they are done.
+    pub fn make(&self, index: usize, on_clips: &mut dyn FnMut(usize, &ClipTimes)) -> Result<ShardReport, DatasetError> {
+        let shard = self.shards.get(index).ok_or(DatasetError::NoShard { index, shards: self.shards.len() })?;
+        make_shard(&self.dir, &self.cfg, &self.tasks, &self.manifest, shard, self.kin.as_ref(), on_clips)
+    }
 }
 
-/// A worker's line on stdout after each scene: its clips and their stage times.
+/// The indices of `shards` whose files are not in `dir` yet, in order.
+pub fn pending(dir: &Path, shards: &[PlannedShard]) -> Vec<usize> {
+    (0..shards.len()).filter(|&i| finished(dir, &shards[i]).is_none()).collect()
+}
+
+/// What an export worker says on stdout: a scene's clips with their stage times, and that a
+/// shard it was handed is written.
 #[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct Progressed {
-    pub clips: usize,
-    pub times: ClipTimes,
+#[serde(tag = "event", rename_all = "snake_case")]
+pub enum WorkerEvent {
+    Clips { clips: usize, times: ClipTimes },
+    ShardDone { shard: usize },
 }
 
-/// Runs `jobs` worker processes (`exe export-worker DIR K N`) over the plan; `on_clips` hears of
-/// every scene any worker finishes. Fails when a worker fails, with its last words.
-pub fn run_workers(exe: &Path, dir: &Path, jobs: usize, on_clips: &(dyn Fn(usize, &ClipTimes) + Sync)) -> Result<(), DatasetError> {
+/// Makes the shards `pending` (indices into the plan) with `jobs` worker processes (`exe
+/// export-worker DIR`), each handed the next shard on its stdin when it has written the last, so a
+/// worker that drew quick scenes takes more of them; `on_clips` hears of every scene any worker
+/// finishes. Fails when a worker fails, with its last words; the other workers finish the queue.
+pub fn run_workers(
+    exe: &Path,
+    dir: &Path,
+    jobs: usize,
+    pending: Vec<usize>,
+    on_clips: &(dyn Fn(usize, &ClipTimes) + Sync),
+) -> Result<(), DatasetError> {
+    let workers = jobs.min(pending.len());
+    let queue = Mutex::new(VecDeque::from(pending));
     std::thread::scope(|s| {
-        let handles: Vec<_> = (0..jobs).map(|k| s.spawn(move || one_worker(exe, dir, k, jobs, on_clips))).collect();
+        let queue = &queue;
+        let handles: Vec<_> = (0..workers).map(|k| s.spawn(move || one_worker(exe, dir, k, queue, on_clips))).collect();
         handles.into_iter().map(|h| h.join().expect("a worker thread does not panic")).collect::<Result<Vec<()>, _>>()
     })?;
     Ok(())
 }
 
-fn one_worker(exe: &Path, dir: &Path, k: usize, n: usize, on_clips: &(dyn Fn(usize, &ClipTimes) + Sync)) -> Result<(), DatasetError> {
+/// Hands `stdin`'s worker the next shard of `queue`, or closes its stdin (which ends it) when
+/// there is none.
+fn hand_next(stdin: &mut Option<ChildStdin>, queue: &Mutex<VecDeque<usize>>) {
+    let next = queue.lock().expect("no worker thread panics").pop_front();
+    match (next, stdin.as_mut()) {
+        // A worker that cannot take it has died; its exit status tells why.
+        (Some(i), Some(pipe)) => {
+            let _ = writeln!(pipe, "{i}").and_then(|_| pipe.flush());
+        }
+        _ => *stdin = None,
+    }
+}
+
+fn one_worker(
+    exe: &Path,
+    dir: &Path,
+    k: usize,
+    queue: &Mutex<VecDeque<usize>>,
+    on_clips: &(dyn Fn(usize, &ClipTimes) + Sync),
+) -> Result<(), DatasetError> {
     let mut child = Command::new(exe)
-        .args(["export-worker".as_ref(), dir.as_os_str(), k.to_string().as_ref(), n.to_string().as_ref()])
+        .args(["export-worker".as_ref(), dir.as_os_str()])
+        .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
         .map_err(|e| DatasetError::Worker { worker: k, message: format!("cannot start {}: {e}", exe.display()) })?;
     // Drained as it comes (a full stderr pipe would stall the worker); its tail names a failure.
     let tail = relay_stderr(child.stderr.take().expect("piped"), String::new(), Progress::new(ProgressMode::Quiet, 0, 0));
+    let mut stdin = child.stdin.take();
+    hand_next(&mut stdin, queue);
     let stdout = child.stdout.take().expect("piped");
     for line in BufReader::new(stdout).lines().map_while(Result::ok) {
-        if let Ok(p) = serde_json::from_str::<Progressed>(&line) {
-            on_clips(p.clips, &p.times);
+        match serde_json::from_str::<WorkerEvent>(&line) {
+            Ok(WorkerEvent::Clips { clips, times }) => on_clips(clips, &times),
+            Ok(WorkerEvent::ShardDone { .. }) => hand_next(&mut stdin, queue),
+            Err(_) => {}
         }
     }
+    drop(stdin);
     let status = child.wait().map_err(|e| DatasetError::Worker { worker: k, message: e.to_string() })?;
     if status.success() {
         return Ok(());

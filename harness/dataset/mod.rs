@@ -26,6 +26,8 @@ pub enum DatasetError {
     /// The interpreter, the robot's model or the tasks could not be set up.
     #[error("cannot set up {0}")]
     Setup(String),
+    #[error("the export has {shards} shards: there is no shard {index}")]
+    NoShard { index: usize, shards: usize },
     #[error("export worker {worker}: {message}")]
     Worker { worker: usize, message: String },
 }

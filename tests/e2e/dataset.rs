@@ -136,6 +136,25 @@ fn exports_are_the_same_bytes_at_any_jobs_and_after_a_kill() {
     let (code, text) = export(&c, tasks, &[&shard[..], &["--seed", "1"]].concat());
     assert_ne!(code, 0);
     assert!(text.contains("another request"), "{text}");
+
+    // A worker is handed shards by index on its stdin: one the plan lacks is refused by name.
+    for (line, says) in [("99", "there is no shard 99"), ("two", "\"two\" is not a shard index")] {
+        let out = Command::new(env!("CARGO_BIN_EXE_flowbench"))
+            .args(["export-worker", a.to_str().unwrap()])
+            .current_dir(root())
+            .stdin(Stdio::piped())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .and_then(|mut w| {
+                use std::io::Write;
+                writeln!(w.stdin.take().unwrap(), "{line}")?;
+                w.wait_with_output()
+            })
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && err.contains(says), "handed {line:?}: {err}");
+    }
 }
 
 #[test]
