@@ -44,6 +44,8 @@ mod noisy;
 mod oracle;
 #[path = "e2e/perception.rs"]
 mod perception;
+#[path = "e2e/perf.rs"]
+mod perf;
 #[path = "e2e/plugins.rs"]
 mod plugins;
 #[path = "e2e/putdown.rs"]
