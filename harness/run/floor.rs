@@ -109,13 +109,17 @@ pub fn measure_floor(cfg: &Config, tasks: &Tasks, ids: &[String]) -> Result<Vec<
 pub struct FloorSummary {
     pub episodes: usize,
     pub physics_us_harness: f64,
+    /// Of `physics_us_harness`, the time inside the engine's step calls.
+    pub physics_us_in_engine: f64,
     pub physics_us_floor: f64,
     pub render_ms_harness: f64,
     pub render_ms_floor: f64,
     /// The episodes' wall time over their floor's (bare physics and bare renders).
     pub episode_over_floor: f64,
-    /// ms per episode by which each stage exceeds its floor (physics and render: the glue; every
-    /// other stage in full, the floor has none of it), largest first.
+    /// ms per episode by which each stage exceeds its floor, largest first: render, its glue;
+    /// physics in two parts, `physics_glue` (the step loop's own work around the engine's calls)
+    /// and `physics_engine` (the engine's calls in the episode over the bare loop's, which steps
+    /// the episode's last state held still); every other stage in full, the floor has none of it.
     pub gap_ms: Vec<(String, f64)>,
 }
 
@@ -138,22 +142,22 @@ pub fn summarize_floor(samples: &[FloorSample]) -> Option<FloorSummary> {
     let frames = sum(&|s| s.harness.renders as f64).max(1.0);
     let floor_s = sum(&|s| s.floor.physics_s + s.floor.render_s);
     let n = samples.len() as f64;
+    let stage = |s: &FloorSample, name: &str| s.stage_ms.get(name).copied().unwrap_or(0.0);
     let mut gap_ms: Vec<(String, f64)> = STAGES
         .iter()
-        .map(|stage| {
-            let engine = |t: &EngineTime| match *stage {
-                "physics" => t.physics_s * 1e3,
-                "render" => t.render_s * 1e3,
-                _ => 0.0,
-            };
-            let excess = sum(&|s| s.stage_ms.get(*stage).copied().unwrap_or(0.0) - engine(&s.floor));
-            (stage.to_string(), excess / n)
+        .filter(|name| **name != "physics")
+        .map(|name| {
+            let floor_ms = |t: &EngineTime| if *name == "render" { t.render_s * 1e3 } else { 0.0 };
+            (name.to_string(), sum(&|s| stage(s, name) - floor_ms(&s.floor)) / n)
         })
         .collect();
+    gap_ms.push(("physics_glue".into(), sum(&|s| stage(s, "physics") - 1e3 * s.harness.physics_in_engine_s) / n));
+    gap_ms.push(("physics_engine".into(), sum(&|s| 1e3 * (s.harness.physics_in_engine_s - s.floor.physics_s)) / n));
     gap_ms.sort_by(|a, b| b.1.total_cmp(&a.1));
     Some(FloorSummary {
         episodes: samples.len(),
         physics_us_harness: 1e6 * sum(&|s| s.harness.physics_s) / steps,
+        physics_us_in_engine: 1e6 * sum(&|s| s.harness.physics_in_engine_s) / steps,
         physics_us_floor: 1e6 * sum(&|s| s.floor.physics_s) / steps,
         render_ms_harness: 1e3 * sum(&|s| s.harness.render_s) / frames,
         render_ms_floor: 1e3 * sum(&|s| s.floor.render_s) / frames,
@@ -166,7 +170,8 @@ pub fn summarize_floor(samples: &[FloorSample]) -> Option<FloorSummary> {
 mod tests {
     use super::*;
 
-    fn sample(task: &str, physics: (f64, f64), render: (f64, f64), scene_ms: f64) -> FloorSample {
+    /// `physics`: the episode's physics stage, the part of it inside the engine's calls, the floor's.
+    fn sample(task: &str, physics: (f64, f64, f64), render: (f64, f64), scene_ms: f64) -> FloorSample {
         let stage_ms: BTreeMap<String, f64> = [("scene", scene_ms), ("physics", physics.0 * 1e3), ("render", render.0 * 1e3)]
             .iter()
             .map(|(k, v)| (k.to_string(), *v))
@@ -175,27 +180,36 @@ mod tests {
             task: task.into(),
             episode_s: physics.0 + render.0 + scene_ms / 1e3,
             stage_ms,
-            harness: EngineTime { physics_s: physics.0, render_s: render.0, physics_steps: 1000, renders: 4 },
-            floor: EngineTime { physics_s: physics.1, render_s: render.1, physics_steps: 1000, renders: 4 },
+            harness: EngineTime {
+                physics_s: physics.0,
+                physics_in_engine_s: physics.1,
+                render_s: render.0,
+                physics_steps: 1000,
+                renders: 4,
+            },
+            floor: EngineTime { physics_s: physics.2, physics_in_engine_s: physics.2, render_s: render.1, physics_steps: 1000, renders: 4 },
         }
     }
 
     #[test]
     fn the_summary_splits_physics_and_render_into_floor_and_glue() {
-        // 2 episodes: physics 0.12 s against a 0.08 s floor over 1000 steps each, renders 0.16 s
-        // against 0.12 s over 4 frames, and 0.2 s of scene building that the floor does not have.
-        let s = summarize_floor(&[sample("a", (0.12, 0.08), (0.16, 0.12), 200.0), sample("b", (0.12, 0.08), (0.16, 0.12), 200.0)]).unwrap();
+        // 2 episodes: physics 0.12 s, 0.11 s of it inside the engine's calls, against a 0.08 s
+        // floor over 1000 steps each; renders 0.16 s against 0.12 s over 4 frames; and 0.2 s of
+        // scene building that the floor does not have.
+        let a = sample("a", (0.12, 0.11, 0.08), (0.16, 0.12), 200.0);
+        let s = summarize_floor(&[a.clone(), FloorSample { task: "b".into(), ..a }]).unwrap();
         assert_eq!(s.episodes, 2);
         assert!((s.physics_us_harness - 120.0).abs() < 1e-9 && (s.physics_us_floor - 80.0).abs() < 1e-9, "{s:?}");
+        assert!((s.physics_us_in_engine - 110.0).abs() < 1e-9, "{s:?}");
         assert!((s.physics_over_floor() - 1.5).abs() < 1e-9);
         assert!((s.render_ms_harness - 40.0).abs() < 1e-9 && (s.render_over_floor() - 4.0 / 3.0).abs() < 1e-9, "{s:?}");
         // (0.12 + 0.16 + 0.2) / (0.08 + 0.12)
         assert!((s.episode_over_floor - 2.4).abs() < 1e-9, "{s:?}");
-        // The gap per episode: scene 200 ms, physics glue 40 ms, render glue 40 ms, nothing else.
-        assert_eq!(s.gap_ms[0], ("scene".to_string(), 200.0));
-        let glue: Vec<f64> = s.gap_ms[1..3].iter().map(|(_, v)| v.round()).collect();
-        assert_eq!(glue, [40.0, 40.0]);
-        assert!(s.gap_ms[3..].iter().all(|(_, v)| *v == 0.0), "{:?}", s.gap_ms);
+        // The gap per episode: scene 200 ms, render glue 40 ms, the engine's calls 30 ms over the
+        // floor's, the step loop's own 10 ms, nothing else.
+        let gap: Vec<(&str, f64)> = s.gap_ms.iter().map(|(k, v)| (k.as_str(), (v * 1e6).round() / 1e6)).collect();
+        assert_eq!(gap[..4], [("scene", 200.0), ("render", 40.0), ("physics_engine", 30.0), ("physics_glue", 10.0)]);
+        assert!(gap[4..].iter().all(|(_, v)| *v == 0.0), "{gap:?}");
         assert_eq!(summarize_floor(&[]), None);
     }
 

@@ -226,6 +226,7 @@ pub fn floor_rows(f: &FloorSummary) -> Vec<Row> {
     vec![
         Row::new("floor_episodes", None, f.episodes as f64, "episodes"),
         Row::new("physics_us_per_step.episode", None, f.physics_us_harness, "us"),
+        Row::new("physics_us_per_step.in_engine", None, f.physics_us_in_engine, "us"),
         Row::new("physics_us_per_step.floor", None, f.physics_us_floor, "us"),
         Row::new("physics_over_floor", None, f.physics_over_floor(), "ratio"),
         Row::new("render_ms_per_frame.episode", None, f.render_ms_harness, "ms"),
@@ -256,18 +257,19 @@ pub fn plugin_row(criterion: &str) -> Option<Row> {
 
 /// One line per floor episode, for perf.md.
 fn floor_table(samples: &[FloorSample]) -> String {
-    let mut md = "\nThe engine floor, per episode (trial 0, in the perf process; physics µs per step and render ms per frame, in the episode / on the bare engine):\n\n| task | physics steps | renders | physics | render | episode s | floor s | episode / floor |\n|---|---|---|---|---|---|---|---|\n".to_string();
+    let mut md = "\nThe engine floor, per episode (trial 0, in the perf process; physics µs per step in the episode / inside its engine calls / on the bare engine, render ms per frame in the episode / on the bare engine):\n\n| task | physics steps | renders | physics | render | episode s | floor s | episode / floor |\n|---|---|---|---|---|---|---|---|\n".to_string();
     for s in samples {
         let (h, f) = (&s.harness, &s.floor);
         let floor_s = f.physics_s + f.render_s;
         let (steps, frames) = (h.physics_steps.max(1) as f64, h.renders.max(1) as f64);
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {:.1} / {:.1} | {:.1} / {:.1} | {:.3} | {:.3} | {:.2} |",
+            "| {} | {} | {} | {:.1} / {:.1} / {:.1} | {:.1} / {:.1} | {:.3} | {:.3} | {:.2} |",
             s.task,
             h.physics_steps,
             h.renders,
             1e6 * h.physics_s / steps,
+            1e6 * h.physics_in_engine_s / steps,
             1e6 * f.physics_s / steps,
             1e3 * h.render_s / frames,
             1e3 * f.render_s / frames,
@@ -414,6 +416,7 @@ mod tests {
         let f = FloorSummary {
             episodes: 3,
             physics_us_harness: 114.0,
+            physics_us_in_engine: 100.0,
             physics_us_floor: 80.0,
             render_ms_harness: 40.0,
             render_ms_floor: 32.0,
@@ -423,6 +426,7 @@ mod tests {
         let rows = floor_rows(&f);
         let get = |m: &str| rows.iter().find(|r| r.metric == m).unwrap();
         assert!((get("physics_over_floor").value - 1.425).abs() < 1e-12);
+        assert_eq!(get("physics_us_per_step.in_engine").value, 100.0);
         assert!((get("render_over_floor").value - 1.25).abs() < 1e-12);
         assert_eq!(get("episode_over_floor").met(), Some(true));
         assert_eq!(rows.iter().filter(|r| r.target.is_some()).count(), 1);

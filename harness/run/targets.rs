@@ -52,7 +52,10 @@ fn miss_reason(r: &Row, rows: &[Row], floor: Option<&FloorSummary>) -> String {
 fn floor_gap(f: &FloorSummary) -> String {
     let total: f64 = f.gap_ms.iter().map(|(_, v)| v.max(0.0)).sum();
     let named = |stage: &str| match stage {
-        "physics" => "physics glue (the step loop's calls and control law over the bare mj_step)".to_string(),
+        "physics_glue" => "physics glue (the step loop's own work around the engine's calls: the state read, the control law)".to_string(),
+        "physics_engine" => {
+            "the engine's steps in the episode over the bare loop's (which holds the episode's last state still)".to_string()
+        }
         "render" => "render glue (depth and labels from the pixels over the bare render)".to_string(),
         "scene" => "`scene` (composing and compiling the scene, which the floor does not count)".to_string(),
         s => format!("`{s}`"),
@@ -121,11 +124,12 @@ mod tests {
         let floor = FloorSummary {
             episodes: 2,
             physics_us_harness: 120.0,
+            physics_us_in_engine: 110.0,
             physics_us_floor: 80.0,
             render_ms_harness: 40.0,
             render_ms_floor: 30.0,
             episode_over_floor: 2.4,
-            gap_ms: vec![("scene".into(), 300.0), ("physics".into(), 100.0), ("cloud".into(), 100.0)],
+            gap_ms: vec![("scene".into(), 300.0), ("physics_glue".into(), 100.0), ("cloud".into(), 100.0)],
         };
         let lines = target_lines(&rows, Some(&floor));
         assert_eq!(lines.len(), 4, "{lines:?}");

@@ -75,6 +75,10 @@ pub struct EngineTime {
     pub render_s: f64,
     /// Physics steps, with the control law evaluated at each.
     pub physics_s: f64,
+    /// Of `physics_s`, the time inside the engine's own step calls (MuJoCo's `mj_step1` and
+    /// `mj_step2`, SAPIEN's scene step): the rest is the step loop's own work (reading the state,
+    /// the control law, writing the torques).
+    pub physics_in_engine_s: f64,
     /// How many physics steps and observation renders those seconds cover (the floor in
     /// `flowbench perf` reruns the same counts on the bare engine).
     pub physics_steps: u64,

@@ -3,6 +3,7 @@
 
 use std::collections::HashMap;
 use std::sync::OnceLock;
+use std::time::Instant;
 
 use nalgebra::{Isometry3, Point3, Quaternion, Translation3, Unit, UnitQuaternion, Vector3};
 use numpy::{PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
@@ -161,8 +162,9 @@ impl MujocoEngine {
     }
 
     /// The physics loop of `run` and `run_pose`: before each step, `torques(py, time, state)` gives
-    /// the arm's motor commands (clamped to the motors' range).
-    fn step_loop(&self, steps: usize, torques: &mut PyTorques<'_>) -> Result<(), SimError> {
+    /// the arm's motor commands (clamped to the motors' range). `in_engine` gathers the seconds
+    /// spent inside MuJoCo's two step calls.
+    fn step_loop(&self, steps: usize, torques: &mut PyTorques<'_>, in_engine: &mut f64) -> Result<(), SimError> {
         let result = Python::attach(|py| -> PyResult<Option<f64>> {
             let mj = self.mj.bind(py);
             let (m, d) = (self.m.bind(py), self.d.bind(py));
@@ -176,7 +178,9 @@ impl MujocoEngine {
             for _ in 0..steps {
                 // step1 computes positions, velocities and the bias forces for this instant; the
                 // torques set between step1 and step2 act over the step (MuJoCo's split step).
+                let t = Instant::now();
                 step1.call1((m, d))?;
+                *in_engine += t.elapsed().as_secs_f64();
                 let mut s = ArmState::default();
                 {
                     // SAFETY: views into MjData's buffers, read while the GIL is held; none
@@ -200,7 +204,9 @@ impl MujocoEngine {
                         c[self.arm_ctrl[i]] = if tau[i].is_finite() { tau[i].clamp(lo, hi) } else { 0.0 };
                     }
                 }
+                let t = Instant::now();
                 step2.call1((m, d))?;
+                *in_engine += t.elapsed().as_secs_f64();
                 time += self.dt;
             }
             // Objects can blow up too, not only the arm.
@@ -342,29 +348,37 @@ impl Engine for MujocoEngine {
     }
 
     fn run(&mut self, steps: usize, law: &mut dyn FnMut(f64, &ArmState) -> [f64; 7]) -> Result<(), SimError> {
-        let started = std::time::Instant::now();
-        let result = self.step_loop(steps, &mut |_, t, s| Ok(law(t, s)));
+        let started = Instant::now();
+        let mut in_engine = 0.0;
+        let result = self.step_loop(steps, &mut |_, t, s| Ok(law(t, s)), &mut in_engine);
+        self.busy.physics_in_engine_s += in_engine;
         self.busy.physics_s += started.elapsed().as_secs_f64();
         self.busy.physics_steps += steps as u64;
         result
     }
 
     fn run_pose(&mut self, steps: usize, reference: &mut dyn FnMut(f64) -> Isometry3<f64>) -> Result<(), SimError> {
-        let started = std::time::Instant::now();
+        let started = Instant::now();
         let osc = self.osc()?;
         let torques = Python::attach(|py| -> PyResult<Py<PyAny>> { Ok(py.import("envs.mujoco_osc")?.getattr("torques")?.unbind()) })
             .map_err(py_err)?;
-        let result = self.step_loop(steps, &mut |py, t, _| {
-            let x = reference(t);
-            let (p, r) = (x.translation.vector, x.rotation.scaled_axis());
-            let goal = numpy::PyArray1::from_slice(py, &[p.x, p.y, p.z, r.x, r.y, r.z]);
-            // robosuite's torques already carry qfrc_bias: nothing is added to them here.
-            let tau = torques.bind(py).call1((osc.bind(py), goal))?.cast_into::<PyArrayDyn<f64>>()?;
-            let tau = tau.readonly();
-            let mut out = [0.0; 7];
-            out.copy_from_slice(&tau.as_slice()?[..7]);
-            Ok(out)
-        });
+        let mut in_engine = 0.0;
+        let result = self.step_loop(
+            steps,
+            &mut |py, t, _| {
+                let x = reference(t);
+                let (p, r) = (x.translation.vector, x.rotation.scaled_axis());
+                let goal = numpy::PyArray1::from_slice(py, &[p.x, p.y, p.z, r.x, r.y, r.z]);
+                // robosuite's torques already carry qfrc_bias: nothing is added to them here.
+                let tau = torques.bind(py).call1((osc.bind(py), goal))?.cast_into::<PyArrayDyn<f64>>()?;
+                let tau = tau.readonly();
+                let mut out = [0.0; 7];
+                out.copy_from_slice(&tau.as_slice()?[..7]);
+                Ok(out)
+            },
+            &mut in_engine,
+        );
+        self.busy.physics_in_engine_s += in_engine;
         self.busy.physics_s += started.elapsed().as_secs_f64();
         self.busy.physics_steps += steps as u64;
         result

@@ -288,7 +288,9 @@ impl SapienEngine {
                     let f: Vec<f64> = v.iter().zip(d).map(|(v, d)| -d * v).collect();
                     art.call_method1("set_qf", (f32_array(py, &f)?,))?;
                 }
+                let t = std::time::Instant::now();
                 scene.call_method0("step")?;
+                self.busy.physics_in_engine_s += t.elapsed().as_secs_f64();
                 self.steps += 1;
             }
             if !self.objects_finite(py)? {

@@ -30,9 +30,11 @@ fn perf_measures_a_small_plan_and_judges_each_target() {
     assert!(value("export_clips_per_s") > 0.0);
     // The floor steps and renders the same scenes on the bare engine.
     assert_eq!(value("floor_episodes"), 2.0);
-    for m in ["physics_us_per_step.floor", "render_ms_per_frame.floor", "episode_over_floor"] {
+    for m in ["physics_us_per_step.floor", "physics_us_per_step.in_engine", "render_ms_per_frame.floor", "episode_over_floor"] {
         assert!(value(m) > 0.0 && value(m).is_finite(), "{m} = {}", value(m));
     }
+    // The step loop's time inside MuJoCo's calls is part of it.
+    assert!(value("physics_us_per_step.in_engine") < value("physics_us_per_step.episode"));
 
     let md = std::fs::read_to_string(out.join("perf.md")).unwrap();
     let judged: Vec<_> = rows.iter().filter(|r| !r.2.is_empty()).collect();

@@ -28,7 +28,7 @@ impl MujocoEngine {
                 times.sort_by(f64::total_cmp);
                 render_s = times[times.len() / 2] * renders as f64;
             }
-            Ok(EngineTime { render_s, physics_s, physics_steps: steps, renders })
+            Ok(EngineTime { render_s, physics_s, physics_in_engine_s: physics_s, physics_steps: steps, renders })
         })
         .map_err(py_err)
     }
