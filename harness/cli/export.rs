@@ -14,7 +14,7 @@ use flowbench::config::hash::config_hash;
 use flowbench::config::load::tasks_of;
 use flowbench::config::Config;
 use flowbench::dataset::clip::{ClipTimes, Embodiment};
-use flowbench::dataset::export::{create_dirs, finished, pending, plan, run_workers, shape_of, summarize, Exporter, WorkerEvent};
+use flowbench::dataset::export::{create_dirs, pending, plan, run_workers, shape_of, summarize, Exporter, WorkerEvent};
 use flowbench::dataset::manifest::{ExportRequest, Manifest};
 use flowbench::dataset::schema::SCHEMA_VERSION;
 use flowbench::dataset::score_check::dataset_tasks_sha256;
@@ -207,7 +207,8 @@ pub fn export(args: &ExportArgs) -> Result<ExportReport> {
     let manifest = start(&args.out, new_manifest(&cfg, resolved, &tasks, request(args, ids)))?;
     let shards = plan(&manifest.request);
     let total: usize = shards.iter().map(|s| s.clips()).sum();
-    let done: usize = shards.iter().filter(|s| finished(&args.out, s).is_some()).map(|s| s.clips()).sum();
+    let todo = pending(&args.out, &shards);
+    let done = total - todo.iter().map(|&i| shards[i].clips()).sum::<usize>();
     let bar = progress_bar(total, done);
     let started = Instant::now();
     let jobs = args.jobs.map_or_else(flowbench::run::runner::default_jobs, |j| j as usize);
@@ -216,7 +217,6 @@ pub fn export(args: &ExportArgs) -> Result<ExportReport> {
         bar.inc(clips as u64);
         times.lock().expect("no worker thread panics").add(t);
     };
-    let todo = pending(&args.out, &shards);
     if jobs == 1 && !todo.is_empty() {
         let exporter = Exporter::open(&args.out)?;
         for i in todo {

@@ -85,6 +85,16 @@ pub struct EngineTime {
     pub renders: u64,
 }
 
+impl EngineTime {
+    /// Counts `steps` physics steps that began at `started`, `in_engine` seconds of them inside
+    /// the engine's own step calls.
+    pub fn add_physics(&mut self, started: std::time::Instant, in_engine: f64, steps: usize) {
+        self.physics_s += started.elapsed().as_secs_f64();
+        self.physics_in_engine_s += in_engine;
+        self.physics_steps += steps as u64;
+    }
+}
+
 /// What the harness needs from a physics engine with the Panda in it.
 pub trait Engine {
     fn backend(&self) -> Backend;

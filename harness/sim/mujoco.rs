@@ -351,9 +351,7 @@ impl Engine for MujocoEngine {
         let started = Instant::now();
         let mut in_engine = 0.0;
         let result = self.step_loop(steps, &mut |_, t, s| Ok(law(t, s)), &mut in_engine);
-        self.busy.physics_in_engine_s += in_engine;
-        self.busy.physics_s += started.elapsed().as_secs_f64();
-        self.busy.physics_steps += steps as u64;
+        self.busy.add_physics(started, in_engine, steps);
         result
     }
 
@@ -378,9 +376,7 @@ impl Engine for MujocoEngine {
             },
             &mut in_engine,
         );
-        self.busy.physics_in_engine_s += in_engine;
-        self.busy.physics_s += started.elapsed().as_secs_f64();
-        self.busy.physics_steps += steps as u64;
+        self.busy.add_physics(started, in_engine, steps);
         result
     }
 

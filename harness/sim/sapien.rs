@@ -259,7 +259,13 @@ impl SapienEngine {
     }
 
     /// The physics steps with the law evaluated at each; `Some(time)` when the state blew up.
-    fn step_loop(&mut self, steps: usize, law: &mut dyn FnMut(f64, &ArmState) -> [f64; 7]) -> Result<Option<f64>, SimError> {
+    /// `in_engine` gathers the seconds spent inside the scene's step calls.
+    fn step_loop(
+        &mut self,
+        steps: usize,
+        law: &mut dyn FnMut(f64, &ArmState) -> [f64; 7],
+        in_engine: &mut f64,
+    ) -> Result<Option<f64>, SimError> {
         Python::attach(|py| -> PyResult<Option<f64>> {
             let robot = self.robot.bind(py);
             let scene = self.scene.bind(py);
@@ -290,7 +296,7 @@ impl SapienEngine {
                 }
                 let t = std::time::Instant::now();
                 scene.call_method0("step")?;
-                self.busy.physics_in_engine_s += t.elapsed().as_secs_f64();
+                *in_engine += t.elapsed().as_secs_f64();
                 self.steps += 1;
             }
             if !self.objects_finite(py)? {
@@ -411,9 +417,9 @@ impl Engine for SapienEngine {
 
     fn run(&mut self, steps: usize, law: &mut dyn FnMut(f64, &ArmState) -> [f64; 7]) -> Result<(), SimError> {
         let started = std::time::Instant::now();
-        let unstable = self.step_loop(steps, law);
-        self.busy.physics_s += started.elapsed().as_secs_f64();
-        self.busy.physics_steps += steps as u64;
+        let mut in_engine = 0.0;
+        let unstable = self.step_loop(steps, law, &mut in_engine);
+        self.busy.add_physics(started, in_engine, steps);
         match unstable? {
             Some(time_s) => Err(SimError::Unstable { time_s }),
             None => Ok(()),
