@@ -1,7 +1,11 @@
 """Training smoke test (needs JAX: ``make test`` runs it with .venv-train): a few steps on the
-committed sample shard lower the loss on a fixed batch, and the same seed gives the same weights."""
+committed sample shard lower the loss on a fixed batch, the same seed gives the same weights, and
+a run stopped and resumed from its checkpoint ends bit for bit where an uninterrupted one does."""
 
+import json
 import os
+import shutil
+import tempfile
 import unittest
 
 import jax
@@ -9,7 +13,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from scaleflow import network, text
-from scaleflow.train import augment, batch, clips, loop
+from scaleflow.train import augment, batch, checkpoint, clips, loop
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 SAMPLE_SHARD = os.path.join(HERE, "..", "..", "..", "results", "datasets", "reference", "test-shard-00000.npz")
@@ -26,7 +30,8 @@ def train(shard_clips, vocab, cfg, step, opt):
     params = {k: jnp.asarray(v) for k, v in network.init(cfg, len(vocab), 0).items()}
     state = opt.init(params)
     key = jax.random.PRNGKey(0)
-    for k, b in enumerate(loop.batches(shard_clips, augment.VARIANTS["full"], vocab, cfg, STEPS, BATCH, 0)):
+    clocks = {"batch_make_s": 0.0}
+    for k, b in enumerate(loop.batches(shard_clips, augment.VARIANTS["full"], vocab, cfg, 0, STEPS, BATCH, 0, clocks)):
         eps = jax.random.normal(jax.random.fold_in(key, k), (BATCH, b["query"].shape[1], cfg["latent"]))
         params, state, _, _ = step(params, state, b, eps)
     return params
@@ -52,6 +57,50 @@ class TrainingSmoke(unittest.TestCase):
         second = train(shard_clips, vocab, cfg, step, opt)
         for name in first:
             self.assertTrue(np.array_equal(np.asarray(first[name]), np.asarray(second[name])), name)
+
+
+def tiny_dataset(folder):
+    """The sample shard as a dataset's train and val splits."""
+    for split in ("train", "val"):
+        os.makedirs(os.path.join(folder, split))
+        shutil.copy(SAMPLE_SHARD, os.path.join(folder, split, "shard-00000.npz"))
+    with open(os.path.join(folder, "manifest.json"), "w") as f:
+        json.dump({"schema_version": 1}, f)
+
+
+class Resume(unittest.TestCase):
+    def test_a_resumed_run_equals_the_uninterrupted_one(self):
+        with tempfile.TemporaryDirectory() as tmp:
+            data = os.path.join(tmp, "data")
+            tiny_dataset(data)
+
+            def run(out):
+                return loop.Run(data, os.path.join(tmp, out), augment.VARIANTS["full"], "full", 7, BATCH, 0, 3, 1e-3, checkpoint_every=2)
+
+            whole = loop.train(run("whole"))
+            self.assertIsNone(loop.train(run("parts"), stop_after=3))
+            ckpt = os.path.join(tmp, "parts", "checkpoint.npz")
+            self.assertTrue(os.path.isfile(ckpt))
+            # A checkpoint is never resumed into another run.
+            identity = json.loads(str(np.load(ckpt)["state"]))["identity"]
+            with self.assertRaisesRegex(checkpoint.CheckpointError, "differs in seed"):
+                checkpoint.load(ckpt, {**identity, "seed": 1}, None)
+            parts = loop.train(run("parts"))
+            self.assertEqual(parts["sessions"], 2)
+            self.assertFalse(os.path.exists(ckpt))
+            with np.load(os.path.join(tmp, "whole", "weights.npz")) as a, np.load(os.path.join(tmp, "parts", "weights.npz")) as b:
+                self.assertEqual(sorted(a.files), sorted(b.files))
+                for name in a.files:
+                    if name != "meta":
+                        self.assertTrue(np.array_equal(a[name], b[name]), name)
+            curves = []
+            for d in ("whole", "parts"):
+                with open(os.path.join(tmp, d, "train.json")) as f:
+                    curves.append({k: v for k, v in json.load(f).items() if k in ("history", "validation", "best_step", "best_val_ade_cm")})
+            self.assertEqual(curves[0], curves[1])
+            self.assertEqual(whole["best_step"], parts["best_step"])
+            # A finished run is not trained again.
+            self.assertEqual(loop.train(run("parts"))["sessions"], 2)
 
 
 if __name__ == "__main__":

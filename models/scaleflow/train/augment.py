@@ -10,8 +10,11 @@ from .clips import HAND
 
 SCENE_POINTS = 2048
 QUERIES = 128
-QPS_RANDOM = 0.7  # else anchor-nearest (p = 0.3)
-HMA_RULES = (0.5, 0.2, 0.3)  # no hand, full hand, partial hand
+# The paper's probabilities (appendix, "Augmentation"): QPS rule 1, complete random sampling,
+# p_s1 = 0.7, else rule 2, the nearest to a random anchor; HMA rules 1-3, all hand points deleted,
+# all kept, or only those over 12 cm from a random hand anchor kept, p_h = (0.5, 0.2, 0.3).
+QPS_RANDOM = 0.7
+HMA_RULES = (0.5, 0.2, 0.3)
 HMA_RADIUS_M = 0.12
 ROTATE_PI = np.array([0.3, 0.3, 0.1])  # ± this × π about the camera's x, y, z
 SCALE = (0.75, 1.25)
@@ -22,18 +25,22 @@ DROP_COLOUR_P = 0.2
 
 @dataclass(frozen=True)
 class Variant:
-    """Which of the paper's three data augmentations a training run uses (the ablation's knobs)."""
+    """A training recipe as the paper's three augmentation knobs: scale rebalance on or off, the
+    HMA rule probabilities (p_h1, p_h2, p_h3) and QPS's p_s1."""
 
     rebalance: bool = True
-    hand_mask: bool = True
-    query_sampling: bool = True
+    hma_rules: tuple = HMA_RULES
+    qps_random: float = QPS_RANDOM
 
 
+# The paper's ablation, by its own definitions: "w/o Scale Rebalance" uses the original labels,
+# "w/o HM Augmentation" sets p_h1 = 1.0 (every hand point erased throughout training), "w/o QPS
+# Augmentation" sets p_s1 = 1.0 (random sampling only).
 VARIANTS = {
     "full": Variant(),
     "no-rebalance": Variant(rebalance=False),
-    "no-hma": Variant(hand_mask=False),
-    "no-qps": Variant(query_sampling=False),
+    "no-hma": Variant(hma_rules=(1.0, 0.0, 0.0)),
+    "no-qps": Variant(qps_random=1.0),
 }
 
 
@@ -46,26 +53,26 @@ class Sample:
     mask: np.ndarray
 
 
-def sample_queries(pool, flow, rng, query_sampling):
-    """QPS: 128 random pool entries (p = 0.7), or the 128 nearest a random anchor (p = 0.3).
-    Without QPS, always random. A pool under 128 is drawn with replacement."""
+def sample_queries(pool, flow, rng, p_random):
+    """QPS: 128 random pool entries (probability ``p_random``, the paper's p_s1), else the 128
+    nearest a random anchor. A pool under 128 is drawn with replacement."""
     if len(pool) < QUERIES:
         return rng.choice(pool, QUERIES, replace=True)
-    if not query_sampling or rng.random() < QPS_RANDOM:
+    if rng.random() < p_random:
         return rng.choice(pool, QUERIES, replace=False)
     start = flow[pool, 0]
     anchor = start[rng.integers(len(pool))]
     return pool[np.argsort(np.linalg.norm(start - anchor, axis=1), kind="stable")[:QUERIES]]
 
 
-def hand_mask(xyz, label, rng, hand_mask_aug):
-    """HMA: which scene points to keep. Rule 0 drops the hand, rule 1 keeps it, rule 2 drops the
-    hand within 12 cm of a random hand point. Without HMA the full hand is always kept."""
+def hand_mask(xyz, label, rng, rules):
+    """HMA: which scene points to keep. With probabilities ``rules`` (p_h1, p_h2, p_h3): rule 0
+    drops the hand, rule 1 keeps it, rule 2 drops the hand within 12 cm of a random hand point."""
     keep = np.ones(len(label), dtype=bool)
     hand = np.flatnonzero(label == HAND)
-    if len(hand) == 0 or not hand_mask_aug:
+    if len(hand) == 0:
         return keep
-    rule = rng.choice(3, p=HMA_RULES)
+    rule = rng.choice(3, p=rules)
     if rule == 0:
         keep[hand] = False
     elif rule == 2:
@@ -104,9 +111,9 @@ def colours(rgb, rng):
 
 def training_sample(clip, rng, variant, vocab):
     """One augmented training sample of ``clip``."""
-    picked = sample_queries(clip.pool, clip.flow, rng, variant.query_sampling)
+    picked = sample_queries(clip.pool, clip.flow, rng, variant.qps_random)
     traj = clip.flow[picked].astype(np.float64)
-    kept = np.flatnonzero(hand_mask(clip.xyz, clip.label, rng, variant.hand_mask))
+    kept = np.flatnonzero(hand_mask(clip.xyz, clip.label, rng, variant.hma_rules))
     kept = kept[refill(len(kept), rng)]
     xyz, rgb = clip.xyz[kept].astype(np.float64), clip.rgb[kept]
     r = rotation(rng)

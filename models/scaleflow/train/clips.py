@@ -60,9 +60,18 @@ def read_shard(path):
     return clips
 
 
-def read_split(data_dir, split, rebalanced, seed):
-    """The split's clips in shard order; ``rebalanced`` gives each clip its scale-rebalanced pool."""
-    clips = [c for p in shard_paths(data_dir, split) for c in read_shard(p)]
+def read_split(data_dir, split, rebalanced, seed, limit=None):
+    """The split's clips in shard order (the first ``limit`` of them); ``rebalanced`` gives each
+    clip its scale-rebalanced pool."""
+    clips = []
+    for p in shard_paths(data_dir, split):
+        if limit is not None and len(clips) >= limit:
+            break
+        clips.extend(read_shard(p))
+    if limit is not None:
+        if len(clips) < limit:
+            raise ValueError(f"{data_dir}/{split}: {len(clips)} clips, fewer than the {limit} asked for")
+        clips = clips[:limit]
     for i, clip in enumerate(clips):
         if rebalanced:
             clip.pool = rebalance(path_lengths(clip.flow), np.random.default_rng([seed, i]))

@@ -6,6 +6,7 @@ import os
 import queue
 import threading
 import time
+from dataclasses import dataclass
 
 import jax
 import jax.numpy as jnp
@@ -14,7 +15,7 @@ import optax
 from tqdm import tqdm
 
 from .. import geometry, network, text, weights
-from . import augment, batch, clips, svg
+from . import augment, batch, checkpoint, clips, svg
 
 WEIGHT_DECAY = 1e-4
 CLIP_NORM = 10.0
@@ -53,19 +54,23 @@ def make_step(cfg, opt):
     return step
 
 
-def batches(train_clips, variant, vocab, cfg, steps, size, seed):
-    """The batch of every step, made in a thread ahead of the step; step k's batch depends only
-    on (seed, k), so a run is the same however the thread is scheduled."""
+def batches(train_clips, variant, vocab, cfg, start, steps, size, seed, clocks):
+    """The batch of every step from ``start`` on, made in a thread ahead of the step; step k's
+    batch depends only on (seed, k), so a run is the same however the thread is scheduled and
+    wherever it was resumed. ``clocks["batch_make_s"]`` counts the thread's own time."""
     out = queue.Queue(maxsize=3)
 
     def work():
-        for k in range(steps):
+        for k in range(start, steps):
+            t = time.perf_counter()
             rng = np.random.default_rng([seed, k])
             picked = rng.choice(len(train_clips), size, replace=len(train_clips) < size)
-            out.put(batch.stack([augment.training_sample(train_clips[i], rng, variant, vocab) for i in picked], cfg))
+            made = batch.stack([augment.training_sample(train_clips[i], rng, variant, vocab) for i in picked], cfg)
+            clocks["batch_make_s"] += time.perf_counter() - t
+            out.put(made)
 
     threading.Thread(target=work, daemon=True).start()
-    for _ in range(steps):
+    for _ in range(start, steps):
         yield out.get()
 
 
@@ -81,52 +86,162 @@ def validation_ade_cm(params, cfg, val_samples, seed):
     return 100.0 * float(np.mean(errors))
 
 
-# long: the loop reads top to bottom: data, model, optimiser, steps, validation, files.
-def train(data_dir, out_dir, variant, variant_name, steps, batch_size, seed, eval_every, lr):
-    os.makedirs(out_dir, exist_ok=True)
-    train_clips = clips.read_split(data_dir, "train", variant.rebalance, seed)
+@dataclass(frozen=True)
+class Run:
+    """What decides a training run's result: a checkpoint resumes only into the same run."""
+
+    data_dir: str
+    out_dir: str
+    variant: augment.Variant
+    variant_name: str
+    steps: int
+    batch_size: int
+    seed: int
+    eval_every: int
+    lr: float
+    checkpoint_every: int = 250
+    # The first this many training clips (None: all). The export orders clips scene by scene
+    # across the tasks, so a prefix keeps every task and the smaller subsets nest in the larger.
+    train_clips: int = None
+
+    def identity(self, fingerprint):
+        return {
+            "variant": self.variant_name,
+            "augmentations": augmentations(self.variant),
+            "steps": self.steps,
+            "batch": self.batch_size,
+            "seed": self.seed,
+            "eval_every": self.eval_every,
+            "lr": self.lr,
+            "data_sha256": fingerprint,
+            "train_clips_limit": self.train_clips,
+        }
+
+
+def augmentations(variant):
+    return {"rebalance": variant.rebalance, "hma_rules": list(variant.hma_rules), "qps_random": variant.qps_random}
+
+
+def train(run, stop_after=None, fresh=False):
+    """Train ``run`` from its checkpoint (or from scratch), at most ``stop_after`` steps in this
+    process; the weights, train.json and loss.svg are written when the last step is done."""
+    os.makedirs(run.out_dir, exist_ok=True)
+    train_clips = clips.read_split(run.data_dir, "train", run.variant.rebalance, run.seed, run.train_clips)
     vocab = text.vocabulary(c.instruction for c in train_clips)
-    val = [augment.evaluation_sample(c, vocab) for c in clips.read_split(data_dir, "val", False, seed)]
+    val = [augment.evaluation_sample(c, vocab) for c in clips.read_split(run.data_dir, "val", False, run.seed)]
+    identity = run.identity(checkpoint.data_fingerprint(clips.shard_paths(run.data_dir, "train") + clips.shard_paths(run.data_dir, "val")))
     cfg = dict(network.DEFAULT_CONFIG)
-    params = {k: jnp.asarray(v) for k, v in network.init(cfg, len(vocab), seed).items()}
-    opt = optimiser(steps, lr)
-    state, step = opt.init(params), make_step(cfg, opt)
-    key = jax.random.PRNGKey(seed)
-    history, val_curve, best = [], [], (float("inf"), None, -1)
-    started = time.time()
-    bar = tqdm(batches(train_clips, variant, vocab, cfg, steps, batch_size, seed), total=steps, desc=variant_name, unit="step")
-    for k, b in enumerate(bar):
-        eps = jax.random.normal(jax.random.fold_in(key, k), (batch_size, b["query"].shape[1], cfg["latent"]))
+    opt = optimiser(run.steps, run.lr)
+    params = {k: jnp.asarray(v) for k, v in network.init(cfg, len(vocab), run.seed).items()}
+    state = opt.init(params)
+    progress = checkpoint.Progress()
+    ckpt = os.path.join(run.out_dir, checkpoint.FILE)
+    done = finished(run.out_dir, identity)
+    if done is not None and not os.path.isfile(ckpt) and not fresh:
+        print(f"{run.variant_name}: already trained ({run.out_dir}/train.json is this run); --fresh trains it again")
+        return done
+    if os.path.isfile(ckpt) and not fresh:
+        params, state, progress = checkpoint.load(ckpt, identity, state)
+        print(f"{run.variant_name}: resuming at step {progress.step} of {run.steps} from {ckpt}")
+    progress.sessions += 1
+    until = run.steps if stop_after is None else min(run.steps, progress.step + stop_after)
+    params, state = steps(run, identity, cfg, opt, params, state, progress, train_clips, vocab, val, until)
+    if progress.step < run.steps:
+        checkpoint.save(ckpt, identity, params, state, progress)
+        print(f"{run.variant_name}: stopped at step {progress.step} of {run.steps}; the next run resumes from {ckpt}")
+        return None
+    meta = write_outputs(run, identity, cfg, vocab, progress, len(train_clips), len(val))
+    if os.path.isfile(ckpt):
+        os.remove(ckpt)
+    return meta
+
+
+def finished(out_dir, identity):
+    """The train.json of a completed run with this identity in ``out_dir``, or None."""
+    path = os.path.join(out_dir, "train.json")
+    if not (os.path.isfile(path) and os.path.isfile(os.path.join(out_dir, "weights.npz"))):
+        return None
+    with open(path) as f:
+        meta = json.load(f)
+    return meta if all(meta.get(k) == v for k, v in identity.items()) else None
+
+
+def steps(run, identity, cfg, opt, params, state, progress, train_clips, vocab, val, until):
+    """Steps ``progress.step`` to ``until``: validation every ``eval_every``, a checkpoint every
+    ``checkpoint_every``. The step is waited for, so the clocks split data from compute."""
+    step, key, clocks = make_step(cfg, opt), jax.random.PRNGKey(run.seed), progress.clocks
+    ckpt = os.path.join(run.out_dir, checkpoint.FILE)
+    feed = batches(train_clips, run.variant, vocab, cfg, progress.step, until, run.batch_size, run.seed, clocks)
+    bar = tqdm(total=run.steps, initial=progress.step, desc=run.variant_name, unit="step")
+    first = True
+    for k in range(progress.step, until):
+        t0 = time.perf_counter()
+        b = next(feed)
+        t1 = time.perf_counter()
+        eps = jax.random.normal(jax.random.fold_in(key, k), (run.batch_size, b["query"].shape[1], cfg["latent"]))
         params, state, loss, terms = step(params, state, b, eps)
-        if k % 10 == 0 or k == steps - 1:
-            history.append({"step": k, "loss": float(loss), **{n: float(v) for n, v in terms.items()}})
+        loss.block_until_ready()
+        t2 = time.perf_counter()
+        clocks["batch_wait_s"] += t1 - t0
+        clocks["compile_s" if first else "compute_s"] += t2 - t1
+        first = False
+        if k % 10 == 0 or k == run.steps - 1:
+            progress.history.append({"step": k, "loss": float(loss), **{n: float(v) for n, v in terms.items()}})
             bar.set_postfix(loss=f"{float(loss):.4f}")
-        if (k + 1) % eval_every == 0 or k == steps - 1:
-            host = {n: np.asarray(v) for n, v in params.items()}
-            ade = validation_ade_cm(host, cfg, val, seed)
-            val_curve.append({"step": k + 1, "val_ade_cm": ade})
-            if ade < best[0]:
-                best = (ade, host, k + 1)
-            bar.write(f"step {k + 1}: validation ADE {ade:.2f} cm (best {best[0]:.2f} at {best[2]})")
-    seconds = time.time() - started
-    meta = {
-        "variant": variant_name,
-        "augmentations": vars(variant),
-        "seed": seed,
-        "steps": steps,
-        "batch": batch_size,
-        "lr": lr,
-        "best_step": best[2],
-        "best_val_ade_cm": best[0],
-        "train_clips": len(train_clips),
-        "val_clips": len(val),
-        "seconds": round(seconds, 1),
-        "parameters": int(sum(v.size for v in best[1].values())),
-        "data": os.path.abspath(data_dir),
+        progress.step = k + 1
+        if progress.step % run.eval_every == 0 or progress.step == run.steps:
+            validate(params, cfg, val, run.seed, progress, bar)
+        clocks["seconds"] += time.perf_counter() - t0
+        bar.update(1)
+        if progress.step % run.checkpoint_every == 0 and progress.step < until:
+            checkpoint.save(ckpt, identity, params, state, progress)
+    bar.close()
+    return params, state
+
+
+def validate(params, cfg, val, seed, progress, bar):
+    t = time.perf_counter()
+    host = {n: np.asarray(v) for n, v in params.items()}
+    ade = validation_ade_cm(host, cfg, val, seed)
+    progress.validation.append({"step": progress.step, "val_ade_cm": ade})
+    if ade < progress.best_ade:
+        progress.best_ade, progress.best_params, progress.best_step = ade, host, progress.step
+    progress.clocks["validation_s"] += time.perf_counter() - t
+    bar.write(f"step {progress.step}: validation ADE {ade:.2f} cm (best {progress.best_ade:.2f} at {progress.best_step})")
+
+
+def throughput(clocks, steps_done):
+    """Steps per second and where a step's time goes, over every session of the run (the first
+    step of each session, which compiles, counted apart)."""
+    timed = max(1, steps_done - 1)
+    return {
+        "steps_per_s": round(steps_done / clocks["seconds"], 3) if clocks["seconds"] > 0 else None,
+        "compute_s_per_step": round(clocks["compute_s"] / timed, 4),
+        "batch_wait_s_per_step": round(clocks["batch_wait_s"] / steps_done, 4),
+        "batch_make_s_per_step": round(clocks["batch_make_s"] / steps_done, 4),
+        "validation_s": round(clocks["validation_s"], 1),
+        "compile_s": round(clocks["compile_s"], 1),
     }
-    weights.save(os.path.join(out_dir, "weights.npz"), best[1], cfg, vocab, meta)
-    with open(os.path.join(out_dir, "train.json"), "w") as f:
-        json.dump({**meta, "config": cfg, "history": history, "validation": val_curve}, f, indent=1)
-    svg.loss_curve(os.path.join(out_dir, "loss.svg"), variant_name, [(h["step"], h["loss"]) for h in history], [(v["step"], v["val_ade_cm"]) for v in val_curve])
-    print(f"{variant_name}: {steps} steps in {seconds:.0f} s, best validation ADE {best[0]:.2f} cm at step {best[2]} -> {out_dir}")
+
+
+def write_outputs(run, identity, cfg, vocab, progress, n_train, n_val):
+    meta = {
+        **identity,
+        "best_step": progress.best_step,
+        "best_val_ade_cm": progress.best_ade,
+        "train_clips": n_train,
+        "val_clips": n_val,
+        "seconds": round(progress.clocks["seconds"], 1),
+        "sessions": progress.sessions,
+        "throughput": throughput(progress.clocks, progress.step),
+        "parameters": int(sum(v.size for v in progress.best_params.values())),
+        "data": os.path.relpath(os.path.abspath(run.data_dir), os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..", ".."))),
+    }
+    weights.save(os.path.join(run.out_dir, "weights.npz"), progress.best_params, cfg, vocab, meta)
+    with open(os.path.join(run.out_dir, "train.json"), "w") as f:
+        json.dump({**meta, "config": cfg, "history": progress.history, "validation": progress.validation}, f, indent=1)
+    svg.loss_curve(
+        os.path.join(run.out_dir, "loss.svg"), run.variant_name, [(h["step"], h["loss"]) for h in progress.history], [(v["step"], v["val_ade_cm"]) for v in progress.validation]
+    )
+    print(f"{run.variant_name}: {run.steps} steps in {meta['seconds']:.0f} s, best validation ADE {progress.best_ade:.2f} cm at step {progress.best_step} -> {run.out_dir}")
     return meta
