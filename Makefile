@@ -126,12 +126,14 @@ docs: build
 	./target/release/flowbench list --long --markdown > docs/tasks.md
 
 # The reference flow-label dataset (docs/dataset.md): every task on MuJoCo, the hand proxy, seed 0,
-# 32 training, 4 validation and 8 test clips per task, into data/reference/ (git-ignored; a rerun
-# resumes it). Its manifest and first test shard are committed under results/datasets/reference/,
-# and a test remakes that shard byte for byte.
+# 448 training clips per task (8,064 from 2,016 scenes, four clips a scene), 16 validation and 16
+# test clips per task, into data/reference/ (git-ignored, about 0.7 GB; a rerun resumes it). Its
+# manifest and first test shard are committed under results/datasets/reference/, and a test
+# remakes that shard byte for byte.
 DATASET_DIR ?= data/reference
+DATASET_JOBS ?= 2
 dataset: setup
-	./target/release/flowbench export --clips-per-task 32 --val 4 --test 8 --clips-per-scene 4 --clips-per-shard 16 --seed 0 --out $(DATASET_DIR)
+	./target/release/flowbench export --clips-per-task 448 --val 16 --test 16 --clips-per-scene 4 --clips-per-shard 64 --seed 0 --jobs $(DATASET_JOBS) --out $(DATASET_DIR)
 	mkdir -p results/datasets/reference
 	cp $(DATASET_DIR)/manifest.json results/datasets/reference/manifest.json
 	cp $(DATASET_DIR)/test/shard-00000.npz results/datasets/reference/test-shard-00000.npz
@@ -147,16 +149,21 @@ $(TRAIN_VENV)/.installed: requirements-train.lock
 	touch $@
 
 # The learned baseline's four training variants (the paper's augmentation ablation), seed 0, one
-# common budget of TRAIN_STEPS steps of 32 clips each, on the reference dataset. Each variant's
-# weights.npz, train.json and loss.svg go to models/scaleflow/weights/VARIANT/. One BLAS thread:
-# the validation pass is numpy, and XLA keeps the cores.
-TRAIN_STEPS ?= 600
+# common budget of TRAIN_STEPS steps of 32 clips each, on the reference dataset, one training at a
+# time (two at once on two cores make each slower than both in turn). Each variant's weights.npz,
+# train.json and loss.svg go to models/scaleflow/weights/VARIANT/. A training checkpoints every
+# 250 steps (VARIANT/checkpoint.npz) and a rerun resumes it bit for bit; a finished variant is not
+# trained again. TRAIN_STOP_AFTER=N stops each after N more steps (a session's share). One BLAS
+# thread: the validation pass is numpy, and XLA keeps the cores.
+TRAIN_STEPS ?= 10000
 TRAIN_VARIANTS := full no-rebalance no-hma no-qps
+TRAIN_STOP_AFTER ?=
 train: train-venv
 	@[ -f $(DATASET_DIR)/manifest.json ] || $(MAKE) dataset
 	for v in $(TRAIN_VARIANTS); do \
 	  (cd models && OPENBLAS_NUM_THREADS=1 ../$(TRAIN_VENV)/bin/python -m scaleflow.train --data ../$(DATASET_DIR) \
-	    --out scaleflow/weights/$$v --variant $$v --steps $(TRAIN_STEPS) --seed 0) || exit 1; \
+	    --out scaleflow/weights/$$v --variant $$v --steps $(TRAIN_STEPS) --eval-every 500 --seed 0 \
+	    $(if $(TRAIN_STOP_AFTER),--stop-after $(TRAIN_STOP_AFTER))) || exit 1; \
 	done
 
 # The baseline on the paper's tasks (MuJoCo 18 × 10 beside the leaderboard's runs, SAPIEN 17 × 10),

@@ -6,6 +6,9 @@ use serde_json::Value;
 
 use crate::util::{episode, flowbench, root, scratch};
 
+/// Clips in the committed sample shard (`make dataset`'s 64 clips to a shard).
+const SAMPLE_CLIPS: usize = 64;
+
 /// A dataset directory holding only the committed sample shard as its test split.
 fn sample_dataset() -> std::path::PathBuf {
     let committed = root().join("results/datasets/reference");
@@ -14,7 +17,7 @@ fn sample_dataset() -> std::path::PathBuf {
     std::fs::copy(committed.join("test-shard-00000.npz"), dir.join("test/shard-00000.npz")).unwrap();
     let mut manifest: Value = serde_json::from_str(&std::fs::read_to_string(committed.join("manifest.json")).unwrap()).unwrap();
     manifest["splits"]["test"]["shards"] = serde_json::json!(["test/shard-00000.npz"]);
-    manifest["splits"]["test"]["clips"] = serde_json::json!(16);
+    manifest["splits"]["test"]["clips"] = serde_json::json!(SAMPLE_CLIPS);
     std::fs::write(dir.join("manifest.json"), serde_json::to_string_pretty(&manifest).unwrap()).unwrap();
     dir
 }

@@ -4,7 +4,6 @@ a run stopped and resumed from its checkpoint ends bit for bit where an uninterr
 
 import json
 import os
-import shutil
 import tempfile
 import unittest
 
@@ -59,11 +58,13 @@ class TrainingSmoke(unittest.TestCase):
             self.assertTrue(np.array_equal(np.asarray(first[name]), np.asarray(second[name])), name)
 
 
-def tiny_dataset(folder):
-    """The sample shard as a dataset's train and val splits."""
+def tiny_dataset(folder, clips_per_split=8):
+    """The sample shard's first clips as a dataset's train and val splits."""
+    with np.load(SAMPLE_SHARD) as d:
+        arrays = {k: d[k][:clips_per_split] for k in d.files}
     for split in ("train", "val"):
         os.makedirs(os.path.join(folder, split))
-        shutil.copy(SAMPLE_SHARD, os.path.join(folder, split, "shard-00000.npz"))
+        np.savez(os.path.join(folder, split, "shard-00000.npz"), **arrays)
     with open(os.path.join(folder, "manifest.json"), "w") as f:
         json.dump({"schema_version": 1}, f)
 
