@@ -312,6 +312,15 @@ pub fn create_dirs(dir: &Path) -> Result<(), DatasetError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::collections::BTreeMap;
+
+    use nalgebra::Isometry3;
+
+    use crate::config::load_config;
+    use crate::run::episode::EpisodeSpec;
+    use crate::scene::desc::Shape;
+    use crate::scene::{build_trial, TrialScene};
+    use crate::spec::load_tasks;
 
     fn request(train: u32, per_scene: u32, per_shard: usize) -> ExportRequest {
         ExportRequest {
@@ -345,5 +354,105 @@ mod tests {
         let seeds: Vec<u64> = shards.iter().flat_map(|s| s.scenes.iter().map(|sc| sc.seed)).collect();
         let unique: std::collections::HashSet<_> = seeds.iter().collect();
         assert_eq!(unique.len(), seeds.len());
+    }
+
+    /// A scene's initial state as numbers: the pose of every top-level body but the table (the
+    /// task object's root and the distractors) and of the cloth, each distractor's size, the
+    /// part's starting coordinate and the held height. Colours are left out on purpose: a scene
+    /// that differs from an evaluation trial only in colour would still be that trial to learn
+    /// from. A different number of distractors makes a vector of another length.
+    fn initial_state(trial: &TrialScene) -> Vec<f64> {
+        fn pose(p: &Isometry3<f64>, out: &mut Vec<f64>) {
+            out.extend(p.translation.vector.iter());
+            // The matrix, not the quaternion: q and −q are the same rotation.
+            out.extend(p.rotation.to_rotation_matrix().matrix().iter());
+        }
+        let mut out = Vec::new();
+        for b in trial.desc.bodies.iter().filter(|b| b.name != "table") {
+            pose(&b.pose, &mut out);
+            if b.name.starts_with("distractor") {
+                for g in &b.geoms {
+                    match g.shape {
+                        Shape::Box { size } => out.extend(size.iter()),
+                        Shape::Cylinder { radius, length } | Shape::Capsule { radius, length } => out.extend([radius, length]),
+                        Shape::Sphere { radius } => out.push(radius),
+                    }
+                }
+            }
+        }
+        if let Some(c) = &trial.desc.cloth {
+            pose(&c.pose, &mut out);
+        }
+        out.extend(trial.initial.joint.as_ref().map(|(_, q)| *q));
+        out.extend(trial.initial.held_height_m);
+        out
+    }
+
+    /// The same initial state, to within a rounding error in every coordinate.
+    fn same_state(a: &[f64], b: &[f64]) -> bool {
+        a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).abs() <= 1e-9)
+    }
+
+    /// What matters for a held-out evaluation is that no trial's scene was trained on, not that
+    /// the 64-bit seeds differ (`export_seeds_never_meet_evaluation_seeds`): two seeds could
+    /// still draw the same scene if a task's draws used only part of the seed. So every task's
+    /// evaluation trials (as `flowbench run` seeds them, at several base seeds) are built and
+    /// compared with the scenes of every split of an export (as `flowbench export` plans them
+    /// with its defaults), state by state. An export seeded like evaluation (`trial_seed`)
+    /// fails this at its first scene.
+    #[test]
+    fn no_exported_scene_starts_as_an_evaluation_trial() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let cfg = load_config(&root.join("flowbench.yaml"), None, &[]).unwrap().0;
+        let tasks = load_tasks(&root.join("tasks.yaml")).unwrap();
+        let ids: Vec<String> = tasks.ids().iter().map(|id| id.to_string()).collect();
+        const BASE_SEEDS: std::ops::Range<u64> = 0..4;
+        const TRIALS: u32 = 64;
+        // `flowbench export`'s defaults (harness/cli/export.rs): base seed 0, 4 clips a scene;
+        // 2000 clips per task in every split are 500 scenes each. A scene's views share its
+        // initial state, so one scene is one state to compare.
+        let req = ExportRequest {
+            tasks: ids.clone(),
+            seed: 0,
+            clips_per_task: SPLITS.iter().map(|s| (s.to_string(), 2000)).collect(),
+            embodiment: Embodiment::Hand,
+            clips_per_scene: 4,
+            candidates: 512,
+            clips_per_shard: 64,
+        };
+        let build = |task_id: &str, seed: u64| {
+            let t = tasks.task(task_id).unwrap();
+            initial_state(&build_trial(t, tasks.object(&t.object).unwrap(), tasks.scene(&t.scene).unwrap(), &cfg.camera, seed))
+        };
+        let mut exported: BTreeMap<String, Vec<(String, Vec<f64>)>> = BTreeMap::new();
+        for shard in plan(&req) {
+            for sc in &shard.scenes {
+                let label = format!("{} scene {} (seed {})", shard.split, sc.scene, sc.seed);
+                exported.entry(sc.task.clone()).or_default().push((label, build(&sc.task, sc.seed)));
+            }
+        }
+        for id in &ids {
+            let clips = &exported[id];
+            assert_eq!(clips.len(), 3 * 500, "{id}: the export's scenes");
+            let mut eval = Vec::new();
+            for base in BASE_SEEDS {
+                let mut run_cfg = cfg.clone();
+                run_cfg.run.seed = base;
+                for trial in 0..TRIALS {
+                    let spec = EpisodeSpec::of(&run_cfg, &tasks, id, trial).unwrap();
+                    eval.push((base, trial, build(id, spec.seed)));
+                }
+            }
+            // The comparison must be able to say yes: finite numbers, a state is its own match,
+            // and the trials themselves are distinct scenes.
+            let (_, _, first) = &eval[0];
+            assert!(first.iter().all(|x| x.is_finite()) && same_state(first, first), "{id}: {first:?}");
+            assert!(!same_state(first, &eval[1].2), "{id}: trials 0 and 1 at base 0 start alike");
+            for (base, trial, e) in &eval {
+                if let Some((label, _)) = clips.iter().find(|(_, x)| same_state(e, x)) {
+                    panic!("{id}: evaluation trial {trial} at base seed {base} starts as the export's {label}");
+                }
+            }
+        }
     }
 }

@@ -87,6 +87,8 @@ pub struct AblationTask {
     pub task: String,
     pub variants: Vec<Paired>,
     pub pearson_r: Option<f64>,
+    /// `None` (`n/a` in the report, `null` in the JSON) when every variant has the same
+    /// simulated rate: the simulator ranks nothing there ([`mmrv`]).
     pub mmrv: Option<f64>,
 }
 
@@ -172,4 +174,22 @@ pub fn ablation_md(tasks: &[AblationTask]) -> String {
         let _ = writeln!(s, "- {}: Pearson r across the {} variants {}, MMRV {}", t.task, t.variants.len(), num(t.pearson_r), num(t.mmrv));
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn task(name: &str, pearson_r: Option<f64>, mmrv: Option<f64>) -> AblationTask {
+        AblationTask { task: name.to_string(), variants: Vec::new(), pearson_r, mmrv }
+    }
+
+    #[test]
+    fn an_ablation_the_simulator_cannot_rank_prints_n_a() {
+        let md = ablation_md(&[task("safe-open", None, None), task("drawer-close", Some(0.49), Some(0.2))]);
+        assert!(md.contains("- safe-open: Pearson r across the 0 variants n/a, MMRV n/a\n"), "{md}");
+        assert!(md.contains("- drawer-close: Pearson r across the 0 variants 0.49, MMRV 0.20\n"), "{md}");
+        let json = serde_json::to_value(task("safe-open", None, None)).unwrap();
+        assert!(json["mmrv"].is_null(), "{json}");
+    }
 }

@@ -26,8 +26,10 @@ pub fn trial_seed(base_seed: u64, task_id: &str, trial: u32) -> u64 {
     splitmix64(base_seed ^ fnv1a(task_id) ^ u64::from(trial))
 }
 
-/// The seed of clip `clip` of `task` in an exported dataset's `split`: a namespace of its own
-/// (the split's name is hashed in), so that no clip is ever an evaluation trial's scene.
+/// The seed of scene `clip` of `task` in an exported dataset's `split` (its views share it): a
+/// namespace of its own (the split's name is hashed in), so that no exported scene is an
+/// evaluation trial's (checked on the built scenes by `dataset::export`'s
+/// `no_exported_scene_starts_as_an_evaluation_trial`).
 pub fn export_seed(base_seed: u64, split: &str, task_id: &str, clip: u32) -> u64 {
     splitmix64(splitmix64(base_seed ^ fnv1a(&format!("export/{split}"))) ^ fnv1a(task_id) ^ u64::from(clip))
 }
@@ -118,6 +120,8 @@ mod tests {
         assert_eq!(a, trial_seed(0, "safe-open", 0));
     }
 
+    // The seeds only: that the scenes they draw differ too is
+    // `dataset::export::tests::no_exported_scene_starts_as_an_evaluation_trial`.
     #[test]
     fn export_seeds_never_meet_evaluation_seeds() {
         let tasks = ["safe-open", "mug-pickup", "clothes-fold", "drawer-close"];
