@@ -13,7 +13,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use flowbench::config::hash::config_hash;
 use flowbench::config::load::tasks_of;
 use flowbench::config::Config;
-use flowbench::dataset::clip::{ClipTimes, Embodiment};
+use flowbench::dataset::clip::{CandidateRule, ClipTimes, Embodiment};
 use flowbench::dataset::export::{create_dirs, pending, plan, run_workers, shape_of, summarize, Exporter, WorkerEvent};
 use flowbench::dataset::manifest::{ExportRequest, Manifest};
 use flowbench::dataset::schema::SCHEMA_VERSION;
@@ -57,6 +57,10 @@ pub struct ExportArgs {
     /// At most this many candidate query points per clip.
     #[arg(long, default_value_t = 512, value_parser = clap::value_parser!(u64).range(1..))]
     candidates: u64,
+    /// Where the candidate query points come from: the active object, or every scene point near
+    /// the gripper (the closed loop's query ball).
+    #[arg(long, value_enum, default_value_t = CandidateRule::Object)]
+    candidates_from: CandidateRule,
     /// Clips per shard file.
     #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u64).range(1..))]
     clips_per_shard: u64,
@@ -106,6 +110,7 @@ fn request(args: &ExportArgs, ids: Vec<String>) -> ExportRequest {
         embodiment: args.embodiment,
         clips_per_scene: args.clips_per_scene,
         candidates: args.candidates as usize,
+        candidate_rule: args.candidates_from,
         clips_per_shard: args.clips_per_shard as usize,
     }
 }

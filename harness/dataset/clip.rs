@@ -36,10 +36,34 @@ const PARKED_Q: [f64; 7] = [-2.6, -0.3, 0.0, -2.4, 0.0, 2.0, 0.8];
 pub enum Embodiment {
     /// A hand proxy of its own shape (`scene::hand_proxy`), not the Panda.
     Hand,
-    /// The Panda, placed by IK at the grasp pose.
+    /// The Panda, placed by IK at the grasp pose; its points stay in the cloud, labelled, for a
+    /// trainer's hand-mask augmentation.
     Robot,
+    /// The Panda, placed by IK at the grasp pose and cut out of the cloud by the robot mask, as
+    /// the closed loop observes it.
+    RobotMasked,
     /// Nothing: the grasp point is left empty.
     None,
+}
+
+impl Embodiment {
+    /// The Panda holds the grasp point (so the export needs its kinematics).
+    pub fn is_robot(self) -> bool {
+        matches!(self, Embodiment::Robot | Embodiment::RobotMasked)
+    }
+}
+
+/// Which scene points are a clip's candidate query points.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum CandidateRule {
+    /// The active object's points, its moving and its static parts.
+    #[default]
+    Object,
+    /// Every scene point within the closed loop's query radius (`observe.query.radius_m`) of the
+    /// grasp TCP, whatever it belongs to (the embodiment excluded): the closed loop's queries, the
+    /// table's and the distractors' points labelled with the oracle's zero flow.
+    NearGripper,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -52,8 +76,8 @@ pub enum ClipError {
     Grasp(#[from] GraspError),
     #[error("the oracle: {0}")]
     Oracle(#[from] FlowError),
-    #[error("no point of the active object is in view")]
-    NoCandidates,
+    #[error("no candidate query point in view (candidates from {0:?})")]
+    NoCandidates(CandidateRule),
     #[error("the robot embodiment needs the robot's kinematics")]
     NoKinematics,
 }
@@ -70,6 +94,7 @@ pub struct SceneRequest<'a> {
     pub embodiment: Embodiment,
     /// At most this many candidate query points.
     pub candidates: usize,
+    pub candidate_rule: CandidateRule,
 }
 
 /// Wall time per stage, summed over clips.
@@ -203,7 +228,8 @@ fn make_view(
     };
     let scanned = timed(&mut times.scan_s, || scan(engine, &opts, &mut root.fork("scan")))?;
     let (cloud, k) = (scanned.cloud, scanned.intrinsics);
-    let labelled = timed(&mut times.label_s, || label(req, engine, built, &start, &cloud, &root))?;
+    let tcp_camera = camera.inverse_transform_point(&Point3::from(tcp.translation.vector));
+    let labelled = timed(&mut times.label_s, || label(req, engine, built, &start, &cloud, &tcp_camera, &root))?;
     Ok(Clip {
         task: req.task.id.to_string(),
         instruction: req.task.instruction.clone(),
@@ -213,7 +239,7 @@ fn make_view(
         scene: scene_rows(&cloud),
         camera_k: intrinsics_matrix(&k),
         camera_pose: matrix_f32(&camera),
-        grasp_point: f32s(&camera.inverse_transform_point(&Point3::from(tcp.translation.vector))),
+        grasp_point: f32s(&tcp_camera),
         ..labelled
     })
 }
@@ -226,13 +252,18 @@ fn label(
     built: &Built<'_>,
     start: &PartStart,
     cloud: &Cloud,
+    tcp_camera: &Point3<f64>,
     root: &SeedRng,
 ) -> Result<Clip, ClipError> {
     let trial = built.trial;
     let scene_label: Vec<u8> = cloud.labels.iter().map(|&l| built.classes.of_label(l).code()).collect();
-    let chosen = candidates(&scene_label, req.candidates, &mut root.fork("candidates"));
+    let pool = match req.candidate_rule {
+        CandidateRule::Object => object_points(&scene_label),
+        CandidateRule::NearGripper => points_near(cloud, &scene_label, tcp_camera, req.cfg.observe.query.radius_m),
+    };
+    let chosen = seeded_subset(pool, req.candidates, &mut root.fork("candidates"));
     if chosen.is_empty() {
-        return Err(ClipError::NoCandidates);
+        return Err(ClipError::NoCandidates(req.candidate_rule));
     }
     let state = part_state(engine, trial, start)?;
     let increments = ideal_increments(&req.task.motion, req.task.action, &state, req.cfg.flow.horizon);
@@ -341,12 +372,12 @@ fn place_embodiment(
     tcp: &Isometry3<f64>,
     root: &SeedRng,
 ) -> Result<(), ClipError> {
-    if req.embodiment != Embodiment::Robot {
+    if !req.embodiment.is_robot() {
         engine.set_arm(&PARKED_Q)?;
     }
     match req.embodiment {
         Embodiment::Hand => engine.place_kinematic(HAND_PROXY_BODY, tcp)?,
-        Embodiment::Robot => {
+        Embodiment::Robot | Embodiment::RobotMasked => {
             let kin = kin.ok_or(ClipError::NoKinematics)?;
             let eye = Point3::from(trial.desc.camera.pose_optical.translation.vector);
             let plan = search_configuration(kin, std::slice::from_ref(tcp), &req.cfg.control, Some(&eye), &mut root.fork("embodiment-ik"))?;
@@ -378,7 +409,7 @@ impl Classes {
             .collect();
         let embodiment = match embodiment {
             Embodiment::Hand => labels_of(engine, &[HAND_PROXY_BODY.to_string()]),
-            Embodiment::Robot => engine.robot_labels().into_iter().collect(),
+            Embodiment::Robot | Embodiment::RobotMasked => engine.robot_labels().into_iter().collect(),
             Embodiment::None => HashSet::new(),
         };
         Classes {
@@ -404,11 +435,21 @@ impl Classes {
     }
 }
 
-/// Up to `cap` points of the active object (moving and static parts), a seeded subset when there
-/// are more, in cloud order.
-fn candidates(scene_label: &[u8], cap: usize, rng: &mut SeedRng) -> Vec<usize> {
+/// The points of the active object (moving and static parts), in cloud order.
+fn object_points(scene_label: &[u8]) -> Vec<usize> {
     let active = [PointClass::ActiveMoving.code(), PointClass::ActiveStatic.code()];
-    let pool: Vec<usize> = (0..scene_label.len()).filter(|&i| active.contains(&scene_label[i])).collect();
+    (0..scene_label.len()).filter(|&i| active.contains(&scene_label[i])).collect()
+}
+
+/// The points within `radius_m` of `tcp` (camera frame), the embodiment's excluded, in cloud
+/// order: the closed loop's query ball.
+fn points_near(cloud: &Cloud, scene_label: &[u8], tcp: &Point3<f64>, radius_m: f64) -> Vec<usize> {
+    let embodiment = PointClass::Embodiment.code();
+    (0..scene_label.len()).filter(|&i| scene_label[i] != embodiment && (cloud.points[i] - tcp).norm() <= radius_m).collect()
+}
+
+/// Up to `cap` of `pool`, a seeded subset when there are more, in cloud order.
+fn seeded_subset(pool: Vec<usize>, cap: usize, rng: &mut SeedRng) -> Vec<usize> {
     if pool.len() <= cap {
         return pool;
     }
@@ -445,11 +486,23 @@ mod tests {
     #[test]
     fn candidates_are_a_seeded_subset_of_the_active_points_only() {
         let labels: Vec<u8> = (0..100).map(|i| PointClass::ALL[i % 5].code()).collect();
-        let a = candidates(&labels, 10, &mut SeedRng::new(3));
-        assert_eq!(a, candidates(&labels, 10, &mut SeedRng::new(3)));
+        let a = seeded_subset(object_points(&labels), 10, &mut SeedRng::new(3));
+        assert_eq!(a, seeded_subset(object_points(&labels), 10, &mut SeedRng::new(3)));
         assert_eq!(a.len(), 10);
         assert!(a.iter().all(|&i| labels[i] == 1 || labels[i] == 2));
         assert!(a.windows(2).all(|w| w[0] < w[1]));
-        assert_eq!(candidates(&labels, 1000, &mut SeedRng::new(3)).len(), 40);
+        assert_eq!(seeded_subset(object_points(&labels), 1000, &mut SeedRng::new(3)).len(), 40);
+    }
+
+    #[test]
+    fn near_gripper_candidates_are_the_query_ball_of_any_class_but_the_embodiment() {
+        // Points 1 cm apart along x from the TCP, every class in turn.
+        let points: Vec<Point3<f64>> = (0..30).map(|i| Point3::new(0.01 * i as f64, 0.0, 1.0)).collect();
+        let cloud = Cloud { colors: vec![[0.0; 3]; points.len()], labels: vec![0; points.len()], points };
+        let labels: Vec<u8> = (0..30).map(|i| PointClass::ALL[i % 5].code()).collect();
+        let near = points_near(&cloud, &labels, &Point3::new(0.0, 0.0, 1.0), 0.105);
+        let want: Vec<usize> = (0..=10).filter(|&i| labels[i] != PointClass::Embodiment.code()).collect();
+        assert_eq!(near, want);
+        assert!(near.iter().any(|&i| labels[i] == PointClass::Background.code()), "the table's points are candidates too");
     }
 }

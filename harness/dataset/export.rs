@@ -121,6 +121,7 @@ pub fn make_shard(
             views: sc.views,
             embodiment: req.embodiment,
             candidates: req.candidates,
+            candidate_rule: req.candidate_rule,
         };
         let mut times = ClipTimes::default();
         let skip =
@@ -157,7 +158,7 @@ pub fn finished(dir: &Path, shard: &PlannedShard) -> Option<ShardReport> {
 
 /// The robot's kinematics, when the embodiment needs them.
 pub fn kinematics_for(embodiment: Embodiment) -> Result<Option<Kinematics>, DatasetError> {
-    if embodiment != Embodiment::Robot {
+    if !embodiment.is_robot() {
         return Ok(None);
     }
     let xml = crate::sim::robot_mjcf().map_err(|e| DatasetError::Setup(format!("the robot's model: {e}")))?;
@@ -312,6 +313,7 @@ pub fn create_dirs(dir: &Path) -> Result<(), DatasetError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::dataset::clip::CandidateRule;
     use std::collections::BTreeMap;
 
     use nalgebra::Isometry3;
@@ -330,6 +332,7 @@ mod tests {
             embodiment: Embodiment::Hand,
             clips_per_scene: per_scene,
             candidates: 512,
+            candidate_rule: CandidateRule::Object,
             clips_per_shard: per_shard,
         }
     }
@@ -418,6 +421,7 @@ mod tests {
             embodiment: Embodiment::Hand,
             clips_per_scene: 4,
             candidates: 512,
+            candidate_rule: CandidateRule::Object,
             clips_per_shard: 64,
         };
         let build = |task_id: &str, seed: u64| {

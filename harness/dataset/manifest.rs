@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-use super::clip::Embodiment;
+use super::clip::{CandidateRule, Embodiment};
 use super::schema::{PointClass, SCHEMA_VERSION};
 use super::shard::ShardShape;
 use super::DatasetError;
@@ -33,6 +33,9 @@ pub struct ExportRequest {
     pub clips_per_scene: u32,
     /// At most this many candidate query points per clip.
     pub candidates: usize,
+    /// Where the candidates come from; manifests made before the rule existed used `object`.
+    #[serde(default)]
+    pub candidate_rule: CandidateRule,
     pub clips_per_shard: usize,
 }
 

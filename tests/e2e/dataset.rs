@@ -243,3 +243,34 @@ fn the_robot_holds_the_grasp_point_or_nothing_does() {
     let (r, n) = (clips(&robot), clips(&none));
     assert!(r.iter().zip(&n).all(|(a, b)| a.seed == b.seed && a.progress == b.progress && a.increments == b.increments));
 }
+
+/// The closed loop's recipe (`--embodiment robot-masked --candidates-from near-gripper`): the
+/// Panda holds the grasp point and is cut out of the cloud as evaluation cuts it, and the
+/// candidates are every scene point within the query radius of the grasp point, whatever it
+/// belongs to, the static ones with the oracle's zero flow.
+#[test]
+fn the_closed_loop_recipe_sees_what_the_closed_loop_sees() {
+    let dir = scratch("export-closed-loop");
+    let (code, text) = export(&dir, "safe-open,mug-pickup", &["--jobs", "1", "--embodiment", "robot-masked", "--candidates-from", "near-gripper"]);
+    assert_eq!(code, 0, "{text}");
+    let made = clips(&dir);
+    assert_eq!(made.len(), 6, "2 training clips and 1 test clip of each task");
+    let dist = |a: [f32; 3], b: [f32; 3]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
+    let mut object_beyond = 0;
+    for c in &made {
+        assert!(c.scene_label.iter().all(|&l| l != PointClass::Embodiment.code()), "the robot is masked out of the cloud");
+        assert!(!c.query.is_empty());
+        for (i, q) in c.query.iter().enumerate() {
+            assert!(dist(*q, c.grasp_point) <= 0.1 + 1e-5, "candidate {i} is {:.3} m from the grasp point", dist(*q, c.grasp_point));
+            if c.query_label[i] != PointClass::ActiveMoving.code() {
+                assert!(c.flow[i].iter().all(|p| dist(*p, *q) < 1e-6), "a static candidate moves");
+            }
+        }
+        let object = [PointClass::ActiveMoving.code(), PointClass::ActiveStatic.code()];
+        let xyz = |p: &[f32; 6]| [p[0], p[1], p[2]];
+        object_beyond +=
+            c.scene.iter().zip(&c.scene_label).filter(|(p, l)| object.contains(l) && dist(xyz(p), c.grasp_point) > 0.1).count();
+    }
+    // The object reaches beyond the ball, so the object rule would have asked about other points.
+    assert!(object_beyond > 0, "every object point is within 10 cm of the grasp point: the test shows nothing");
+}
