@@ -10,7 +10,7 @@ MESA_VERSION := 25.0.7-2~bpo12+1
 BACKPORTS_SOURCES := /etc/apt/sources.list.d/flowbench-bookworm-backports.sources
 export PYO3_PYTHON := $(shell command -v $(PYTHON))
 
-.PHONY: setup apt venv build build-tests install bench perf test test-unit test-e2e test-models gate leaderboard docs dataset train-venv train ablation sim-vs-real clean-venv
+.PHONY: setup apt venv build build-tests install bench perf test test-unit test-e2e test-models gate leaderboard docs dataset dataset-closed-loop train-venv train ablation sim-vs-real clean-venv
 
 setup: apt venv build
 
@@ -137,6 +137,16 @@ dataset: setup
 	mkdir -p results/datasets/reference
 	cp $(DATASET_DIR)/manifest.json results/datasets/reference/manifest.json
 	cp $(DATASET_DIR)/test/shard-00000.npz results/datasets/reference/test-shard-00000.npz
+
+# The closed loop's recipe (docs/baseline.md, "a second recipe"): the same scenes and counts, the
+# Panda at the grasp pose cut out by the evaluation's robot mask, candidates from the closed loop's
+# query ball around the gripper. Into data/closed-loop/ (git-ignored); its manifest is committed.
+CLOSED_LOOP_DIR ?= data/closed-loop
+dataset-closed-loop: setup
+	./target/release/flowbench export --clips-per-task 448 --val 16 --test 16 --clips-per-scene 4 --clips-per-shard 64 --seed 0 --jobs $(DATASET_JOBS) \
+	  --embodiment robot-masked --candidates-from near-gripper --out $(CLOSED_LOOP_DIR)
+	mkdir -p results/datasets/closed-loop
+	cp $(CLOSED_LOOP_DIR)/manifest.json results/datasets/closed-loop/manifest.json
 
 # The training venv (JAX on the CPU, docs/baseline.md): apart from .venv, so a user who only
 # evaluates installs none of it.
