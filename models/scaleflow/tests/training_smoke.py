@@ -11,8 +11,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from scaleflow import network, text
-from scaleflow.train import augment, batch, checkpoint, clips, loop
+from scaleflow import network, text, weights
+from scaleflow.train import augment, batch, checkpoint, clips, loop, snapshot
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 SAMPLE_SHARD = os.path.join(HERE, "..", "..", "..", "results", "datasets", "reference", "test-shard-00000.npz")
@@ -86,6 +86,12 @@ class Resume(unittest.TestCase):
             identity = json.loads(str(np.load(ckpt)["state"]))["identity"]
             with self.assertRaisesRegex(checkpoint.CheckpointError, "differs in seed"):
                 checkpoint.load(ckpt, {**identity, "seed": 1}, None)
+            # The unfinished run's best weights so far load as a weights file.
+            snap = os.path.join(tmp, "snapshot.npz")
+            self.assertEqual(snapshot.main(["--run", os.path.join(tmp, "parts"), "--data", data, "--to", snap]), 0)
+            params, _, vocab, meta = weights.load(snap)
+            self.assertEqual(meta["best_step"], 3)
+            self.assertEqual(vocab, text.vocabulary(c.instruction for c in clips.read_split(data, "train", False, 0)))
             parts = loop.train(run("parts"))
             self.assertEqual(parts["sessions"], 2)
             self.assertFalse(os.path.exists(ckpt))

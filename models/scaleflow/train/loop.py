@@ -54,6 +54,19 @@ def make_step(cfg, opt):
     return step
 
 
+_COMPILED = {}
+
+
+def compiled(cfg, steps, lr):
+    """The optimiser and jitted step of a (config, budget, rate), made once per process: a resumed
+    or repeated run in the same process reuses the compiled step instead of compiling it again."""
+    key = (json.dumps(cfg, sort_keys=True), steps, lr)
+    if key not in _COMPILED:
+        opt = optimiser(steps, lr)
+        _COMPILED[key] = (opt, make_step(cfg, opt))
+    return _COMPILED[key]
+
+
 def batches(train_clips, variant, vocab, cfg, start, steps, size, seed, clocks):
     """The batch of every step from ``start`` on, made in a thread ahead of the step; step k's
     batch depends only on (seed, k), so a run is the same however the thread is scheduled and
@@ -131,7 +144,7 @@ def train(run, stop_after=None, fresh=False):
     val = [augment.evaluation_sample(c, vocab) for c in clips.read_split(run.data_dir, "val", False, run.seed)]
     identity = run.identity(checkpoint.data_fingerprint(clips.shard_paths(run.data_dir, "train") + clips.shard_paths(run.data_dir, "val")))
     cfg = dict(network.DEFAULT_CONFIG)
-    opt = optimiser(run.steps, run.lr)
+    opt, step = compiled(cfg, run.steps, run.lr)
     params = {k: jnp.asarray(v) for k, v in network.init(cfg, len(vocab), run.seed).items()}
     state = opt.init(params)
     progress = checkpoint.Progress()
@@ -145,7 +158,7 @@ def train(run, stop_after=None, fresh=False):
         print(f"{run.variant_name}: resuming at step {progress.step} of {run.steps} from {ckpt}")
     progress.sessions += 1
     until = run.steps if stop_after is None else min(run.steps, progress.step + stop_after)
-    params, state = steps(run, identity, cfg, opt, params, state, progress, train_clips, vocab, val, until)
+    params, state = steps(run, identity, cfg, step, params, state, progress, train_clips, vocab, val, until)
     if progress.step < run.steps:
         checkpoint.save(ckpt, identity, params, state, progress)
         print(f"{run.variant_name}: stopped at step {progress.step} of {run.steps}; the next run resumes from {ckpt}")
@@ -166,10 +179,10 @@ def finished(out_dir, identity):
     return meta if all(meta.get(k) == v for k, v in identity.items()) else None
 
 
-def steps(run, identity, cfg, opt, params, state, progress, train_clips, vocab, val, until):
+def steps(run, identity, cfg, step, params, state, progress, train_clips, vocab, val, until):
     """Steps ``progress.step`` to ``until``: validation every ``eval_every``, a checkpoint every
     ``checkpoint_every``. The step is waited for, so the clocks split data from compute."""
-    step, key, clocks = make_step(cfg, opt), jax.random.PRNGKey(run.seed), progress.clocks
+    key, clocks = jax.random.PRNGKey(run.seed), progress.clocks
     ckpt = os.path.join(run.out_dir, checkpoint.FILE)
     feed = batches(train_clips, run.variant, vocab, cfg, progress.step, until, run.batch_size, run.seed, clocks)
     bar = tqdm(total=run.steps, initial=progress.step, desc=run.variant_name, unit="step")
