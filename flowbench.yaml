@@ -75,8 +75,9 @@ policy:
   short_rule_target_m: 0.05
 control:
   # joint: Pinocchio IK per waypoint, Ruckig joint segments, joint impedance + the engine's bias
-  # forces. osc: Ruckig Cartesian segments tracked by robosuite's own operational-space controller
-  # (MuJoCo only; docs/controllers.md).
+  # forces. osc: Ruckig Cartesian segments tracked by flowbench's operational-space law (Deoxys's
+  # OSC_POSE, both engines). osc-robosuite: the same segments tracked by robosuite's own
+  # operational-space controller (MuJoCo only; what osc meant before). docs/controllers.md.
   controller: joint
   # Validated but not read yet: both engines step at the 2 ms of robosuite's world.
   physics_dt_s: 0.002
@@ -101,6 +102,16 @@ control:
     # ideal_path draws more seeds, up to max_seeds, while the best configuration so far has the
     # arm in the camera's line of sight to the gripper (the query points would be hidden).
     max_seeds: 48
+  # The osc controller's gains, recorded in config.json only when it runs: Deoxys's
+  # osc-pose-controller.yml stiffnesses (1/s², times the task-space inertia; damped at 2√kp) and
+  # residual mass on the wrist's diagonal, robosuite's nullspace posture stiffness, and the whole
+  # task-space inertia rather than Deoxys's decoupled position and orientation.
+  osc:
+    kp_translation: 150
+    kp_rotation: 250
+    residual_mass: [0, 0, 0, 0, 0.1, 0.5, 0.5]
+    posture_kp: 10
+    decoupled: false
 video:
   # flowbench render and run.videos: an animated GIF seen from a fixed viewer camera (MuJoCo only).
   # At most 640x480 (MuJoCo's offscreen buffer); the overlay's lines and dots grow with the

@@ -34,6 +34,8 @@ variants:
     set: {policy.plan_step: 1}
   - label: no-5cm-rule
     set: {policy.short_rule: false}
+  # The paper's real robot's controller: Deoxys's operational-space law, flowbench's native `osc`
+  # (robosuite's OSC is `osc-robosuite`; docs/controllers.md).
   - label: osc
     set: {control.controller: osc}
   # RealSense-like depth noise, σ(z) = depth_noise_m · z²: 2 and 5 mm at 1 m.

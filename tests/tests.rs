@@ -42,6 +42,8 @@ mod lift2d;
 mod noisy;
 #[path = "e2e/oracle.rs"]
 mod oracle;
+#[path = "e2e/osc.rs"]
+mod osc;
 #[path = "e2e/perception.rs"]
 mod perception;
 #[path = "e2e/perf.rs"]

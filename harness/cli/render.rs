@@ -29,7 +29,7 @@ pub struct RenderArgs {
     /// Physics backend (run.backend); videos need mujoco.
     #[arg(long)]
     backend: Option<String>,
-    /// joint or osc (control.controller).
+    /// joint, osc or osc-robosuite (control.controller).
     #[arg(long)]
     controller: Option<String>,
     /// The GIF to write (default: <task>-t<trial>.gif, or <task>-s<seed>.gif).

@@ -8,7 +8,7 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use serde_json::Value;
 
-use flowbench::config::{config_diff, config_hash, load_config, Config};
+use flowbench::config::{config_diff, config_hash, load_config, recorded_before_native_osc, Config, RENAMED_OSC};
 use flowbench::report::reproduce::{compare_episodes, match_line, Verdict};
 use flowbench::report::run_summary::{read_run, RunDir};
 use flowbench::results::provenance::tasks_sha256;
@@ -78,6 +78,9 @@ pub fn reproduce_command(args: ReproduceArgs) -> Result<ExitCode> {
 fn check_config(saved: &Path, committed: &RunDir, recorded: &Value) -> Result<()> {
     let raw: Value = serde_json::from_str(&std::fs::read_to_string(saved).with_context(|| format!("cannot read {}", saved.display()))?)
         .with_context(|| format!("{} is not JSON", saved.display()))?;
+    if recorded_before_native_osc(&raw) {
+        bail!("{} cannot be reproduced as it is: {RENAMED_OSC}", saved.display());
+    }
     let diff = config_diff(&raw, recorded);
     if !diff.is_empty() {
         bail!("the current code reads the run's config differently ({}); it cannot reproduce {}", diff.join(", "), saved.display());

@@ -6,7 +6,7 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use serde_json::Value;
 
-use flowbench::config::{config_diff, load_config, Config};
+use flowbench::config::{config_diff, load_config, recorded_before_native_osc, Config, RENAMED_OSC};
 use flowbench::results::provenance::utc_timestamp;
 use flowbench::results::store::read_episodes;
 use flowbench::run::plan::RunPlan;
@@ -36,7 +36,7 @@ pub struct RunArgs {
     /// Base seed (run.seed).
     #[arg(long)]
     seed: Option<u64>,
-    /// How the arm executes a plan: joint or osc (control.controller).
+    /// How the arm executes a plan: joint, osc or osc-robosuite (control.controller).
     #[arg(long)]
     controller: Option<String>,
     /// Output directory (default: results/runs/<time>-<backend>-<model>).
@@ -110,6 +110,11 @@ fn resumed_config(args: &RunArgs, dir: &std::path::Path) -> Result<(Config, Valu
     let saved = dir.join("config.json");
     if !saved.is_file() {
         bail!("--resume: no run to resume (no config.json) in {}", dir.display());
+    }
+    let raw: Value = serde_json::from_str(&std::fs::read_to_string(&saved).with_context(|| format!("cannot read {}", saved.display()))?)
+        .with_context(|| format!("{} is not JSON", saved.display()))?;
+    if recorded_before_native_osc(&raw) {
+        bail!("--resume: {RENAMED_OSC} into a new folder, {}", dir.display());
     }
     let (old_cfg, old) = load_config(&saved, None, &[])?;
     let (cfg, new) = args.config.load_over(&saved, args.overrides())?;

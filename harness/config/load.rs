@@ -9,6 +9,7 @@ use super::overrides::apply_set;
 use super::rules::validate_config;
 use super::run::EXECUTION_KEYS;
 use super::{Config, TASK_DEFINITIONS_KEY};
+use crate::control::config::ControllerKind;
 use crate::sim::python::project_root;
 use crate::spec::field::FieldError;
 use crate::spec::load::{read, SpecError, Tasks};
@@ -58,7 +59,30 @@ pub fn load_config_flagged(
             run.remove(key);
         }
     }
+    without_unused_knobs(&mut resolved);
     Ok((config, resolved))
+}
+
+/// Whether a recorded config (a run's `config.json`) ran robosuite's OSC under its old name:
+/// `control.controller: osc` from before the native OSC, whose runs record its gains
+/// (`control.osc`). Read now, it would run the native controller instead.
+pub fn recorded_before_native_osc(recorded: &Value) -> bool {
+    let control = &recorded["control"];
+    control["controller"].as_str() == Some(ControllerKind::Osc.as_str()) && control.get("osc").is_none()
+}
+
+/// What to say of such a config, and what to do.
+pub const RENAMED_OSC: &str = "it ran `control.controller: osc` before the native OSC existed, which was robosuite's \
+     controller, now `osc-robosuite` (docs/controllers.md); rerun its config with --set control.controller=osc-robosuite";
+
+/// Takes out of a resolved tree the knobs its run cannot read: `control.osc` unless the native
+/// OSC runs. Its gains change no other controller's episode, and every config recorded before the
+/// knob existed (every committed result's) keeps its hash and still reproduces.
+pub fn without_unused_knobs(tree: &mut Value) {
+    let Some(control) = tree.get_mut("control").and_then(Value::as_object_mut) else { return };
+    if control.get("controller").and_then(Value::as_str) != Some(ControllerKind::Osc.as_str()) {
+        control.remove("osc");
+    }
 }
 
 /// The tasks a config runs: its recorded `task_definitions` when it has them (a worker runs
@@ -337,6 +361,8 @@ mod tests {
         assert_eq!(c0.control.controller, ControllerKind::Joint, "joint is the default");
         let (c, _) = load_config(&base(), None, &sets(&["control.controller=osc"])).unwrap();
         assert_eq!(c.control.controller, ControllerKind::Osc);
+        let (c, _) = load_config(&base(), None, &sets(&["control.controller=osc-robosuite"])).unwrap();
+        assert_eq!(c.control.controller, ControllerKind::OscRobosuite);
         assert_ne!(config_hash(&v), config_hash(&v0));
         // A string knob takes the text as written.
         let (c, _) = load_config(&base(), None, &sets(&["run.model=null"])).unwrap();
@@ -420,9 +446,37 @@ mod tests {
             assert!(matches!(&e, SpecError::Invalid { field: f, .. } if f == field), "{arg}: {msg}");
             assert!(msg.contains(&format!("--set {arg}")), "{msg}");
         }
-        // robosuite's OSC exists only on MuJoCo.
-        let e = load_config(&base(), None, &sets(&["control.controller=osc", "run.backend=sapien"])).unwrap_err();
+        // robosuite's OSC exists only on MuJoCo; the native one on every backend.
+        let e = load_config(&base(), None, &sets(&["control.controller=osc-robosuite", "run.backend=sapien"])).unwrap_err();
         assert!(matches!(&e, SpecError::Invalid { field, .. } if field == "control.controller"), "{e}");
+        assert!(load_config(&base(), None, &sets(&["control.controller=osc", "run.backend=sapien"])).is_ok());
+        let e = load_config(&base(), None, &sets(&["control.osc.kp_rotation=-1"])).unwrap_err();
+        assert!(matches!(&e, SpecError::Invalid { field, .. } if field == "control.osc.kp_rotation"), "{e}");
+    }
+
+    #[test]
+    fn the_osc_gains_are_recorded_only_when_the_native_osc_runs() {
+        let (_, joint) = load_config(&base(), None, &[]).unwrap();
+        assert!(joint["control"].get("osc").is_none(), "a joint run records no OSC gains: {}", joint["control"]);
+        // Its hash is the one every joint run recorded before the knob: the committed baseline's.
+        let committed_path = root().join("results/baselines/oracle-mujoco/config.json");
+        let (_, committed) = load_config(&committed_path, None, &[]).unwrap();
+        let raw: Value = serde_json::from_str(&std::fs::read_to_string(&committed_path).unwrap()).unwrap();
+        assert_eq!(config_diff(&raw, &committed), Vec::<String>::new());
+        for controller in ["osc-robosuite", "joint"] {
+            let (_, v) =
+                load_config(&base(), None, &sets(&[&format!("control.controller={controller}"), "control.osc.kp_translation=99"])).unwrap();
+            assert!(v["control"].get("osc").is_none(), "{controller}");
+        }
+        let (c, osc) = load_config(&base(), None, &sets(&["control.controller=osc", "control.osc.kp_translation=99"])).unwrap();
+        assert_eq!((c.control.osc.kp_translation, &osc["control"]["osc"]["kp_translation"]), (99.0, &serde_json::json!(99.0)));
+        assert!(!recorded_before_native_osc(&osc) && !recorded_before_native_osc(&joint));
+        let mut renamed = osc.clone();
+        renamed["control"].as_object_mut().unwrap().remove("osc");
+        assert!(recorded_before_native_osc(&renamed), "an osc run recorded without the native gains is robosuite's");
+        // A recorded osc run's config reads back with its gains as it wrote them.
+        let (_, again) = load_config(&temp_file("osc-run", &osc.to_string()), None, &[]).unwrap();
+        assert_eq!(config_diff(&osc["control"], &again["control"]), Vec::<String>::new());
     }
 
     #[test]

@@ -17,7 +17,7 @@ use serde_json::Value;
 
 pub use diff::config_diff;
 pub use hash::{config_hash, sha256_hex};
-pub use load::{load_config, load_config_flagged, tasks_of};
+pub use load::{load_config, load_config_flagged, recorded_before_native_osc, tasks_of, RENAMED_OSC};
 
 use crate::control::config::ControlConfig;
 use crate::flow::config::FlowConfig;

@@ -14,10 +14,10 @@ pub(super) fn validate_config(c: &Config) -> Result<(), FieldError> {
     c.flow.validate().map_err(|e| e.within("flow"))?;
     c.policy.validate().map_err(|e| e.within("policy"))?;
     let backend = c.run.backend;
-    if c.control.controller == ControllerKind::Osc && !backend.has_osc() {
+    if c.control.controller == ControllerKind::OscRobosuite && !backend.has_robosuite_osc() {
         return Err(FieldError::new(
             "control.controller",
-            format!("`osc` (robosuite's controller) needs run.backend mujoco, got `{backend}`"),
+            format!("`osc-robosuite` (robosuite's controller) needs run.backend mujoco, got `{backend}`; `osc` runs on every backend"),
         ));
     }
     c.control.validate().map_err(|e| e.within("control"))?;

@@ -8,7 +8,8 @@ use crate::spec::field::{at_least_one, non_negative, positive, FieldError};
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ControlConfig {
-    /// How the arm tracks the plan's TCP targets: joint tracking or robosuite's OSC (docs/controllers.md).
+    /// How the arm tracks the plan's TCP targets: joint tracking, the native operational-space
+    /// controller, or robosuite's (docs/controllers.md).
     pub controller: ControllerKind,
     /// Validated but read by nothing: the engines fix their own physics step. Kept because it is
     /// part of every recorded config.json, so of every committed config hash.
@@ -20,6 +21,11 @@ pub struct ControlConfig {
     pub kd: [f64; 7],
     pub ik: IkConfig,
     pub grasp: GraspConfig,
+    /// The native OSC's gains (`controller: osc`). Defaulted, and recorded in config.json only
+    /// when that controller runs (`config::load`), so a run of another controller hashes as it
+    /// did before the knob existed.
+    #[serde(default)]
+    pub osc: OscConfig,
 }
 
 impl ControlConfig {
@@ -38,27 +44,78 @@ impl ControlConfig {
             }
         }
         self.ik.validate().map_err(|e| e.within("ik"))?;
-        self.grasp.validate().map_err(|e| e.within("grasp"))
+        self.grasp.validate().map_err(|e| e.within("grasp"))?;
+        self.osc.validate().map_err(|e| e.within("osc"))
     }
 }
 
 /// The controller that executes a plan: `joint` (Pinocchio IK, Ruckig joint segments, joint
-/// impedance) or `osc` (Ruckig Cartesian segments tracked by robosuite's operational-space
-/// controller; MuJoCo only).
+/// impedance), `osc` (Ruckig Cartesian segments tracked by flowbench's own operational-space law,
+/// Deoxys's OSC_POSE, on either engine) or `osc-robosuite` (the same segments tracked by
+/// robosuite's OSC; MuJoCo only; what `osc` meant before the native one).
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum ControllerKind {
     Joint,
     Osc,
+    #[serde(rename = "osc-robosuite")]
+    OscRobosuite,
 }
 
 impl ControllerKind {
-    /// The config value (`joint`, `osc`).
+    /// The config value (`joint`, `osc`, `osc-robosuite`).
     pub fn as_str(self) -> &'static str {
         match self {
             ControllerKind::Joint => "joint",
             ControllerKind::Osc => "osc",
+            ControllerKind::OscRobosuite => "osc-robosuite",
         }
+    }
+}
+
+/// The native OSC's gains (`control.osc`). The defaults are Deoxys's `osc-pose-controller.yml`
+/// (the paper's real robot) and robosuite's nullspace gain; the damping is Deoxys's, 2√kp, not a
+/// knob (docs/controllers.md).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct OscConfig {
+    /// Translational stiffness, 1/s²: the law scales it by the task-space inertia, so it is the
+    /// square of the natural frequency whatever the arm's pose.
+    pub kp_translation: f64,
+    /// Rotational stiffness, 1/s², on Deoxys's orientation error (about half the angle).
+    pub kp_rotation: f64,
+    /// Added to the mass matrix's diagonal before anything is computed from it, kg·m² per joint.
+    pub residual_mass: [f64; 7],
+    /// Stiffness of the nullspace pull towards the configuration the controller took over at,
+    /// 1/s² (robosuite's form: mass-weighted, critically damped).
+    pub posture_kp: f64,
+    /// Position and orientation each through its own task-space inertia, as Deoxys and robosuite
+    /// do, instead of through the whole one (docs/controllers.md: on robosuite's Panda this lets
+    /// the two parts push each other).
+    pub decoupled: bool,
+}
+
+impl Default for OscConfig {
+    fn default() -> Self {
+        Self {
+            kp_translation: 150.0,
+            kp_rotation: 250.0,
+            residual_mass: [0.0, 0.0, 0.0, 0.0, 0.1, 0.5, 0.5],
+            posture_kp: 10.0,
+            decoupled: false,
+        }
+    }
+}
+
+impl OscConfig {
+    fn validate(&self) -> Result<(), FieldError> {
+        non_negative("kp_translation", self.kp_translation)?;
+        non_negative("kp_rotation", self.kp_rotation)?;
+        non_negative("posture_kp", self.posture_kp)?;
+        for (i, m) in self.residual_mass.iter().enumerate() {
+            non_negative(&format!("residual_mass[{i}]"), *m)?;
+        }
+        Ok(())
     }
 }
 
@@ -129,8 +186,21 @@ mod tests {
         let mut c = base.clone();
         c.ik.max_iters = 0;
         assert_eq!(c.validate().unwrap_err(), FieldError::new("ik.max_iters", "must be at least 1"));
-        let mut c = base;
+        let mut c = base.clone();
         c.grasp.max_seeds = 1;
         assert_eq!(c.validate().unwrap_err().field, "grasp.max_seeds");
+        assert_eq!(base.osc, OscConfig::default(), "a config without control.osc gets Deoxys's gains");
+        let mut c = base;
+        c.osc.residual_mass[6] = -0.5;
+        assert_eq!(c.validate().unwrap_err().field, "osc.residual_mass[6]");
+    }
+
+    #[test]
+    fn controller_names_are_the_config_values() {
+        for k in [ControllerKind::Joint, ControllerKind::Osc, ControllerKind::OscRobosuite] {
+            assert_eq!(serde_json::to_value(k).unwrap(), serde_json::json!(k.as_str()));
+            assert_eq!(serde_json::from_value::<ControllerKind>(serde_json::json!(k.as_str())).unwrap(), k);
+        }
+        assert!(serde_json::from_value::<ControllerKind>(serde_json::json!("osc_robosuite")).is_err());
     }
 }

@@ -4,6 +4,8 @@ use super::controller::Controller;
 use super::joint::JointController;
 use super::kinematics::Kinematics;
 use super::osc::OscController;
+use super::osc_law::OscGains;
+use super::osc_robosuite::RobosuiteOscController;
 use crate::control::config::{ControlConfig, ControllerKind};
 use crate::sim::{Engine, SimError};
 
@@ -17,6 +19,7 @@ pub fn controller_for<'a>(
 ) -> Result<Box<dyn Controller + 'a>, SimError> {
     Ok(match cfg.controller {
         ControllerKind::Joint => Box::new(JointController::new(cfg, kin, q_grasp)),
-        ControllerKind::Osc => Box::new(OscController::new(cfg, engine)?),
+        ControllerKind::Osc => Box::new(OscController::new(cfg, OscGains::from_config(&cfg.osc), engine)?),
+        ControllerKind::OscRobosuite => Box::new(RobosuiteOscController::new(cfg, engine)?),
     })
 }

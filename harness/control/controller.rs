@@ -1,6 +1,6 @@
 //! The `Controller` trait: what executes a plan's TCP targets on the engine, so the episode loop
-//! is the same for joint tracking and for robosuite's operational-space control. The controllers
-//! (`joint`, `osc`) implement it; `configured` picks one.
+//! is the same for joint tracking and for operational-space control. The controllers (`joint`,
+//! `osc`, `osc_robosuite`) implement it; `configured` picks one.
 
 use nalgebra::Isometry3;
 

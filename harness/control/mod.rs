@@ -1,5 +1,6 @@
 //! Control: kinematics (Pinocchio), jerk-limited trajectories (Ruckig), the controllers that
-//! execute a plan (joint tracking, robosuite's OSC), and the scripted grasp phase.
+//! execute a plan (joint tracking, the native OSC and its law, robosuite's OSC), and the scripted
+//! grasp phase.
 
 pub mod config;
 pub mod configured;
@@ -8,5 +9,7 @@ pub mod grasp;
 pub mod joint;
 pub mod kinematics;
 pub mod osc;
+pub mod osc_law;
+pub mod osc_robosuite;
 pub mod tracking;
 pub mod trajectory;

@@ -114,9 +114,17 @@ impl CartesianSegment {
 
     /// The TCP pose reference at time `t` (clamped to the segment).
     pub fn at(&self, t: f64) -> Isometry3<f64> {
-        let (s, _, _) = self.traj.at_time(t.clamp(0.0, self.duration_s));
+        self.reference(t).0
+    }
+
+    /// The TCP pose reference at time `t` (clamped to the segment) and its velocity: linear and
+    /// angular, world frame (zero outside the segment, which starts and ends at rest).
+    pub fn reference(&self, t: f64) -> (Isometry3<f64>, Vector3<f64>, Vector3<f64>) {
+        let (s, v, _) = self.traj.at_time(t.clamp(0.0, self.duration_s));
         let p = self.from.translation.vector + self.dir * s[0];
-        Isometry3::from_parts(Translation3::from(p), UnitQuaternion::from_scaled_axis(self.axis * s[1]) * self.from.rotation)
+        let pose = Isometry3::from_parts(Translation3::from(p), UnitQuaternion::from_scaled_axis(self.axis * s[1]) * self.from.rotation);
+        // A screw motion about a fixed axis: the angular velocity is that axis times the rate.
+        (pose, self.dir * v[0], self.axis * v[1])
     }
 }
 
@@ -164,6 +172,15 @@ mod tests {
             assert!(dp / dt <= FRANKA_CART_TRANS[0] * 0.2 * 1.001 && dr.to_radians() / dt <= FRANKA_CART_ROT[0] * 0.2 * 1.001);
             let off = x0.translation.vector - a.translation.vector;
             assert!((off - dir * off.dot(&dir)).norm() < 1e-12);
+        }
+        // The velocity is the path's derivative (central differences, mid-segment).
+        for k in [n / 4, n / 2, 3 * n / 4] {
+            let t = dt * f64::from(k);
+            let (_, v, w) = s.reference(t);
+            let (x0, x1) = (s.at(t - dt / 2.0), s.at(t + dt / 2.0));
+            let dv = (x1.translation.vector - x0.translation.vector) / dt - v;
+            let dw = (x1.rotation * x0.rotation.inverse()).scaled_axis() / dt - w;
+            assert!(dv.norm() < 1e-3 * v.norm().max(1e-3) && dw.norm() < 1e-3 * w.norm().max(1e-3), "{dv} {dw}");
         }
         // No motion is a segment of no time that holds the pose; a tiny one plans too.
         let z = CartesianSegment::plan(&a, &a, 0.2).unwrap();

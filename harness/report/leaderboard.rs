@@ -166,6 +166,8 @@ pub fn eval_hash(config: &serde_json::Value) -> String {
         Ok(typed) => serde_json::to_value(&typed).unwrap_or_else(|_| config.clone()),
         Err(_) => config.clone(),
     };
+    // As config.json records it: no knobs the run's controller does not read.
+    crate::config::load::without_unused_knobs(&mut c);
     if let Some(run) = c.get_mut("run").and_then(|r| r.as_object_mut()) {
         for key in NOT_EVALUATION {
             run.remove(key);

@@ -2,6 +2,7 @@
 //! and their supervisors (on this machine, or as tasks on a Ray cluster), resumable results,
 //! progress, per-stage timings, and rollout videos.
 
+pub mod controller_cost;
 pub mod episode;
 pub mod floor;
 pub mod perf;

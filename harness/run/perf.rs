@@ -10,6 +10,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 
+use super::controller_cost::{controller_cost_rows, measure_controller_cost, ControllerCost};
 use super::floor::{floor_tasks, measure_floor, summarize_floor, FloorError, FloorSample, FloorSummary};
 use super::plan::RunPlan;
 use super::progress::ProgressMode;
@@ -281,13 +282,24 @@ fn floor_table(samples: &[FloorSample]) -> String {
     md
 }
 
-/// The floor episodes of the plan's tasks; `None`, with a note, on an engine without a floor.
-fn engine_floor(plan: &PerfPlan) -> Result<Option<(Vec<FloorSample>, FloorSummary)>> {
-    let planned: Vec<String> = match &plan.cfg.run.tasks {
+/// The plan's tasks, in order.
+fn planned(plan: &PerfPlan) -> Vec<String> {
+    match &plan.cfg.run.tasks {
         Some(ids) => ids.iter().map(|t| t.as_str().to_string()).collect(),
         None => plan.tasks.ids().into_iter().map(String::from).collect(),
-    };
-    let ids = floor_tasks(&planned);
+    }
+}
+
+/// The OSC's cost beside the joint controller's, on the floor's tasks.
+fn controller_cost(plan: &PerfPlan) -> Result<Vec<ControllerCost>> {
+    let ids = floor_tasks(&planned(plan));
+    eprintln!("perf: the OSC against the joint controller on {}", ids.join(", "));
+    measure_controller_cost(&plan.cfg, &plan.tasks, &ids).context("the controllers' cost")
+}
+
+/// The floor episodes of the plan's tasks; `None`, with a note, on an engine without a floor.
+fn engine_floor(plan: &PerfPlan) -> Result<Option<(Vec<FloorSample>, FloorSummary)>> {
+    let ids = floor_tasks(&planned(plan));
     eprintln!("perf: the engine floor on {}", ids.join(", "));
     match measure_floor(&plan.cfg, &plan.tasks, &ids) {
         Ok(samples) => Ok(summarize_floor(&samples).map(|s| (samples, s))),
@@ -337,6 +349,7 @@ pub fn perf(
     rows.extend(export_rows(&speed));
     let floor = engine_floor(plan)?;
     rows.extend(floor.as_ref().map(|(_, f)| floor_rows(f)).unwrap_or_default());
+    rows.extend(controller_cost_rows(&controller_cost(plan)?));
     rows.push(Row::new("load_avg_1m_before", None, load_before, "load"));
     rows.push(Row::new("load_avg_1m_after", None, load_1m(), "load"));
     rows.push(Row::new("cores", None, super::runner::default_jobs() as f64, "cores"));
@@ -352,7 +365,7 @@ pub fn perf(
     }
     std::fs::write(out.join("perf.csv"), csv(&rows)).with_context(|| format!("writing {}", out.join("perf.csv").display()))?;
     let header = format!(
-        "# flowbench perf, {} on {}\n\n`flowbench perf --trials {}{} --jobs {}`: the oracle on MuJoCo. Stage times are wall ms per policy step (setup amortised), summed over the run's episodes; `other` is what no named stage covers. `overhead_over_engine` = other / (scene + render + physics); `harness_over_engine` counts cloud, reference, kabsch, ik and ruckig as harness too; `worker_busy_share` is the share of the workers' wall time spent inside episodes; `cores_used` = the workers' CPU time / wall time (what the shared machine gave the run). The engine floor: a few tasks' trial 0 run again in the perf process, then the bare engine (a Python loop over `mj_step`, the observation's render pass) on the same scene for the same physics steps and renders; `episode_over_floor` = the episodes' wall time / the floor's. The machine's 1-minute load average was {:.1} before and {:.1} after (2 cores, shared).",
+        "# flowbench perf, {} on {}\n\n`flowbench perf --trials {}{} --jobs {}`: the oracle on MuJoCo. Stage times are wall ms per policy step (setup amortised), summed over the run's episodes; `other` is what no named stage covers. `overhead_over_engine` = other / (scene + render + physics); `harness_over_engine` counts cloud, reference, kabsch, ik and ruckig as harness too; `worker_busy_share` is the share of the workers' wall time spent inside episodes; `cores_used` = the workers' CPU time / wall time (what the shared machine gave the run). The engine floor: a few tasks' trial 0 run again in the perf process, then the bare engine (a Python loop over `mj_step`, the observation's render pass) on the same scene for the same physics steps and renders; `episode_over_floor` = the episodes' wall time / the floor's. The same tasks' trial 0 under the joint controller and the native OSC, in the perf process: `osc_over_joint_episode_s` = the OSC's episodes' wall time / the joint controller's. The machine's 1-minute load average was {:.1} before and {:.1} after (2 cores, shared).",
         utc_timestamp(started),
         machine(),
         cfg.run.trials,

@@ -30,6 +30,9 @@ fn miss_reason(r: &Row, rows: &[Row], floor: Option<&FloorSummary>) -> String {
     if r.metric == "export_clips_per_s" {
         return export_gap(r, rows);
     }
+    if r.metric == "osc_over_joint_episode_s" {
+        return osc_gap(rows);
+    }
     if r.metric.starts_with("plugin_call_ms") {
         return "; the figure is the whole call of a plugin that does almost nothing: the arrays' trip to the plugin's process and back"
             .into();
@@ -94,6 +97,18 @@ fn export_gap(r: &Row, rows: &[Row]) -> String {
         _ => String::new(),
     };
     format!("; per clip the workers spend most in {}{budget}", top.join(" and "))
+}
+
+/// What the OSC's physics step costs against the joint controller's: the task state it reads and
+/// the inverses it solves at every step are the difference.
+fn osc_gap(rows: &[Row]) -> String {
+    let us = |c: &str| rows.iter().find(|x| x.metric == format!("controller_physics_us_per_step.{c}")).map(|x| x.value);
+    match (us("osc"), us("joint")) {
+        (Some(osc), Some(joint)) => format!(
+            "; a physics step costs {osc:.1} µs under the OSC against {joint:.1} µs under the joint controller (the task state it reads and the inverses it solves at every step)"
+        ),
+        _ => String::new(),
+    }
 }
 
 /// The stage that takes the largest share of the run's episode time.

@@ -37,9 +37,9 @@ impl Backend {
         self == Backend::Mujoco
     }
 
-    /// Whether it has robosuite's operational-space controller (`control.controller: osc`),
-    /// which drives a MuJoCo model.
-    pub fn has_osc(self) -> bool {
+    /// Whether it has robosuite's operational-space controller (`control.controller:
+    /// osc-robosuite`), which drives a MuJoCo model. The native `osc` runs on every backend.
+    pub fn has_robosuite_osc(self) -> bool {
         self == Backend::Mujoco
     }
 }
@@ -79,8 +79,8 @@ mod tests {
     }
 
     #[test]
-    fn only_mujoco_has_cloth_viewer_cameras_and_osc() {
-        assert!(Backend::Mujoco.models_cloth() && Backend::Mujoco.renders_views() && Backend::Mujoco.has_osc());
-        assert!(!Backend::Sapien.models_cloth() && !Backend::Sapien.renders_views() && !Backend::Sapien.has_osc());
+    fn only_mujoco_has_cloth_viewer_cameras_and_robosuite_osc() {
+        assert!(Backend::Mujoco.models_cloth() && Backend::Mujoco.renders_views() && Backend::Mujoco.has_robosuite_osc());
+        assert!(!Backend::Sapien.models_cloth() && !Backend::Sapien.renders_views() && !Backend::Sapien.has_robosuite_osc());
     }
 }

@@ -13,7 +13,7 @@ pub mod versions;
 
 use std::path::PathBuf;
 
-use nalgebra::{Isometry3, Point3, Unit, Vector3};
+use nalgebra::{Isometry3, Point3, SMatrix, Unit, Vector3};
 
 pub use backend::Backend;
 
@@ -55,6 +55,22 @@ pub struct ArmState {
     pub q: [f64; 7],
     pub qd: [f64; 7],
     pub bias: [f64; 7],
+}
+
+/// What an operational-space law needs of the arm besides its joint state, read at the same
+/// instant: the TCP's pose, its Jacobian and the arm's joint-space inertia. Each engine takes
+/// them from the model it steps (docs/controllers.md), and only `Engine::run_task` reads them, so
+/// a law that does not need them pays nothing.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TaskState {
+    /// The TCP (robosuite's `grip_site`) in the base frame, as `Engine::tcp_pose` reads it.
+    pub tcp: Isometry3<f64>,
+    /// The TCP's twist per joint velocity: linear rows first, then angular, both in world axes,
+    /// the linear part at the TCP's origin.
+    pub jacobian: SMatrix<f64, 6, 7>,
+    /// The arm's 7×7 block of the joint-space mass matrix, the motors' armature included (the
+    /// fingers ride on the hand's inertia, as if locked).
+    pub mass: SMatrix<f64, 7, 7>,
 }
 
 /// One rendered view: linear depth (metres along the optical axis), segmentation labels (see
@@ -116,10 +132,13 @@ pub trait Engine {
 
     /// Advances `steps` physics steps; before each, `law(time, state)` gives the arm torques.
     fn run(&mut self, steps: usize, law: &mut dyn FnMut(f64, &ArmState) -> [f64; 7]) -> Result<(), SimError>;
+    /// As `run`, with the arm's `TaskState` handed to the law too, read before each step.
+    fn run_task(&mut self, steps: usize, law: &mut dyn FnMut(f64, &ArmState, &TaskState) -> [f64; 7]) -> Result<(), SimError>;
     /// Advances `steps` physics steps with the engine's own operational-space controller driving
     /// the TCP towards `reference(time)` (a base-frame pose, sampled before each step). Its torques
-    /// carry their own gravity and bias compensation. On MuJoCo this is robosuite's OSC, whose
-    /// nullspace posture is the arm's configuration at the first call (docs/controllers.md).
+    /// carry their own gravity and bias compensation. On MuJoCo this is robosuite's OSC
+    /// (`control.controller: osc-robosuite`), whose nullspace posture is the arm's configuration
+    /// at the first call (docs/controllers.md); SAPIEN has none.
     fn run_pose(&mut self, steps: usize, reference: &mut dyn FnMut(f64) -> Isometry3<f64>) -> Result<(), SimError>;
     fn render(&mut self, rgb: bool) -> Result<Frame, SimError>;
     /// An RGB image (row-major, row 0 at the top, 3 bytes a pixel) from a viewer camera, for

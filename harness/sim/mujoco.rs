@@ -11,14 +11,16 @@ use pyo3::prelude::*;
 use pyo3::types::PyModule;
 
 use super::python::{describe, init};
-use super::{mjcf, ArmState, Backend, Engine, EngineTime, Frame, SimError};
+use super::{mjcf, ArmState, Backend, Engine, EngineTime, Frame, SimError, TaskState};
 use crate::scene::{Fingers, SceneDesc};
 
 mod floor;
 mod model;
 mod render;
+mod task;
 use model::{f64s, ints, Names, RobotIndices};
 use render::{DepthMap, View, ViewerState};
+use task::{TaskIndex, TaskReader};
 
 /// Finger position targets: joint 1 opens towards +, joint 2 towards − (robosuite's gripper).
 const FINGER_OPEN_M: f64 = 0.04;
@@ -39,8 +41,9 @@ pub fn robot_mjcf() -> Result<&'static str, SimError> {
     r.as_deref().map_err(|e| SimError::Python(e.clone()))
 }
 
-/// A control law that may call into Python: (interpreter, time, arm state) → motor torques.
-type PyTorques<'a> = dyn FnMut(Python<'_>, f64, &ArmState) -> PyResult<[f64; 7]> + 'a;
+/// A control law that may call into Python: (interpreter, time, arm state, the task state when
+/// the loop reads it) → motor torques.
+type PyTorques<'a> = dyn FnMut(Python<'_>, f64, &ArmState, Option<&TaskState>) -> PyResult<[f64; 7]> + 'a;
 
 pub struct MujocoEngine {
     mj: Py<PyModule>,
@@ -64,6 +67,7 @@ pub struct MujocoEngine {
     finger_dof: [usize; 2],
     finger_ctrl: [usize; 2],
     tcp_site: usize,
+    task_index: TaskIndex,
     bodies: HashMap<String, usize>,
     joints: HashMap<String, usize>,
     flex: HashMap<String, usize>,
@@ -100,6 +104,7 @@ impl MujocoEngine {
                 RobotIndices::of(&m)?;
             let Names { bodies, nbody, robot_labels, joints, flex, equalities, geom_body } = Names::of(&mj, &m)?;
             let dt: f64 = m.getattr("opt")?.getattr("timestep")?.extract()?;
+            let task_index = TaskIndex::of(&m, arm_dof, tcp_site)?;
             mj.getattr("mj_forward")?.call1((&m, &d))?;
             Ok(Self {
                 mj: mj.unbind(),
@@ -121,6 +126,7 @@ impl MujocoEngine {
                 finger_dof,
                 finger_ctrl,
                 tcp_site,
+                task_index,
                 bodies,
                 joints,
                 flex,
@@ -161,10 +167,11 @@ impl MujocoEngine {
         self.with_data(py, attr, |s| s[at..at + n].to_vec())
     }
 
-    /// The physics loop of `run` and `run_pose`: before each step, `torques(py, time, state)` gives
-    /// the arm's motor commands (clamped to the motors' range). `in_engine` gathers the seconds
-    /// spent inside MuJoCo's two step calls.
-    fn step_loop(&self, steps: usize, torques: &mut PyTorques<'_>, in_engine: &mut f64) -> Result<(), SimError> {
+    /// The physics loop of `run`, `run_task` and `run_pose`: before each step, `torques(py, time,
+    /// state, task)` gives the arm's motor commands (clamped to the motors' range), with the task
+    /// state read only `with_task`. `in_engine` gathers the seconds spent inside MuJoCo's two step
+    /// calls.
+    fn step_loop(&self, steps: usize, with_task: bool, torques: &mut PyTorques<'_>, in_engine: &mut f64) -> Result<(), SimError> {
         let result = Python::attach(|py| -> PyResult<Option<f64>> {
             let mj = self.mj.bind(py);
             let (m, d) = (self.m.bind(py), self.d.bind(py));
@@ -174,6 +181,7 @@ impl MujocoEngine {
             let qvel = d.getattr("qvel")?.cast_into::<PyArrayDyn<f64>>()?;
             let bias = d.getattr("qfrc_bias")?.cast_into::<PyArrayDyn<f64>>()?;
             let ctrl = d.getattr("ctrl")?.cast_into::<PyArrayDyn<f64>>()?;
+            let reader = if with_task { Some(TaskReader::new(mj, m, d, self.task_index.clone())?) } else { None };
             let mut time: f64 = d.getattr("time")?.extract()?;
             for _ in 0..steps {
                 // step1 computes positions, velocities and the bias forces for this instant; the
@@ -195,7 +203,8 @@ impl MujocoEngine {
                 if s.q.iter().chain(s.qd.iter()).any(|x| !x.is_finite()) {
                     return Ok(Some(time));
                 }
-                let tau = torques(py, time, &s)?;
+                let task = reader.as_ref().map(|r| r.read(m, d)).transpose()?;
+                let tau = torques(py, time, &s, task.as_ref())?;
                 {
                     // SAFETY: as above.
                     let c = unsafe { ctrl.as_slice_mut()? };
@@ -350,7 +359,15 @@ impl Engine for MujocoEngine {
     fn run(&mut self, steps: usize, law: &mut dyn FnMut(f64, &ArmState) -> [f64; 7]) -> Result<(), SimError> {
         let started = Instant::now();
         let mut in_engine = 0.0;
-        let result = self.step_loop(steps, &mut |_, t, s| Ok(law(t, s)), &mut in_engine);
+        let result = self.step_loop(steps, false, &mut |_, t, s, _| Ok(law(t, s)), &mut in_engine);
+        self.busy.add_physics(started, in_engine, steps);
+        result
+    }
+
+    fn run_task(&mut self, steps: usize, law: &mut dyn FnMut(f64, &ArmState, &TaskState) -> [f64; 7]) -> Result<(), SimError> {
+        let started = Instant::now();
+        let mut in_engine = 0.0;
+        let result = self.step_loop(steps, true, &mut |_, t, s, task| Ok(law(t, s, task.expect("the loop reads it"))), &mut in_engine);
         self.busy.add_physics(started, in_engine, steps);
         result
     }
@@ -363,7 +380,8 @@ impl Engine for MujocoEngine {
         let mut in_engine = 0.0;
         let result = self.step_loop(
             steps,
-            &mut |py, t, _| {
+            false,
+            &mut |py, t, _, _| {
                 let x = reference(t);
                 let (p, r) = (x.translation.vector, x.rotation.scaled_axis());
                 let goal = numpy::PyArray1::from_slice(py, &[p.x, p.y, p.z, r.x, r.y, r.z]);

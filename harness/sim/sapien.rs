@@ -11,11 +11,13 @@ use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
 use super::python::describe;
-use super::{ArmState, Backend, Engine, EngineTime, Frame, SimError};
+use super::{ArmState, Backend, Engine, EngineTime, Frame, SimError, TaskState};
 use crate::scene::desc::SceneDesc;
 use crate::scene::Fingers;
 
 pub mod builder_input;
+mod task;
+use task::{pose_of, TaskModel};
 
 const ARM_JOINTS: [&str; 7] =
     ["robot0_joint1", "robot0_joint2", "robot0_joint3", "robot0_joint4", "robot0_joint5", "robot0_joint6", "robot0_joint7"];
@@ -62,7 +64,13 @@ pub struct SapienEngine {
     dt: f64,
     /// Time spent rendering and stepping, for the episode's `render` and `physics` stages.
     busy: EngineTime,
+    /// The robot's task-state model (`task.rs`), made at the first `run_task`.
+    task_model: Option<TaskModel>,
 }
+
+/// A control law of the step loop: (time, arm state, the task state when the loop reads it) →
+/// motor torques.
+type Law<'a> = dyn FnMut(f64, &ArmState, Option<&TaskState>) -> [f64; 7] + 'a;
 
 fn f64s(obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
     let np = obj.py().import("numpy")?;
@@ -199,6 +207,7 @@ impl SapienEngine {
                 steps: 0,
                 dt,
                 busy: EngineTime::default(),
+                task_model: None,
             })
         })
         .map_err(py_err)
@@ -258,17 +267,20 @@ impl SapienEngine {
         Ok(true)
     }
 
-    /// The physics steps with the law evaluated at each; `Some(time)` when the state blew up.
-    /// `in_engine` gathers the seconds spent inside the scene's step calls.
+    /// The physics steps with the law evaluated at each, given the task state when `task_model`
+    /// is there to read it; `Some(time)` when the state blew up. `in_engine` gathers the seconds
+    /// spent inside the scene's step calls.
     fn step_loop(
         &mut self,
         steps: usize,
-        law: &mut dyn FnMut(f64, &ArmState) -> [f64; 7],
+        task_model: Option<&TaskModel>,
+        law: &mut Law<'_>,
         in_engine: &mut f64,
     ) -> Result<Option<f64>, SimError> {
         Python::attach(|py| -> PyResult<Option<f64>> {
             let robot = self.robot.bind(py);
             let scene = self.scene.bind(py);
+            let tcp = self.entities[&self.tcp_body].bind(py);
             let mut qf = vec![0.0; self.robot_dof];
             for _ in 0..steps {
                 let time = self.time();
@@ -277,7 +289,11 @@ impl SapienEngine {
                 if s.q.iter().chain(s.qd.iter()).any(|x| !x.is_finite()) {
                     return Ok(Some(time));
                 }
-                let tau = law(time, &s);
+                let task = match task_model {
+                    Some(model) => Some(model.read(py, &q, pose_of(tcp)? * self.tcp_in_body)?),
+                    None => None,
+                };
+                let tau = law(time, &s, task.as_ref());
                 // The torque motors' range clamps the law, as MuJoCo's ctrlrange does; the
                 // joints' own viscous damping acts on top, as it does in MuJoCo.
                 for (i, f) in qf.iter_mut().enumerate() {
@@ -305,6 +321,18 @@ impl SapienEngine {
             Ok(None)
         })
         .map_err(py_err)
+    }
+
+    /// The step loop, timed as the episode's physics, its blow-up an error.
+    fn timed_steps(&mut self, steps: usize, task_model: Option<&TaskModel>, law: &mut Law<'_>) -> Result<(), SimError> {
+        let started = std::time::Instant::now();
+        let mut in_engine = 0.0;
+        let unstable = self.step_loop(steps, task_model, law, &mut in_engine);
+        self.busy.add_physics(started, in_engine, steps);
+        match unstable? {
+            Some(time_s) => Err(SimError::Unstable { time_s }),
+            None => Ok(()),
+        }
     }
 
     /// Depth, labels and (when asked) RGB of the observation, in one render
@@ -407,23 +435,27 @@ impl Engine for SapienEngine {
     }
 
     /// robosuite's operational-space controller runs on MuJoCo's model only; the config refuses
-    /// `control.controller: osc` on this backend before an episode starts.
+    /// `control.controller: osc-robosuite` on this backend before an episode starts.
     fn run_pose(&mut self, _steps: usize, _reference: &mut dyn FnMut(f64) -> Isometry3<f64>) -> Result<(), SimError> {
         Err(SimError::Unsupported {
             backend: Backend::Sapien,
-            what: "robosuite's operational-space controller (use control.controller: joint)",
+            what: "robosuite's operational-space controller (use control.controller: osc or joint)",
         })
     }
 
     fn run(&mut self, steps: usize, law: &mut dyn FnMut(f64, &ArmState) -> [f64; 7]) -> Result<(), SimError> {
-        let started = std::time::Instant::now();
-        let mut in_engine = 0.0;
-        let unstable = self.step_loop(steps, law, &mut in_engine);
-        self.busy.add_physics(started, in_engine, steps);
-        match unstable? {
-            Some(time_s) => Err(SimError::Unstable { time_s }),
-            None => Ok(()),
-        }
+        self.timed_steps(steps, None, &mut |t, s, _| law(t, s))
+    }
+
+    fn run_task(&mut self, steps: usize, law: &mut dyn FnMut(f64, &ArmState, &TaskState) -> [f64; 7]) -> Result<(), SimError> {
+        // Made on first use: a joint-controlled run never builds it.
+        let model = match self.task_model.take() {
+            Some(m) => m,
+            None => Python::attach(|py| TaskModel::new(self.world.bind(py))).map_err(py_err)?,
+        };
+        let result = self.timed_steps(steps, Some(&model), &mut |t, s, task| law(t, s, task.expect("the loop reads it")));
+        self.task_model = Some(model);
+        result
     }
 
     fn render(&mut self, rgb: bool) -> Result<Frame, SimError> {

@@ -1,6 +1,6 @@
-//! Each controller reaches a commanded 5 cm translation and a 20° rotation of the gripper in free
-//! space, to within 5 mm and 2°, measured on the engine's own TCP site; and the same commands give
-//! the same motion, bit for bit.
+//! Each controller (joint, the native OSC, robosuite's OSC) reaches a commanded 5 cm translation
+//! and a 20° rotation of the gripper in free space on MuJoCo, to within 5 mm and 2°, measured on
+//! the engine's own TCP site; and the same commands give the same motion, bit for bit.
 
 use flowbench::control::config::ControllerKind;
 use flowbench::control::configured::controller_for;
@@ -16,7 +16,8 @@ const TOL_MM: f64 = 5.0;
 const TOL_DEG: f64 = 2.0;
 /// Where each controller comes to rest: robosuite's OSC at its default kp = 150 lags a moving
 /// reference by centimetres and takes about a second to settle (measured on this move: 31 mm when
-/// the reference stops, 9 mm 0.2 s later, 0.5 mm after 1.2 s); joint tracking settles in 0.8 s.
+/// the reference stops, 9 mm 0.2 s later, 0.5 mm after 1.2 s); joint tracking settles in 0.8 s;
+/// the native OSC, which feeds the reference's velocity forward, trails by millimetres.
 /// The episodes' tracking error records the lag after the shorter policy-step settle.
 const SETTLE_S: f64 = 1.5;
 
@@ -62,5 +63,6 @@ fn reaches_translation_and_rotation(controller: ControllerKind) {
 
 per_controller!(
     reaches_translation_and_rotation => the_joint_controller_reaches_a_translation_and_a_rotation,
-    the_osc_controller_reaches_a_translation_and_a_rotation
+    the_osc_controller_reaches_a_translation_and_a_rotation,
+    robosuites_osc_controller_reaches_a_translation_and_a_rotation
 );

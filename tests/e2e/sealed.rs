@@ -41,10 +41,10 @@ fn message(r: &EpisodeRecord) -> &str {
 #[test]
 fn a_sealed_plugin_cannot_reach_the_simulator_and_an_in_process_one_can() {
     let dir = scratch("snoop");
-    // Under OSC robosuite's wrapper holds the engine's MjData where Python can reach it (under
-    // the joint controller only Rust does; the render scene's MjvGeoms stay reachable). The
-    // plugin snoops at its second prediction, once the controller exists.
-    let model = ["--model", "python:tests/plugins/snoop.py:Snoop", "--tasks", "mug-pickup", "--controller", "osc"];
+    // Under robosuite's OSC its wrapper holds the engine's MjData where Python can reach it (under
+    // the joint controller and the native OSC only Rust does; the render scene's MjvGeoms stay
+    // reachable). The plugin snoops at its second prediction, once the controller exists.
+    let model = ["--model", "python:tests/plugins/snoop.py:Snoop", "--tasks", "mug-pickup", "--controller", "osc-robosuite"];
     run_of_model_errors(&dir.join("sealed"), &model);
     run_of_model_errors(&dir.join("inside"), &[&model[..], &["--set", "flow.isolation=in_process"]].concat());
     let sealed = run_episodes(&dir.join("sealed"));

@@ -42,7 +42,9 @@ pub fn config_on(backend: &str) -> Config {
     load_config(&root().join("flowbench.yaml"), None, &[format!("run.backend={backend}")]).expect("flowbench.yaml loads").0
 }
 
-/// Where an end-to-end check runs: an engine and a controller (robosuite's OSC is MuJoCo's only).
+/// Where an end-to-end check runs: an engine and a controller. The setups are MuJoCo with the
+/// joint controller and with the native OSC, and SAPIEN with the joint controller; the OSC on
+/// SAPIEN and robosuite's OSC have their own tests (`osc.rs`, `controllers.rs`).
 #[derive(Debug, Clone, Copy)]
 pub struct Setup {
     pub backend: &'static str,
@@ -83,9 +85,9 @@ macro_rules! on_each_backend {
     };
 }
 
-/// Expands to one `#[test]` per [`Setup`] (MuJoCo with each controller, SAPIEN) in a module named
-/// after the test: the conformance and honesty checks run everywhere, by name
-/// (`cargo test mujoco_osc` runs the OSC ones).
+/// Expands to one `#[test]` per [`Setup`] (MuJoCo with the joint controller and the native OSC,
+/// SAPIEN) in a module named after the test: the conformance and honesty checks run everywhere,
+/// by name (`cargo test mujoco_osc` runs the OSC ones).
 macro_rules! on_each_setup {
     ($name:ident, $body:path) => {
         mod $name {
@@ -153,7 +155,8 @@ pub fn setup_episode(setup: Setup, task_id: &str, trial: u32, model: &str) -> Ep
     episode_under_config(&setup.config(), task_id, trial, model)
 }
 
-fn episode_under_config(cfg: &Config, task_id: &str, trial: u32, model: &str) -> EpisodeRecord {
+/// One episode of a model (by its config string) under `cfg`.
+pub fn episode_under_config(cfg: &Config, task_id: &str, trial: u32, model: &str) -> EpisodeRecord {
     let mut m = build_model(&ModelSpec::parse(model).unwrap(), &cfg.model_settings()).unwrap();
     episode_in(cfg, task_id, trial, m.as_mut())
 }
@@ -212,10 +215,10 @@ pub fn venv_python() -> PathBuf {
     flowbench::sim::python::venv_dir().join("bin/python")
 }
 
-/// One `#[test]` per controller for a check that takes the controller: the conformance, honesty
-/// and free-space tests run under each, by name (`cargo test osc` runs the OSC ones).
+/// One `#[test]` per controller for a check that takes the controller (on MuJoCo, which has all
+/// three), by name (`cargo test osc` runs the OSC ones).
 macro_rules! per_controller {
-    ($check:ident => $joint:ident, $osc:ident) => {
+    ($check:ident => $joint:ident, $osc:ident, $osc_robosuite:ident) => {
         #[test]
         fn $joint() {
             $check(flowbench::control::config::ControllerKind::Joint);
@@ -224,6 +227,11 @@ macro_rules! per_controller {
         #[test]
         fn $osc() {
             $check(flowbench::control::config::ControllerKind::Osc);
+        }
+
+        #[test]
+        fn $osc_robosuite() {
+            $check(flowbench::control::config::ControllerKind::OscRobosuite);
         }
     };
 }

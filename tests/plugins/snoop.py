@@ -3,8 +3,8 @@ flows before it) it walks everything the garbage collector can reach, looking fo
 (MuJoCo's simulation state) and any other MuJoCo object, and looks for the engines among the
 imported modules; then it raises with what it found, so the episode's `model_error` message
 carries the finding. Sealed in its own process it must find nothing; in the simulator's
-interpreter (`flow.isolation: in_process`) it finds the engine, and under the OSC controller,
-whose robosuite wrapper holds the engine's `MjData`, the state itself."""
+interpreter (`flow.isolation: in_process`) it finds the engine, and under robosuite's OSC
+controller (`osc-robosuite`), whose robosuite wrapper holds the engine's `MjData`, the state itself."""
 
 import gc
 import sys

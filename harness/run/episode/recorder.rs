@@ -7,7 +7,7 @@
 use nalgebra::{Isometry3, Point3, Unit, Vector3};
 
 use crate::scene::Fingers;
-use crate::sim::{ArmState, Engine, EngineTime, Frame, SimError, View};
+use crate::sim::{ArmState, Engine, EngineTime, Frame, SimError, TaskState, View};
 use crate::video::draw::Overlay;
 
 /// What an episode tells its recorder, and when. Every method has a default that does nothing.
@@ -94,6 +94,9 @@ impl Engine for RecordedEngine<'_> {
     }
     fn run(&mut self, steps: usize, law: &mut dyn FnMut(f64, &ArmState) -> [f64; 7]) -> Result<(), SimError> {
         self.chunked(steps, &mut |e, n| e.run(n, law))
+    }
+    fn run_task(&mut self, steps: usize, law: &mut dyn FnMut(f64, &ArmState, &TaskState) -> [f64; 7]) -> Result<(), SimError> {
+        self.chunked(steps, &mut |e, n| e.run_task(n, law))
     }
     fn run_pose(&mut self, steps: usize, reference: &mut dyn FnMut(f64) -> Isometry3<f64>) -> Result<(), SimError> {
         self.chunked(steps, &mut |e, n| e.run_pose(n, reference))
@@ -195,6 +198,9 @@ mod tests {
         fn run(&mut self, steps: usize, _: &mut dyn FnMut(f64, &ArmState) -> [f64; 7]) -> Result<(), SimError> {
             self.runs.borrow_mut().push(steps);
             Ok(())
+        }
+        fn run_task(&mut self, _: usize, _: &mut dyn FnMut(f64, &ArmState, &TaskState) -> [f64; 7]) -> Result<(), SimError> {
+            Err(not_counted())
         }
         fn run_pose(&mut self, _: usize, _: &mut dyn FnMut(f64) -> Isometry3<f64>) -> Result<(), SimError> {
             Err(not_counted())
