@@ -251,7 +251,8 @@ fn the_robot_holds_the_grasp_point_or_nothing_does() {
 #[test]
 fn the_closed_loop_recipe_sees_what_the_closed_loop_sees() {
     let dir = scratch("export-closed-loop");
-    let (code, text) = export(&dir, "safe-open,mug-pickup", &["--jobs", "1", "--embodiment", "robot-masked", "--candidates-from", "near-gripper"]);
+    let (code, text) =
+        export(&dir, "safe-open,mug-pickup", &["--jobs", "1", "--embodiment", "robot-masked", "--candidates-from", "near-gripper"]);
     assert_eq!(code, 0, "{text}");
     let made = clips(&dir);
     assert_eq!(made.len(), 6, "2 training clips and 1 test clip of each task");
