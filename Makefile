@@ -10,7 +10,7 @@ MESA_VERSION := 25.0.7-2~bpo12+1
 BACKPORTS_SOURCES := /etc/apt/sources.list.d/flowbench-bookworm-backports.sources
 export PYO3_PYTHON := $(shell command -v $(PYTHON))
 
-.PHONY: setup apt venv build build-tests install bench perf test test-unit test-e2e test-models gate leaderboard docs dataset dataset-closed-loop train-venv train ablation sim-vs-real clean-venv
+.PHONY: setup apt venv build build-tests install bench perf test test-unit test-e2e test-models gate leaderboard docs dataset dataset-closed-loop train-venv train ablation sim-vs-real controllers clean-venv
 
 setup: apt venv build
 
@@ -180,11 +180,13 @@ train: train-venv
 # the four training variants on the paper's ablation tasks × 30 trials (seed 0: every variant meets
 # the same 30 scenes, so they pair trial by trial), and the report of both against the real robot.
 # Each run resumes if interrupted.
-ABLATION_RUNS := results/sim-vs-real/ablation
+ABLATION_RUNS ?= results/sim-vs-real/ablation
+ABLATION_CONTROLLER ?= joint
 ablation: setup
 	for v in $(TRAIN_VARIANTS); do \
 	  ./target/release/flowbench run --model baseline:models/scaleflow/weights/$$v/weights.npz --backend mujoco \
-	    --tasks safe-open,drawer-close --trials 30 --seed 0 --jobs 2 --out $(ABLATION_RUNS)/$$v || exit 1; \
+	    --controller $(ABLATION_CONTROLLER) --tasks safe-open,drawer-close --trials 30 --seed 0 --jobs 2 \
+	    --out $(ABLATION_RUNS)/$$v || exit 1; \
 	done
 sim-vs-real: setup
 	./target/release/flowbench run --model baseline --backend mujoco --trials 10 --out results/leaderboard-runs/baseline
@@ -192,6 +194,23 @@ sim-vs-real: setup
 	$(MAKE) ablation
 	./target/release/flowbench sim-vs-real --tasks-run results/leaderboard-runs/baseline \
 	  --tasks-run results/sim-vs-real/baseline-sapien --ablation $(ABLATION_RUNS) --out results/sim-vs-real
+
+# The controller study (docs/controllers.md, results/controllers/): sweeps/controllers.yaml's five
+# policies on every task × 10 trials under each controller on each engine (results/controllers/
+# ENGINE-CONTROLLER/), the paper's ablation under each controller (ablation-CONTROLLER/), and each
+# controller's report against the real robot (report-CONTROLLER/). Every run resumes.
+STUDY_CONTROLLERS := joint osc
+controllers: setup
+	for b in mujoco sapien; do for c in $(STUDY_CONTROLLERS); do \
+	  ./target/release/flowbench sweep sweeps/controllers.yaml --set run.backend=$$b --set control.controller=$$c \
+	    --jobs 2 --out results/controllers/$$b-$$c || exit 1; \
+	done; done
+	for c in $(STUDY_CONTROLLERS); do \
+	  $(MAKE) ablation ABLATION_RUNS=results/controllers/ablation-$$c ABLATION_CONTROLLER=$$c || exit 1; \
+	  ./target/release/flowbench sim-vs-real --tasks-run results/controllers/mujoco-$$c/baseline \
+	    --tasks-run results/controllers/sapien-$$c/baseline --ablation results/controllers/ablation-$$c \
+	    --out results/controllers/report-$$c || exit 1; \
+	done
 
 clean-venv:
 	rm -rf $(VENV)
