@@ -198,18 +198,27 @@ sim-vs-real: setup
 # The controller study (docs/controllers.md, results/controllers/): sweeps/controllers.yaml's five
 # policies on every task × 10 trials under each controller on each engine (results/controllers/
 # ENGINE-CONTROLLER/), the paper's ablation under each controller (ablation-CONTROLLER/), and each
-# controller's report against the real robot (report-CONTROLLER/). Every run resumes.
+# controller's report against the real robot (report-CONTROLLER/), and each policy's paired test of
+# one controller against the other (compare/). Every run resumes.
 STUDY_CONTROLLERS := joint osc
+STUDY_MODELS := oracle noisy-sigma2 noisy-structured surface-normal baseline
 controllers: setup
 	for b in mujoco sapien; do for c in $(STUDY_CONTROLLERS); do \
 	  ./target/release/flowbench sweep sweeps/controllers.yaml --set run.backend=$$b --set control.controller=$$c \
 	    --jobs 2 --out results/controllers/$$b-$$c || exit 1; \
 	done; done
+	for b in mujoco sapien; do for m in $(STUDY_MODELS); do \
+	  ./target/release/flowbench compare results/controllers/$$b-joint/$$m results/controllers/$$b-osc/$$m \
+	    --out results/controllers/compare/$$b-$$m || exit 1; \
+	done; done
 	for c in $(STUDY_CONTROLLERS); do \
 	  $(MAKE) ablation ABLATION_RUNS=results/controllers/ablation-$$c ABLATION_CONTROLLER=$$c || exit 1; \
-	  ./target/release/flowbench sim-vs-real --tasks-run results/controllers/mujoco-$$c/baseline \
-	    --tasks-run results/controllers/sapien-$$c/baseline --ablation results/controllers/ablation-$$c \
-	    --out results/controllers/report-$$c || exit 1; \
+	  ./target/release/flowbench sim-vs-real $(foreach b,mujoco sapien,$(foreach m,$(STUDY_MODELS),--tasks-run results/controllers/$(b)-$$c/$(m))) \
+	    --ablation results/controllers/ablation-$$c --out results/controllers/report-$$c || exit 1; \
+	done
+	for v in $(TRAIN_VARIANTS); do \
+	  ./target/release/flowbench compare results/controllers/ablation-joint/$$v results/controllers/ablation-osc/$$v \
+	    --out results/controllers/compare/ablation-$$v || exit 1; \
 	done
 
 clean-venv:

@@ -12,22 +12,63 @@ use crate::util::root;
 /// The oracle's reference runs, one per engine.
 const BASELINES: [&str; 2] = ["results/baselines/oracle-mujoco", "results/baselines/oracle-sapien"];
 
-/// Every committed run directory: the baselines, the gate's, the noise curve's and the
-/// leaderboard's points.
+/// The controller study's folders (`make controllers`), each a run per policy: ENGINE-CONTROLLER
+/// for the 18 tasks, ablation-CONTROLLER for the paper's ablation.
+const STUDY: [&str; 6] = ["mujoco-joint", "mujoco-osc", "sapien-joint", "sapien-osc", "ablation-joint", "ablation-osc"];
+
+/// The run directories one level down in `group`, sorted.
+fn runs_in(group: &str) -> Vec<PathBuf> {
+    let mut points: Vec<PathBuf> = std::fs::read_dir(root().join(group))
+        .unwrap_or_else(|e| panic!("{group}: {e}"))
+        .map(|d| d.expect("a directory entry").path())
+        .filter(|p| p.join("summary.json").is_file())
+        .collect();
+    points.sort();
+    assert!(!points.is_empty(), "{group} holds no run");
+    points
+}
+
+/// Every committed run directory: the baselines, the gate's, the noise curve's, the
+/// leaderboard's points and the controller study's.
 fn committed_runs() -> Vec<PathBuf> {
     let mut dirs = vec![root().join("results/baselines/ci-gate")];
     dirs.extend(BASELINES.iter().map(|d| root().join(d)));
-    for group in ["results/noise-curve", "results/leaderboard-runs"] {
-        let mut points: Vec<PathBuf> = std::fs::read_dir(root().join(group))
-            .unwrap_or_else(|e| panic!("{group}: {e}"))
-            .map(|d| d.expect("a directory entry").path())
-            .filter(|p| p.join("summary.json").is_file())
-            .collect();
-        points.sort();
-        assert!(!points.is_empty(), "{group} holds no run");
-        dirs.extend(points);
+    let study = STUDY.map(|f| format!("results/controllers/{f}"));
+    for group in ["results/noise-curve", "results/leaderboard-runs"].into_iter().chain(study.iter().map(String::as_str)) {
+        dirs.extend(runs_in(group));
     }
     dirs
+}
+
+/// The controller study compares each policy with itself under two controllers, so each pair of
+/// folders must hold the same policies on the same tasks, trials and seeds, each run under the
+/// controller (and on the engine) its folder names, and nothing else in its config differing.
+#[test]
+fn the_controller_study_pairs_each_policy_with_itself() {
+    for (joint, osc) in [("mujoco-joint", "mujoco-osc"), ("sapien-joint", "sapien-osc"), ("ablation-joint", "ablation-osc")] {
+        let (a, b) = (runs_in(&format!("results/controllers/{joint}")), runs_in(&format!("results/controllers/{osc}")));
+        let names = |v: &[PathBuf]| v.iter().map(|p| p.file_name().unwrap().to_owned()).collect::<Vec<_>>();
+        assert_eq!(names(&a), names(&b), "{joint} and {osc} hold different policies");
+        for (da, db) in a.iter().zip(&b) {
+            let (mut ca, mut cb) = (config_of(da), config_of(db));
+            assert_eq!(ca["control"]["controller"], "joint", "{}", da.display());
+            assert_eq!(cb["control"]["controller"], "osc", "{}", db.display());
+            let engine = if joint.starts_with("sapien") { "sapien" } else { "mujoco" };
+            assert_eq!(ca["run"]["backend"], engine, "{}", da.display());
+            for c in [&mut ca, &mut cb] {
+                let control = c["control"].as_object_mut().expect("a control block");
+                control.remove("controller");
+                control.remove("osc");
+            }
+            assert_eq!(ca, cb, "{} and {} differ in more than the controller", da.display(), db.display());
+            let seeds = |d: &Path| {
+                let mut s: Vec<_> = read_run(d).unwrap().episodes.iter().map(|e| (e.task.clone(), e.trial, e.seed)).collect();
+                s.sort();
+                s
+            };
+            assert_eq!(seeds(da), seeds(db), "{} and {} ran different trials", da.display(), db.display());
+        }
+    }
 }
 
 fn config_of(dir: &Path) -> serde_json::Value {
