@@ -74,11 +74,13 @@ policy:
   short_rule_min_m: 0.005
   short_rule_target_m: 0.05
 control:
-  # joint: Pinocchio IK per waypoint, Ruckig joint segments, joint impedance + the engine's bias
-  # forces. osc: Ruckig Cartesian segments tracked by flowbench's operational-space law (Deoxys's
-  # OSC_POSE, both engines). osc-robosuite: the same segments tracked by robosuite's own
-  # operational-space controller (MuJoCo only; what osc meant before). docs/controllers.md.
-  controller: joint
+  # osc: Ruckig Cartesian segments tracked by flowbench's operational-space law (Deoxys's
+  # OSC_POSE, the paper's real robot's controller, both engines). joint: Pinocchio IK per
+  # waypoint, Ruckig joint segments, joint impedance + the engine's bias forces (the default
+  # before the controller study, results/controllers/). osc-robosuite: the same Cartesian
+  # segments tracked by robosuite's own operational-space controller (MuJoCo only).
+  # docs/controllers.md.
+  controller: osc
   # Validated but not read yet: both engines step at the 2 ms of robosuite's world.
   physics_dt_s: 0.002
   control_hz: 20
