@@ -181,11 +181,11 @@ train: train-venv
 # the same 30 scenes, so they pair trial by trial), and the report of both against the real robot.
 # Each run resumes if interrupted.
 ABLATION_RUNS ?= results/sim-vs-real/ablation
-ABLATION_CONTROLLER ?= joint
+ABLATION_CONTROLLER ?=
 ablation: setup
 	for v in $(TRAIN_VARIANTS); do \
 	  ./target/release/flowbench run --model baseline:models/scaleflow/weights/$$v/weights.npz --backend mujoco \
-	    --controller $(ABLATION_CONTROLLER) --tasks safe-open,drawer-close --trials 30 --seed 0 --jobs 2 \
+	    $(if $(ABLATION_CONTROLLER),--controller $(ABLATION_CONTROLLER)) --tasks safe-open,drawer-close --trials 30 --seed 0 --jobs 2 \
 	    --out $(ABLATION_RUNS)/$$v || exit 1; \
 	done
 sim-vs-real: setup
