@@ -358,9 +358,9 @@ mod tests {
         assert_eq!(c.control.kp, [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
         assert_eq!(c.control.kd[6], 3.0);
         assert_eq!(c.camera, c0.camera);
-        assert_eq!(c0.control.controller, ControllerKind::Joint, "joint is the default");
-        let (c, _) = load_config(&base(), None, &sets(&["control.controller=osc"])).unwrap();
-        assert_eq!(c.control.controller, ControllerKind::Osc);
+        assert_eq!(c0.control.controller, ControllerKind::Osc, "the OSC is the default");
+        let (c, _) = load_config(&base(), None, &sets(&["control.controller=joint"])).unwrap();
+        assert_eq!(c.control.controller, ControllerKind::Joint);
         let (c, _) = load_config(&base(), None, &sets(&["control.controller=osc-robosuite"])).unwrap();
         assert_eq!(c.control.controller, ControllerKind::OscRobosuite);
         assert_ne!(config_hash(&v), config_hash(&v0));
@@ -456,10 +456,13 @@ mod tests {
 
     #[test]
     fn the_osc_gains_are_recorded_only_when_the_native_osc_runs() {
-        let (_, joint) = load_config(&base(), None, &[]).unwrap();
+        let (_, joint) = load_config(&base(), None, &sets(&["control.controller=joint"])).unwrap();
         assert!(joint["control"].get("osc").is_none(), "a joint run records no OSC gains: {}", joint["control"]);
-        // Its hash is the one every joint run recorded before the knob: the committed baseline's.
-        let committed_path = root().join("results/baselines/oracle-mujoco/config.json");
+        let (_, default) = load_config(&base(), None, &[]).unwrap();
+        assert!(default["control"].get("osc").is_some(), "the default, the OSC, records its gains");
+        // A joint run's hash is the one every joint run recorded before the knob: the committed
+        // joint oracle's.
+        let committed_path = root().join("results/controllers/mujoco-joint/oracle/config.json");
         let (_, committed) = load_config(&committed_path, None, &[]).unwrap();
         let raw: Value = serde_json::from_str(&std::fs::read_to_string(&committed_path).unwrap()).unwrap();
         assert_eq!(config_diff(&raw, &committed), Vec::<String>::new());

@@ -122,3 +122,19 @@ fn the_oracle_baselines_reach_the_ceiling_on_every_task() {
     let o = &run.summary.summary.overall;
     assert!(o.successes * 100 >= o.trials * 95, "{}: {}/{}", BASELINES[0], o.successes, o.trials);
 }
+
+/// The oracle's ceiling holds under either controller on either engine: at least 80 % on every
+/// task and 95 % overall in the controller study's 10-trial runs, so neither controller is the
+/// reason a model fails.
+#[test]
+fn the_oracle_reaches_the_ceiling_under_both_controllers() {
+    for folder in ["mujoco-joint", "mujoco-osc", "sapien-joint", "sapien-osc"] {
+        let dir = format!("results/controllers/{folder}/oracle");
+        let run = read_run(&root().join(&dir)).unwrap_or_else(|e| panic!("{e}"));
+        let s = &run.summary.summary;
+        for t in &s.tasks {
+            assert!(t.trials >= 10 && t.successes * 10 >= t.trials * 8, "{dir} {}: {}/{}", t.task, t.successes, t.trials);
+        }
+        assert!(s.overall.successes * 100 >= s.overall.trials * 95, "{dir}: {}/{}", s.overall.successes, s.overall.trials);
+    }
+}
