@@ -110,17 +110,23 @@ fn no_committed_grasp_phase_comes_near_the_limit() {
 #[test]
 fn the_oracle_baselines_reach_the_ceiling_on_every_task() {
     for (dir, tasks) in BASELINES.into_iter().zip([18, 17]) {
-        let run = read_run(&root().join(dir)).unwrap_or_else(|e| panic!("{e}"));
-        let s = &run.summary.summary;
-        assert_eq!(s.tasks.len(), tasks, "{dir}: every task the engine supports counts");
-        for t in &s.tasks {
-            assert!(t.trials >= 10, "{dir} {}: {} trials", t.task, t.trials);
-            assert!(t.successes * 10 >= t.trials * 8, "{dir} {}: {}/{}", t.task, t.successes, t.trials);
-        }
+        let (tasks_run, _) = at_the_ceiling_on_every_task(dir);
+        assert_eq!(tasks_run, tasks, "{dir}: every task the engine supports counts");
     }
-    let run = read_run(&root().join(BASELINES[0])).unwrap_or_else(|e| panic!("{e}"));
-    let o = &run.summary.summary.overall;
-    assert!(o.successes * 100 >= o.trials * 95, "{}: {}/{}", BASELINES[0], o.successes, o.trials);
+    let (successes, trials) = at_the_ceiling_on_every_task(BASELINES[0]).1;
+    assert!(successes * 100 >= trials * 95, "{}: {successes}/{trials}", BASELINES[0]);
+}
+
+/// Asserts that every task of the run in `dir` has at least 10 trials and 80 % success; returns
+/// the number of tasks and the overall (successes, trials).
+fn at_the_ceiling_on_every_task(dir: &str) -> (usize, (u32, u32)) {
+    let run = read_run(&root().join(dir)).unwrap_or_else(|e| panic!("{e}"));
+    let s = &run.summary.summary;
+    for t in &s.tasks {
+        assert!(t.trials >= 10, "{dir} {}: {} trials", t.task, t.trials);
+        assert!(t.successes * 10 >= t.trials * 8, "{dir} {}: {}/{}", t.task, t.successes, t.trials);
+    }
+    (s.tasks.len(), (s.overall.successes, s.overall.trials))
 }
 
 /// The oracle's ceiling holds under either controller on either engine: at least 80 % on every
@@ -130,11 +136,7 @@ fn the_oracle_baselines_reach_the_ceiling_on_every_task() {
 fn the_oracle_reaches_the_ceiling_under_both_controllers() {
     for folder in ["mujoco-joint", "mujoco-osc", "sapien-joint", "sapien-osc"] {
         let dir = format!("results/controllers/{folder}/oracle");
-        let run = read_run(&root().join(&dir)).unwrap_or_else(|e| panic!("{e}"));
-        let s = &run.summary.summary;
-        for t in &s.tasks {
-            assert!(t.trials >= 10 && t.successes * 10 >= t.trials * 8, "{dir} {}: {}/{}", t.task, t.successes, t.trials);
-        }
-        assert!(s.overall.successes * 100 >= s.overall.trials * 95, "{dir}: {}/{}", s.overall.successes, s.overall.trials);
+        let (successes, trials) = at_the_ceiling_on_every_task(&dir).1;
+        assert!(successes * 100 >= trials * 95, "{dir}: {successes}/{trials}");
     }
 }
