@@ -10,7 +10,7 @@ MESA_VERSION := 25.0.7-2~bpo12+1
 BACKPORTS_SOURCES := /etc/apt/sources.list.d/flowbench-bookworm-backports.sources
 export PYO3_PYTHON := $(shell command -v $(PYTHON))
 
-.PHONY: setup apt venv build build-tests install bench perf test test-unit test-e2e test-models gate leaderboard docs dataset dataset-closed-loop train-venv train ablation sim-vs-real controllers clean-venv
+.PHONY: setup apt venv build build-tests install bench perf soak test test-unit test-e2e test-models gate leaderboard docs dataset dataset-closed-loop train-venv train ablation sim-vs-real controllers clean-venv
 
 setup: apt venv build
 
@@ -66,6 +66,13 @@ bench: setup
 perf: setup
 	$(CARGO) bench --locked --features bench --bench pure --bench plugin
 	./target/release/flowbench perf
+
+# A worker's memory over a long run (docs/perf.md, "Soak"): the oracle on every task in turn, 300
+# episodes on one worker, per engine, into results/soak/<date>-<machine>/<backend>/ (rss.csv,
+# rss.svg, soak.md). About 15 min on MuJoCo and 30 on SAPIEN; exit 1 if a worker grew over 10 %.
+soak: setup
+	./target/release/flowbench soak --backend mujoco
+	./target/release/flowbench soak --backend sapien
 
 # The tests. One build for the binary and the tests (`--no-run` compiles what `make build` left
 # alone: the unit-test and end-to-end test executables; Cargo.toml's serde line keeps `cargo build`

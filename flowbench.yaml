@@ -23,6 +23,10 @@ run:
   # in config.json: they change where episodes run, never what they give.
   executor: local
   ray_address: null
+  # A local worker whose resident memory is over this many MB after an episode is replaced
+  # before its next one (the episode stands; the run's last line counts the replacements);
+  # null: no ceiling. Like executor, never recorded: a worker's history never changes an episode.
+  max_worker_rss_mb: null
 camera:
   # The paper's D455 (appendix): a ROS camera_link pose in panda_link0, (w, x, y, z).
   position_m: [-0.265, 0.260, 1.095]

@@ -198,18 +198,17 @@ def _weld_groups(root, world_welded):
     group ("world" for a fixed root and what hangs on it without a joint) and each jointed
     group's parent group."""
     weld, parent_of = {}, {}
-
-    def walk(body, parent_weld):
+    # A free root (a toy car) has its free joint, so it starts a group of its own.
+    assert world_welded == (root["joint"] is None), "a fixed root has no joint, a free root a free one"
+    # Depth first, parents before children, with an explicit stack (see `_articulation`).
+    stack = [(root, "world")]
+    while stack:
+        body, parent_weld = stack.pop()
         w = parent_weld if body["joint"] is None else body["name"]
         if w != parent_weld:
             parent_of[w] = parent_weld
         weld[body["name"]] = w
-        for c in body["children"]:
-            walk(c, w)
-
-    # A free root (a toy car) has its free joint, so it starts a group of its own.
-    assert world_welded == (root["joint"] is None), "a fixed root has no joint, a free root a free one"
-    walk(root, "world")
+        stack.extend((c, w) for c in reversed(body["children"]))
     return weld, parent_of
 
 
@@ -418,7 +417,13 @@ class World:
         links = []
         damping = []
 
-        def add(body, parent_link, pose_in_parent):
+        # Depth first, parents before children (the order the links are added in), with an
+        # explicit stack: a recursive closure would hold `self` in a reference cycle, and the
+        # whole scene (meshes, render buffers, hundreds of MB) would wait for Python's cycle
+        # collector after the episode dropped it instead of being freed there and then.
+        stack = [(root, None, _pose(sapien, root["pose"]))]
+        while stack:
+            body, parent_link, pose_in_parent = stack.pop()
             shapes = {"collision": [], "visual": []}
             self._shapes(shapes, body, bits[body["name"]], id_group)
             comp = sapien.physx.PhysxArticulationLinkComponent(parent_link)
@@ -459,10 +464,8 @@ class World:
                     joint.set_drive_velocity_target(0.0)
                 damping.append(float(j["damping"]))
             links.append(entity)
-            for c in body["children"]:
-                add(c, comp, _pose(sapien, c["pose"]))
+            stack.extend((c, comp, _pose(sapien, c["pose"])) for c in reversed(body["children"]))
 
-        add(root, None, _pose(sapien, root["pose"]))
         for e in links:
             self.scene.add_entity(e)
         art = links[0].find_component_by_type(sapien.physx.PhysxArticulationLinkComponent).articulation

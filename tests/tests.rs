@@ -38,6 +38,8 @@ mod kinematics;
 mod leaderboard;
 #[path = "e2e/lift2d.rs"]
 mod lift2d;
+#[path = "e2e/memory.rs"]
+mod memory;
 #[path = "e2e/noisy.rs"]
 mod noisy;
 #[path = "e2e/oracle.rs"]

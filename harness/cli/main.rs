@@ -25,6 +25,7 @@ mod reproduce;
 mod run;
 mod score;
 mod sim_vs_real;
+mod soak;
 mod sweep;
 mod worker;
 
@@ -69,6 +70,10 @@ enum Command {
     /// The speed and memory benchmark: the oracle run at --jobs 1 and 2, per-stage timings,
     /// peak RSS; writes results/perf/<date>-<machine>/perf.csv and perf.md.
     Perf(perf::PerfArgs),
+    /// Worker memory over a long run: the oracle on every task in turn, several hundred episodes
+    /// per worker, each one's RSS; writes results/soak/<date>-<machine>/<backend>/. Exit 1 when a
+    /// worker grew more than 10 % after its first 20 episodes.
+    Soak(soak::SoakArgs),
     /// Rerun a committed run from its own config.json and compare every episode with the
     /// recorded one, timings aside; exit 1 on any difference.
     Reproduce(reproduce::ReproduceArgs),
@@ -119,6 +124,7 @@ fn dispatch(command: Command) -> Result<ExitCode> {
         Command::Leaderboard(args) => done(leaderboard::leaderboard_command(args)),
         Command::Render(args) => done(render::render_command(args)),
         Command::Perf(args) => done(perf::perf_command(args)),
+        Command::Soak(args) => soak::soak_command(args),
         Command::Reproduce(args) => reproduce::reproduce_command(args),
         Command::Export(args) => done(export::export_command(args)),
         Command::ExportWorker(args) => done(export::export_worker_command(args)),

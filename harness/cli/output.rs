@@ -13,10 +13,17 @@ use flowbench::spec::words::count;
 /// How many episodes ran, where, and at what cost, in one line.
 pub fn outcome_line(o: &RunOutcome, executor: &Executor) -> String {
     let restarts: usize = o.workers.iter().map(|w| w.restarts).sum();
+    let replaced: usize = o.workers.iter().map(|w| w.memory_replacements).sum();
     let rss = o.workers.iter().map(|w| w.peak_rss_kb).max().unwrap_or(0) as f64 / 1024.0;
     // Ray restarts lost workers itself (its retries), out of this process's sight.
     let (on, restarts) = match executor {
-        Executor::Local => (count(o.workers.len() as u64, "worker"), format!("{}, ", count(restarts as u64, "worker restart"))),
+        Executor::Local => {
+            let mut said = format!("{}, ", count(restarts as u64, "worker restart"));
+            if replaced > 0 {
+                said += &format!("{replaced} replaced over run.max_worker_rss_mb, ");
+            }
+            (count(o.workers.len() as u64, "worker"), said)
+        }
         Executor::Ray { address } => {
             (format!("the Ray cluster at {}", address.as_deref().unwrap_or("RAY_ADDRESS or this machine's")), String::new())
         }

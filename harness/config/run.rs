@@ -38,6 +38,10 @@ pub struct RunConfig {
     /// cluster started on this machine.
     #[serde(default)]
     pub ray_address: Option<String>,
+    /// A local worker resident over this many MB after an episode is replaced before its next
+    /// one; `None`: never. An execution key, like `executor`.
+    #[serde(default)]
+    pub max_worker_rss_mb: Option<u64>,
 }
 
 impl RunConfig {
@@ -67,6 +71,9 @@ impl RunConfig {
                 return Err(FieldError::new("tasks", format!("names {} more than once; give each task once", twice.join(", "))));
             }
         }
+        if self.max_worker_rss_mb == Some(0) {
+            return Err(FieldError::new("max_worker_rss_mb", "must be at least 1 (MB), or null for no ceiling"));
+        }
         positive("wall_timeout_s", self.wall_timeout_s)
     }
 }
@@ -95,7 +102,7 @@ impl VideoSelect {
 
 /// The `run` keys that say how a run is carried out: never part of a run's recorded config, so a
 /// run resumes on another executor and a Ray run and a local one compare as one evaluation.
-pub const EXECUTION_KEYS: [&str; 2] = ["executor", "ray_address"];
+pub const EXECUTION_KEYS: [&str; 3] = ["executor", "ray_address", "max_worker_rss_mb"];
 
 /// Where a run's episodes run: `local` worker processes (`--jobs`) or tasks on a Ray cluster.
 #[derive(Debug, Clone, Copy, Default, Serialize, Deserialize, PartialEq, Eq)]

@@ -13,6 +13,7 @@ pub mod ray;
 pub mod rollout_video;
 pub mod runner;
 pub mod slot;
+pub mod soak;
 pub mod stages;
 pub mod supervisor;
 pub mod sweep;

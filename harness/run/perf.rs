@@ -90,7 +90,7 @@ impl Row {
     }
 }
 
-fn machine() -> String {
+pub fn machine() -> String {
     std::fs::read_to_string("/etc/hostname")
         .map(|s| s.trim().to_string())
         .ok()
@@ -98,7 +98,7 @@ fn machine() -> String {
         .unwrap_or_else(|| "unknown".into())
 }
 
-fn load_1m() -> f64 {
+pub fn load_1m() -> f64 {
     std::fs::read_to_string("/proc/loadavg").ok().and_then(|s| s.split_whitespace().next().and_then(|v| v.parse().ok())).unwrap_or(f64::NAN)
 }
 

@@ -37,6 +37,9 @@ pub struct RunPlan {
     /// config.json is rewritten with the new count. The new trials' seeds are those of a fresh
     /// run with N trials (`spec::seed`), so the topped-up run is that run.
     pub top_up: bool,
+    /// Trials outer, tasks inner (`flowbench soak`): every task recurs all through the run rather
+    /// than one task's trials coming together. The order never changes an episode.
+    pub interleaved: bool,
 }
 
 impl RunPlan {
@@ -72,17 +75,19 @@ impl RunPlan {
                 cfg.task_definitions = Some(definitions);
             }
         }
-        Ok(Self { cfg, resolved, tasks, task_ids, out, resume, top_up: false })
+        Ok(Self { cfg, resolved, tasks, task_ids, out, resume, top_up: false, interleaved: false })
     }
 
     /// Every (task, trial) to run, in plan order: the backend's n/a tasks are never run.
     pub fn jobs(&self) -> Vec<Job> {
         let na: Vec<String> = unsupported_tasks(&self.tasks, &self.task_ids, &self.cfg).into_iter().map(|(t, _)| t).collect();
-        self.task_ids
-            .iter()
-            .filter(|t| !na.contains(t))
-            .flat_map(|t| (0..self.cfg.run.trials).map(move |trial| Job { task: t.clone(), trial }))
-            .collect()
+        let run: Vec<&String> = self.task_ids.iter().filter(|t| !na.contains(t)).collect();
+        let job = |t: &String, trial| Job { task: t.clone(), trial };
+        if self.interleaved {
+            (0..self.cfg.run.trials).flat_map(|trial| run.iter().map(move |t| job(t, trial))).collect()
+        } else {
+            run.iter().flat_map(|t| (0..self.cfg.run.trials).map(move |trial| job(t, trial))).collect()
+        }
     }
 }
 

@@ -13,7 +13,7 @@ use std::time::Instant;
 
 use super::plan::{blank_record, unsupported_tasks, RunPlan};
 use super::progress::{Progress, ProgressMode};
-use super::protocol::Job;
+use super::protocol::{Job, Memory};
 use super::supervisor::{supervise, Event, JobSource, WorkerContext, WorkerError, WorkerStats};
 use super::usage::children_cpu_s;
 use crate::config::config_hash;
@@ -74,6 +74,17 @@ pub struct RunOutcome {
     pub worker_cpu_s: f64,
     /// One per worker slot used.
     pub workers: Vec<WorkerStats>,
+    /// Each episode run now, in the order they ended, with its worker's memory after it.
+    pub memory: Vec<MemorySample>,
+}
+
+/// A worker's memory after one episode (`flowbench soak` plots these).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct MemorySample {
+    pub slot: usize,
+    pub task: String,
+    pub trial: u32,
+    pub memory: Memory,
 }
 
 /// The number of cores, the default for `--jobs`.
@@ -131,7 +142,8 @@ pub fn run(plan: &RunPlan, opts: &RunOptions) -> Result<RunOutcome, RunError> {
     if skipped > 0 {
         progress.println(&format!("resuming {}: {skipped} of {total} episodes already recorded", plan.out.display()));
     }
-    let mut tally = Tally { store, recorded: finished, model: None, packages: BTreeMap::new(), fatal: None, store_error: None };
+    let mut tally =
+        Tally { store, recorded: finished, model: None, packages: BTreeMap::new(), fatal: None, store_error: None, memory: Vec::new() };
     let mut counter = Counter { done: skipped, skipped, total, successes: 0, progress: &progress };
     let workers = execute(plan, opts, &progress, pending, |event, queue| tally.take(event, queue, &mut counter));
     progress.finish();
@@ -154,7 +166,8 @@ pub fn run(plan: &RunPlan, opts: &RunOptions) -> Result<RunOutcome, RunError> {
     };
     let provenance = provenance(plan, checkout, started, model, packages);
     let na_tasks = na_tasks.into_iter().map(|(t, _)| t).collect();
-    Ok(RunOutcome { provenance, na_tasks, ran, skipped, wall_s: wall.elapsed().as_secs_f64(), worker_cpu_s, workers })
+    let memory = tally.memory;
+    Ok(RunOutcome { provenance, na_tasks, ran, skipped, wall_s: wall.elapsed().as_secs_f64(), worker_cpu_s, workers, memory })
 }
 
 /// Starts the executor on the `pending` jobs and hands each of its events to `on_event` until
@@ -175,7 +188,8 @@ fn execute(
         cfg.run.wall_timeout_s,
         videos,
         progress.clone(),
-    );
+    )
+    .with_memory_ceiling(cfg.run.max_worker_rss_mb);
     let slots = opts.jobs.max(1).min(pending.len().max(1));
     let queue = Mutex::new(pending);
     let (tx, rx) = channel();
@@ -213,6 +227,7 @@ struct Tally {
     packages: BTreeMap<String, String>,
     fatal: Option<WorkerError>,
     store_error: Option<StoreError>,
+    memory: Vec<MemorySample>,
 }
 
 /// The progress of a run: episodes done (the resumed ones included) and their success rate.
@@ -233,7 +248,7 @@ impl Tally {
                     self.packages = packages;
                 }
             }
-            Event::Finished { record, flows, .. } => {
+            Event::Finished { slot, record, flows, memory } => {
                 // Exactly once: a Ray task retried after its worker was lost may come back
                 // after its first run did.
                 if !self.recorded.insert((record.task.clone(), record.trial)) {
@@ -248,6 +263,7 @@ impl Tally {
                     return ControlFlow::Break(());
                 }
                 counter.count(&record);
+                self.memory.push(MemorySample { slot, task: record.task.clone(), trial: record.trial, memory });
             }
             Event::Fatal(e) => {
                 self.fatal.get_or_insert(e);

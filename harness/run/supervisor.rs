@@ -13,7 +13,7 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use super::progress::Progress;
-use super::protocol::{line, Hello, Job, Reply};
+use super::protocol::{line, Hello, Job, Memory, Reply};
 use crate::flow::exit::describe_exit;
 use crate::judge::failure::FailureLabel;
 use crate::results::record::{EpisodeRecord, StepFlow};
@@ -35,6 +35,8 @@ pub struct WorkerContext {
     pub job_timeout: Duration,
     /// `run.wall_timeout_s`, for the message.
     pub wall_timeout_s: f64,
+    /// `run.max_worker_rss_mb` in kB: a worker resident over it after an episode is replaced.
+    pub max_rss_kb: Option<u64>,
     pub progress: Progress,
 }
 
@@ -56,8 +58,19 @@ impl WorkerContext {
             startup_timeout: Duration::from_secs_f64(wall_timeout_s.max(120.0)),
             job_timeout: Self::job_timeout_for(wall_timeout_s, videos),
             wall_timeout_s,
+            max_rss_kb: None,
             progress,
         }
+    }
+
+    /// Replaces a worker resident over `mb` MB after an episode (`run.max_worker_rss_mb`).
+    pub fn with_memory_ceiling(mut self, mb: Option<u64>) -> Self {
+        self.max_rss_kb = mb.map(|mb| mb * 1024);
+        self
+    }
+
+    fn over_memory_ceiling(&self, memory: &Memory) -> bool {
+        self.max_rss_kb.is_some_and(|limit| memory.rss_kb > limit)
     }
 
     /// The supervisor's deadline for an episode: the episode's own limit, plus a margin for the
@@ -97,8 +110,8 @@ pub enum Event {
     /// A worker started (the first one's answer names the model for the whole run).
     Ready { model: String, packages: BTreeMap<String, String> },
     /// An episode has its record, from the worker or, when the worker failed, from the supervisor
-    /// (with the worker's peak RSS so far; 0 then).
-    Finished { slot: usize, record: Box<EpisodeRecord>, flows: Vec<StepFlow>, peak_rss_kb: u64 },
+    /// (with the worker's memory after it; zeros then).
+    Finished { slot: usize, record: Box<EpisodeRecord>, flows: Vec<StepFlow>, memory: Memory },
     /// A worker could not start: the run stops.
     Fatal(WorkerError),
 }
@@ -122,11 +135,13 @@ impl JobSource for Mutex<VecDeque<Job>> {
     }
 }
 
-/// A slot's life: episodes run, restarts, and the largest peak RSS of its processes.
+/// A slot's life: episodes run, restarts after a crash or a hang, replacements of a worker over
+/// `run.max_worker_rss_mb`, and the largest peak RSS of its processes.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct WorkerStats {
     pub episodes: usize,
     pub restarts: usize,
+    pub memory_replacements: usize,
     pub peak_rss_kb: u64,
 }
 
@@ -148,7 +163,7 @@ enum Answer {
     Done {
         record: Box<EpisodeRecord>,
         flows: Vec<StepFlow>,
-        peak_rss_kb: u64,
+        memory: Memory,
     },
     /// The process is gone (or talked nonsense): the message for the record.
     Died(String),
@@ -274,7 +289,7 @@ impl WorkerProcess {
         let deadline = Instant::now() + timeout;
         loop {
             match self.replies.recv_timeout(deadline.saturating_duration_since(Instant::now())) {
-                Ok(FromWorker::Reply(Reply::Done { record, flows, peak_rss_kb })) => return Answer::Done { record, flows, peak_rss_kb },
+                Ok(FromWorker::Reply(Reply::Done { record, flows, memory })) => return Answer::Done { record, flows, memory },
                 // Not ours (something wrote to the protocol's descriptor): shown, and skipped.
                 Ok(FromWorker::Garbled(text)) => progress.println(&format!("[worker {slot}] (not protocol) {text}")),
                 Ok(FromWorker::Reply(_)) => {
@@ -307,6 +322,17 @@ impl WorkerProcess {
     }
 }
 
+/// Ends a worker resident over `run.max_worker_rss_mb` after its last episode, between episodes
+/// as Ray's memory monitor does: that episode is recorded, and the next job starts a new worker.
+fn retire_for_memory(w: WorkerProcess, ctx: &WorkerContext, slot: usize, memory: &Memory) {
+    ctx.progress.println(&format!(
+        "[worker {slot}] {} MB resident after its last episode (run.max_worker_rss_mb = {}); replacing the worker",
+        memory.rss_kb / 1024,
+        ctx.max_rss_kb.unwrap_or(0) / 1024
+    ));
+    w.close();
+}
+
 /// Runs jobs from `jobs` on one worker slot until there are no more. `blank_record` gives the
 /// record of an episode the worker could not finish (its identity, nothing done), for the model
 /// name the worker reported.
@@ -319,7 +345,14 @@ pub fn supervise(
 ) -> WorkerStats {
     let mut stats = WorkerStats::default();
     let mut worker: Option<(WorkerProcess, String)> = None;
+    let mut last_memory = Memory::default();
     while let Some(job) = jobs.next_job() {
+        if ctx.over_memory_ceiling(&last_memory) {
+            if let Some((w, _)) = worker.take() {
+                retire_for_memory(w, ctx, slot, &last_memory);
+                stats.memory_replacements += 1;
+            }
+        }
         if worker.is_none() {
             match WorkerProcess::start(ctx, slot) {
                 Ok((w, model, packages)) => {
@@ -335,10 +368,10 @@ pub fn supervise(
         }
         let (w, model) = worker.as_mut().expect("started above");
         let answer = w.ask(&job, ctx.job_timeout, &ctx.progress, slot);
-        let (record, flows, peak_rss_kb) = match answer {
-            Answer::Done { record, flows, peak_rss_kb } => {
-                stats.peak_rss_kb = stats.peak_rss_kb.max(peak_rss_kb);
-                (record, flows, peak_rss_kb)
+        let (record, flows, memory) = match answer {
+            Answer::Done { record, flows, memory } => {
+                stats.peak_rss_kb = stats.peak_rss_kb.max(memory.peak_rss_kb);
+                (record, flows, memory)
             }
             Answer::Died(why) => {
                 let mut r = blank_record(&job, model);
@@ -347,7 +380,7 @@ pub fn supervise(
                 ctx.progress.println(&format!("[worker {slot}] {} #{}: the worker died; restarting it", job.task, job.trial));
                 worker = None;
                 stats.restarts += 1;
-                (Box::new(r), Vec::new(), 0)
+                (Box::new(r), Vec::new(), Memory::default())
             }
             Answer::Hung => {
                 let mut r = blank_record(&job, model);
@@ -361,11 +394,12 @@ pub fn supervise(
                 ctx.progress.println(&format!("[worker {slot}] {} #{}: no answer in time; restarting the worker", job.task, job.trial));
                 worker = None;
                 stats.restarts += 1;
-                (Box::new(r), Vec::new(), 0)
+                (Box::new(r), Vec::new(), Memory::default())
             }
         };
         stats.episodes += 1;
-        if events.send(Event::Finished { slot, record, flows, peak_rss_kb }).is_err() {
+        last_memory = memory;
+        if events.send(Event::Finished { slot, record, flows, memory }).is_err() {
             break;
         }
     }

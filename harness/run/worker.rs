@@ -8,7 +8,7 @@ use std::os::fd::FromRawFd;
 
 use super::episode::result::EpisodeResult;
 use super::episode::{run_episode, EpisodeSpec};
-use super::protocol::{line, Hello, Job, Reply};
+use super::protocol::{line, Hello, Job, Memory, Reply};
 use super::rollout_video::{film_episode, same_outcome, video_path, write_video};
 use crate::config::run::VideoSelect;
 use crate::config::tasks_of;
@@ -74,14 +74,6 @@ pub fn die_with_parent(parent: u32) {
             libc::_exit(1);
         }
     }
-}
-
-/// The peak resident set of this process so far (VmHWM), kB.
-pub fn peak_rss_kb() -> u64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| s.lines().find_map(|l| l.strip_prefix("VmHWM:").and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())))
-        .unwrap_or(0)
 }
 
 /// What a worker holds for its whole life.
@@ -166,7 +158,8 @@ pub fn serve(input: impl BufRead, out: &mut impl Write) -> Result<(), ServeError
         unsafe {
             libc::malloc_trim(0);
         }
-        send(out, &Reply::Done { record: Box::new(ep.record), flows: ep.flows, peak_rss_kb: peak_rss_kb() }).map_err(ServeError::Reply)?;
+        send(out, &Reply::Done { record: Box::new(ep.record), flows: ep.flows, memory: Memory::of_this_process() })
+            .map_err(ServeError::Reply)?;
     }
     Ok(())
 }

@@ -1,0 +1,62 @@
+//! `flowbench soak`: a worker's memory over several hundred episodes (docs/perf.md, "Soak").
+
+use std::path::PathBuf;
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+
+use flowbench::config::load_config;
+use flowbench::run::plan::{unsupported_tasks, RunPlan};
+use flowbench::run::soak::{default_soak_dir, growth, soak, GROWTH_TARGET};
+use flowbench::spec::load_tasks;
+
+use crate::flags::{current_exe, progress_mode, project_config};
+use crate::output::summarize;
+use crate::overrides::Overrides;
+
+#[derive(Args)]
+pub struct SoakArgs {
+    /// Physics backend.
+    #[arg(long, value_parser = ["mujoco", "sapien"])]
+    backend: String,
+    /// Episodes per worker (at least 40: a warm-up of 20 and a last window of 20).
+    #[arg(long, default_value_t = 300, value_parser = clap::value_parser!(u32).range(40..))]
+    episodes: u32,
+    /// Worker processes.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+    jobs: u32,
+    /// The output folder (default: results/soak/<YYYY-MM-DD>-<machine>/<backend>); its run goes
+    /// to a new `run/` inside it.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// The base config (default: the project's flowbench.yaml).
+    #[arg(long)]
+    base_config: Option<PathBuf>,
+}
+
+/// Exit 1 when a worker grew more than the target after its warm-up.
+pub fn soak_command(args: SoakArgs) -> Result<std::process::ExitCode> {
+    let base = args.base_config.clone().unwrap_or_else(project_config);
+    let first = Overrides::new().set("run.model", Some("oracle")).set("run.backend", Some(&args.backend)).then(&[]);
+    let (cfg, _) = load_config(&base, None, &first)?;
+    let tasks = load_tasks(&cfg.run.tasks_path())?;
+    let ids: Vec<String> = tasks.ids().into_iter().map(String::from).collect();
+    let runnable = ids.len() - unsupported_tasks(&tasks, &ids, &cfg).len();
+    // Enough trials of every task for `episodes` on each worker.
+    let trials = (args.episodes * args.jobs).div_ceil(runnable as u32);
+    let sets =
+        Overrides::new().set("run.model", Some("oracle")).set("run.backend", Some(&args.backend)).set("run.trials", Some(trials)).then(&[]);
+    let (cfg, resolved) = load_config(&base, None, &sets)?;
+    let out = args.out.unwrap_or_else(|| default_soak_dir(&args.backend));
+    let run_dir = out.join("run");
+    if run_dir.exists() {
+        bail!("{} exists: a soak measures a whole run from its first episode; remove it or pick another --out", run_dir.display());
+    }
+    std::fs::create_dir_all(&out).with_context(|| format!("cannot make {}", out.display()))?;
+    let mut plan = RunPlan::new(cfg, resolved, tasks, run_dir, false)?;
+    plan.interleaved = true;
+    let traces = soak(&plan, args.jobs as usize, &current_exe()?, progress_mode(), &out, |p, o| summarize(p, o).map(|_| ()))?;
+    eprintln!("soak: {}", out.join("soak.md").display());
+    let grew = traces.iter().filter_map(|t| growth(&t.rss_mb)).any(|g| g.growth > GROWTH_TARGET);
+    Ok(if grew { std::process::ExitCode::from(1) } else { std::process::ExitCode::SUCCESS })
+}
