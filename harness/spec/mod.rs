@@ -3,12 +3,18 @@
 //! file (`SpecError`). It imports no other layer.
 
 pub mod field;
+#[cfg(test)]
+pub(crate) mod fuzz;
 pub mod id;
 pub mod load;
+#[cfg(test)]
+mod load_fuzz;
 pub mod model;
 pub mod noise;
 pub mod seed;
 pub mod sweep;
+#[cfg(test)]
+pub(crate) mod sweep_fuzz;
 pub mod task;
 mod task_rules;
 pub mod validate;

@@ -10,6 +10,7 @@ use serde::de::{Deserialize, Deserializer, MapAccess, Visitor};
 use serde_json::Value;
 
 use super::load::{read, SpecError};
+use super::words::{count, one_line};
 use super::yaml::describe_yaml_error;
 
 /// A YAML mapping with its order kept: the grid's first key varies slowest and labels read in
@@ -148,11 +149,15 @@ pub fn set_text(key: &str, v: &Value) -> String {
     format!("{key}={v}")
 }
 
+/// The most points a sweep may have: a grid's product grows fast (ten keys of ten values are
+/// 10^10 points), and one past any run's reach is refused before it is expanded.
+pub const MAX_POINTS: usize = 10_000;
+
 /// The points, as (dotted field, reason) on a rule broken: variants in order, each crossed with
 /// the grid's cartesian product (its first key slowest).
 fn expand(file: &SweepFile) -> Result<Vec<Point>, (String, String)> {
     if !is_safe_name(&file.name) {
-        return Err(("name".into(), format!("`{}` must be a directory name (letters, digits, `-_.=+`)", file.name)));
+        return Err(("name".into(), format!("`{}` must be a directory name (letters, digits, `-_.=+`)", one_line(&file.name))));
     }
     let grid = file.grid.clone().unwrap_or_default().0;
     if file.grid.is_none() && file.variants.is_none() {
@@ -160,11 +165,20 @@ fn expand(file: &SweepFile) -> Result<Vec<Point>, (String, String)> {
     }
     for (i, (key, values)) in grid.iter().enumerate() {
         if values.is_empty() {
-            return Err((format!("grid.{key}"), "needs at least one value".into()));
+            return Err((format!("grid.{}", one_line(key)), "needs at least one value".into()));
         }
         if let Some((other, _)) = grid[..i].iter().find(|(o, _)| keys_overlap(o, key)) {
-            return Err((format!("grid.{key}"), format!("overlaps the grid key `{other}`")));
+            return Err((format!("grid.{}", one_line(key)), format!("overlaps the grid key `{}`", one_line(other))));
         }
+    }
+    let variant_count = file.variants.as_ref().map_or(1, Vec::len);
+    let total = grid.iter().try_fold(variant_count, |n, (_, values)| n.checked_mul(values.len())).filter(|&n| n <= MAX_POINTS);
+    if total.is_none() {
+        let sizes: Vec<String> = grid.iter().map(|(_, v)| v.len().to_string()).collect();
+        return Err((
+            "grid".into(),
+            format!("{} × {} values make more than {MAX_POINTS} points", count(variant_count as u64, "variant"), sizes.join(" × ")),
+        ));
     }
     let keys: Vec<&str> = grid.iter().map(|(k, _)| k.as_str()).collect();
     let short = short_keys(&keys);
@@ -185,12 +199,12 @@ fn expand(file: &SweepFile) -> Result<Vec<Point>, (String, String)> {
             if !is_safe_name(&v.label) {
                 return Err((
                     format!("variants[{vi}].label"),
-                    format!("`{}` must be a directory name (letters, digits, `-_.=+`)", v.label),
+                    format!("`{}` must be a directory name (letters, digits, `-_.=+`)", one_line(&v.label)),
                 ));
             }
             for (key, _) in &v.set.0 {
                 if let Some(g) = keys.iter().find(|g| keys_overlap(g, key)) {
-                    return Err((format!("variants[{vi}].set.{key}"), format!("overlaps the grid key `{g}`")));
+                    return Err((format!("variants[{vi}].set.{}", one_line(key)), format!("overlaps the grid key `{}`", one_line(g))));
                 }
             }
         }
@@ -205,7 +219,7 @@ fn expand(file: &SweepFile) -> Result<Vec<Point>, (String, String)> {
     let mut seen = std::collections::BTreeSet::new();
     for p in &points {
         if !seen.insert(p.label.as_str()) {
-            return Err(("variants".into(), format!("two points share the label `{}`; labels must be unique", p.label)));
+            return Err(("variants".into(), format!("two points share the label `{}`; labels must be unique", one_line(&p.label))));
         }
     }
     Ok(points)
@@ -258,6 +272,11 @@ mod tests {
         assert_eq!(labels(&s), ["a.x=1,b.x=2,y=3"]);
     }
 
+    fn big_grid(keys: usize, values: usize) -> String {
+        let list = format!("[{}]", (0..values).map(|v| v.to_string()).collect::<Vec<_>>().join(", "));
+        format!("name: t\ngrid:\n{}", (0..keys).map(|k| format!("  k{k}.x: {list}\n")).collect::<String>())
+    }
+
     #[test]
     fn bad_files_name_the_field() {
         for (text, expect) in [
@@ -269,6 +288,9 @@ mod tests {
             ("name: t\nvariants: [{label: a, set: {policy.beta: 1}}]\ngrid: {policy.beta: [2]}\n", "variants[0].set.policy.beta: overlaps"),
             ("name: ../t\ngrid: {policy.beta: [2]}\n", "name: `../t` must be a directory name"),
             ("name: t\ngird: {policy.beta: [2]}\n", "unknown field `gird`"),
+            // Found writing the generated grids (sweep_fuzz.rs): twenty keys of ten values were
+            // expanded to their 10^20 points, which took the machine's memory.
+            (big_grid(20, 10).as_str(), "grid: 1 variant × 10 × 10"),
         ] {
             let e = parse(text).unwrap_err().to_string();
             assert!(e.contains(expect), "{text:?}: {e}");

@@ -158,12 +158,24 @@ fn check_grasp(task: &TaskCheck, fit: &Fit) -> Result<(), SpecError> {
     Ok(())
 }
 
+/// The longest motion step a task may give, in metres: a flow step over 1 m is refused
+/// (`flow::validate::MAX_STEP_M`), so no model could follow a longer one.
+const MAX_STEP_M: f64 = 1.0;
+/// The largest rotation step, in degrees: a half turn.
+const MAX_STEP_DEG: f64 = 180.0;
+
 fn check_motion_and_criterion_kind(task: &TaskCheck, fit: &Fit) -> Result<(), SpecError> {
     let (motion, step_field, step) = task.t.motion.step();
     if motion != fit.motion {
         return Err(task.err("motion.kind", format!("{} moves by `{}`, got `{motion}`", task.doing(), fit.motion)));
     }
     task.positive(&format!("motion.{step_field}"), step)?;
+    // Seen in the generated tasks files' first run (load_fuzz.rs): `step_m: 1e308` loaded, a motion whose
+    // every flow the validation refuses (a step over 1 m), so the oracle could never act.
+    let (max, unit) = if step_field.ends_with("_deg") { (MAX_STEP_DEG, "°") } else { (MAX_STEP_M, " m") };
+    if step > max {
+        return Err(task.err(&format!("motion.{step_field}"), format!("must be at most {max}{unit} a step, got {step}")));
+    }
     let criterion = task.t.success.kind();
     if criterion != fit.criterion {
         return Err(task.err("success.kind", format!("{} is judged by `{}`, got `{criterion}`", task.doing(), fit.criterion)));
@@ -346,6 +358,16 @@ mod tests {
             ("grasp: behind", "grasp: body_closed", "tasks.toycar-push.grasp"),
             ("success: {kind: pushed, min_m: 0.15}", "success: {kind: lifted, min_m: 0.15}", "tasks.toycar-push.success.kind"),
             ("motion: {kind: fold, step_deg: 20}", "motion: {kind: fold, step_deg: 0}", "tasks.clothes-fold.motion.step_deg"),
+            (
+                "motion: {kind: lift, step_m: 0.04}",
+                "motion: {kind: lift, step_m: 1e308}",
+                "tasks.mug-pickup.motion.step_m: must be at most 1 m",
+            ),
+            (
+                "motion: {kind: fold, step_deg: 20}",
+                "motion: {kind: fold, step_deg: 181}",
+                "tasks.clothes-fold.motion.step_deg: must be at most 180°",
+            ),
             ("instruction: pickup Mug", "instruction: grab Mug", "tasks.mug-pickup.instruction"),
             ("    object: clothes\n", "    object: mug\n", "tasks.clothes-fold.action"),
             (
