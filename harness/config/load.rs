@@ -15,6 +15,7 @@ use crate::spec::field::FieldError;
 use crate::spec::load::{read, SpecError, Tasks};
 use crate::spec::load_tasks;
 use crate::spec::validate::validate_task_file;
+use crate::spec::words::one_line;
 use crate::spec::yaml::{describe_yaml_error, field_at};
 
 /// Loads the global config: `base` (flowbench.yaml), with the `overlay` file deep-merged over it
@@ -220,7 +221,7 @@ impl<'a> Sources<'a> {
     /// child key, else the overlay if it touches it, else the base.
     fn origin(&self, field: &str, sets: &[String]) -> (PathBuf, String) {
         if let Some(arg) = self.last_set_of(field, sets) {
-            return (self.base.to_path_buf(), format!(" (from --set {arg})"));
+            return (self.base.to_path_buf(), format!(" (from --set {})", one_line(arg)));
         }
         let segs = split_field(field);
         match &self.overlay {
@@ -415,6 +416,16 @@ mod tests {
         assert!(msg.contains("key.path=value"), "{msg}");
     }
 
+    /// A newline in a --set (`--set $'policy.be\nta=1'`) was echoed as typed, which broke the
+    /// refusal into two lines; it is written as `\n` (found writing config/load_fuzz.rs).
+    #[test]
+    fn a_set_with_a_newline_is_refused_on_one_line() {
+        for arg in ["policy.be\nta=1", "policy.beta=[1,\n", "policy\n.beta"] {
+            let msg = load_config(&base(), None, &sets(&[arg])).unwrap_err().to_string();
+            assert!(!msg.contains('\n') && msg.contains("\\n"), "{msg}");
+        }
+    }
+
     #[test]
     fn config_bad_values_name_the_field() {
         for (arg, field) in [
@@ -422,6 +433,8 @@ mod tests {
             ("control.kp=[1,2,3]", "control.kp"),
             ("camera.width=-3", "camera.width"),
             ("camera.fovy_deg=200", "camera.fovy_deg"),
+            // Seen in the generated --sets' first run (load_fuzz.rs): an image no renderer can allocate.
+            ("camera.height=0x7fffffffffffffff", "camera.height"),
             ("run.backend=gazebo", "run.backend"),
             ("policy.beta=0", "policy.beta"),
             ("observe.query.cap=0", "observe.query.cap"),

@@ -7,10 +7,14 @@
 pub mod diff;
 pub mod hash;
 pub mod load;
+#[cfg(test)]
+mod load_fuzz;
 mod overrides;
 mod rules;
 pub mod run;
 pub mod sweep;
+#[cfg(test)]
+mod sweep_fuzz;
 
 use serde::{Deserialize, Serialize};
 use serde_json::Value;

@@ -4,20 +4,26 @@
 use serde_json::Value;
 
 use crate::spec::field::FieldError;
+use crate::spec::words::one_line;
 
 /// Applies one `key.path=value` to the tree (the value is YAML: `1`, `false`, `[1, 2]`,
 /// `noisy:sigma=2`). The error's field is the key as written.
 pub(super) fn apply_set(tree: &mut Value, arg: &str) -> Result<(), FieldError> {
+    // As typed, but on one line: a newline in an argument would break the message in two.
+    let shown = one_line(arg);
     let Some((key, raw)) = arg.split_once('=') else {
-        return Err(FieldError::new(arg, format!("--set {arg}: expected key.path=value")));
+        return Err(FieldError::new(shown.clone(), format!("--set {shown}: expected key.path=value")));
     };
     let key = key.trim();
+    let field = one_line(key);
     if key.is_empty() || key.split('.').any(str::is_empty) {
-        return Err(FieldError::new(key, format!("--set {arg}: the key must be a dotted path such as policy.beta")));
+        return Err(FieldError::new(field, format!("--set {shown}: the key must be a dotted path such as policy.beta")));
     }
-    let slot = slot_at(tree, key).map_err(|reason| FieldError::new(key, format!("--set {arg}: {reason}")))?;
-    let value: Value = serde_saphyr::from_str(raw)
-        .map_err(|e| FieldError::new(key, format!("--set {arg}: the value is not YAML: {}", e.without_snippet())))?;
+    let slot =
+        slot_at(tree, key).map_err(|reason| FieldError::new(field.clone(), format!("--set {shown}: {}", one_line(&reason.to_string()))))?;
+    let value: Value = serde_saphyr::from_str(raw).map_err(|e| {
+        FieldError::new(field.clone(), format!("--set {shown}: the value is not YAML: {}", one_line(&e.without_snippet().to_string())))
+    })?;
     // A string knob takes the text as written: `run.model=null` is the null model.
     *slot = match (&*slot, value) {
         (Value::String(_), Value::Null | Value::Bool(_) | Value::Number(_)) => Value::String(raw.trim().to_string()),

@@ -4,6 +4,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::spec::field::{field_of_view, FieldError};
 
+/// The largest image side the camera may have (the D455 takes 1280 × 800).
+pub const MAX_IMAGE_PX: usize = 4096;
+
 /// The fixed observation camera, in the robot base frame.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -25,11 +28,12 @@ impl CameraConfig {
         if !(norm.is_finite() && (norm - 1.0).abs() <= 0.01) {
             return Err(FieldError::new("quat_wxyz", format!("must be a unit quaternion, got norm {norm}")));
         }
-        if self.width == 0 {
-            return Err(FieldError::new("width", "must be > 0"));
-        }
-        if self.height == 0 {
-            return Err(FieldError::new("height", "must be > 0"));
+        // Seen in the generated `--set`s' first run (config/load_fuzz.rs): `camera.height=
+        // 0x7fffffffffffffff` was accepted, an image no renderer can allocate.
+        for (field, px) in [("width", self.width), ("height", self.height)] {
+            if !(1..=MAX_IMAGE_PX).contains(&px) {
+                return Err(FieldError::new(field, format!("must be in [1, {MAX_IMAGE_PX}] pixels, got {px}")));
+            }
         }
         field_of_view("fovy_deg", self.fovy_deg)
     }
