@@ -12,6 +12,8 @@ pub mod frame;
 pub mod lift;
 pub mod noisy;
 pub mod python;
+#[cfg(test)]
+mod reply_fuzz;
 pub mod sealed;
 pub mod select;
 pub mod server;

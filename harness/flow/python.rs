@@ -15,6 +15,7 @@ use super::lift::answer_flows;
 use super::server::{Extras, WireCamera};
 use super::{Flow, FlowError, FlowInput, FlowPredictor, Wants};
 use crate::observe::Cloud;
+use crate::spec::words::one_line;
 
 pub struct PythonModel {
     glue: Py<PyModule>,
@@ -32,9 +33,11 @@ pub(crate) fn glue(py: Python<'_>) -> Result<Bound<'_, PyModule>, FlowError> {
 /// One line for a Python exception raised by plugin code: type, message and where.
 fn describe(glue: &Bound<'_, PyModule>, err: &PyErr) -> String {
     let py = glue.py();
-    glue.call_method1("describe", (err.value(py), err.traceback(py)))
+    let text = glue
+        .call_method1("describe", (err.value(py), err.traceback(py)))
         .and_then(|s| s.extract::<String>())
-        .unwrap_or_else(|_| err.to_string())
+        .unwrap_or_else(|_| err.to_string());
+    one_line(&text).into_owned()
 }
 
 impl PythonModel {
@@ -87,9 +90,13 @@ pub(crate) fn answer_dims(shape: &[usize], values: usize, width: usize) -> Optio
         [m, n, t1, w] if w == width => (m, n, t1),
         _ => return None,
     };
+    // Checked: a shape's product can pass usize, and wrap onto the number of values sent.
+    let expected = [m, n, t1, width].iter().try_fold(1usize, |p, &d| p.checked_mul(d));
     Some(if m == 0 {
         Err(FlowError::Invalid("the model returned zero samples".into()))
-    } else if values != m * n * t1 * width {
+    } else if n == 0 || t1 == 0 {
+        Err(FlowError::Invalid(format!("the model returned shape {shape:?}, with no tracks or tracks of no positions")))
+    } else if expected != Some(values) {
         Err(FlowError::Invalid(format!("the model returned {values} values for shape {shape:?}")))
     } else {
         Ok((m, n, t1))
@@ -190,5 +197,23 @@ mod tests {
         assert!(zero.contains("zero samples"), "{zero}");
         let short = answer_dims(&[5, 4, 2], 39, 2).unwrap().unwrap_err().to_string();
         assert!(short.contains("39 values for shape [5, 4, 2]"), "{short}");
+    }
+
+    /// Found writing the generated replies (reply_fuzz.rs): an answer with an empty axis, (0, 4, 3)
+    /// or (5, 0, 3), split the data into chunks of 0 values and panicked the worker; and a shape
+    /// whose product passes usize wrapped onto the number of values sent.
+    #[test]
+    fn an_empty_axis_or_an_overflowing_shape_is_refused() {
+        for shape in [[0, 4, 3], [5, 0, 3]] {
+            let e = flows_from_array(&shape, &[]).unwrap_err().to_string();
+            assert!(e.contains("no tracks or tracks of no positions"), "{e}");
+        }
+        let e = flows_from_array(&[0, 0, 4, 3], &[]).unwrap_err().to_string();
+        assert!(e.contains("zero samples"), "{e}");
+        let huge = 1usize << 63;
+        let e = flows_from_array(&[huge, 2, 3], &[]).unwrap_err().to_string();
+        assert!(e.contains("0 values for shape"), "{e}");
+        let e = flows_from_array(&[3, huge, 2, 3], &[0.0; 6]).unwrap_err().to_string();
+        assert!(e.contains("6 values for shape"), "{e}");
     }
 }

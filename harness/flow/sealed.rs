@@ -25,6 +25,7 @@ use super::lift::answer_flows;
 use super::server::{Extras, WireCamera, PROTOCOL, VERSION};
 use super::{Flow, FlowError, FlowInput, FlowPredictor, Wants};
 use crate::sim::python::{project_root, venv_dir};
+use crate::spec::words::one_line;
 
 /// The child script, relative to the project root.
 pub const CHILD_SCRIPT: &str = "policies/sealed.py";
@@ -77,7 +78,7 @@ struct PredictRequest<'a> {
 
 #[derive(Deserialize)]
 #[serde(tag = "type", rename_all = "lowercase")]
-enum Reply {
+pub(super) enum Reply {
     Info {
         protocol: String,
         version: u32,
@@ -162,8 +163,7 @@ impl Live {
         self.pipe.deadline = deadline;
         write_message(&mut self.pipe, header, arrays)?;
         let (header, arrays) = read_message(&mut self.pipe)?;
-        let reply = serde_json::from_value(header).map_err(|e| FrameError::Garbled(format!("an unknown reply: {e}")))?;
-        Ok((reply, arrays))
+        Ok((parse_reply(header)?, arrays))
     }
 
     /// Ends the child after `e` and says what happened to it. A closed pipe means the child is
@@ -289,7 +289,7 @@ impl SealedModel {
                 Ok((live, needs_rgb, wants))
             }
             Ok((Reply::Info { protocol, version, .. }, _)) => Err(PluginStartError::Protocol { plugin, protocol, version }),
-            Ok((Reply::Error { error }, _)) => Err(PluginStartError::Refused { plugin, error }),
+            Ok((Reply::Error { error }, _)) => Err(PluginStartError::Refused { plugin, error: one_line(&error).into_owned() }),
             Ok((Reply::Flow {}, _)) => Err(PluginStartError::AnsweredFlow { plugin }),
             Err(FrameError::Io(e)) if e.kind() == io::ErrorKind::TimedOut => {
                 Err(PluginStartError::LoadTimeout { plugin, timeout_s: self.load_timeout.as_secs_f64() })
@@ -365,14 +365,24 @@ impl FlowPredictor for SealedModel {
                 return Err(FlowError::Model(format!("{what}; it restarts for the next episode")));
             }
         };
-        match reply {
-            Reply::Error { error } => Err(FlowError::Model(error)),
-            Reply::Flow {} => match arrays.as_slice() {
-                [flow] if flow.head.name == "flow" => answer_flows(&flow.head.shape, &flow.to_f64(), input),
-                _ => Err(FlowError::Invalid("the plugin's process answered without its one `flow` array".into())),
-            },
-            Reply::Info { .. } => Err(FlowError::Invalid("the plugin's process answered a prediction with its info".into())),
-        }
+        predicted(reply, &arrays, input)
+    }
+}
+
+/// A reply's header as the reply it is.
+pub(super) fn parse_reply(header: serde_json::Value) -> Result<Reply, FrameError> {
+    serde_json::from_value(header).map_err(|e| FrameError::Garbled(format!("an unknown reply: {e}")))
+}
+
+/// The flows of the child's answer to a prediction.
+pub(super) fn predicted(reply: Reply, arrays: &[super::frame::Array], input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
+    match reply {
+        Reply::Error { error } => Err(FlowError::Model(one_line(&error).into_owned())),
+        Reply::Flow {} => match arrays {
+            [flow] if flow.head.name == "flow" => answer_flows(&flow.head.shape, &flow.to_f64(), input),
+            _ => Err(FlowError::Invalid("the plugin's process answered without its one `flow` array".into())),
+        },
+        Reply::Info { .. } => Err(FlowError::Invalid("the plugin's process answered a prediction with its info".into())),
     }
 }
 
@@ -399,6 +409,16 @@ mod tests {
 
     fn gone(pid: u32) -> bool {
         !std::path::Path::new(&format!("/proc/{pid}")).exists()
+    }
+
+    /// A plugin's exception with a newline in its message made a model_error of two lines (the
+    /// sealed child quotes the message as raised); it is kept on one (found writing reply_fuzz.rs).
+    #[test]
+    fn a_plugin_error_of_many_lines_is_one_line() {
+        let scene = Cloud { points: vec![], colors: vec![], labels: vec![] };
+        let input = FlowInput { scene: &scene, query: &[], instruction: "x", horizon: 1, seed: 0, privileged: None, view: None };
+        let e = predicted(Reply::Error { error: "ValueError: bad\nshape (at m.py:3)".into() }, &[], &input).unwrap_err().to_string();
+        assert_eq!(e, "the model failed: ValueError: bad\\nshape (at m.py:3)");
     }
 
     #[test]

@@ -24,6 +24,7 @@ use serde::{Deserialize, Serialize};
 use super::lift::answer_flows;
 use super::python::{query_buffer, scene_buffer};
 use super::{Flow, FlowError, FlowInput, FlowPredictor, View, Wants};
+use crate::spec::words::one_line;
 
 pub const PROTOCOL: &str = "flowbench-flow";
 /// Version 2 added the camera, the image, the query pixels and 2D answers (docs/models.md).
@@ -51,11 +52,11 @@ impl WireArray {
         Self { dtype: "uint8".into(), shape, data: B64.encode(v) }
     }
 
-    fn f32(shape: Vec<usize>, v: &[f32]) -> Self {
+    pub(super) fn f32(shape: Vec<usize>, v: &[f32]) -> Self {
         Self { dtype: "float32".into(), shape, data: B64.encode(v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>()) }
     }
 
-    fn f64(shape: Vec<usize>, v: &[f64]) -> Self {
+    pub(super) fn f64(shape: Vec<usize>, v: &[f64]) -> Self {
         Self { dtype: "float64".into(), shape, data: B64.encode(v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>()) }
     }
 
@@ -187,7 +188,7 @@ fn explain(url: &str, e: ureq::Error, timeout: Duration) -> String {
                 .ok()
                 .and_then(|v| v.get("error").and_then(|m| m.as_str()).map(String::from))
                 .unwrap_or(body);
-            format!("the model server at {url} answered {code}: {msg}")
+            format!("the model server at {url} answered {code}: {}", one_line(&msg))
         }
         ureq::Error::Transport(t) => {
             let text = t.to_string();
@@ -278,16 +279,21 @@ impl FlowPredictor for ServerModel {
     fn predict(&mut self, input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
         let req = self.request(input);
         let timeout = self.timeout;
-        let reply: Reply = self
+        let response = self
             .agent
             .post(&format!("{}/v{}/predict", self.url, self.version))
             .send_json(&req)
-            .map_err(|e| FlowError::Model(explain(&self.url, e, timeout)))?
-            .into_json()
-            .map_err(|e| FlowError::Model(format!("the model server at {} sent an unreadable reply: {e}", self.url)))?;
-        let data = reply.flow.to_f64().map_err(FlowError::Invalid)?;
-        answer_flows(&reply.flow.shape, &data, input)
+            .map_err(|e| FlowError::Model(explain(&self.url, e, timeout)))?;
+        reply_flows(response.into_reader(), &self.url, input)
     }
+}
+
+/// The flows of a predict reply's body (`{"flow": ARRAY}`), as the server at `url` sent it.
+pub(super) fn reply_flows(body: impl std::io::Read, url: &str, input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
+    let reply: Reply =
+        serde_json::from_reader(body).map_err(|e| FlowError::Model(format!("the model server at {url} sent an unreadable reply: {e}")))?;
+    let data = reply.flow.to_f64().map_err(FlowError::Invalid)?;
+    answer_flows(&reply.flow.shape, &data, input)
 }
 
 #[cfg(test)]
