@@ -11,6 +11,8 @@ pub mod score;
 pub mod score_check;
 pub mod score_report;
 pub mod shard;
+#[cfg(test)]
+mod shard_fuzz;
 
 use std::path::PathBuf;
 
@@ -21,6 +23,9 @@ pub enum DatasetError {
     Io { path: PathBuf, source: std::io::Error },
     #[error("{}: {reason}", path.display())]
     Manifest { path: PathBuf, reason: String },
+    /// A shard whose arrays break the schema (docs/dataset.md).
+    #[error("{}: {error}", path.display())]
+    Shard { path: PathBuf, error: shard::ArrayError },
     #[error("unknown task {0:?} (flowbench list shows the tasks)")]
     UnknownTask(String),
     /// The interpreter, the robot's model or the tasks could not be set up.
