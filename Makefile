@@ -10,7 +10,7 @@ MESA_VERSION := 25.0.7-2~bpo12+1
 BACKPORTS_SOURCES := /etc/apt/sources.list.d/flowbench-bookworm-backports.sources
 export PYO3_PYTHON := $(shell command -v $(PYTHON))
 
-.PHONY: setup apt venv build build-tests install bench perf test test-unit test-e2e test-models gate leaderboard docs dataset dataset-closed-loop train-venv train ablation sim-vs-real controllers clean-venv
+.PHONY: setup apt venv build build-tests install bench perf test test-unit test-e2e test-models fuzz gate leaderboard docs dataset dataset-closed-loop train-venv train ablation sim-vs-real controllers clean-venv
 
 setup: apt venv build
 
@@ -98,6 +98,13 @@ test-unit: build-tests venv train-venv
 
 test-e2e: build-tests venv
 	CARGO="$(CARGO)" setup/test-e2e.sh "$(E2E_SECOND)" "$(E2E_THIRD)"
+
+# The property tests of the parsers (docs/testing.md, "Generated bad input": the tasks file, the
+# config and --set, sweep files, the model replies, the npz shards) with FUZZ_SCALE times the
+# generated cases `make test` runs of each (PROPTEST_CASES=N for exactly N each); no engine.
+FUZZ_SCALE ?= 20
+fuzz: build-tests
+	FLOWBENCH_FUZZ_SCALE=$(FUZZ_SCALE) $(CARGO) test --release --locked --lib _fuzz:: -- --test-threads=1
 
 # The learned baseline's own tests: its numpy side with the project venv (what a run loads), and
 # the training smoke test with the training venv (JAX).

@@ -288,8 +288,8 @@ mod tests {
             ("name: t\nvariants: [{label: a, set: {policy.beta: 1}}]\ngrid: {policy.beta: [2]}\n", "variants[0].set.policy.beta: overlaps"),
             ("name: ../t\ngrid: {policy.beta: [2]}\n", "name: `../t` must be a directory name"),
             ("name: t\ngird: {policy.beta: [2]}\n", "unknown field `gird`"),
-            // Found writing the generated grids (sweep_fuzz.rs): twenty keys of ten values were
-            // expanded to their 10^20 points, which took the machine's memory.
+            // Found writing the generated grids (sweep_fuzz.rs): twenty keys of ten values would
+            // have been expanded to their 10^20 points, until the machine's memory ran out.
             (big_grid(20, 10).as_str(), "grid: 1 variant × 10 × 10"),
         ] {
             let e = parse(text).unwrap_err().to_string();
