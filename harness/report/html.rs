@@ -16,9 +16,30 @@ pub fn html_escape(s: &str) -> String {
     out
 }
 
+/// A relative file path as the path of a URL: every byte but letters, digits, `-._~` and `/`
+/// percent-encoded, so no part of it can read as a scheme (`javascript:`), a query, a fragment or
+/// the end of an attribute or a Markdown link, and a browser opens the file it names.
+pub fn url_path(path: &str) -> String {
+    let mut out = String::with_capacity(path.len());
+    for b in path.bytes() {
+        match b {
+            b'A'..=b'Z' | b'a'..=b'z' | b'0'..=b'9' | b'-' | b'.' | b'_' | b'~' | b'/' => out.push(char::from(b)),
+            _ => out.push_str(&format!("%{b:02X}")),
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_path_cannot_become_a_scheme_or_leave_its_link() {
+        assert_eq!(url_path("../r/videos/drawer-close-t0.gif"), "../r/videos/drawer-close-t0.gif");
+        assert_eq!(url_path("javascript:alert(1)"), "javascript%3Aalert%281%29");
+        assert_eq!(url_path("a b\"><x>#?é"), "a%20b%22%3E%3Cx%3E%23%3F%C3%A9");
+    }
 
     #[test]
     fn text_from_results_is_escaped() {

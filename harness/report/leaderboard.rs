@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use crate::config::config_hash;
 use crate::config::Config;
 use crate::config::TASK_DEFINITIONS_KEY;
+use crate::report::html::url_path;
 use crate::report::marks::{marks, Mark};
 use crate::report::model_notes::{notes_for, ModelNotes};
 use crate::report::paper::{paper_row, paper_total};
@@ -77,6 +78,8 @@ pub struct VideoLink {
     pub trial: u32,
     /// `success`, or the failure label.
     pub outcome: String,
+    /// The video's path relative to the leaderboard's folder, percent-encoded (`html::url_path`):
+    /// a path from a run's files can never read as a `javascript:` address.
     pub href: String,
 }
 
@@ -244,7 +247,7 @@ fn read_entry(dir: &Path, out: &Path, notes: &mut NotesCache) -> Result<(Entry, 
         .filter_map(|r| {
             let video = r.video.as_ref()?;
             let outcome = if r.success { "success".to_string() } else { r.failure.map(|f| f.as_str().to_string()).unwrap_or_default() };
-            let href = relative_to(&dir.join(video), out).to_string_lossy().into_owned();
+            let href = url_path(&relative_to(&dir.join(video), out).to_string_lossy());
             Some(VideoLink { task: r.task.clone(), trial: r.trial, outcome, href })
         })
         .collect();

@@ -7,19 +7,21 @@ use crate::report::leaderboard::{Board, Entry, Group};
 use crate::report::leaderboard_page::{
     group_notes, group_title, latency_text, opt, paper_cell, paper_success, rank_text, task_rate, tasks_sha, video_text, INTRO,
 };
+use crate::report::markdown::{md_code, md_text};
 use crate::report::marks::marked;
-use crate::report::model_notes::params_text;
+use crate::report::model_notes::{is_web_link, params_text};
 use crate::report::table::pct;
 
-/// Markdown cells: `|` would end a cell.
+/// Text from results in a Markdown cell or line: nothing in it is markup (`report::markdown`).
 pub fn md_cell(s: &str) -> String {
-    s.replace('|', "\\|").replace('\n', " ")
+    md_text(s)
 }
 
-/// The model cell: the shown name (a link when the notes give one) and the run's marks.
+/// The model cell: the shown name (a link when the notes give a web address) and the run's
+/// marks, which are the board's own text.
 fn model_md(e: &Entry) -> String {
-    let name = md_cell(&marked(e.display_name(), &e.marks));
-    match &e.notes.link {
+    let name = marked(&md_cell(e.display_name()), &e.marks);
+    match e.notes.link.as_deref().filter(|l| is_web_link(l)) {
         Some(link) => format!("[{name}](<{link}>)"),
         None => name,
     }
@@ -46,7 +48,7 @@ pub fn leaderboard_markdown(board: &Board) -> String {
     if !board.skipped.is_empty() {
         out.push_str("\n## Skipped folders\n\n");
         for s in &board.skipped {
-            let _ = writeln!(out, "- `{}`: {}", md_cell(&s.dir.display().to_string()), md_cell(&s.why));
+            let _ = writeln!(out, "- {}: {}", md_code(&s.dir.display().to_string()), md_cell(&s.why));
         }
     }
     out
@@ -55,7 +57,7 @@ pub fn leaderboard_markdown(board: &Board) -> String {
 /// A group's ranked table in Markdown: one row per run, then the paper's.
 fn group_table_md(out: &mut String, g: &Group) {
     let tasks = g.tasks();
-    let heads: Vec<String> = tasks.iter().map(|t| g.task_head(t)).collect();
+    let heads: Vec<String> = tasks.iter().map(|t| md_cell(&g.task_head(t))).collect();
     let _ = writeln!(
         out,
         "| rank | model | success | 95% CI | mean over tasks | model errors | ADE / FDE (cm) | latency median / p95 (ms) | params | {} |",
@@ -109,16 +111,16 @@ fn provenance_md(out: &mut String, g: &Group) {
         let pkgs: Vec<String> = p.packages.iter().map(|(k, v)| format!("{k} {v}")).collect();
         let _ = writeln!(
             out,
-            "- {}: model `{}`; `{}`; flowbench {} (git {}{}); {}; config {}; tasks sha256 {}; base seed {}, {} trials per task; started {}",
-            md_cell(&marked(e.display_name(), &e.marks)),
-            md_cell(&e.model),
-            md_cell(&e.dir.display().to_string()),
+            "- {}: model {}; {}; flowbench {} (git {}{}); {}; config {}; tasks sha256 {}; base seed {}, {} trials per task; started {}",
+            marked(&md_cell(e.display_name()), &e.marks),
+            md_code(&e.model),
+            md_code(&e.dir.display().to_string()),
             md_cell(&p.flowbench_version),
             md_cell(&p.git_sha),
             if p.git_dirty { ", dirty" } else { "" },
             md_cell(&pkgs.join(", ")),
-            p.config_hash,
-            tasks_sha(p),
+            md_cell(&p.config_hash),
+            md_cell(&tasks_sha(p)),
             p.base_seed,
             p.trials,
             md_cell(&p.started_at)

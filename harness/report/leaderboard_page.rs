@@ -10,7 +10,7 @@ use crate::report::html::html_escape;
 use crate::report::leaderboard::{Board, Entry, Group, Unranked, VideoLink};
 use crate::report::leaderboard_charts::{ade_scatter_svg, heatmap_html, success_chart_svg, without_ade};
 use crate::report::marks::{marked, Mark};
-use crate::report::model_notes::params_text;
+use crate::report::model_notes::{is_web_link, params_text};
 use crate::report::paper::paper_row;
 use crate::report::table::{pct, ASSISTED_NOTE};
 
@@ -176,11 +176,11 @@ fn badges(e: &Entry) -> String {
     out
 }
 
-/// The model cell: the shown name (a link when the notes give one), the badges, and the model
-/// string under a name the notes gave.
+/// The model cell: the shown name (a link when the notes give a web address), the badges, and
+/// the model string under a name the notes gave.
 fn model_html(e: &Entry) -> String {
     let name = html_escape(e.display_name());
-    let mut out = match &e.notes.link {
+    let mut out = match e.notes.link.as_deref().filter(|l| is_web_link(l)) {
         Some(link) => format!("<a href=\"{}\">{name}</a>", html_escape(link)),
         None => name,
     };

@@ -11,6 +11,7 @@ pub mod leaderboard;
 pub mod leaderboard_charts;
 pub mod leaderboard_md;
 pub mod leaderboard_page;
+pub mod markdown;
 pub mod marks;
 pub mod mcnemar;
 pub mod model_notes;

@@ -63,16 +63,22 @@ fn read(path: &Path) -> Result<Option<String>, SpecError> {
     }
 }
 
-/// A link is shown as `<a href>`, so only web addresses are taken (no `javascript:`, no file path
-/// that would break when the page is shared).
+/// Whether `link` may be shown as a link: an `http://` or `https://` address with none of the
+/// characters that could end an attribute, a Markdown link or a table cell (whitespace, control
+/// characters, `<`, `>`, quotes, a backtick, a backslash, `|`). No `javascript:`, no file path
+/// that would break when the page is shared. The pages check it again before they make a link of it.
+pub fn is_web_link(link: &str) -> bool {
+    (link.starts_with("https://") || link.starts_with("http://"))
+        && !link.chars().any(|c| c.is_whitespace() || c.is_control() || "<>\"'`\\|".contains(c))
+}
+
+/// A link is shown as `<a href>`, so only web addresses are taken ([`is_web_link`]).
 fn check(notes: &ModelNotes, path: &Path, field: &str) -> Result<(), SpecError> {
-    let web =
-        |l: &str| (l.starts_with("https://") || l.starts_with("http://")) && !l.chars().any(|c| c.is_whitespace() || "<>\"'`".contains(c));
     match &notes.link {
-        Some(l) if !web(l) => Err(SpecError::Invalid {
+        Some(l) if !is_web_link(l) => Err(SpecError::Invalid {
             path: path.to_path_buf(),
             field: format!("{field}link"),
-            reason: format!("`{l}` is not a web address (it must start with https:// or http://, without spaces, quotes or <>)"),
+            reason: format!("`{l}` is not a web address (it must start with https:// or http://, without spaces, quotes, <>, \\ or |)"),
         }),
         _ => Ok(()),
     }
@@ -159,6 +165,27 @@ mod tests {
         let e = read_folder_notes(&d).unwrap_err().to_string();
         assert!(e.contains("params") && e.ends_with("models.yaml"), "{e}");
         std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn only_web_addresses_are_links() {
+        assert!(is_web_link("https://example.org/m?a=1&b=2") && is_web_link("http://example.org"));
+        for bad in [
+            "javascript:alert(1)",
+            "JAVASCRIPT:alert(1)",
+            " https://example.org",
+            "data:text/html,<script>alert(1)</script>",
+            "file:///etc/passwd",
+            "//example.org",
+            "https://e.org/\"onmouseover=\"alert(1)",
+            "https://e.org/a>b",
+            "https://e.org/a\\",
+            "https://e.org/a|b",
+            "https://e.org/\u{0}",
+            "https://e.org/a\nb",
+        ] {
+            assert!(!is_web_link(bad), "{bad}");
+        }
     }
 
     #[test]

@@ -3,7 +3,9 @@
 //! not ranked, the paper's row covers each group's own tasks, model notes are read, skipped
 //! folders are named, text from results is escaped; the HTML page loads in headless Chromium
 //! without script errors, draws its figures, sorts when a column is clicked, and is screenshotted
-//! (the test prints where).
+//! (the test prints where); a model named like a script, with notes, a task id and a video path
+//! built to inject markup, a `javascript:` link or a script, shows as text there and in the
+//! Markdown, and a `javascript:` link in the notes is refused.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -135,7 +137,7 @@ fn the_leaderboard_ranks_charts_and_sorts_in_a_browser_and_is_screenshotted() {
     let at = |needle: &str| md.find(needle).unwrap_or_else(|| panic!("no `{needle}` in\n{md}"));
     // The two plugins tie at 1 and the next is 3rd; the privileged runs stand under them, and the
     // run that only raised comes last, unranked, with every episode in the model-error column.
-    let (c, d) = (at("| 1 | [My <b>model</b>](<https://example.org/m?a=1&b=2>) |"), at("| 1 | Other |"));
+    let (c, d) = (at("| 1 | [My \\<b\\>model\\</b\\>](<https://example.org/m?a=1&b=2>) |"), at("| 1 | Other |"));
     let third = at("| 3 | python:third.py:Third |");
     let (oracle, noisy) = (at("| — | oracle [privileged] | 170/180"), at("| — | noisy:sigma=2 [privileged] |"));
     let broken = at("| — | python:broken.py:Broken | 0/180 (0%) | [0%, 2%] | 0% | 180 |");
@@ -185,4 +187,108 @@ fn the_leaderboard_ranks_charts_and_sorts_in_a_browser_and_is_screenshotted() {
     assert!(png.starts_with(b"\x89PNG\r\n\x1a\n"), "not a PNG: {}", shot.display());
     assert_eq!(u32::from_be_bytes(png[16..20].try_into().unwrap()), 1400, "the PNG's width");
     println!("leaderboard screenshot: {}", shot.display());
+}
+
+/// Markdown without its code spans, each backslash-escaped character replaced by `·`: what a
+/// renderer reads as markup, if anything.
+fn markdown_prose(md: &str) -> String {
+    let chars: Vec<char> = md.chars().collect();
+    let (mut out, mut i) = (String::new(), 0);
+    while i < chars.len() {
+        match chars[i] {
+            '\\' if i + 1 < chars.len() && chars[i + 1].is_ascii_punctuation() => {
+                out.push('·');
+                i += 2;
+            }
+            '`' => {
+                let n = chars[i..].iter().take_while(|c| **c == '`').count();
+                let fence: String = "`".repeat(n);
+                let rest: String = chars[i + n..].iter().collect();
+                // The span ends at the next run of exactly n backticks; without one, the
+                // backticks are text.
+                let close = (0..rest.len())
+                    .filter(|&j| rest.is_char_boundary(j))
+                    .find(|&j| rest[j..].starts_with(&fence) && !rest[j + n..].starts_with('`') && (j == 0 || !rest[..j].ends_with('`')));
+                match close {
+                    Some(j) => i += n + rest[..j].chars().count() + n,
+                    None => {
+                        out.push_str(&fence);
+                        i += n;
+                    }
+                }
+            }
+            c => {
+                out.push(c);
+                i += 1;
+            }
+        }
+    }
+    out
+}
+
+/// Text that runs if any of it is read as markup: each payload marks the page (`data-pwned`) or
+/// would be a `javascript:` link.
+const INJECTED_NAME: &str = "[x](javascript:alert(1)) <img src=x onerror=\"document.body.setAttribute('data-pwned','img')\"> \
+     \"'><svg onload=\"document.body.setAttribute('data-pwned','svg')\"></svg> <a href=\"javascript:alert(3)\">y</a> \
+     <script>document.body.setAttribute('data-pwned','script')</script> `code` *em* | cell";
+
+#[test]
+fn a_model_named_like_a_script_shows_as_text_in_a_browser_and_in_the_markdown() {
+    let dir = scratch("leaderboard-injection");
+    let (runs, out) = (dir.join("runs"), dir.join("board"));
+    // A model string that is a script, shown as the model's name (no notes name it)...
+    write_run(&runs.join("a-script"), "<script>alert(1)</script>", 0.1, |r| r.success = r.success && r.trial < 6);
+    std::fs::write(runs.join("models.yaml"), "\"<script>alert(1)</script>\":\n  params: 7\n").unwrap();
+    // ...and one whose notes' name, a task id and a video path carry markup, a script and links.
+    let evil_task = "toycar-push<svg onload=\"document.body.setAttribute('data-pwned','task')\">";
+    write_run(&runs.join("b-notes"), "python:evil.py:Evil", 0.1, |r| {
+        if r.task == "toycar-push" {
+            r.task = evil_task.to_string();
+        }
+        // Relative to the board's folder this path is `javascript:alert(4)`.
+        r.video = (r.trial == 0).then(|| "../../board/javascript:alert(4)".to_string());
+    });
+    let name_yaml = serde_json::to_string(INJECTED_NAME).unwrap();
+    std::fs::write(runs.join("b-notes/notes.yaml"), format!("name: {name_yaml}\nlink: https://example.org/evil\n")).unwrap();
+    let (code, text) = flowbench(&["leaderboard", runs.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{text}");
+
+    let page = out.join("leaderboard.html");
+    let (dom, log) = headless_dom(&page, "", &dir.join("profile"));
+    assert!(dom.contains("<h1>flowbench leaderboard</h1>"), "the page loaded: {log}");
+    assert!(!dom.contains("data-script-error=\"") && !log.contains("Uncaught"), "script error:\n{log}");
+    // No payload ran: nothing marked the page.
+    assert!(!dom.contains("data-pwned=\""), "an injected handler or script ran:\n{dom}");
+    // The only script element is the page's own, and no injected element exists.
+    assert_eq!(dom.matches("<script").count(), 1, "{dom}");
+    assert!(!dom.contains("<img") && !dom.contains("<a href=\"javascript:") && !dom.contains("<svg onload"), "{dom}");
+    // No link anywhere goes to a scheme other than the web's: the notes' own link, the video's
+    // path as a relative file, the percent-encoded colon making `javascript:` a file name.
+    let hrefs: Vec<&str> = dom.split("<a href=\"").skip(1).map(|s| &s[..s.find('"').unwrap()]).collect();
+    assert!(hrefs.contains(&"https://example.org/evil") && hrefs.contains(&"javascript%3Aalert%284%29"), "{hrefs:?}");
+    assert!(hrefs.iter().all(|h| !h.to_ascii_lowercase().starts_with("javascript:")), "{hrefs:?}");
+    // The literal text is on the page, as text: in the table, the figures' labels and the heatmap.
+    assert!(dom.matches("&lt;script&gt;alert(1)&lt;/script&gt;").count() >= 4, "{dom}");
+    assert!(dom.contains("[x](javascript:alert(1)) &lt;img src=x onerror=\"document.body.setAttribute('data-pwned','img')\"&gt;"), "{dom}");
+    assert!(dom.contains("toycar-push&lt;svg onload="), "the task id as text: {dom}");
+
+    let md = std::fs::read_to_string(out.join("leaderboard.md")).unwrap();
+    // In the Markdown the same text is escaped: no link, image, raw HTML, code span or cell end.
+    assert!(md.contains("| \\<script\\>alert(1)\\</script\\> |"), "{md}");
+    assert!(md.contains("[\\[x\\](javascript:alert(1)) \\<img src=x onerror=\"document.body"), "{md}");
+    assert!(md.contains("\\`code\\` \\*em\\* \\| cell](<https://example.org/evil>)"), "{md}");
+    assert!(md.contains("toycar-push\\<svg onload="), "{md}");
+    assert!(md.contains("](<javascript%3Aalert%284%29>)"), "{md}");
+    // Outside code spans (the provenance's model strings) nothing unescaped is left.
+    let text = markdown_prose(&md);
+    for raw in ["[x]", "<script", "<img", "<svg", "<a href", "](javascript", "`code`", "*em*", "| cell"] {
+        assert!(!text.contains(raw), "`{raw}` unescaped in\n{md}");
+    }
+    assert!(md.contains("model `<script>alert(1)</script>`"), "a code span shows it literally: {md}");
+
+    // A `javascript:` link in the notes is refused, naming the file and the field.
+    std::fs::write(runs.join("b-notes/notes.yaml"), "link: javascript:alert(1)\n").unwrap();
+    let (code, text) = flowbench(&["leaderboard", runs.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!((code, text.trim().lines().count()), (2, 1), "{text}");
+    assert!(text.contains("link: `javascript:alert(1)` is not a web address") && text.contains("notes.yaml"), "{text}");
 }
