@@ -85,9 +85,29 @@ fn doctor_passes_here_and_names_each_failed_check() {
 }
 
 const SCRIPT: &str = r#"
+import os
 import sys
 import numpy as np
 import flowbench
+
+def listening():
+    """IPv4 and IPv6 TCP sockets this process listens on, as /proc/net names them (hex ADDR:PORT)."""
+    inodes = set()
+    for fd in os.listdir("/proc/self/fd"):
+        try:
+            target = os.readlink(f"/proc/self/fd/{fd}")
+        except OSError:
+            continue
+        if target.startswith("socket:["):
+            inodes.add(target[len("socket:["):-1])
+    found = []
+    for table in ("tcp", "tcp6"):
+        with open(f"/proc/self/net/{table}") as f:
+            for line in f.read().splitlines()[1:]:
+                cols = line.split()
+                if cols[3] == "0A" and cols[9] in inodes:
+                    found.append(f"{table}:{cols[1]}")
+    return found
 
 class Still:
     """No motion: every query point stays put (the episode runs and fails)."""
@@ -95,9 +115,12 @@ class Still:
 
     def __init__(self):
         self.calls = 0
+        self.listening = []
 
     def predict(self, scene, query, instruction, horizon, rng):
         self.calls += 1
+        if self.calls == 1:  # while evaluate's model server serves this call
+            self.listening = listening()
         return np.repeat(query[:, None, :], horizon + 1, axis=1)
 
 model = Still()
@@ -105,6 +128,7 @@ res = flowbench.evaluate(model, tasks=["drawer-close"], trials=1, backend="mujoc
 back = flowbench.load("run")
 print("result", res.trials, len(res.episodes), res.success_rate, model.calls, back.episodes[0]["task"])
 print("table", res.table_md.splitlines()[0])
+print("listening", *model.listening)
 "#;
 
 #[test]
@@ -128,6 +152,12 @@ fn a_script_scores_a_model_object_it_holds_through_the_python_api() {
     assert_eq!(words[5], "drawer-close");
     assert!(stderr.contains("drawer-close #0: "), "progress shows: {stderr}");
     assert!(stdout.contains("table ## flowbench: server:http://127.0.0.1:"), "{stdout}");
+    // The model server evaluate started listened on loopback only: one IPv4 socket on 127.0.0.1
+    // (0100007F in /proc/net/tcp), at the port the run recorded, and nothing on any other address.
+    let port: u16 =
+        stdout.split("server:http://127.0.0.1:").nth(1).and_then(|s| s.split(|c: char| !c.is_ascii_digit()).next()?.parse().ok()).unwrap();
+    let listening = stdout.lines().find(|l| l.starts_with("listening")).unwrap_or_else(|| panic!("{stdout}"));
+    assert_eq!(listening, format!("listening tcp:0100007F:{port:04X}"), "{stdout}");
 }
 
 const INTERRUPTIBLE: &str = r#"

@@ -9,9 +9,10 @@ use std::process::{Child, Command, Stdio};
 use flowbench::judge::failure::FailureLabel;
 use flowbench::results::record::EpisodeRecord;
 
-use crate::util::{flowbench_in, outcome, root, run_episodes, scratch, venv_python};
+use crate::util::{flowbench_in, listening_sockets, outcome, root, run_episodes, scratch, venv_python};
 
-/// `policies/serve.py` on a free loopback port, stopped when dropped.
+/// `policies/serve.py` on a free port, stopped when dropped; without `--host`, so every test
+/// that starts one checks that the server listens on loopback only.
 pub(crate) struct Server {
     child: Child,
     pub(crate) url: String,
@@ -34,6 +35,9 @@ impl Server {
         }
         let url = line.split_whitespace().last().expect("an address").to_string();
         assert!(url.starts_with("http://127.0.0.1:"), "the server binds to loopback: {line}");
+        let port = url.rsplit(':').next().unwrap().trim_end_matches('/');
+        let sockets = listening_sockets(child.id());
+        assert_eq!(sockets, [format!("127.0.0.1:{port}")], "the server listens on loopback only, nowhere else");
         Server { child, url }
     }
 }
@@ -43,6 +47,13 @@ impl Drop for Server {
         let _ = self.child.kill();
         let _ = self.child.wait();
     }
+}
+
+#[test]
+fn the_model_server_listens_on_loopback_only_by_default() {
+    // Server::start checks the process's listening sockets (/proc) against 127.0.0.1:PORT.
+    let server = Server::start("policies/examples/toward_camera.py:TowardCamera", "{}");
+    assert!(server.url.starts_with("http://127.0.0.1:"), "{}", server.url);
 }
 
 /// Runs flowbench from the project root into `out`, asserting it exits 0.

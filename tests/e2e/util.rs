@@ -210,6 +210,37 @@ pub fn scratch(name: &str) -> PathBuf {
     d
 }
 
+/// The TCP sockets process `pid` listens on, from /proc: `IP:PORT` for IPv4 (`127.0.0.1:8765`),
+/// `[HEX]:PORT` for IPv6 (the kernel's 32 hex digits; `::1` is
+/// `00000000000000000000000001000000`).
+pub fn listening_sockets(pid: u32) -> Vec<String> {
+    let inodes: Vec<String> = std::fs::read_dir(format!("/proc/{pid}/fd"))
+        .expect("the process's descriptors")
+        .filter_map(|e| std::fs::read_link(e.ok()?.path()).ok())
+        .filter_map(|t| Some(t.to_str()?.strip_prefix("socket:[")?.strip_suffix(']')?.to_string()))
+        .collect();
+    let mut out = Vec::new();
+    for table in ["tcp", "tcp6"] {
+        let text = std::fs::read_to_string(format!("/proc/{pid}/net/{table}")).unwrap_or_default();
+        for line in text.lines().skip(1) {
+            let cols: Vec<&str> = line.split_whitespace().collect();
+            // local_address is column 1, st column 3 (0A: LISTEN), inode column 9.
+            if cols.len() > 9 && cols[3] == "0A" && inodes.iter().any(|i| i == cols[9]) {
+                let (addr, port) = cols[1].split_once(':').expect("ADDR:PORT");
+                let port = u16::from_str_radix(port, 16).expect("a hex port");
+                out.push(match table {
+                    "tcp" => {
+                        let b = u32::from_str_radix(addr, 16).expect("a hex address").to_le_bytes();
+                        format!("{}.{}.{}.{}:{port}", b[0], b[1], b[2], b[3])
+                    }
+                    _ => format!("[{addr}]:{port}"),
+                });
+            }
+        }
+    }
+    out
+}
+
 /// The venv's Python, which has numpy for plugins and the model server.
 pub fn venv_python() -> PathBuf {
     flowbench::sim::python::venv_dir().join("bin/python")
