@@ -2,7 +2,8 @@
 //! the tasks, `models` the model kinds, `doctor` the install, `check` a tasks file, `compare` two runs, `sweep` a grid or variants of config
 //! keys, `gate` a run against a baseline, `leaderboard`, `render` one episode's video, `perf` the
 //! speed benchmark, `reproduce` a committed run; `worker` and `slot` are the drivers' own. Exit
-//! codes: 0 ok, 1 the gate found a regression or a rerun differs, 2 an error.
+//! codes: 0 ok, 1 the gate found a regression or a rerun differs for real, 2 an error, 3 a rerun
+//! equal only within tolerance (or in a failure message's wording).
 //!
 //! This file only parses and dispatches: each subcommand's flags and handler are in a file of
 //! their own beside it (docs/cli.md).
@@ -70,7 +71,7 @@ enum Command {
     /// peak RSS; writes results/perf/<date>-<machine>/perf.csv and perf.md.
     Perf(perf::PerfArgs),
     /// Rerun a committed run from its own config.json and compare every episode with the
-    /// recorded one, timings aside; exit 1 on any difference.
+    /// recorded one, timings aside; exit 0 bit-identical, 3 equal within tolerance, 1 different.
     Reproduce(reproduce::ReproduceArgs),
     /// A flow-label dataset from the simulator: clips of each task's scene with the true future
     /// positions of points on the active object, as npz shards and a manifest (docs/dataset.md).

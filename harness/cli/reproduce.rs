@@ -1,5 +1,7 @@
-//! `flowbench reproduce`: rerun a committed run from its own config.json and compare every
-//! episode with the recorded one, timings aside (docs/results.md). Exit 1 on any difference.
+//! `flowbench reproduce`: rerun a committed run from its own config.json (or take a rerun made
+//! elsewhere, `--rerun`) and compare every episode with the recorded one, timings aside
+//! (docs/results.md). Exit 0 when every episode is bit-identical, 3 when the only differences are
+//! floats within the tolerance or a failure message's wording, 1 on a real difference.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -8,10 +10,11 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use serde_json::Value;
 
-use flowbench::config::{config_diff, config_hash, load_config, recorded_before_native_osc, Config, RENAMED_OSC};
-use flowbench::report::reproduce::{compare_episodes, match_line, Verdict};
+use flowbench::config::{config_diff, config_hash, load_config, recorded_before_native_osc, Config, RENAMED_OSC, TASK_DEFINITIONS_KEY};
+use flowbench::report::reproduce::{compare_episodes, counts_text, match_line, overall, Tolerance};
 use flowbench::report::run_summary::{read_run, RunDir};
 use flowbench::results::provenance::tasks_sha256;
+use flowbench::results::record::EpisodeRecord;
 use flowbench::results::store::read_episodes;
 use flowbench::run::plan::RunPlan;
 use flowbench::run::runner::run;
@@ -33,13 +36,26 @@ pub struct ReproduceArgs {
     #[arg(long)]
     trials: Option<u32>,
     /// Where the rerun goes (default: a new folder in the system's temporary directory).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "rerun")]
     out: Option<PathBuf>,
+    /// Compare with this finished run instead of rerunning (one made on another machine, or an
+    /// earlier `reproduce --out`): its config must be the run's, its trials and tasks aside.
+    #[arg(long, value_name = "DIR")]
+    rerun: Option<PathBuf>,
+    /// How far a float measure may differ and count as equal within tolerance: relative, with an
+    /// absolute floor of the same fraction of 1 m, 100° and 20 s (docs/reproducibility.md). 0:
+    /// bit for bit only.
+    #[arg(long, value_name = "REL", default_value_t = Tolerance::DEFAULT_REL)]
+    tolerance: f64,
     #[command(flatten)]
     runner: RunnerArgs,
 }
 
 pub fn reproduce_command(args: ReproduceArgs) -> Result<ExitCode> {
+    if !(args.tolerance.is_finite() && (0.0..1.0).contains(&args.tolerance)) {
+        bail!("--tolerance {}: must be at least 0 and below 1 (a relative tolerance, docs/reproducibility.md)", args.tolerance);
+    }
+    let tolerance = Tolerance { rel: args.tolerance };
     let committed = read_run(&args.run_dir)?;
     let saved = args.run_dir.join("config.json");
     let (recorded_cfg, recorded) = load_config(&saved, None, &[])?;
@@ -47,30 +63,124 @@ pub fn reproduce_command(args: ReproduceArgs) -> Result<ExitCode> {
     if let Some(n) = args.trials.filter(|n| *n > recorded_cfg.run.trials) {
         bail!("--trials {n}: the run has only {} per task, {}", count(recorded_cfg.run.trials, "trial"), args.run_dir.display());
     }
+    let (rerun, out, tasks, trials) = match &args.rerun {
+        Some(dir) => given_rerun(dir, &args, &saved)?,
+        None => rerun_now(&args, &committed, &recorded_cfg, &saved)?,
+    };
+    let selected = |e: &EpisodeRecord| tasks.as_ref().is_none_or(|t| t.contains(&e.task)) && e.trial < trials;
+    let committed: Vec<EpisodeRecord> = committed.episodes.into_iter().filter(|e| selected(e)).collect();
+    let rerun: Vec<EpisodeRecord> = rerun.into_iter().filter(|e| selected(e)).collect();
+    let matches = compare_episodes(&committed, &rerun, &tolerance);
+    for m in &matches {
+        println!("{}", match_line(m));
+    }
+    let verdict = overall(&matches);
+    println!(
+        "{} to {} (timings aside); {}; the rerun is in {}",
+        counts_text(&matches),
+        args.run_dir.display(),
+        tolerance.describe(),
+        out.display()
+    );
+    Ok(ExitCode::from(verdict.exit_code()))
+}
+
+/// What is compared: the rerun's episodes, its folder, the task ids (`None`: every task) and the
+/// number of trials per task.
+type Rerun = (Vec<EpisodeRecord>, PathBuf, Option<Vec<String>>, u32);
+
+/// Reruns the committed run (its selected tasks and trials) into `--out`.
+fn rerun_now(args: &ReproduceArgs, committed: &RunDir, recorded_cfg: &Config, saved: &Path) -> Result<Rerun> {
     let sets = Overrides::new().set("run.trials", args.trials).tasks(args.tasks.as_deref()).then(&[]);
-    let (cfg, resolved) = load_config(&saved, None, &sets)?;
+    let (cfg, resolved) = load_config(saved, None, &sets)?;
     let tasks = load_tasks(&cfg.run.tasks_path())?;
-    check_tasks(&args.run_dir, &committed, &recorded_cfg, &tasks)?;
+    check_tasks(&args.run_dir, committed, recorded_cfg, &tasks)?;
     let out = args.out.clone().unwrap_or_else(|| std::env::temp_dir().join(format!("flowbench-reproduce-{}", std::process::id())));
     let plan = RunPlan::new(cfg, resolved, tasks, out.clone(), false)?;
     let opts = args.runner.options(Some(&plan.cfg.run))?;
     let outcome = run(&plan, &opts).with_context(|| format!("rerunning into {}", out.display()))?;
     eprintln!("{}", outcome_line(&outcome, &opts.executor));
     let rerun = read_episodes(&out.join("episodes.jsonl"))?;
-    let trials = plan.cfg.run.trials;
-    let selected: Vec<_> = committed.episodes.into_iter().filter(|e| plan.task_ids.contains(&e.task) && e.trial < trials).collect();
-    let matches = compare_episodes(&selected, &rerun);
-    for m in &matches {
-        println!("{}", match_line(m));
-    }
-    let identical = matches.iter().filter(|m| m.verdict == Verdict::Identical).count();
-    println!(
-        "{identical}/{} episodes identical to {} (timings aside); the rerun is in {}",
-        matches.len(),
-        args.run_dir.display(),
-        out.display()
+    Ok((rerun, out, Some(plan.task_ids.clone()), plan.cfg.run.trials))
+}
+
+/// The keys a rerun may set apart from the committed run's config: which part of it ran.
+const RERUN_SELECTION: [&str; 2] = ["run.trials", "run.tasks"];
+
+/// A finished rerun in `dir`: its config must be the committed run's but for its tasks and trials,
+/// and the comparison covers what it ran (narrowed by `--tasks` and `--trials`).
+fn given_rerun(dir: &Path, args: &ReproduceArgs, saved: &Path) -> Result<Rerun> {
+    let read_json = |path: &Path| -> Result<Value> {
+        let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+        serde_json::from_str(&text).with_context(|| format!("{} is not JSON", path.display()))
+    };
+    let theirs = dir.join("config.json");
+    let (mut committed_cfg, mut rerun_cfg) = (read_json(saved)?, read_json(&theirs)?);
+    // A rerun of some tasks records only their definitions: each must be the committed one.
+    let (ours, ran) = (take_definitions(&mut committed_cfg), take_definitions(&mut rerun_cfg));
+    let mut diff = definitions_diff(&ours, &ran);
+    diff.extend(
+        config_diff(&committed_cfg, &rerun_cfg).into_iter().filter(|d| !RERUN_SELECTION.iter().any(|k| d.starts_with(&format!("{k}:")))),
     );
-    Ok(if identical == matches.len() { ExitCode::SUCCESS } else { ExitCode::from(1) })
+    if !diff.is_empty() {
+        let shown: Vec<String> = diff.iter().map(|d| clip(d, 120)).collect();
+        bail!("--rerun {}: not a rerun of {}, its config differs ({})", dir.display(), saved.display(), shown.join(", "));
+    }
+    let ran_tasks: Option<Vec<String>> = serde_json::from_value(rerun_cfg["run"]["tasks"].clone()).unwrap_or(None);
+    let ran_trials = rerun_cfg["run"]["trials"].as_u64().and_then(|n| u32::try_from(n).ok()).unwrap_or(u32::MAX);
+    let tasks = match (args.tasks.clone(), ran_tasks) {
+        (Some(mine), Some(ran)) => Some(mine.into_iter().filter(|t| ran.contains(t)).collect()),
+        (mine, ran) => mine.or(ran),
+    };
+    let trials = args.trials.map_or(ran_trials, |n| n.min(ran_trials));
+    let rerun = read_episodes(&dir.join("episodes.jsonl"))?;
+    Ok((rerun, dir.to_path_buf(), tasks, trials))
+}
+
+/// `text` cut to `max` characters, with … when cut.
+fn clip(text: &str, max: usize) -> String {
+    match text.char_indices().nth(max) {
+        Some((i, _)) => format!("{}…", &text[..i]),
+        None => text.to_string(),
+    }
+}
+
+/// The task definitions a config.json records, taken out of it (`Null` when it has none).
+fn take_definitions(config: &mut Value) -> Value {
+    config.as_object_mut().and_then(|c| c.remove(TASK_DEFINITIONS_KEY)).unwrap_or(Value::Null)
+}
+
+/// How a rerun's task definitions differ from the committed ones: every task, object and scene
+/// the rerun defines must be the committed entry of that id; the rerun may define fewer.
+fn definitions_diff(committed: &Value, rerun: &Value) -> Vec<String> {
+    let (Some(ours), Some(ran)) = (committed.as_object(), rerun.as_object()) else {
+        let has = |v: &Value| if v.is_null() { "none" } else { "some" };
+        return if committed == rerun {
+            Vec::new()
+        } else {
+            vec![format!("{TASK_DEFINITIONS_KEY}: {} recorded → {}", has(committed), has(rerun))]
+        };
+    };
+    let mut out = Vec::new();
+    for (section, entries) in ran {
+        let Some(list) = entries.as_array() else {
+            out.extend(
+                config_diff(&ours.get(section).cloned().unwrap_or(Value::Null), entries)
+                    .into_iter()
+                    .map(|d| format!("{TASK_DEFINITIONS_KEY}.{section}{d}")),
+            );
+            continue;
+        };
+        let theirs = ours.get(section).and_then(Value::as_array).cloned().unwrap_or_default();
+        for e in list {
+            let id = e.get("id").and_then(Value::as_str).unwrap_or("?");
+            match theirs.iter().find(|c| c.get("id") == e.get("id")) {
+                None => out.push(format!("{TASK_DEFINITIONS_KEY}.{section}.{id}: not in the committed run")),
+                Some(c) => out.extend(config_diff(c, e).into_iter().map(|d| format!("{TASK_DEFINITIONS_KEY}.{section}.{id}.{d}"))),
+            }
+        }
+    }
+    out
 }
 
 /// The config as the current code reads it must be the config the run recorded, hash and all:

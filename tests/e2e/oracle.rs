@@ -8,7 +8,7 @@
 //! at half the cost of running each episode twice. SAPIEN's are the same only on the machine that
 //! ran them, so there the solving episode is run a second time in this process.
 
-use flowbench::report::reproduce::differing_fields;
+use flowbench::report::reproduce::{differing_fields, Tolerance};
 use flowbench::report::run_summary::read_run;
 use flowbench::results::record::EpisodeRecord;
 
@@ -69,7 +69,7 @@ fn same_as_committed(committed: &[EpisodeRecord], live: &EpisodeRecord) {
     let (id, trial) = (&live.task, live.trial);
     let recorded =
         committed.iter().find(|e| &e.task == id && e.trial == trial).unwrap_or_else(|| panic!("{MUJOCO_BASELINE} has no {id} #{trial}"));
-    let diffs = differing_fields(recorded, live);
+    let diffs = differing_fields(recorded, live, &Tolerance::default());
     assert!(
         diffs.is_empty(),
         "{id} #{trial} differs from {MUJOCO_BASELINE} (the harness or flowbench.yaml changed what the oracle does; \
