@@ -11,7 +11,7 @@ use clap::Args;
 use serde_json::Value;
 
 use flowbench::config::{config_diff, config_hash, load_config, recorded_before_native_osc, Config, RENAMED_OSC, TASK_DEFINITIONS_KEY};
-use flowbench::report::reproduce::{compare_episodes, counts_text, match_line, overall, Tolerance};
+use flowbench::report::reproduce::{clip, compare_episodes, counts_text, match_line, overall, Tolerance};
 use flowbench::report::run_summary::{read_run, RunDir};
 use flowbench::results::provenance::tasks_sha256;
 use flowbench::results::record::EpisodeRecord;
@@ -135,14 +135,6 @@ fn given_rerun(dir: &Path, args: &ReproduceArgs, saved: &Path) -> Result<Rerun> 
     let trials = args.trials.map_or(ran_trials, |n| n.min(ran_trials));
     let rerun = read_episodes(&dir.join("episodes.jsonl"))?;
     Ok((rerun, dir.to_path_buf(), tasks, trials))
-}
-
-/// `text` cut to `max` characters, with … when cut.
-fn clip(text: &str, max: usize) -> String {
-    match text.char_indices().nth(max) {
-        Some((i, _)) => format!("{}…", &text[..i]),
-        None => text.to_string(),
-    }
 }
 
 /// The task definitions a config.json records, taken out of it (`Null` when it has none).

@@ -72,8 +72,9 @@ impl Default for Tolerance {
 }
 
 impl Tolerance {
-    /// `--tolerance`'s default: ten times the rounding of a vendor's approximate reciprocal is
-    /// far below it, and it is 0.1 mm, 0.01° and 2 ms absolute.
+    /// `--tolerance`'s default: 0.01 % relative plus 0.1 mm, 0.01° or 2 ms; above the rounding
+    /// seen between CPU vendors (the fifth decimal of a measure in metres), far below what any
+    /// success criterion resolves (docs/reproducibility.md).
     pub const DEFAULT_REL: f64 = 1e-4;
 
     /// Whether `a` and `b` of a field measuring `q` in `unit` agree within the tolerance.
@@ -265,7 +266,7 @@ pub fn overall(matches: &[EpisodeMatch]) -> Reproduced {
 
 /// `field committed → rerun`, the values cut to a readable length.
 fn diff_text(d: &FieldDiff) -> String {
-    format!("{} {} → {}", d.field, clip(&d.committed), clip(&d.rerun))
+    format!("{} {} → {}", d.field, clip(&d.committed, SHOWN), clip(&d.rerun, SHOWN))
 }
 
 /// The diffs of one class, `; `-separated.
@@ -285,7 +286,7 @@ pub fn match_line(m: &EpisodeMatch) -> String {
         let message: Vec<String> = diffs
             .iter()
             .filter(|d| d.class == FieldClass::MessageOnly)
-            .map(|d| format!("{} → {}", clip(&d.committed), clip(&d.rerun)))
+            .map(|d| format!("{} → {}", clip(&d.committed, SHOWN), clip(&d.rerun, SHOWN)))
             .collect();
         if !message.is_empty() {
             parts.push(format!("message only: {}", message.join("; ")));
@@ -326,10 +327,12 @@ pub fn counts_text(matches: &[EpisodeMatch]) -> String {
     )
 }
 
-/// A long value (a per-step list) cut to a readable length.
-fn clip(text: &str) -> String {
-    const MAX: usize = 80;
-    match text.char_indices().nth(MAX) {
+/// How much of a value a line shows.
+const SHOWN: usize = 80;
+
+/// A long value (a per-step list) cut to `max` characters, with … when cut.
+pub fn clip(text: &str, max: usize) -> String {
+    match text.char_indices().nth(max) {
         Some((i, _)) => format!("{}…", &text[..i]),
         None => text.to_string(),
     }
