@@ -6,6 +6,7 @@ use std::path::Path;
 use anyhow::{Context, Result};
 
 use flowbench::report::run_summary::{write_summary, RunSummary};
+use flowbench::results::store::write_whole;
 use flowbench::run::plan::RunPlan;
 use flowbench::run::runner::{Executor, RunOutcome};
 use flowbench::spec::words::count;
@@ -47,7 +48,7 @@ pub fn write_report(out: &Path, md: &str, files: [(&str, String); 2]) -> Result<
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     for (name, text) in &files {
         let path = out.join(name);
-        std::fs::write(&path, text).with_context(|| format!("cannot write {}", path.display()))?;
+        write_whole(&path, text).with_context(|| format!("cannot write {}", path.display()))?;
     }
     println!("{md}");
     eprintln!("written: {}, {}", out.join(files[0].0).display(), out.join(files[1].0).display());

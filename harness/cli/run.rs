@@ -7,6 +7,7 @@ use clap::Args;
 use serde_json::Value;
 
 use flowbench::config::{config_diff, load_config, recorded_before_native_osc, Config, RENAMED_OSC};
+use flowbench::judge::failure::FailureLabel;
 use flowbench::results::provenance::utc_timestamp;
 use flowbench::results::store::read_episodes;
 use flowbench::run::plan::RunPlan;
@@ -46,6 +47,10 @@ pub struct RunArgs {
     /// config, but for --trials, which may top the run up to more trials.
     #[arg(long, value_name = "DIR")]
     resume: Option<PathBuf>,
+    /// With --resume: run again the episodes recorded with this failure label (model_error,
+    /// sim_crash, timeout_wall, ...), replacing their records.
+    #[arg(long, value_name = "LABEL", requires = "resume")]
+    rerun: Option<FailureLabel>,
     /// Rollout videos in DIR/videos/: none, failures (failed episodes re-run filmed) or all (run.videos).
     #[arg(long, value_name = "none|failures|all")]
     videos: Option<String>,
@@ -81,6 +86,7 @@ pub fn run_command(args: RunArgs) -> Result<()> {
     let tasks = load_tasks(&cfg.run.tasks_path())?;
     let mut plan = RunPlan::new(cfg, resolved, tasks, out.clone(), args.resume.is_some())?;
     plan.top_up = top_up;
+    plan.rerun = args.rerun;
     let opts = args.runner.options(Some(&plan.cfg.run))?;
     on_interrupt(resume_hint(&out));
     let outcome = run(&plan, &opts).with_context(|| format!("running into {}", out.display()))?;

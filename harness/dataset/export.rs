@@ -142,7 +142,7 @@ pub fn make_shard(
     report.clips = clips.len();
     let sidecar = dir.join(shard.sidecar());
     let text = serde_json::to_string_pretty(&report).expect("a report serialises") + "\n";
-    std::fs::write(&sidecar, text).map_err(|source| DatasetError::Io { path: sidecar, source })?;
+    crate::results::store::write_whole(&sidecar, &text).map_err(|error| DatasetError::Io { path: sidecar, error })?;
     write_shard(&dir.join(shard.file()), &clips, manifest.shape)?;
     Ok(report)
 }
@@ -305,7 +305,7 @@ pub fn shape_of(cfg: &Config, candidates: usize) -> ShardShape {
 pub fn create_dirs(dir: &Path) -> Result<(), DatasetError> {
     for split in SPLITS {
         let p: PathBuf = dir.join(split);
-        std::fs::create_dir_all(&p).map_err(|source| DatasetError::Io { path: p, source })?;
+        std::fs::create_dir_all(&p).map_err(|error| DatasetError::Io { path: p, error })?;
     }
     Ok(())
 }

@@ -92,13 +92,13 @@ impl Manifest {
     pub fn write(&self, dir: &Path) -> Result<(), DatasetError> {
         let path = Manifest::path(dir);
         let text = serde_json::to_string_pretty(self).expect("a manifest serialises") + "\n";
-        std::fs::write(&path, text).map_err(|source| DatasetError::Io { path, source })
+        crate::results::store::write_whole(&path, &text).map_err(|error| DatasetError::Io { path, error })
     }
 
     /// Reads `dir`'s manifest, refusing one of another schema version.
     pub fn read(dir: &Path) -> Result<Manifest, DatasetError> {
         let path = Manifest::path(dir);
-        let text = std::fs::read_to_string(&path).map_err(|source| DatasetError::Io { path: path.clone(), source })?;
+        let text = std::fs::read_to_string(&path).map_err(|error| DatasetError::Io { path: path.clone(), error })?;
         let v: Value = serde_json::from_str(&text).map_err(|e| DatasetError::Manifest { path: path.clone(), reason: e.to_string() })?;
         let version = v.get("schema_version").and_then(Value::as_u64);
         if version != Some(u64::from(SCHEMA_VERSION)) {

@@ -17,8 +17,9 @@ use std::path::PathBuf;
 /// What can go wrong reading or writing a dataset.
 #[derive(Debug, thiserror::Error)]
 pub enum DatasetError {
-    #[error("{}: {source}", path.display())]
-    Io { path: PathBuf, source: std::io::Error },
+    // `error`, not `source`: the message says it already, so an error chain must not repeat it.
+    #[error("{}: {error}", path.display())]
+    Io { path: PathBuf, error: std::io::Error },
     #[error("{}: {reason}", path.display())]
     Manifest { path: PathBuf, reason: String },
     #[error("unknown task {0:?} (flowbench list shows the tasks)")]

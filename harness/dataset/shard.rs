@@ -71,17 +71,83 @@ fn padded<T: Copy, const K: usize>(rows: &[[T; K]], n: usize, pad: T) -> impl It
 }
 
 /// Writes `clips` to `path` through a temporary file renamed into place, so a killed export
-/// never leaves a partial shard under the final name.
+/// never leaves a partial shard under the final name; a write that fails (a full disk) removes
+/// the temporary file and reports the first error only.
 pub fn write_shard(path: &Path, clips: &[Clip], shape: ShardShape) -> Result<(), DatasetError> {
     let tmp = path.with_extension("npz.part");
-    let io_err = |e: io::Error| DatasetError::Io { path: path.to_path_buf(), source: e };
-    let file = File::create(&tmp).map_err(io_err)?;
-    let mut zip = ZipWriter::new(BufWriter::new(file));
-    write_arrays(&mut zip, clips, shape).map_err(io_err)?;
-    let mut inner = zip.finish().map_err(|e| io_err(io::Error::other(e)))?;
-    inner.flush().map_err(io_err)?;
-    drop(inner);
+    let io_err = |e: io::Error| DatasetError::Io { path: path.to_path_buf(), error: e };
+    let write = || -> io::Result<()> {
+        let file = File::create(&tmp)?;
+        let mut zip = ZipWriter::new(Latched::new(BufWriter::new(file)));
+        write_arrays(&mut zip, clips, shape)?;
+        let mut inner = zip.finish().map_err(io::Error::other)?;
+        inner.flush()?;
+        inner.inner.into_inner().map_err(|e| e.into_error())?.sync_data()
+    };
+    if let Err(e) = write() {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(io_err(e));
+    }
     std::fs::rename(&tmp, path).map_err(io_err)
+}
+
+/// A writer that, after its first error, takes and drops everything it is given, keeping the
+/// positions a file would have: a `ZipWriter` dropped after a failed write would otherwise try to
+/// finish its archive once more and print that second failure to stderr itself. The first error
+/// is the one returned.
+struct Latched<W> {
+    inner: W,
+    failed: bool,
+    /// The position and the length the stream has, as this writer has seen them.
+    pos: u64,
+    len: u64,
+}
+
+impl<W> Latched<W> {
+    fn new(inner: W) -> Self {
+        Self { inner, failed: false, pos: 0, len: 0 }
+    }
+
+    fn moved(&mut self, pos: u64) -> u64 {
+        self.pos = pos;
+        self.len = self.len.max(pos);
+        pos
+    }
+}
+
+impl<W: Write> Write for Latched<W> {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        if self.failed {
+            self.moved(self.pos + buf.len() as u64);
+            return Ok(buf.len());
+        }
+        let n = self.inner.write(buf).inspect_err(|_| self.failed = true)?;
+        self.moved(self.pos + n as u64);
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        if self.failed {
+            return Ok(());
+        }
+        self.inner.flush().inspect_err(|_| self.failed = true)
+    }
+}
+
+impl<W: Seek> Seek for Latched<W> {
+    fn seek(&mut self, to: io::SeekFrom) -> io::Result<u64> {
+        if self.failed {
+            let at = |base: u64, d: i64| base.checked_add_signed(d).ok_or_else(|| io::Error::from(io::ErrorKind::InvalidInput));
+            let pos = match to {
+                io::SeekFrom::Start(p) => p,
+                io::SeekFrom::Current(d) => at(self.pos, d)?,
+                io::SeekFrom::End(d) => at(self.len, d)?,
+            };
+            return Ok(self.moved(pos));
+        }
+        let pos = self.inner.seek(to).inspect_err(|_| self.failed = true)?;
+        Ok(self.moved(pos))
+    }
 }
 
 fn write_arrays<W: Write + Seek>(zip: &mut ZipWriter<W>, clips: &[Clip], s: ShardShape) -> io::Result<()> {
@@ -138,7 +204,7 @@ fn rows<const K: usize>(flat: &[f32], n: usize) -> Vec<[f32; K]> {
 
 /// Reads every clip of the shard at `path`, dropping the padding.
 pub fn read_shard(path: &Path) -> Result<Vec<Clip>, DatasetError> {
-    let io_err = |e: io::Error| DatasetError::Io { path: path.to_path_buf(), source: e };
+    let io_err = |e: io::Error| DatasetError::Io { path: path.to_path_buf(), error: e };
     let file = File::open(path).map_err(io_err)?;
     let zip = ZipArchive::new(io::BufReader::new(file)).map_err(|e| io_err(io::Error::other(e)))?;
     read_arrays(&mut Arrays { zip }).map_err(io_err)

@@ -48,9 +48,27 @@ impl FailureLabel {
         }
     }
 
+    /// The label named `name` (its `as_str`).
+    pub fn named(name: &str) -> Result<FailureLabel, UnknownLabel> {
+        FailureLabel::ALL.into_iter().find(|l| l.as_str() == name).ok_or_else(|| UnknownLabel(name.to_string()))
+    }
+
     /// The label that wins among several that apply at once: the first in precedence order.
     pub fn first(labels: &[FailureLabel]) -> Option<FailureLabel> {
         labels.iter().copied().min()
+    }
+}
+
+/// A name that is no failure label.
+#[derive(Debug, thiserror::Error)]
+#[error("unknown failure label `{name}`; the labels are {}", FailureLabel::ALL.map(|l| l.as_str()).join(", "), name = .0)]
+pub struct UnknownLabel(pub String);
+
+impl std::str::FromStr for FailureLabel {
+    type Err = UnknownLabel;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        FailureLabel::named(s)
     }
 }
 

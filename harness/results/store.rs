@@ -11,6 +11,7 @@ use serde::Deserialize;
 
 use super::provenance::Provenance;
 use super::record::{EpisodeRecord, StepFlow};
+use crate::judge::failure::FailureLabel;
 use crate::spec::words::count;
 
 #[derive(Debug, thiserror::Error)]
@@ -26,6 +27,15 @@ pub enum StoreError {
     NoRun { path: PathBuf },
     #[error("another flowbench is writing this run (its lock is held): {path}")]
     Busy { path: PathBuf },
+}
+
+/// A run's directory reopened by [`Store::resume`].
+pub struct Resumed {
+    pub store: Store,
+    /// Every (task, trial) recorded.
+    pub finished: BTreeSet<(String, u32)>,
+    /// The episodes taken out to run again (`--rerun LABEL`).
+    pub rerun: usize,
 }
 
 pub struct Store {
@@ -133,22 +143,32 @@ impl Store {
     }
 
     /// Reopens a run's directory to continue it: cuts a torn last line (a killed writer) off
-    /// `episodes.jsonl`, keeps in `flows.jsonl` only the flows of recorded episodes, and returns
-    /// the recorded (task, trial) pairs. `config.json` stays as it is.
-    pub fn resume(dir: &Path) -> Result<(Self, BTreeSet<(String, u32)>), StoreError> {
+    /// `episodes.jsonl`, takes out the episodes recorded with the failure label `rerun` (so they
+    /// run again, each recorded once), keeps in `flows.jsonl` only the flows of recorded episodes,
+    /// and returns the recorded (task, trial) pairs and how many episodes were taken out.
+    /// `config.json` stays as it is.
+    pub fn resume(dir: &Path, rerun: Option<FailureLabel>) -> Result<Resumed, StoreError> {
         if !dir.join("config.json").is_file() {
             return Err(StoreError::NoRun { path: dir.to_path_buf() });
         }
         let lock = lock(dir)?;
         let ep_path = dir.join("episodes.jsonl");
-        let episodes = OpenOptions::new().create(true).read(true).append(true).open(&ep_path).map_err(write_err(&ep_path))?;
-        cut_torn_tail(&episodes).map_err(write_err(&ep_path))?;
+        let torn = OpenOptions::new().create(true).read(true).write(true).open(&ep_path).map_err(write_err(&ep_path))?;
+        cut_torn_tail(&torn).map_err(write_err(&ep_path))?;
+        drop(torn);
+        let rerun = match rerun {
+            Some(label) => take_out(&ep_path, label)?,
+            None => 0,
+        };
+        // Opened after `take_out`, which replaces the file.
+        let episodes = OpenOptions::new().append(true).open(&ep_path).map_err(write_err(&ep_path))?;
         let finished: BTreeSet<(String, u32)> = read_episodes(&ep_path)?.into_iter().map(|r| (r.task, r.trial)).collect();
         let flows_path = dir.join("flows.jsonl");
         if flows_path.is_file() {
             keep_flows_of(&flows_path, &finished)?;
         }
-        Ok((Self { dir: dir.to_path_buf(), episodes, flows: None, _lock: lock, made_dir: false }, finished))
+        let store = Self { dir: dir.to_path_buf(), episodes, flows: None, _lock: lock, made_dir: false };
+        Ok(Resumed { store, finished, rerun })
     }
 
     /// Appends an episode's recorded flows to `flows.jsonl` (written before its episode line, so
@@ -179,10 +199,25 @@ impl Store {
     }
 }
 
-/// Writes `text` as the file `name` of the run directory `dir`.
+/// Writes `text` as the file `name` of the run directory `dir` ([`write_whole`]).
 pub fn write_run_file(dir: &Path, name: &str, text: &str) -> Result<(), StoreError> {
     let path = dir.join(name);
-    std::fs::write(&path, text).map_err(write_err(&path))
+    write_whole(&path, text).map_err(write_err(&path))
+}
+
+/// Writes `text` as `path` through a temporary file (`path.tmp`, synced) renamed into place: a
+/// kill or a full disk leaves the old file or the new one, never a torn one, and a write that
+/// fails removes the temporary file.
+pub fn write_whole(path: &Path, text: &str) -> std::io::Result<()> {
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".tmp");
+    let tmp = PathBuf::from(tmp);
+    let written = File::create(&tmp).and_then(|mut f| f.write_all(text.as_bytes()).and_then(|_| f.sync_data()));
+    let done = written.and_then(|_| std::fs::rename(&tmp, path));
+    if done.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    done
 }
 
 /// The episodes the run's `summary.json` counts (its `overall.trials`): `None` when the file
@@ -213,6 +248,33 @@ pub fn recorded_provenance(dir: &Path) -> Option<Provenance> {
     serde_json::from_str::<Recorded>(&text).ok().map(|r| r.provenance)
 }
 
+/// Rewrites the episodes file at `path` ([`write_whole`]) without the records labelled `label`,
+/// every other line as it was, and removes their videos; returns how many it took out. A kill
+/// after the rename loses nothing: the episodes taken out are not recorded, so any later resume
+/// runs them.
+fn take_out(path: &Path, label: FailureLabel) -> Result<usize, StoreError> {
+    let text = std::fs::read_to_string(path).map_err(|e| StoreError::Read {
+        what: "episodes",
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    let (mut kept, mut out) = (String::new(), Vec::new());
+    for line in text.split_inclusive('\n') {
+        match serde_json::from_str::<EpisodeRecord>(line) {
+            Ok(r) if r.failure == Some(label) => out.push(r),
+            _ => kept += line,
+        }
+    }
+    if !out.is_empty() {
+        write_whole(path, &kept).map_err(write_err(path))?;
+    }
+    let dir = path.parent().unwrap_or(Path::new("."));
+    for video in out.iter().filter_map(|r| r.video.as_ref()) {
+        let _ = std::fs::remove_file(dir.join(video));
+    }
+    Ok(out.len())
+}
+
 /// Cuts everything after the last newline: a line without one was never confirmed (the writer
 /// died inside it), and its episode reruns.
 fn cut_torn_tail(mut f: &File) -> std::io::Result<()> {
@@ -227,7 +289,7 @@ fn cut_torn_tail(mut f: &File) -> std::io::Result<()> {
     Ok(())
 }
 
-/// Rewrites `flows.jsonl` (through a temporary file and a rename) with only the complete lines
+/// Rewrites `flows.jsonl` ([`write_whole`]) with only the complete lines
 /// of `finished` episodes.
 fn keep_flows_of(path: &Path, finished: &BTreeSet<(String, u32)>) -> Result<(), StoreError> {
     let text =
@@ -240,10 +302,7 @@ fn keep_flows_of(path: &Path, finished: &BTreeSet<(String, u32)>) -> Result<(), 
             }
         }
     }
-    let tmp = path.with_extension("jsonl.tmp");
-    let mut f = File::create(&tmp).map_err(write_err(&tmp))?;
-    f.write_all(kept.as_bytes()).and_then(|_| f.sync_data()).map_err(write_err(&tmp))?;
-    std::fs::rename(&tmp, path).map_err(write_err(path))
+    write_whole(path, &kept).map_err(write_err(path))
 }
 
 /// Every complete line of an episodes file; a torn last line (a killed writer) is skipped.
@@ -282,10 +341,10 @@ mod tests {
     fn one_writer_per_run_directory() {
         let d = dir("lock");
         let store = Store::create(&d, &serde_json::json!({})).unwrap();
-        assert!(matches!(Store::resume(&d), Err(StoreError::Busy { .. })));
+        assert!(matches!(Store::resume(&d, None), Err(StoreError::Busy { .. })));
         drop(store);
         assert!(!d.join("run.lock").exists(), "a finished run leaves no lock file");
-        assert!(Store::resume(&d).is_ok(), "the lock goes with its store");
+        assert!(Store::resume(&d, None).is_ok(), "the lock goes with its store");
         std::fs::remove_dir_all(&d).unwrap();
     }
 
@@ -328,10 +387,43 @@ mod tests {
         };
         std::fs::write(d.join("episodes.jsonl"), format!("{line}\n{}", &serde_json::to_string(&r).unwrap()[..40])).unwrap();
         std::fs::write(d.join("flows.jsonl"), format!("{}\n{}\n{{\"task\":", flow(0), flow(1))).unwrap();
-        let (_store, finished) = Store::resume(&d).unwrap();
+        let Resumed { finished, rerun, .. } = Store::resume(&d, None).unwrap();
+        assert_eq!(rerun, 0);
         assert_eq!(finished.into_iter().collect::<Vec<_>>(), vec![("safe-open".to_string(), 0)]);
         assert_eq!(std::fs::read_to_string(d.join("episodes.jsonl")).unwrap(), format!("{line}\n"));
         assert_eq!(std::fs::read_to_string(d.join("flows.jsonl")).unwrap(), format!("{}\n", flow(0)));
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn a_rerun_takes_out_exactly_the_labelled_episodes_and_their_flows() {
+        let d = dir("rerun");
+        drop(Store::create(&d, &serde_json::json!({})).unwrap());
+        let rec = |trial: u32, failure: Option<FailureLabel>| {
+            serde_json::to_string(&crate::results::record::tests::rec("safe-open", trial, failure)).unwrap()
+        };
+        let lines = [
+            rec(0, Some(FailureLabel::ModelError)),
+            rec(1, None),
+            rec(2, Some(FailureLabel::Timeout)),
+            rec(3, Some(FailureLabel::ModelError)),
+        ];
+        let flow = |trial: u32| {
+            let f = StepFlow { task: "safe-open".into(), trial, step: 1, instruction: "open Safe".into(), query: vec![], flow: vec![] };
+            serde_json::to_string(&f).unwrap() + "\n"
+        };
+        std::fs::write(d.join("episodes.jsonl"), lines.join("\n") + "\n" + &lines[1][..30]).unwrap();
+        std::fs::write(d.join("flows.jsonl"), (0..4).map(flow).collect::<String>()).unwrap();
+        let Resumed { mut store, finished, rerun } = Store::resume(&d, Some(FailureLabel::ModelError)).unwrap();
+        assert_eq!(rerun, 2);
+        assert_eq!(finished.into_iter().map(|(_, t)| t).collect::<Vec<_>>(), [1, 2]);
+        // The other lines as they were, the torn one cut; the flows of the taken-out ones gone.
+        assert_eq!(std::fs::read_to_string(d.join("episodes.jsonl")).unwrap(), format!("{}\n{}\n", lines[1], lines[2]));
+        assert_eq!(std::fs::read_to_string(d.join("flows.jsonl")).unwrap(), flow(1) + &flow(2));
+        // The store appends to the new file.
+        store.append(&crate::results::record::tests::rec("safe-open", 0, None)).unwrap();
+        drop(store);
+        assert_eq!(read_episodes(&d.join("episodes.jsonl")).unwrap().len(), 3);
         std::fs::remove_dir_all(&d).unwrap();
     }
 

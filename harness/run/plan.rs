@@ -7,6 +7,7 @@ use super::episode::EpisodeSpec;
 use super::protocol::Job;
 use crate::config::Config;
 use crate::config::{config_diff, TASK_DEFINITIONS_KEY};
+use crate::judge::failure::FailureLabel;
 use crate::results::record::EpisodeRecord;
 use crate::spec::load::Tasks;
 use crate::spec::seed::trial_seed;
@@ -37,6 +38,9 @@ pub struct RunPlan {
     /// config.json is rewritten with the new count. The new trials' seeds are those of a fresh
     /// run with N trials (`spec::seed`), so the topped-up run is that run.
     pub top_up: bool,
+    /// A resumed run's episodes recorded with this failure label run again, replacing their
+    /// records (`--resume DIR --rerun LABEL`).
+    pub rerun: Option<FailureLabel>,
 }
 
 impl RunPlan {
@@ -72,7 +76,7 @@ impl RunPlan {
                 cfg.task_definitions = Some(definitions);
             }
         }
-        Ok(Self { cfg, resolved, tasks, task_ids, out, resume, top_up: false })
+        Ok(Self { cfg, resolved, tasks, task_ids, out, resume, top_up: false, rerun: None })
     }
 
     /// Every (task, trial) to run, in plan order: the backend's n/a tasks are never run.

@@ -114,8 +114,12 @@ pub fn run(plan: &RunPlan, opts: &RunOptions) -> Result<RunOutcome, RunError> {
     let started = unix_now();
     // The code as it is when the run starts.
     let checkout = Checkout::of(&crate::sim::python::project_root());
-    let (store, finished) =
-        if plan.resume { Store::resume(&plan.out)? } else { (Store::create(&plan.out, &plan.resolved)?, BTreeSet::new()) };
+    let (store, finished, rerun) = if plan.resume {
+        let r = Store::resume(&plan.out, plan.rerun)?;
+        (r.store, r.finished, r.rerun)
+    } else {
+        (Store::create(&plan.out, &plan.resolved)?, BTreeSet::new(), 0)
+    };
     if plan.top_up {
         store.rewrite_config(&plan.resolved)?;
     }
@@ -127,6 +131,9 @@ pub fn run(plan: &RunPlan, opts: &RunOptions) -> Result<RunOutcome, RunError> {
     let na_tasks = unsupported_tasks(&plan.tasks, &plan.task_ids, cfg);
     for (id, what) in &na_tasks {
         progress.println(&format!("[n/a] {id}: the {} backend cannot model {what}; not run, not counted", cfg.run.backend));
+    }
+    if let Some(label) = plan.rerun {
+        progress.println(&format!("rerunning {} recorded as {}", crate::spec::words::count(rerun as u64, "episode"), label.as_str()));
     }
     if skipped > 0 {
         progress.println(&format!("resuming {}: {skipped} of {total} episodes already recorded", plan.out.display()));
