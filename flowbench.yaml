@@ -63,6 +63,13 @@ flow:
   # A model server (or a sealed plugin) must answer each request within this time, else the
   # episode is a model_error.
   server_timeout_s: 30
+  # A model server that cannot be reached (killed, restarting: the connection refused, reset or
+  # closed mid-answer) has each request retried for up to this long, then the episode is a
+  # model_error saying so; 0 retries nothing. A server back within it loses no episode.
+  server_retry_s: 10
+  # A sealed plugin's process that grows past this resident memory (MB) is killed: that
+  # prediction is a model_error, and the process restarts for the next episode.
+  sealed_memory_mb: 8192
   # Where a python: plugin runs: process (sealed in a child process of its worker; it sees only
   # its inputs) or in_process (in the worker's interpreter beside the simulator, for debugging;
   # recorded as model_in_process in summary.json).

@@ -10,6 +10,7 @@ use super::rules::validate_config;
 use super::run::EXECUTION_KEYS;
 use super::{Config, TASK_DEFINITIONS_KEY};
 use crate::control::config::ControllerKind;
+use crate::flow::config::FlowConfig;
 use crate::sim::python::project_root;
 use crate::spec::field::FieldError;
 use crate::spec::load::{read, SpecError, Tasks};
@@ -77,8 +78,16 @@ pub const RENAMED_OSC: &str = "it ran `control.controller: osc` before the nativ
 
 /// Takes out of a resolved tree the knobs its run cannot read: `control.osc` unless the native
 /// OSC runs. Its gains change no other controller's episode, and every config recorded before the
-/// knob existed (every committed result's) keeps its hash and still reproduces.
+/// knob existed (every committed result's) keeps its hash and still reproduces. So are the `flow`
+/// knobs of how a faulty model is borne ([`FlowConfig::DEFAULT_KNOBS`]) when at their default.
 pub fn without_unused_knobs(tree: &mut Value) {
+    if let Some(flow) = tree.get_mut("flow").and_then(Value::as_object_mut) {
+        for (key, default) in FlowConfig::DEFAULT_KNOBS {
+            if flow.get(key).and_then(Value::as_f64) == Some(default) {
+                flow.remove(key);
+            }
+        }
+    }
     let Some(control) = tree.get_mut("control").and_then(Value::as_object_mut) else { return };
     if control.get("controller").and_then(Value::as_str) != Some(ControllerKind::Osc.as_str()) {
         control.remove("osc");

@@ -41,11 +41,12 @@ pub fn build_model(spec: &ModelSpec, cfg: &ModelSettings<'_>) -> Result<Box<dyn 
             }
             match cfg.flow.isolation {
                 Isolation::Process => {
-                    Box::new(SealedModel::load(&target, &class, &kwargs, spec.label(), cfg.flow.server_timeout_s, cfg.wall_timeout_s)?)
+                    let (timeout_s, memory_mb) = (cfg.flow.server_timeout_s, cfg.flow.sealed_memory_mb);
+                    Box::new(SealedModel::load(&target, &class, &kwargs, spec.label(), timeout_s, cfg.wall_timeout_s, memory_mb)?)
                 }
                 Isolation::InProcess => Box::new(PythonModel::load(&target, &class, &kwargs, spec.label())?),
             }
         }
-        ModelSpec::Server { url } => Box::new(ServerModel::connect(url, cfg.flow.server_timeout_s)?),
+        ModelSpec::Server { url } => Box::new(ServerModel::connect(url, cfg.flow.server_timeout_s, cfg.flow.server_retry_s)?),
     })
 }

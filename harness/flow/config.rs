@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::spec::field::{at_least_one, positive, FieldError};
+use crate::spec::field::{at_least_one, non_negative, positive, FieldError};
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -14,16 +14,47 @@ pub struct FlowConfig {
     /// A model server's reply, or a sealed plugin's, must arrive within this many seconds (else
     /// `model_error`).
     pub server_timeout_s: f64,
+    /// How long a model server's request is retried while the server cannot be reached (refused,
+    /// reset, closed mid-answer: killed or restarting), before the episode is a `model_error`; 0
+    /// retries nothing. Defaulted, and left out of `config.json` at its default
+    /// ([`FlowConfig::DEFAULT_KNOBS`]), so runs recorded before the knob keep their hash.
+    #[serde(default = "default_server_retry_s")]
+    pub server_retry_s: f64,
+    /// The most memory (resident set, MB) a sealed plugin's process may use: past it the process
+    /// is killed and the prediction is a `model_error`. Defaulted and left out at its default, as
+    /// `server_retry_s`.
+    #[serde(default = "default_sealed_memory_mb")]
+    pub sealed_memory_mb: u64,
     /// Where a Python plugin runs. Defaulted, so a run's config.json from before the knob resumes.
     #[serde(default)]
     pub isolation: Isolation,
 }
 
+/// `flow.server_retry_s`'s default, seconds.
+pub const DEFAULT_SERVER_RETRY_S: f64 = 10.0;
+/// `flow.sealed_memory_mb`'s default.
+pub const DEFAULT_SEALED_MEMORY_MB: u64 = 8192;
+
+fn default_server_retry_s() -> f64 {
+    DEFAULT_SERVER_RETRY_S
+}
+
+fn default_sealed_memory_mb() -> u64 {
+    DEFAULT_SEALED_MEMORY_MB
+}
+
 impl FlowConfig {
+    /// The knobs a resolved tree records only when they are not at their default (with it), so
+    /// that every config recorded before they existed keeps its hash and still reproduces.
+    pub const DEFAULT_KNOBS: [(&'static str, f64); 2] =
+        [("server_retry_s", DEFAULT_SERVER_RETRY_S), ("sealed_memory_mb", DEFAULT_SEALED_MEMORY_MB as f64)];
+
     /// The rules serde cannot check; fields relative to `flow`.
     pub fn validate(&self) -> Result<(), FieldError> {
         at_least_one("horizon", self.horizon as u64)?;
-        positive("server_timeout_s", self.server_timeout_s)
+        positive("server_timeout_s", self.server_timeout_s)?;
+        non_negative("server_retry_s", self.server_retry_s)?;
+        at_least_one("sealed_memory_mb", self.sealed_memory_mb)
     }
 }
 

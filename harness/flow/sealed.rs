@@ -6,7 +6,8 @@
 //! The child speaks the model server's messages (`server.rs`) over its stdin and stdout, framed by
 //! `frame.rs`. One child per worker, started once with the class constructed once; a child that
 //! dies or does not answer within `flow.server_timeout_s` costs its episode (`model_error`), is
-//! killed, and is started afresh at the next prediction, so in the next episode. It is killed
+//! killed, and is started afresh at the next prediction, so in the next episode; so does one
+//! whose resident memory grows past `flow.sealed_memory_mb` while its worker waits on it. It is killed
 //! when the model is dropped, and by the kernel when its worker dies (`PR_SET_PDEATHSIG`).
 
 use std::collections::BTreeMap;
@@ -91,15 +92,49 @@ enum Reply {
     },
 }
 
-/// Waits until `fd` is ready for `events` (or hung up), or the deadline passes (`TimedOut`).
-fn ready(fd: RawFd, events: libc::c_short, deadline: Instant) -> io::Result<()> {
+/// How often a parent waiting on its child looks at the child's memory.
+const MEMORY_CHECK: Duration = Duration::from_millis(50);
+
+/// The child a parent waits on, and the most memory it may use.
+#[derive(Clone, Copy)]
+struct Watch {
+    pid: u32,
+    /// `flow.sealed_memory_mb`.
+    limit_mb: u64,
+}
+
+impl Watch {
+    /// `OutOfMemory` when the child's resident set has grown past the limit.
+    fn check(self) -> io::Result<()> {
+        match resident_kb(self.pid) {
+            Some(kb) if kb > self.limit_mb * 1024 => Err(io::Error::new(
+                io::ErrorKind::OutOfMemory,
+                format!("it grew past {} MB resident, flow.sealed_memory_mb", self.limit_mb),
+            )),
+            _ => Ok(()),
+        }
+    }
+}
+
+/// The resident set of the process `pid` (`VmRSS`), kB; `None` when it is gone.
+fn resident_kb(pid: u32) -> Option<u64> {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmRSS:"))?;
+    line.split_whitespace().nth(1)?.parse().ok()
+}
+
+/// Waits until `fd` is ready for `events` (or hung up), or the deadline passes (`TimedOut`), or
+/// the watched child grows past its memory limit (`OutOfMemory`; looked at every
+/// [`MEMORY_CHECK`]).
+fn ready(fd: RawFd, events: libc::c_short, deadline: Instant, watch: Watch) -> io::Result<()> {
     loop {
         let left = deadline.saturating_duration_since(Instant::now());
         if left.is_zero() {
             return Err(io::ErrorKind::TimedOut.into());
         }
+        watch.check()?;
         let mut p = libc::pollfd { fd, events, revents: 0 };
-        let ms = left.as_millis().clamp(1, i32::MAX as u128) as i32;
+        let ms = left.min(MEMORY_CHECK).as_millis().clamp(1, i32::MAX as u128) as i32;
         // SAFETY: one pollfd on the stack, on a descriptor this process owns.
         match unsafe { libc::poll(&mut p, 1, ms) } {
             n if n > 0 => return Ok(()),
@@ -119,11 +154,12 @@ struct Pipe {
     to: ChildStdin,
     from: ChildStdout,
     deadline: Instant,
+    watch: Watch,
 }
 
 impl Read for Pipe {
     fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
-        ready(self.from.as_raw_fd(), libc::POLLIN, self.deadline)?;
+        ready(self.from.as_raw_fd(), libc::POLLIN, self.deadline, self.watch)?;
         self.from.read(buf)
     }
 }
@@ -131,7 +167,7 @@ impl Read for Pipe {
 impl Write for Pipe {
     fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
         loop {
-            ready(self.to.as_raw_fd(), libc::POLLOUT, self.deadline)?;
+            ready(self.to.as_raw_fd(), libc::POLLOUT, self.deadline, self.watch)?;
             // Non-blocking (set at spawn): a child that stops reading cannot stall the worker.
             match self.to.write(buf) {
                 Err(e) if e.kind() == io::ErrorKind::WouldBlock => continue,
@@ -207,6 +243,8 @@ pub struct SealedModel {
     timeout: Duration,
     /// The limit for starting the child and constructing the class (`run.wall_timeout_s`).
     load_timeout: Duration,
+    /// The child's memory limit (`flow.sealed_memory_mb`).
+    memory_mb: u64,
     /// `None` after the child died or was killed; started again at the next prediction.
     live: Option<Live>,
 }
@@ -221,6 +259,7 @@ impl SealedModel {
         label: String,
         timeout_s: f64,
         load_timeout_s: f64,
+        memory_mb: u64,
     ) -> Result<Self, FlowError> {
         let mut m = Self {
             target: target.into(),
@@ -231,6 +270,7 @@ impl SealedModel {
             wants: Wants::default(),
             timeout: Duration::from_secs_f64(timeout_s),
             load_timeout: Duration::from_secs_f64(load_timeout_s),
+            memory_mb,
             live: None,
         };
         let (live, needs_rgb, wants) = m.start().map_err(|e| FlowError::Load(e.to_string()))?;
@@ -276,7 +316,8 @@ impl SealedModel {
             let fd = to.as_raw_fd();
             libc::fcntl(fd, libc::F_SETFL, libc::fcntl(fd, libc::F_GETFL) | libc::O_NONBLOCK);
         }
-        Ok(Live { process, pipe: Pipe { to, from, deadline: Instant::now() } })
+        let watch = Watch { pid: process.id(), limit_mb: self.memory_mb };
+        Ok(Live { process, pipe: Pipe { to, from, deadline: Instant::now(), watch } })
     }
 
     /// A child with the class constructed, and the plugin's `needs_rgb` and `wants`.
@@ -384,7 +425,7 @@ mod tests {
 
     fn faulty(kwargs: serde_json::Value, timeout_s: f64) -> Result<SealedModel, FlowError> {
         let kwargs = serde_json::from_value(kwargs).unwrap();
-        SealedModel::load("tests/plugins/faulty.py", "Faulty", &kwargs, "faulty".into(), timeout_s, 60.0)
+        SealedModel::load("tests/plugins/faulty.py", "Faulty", &kwargs, "faulty".into(), timeout_s, 60.0, 8192)
     }
 
     fn predict(m: &mut SealedModel, instruction: &str) -> Result<Vec<Flow>, FlowError> {
@@ -427,6 +468,17 @@ mod tests {
         let e = predict(&mut m, "close Safe").unwrap_err().to_string();
         assert!(e.contains("did not answer within 0.5 s (flow.server_timeout_s)"), "{e}");
         assert!(started.elapsed() < Duration::from_secs(20), "the hang was not cut short");
+        assert!(predict(&mut m, "open Laptop").is_ok(), "a fresh child serves the next episode");
+    }
+
+    #[test]
+    fn a_child_that_eats_memory_is_killed_at_its_limit_and_restarted() {
+        let kwargs = serde_json::from_value(serde_json::json!({"faults": {"open Safe": "hog"}})).unwrap();
+        let mut m = SealedModel::load("tests/plugins/faulty.py", "Faulty", &kwargs, "faulty".into(), 30.0, 60.0, 256).unwrap();
+        let first = alive(&m).unwrap();
+        let e = predict(&mut m, "open Safe").unwrap_err().to_string();
+        assert!(e.contains("killed (it grew past 256 MB resident, flow.sealed_memory_mb)") && e.contains("restarts"), "{e}");
+        assert!(alive(&m).is_none() && gone(first));
         assert!(predict(&mut m, "open Laptop").is_ok(), "a fresh child serves the next episode");
     }
 
@@ -476,8 +528,8 @@ mod tests {
             "image_size": [64, 48], "gravity": [0.0, 1.0, 0.0], "camera_pose": pose,
             "depth_at": [5, 7, 1.25], "rgb_at": [5, 7, [10, 20, 30]]}});
         let kwargs = serde_json::from_value(expect).unwrap();
-        let mut m =
-            SealedModel::load("tests/plugins/inputs.py", "Inputs", &kwargs, "inputs".into(), 30.0, 60.0).unwrap_or_else(|e| panic!("{e}"));
+        let mut m = SealedModel::load("tests/plugins/inputs.py", "Inputs", &kwargs, "inputs".into(), 30.0, 60.0, 8192)
+            .unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(m.wants(), Wants { camera: true, rgbd: true, pixels: true });
         let scene = Cloud { points: patch(), colors: vec![[0.5; 3]; 6], labels: vec![0; 6] };
         let query = patch();
@@ -495,8 +547,9 @@ mod tests {
     fn the_example_2d_plugin_rises_once_lifted() {
         let k = crate::observe::Intrinsics::from_fovy(640, 480, 45.0);
         let view = super::super::View { intrinsics: k, pose: level_camera(), depth: &[], rgb: None };
-        let mut m = SealedModel::load("policies/examples/lift_in_image.py", "LiftInImage", &BTreeMap::new(), "lift".into(), 30.0, 60.0)
-            .unwrap_or_else(|e| panic!("{e}"));
+        let mut m =
+            SealedModel::load("policies/examples/lift_in_image.py", "LiftInImage", &BTreeMap::new(), "lift".into(), 30.0, 60.0, 8192)
+                .unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(m.wants(), Wants { camera: true, rgbd: false, pixels: true });
         let scene = Cloud { points: patch(), colors: vec![[0.5; 3]; 6], labels: vec![0; 6] };
         let query = patch();
@@ -513,7 +566,7 @@ mod tests {
         // Faulty needs `faults`: its constructor raises in the child.
         let e = faulty(serde_json::json!({}), 1.0).err().expect("no faults").to_string();
         assert!(e.contains("loading the plugin Faulty from tests/plugins/faulty.py: TypeError:") && e.contains("faults"), "{e}");
-        let e = SealedModel::load("no_such.py", "M", &BTreeMap::new(), "m".into(), 1.0, 60.0).err().expect("no file").to_string();
+        let e = SealedModel::load("no_such.py", "M", &BTreeMap::new(), "m".into(), 1.0, 60.0, 8192).err().expect("no file").to_string();
         assert!(e.contains("no plugin file") && e.contains("no_such.py"), "{e}");
     }
 }

@@ -171,6 +171,8 @@ pub struct ServerModel {
     url: String,
     agent: ureq::Agent,
     timeout: Duration,
+    /// How long a request is retried while the server cannot be reached (`flow.server_retry_s`).
+    retry: Duration,
     label: String,
     needs_rgb: bool,
     /// The protocol version the server speaks (1 or 2).
@@ -203,8 +205,9 @@ fn explain(url: &str, e: ureq::Error, timeout: Duration) -> String {
 impl ServerModel {
     /// Connects and checks the protocol version (the handshake): `/v2/info`, and `/v1/info` when
     /// the server has no version-2 endpoint (404).
-    pub fn connect(url: &str, timeout_s: f64) -> Result<Self, FlowError> {
+    pub fn connect(url: &str, timeout_s: f64, retry_s: f64) -> Result<Self, FlowError> {
         let timeout = Duration::from_secs_f64(timeout_s);
+        let retry = Duration::from_secs_f64(retry_s);
         let probe = ureq::AgentBuilder::new().timeout(HANDSHAKE_TIMEOUT).build();
         let info = match ask_info(&probe, url, 2) {
             Err(e) if matches!(*e, ureq::Error::Status(404, _)) => ask_info(&probe, url, 1),
@@ -225,7 +228,7 @@ impl ServerModel {
             .map_err(|e| FlowError::Load(format!("the model server at {url}: {e}")))?;
         let agent = ureq::AgentBuilder::new().timeout(timeout).build();
         let label = format!("server:{url}[{}]", info.model);
-        Ok(Self { url: url.to_string(), agent, timeout, label, needs_rgb: info.needs_rgb, version: info.version, wants })
+        Ok(Self { url: url.to_string(), agent, timeout, retry, label, needs_rgb: info.needs_rgb, version: info.version, wants })
     }
 
     /// The request for `input` in the server's version: version 1 carries none of the camera.
@@ -244,6 +247,58 @@ impl ServerModel {
             depth: extras.depth.map(|d| WireArray::f32(vec![h, w], &d)),
             rgb: extras.rgb.map(|c| WireArray::u8(vec![h, w, 3], &c)),
             query_pixels: extras.query_pixels.map(|p| WireArray::f64(vec![input.query.len(), 2], &p)),
+        }
+    }
+}
+
+/// The first and the longest pause between two tries of a request to a server that cannot be
+/// reached.
+const RETRY_PAUSES: (Duration, Duration) = (Duration::from_millis(100), Duration::from_secs(1));
+
+/// Whether a failed request may succeed if sent again: the server could not be reached or went
+/// away mid-answer (refused, reset, closed), not one that answered or took too long to.
+fn unreachable(e: &ureq::Error) -> bool {
+    match e {
+        ureq::Error::Status(..) => false,
+        ureq::Error::Transport(t) => {
+            let text = t.to_string();
+            let timed_out = text.contains("timed out") || text.contains("WouldBlock");
+            !timed_out
+                && matches!(
+                    t.kind(),
+                    ureq::ErrorKind::ConnectionFailed | ureq::ErrorKind::Io | ureq::ErrorKind::BadStatus | ureq::ErrorKind::Dns
+                )
+        }
+    }
+}
+
+impl ServerModel {
+    /// `POST /v{version}/predict` with `body`, sent again, with growing pauses, while the server
+    /// cannot be reached and `flow.server_retry_s` has not passed since the first try. A request
+    /// is the same every time (its seed included), so a retried prediction is the one the first
+    /// try would have given.
+    fn post_retried(&self, body: &[u8]) -> Result<ureq::Response, FlowError> {
+        let url = format!("{}/v{}/predict", self.url, self.version);
+        let started = std::time::Instant::now();
+        let (mut pause, longest) = RETRY_PAUSES;
+        let mut tries = 1;
+        loop {
+            match self.agent.post(&url).set("Content-Type", "application/json").send_bytes(body) {
+                Ok(r) => return Ok(r),
+                Err(e) if unreachable(&e) && started.elapsed() + pause <= self.retry => {
+                    std::thread::sleep(pause);
+                    pause = (pause * 2).min(longest);
+                    tries += 1;
+                }
+                Err(e) => {
+                    let mut why = explain(&self.url, e, self.timeout);
+                    if tries > 1 {
+                        let s = started.elapsed().as_secs_f64();
+                        why += &format!(" (tried {tries} times over {s:.1} s, flow.server_retry_s = {} s)", self.retry.as_secs_f64());
+                    }
+                    return Err(FlowError::Model(why));
+                }
+            }
         }
     }
 }
@@ -276,13 +331,9 @@ impl FlowPredictor for ServerModel {
     }
 
     fn predict(&mut self, input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
-        let req = self.request(input);
-        let timeout = self.timeout;
+        let body = serde_json::to_vec(&self.request(input)).expect("a request serialises");
         let reply: Reply = self
-            .agent
-            .post(&format!("{}/v{}/predict", self.url, self.version))
-            .send_json(&req)
-            .map_err(|e| FlowError::Model(explain(&self.url, e, timeout)))?
+            .post_retried(&body)?
             .into_json()
             .map_err(|e| FlowError::Model(format!("the model server at {} sent an unreadable reply: {e}", self.url)))?;
         let data = reply.flow.to_f64().map_err(FlowError::Invalid)?;
@@ -367,7 +418,7 @@ mod tests {
     #[test]
     fn a_version_1_server_is_spoken_to_in_version_1() {
         let (url, requests) = old_server();
-        let mut m = ServerModel::connect(&url, 5.0).unwrap_or_else(|e| panic!("{e}"));
+        let mut m = ServerModel::connect(&url, 5.0, 0.0).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!((m.version, m.wants), (1, Wants::default()));
         // Even a client that wanted everything sends a version-1 server none of the camera.
         m.wants = Wants { camera: true, rgbd: true, pixels: true };
@@ -388,7 +439,7 @@ mod tests {
     #[test]
     fn a_server_that_is_not_there_is_a_clear_error() {
         // Port 9 (discard) on loopback: nothing listens there on these machines.
-        let e = ServerModel::connect("http://127.0.0.1:9", 1.0).err().expect("no server");
+        let e = ServerModel::connect("http://127.0.0.1:9", 1.0, 0.0).err().expect("no server");
         assert!(e.to_string().contains("cannot reach the model server"), "{e}");
     }
 }

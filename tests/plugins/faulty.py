@@ -38,6 +38,13 @@ class Faulty:
         if fault == "sleep":
             time.sleep(self.seconds)
             return still
+        if fault == "hog":
+            # A model that eats memory, 64 MB at a time, every page written. It stops at 2 GB and
+            # answers, so a harness that does not bound it shows as a healthy episode.
+            hog = []
+            while len(hog) < 32:
+                hog.append(np.ones(8 << 20))
+            return still
         if fault == "exit":
             os._exit(3)  # a server or plugin process that dies mid-run
         if fault == "abort":
