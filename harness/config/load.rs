@@ -353,6 +353,26 @@ mod tests {
     }
 
     #[test]
+    fn the_fault_knobs_are_recorded_only_away_from_their_defaults() {
+        let (c, v) = load_config(&base(), None, &[]).unwrap();
+        assert_eq!((c.flow.server_retry_s, c.flow.sealed_memory_mb), (10.0, 8192));
+        assert!(v["flow"].get("server_retry_s").is_none() && v["flow"].get("sealed_memory_mb").is_none(), "{}", v["flow"]);
+        // A config recorded without them reads as the defaults, and resolves to itself.
+        let dir = std::env::temp_dir().join(format!("flowbench-knobs-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let saved = dir.join("config.json");
+        std::fs::write(&saved, v.to_string()).unwrap();
+        let (again, w) = load_config(&saved, None, &[]).unwrap();
+        assert_eq!((again.flow, &w["flow"]), (c.flow, &v["flow"]));
+        let (c, w) = load_config(&base(), None, &sets(&["flow.server_retry_s=1", "flow.sealed_memory_mb=256"])).unwrap();
+        assert_eq!((c.flow.server_retry_s, c.flow.sealed_memory_mb), (1.0, 256));
+        assert_eq!((&w["flow"]["server_retry_s"], &w["flow"]["sealed_memory_mb"]), (&serde_json::json!(1.0), &serde_json::json!(256)));
+        let e = load_config(&base(), None, &sets(&["flow.server_retry_s=-1"])).unwrap_err().to_string();
+        assert!(e.contains("flow.server_retry_s"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
     fn config_set_changes_values() {
         let (c0, v0) = load_config(&base(), None, &[]).unwrap();
         let (c, v) = load_config(
