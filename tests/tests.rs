@@ -22,6 +22,8 @@ mod controllers;
 mod cross_engine;
 #[path = "e2e/dataset.rs"]
 mod dataset;
+#[path = "e2e/faults.rs"]
+mod faults;
 #[path = "e2e/fold.rs"]
 mod fold;
 #[path = "e2e/gate.rs"]

@@ -19,8 +19,13 @@ pub(crate) struct Server {
 
 impl Server {
     pub(crate) fn start(plugin: &str, kwargs: &str) -> Server {
+        Server::start_on(plugin, kwargs, 0)
+    }
+
+    /// On `port` (0: a free one).
+    pub(crate) fn start_on(plugin: &str, kwargs: &str, port: u16) -> Server {
         let mut child = Command::new(venv_python())
-            .args(["policies/serve.py", "--plugin", plugin, "--kwargs", kwargs, "--port", "0"])
+            .args(["policies/serve.py", "--plugin", plugin, "--kwargs", kwargs, "--port", &port.to_string()])
             .current_dir(root())
             .stdout(Stdio::piped())
             .spawn()
@@ -35,6 +40,18 @@ impl Server {
         let url = line.split_whitespace().last().expect("an address").to_string();
         assert!(url.starts_with("http://127.0.0.1:"), "the server binds to loopback: {line}");
         Server { child, url }
+    }
+
+    /// The server's exit status, once it has ended (waiting up to `within`).
+    pub(crate) fn ended(&mut self, within: std::time::Duration) -> Option<std::process::ExitStatus> {
+        let until = std::time::Instant::now() + within;
+        loop {
+            match self.child.try_wait().expect("the server's status") {
+                Some(s) => return Some(s),
+                None if std::time::Instant::now() < until => std::thread::sleep(std::time::Duration::from_millis(20)),
+                None => return None,
+            }
+        }
     }
 }
 

@@ -1,7 +1,8 @@
 //! The Ray executor on a real local cluster (a head on 127.0.0.1 with 2 CPUs, its own temp dir
 //! and ports, stopped when the test ends however it ends): a Ray run, and a sweep's points, give
 //! the local `--jobs 2` run's episodes, a model that aborts its worker is the same `sim_crash`
-//! there, and a Ray worker killed mid-episode only re-queues that episode.
+//! there, and a Ray worker killed mid-episode only re-queues that episode: its job runs on another
+//! worker, what was recorded before the kill stays as it was, and each episode is recorded once.
 
 use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader};
@@ -235,6 +236,9 @@ fn a_ray_worker_killed_mid_episode_only_requeues_it() {
         killed = cluster.processes().into_iter().find(|(_, cmd)| cmd.starts_with("ray::run_episode"));
     }
     let (pid, _) = killed.unwrap_or_else(|| panic!("a Ray worker running an episode, once one episode was recorded:\n{text}"));
+    // What was recorded before the kill, which must stay as it is.
+    let before = std::fs::read_to_string(&episodes).unwrap();
+    let before = &before[..before.rfind('\n').map_or(0, |i| i + 1)];
     // SAFETY: a signal to a worker of this test's own cluster.
     assert_eq!(unsafe { libc::kill(pid, libc::SIGKILL) }, 0);
     for line in log.map_while(Result::ok) {
@@ -245,8 +249,10 @@ fn a_ray_worker_killed_mid_episode_only_requeues_it() {
     assert!(run.status.success(), "{text}");
     // Ray saw the worker die and reran its task (ray 2.60.1's words).
     assert!(text.contains("so the task will be retried"), "{text}");
+    let after = std::fs::read_to_string(&episodes).unwrap();
+    assert!(!before.is_empty() && after.starts_with(before), "an episode recorded before the kill was lost or changed");
     let mut seen = BTreeMap::new();
-    for line in std::fs::read_to_string(&episodes).unwrap().lines() {
+    for line in after.lines() {
         let r: EpisodeRecord = serde_json::from_str(line).unwrap();
         *seen.entry((r.task, r.trial)).or_insert(0) += 1;
     }
