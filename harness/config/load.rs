@@ -10,6 +10,7 @@ use super::rules::validate_config;
 use super::run::EXECUTION_KEYS;
 use super::{Config, TASK_DEFINITIONS_KEY};
 use crate::control::config::ControllerKind;
+use crate::flow::config::FlowConfig;
 use crate::sim::python::project_root;
 use crate::spec::field::FieldError;
 use crate::spec::load::{read, SpecError, Tasks};
@@ -78,8 +79,16 @@ pub const RENAMED_OSC: &str = "it ran `control.controller: osc` before the nativ
 
 /// Takes out of a resolved tree the knobs its run cannot read: `control.osc` unless the native
 /// OSC runs. Its gains change no other controller's episode, and every config recorded before the
-/// knob existed (every committed result's) keeps its hash and still reproduces.
+/// knob existed (every committed result's) keeps its hash and still reproduces. So are the `flow`
+/// knobs of how a faulty model is borne ([`FlowConfig::DEFAULT_KNOBS`]) when at their default.
 pub fn without_unused_knobs(tree: &mut Value) {
+    if let Some(flow) = tree.get_mut("flow").and_then(Value::as_object_mut) {
+        for (key, default) in FlowConfig::DEFAULT_KNOBS {
+            if flow.get(key).and_then(Value::as_f64) == Some(default) {
+                flow.remove(key);
+            }
+        }
+    }
     let Some(control) = tree.get_mut("control").and_then(Value::as_object_mut) else { return };
     if control.get("controller").and_then(Value::as_str) != Some(ControllerKind::Osc.as_str()) {
         control.remove("osc");
@@ -342,6 +351,26 @@ mod tests {
             (crate::flow::config::Isolation::InProcess, &serde_json::json!("in_process"))
         );
         assert_ne!(config_hash(&w), h);
+    }
+
+    #[test]
+    fn the_fault_knobs_are_recorded_only_away_from_their_defaults() {
+        let (c, v) = load_config(&base(), None, &[]).unwrap();
+        assert_eq!((c.flow.server_retry_s, c.flow.sealed_memory_mb), (10.0, 8192));
+        assert!(v["flow"].get("server_retry_s").is_none() && v["flow"].get("sealed_memory_mb").is_none(), "{}", v["flow"]);
+        // A config recorded without them reads as the defaults, and resolves to itself.
+        let dir = std::env::temp_dir().join(format!("flowbench-knobs-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let saved = dir.join("config.json");
+        std::fs::write(&saved, v.to_string()).unwrap();
+        let (again, w) = load_config(&saved, None, &[]).unwrap();
+        assert_eq!((again.flow, &w["flow"]), (c.flow, &v["flow"]));
+        let (c, w) = load_config(&base(), None, &sets(&["flow.server_retry_s=1", "flow.sealed_memory_mb=256"])).unwrap();
+        assert_eq!((c.flow.server_retry_s, c.flow.sealed_memory_mb), (1.0, 256));
+        assert_eq!((&w["flow"]["server_retry_s"], &w["flow"]["sealed_memory_mb"]), (&serde_json::json!(1.0), &serde_json::json!(256)));
+        let e = load_config(&base(), None, &sets(&["flow.server_retry_s=-1"])).unwrap_err().to_string();
+        assert!(e.contains("flow.server_retry_s"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

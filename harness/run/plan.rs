@@ -7,6 +7,7 @@ use super::episode::EpisodeSpec;
 use super::protocol::Job;
 use crate::config::Config;
 use crate::config::{config_diff, TASK_DEFINITIONS_KEY};
+use crate::judge::failure::FailureLabel;
 use crate::results::record::EpisodeRecord;
 use crate::spec::load::Tasks;
 use crate::spec::seed::trial_seed;
@@ -40,6 +41,9 @@ pub struct RunPlan {
     /// Trials outer, tasks inner (`flowbench soak`): every task recurs all through the run rather
     /// than one task's trials coming together. The order never changes an episode.
     pub interleaved: bool,
+    /// A resumed run's episodes recorded with this failure label run again, replacing their
+    /// records (`--resume DIR --rerun LABEL`).
+    pub rerun: Option<FailureLabel>,
 }
 
 impl RunPlan {
@@ -75,7 +79,7 @@ impl RunPlan {
                 cfg.task_definitions = Some(definitions);
             }
         }
-        Ok(Self { cfg, resolved, tasks, task_ids, out, resume, top_up: false, interleaved: false })
+        Ok(Self { cfg, resolved, tasks, task_ids, out, resume, top_up: false, interleaved: false, rerun: None })
     }
 
     /// Every (task, trial) to run, in plan order: the backend's n/a tasks are never run.
