@@ -6,9 +6,13 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 
 use flowbench::config::load_config;
+use flowbench::report::soak::{growth, write_soak, GROWTH_TARGET};
+use flowbench::results::provenance::{cpu_name, unix_now, utc_timestamp};
+use flowbench::run::perf::{load_1m, machine};
 use flowbench::run::plan::{unsupported_tasks, RunPlan};
-use flowbench::run::soak::{default_soak_dir, growth, soak, GROWTH_TARGET};
+use flowbench::run::runner::{run, Executor, RunOptions, RunOutcome};
 use flowbench::spec::load_tasks;
+use flowbench::spec::words::count;
 
 use crate::flags::{current_exe, progress_mode, project_config};
 use crate::output::summarize;
@@ -55,8 +59,40 @@ pub fn soak_command(args: SoakArgs) -> Result<std::process::ExitCode> {
     std::fs::create_dir_all(&out).with_context(|| format!("cannot make {}", out.display()))?;
     let mut plan = RunPlan::new(cfg, resolved, tasks, run_dir, false)?;
     plan.interleaved = true;
-    let traces = soak(&plan, args.jobs as usize, &current_exe()?, progress_mode(), &out, |p, o| summarize(p, o).map(|_| ()))?;
+    let started = unix_now();
+    let load_before = load_1m();
+    let opts = RunOptions { jobs: args.jobs as usize, exe: current_exe()?, progress: progress_mode(), executor: Executor::Local };
+    let outcome = run(&plan, &opts).with_context(|| format!("the soak run, {}", plan.out.display()))?;
+    summarize(&plan, &outcome)?;
+    let context = context_lines(&plan, runnable, &outcome, args.jobs, started, load_before);
+    let traces = write_soak(&out, &args.backend, &outcome.memory, &context)?;
     eprintln!("soak: {}", out.join("soak.md").display());
     let grew = traces.iter().filter_map(|t| growth(&t.rss_mb)).any(|g| g.growth > GROWTH_TARGET);
     Ok(if grew { std::process::ExitCode::from(1) } else { std::process::ExitCode::SUCCESS })
+}
+
+/// results/soak/<YYYY-MM-DD>-<machine>/<backend>.
+fn default_soak_dir(backend: &str) -> PathBuf {
+    PathBuf::from("results/soak").join(format!("{}-{}", &utc_timestamp(unix_now())[..10], machine())).join(backend)
+}
+
+/// What ran, where and when: the lines above soak.md's table.
+fn context_lines(plan: &RunPlan, runnable: usize, o: &RunOutcome, jobs: u32, started: u64, load_before: f64) -> Vec<String> {
+    vec![
+        format!(
+            "The oracle, {runnable} tasks × {} trials in turn (trial after trial), on {} ({}), from {}.",
+            plan.cfg.run.trials,
+            count(u64::from(jobs), "worker"),
+            cpu_name(),
+            utc_timestamp(started)
+        ),
+        format!(
+            "{} in {:.0} s of wall time, {:.2} cores used; 1-minute load {load_before:.1} before, {:.1} after.",
+            count(o.ran as u64, "episode"),
+            o.wall_s,
+            o.worker_cpu_s / o.wall_s,
+            load_1m()
+        ),
+        "Its episodes, summary and config are in `run/`.".to_string(),
+    ]
 }

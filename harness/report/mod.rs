@@ -23,6 +23,7 @@ pub mod reproduce;
 pub mod run_folders;
 pub mod run_summary;
 pub mod sim_vs_real;
+pub mod soak;
 pub mod stats;
 pub mod summary;
 pub mod sweep_table;

@@ -13,7 +13,6 @@ pub mod ray;
 pub mod rollout_video;
 pub mod runner;
 pub mod slot;
-pub mod soak;
 pub mod stages;
 pub mod supervisor;
 pub mod sweep;

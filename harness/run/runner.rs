@@ -13,12 +13,13 @@ use std::time::Instant;
 
 use super::plan::{blank_record, unsupported_tasks, RunPlan};
 use super::progress::{Progress, ProgressMode};
-use super::protocol::{Job, Memory};
+use super::protocol::Job;
 use super::supervisor::{supervise, Event, JobSource, WorkerContext, WorkerError, WorkerStats};
 use super::usage::children_cpu_s;
 use crate::config::config_hash;
 use crate::config::run::{ExecutorKind, RunConfig};
 use crate::flow::config::Isolation;
+use crate::results::memory::MemorySample;
 use crate::results::provenance::{cpu_name, host_name, tasks_sha256, unix_now, utc_timestamp, Checkout, Provenance};
 use crate::results::record::EpisodeRecord;
 use crate::results::store::{recorded_provenance, Store, StoreError};
@@ -76,15 +77,6 @@ pub struct RunOutcome {
     pub workers: Vec<WorkerStats>,
     /// Each episode run now, in the order they ended, with its worker's memory after it.
     pub memory: Vec<MemorySample>,
-}
-
-/// A worker's memory after one episode (`flowbench soak` plots these).
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct MemorySample {
-    pub slot: usize,
-    pub task: String,
-    pub trial: u32,
-    pub memory: Memory,
 }
 
 /// The number of cores, the default for `--jobs`.

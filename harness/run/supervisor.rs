@@ -13,9 +13,10 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use super::progress::Progress;
-use super::protocol::{line, Hello, Job, Memory, Reply};
+use super::protocol::{line, Hello, Job, Reply};
 use crate::flow::exit::describe_exit;
 use crate::judge::failure::FailureLabel;
+use crate::results::memory::Memory;
 use crate::results::record::{EpisodeRecord, StepFlow};
 
 /// Lines of a worker's stderr kept for the message when it dies before it is ready.

@@ -1,22 +1,16 @@
-//! `flowbench soak`: a worker's memory over a long run. The oracle runs every task of the backend
-//! in turn, trial after trial (so each scene kind recurs all through the run), on `--jobs`
-//! workers, and each episode's resident memory after it is kept. A worker that keeps what its
-//! episodes leave behind grows from one cycle of the tasks to the next; one that gives it back
-//! stays flat. Written to `results/soak/<YYYY-MM-DD>-<machine>/<backend>/`: `rss.csv`, `rss.svg`
-//! and `soak.md`, the run itself under `run/`.
+//! `flowbench soak`'s report: a worker's memory after each episode of a long run (the CLI runs
+//! the oracle on every task in turn, trial after trial, so each scene kind recurs all through the
+//! run). A worker that keeps what its episodes leave behind grows from one cycle of the tasks to
+//! the next; one that gives it back stays flat. `rss.csv`, `rss.svg` and `soak.md` in
+//! `results/soak/<YYYY-MM-DD>-<machine>/<backend>/`, beside the run itself in `run/`.
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-use anyhow::{Context, Result};
 use plotters::prelude::*;
 
-use super::perf::{load_1m, machine};
-use super::plan::RunPlan;
-use super::progress::ProgressMode;
-use super::runner::{run, Executor, MemorySample, RunOptions, RunOutcome};
 use crate::report::plot::{draw_legend, PlotError};
-use crate::results::provenance::{cpu_name, unix_now, utc_timestamp};
+use crate::results::memory::MemorySample;
 
 /// Episodes of a worker's warm-up: more than one cycle of the tasks (18), so the window has met
 /// every scene kind once.
@@ -24,53 +18,24 @@ pub const WARM_UP_EPISODES: usize = 20;
 /// At most this growth after the warm-up (docs/perf.md).
 pub const GROWTH_TARGET: f64 = 0.10;
 
-/// Runs `plan` (its `interleaved` order) on `jobs` workers into `out/run/` (a new folder) and
-/// writes the soak's files beside it; `summarize` writes the run's own summary files. Returns
-/// the soak's figures per worker.
-pub fn soak(
-    plan: &RunPlan,
-    jobs: usize,
-    exe: &Path,
-    progress: ProgressMode,
-    out: &Path,
-    summarize: impl FnOnce(&RunPlan, &RunOutcome) -> Result<()>,
-) -> Result<Vec<WorkerTrace>> {
-    let started = unix_now();
-    let load_before = load_1m();
-    let outcome = run(plan, &RunOptions { jobs, exe: exe.to_path_buf(), progress, executor: Executor::Local })
-        .with_context(|| format!("the soak run, {}", plan.out.display()))?;
-    summarize(plan, &outcome)?;
-    let traces = traces(&outcome.memory);
-    let backend = plan.cfg.run.backend.to_string();
-    let context = [
-        format!(
-            "The oracle, {} tasks × {} trials in turn (trial after trial), on {} ({}), from {} UTC.",
-            plan.task_ids.len(),
-            plan.cfg.run.trials,
-            crate::spec::words::count(jobs as u64, "worker"),
-            cpu_name(),
-            utc_timestamp(started)
-        ),
-        format!(
-            "{} in {:.0} s of wall time, {:.2} cores used; 1-minute load {load_before:.1} before, {:.1} after.",
-            crate::spec::words::count(outcome.ran as u64, "episode"),
-            outcome.wall_s,
-            outcome.worker_cpu_s / outcome.wall_s,
-            load_1m()
-        ),
-        "Its episodes, summary and config are in `run/`.".to_string(),
-    ];
-    let write =
-        |name: &str, text: &str| std::fs::write(out.join(name), text).with_context(|| format!("cannot write {}", out.join(name).display()));
-    write("rss.csv", &soak_csv(&traces))?;
-    write("rss.svg", &soak_svg(&backend, &traces)?)?;
-    write("soak.md", &soak_markdown(&backend, &traces, &context))?;
-    Ok(traces)
+#[derive(Debug, thiserror::Error)]
+pub enum SoakError {
+    #[error(transparent)]
+    Plot(#[from] PlotError),
+    #[error("cannot write {}: {error}", path.display())]
+    Write { path: std::path::PathBuf, error: std::io::Error },
 }
 
-/// The soak's default folder: results/soak/<YYYY-MM-DD>-<machine>/<backend>.
-pub fn default_soak_dir(backend: &str) -> PathBuf {
-    PathBuf::from("results/soak").join(format!("{}-{}", &utc_timestamp(unix_now())[..10], machine())).join(backend)
+/// Writes `rss.csv`, `rss.svg` and `soak.md` into `dir` from a run's samples; `context` is the
+/// lines above the table. Returns the traces.
+pub fn write_soak(dir: &Path, backend: &str, samples: &[MemorySample], context: &[String]) -> Result<Vec<WorkerTrace>, SoakError> {
+    let traces = traces(samples);
+    let write =
+        |name: &str, text: &str| std::fs::write(dir.join(name), text).map_err(|error| SoakError::Write { path: dir.join(name), error });
+    write("rss.csv", &soak_csv(&traces))?;
+    write("rss.svg", &soak_svg(backend, &traces)?)?;
+    write("soak.md", &soak_markdown(backend, &traces, context))?;
+    Ok(traces)
 }
 
 /// One worker slot's episodes, in the order they ended.
@@ -228,7 +193,7 @@ pub fn soak_markdown(backend: &str, traces: &[WorkerTrace], context: &[String]) 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::run::protocol::Memory;
+    use crate::results::memory::Memory;
 
     fn sample(slot: usize, task: &str, trial: u32, rss_mb: u64) -> MemorySample {
         MemorySample { slot, task: task.into(), trial, memory: Memory { rss_kb: rss_mb * 1024, peak_rss_kb: (rss_mb + 50) * 1024 } }
