@@ -69,7 +69,8 @@ perf: setup
 
 # A worker's memory over a long run (docs/perf.md, "Soak"): the oracle on every task in turn, 300
 # episodes on one worker, per engine, into results/soak/<date>-<machine>/<backend>/ (rss.csv,
-# rss.svg, soak.md). About 15 min on MuJoCo and 30 on SAPIEN; exit 1 if a worker grew over 10 %.
+# rss.svg, soak.md). 22 and 15 min on a loaded 2-core machine (results/soak/2026-12-24-vm); exit 1
+# if a worker grew over 10 % after its warm-up.
 soak: setup
 	./target/release/flowbench soak --backend mujoco
 	./target/release/flowbench soak --backend sapien
