@@ -21,7 +21,9 @@ pub struct SlotArgs {
 
 /// Episodes over a stdin/stdout protocol, until the driver closes stdin or ends.
 pub fn worker_command(args: WorkerArgs) -> Result<()> {
-    // First of all: nothing a plugin prints may reach the protocol.
+    // Before any thread starts: glibc fixes its arena cap when a thread first needs one.
+    flowbench::run::malloc::limit_arenas(flowbench::run::malloc::WORKER_ARENAS);
+    // Then: nothing a plugin prints may reach the protocol.
     let mut proto = flowbench::run::worker::protect_stdout().context("setting up the worker's protocol")?;
     flowbench::run::worker::die_with_parent(args.driver_pid);
     flowbench::run::worker::serve(std::io::stdin().lock(), &mut proto)?;

@@ -5,6 +5,7 @@
 pub mod controller_cost;
 pub mod episode;
 pub mod floor;
+pub mod malloc;
 pub mod perf;
 pub mod plan;
 pub mod progress;

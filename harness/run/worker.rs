@@ -153,12 +153,7 @@ pub fn serve(input: impl BufRead, out: &mut impl Write) -> Result<(), ServeError
         let Held { cfg, tasks, model, kin, run_dir } = &mut held;
         let spec = EpisodeSpec::of(cfg, tasks, &job.task, job.trial).ok_or_else(|| ServeError::UnknownTask(job.task.clone()))?;
         let ep = episode_with_video(&spec, kin, model.as_mut(), run_dir.as_deref());
-        // The episode's model (hundreds of MB of Panda meshes) is freed now; hand the pages back
-        // so the next compile does not raise the peak on top of a fragmented heap.
-        // SAFETY: malloc_trim only releases free memory.
-        unsafe {
-            libc::malloc_trim(0);
-        }
+        super::malloc::give_back_free_memory();
         send(out, &Reply::Done { record: Box::new(ep.record), flows: ep.flows, memory: Memory::of_this_process() })
             .map_err(ServeError::Reply)?;
     }
