@@ -10,7 +10,7 @@ MESA_VERSION := 25.0.7-2~bpo12+1
 BACKPORTS_SOURCES := /etc/apt/sources.list.d/flowbench-bookworm-backports.sources
 export PYO3_PYTHON := $(shell command -v $(PYTHON))
 
-.PHONY: setup apt venv build build-tests install bench perf soak test test-unit test-e2e test-models fuzz gate leaderboard docs dataset dataset-closed-loop train-venv train ablation sim-vs-real controllers clean-venv
+.PHONY: setup apt venv own-venv build build-tests install bench perf soak test test-unit test-e2e test-models fuzz gate leaderboard docs dataset dataset-closed-loop train-venv train ablation sim-vs-real controllers clean-venv
 
 setup: apt venv build
 
@@ -41,6 +41,18 @@ $(VENV)/.installed: requirements.lock python/pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install -q --disable-pip-version-check --no-deps -r requirements.lock
 	$(VENV)/bin/pip install -q --disable-pip-version-check --no-deps -e ./python
+	touch $@
+
+# A user's own environment, for the end-to-end tests of a sealed plugin run in a Python apart from
+# .venv (--sealed-python, tests/e2e/sealed.rs): numpy at the lock's version and one small package
+# .venv lacks, from tests/plugins/requirements-own-venv.lock. A few seconds from pip's cache.
+OWN_VENV ?= .venv-own
+OWN_LOCK := tests/plugins/requirements-own-venv.lock
+own-venv: $(OWN_VENV)/.installed
+
+$(OWN_VENV)/.installed: $(OWN_LOCK)
+	$(PYTHON) -m venv $(OWN_VENV)
+	$(OWN_VENV)/bin/pip install -q --disable-pip-version-check --no-deps -r $(OWN_LOCK)
 	touch $@
 
 build:
@@ -98,14 +110,14 @@ E2E_THIRD := ray:: runs::a_worker_that_aborts_or_hangs plugins::a_slow_or_dead_s
 # Then the unit and the model tests run beside the end-to-end processes (a minute of CPU that
 # would otherwise be the suite's serial start).
 test: apt
-	$(MAKE) -j3 venv train-venv build-tests
+	$(MAKE) -j3 venv train-venv own-venv build-tests
 	$(MAKE) -j2 test-unit test-e2e
 
 test-unit: build-tests venv train-venv
 	$(CARGO) test --release --locked --lib -- --test-threads=1
 	$(MAKE) test-models
 
-test-e2e: build-tests venv
+test-e2e: build-tests venv own-venv
 	CARGO="$(CARGO)" setup/test-e2e.sh "$(E2E_SECOND)" "$(E2E_THIRD)"
 
 # The property tests of the parsers (docs/testing.md, "Generated bad input": the tasks file, the

@@ -78,6 +78,10 @@ flow:
   # its inputs) or in_process (in the worker's interpreter beside the simulator, for debugging;
   # recorded as model_in_process in summary.json).
   isolation: process
+  # The Python a sealed plugin runs in (--sealed-python): your own environment's, which needs
+  # numpy and nothing of flowbench's (docs/models.md); null: flowbench's venv. A relative path is
+  # from this file's folder (the current folder for --set). Like run.executor, never recorded.
+  sealed_python: null
 policy:
   beta: 0.1
   plan_step: 3

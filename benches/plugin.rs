@@ -12,7 +12,7 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Point3;
 
 use flowbench::flow::python::PythonModel;
-use flowbench::flow::sealed::SealedModel;
+use flowbench::flow::sealed::{Interpreter, SealedModel, SealedOptions};
 use flowbench::flow::{FlowInput, FlowPredictor};
 use flowbench::observe::Cloud;
 use flowbench::spec::seed::SeedRng;
@@ -36,7 +36,8 @@ fn per_call(c: &mut Criterion) {
     let (cloud, query) = inputs();
     let input = FlowInput { scene: &cloud, query: &query, instruction: "open Drawer", horizon: 3, seed: 1, privileged: None, view: None };
     let none = BTreeMap::new();
-    let sealed = SealedModel::load(TARGET, CLASS, &none, "sealed".into(), 30.0, 60.0).expect("the sealed plugin loads");
+    let opts = SealedOptions { python: Interpreter::of(None), timeout_s: 30.0, load_timeout_s: 60.0, memory_mb: 8192 };
+    let sealed = SealedModel::load(TARGET, CLASS, &none, "sealed".into(), opts).expect("the sealed plugin loads");
     let in_process = PythonModel::load(TARGET, CLASS, &none, "in_process".into()).expect("the in-process plugin loads");
     let mut group = c.benchmark_group("plugin");
     for (name, mut model) in [("sealed", Box::new(sealed) as Box<dyn FlowPredictor>), ("in_process", Box::new(in_process))] {

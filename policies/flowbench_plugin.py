@@ -124,9 +124,13 @@ def plugin_name(target, class_name):
     return f"{os.path.basename(target)}:{class_name}"
 
 
-def info(model, name, version=VERSION):
-    """The protocol's handshake answer for a loaded plugin, in ``version``'s words."""
+def info(model, name, version=VERSION, model_version=None):
+    """The protocol's handshake answer for a loaded plugin, in ``version``'s words. ``name`` (and
+    ``model_version``, when given) is the model's name in flowbench's results: a served model is
+    recorded as ``NAME`` or ``NAME@MODEL_VERSION``, never by its URL."""
     answer = {"protocol": PROTOCOL, "version": version, "model": name, "needs_rgb": needs_rgb(model)}
+    if model_version is not None:
+        answer["model_version"] = str(model_version)
     if version >= 2:
         answer["wants"] = wants(model)
     return answer

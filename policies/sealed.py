@@ -2,7 +2,9 @@
 """A sealed plugin: one flow-model plugin in its own process, a child of its flowbench worker
 (started by the worker, never by hand). The plugin sees only what the protocol hands it; the
 simulator lives in the worker's interpreter, out of reach. Only the standard library, numpy and
-the plugin are imported here, never an engine.
+the plugin are imported here, never an engine. It runs in flowbench's venv, or in the user's own
+Python (``flow.sealed_python``), which needs numpy and nothing of flowbench's: this file and
+``flowbench_plugin.py`` are found beside each other.
 
 The worker and this process speak flowbench's flow protocol (version 2, the messages of
 ``policies/serve.py``) over this process's stdin and stdout, one message at a time:
@@ -38,7 +40,9 @@ POLICIES = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, POLICIES)
 # The project root, as on the in-process path: `python:policies.examples.x:Class` imports here too.
 sys.path.append(os.path.dirname(POLICIES))
-import flowbench_plugin  # noqa: E402
+# The plugin interface, imported once the protocol is up (``main``): a Python without numpy is
+# told so in a reply, which the run reports in one line, not in a traceback before the first one.
+flowbench_plugin = None
 
 # Limits that keep a garbled length from allocating the machine's memory.
 MAX_HEADER = 1 << 20
@@ -144,6 +148,13 @@ def main():
     rx, tx = protocol_streams()
     header, _ = read_message(rx)
     if header is None:
+        return
+    global flowbench_plugin
+    try:
+        import flowbench_plugin
+    except ImportError as e:
+        error = f"flowbench's plugin interface cannot be imported ({type(e).__name__}: {e}): it needs numpy in the plugin's Python (pip install numpy)"
+        write_message(tx, {"type": "error", "error": error})
         return
     try:
         flowbench_plugin.check_version(header)

@@ -9,7 +9,8 @@ environment or machine.
 Endpoints (version 2; a client first asks /v2/info, and an older server's 404 there means
 version 1):
     GET  /v2/info     {"protocol": "flowbench-flow", "version": 2, "model": NAME, "needs_rgb": BOOL,
-                       "wants": [NAME, ...]}
+                       "wants": [NAME, ...]}, and "model_version": STR when --model-version
+                      gives one; flowbench records the model as NAME (NAME@VERSION), not its URL
     POST /v2/predict  {"version": 2, "scene": ARRAY, "query": ARRAY, "instruction": STR,
                        "horizon": T, "seed": INT, "camera": CAMERA, and as the model wants them
                        "depth": ARRAY, "rgb": ARRAY, "query_pixels": ARRAY}  ->  {"flow": ARRAY}
@@ -54,7 +55,7 @@ def encode(flow):
 VERSION_OF = {"/v1": 1, "/v2": 2}
 
 
-def make_handler(model, name):
+def make_handler(model, name, model_version=None):
     class Handler(BaseHTTPRequestHandler):
         protocol_version = "HTTP/1.1"
 
@@ -73,7 +74,7 @@ def make_handler(model, name):
             version = VERSION_OF.get(self.path.removesuffix("/info"))
             if version is None or not self.path.endswith("/info"):
                 return self.reply(404, {"error": f"no endpoint {self.path}; try /v2/info"})
-            self.reply(200, flowbench_plugin.info(model, name, version))
+            self.reply(200, flowbench_plugin.info(model, name, version, model_version))
 
         def do_POST(self):
             version = VERSION_OF.get(self.path.removesuffix("/predict"))
@@ -105,12 +106,15 @@ def main():
     ap.add_argument("--kwargs", default="{}", help="keyword arguments for the class, as JSON")
     ap.add_argument("--host", default="127.0.0.1", help="address to bind (default: loopback only)")
     ap.add_argument("--port", type=int, default=8765, help="port (0: any free port)")
+    ap.add_argument("--name", help="the model's name in flowbench's results (default: FILE.py:Class of --plugin)")
+    ap.add_argument("--model-version", help="the model's version, recorded with its name as NAME@VERSION")
     args = ap.parse_args()
     target, _, cls = args.plugin.rpartition(":")
     if not target:
         ap.error("--plugin must be PATH.py:Class or module:Class")
     model = flowbench_plugin.load(target, cls, json.loads(args.kwargs))
-    server = HTTPServer((args.host, args.port), make_handler(model, flowbench_plugin.plugin_name(target, cls)))
+    name = args.name or flowbench_plugin.plugin_name(target, cls)
+    server = HTTPServer((args.host, args.port), make_handler(model, name, args.model_version))
     print(f"serving {flowbench_plugin.PROTOCOL}/{flowbench_plugin.VERSION} on http://{args.host}:{server.server_address[1]}", flush=True)
     try:
         server.serve_forever()

@@ -1,13 +1,17 @@
-//! `flowbench doctor`: whether this install can run episodes (harness/sim/doctor.rs's checks),
+//! `flowbench doctor`: whether this install can run episodes (harness/sim/doctor.rs's checks, then
+//! a sealed plugin's Python, harness/flow/sealed_check.rs: `--sealed-python`'s, else the venv's),
 //! one line per check with the versions, exit 1 when any fails; `--paths` prints only where the
 //! install finds its files (the Python API reads them).
 
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Result;
 use clap::Args;
 
 use flowbench::config::load_config;
+use flowbench::flow::sealed::Interpreter;
+use flowbench::flow::sealed_check::sealed_check;
 use flowbench::sim::doctor::checks;
 use flowbench::sim::python::{project_root, venv_dir};
 
@@ -18,6 +22,10 @@ pub struct DoctorArgs {
     /// Print only the paths: the binary, the project root, its config and tasks, the venv.
     #[arg(long)]
     paths: bool,
+    /// The Python to check as a sealed plugin's (flow.sealed_python): it starts, has numpy, and
+    /// loads an example plugin through flowbench's plugin interface. Default: the venv's.
+    #[arg(long, value_name = "PATH")]
+    sealed_python: Option<PathBuf>,
 }
 
 pub fn doctor_command(args: DoctorArgs) -> Result<ExitCode> {
@@ -26,7 +34,9 @@ pub fn doctor_command(args: DoctorArgs) -> Result<ExitCode> {
         return Ok(ExitCode::SUCCESS);
     }
     println!("flowbench {} ({})", env!("CARGO_PKG_VERSION"), current_exe()?.display());
-    let all = checks();
+    let named = args.sealed_python.map(|p| std::path::absolute(&p).unwrap_or(p));
+    let mut all = checks();
+    all.push(sealed_check(&Interpreter::of(named.as_deref())));
     for c in &all {
         println!("{:<5} {:<10} {}", if c.ok { "ok" } else { "FAIL" }, c.name, c.detail);
     }

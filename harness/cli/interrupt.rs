@@ -5,6 +5,8 @@
 use std::path::Path;
 use std::sync::atomic::{AtomicPtr, AtomicUsize, Ordering};
 
+use crate::caller::{shell_word, Caller};
+
 /// The message the handler writes, leaked once so the handler reads it without allocating.
 static MESSAGE: AtomicPtr<u8> = AtomicPtr::new(std::ptr::null_mut());
 static MESSAGE_LEN: AtomicUsize = AtomicUsize::new(0);
@@ -35,13 +37,13 @@ extern "C" fn interrupted(_: libc::c_int) {
     }
 }
 
-/// How to continue the run in `dir`: this executable as it was typed, `run --resume DIR`.
-pub fn resume_hint(dir: &Path) -> String {
+/// How to continue the run in `dir`, in the words of whoever started it (`caller`): this
+/// executable as it was typed, `run --resume DIR`, or the Python call.
+pub fn resume_hint(dir: &Path, caller: Caller) -> String {
     format!(
-        "interrupted: the episodes recorded so far are kept in {}; continue the run with\n  {} run --resume {}",
+        "interrupted: the episodes recorded so far are kept in {}; continue the run with\n  {}",
         dir.display(),
-        shell_word(&program()),
-        shell_word(&dir.display().to_string())
+        caller.resume_command(&program(), dir)
     )
 }
 
@@ -54,14 +56,4 @@ pub fn rerun_hint() -> String {
 
 fn program() -> String {
     std::env::args().next().unwrap_or_else(|| "flowbench".into())
-}
-
-/// `word` as a shell reads it back: quoted when it holds anything but plain path characters.
-fn shell_word(word: &str) -> String {
-    let plain = !word.is_empty() && word.chars().all(|c| c.is_ascii_alphanumeric() || "-_./=:,+@%".contains(c));
-    if plain {
-        word.to_string()
-    } else {
-        format!("'{}'", word.replace('\'', r"'\''"))
-    }
 }

@@ -8,6 +8,7 @@
 //! This file only parses and dispatches: each subcommand's flags and handler are in a file of
 //! their own beside it (docs/cli.md).
 
+mod caller;
 mod check;
 mod compare;
 mod doctor;
@@ -52,7 +53,8 @@ enum Command {
     /// The built-in model kinds, their string and map forms, and the noisy wrapper's parameters.
     Models(models::ModelsArgs),
     /// Check this install: the project files, the venv, MuJoCo and SAPIEN (import and step),
-    /// Mesa's GL (a rendered frame), Pinocchio; print the versions; exit 1 when a check fails.
+    /// Mesa's GL (a rendered frame), Pinocchio, a sealed plugin's Python (--sealed-python); print
+    /// the versions; exit 1 when a check fails.
     Doctor(doctor::DoctorArgs),
     /// Validate a tasks file (and the config, with --config/--set).
     Check(check::CheckArgs),

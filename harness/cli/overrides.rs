@@ -4,7 +4,7 @@
 use std::fmt::Display;
 
 /// The flag each config key a command's flag sets stands for (`--trials` is `run.trials`).
-const FLAGS: [(&str, &str); 7] = [
+const FLAGS: [(&str, &str); 8] = [
     ("run.backend", "--backend"),
     ("run.model", "--model"),
     ("run.trials", "--trials"),
@@ -12,6 +12,7 @@ const FLAGS: [(&str, &str); 7] = [
     ("run.tasks", "--tasks"),
     ("run.videos", "--videos"),
     ("control.controller", "--controller"),
+    ("flow.sealed_python", "--sealed-python"),
 ];
 
 /// The `--set`-style overrides a command's flags stand for, in the order they are given, each
@@ -40,6 +41,15 @@ impl Overrides {
         let flag = FLAGS.iter().find(|(k, _)| *k == key).map_or("--set", |(_, f)| f);
         self.flags.push((set.clone(), format!("{flag} {typed}")));
         self.sets.push(set);
+    }
+
+    /// `key` set to a path, quoted (JSON is YAML), so that no character of it reads as YAML.
+    pub fn path(mut self, key: &str, value: Option<&std::path::Path>) -> Self {
+        if let Some(p) = value {
+            let text = p.to_string_lossy();
+            self.push(key, format!("{key}={}", serde_json::to_string(&text).expect("strings serialise")), text.into_owned());
+        }
+        self
     }
 
     /// `run.tasks` as a YAML list (JSON is YAML): ids may hold nothing that needs quoting, but

@@ -14,6 +14,7 @@ use flowbench::run::plan::RunPlan;
 use flowbench::run::runner::run;
 use flowbench::spec::load_tasks;
 
+use crate::caller::Caller;
 use crate::flags::{ConfigArgs, RunnerArgs};
 use crate::interrupt::{on_interrupt, resume_hint};
 use crate::output::{outcome_line, summarize};
@@ -54,6 +55,14 @@ pub struct RunArgs {
     /// Rollout videos in DIR/videos/: none, failures (failed episodes re-run filmed) or all (run.videos).
     #[arg(long, value_name = "none|failures|all")]
     videos: Option<String>,
+    /// The Python a sealed plugin runs in (flow.sealed_python): your own environment's, with
+    /// numpy in it (default: flowbench's venv). Not recorded: give it again to --resume.
+    #[arg(long, value_name = "PATH")]
+    sealed_python: Option<PathBuf>,
+    /// Who starts the run, for the advice it prints (how to resume): cli, or python
+    /// (flowbench.evaluate, which passes it).
+    #[arg(long, value_enum, default_value_t = Caller::Cli)]
+    caller: Caller,
     #[command(flatten)]
     runner: RunnerArgs,
     #[command(flatten)]
@@ -70,6 +79,7 @@ impl RunArgs {
             .set("run.seed", self.seed)
             .set("control.controller", self.controller.as_ref())
             .set("run.videos", self.videos.as_ref())
+            .path("flow.sealed_python", self.sealed_python.as_deref())
             .tasks(self.tasks.as_deref())
     }
 }
@@ -88,7 +98,7 @@ pub fn run_command(args: RunArgs) -> Result<()> {
     plan.top_up = top_up;
     plan.rerun = args.rerun;
     let opts = args.runner.options(Some(&plan.cfg.run))?;
-    on_interrupt(resume_hint(&out));
+    on_interrupt(resume_hint(&out, args.caller));
     let outcome = run(&plan, &opts).with_context(|| format!("running into {}", out.display()))?;
     let (rs, table) = summarize(&plan, &outcome).with_context(|| format!("running into {}", out.display()))?;
     println!("{table}");
@@ -113,20 +123,22 @@ fn first_model_error(dir: &std::path::Path) -> String {
 /// The config of the run in `dir`: its saved config.json, which the flags may only repeat, or
 /// top up to more trials (`--trials N`, N above the recorded count: returned `true`).
 fn resumed_config(args: &RunArgs, dir: &std::path::Path) -> Result<(Config, Value, PathBuf, bool)> {
+    let resume = args.caller.resume();
     let saved = dir.join("config.json");
     if !saved.is_file() {
-        bail!("--resume: no run to resume (no config.json) in {}", dir.display());
+        bail!("{resume}: no run to resume (no config.json) in {}", dir.display());
     }
     let raw: Value = serde_json::from_str(&std::fs::read_to_string(&saved).with_context(|| format!("cannot read {}", saved.display()))?)
         .with_context(|| format!("{} is not JSON", saved.display()))?;
     if recorded_before_native_osc(&raw) {
-        bail!("--resume: {RENAMED_OSC} into a new folder, {}", dir.display());
+        bail!("{resume}: {RENAMED_OSC} into a new folder, {}", dir.display());
     }
     let (old_cfg, old) = load_config(&saved, None, &[])?;
     let (cfg, new) = args.config.load_over(&saved, args.overrides())?;
     let (was, now) = (old_cfg.run.trials, cfg.run.trials);
     if now < was {
-        bail!("--resume: --trials {now} is fewer than the run's {was}; a run can be topped up, not cut down, {}", dir.display());
+        let trials = args.caller.trials(now);
+        bail!("{resume}: {trials} is fewer than the run's {was}; a run can be topped up, not cut down, {}", dir.display());
     }
     // Everything but the trial count must be the run's own.
     let mut same_trials = new.clone();
@@ -134,7 +146,8 @@ fn resumed_config(args: &RunArgs, dir: &std::path::Path) -> Result<(Config, Valu
     let diff = config_diff(&old, &same_trials);
     if !diff.is_empty() {
         bail!(
-            "--resume: the flags change the run's config ({}); resume without them, or start a new run, {}",
+            "{resume}: {} change the run's config ({}); resume without them, or start a new run, {}",
+            args.caller.flags(),
             diff.join(", "),
             dir.display()
         );

@@ -24,8 +24,8 @@ use crate::spec::yaml::{describe_yaml_error, field_at};
 /// value is YAML: `1`, `false`, `[1, 2]`, `noisy:sigma=2`; the key must already exist).
 ///
 /// Returns the typed, validated config and the resolved tree (the typed config serialized back,
-/// so equal configs give equal trees, without the `run` keys of how it is carried out:
-/// [`EXECUTION_KEYS`]) for `config.json` and [`super::config_hash`].
+/// so equal configs give equal trees, without the keys of how it is carried out:
+/// [`EXECUTION_KEYS`], [`FlowConfig::EXECUTION_KEYS`]) for `config.json` and [`super::config_hash`].
 pub fn load_config(base: &Path, overlay: Option<&Path>, sets: &[String]) -> Result<(Config, Value), SpecError> {
     load_config_flagged(base, overlay, sets, &[])
 }
@@ -55,12 +55,19 @@ pub fn load_config_flagged(
     if let Some(folder) = sources.folder_of(TASKS_FILE, sets) {
         config.run.tasks_file = project_relative(&folder.join(&config.run.tasks_file));
     }
+    if let Some(python) = config.flow.sealed_python.take() {
+        // Absolute, so a worker started elsewhere runs the same file; not canonical: a venv's
+        // python is a link, and the venv is found from the path it is started by.
+        let folder = sources.folder_of(SEALED_PYTHON, sets).unwrap_or_default();
+        config.flow.sealed_python = Some(std::path::absolute(folder.join(&python)).unwrap_or(python));
+    }
     let mut resolved = sources.to_tree(&config)?;
     if let Some(run) = resolved.get_mut("run").and_then(Value::as_object_mut) {
         for key in EXECUTION_KEYS {
             run.remove(key);
         }
     }
+    without_flow_execution_keys(&mut resolved);
     without_unused_knobs(&mut resolved);
     Ok((config, resolved))
 }
@@ -76,6 +83,15 @@ pub fn recorded_before_native_osc(recorded: &Value) -> bool {
 /// What to say of such a config, and what to do.
 pub const RENAMED_OSC: &str = "it ran `control.controller: osc` before the native OSC existed, which was robosuite's \
      controller, now `osc-robosuite` (docs/controllers.md); rerun its config with --set control.controller=osc-robosuite";
+
+/// Takes out of a tree the `flow` keys of how a run is carried out ([`FlowConfig::EXECUTION_KEYS`]).
+pub fn without_flow_execution_keys(tree: &mut Value) {
+    if let Some(flow) = tree.get_mut("flow").and_then(Value::as_object_mut) {
+        for key in FlowConfig::EXECUTION_KEYS {
+            flow.remove(key);
+        }
+    }
+}
 
 /// Takes out of a resolved tree the knobs its run cannot read: `control.osc` unless the native
 /// OSC runs. Its gains change no other controller's episode, and every config recorded before the
@@ -108,8 +124,9 @@ pub fn tasks_of(cfg: &Config) -> Result<Tasks, SpecError> {
     }
 }
 
-/// The config's one path field.
+/// The config's path fields.
 const TASKS_FILE: &str = "run.tasks_file";
+const SEALED_PYTHON: &str = "flow.sealed_python";
 
 /// `path` as a config records it (docs/install.md, "Which paths are whose"): relative to the project root when it
 /// lies inside it, so the default `tasks.yaml` records as itself wherever the command runs (and
@@ -426,6 +443,29 @@ mod tests {
         assert_eq!(c.run.executor, ExecutorKind::Ray);
         let e = load_config(&base(), None, &sets(&["run.executor=slurm"])).unwrap_err().to_string();
         assert!(e.contains("run.executor"), "{e}");
+    }
+
+    #[test]
+    fn the_sealed_python_is_a_key_made_absolute_but_not_part_of_the_recorded_config() {
+        let (c0, v0) = load_config(&base(), None, &[]).unwrap();
+        assert_eq!(c0.flow.sealed_python, None);
+        // A --set's path is the command line's, relative to the current folder.
+        let (c, v) = load_config(&base(), None, &sets(&["flow.sealed_python=env/bin/python"])).unwrap();
+        assert_eq!(c.flow.sealed_python, Some(std::env::current_dir().unwrap().join("env/bin/python")));
+        assert_eq!(v, v0, "a run in another Python records the same config");
+        assert!(v0["flow"].get("sealed_python").is_none());
+        // A file's, relative to its folder; the link a venv's python is stays a link.
+        let overlay = temp_file("sealed-python", "flow:\n  sealed_python: ../venv/bin/python\n");
+        let (c, v) = load_config(&base(), Some(&overlay), &[]).unwrap();
+        let folder = overlay.parent().unwrap().to_path_buf();
+        std::fs::remove_file(&overlay).unwrap();
+        assert_eq!(c.flow.sealed_python, Some(std::path::absolute(folder.join("../venv/bin/python")).unwrap()));
+        assert_eq!(config_hash(&v), config_hash(&v0));
+        // It names the sealed plugin's Python: nonsense beside an in-process plugin, or empty.
+        let e = load_config(&base(), None, &sets(&["flow.sealed_python=/x/python", "flow.isolation=in_process"])).unwrap_err().to_string();
+        assert!(e.contains("flow.sealed_python") && e.contains("in_process"), "{e}");
+        let e = load_config(&base(), None, &sets(&["flow.sealed_python=''"])).unwrap_err().to_string();
+        assert!(e.contains("flow.sealed_python") && e.contains("must name a Python"), "{e}");
     }
 
     #[test]

@@ -2,7 +2,7 @@
 
 use super::noisy::NoisyModel;
 use super::python::PythonModel;
-use super::sealed::SealedModel;
+use super::sealed::{SealedModel, SealedOptions};
 use super::server::ServerModel;
 use super::{FlowError, FlowPredictor, NullModel, Oracle};
 use crate::flow::config::{FlowConfig, Isolation};
@@ -31,7 +31,14 @@ pub fn build_model(spec: &ModelSpec, cfg: &ModelSettings<'_>) -> Result<Box<dyn 
         ModelSpec::Noisy { params, base } => {
             // The world's vertical in the camera frame, for the bias and leak axes.
             let up_cam = optical_pose(cfg.camera).inverse_transform_vector(&nalgebra::Vector3::z());
-            Box::new(NoisyModel::new(params.clone(), build_model(base, cfg)?, up_cam, spec.label()))
+            let inner = build_model(base, cfg)?;
+            // Named by what it wraps as that model is named: a model server by its handshake's
+            // name, not its URL (`server::declared_name`); any other base as its model string.
+            let label = match **base {
+                ModelSpec::Oracle => spec.label(),
+                _ => format!("noisy:{}[{}]", params.to_args(), inner.name()),
+            };
+            Box::new(NoisyModel::new(params.clone(), inner, up_cam, label))
         }
         ModelSpec::Python { .. } | ModelSpec::Baseline { .. } => {
             let (mut target, class, kwargs) = spec.plugin().expect("a python model or the baseline");
@@ -41,8 +48,7 @@ pub fn build_model(spec: &ModelSpec, cfg: &ModelSettings<'_>) -> Result<Box<dyn 
             }
             match cfg.flow.isolation {
                 Isolation::Process => {
-                    let (timeout_s, memory_mb) = (cfg.flow.server_timeout_s, cfg.flow.sealed_memory_mb);
-                    Box::new(SealedModel::load(&target, &class, &kwargs, spec.label(), timeout_s, cfg.wall_timeout_s, memory_mb)?)
+                    Box::new(SealedModel::load(&target, &class, &kwargs, spec.label(), SealedOptions::of(cfg.flow, cfg.wall_timeout_s))?)
                 }
                 Isolation::InProcess => Box::new(PythonModel::load(&target, &class, &kwargs, spec.label())?),
             }

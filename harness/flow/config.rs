@@ -1,5 +1,7 @@
 //! The flow model's knobs (`flow.*`): the horizon, how one of M samples is chosen, how long a
-//! model may take, and where a Python plugin runs.
+//! model may take, and where a Python plugin runs (which process, and which Python).
+
+use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 
@@ -28,6 +30,13 @@ pub struct FlowConfig {
     /// Where a Python plugin runs. Defaulted, so a run's config.json from before the knob resumes.
     #[serde(default)]
     pub isolation: Isolation,
+    /// The Python a sealed plugin's process runs (`--sealed-python`): the python of the user's
+    /// own environment, which needs only numpy; `None`: flowbench's venv. Which interpreter runs
+    /// the model is how the run is carried out, not what it evaluates: left out of `config.json`
+    /// and its hash ([`FlowConfig::EXECUTION_KEYS`]), so a run resumes, and ranks, with the same
+    /// plugin in another environment. The loader makes a relative path absolute.
+    #[serde(default)]
+    pub sealed_python: Option<PathBuf>,
 }
 
 /// `flow.server_retry_s`'s default, seconds.
@@ -49,12 +58,27 @@ impl FlowConfig {
     pub const DEFAULT_KNOBS: [(&'static str, f64); 2] =
         [("server_retry_s", DEFAULT_SERVER_RETRY_S), ("sealed_memory_mb", DEFAULT_SEALED_MEMORY_MB as f64)];
 
+    /// The `flow` keys of how a run is carried out, never recorded (as `config::run::EXECUTION_KEYS`).
+    pub const EXECUTION_KEYS: [&'static str; 1] = ["sealed_python"];
+
     /// The rules serde cannot check; fields relative to `flow`.
     pub fn validate(&self) -> Result<(), FieldError> {
         at_least_one("horizon", self.horizon as u64)?;
         positive("server_timeout_s", self.server_timeout_s)?;
         non_negative("server_retry_s", self.server_retry_s)?;
-        at_least_one("sealed_memory_mb", self.sealed_memory_mb)
+        at_least_one("sealed_memory_mb", self.sealed_memory_mb)?;
+        match &self.sealed_python {
+            Some(p) if p.as_os_str().is_empty() => {
+                Err(FieldError::new("sealed_python", "must name a Python, or be null for flowbench's venv"))
+            }
+            // The plugin would run in the worker's interpreter, not the one named: say so rather
+            // than let it fail there on a package only the named one has.
+            Some(_) if self.isolation == Isolation::InProcess => Err(FieldError::new(
+                "sealed_python",
+                "names the sealed plugin's Python, but flow.isolation is in_process (the worker's own interpreter); drop one of the two",
+            )),
+            _ => Ok(()),
+        }
     }
 }
 

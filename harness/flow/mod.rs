@@ -1,7 +1,7 @@
 //! Flow predictors: the `FlowPredictor` trait, the validation every prediction passes, the
 //! built-in models (`oracle`, `null`, `reversed`), the `noisy` error model, Python plugins (sealed
-//! in a child process, or in process for debugging), the model-server client, and the lifting of
-//! a 2D-track model's pixels to 3D (`lift.rs`).
+//! in a child process, in flowbench's venv or the user's own, or in process for debugging), the
+//! model-server client, and the lifting of a 2D-track model's pixels to 3D (`lift.rs`).
 
 pub mod accuracy;
 pub mod build;
@@ -15,6 +15,8 @@ pub mod python;
 #[cfg(test)]
 mod reply_fuzz;
 pub mod sealed;
+pub mod sealed_check;
+mod sealed_process;
 pub mod select;
 pub mod server;
 pub mod validate;

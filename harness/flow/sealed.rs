@@ -1,28 +1,29 @@
 //! Sealed Python plugins (`python:PATH_OR_MODULE:Class` under `flow.isolation: process`, the
-//! default): the plugin runs in a child process of its worker, the venv's Python running
-//! `policies/sealed.py`, which imports only the plugin, numpy and the standard library. The
-//! simulator lives in the worker's interpreter, so the plugin sees only its inputs.
+//! default): the plugin runs in a child process of its worker, a Python (flowbench's venv's, or
+//! the user's own, `flow.sealed_python`) running `policies/sealed.py`, which imports only the
+//! plugin, numpy and the standard library. The simulator lives in the worker's interpreter, so
+//! the plugin sees only its inputs.
 //!
 //! The child speaks the model server's messages (`server.rs`) over its stdin and stdout, framed by
 //! `frame.rs`. One child per worker, started once with the class constructed once; a child that
 //! dies or does not answer within `flow.server_timeout_s` costs its episode (`model_error`), is
 //! killed, and is started afresh at the next prediction, so in the next episode; so does one
 //! whose resident memory grows past `flow.sealed_memory_mb` while its worker waits on it. It is killed
-//! when the model is dropped, and by the kernel when its worker dies (`PR_SET_PDEATHSIG`).
+//! when the model is dropped, and by the kernel when its worker dies (`PR_SET_PDEATHSIG`):
+//! `sealed_process.rs`.
 
 use std::collections::BTreeMap;
-use std::io::{self, Read, Write};
-use std::os::fd::{AsRawFd, RawFd};
-use std::os::unix::process::CommandExt;
-use std::path::PathBuf;
-use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
+use std::fmt;
+use std::io;
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use serde::{Deserialize, Serialize};
 
-use super::exit::describe_exit;
-use super::frame::{f32_bytes, f64_bytes, read_message, write_message, ArrayHead, Dtype, FrameError};
+use super::config::FlowConfig;
+use super::frame::{f32_bytes, f64_bytes, ArrayHead, Dtype, FrameError};
 use super::lift::answer_flows;
+use super::sealed_process::Live;
 use super::server::{Extras, WireCamera, PROTOCOL, VERSION};
 use super::{Flow, FlowError, FlowInput, FlowPredictor, Wants};
 use crate::sim::python::{project_root, venv_dir};
@@ -31,21 +32,48 @@ use crate::spec::words::one_line;
 /// The child script, relative to the project root.
 pub const CHILD_SCRIPT: &str = "policies/sealed.py";
 
-/// The thread-count variables a sealed plugin's process gets set to 1 (unless already set).
-const SINGLE_THREAD_VARS: [&str; 3] = ["OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"];
+/// The Python a sealed plugin runs in, and whether the user named it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Interpreter {
+    pub path: PathBuf,
+    /// Named by `flow.sealed_python` (`--sealed-python`), not flowbench's venv's.
+    pub named: bool,
+}
+
+impl Interpreter {
+    /// `named` (`flow.sealed_python`), else the venv's Python (`FLOWBENCH_VENV`, else `.venv`).
+    pub fn of(named: Option<&Path>) -> Self {
+        match named {
+            Some(p) => Self { path: p.to_path_buf(), named: true },
+            None => Self { path: venv_dir().join("bin/python"), named: false },
+        }
+    }
+}
+
+/// The path, and for the default which environment it is: every error names the Python it used.
+impl fmt::Display for Interpreter {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.named {
+            true => write!(f, "{}", self.path.display()),
+            false => write!(f, "{} (flowbench's venv)", self.path.display()),
+        }
+    }
+}
 
 /// Why the plugin's process could not be started with its class constructed.
 #[derive(Debug, thiserror::Error)]
 pub enum PluginStartError {
-    #[error("no Python at {} for the plugin's process: run `make setup`, or set FLOWBENCH_VENV", python.display())]
-    NoPython { python: PathBuf },
-    #[error("starting {} for the plugin's process: {error}", python.display())]
-    Spawn { python: PathBuf, error: io::Error },
+    #[error("no Python at {} for the plugin's process (flow.sealed_python, --sealed-python)", python.path.display())]
+    NoNamedPython { python: Interpreter },
+    #[error("no Python at {} for the plugin's process: run `make setup`, set FLOWBENCH_VENV, or name your own with --sealed-python (flow.sealed_python)", python.path.display())]
+    NoPython { python: Interpreter },
+    #[error("starting {python} for the plugin's process: {error}")]
+    Spawn { python: Interpreter, error: io::Error },
     #[error("loading {plugin}: its process speaks {protocol} version {version}, not {PROTOCOL} version {VERSION}")]
     Protocol { plugin: String, protocol: String, version: u32 },
-    /// The plugin's own error, as its process reported it.
-    #[error("loading {plugin}: {error}")]
-    Refused { plugin: String, error: String },
+    /// The plugin's own error, as its process reported it; `hint`: what to do, or empty.
+    #[error("loading {plugin}: {error}{hint}")]
+    Refused { plugin: String, error: String, hint: &'static str },
     #[error("loading {plugin}: its process answered with a flow")]
     AnsweredFlow { plugin: String },
     #[error("{plugin} did not load within {timeout_s} s (run.wall_timeout_s)")]
@@ -54,6 +82,10 @@ pub enum PluginStartError {
     #[error("loading {plugin}: {fate} (its output is above)")]
     Died { plugin: String, fate: String },
 }
+
+/// What a plugin that imports a package flowbench's venv lacks is told.
+const OWN_PYTHON_HINT: &str =
+    "; flowbench's venv lacks it: run the plugin in your own environment's Python (numpy in it) with --sealed-python PATH (flow.sealed_python)";
 
 #[derive(Serialize)]
 struct LoadRequest<'a> {
@@ -93,142 +125,27 @@ pub(super) enum Reply {
     },
 }
 
-/// How often a parent waiting on its child looks at the child's memory.
-const MEMORY_CHECK: Duration = Duration::from_millis(50);
-
-/// The child a parent waits on, and the most memory it may use.
-#[derive(Clone, Copy)]
-struct Watch {
-    pid: u32,
-    /// `flow.sealed_memory_mb`.
-    limit_mb: u64,
+/// How a sealed plugin's process runs: its Python and its limits.
+#[derive(Debug, Clone)]
+pub struct SealedOptions {
+    pub python: Interpreter,
+    /// Each prediction's limit (`flow.server_timeout_s`).
+    pub timeout_s: f64,
+    /// The limit for starting the child and constructing the class (`run.wall_timeout_s`).
+    pub load_timeout_s: f64,
+    /// The child's memory limit (`flow.sealed_memory_mb`).
+    pub memory_mb: u64,
 }
 
-impl Watch {
-    /// `OutOfMemory` when the child's resident set has grown past the limit.
-    fn check(self) -> io::Result<()> {
-        match resident_kb(self.pid) {
-            Some(kb) if kb > self.limit_mb * 1024 => Err(io::Error::new(
-                io::ErrorKind::OutOfMemory,
-                format!("it grew past {} MB resident, flow.sealed_memory_mb", self.limit_mb),
-            )),
-            _ => Ok(()),
+impl SealedOptions {
+    /// The options `flow` sets, with `load_timeout_s` (`run.wall_timeout_s`) to load in.
+    pub fn of(flow: &FlowConfig, load_timeout_s: f64) -> Self {
+        Self {
+            python: Interpreter::of(flow.sealed_python.as_deref()),
+            timeout_s: flow.server_timeout_s,
+            load_timeout_s,
+            memory_mb: flow.sealed_memory_mb,
         }
-    }
-}
-
-/// The resident set of the process `pid` (`VmRSS`), kB; `None` when it is gone.
-fn resident_kb(pid: u32) -> Option<u64> {
-    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
-    let line = status.lines().find(|l| l.starts_with("VmRSS:"))?;
-    line.split_whitespace().nth(1)?.parse().ok()
-}
-
-/// Waits until `fd` is ready for `events` (or hung up), or the deadline passes (`TimedOut`), or
-/// the watched child grows past its memory limit (`OutOfMemory`; looked at every
-/// [`MEMORY_CHECK`]).
-fn ready(fd: RawFd, events: libc::c_short, deadline: Instant, watch: Watch) -> io::Result<()> {
-    loop {
-        let left = deadline.saturating_duration_since(Instant::now());
-        if left.is_zero() {
-            return Err(io::ErrorKind::TimedOut.into());
-        }
-        watch.check()?;
-        let mut p = libc::pollfd { fd, events, revents: 0 };
-        let ms = left.min(MEMORY_CHECK).as_millis().clamp(1, i32::MAX as u128) as i32;
-        // SAFETY: one pollfd on the stack, on a descriptor this process owns.
-        match unsafe { libc::poll(&mut p, 1, ms) } {
-            n if n > 0 => return Ok(()),
-            0 => {}
-            _ => {
-                let e = io::Error::last_os_error();
-                if e.kind() != io::ErrorKind::Interrupted {
-                    return Err(e);
-                }
-            }
-        }
-    }
-}
-
-/// The child's stdin and stdout, read and written against one deadline at a time.
-struct Pipe {
-    to: ChildStdin,
-    from: ChildStdout,
-    deadline: Instant,
-    watch: Watch,
-}
-
-impl Read for Pipe {
-    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
-        ready(self.from.as_raw_fd(), libc::POLLIN, self.deadline, self.watch)?;
-        self.from.read(buf)
-    }
-}
-
-impl Write for Pipe {
-    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
-        loop {
-            ready(self.to.as_raw_fd(), libc::POLLOUT, self.deadline, self.watch)?;
-            // Non-blocking (set at spawn): a child that stops reading cannot stall the worker.
-            match self.to.write(buf) {
-                Err(e) if e.kind() == io::ErrorKind::WouldBlock => continue,
-                r => return r,
-            }
-        }
-    }
-
-    fn flush(&mut self) -> io::Result<()> {
-        self.to.flush()
-    }
-}
-
-/// A running child with its pipe.
-struct Live {
-    process: Child,
-    pipe: Pipe,
-}
-
-impl Live {
-    /// Sends one message and reads the answer, both before `deadline`.
-    fn exchange(
-        &mut self,
-        header: &impl Serialize,
-        arrays: &[(ArrayHead, &[u8])],
-        deadline: Instant,
-    ) -> Result<(Reply, Vec<super::frame::Array>), FrameError> {
-        self.pipe.deadline = deadline;
-        write_message(&mut self.pipe, header, arrays)?;
-        let (header, arrays) = read_message(&mut self.pipe)?;
-        Ok((parse_reply(header)?, arrays))
-    }
-
-    /// Ends the child after `e` and says what happened to it. A closed pipe means the child is
-    /// going: its exit status is waited for briefly, then it is killed regardless.
-    fn bury(mut self, e: &FrameError) -> String {
-        let closed = matches!(e, FrameError::Io(io) if matches!(io.kind(), io::ErrorKind::UnexpectedEof | io::ErrorKind::BrokenPipe));
-        let until = Instant::now() + Duration::from_secs(if closed { 2 } else { 0 });
-        let status = loop {
-            match self.process.try_wait() {
-                Ok(Some(s)) => break Some(s),
-                Ok(None) if Instant::now() < until => std::thread::sleep(Duration::from_millis(10)),
-                _ => {
-                    let _ = self.process.kill();
-                    break None;
-                }
-            }
-        };
-        let _ = self.process.wait();
-        match status {
-            Some(s) => format!("the plugin's process {}", describe_exit(Some(s))),
-            None => format!("the plugin's process was killed ({e})"),
-        }
-    }
-}
-
-impl Drop for Live {
-    fn drop(&mut self) {
-        let _ = self.process.kill();
-        let _ = self.process.wait();
     }
 }
 
@@ -239,11 +156,9 @@ pub struct SealedModel {
     label: String,
     needs_rgb: bool,
     wants: Wants,
-    /// Each prediction's limit (`flow.server_timeout_s`).
+    python: Interpreter,
     timeout: Duration,
-    /// The limit for starting the child and constructing the class (`run.wall_timeout_s`).
     load_timeout: Duration,
-    /// The child's memory limit (`flow.sealed_memory_mb`).
     memory_mb: u64,
     /// `None` after the child died or was killed; started again at the next prediction.
     live: Option<Live>,
@@ -257,9 +172,7 @@ impl SealedModel {
         class: &str,
         kwargs: &BTreeMap<String, serde_json::Value>,
         label: String,
-        timeout_s: f64,
-        load_timeout_s: f64,
-        memory_mb: u64,
+        opts: SealedOptions,
     ) -> Result<Self, FlowError> {
         let mut m = Self {
             target: target.into(),
@@ -268,9 +181,10 @@ impl SealedModel {
             label,
             needs_rgb: true,
             wants: Wants::default(),
-            timeout: Duration::from_secs_f64(timeout_s),
-            load_timeout: Duration::from_secs_f64(load_timeout_s),
-            memory_mb,
+            python: opts.python,
+            timeout: Duration::from_secs_f64(opts.timeout_s),
+            load_timeout: Duration::from_secs_f64(opts.load_timeout_s),
+            memory_mb: opts.memory_mb,
             live: None,
         };
         let (live, needs_rgb, wants) = m.start().map_err(|e| FlowError::Load(e.to_string()))?;
@@ -280,57 +194,31 @@ impl SealedModel {
         Ok(m)
     }
 
-    /// The venv's Python on the child script, its stdio piped, its stderr the worker's.
+    /// The Python on the child script.
     fn spawn(&self) -> Result<Live, PluginStartError> {
-        let python = venv_dir().join("bin/python");
-        if !python.exists() {
-            return Err(PluginStartError::NoPython { python });
+        let python = self.python.clone();
+        if !python.path.exists() {
+            return Err(if python.named { PluginStartError::NoNamedPython { python } } else { PluginStartError::NoPython { python } });
         }
-        let parent = std::process::id();
-        let mut cmd = Command::new(&python);
-        cmd.arg(project_root().join(CHILD_SCRIPT)).stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::inherit());
-        // One BLAS / OpenMP thread per plugin unless the user says otherwise: every worker has a
-        // plugin of its own, so threads would only fight over the cores (on a loaded 2-core
-        // machine a numpy model ran 10× slower with two), and a fixed count keeps the
-        // arithmetic the same whatever `--jobs` is.
-        for var in SINGLE_THREAD_VARS {
-            if std::env::var_os(var).is_none() {
-                cmd.env(var, "1");
-            }
-        }
-        // SAFETY: only async-signal-safe calls between fork and exec. The kernel kills the child
-        // when the thread that spawned it ends (the worker's main thread: its whole life).
-        unsafe {
-            cmd.pre_exec(move || {
-                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL);
-                if libc::getppid() as u32 != parent {
-                    libc::_exit(1);
-                }
-                Ok(())
-            });
-        }
-        let mut process = cmd.spawn().map_err(|error| PluginStartError::Spawn { python: python.clone(), error })?;
-        let (to, from) = (process.stdin.take().expect("piped"), process.stdout.take().expect("piped"));
-        // SAFETY: fcntl on the parent's end of a pipe this process owns.
-        unsafe {
-            let fd = to.as_raw_fd();
-            libc::fcntl(fd, libc::F_SETFL, libc::fcntl(fd, libc::F_GETFL) | libc::O_NONBLOCK);
-        }
-        let watch = Watch { pid: process.id(), limit_mb: self.memory_mb };
-        Ok(Live { process, pipe: Pipe { to, from, deadline: Instant::now(), watch } })
+        Live::spawn(&python.path, &project_root().join(CHILD_SCRIPT), self.memory_mb)
+            .map_err(|error| PluginStartError::Spawn { python, error })
     }
 
     /// A child with the class constructed, and the plugin's `needs_rgb` and `wants`.
     fn start(&self) -> Result<(Live, bool, Vec<String>), PluginStartError> {
         let mut live = self.spawn()?;
-        let plugin = format!("the plugin {} from {}", self.class, self.target);
+        let plugin = format!("the plugin {} from {} in {}", self.class, self.target, self.python);
         let req = LoadRequest { kind: "load", version: VERSION, target: &self.target, class: &self.class, kwargs: &self.kwargs };
         match live.exchange(&req, &[], Instant::now() + self.load_timeout) {
             Ok((Reply::Info { protocol, version, needs_rgb, wants }, _)) if protocol == PROTOCOL && version == VERSION => {
                 Ok((live, needs_rgb, wants))
             }
             Ok((Reply::Info { protocol, version, .. }, _)) => Err(PluginStartError::Protocol { plugin, protocol, version }),
-            Ok((Reply::Error { error }, _)) => Err(PluginStartError::Refused { plugin, error: one_line(&error).into_owned() }),
+            Ok((Reply::Error { error }, _)) => {
+                let missing = error.starts_with("ModuleNotFoundError") && !self.python.named;
+                let hint = if missing { OWN_PYTHON_HINT } else { "" };
+                Err(PluginStartError::Refused { plugin, error: one_line(&error).into_owned(), hint })
+            }
             Ok((Reply::Flow {}, _)) => Err(PluginStartError::AnsweredFlow { plugin }),
             Err(FrameError::Io(e)) if e.kind() == io::ErrorKind::TimedOut => {
                 Err(PluginStartError::LoadTimeout { plugin, timeout_s: self.load_timeout.as_secs_f64() })
@@ -433,9 +321,14 @@ mod tests {
     use crate::observe::Cloud;
     use nalgebra::Point3;
 
+    /// flowbench's venv, these limits.
+    fn opts(timeout_s: f64, memory_mb: u64) -> SealedOptions {
+        SealedOptions { python: Interpreter::of(None), timeout_s, load_timeout_s: 60.0, memory_mb }
+    }
+
     fn faulty(kwargs: serde_json::Value, timeout_s: f64) -> Result<SealedModel, FlowError> {
         let kwargs = serde_json::from_value(kwargs).unwrap();
-        SealedModel::load("tests/plugins/faulty.py", "Faulty", &kwargs, "faulty".into(), timeout_s, 60.0, 8192)
+        SealedModel::load("tests/plugins/faulty.py", "Faulty", &kwargs, "faulty".into(), opts(timeout_s, 8192))
     }
 
     fn predict(m: &mut SealedModel, instruction: &str) -> Result<Vec<Flow>, FlowError> {
@@ -445,7 +338,7 @@ mod tests {
     }
 
     fn alive(m: &SealedModel) -> Option<u32> {
-        m.live.as_ref().map(|l| l.process.id())
+        m.live.as_ref().map(Live::pid)
     }
 
     fn gone(pid: u32) -> bool {
@@ -494,7 +387,7 @@ mod tests {
     #[test]
     fn a_child_that_eats_memory_is_killed_at_its_limit_and_restarted() {
         let kwargs = serde_json::from_value(serde_json::json!({"faults": {"open Safe": "hog"}})).unwrap();
-        let mut m = SealedModel::load("tests/plugins/faulty.py", "Faulty", &kwargs, "faulty".into(), 30.0, 60.0, 256).unwrap();
+        let mut m = SealedModel::load("tests/plugins/faulty.py", "Faulty", &kwargs, "faulty".into(), opts(30.0, 256)).unwrap();
         let first = alive(&m).unwrap();
         let e = predict(&mut m, "open Safe").unwrap_err().to_string();
         assert!(e.contains("killed (it grew past 256 MB resident, flow.sealed_memory_mb)") && e.contains("restarts"), "{e}");
@@ -548,7 +441,7 @@ mod tests {
             "image_size": [64, 48], "gravity": [0.0, 1.0, 0.0], "camera_pose": pose,
             "depth_at": [5, 7, 1.25], "rgb_at": [5, 7, [10, 20, 30]]}});
         let kwargs = serde_json::from_value(expect).unwrap();
-        let mut m = SealedModel::load("tests/plugins/inputs.py", "Inputs", &kwargs, "inputs".into(), 30.0, 60.0, 8192)
+        let mut m = SealedModel::load("tests/plugins/inputs.py", "Inputs", &kwargs, "inputs".into(), opts(30.0, 8192))
             .unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(m.wants(), Wants { camera: true, rgbd: true, pixels: true });
         let scene = Cloud { points: patch(), colors: vec![[0.5; 3]; 6], labels: vec![0; 6] };
@@ -568,7 +461,7 @@ mod tests {
         let k = crate::observe::Intrinsics::from_fovy(640, 480, 45.0);
         let view = super::super::View { intrinsics: k, pose: level_camera(), depth: &[], rgb: None };
         let mut m =
-            SealedModel::load("policies/examples/lift_in_image.py", "LiftInImage", &BTreeMap::new(), "lift".into(), 30.0, 60.0, 8192)
+            SealedModel::load("policies/examples/lift_in_image.py", "LiftInImage", &BTreeMap::new(), "lift".into(), opts(30.0, 8192))
                 .unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(m.wants(), Wants { camera: true, rgbd: false, pixels: true });
         let scene = Cloud { points: patch(), colors: vec![[0.5; 3]; 6], labels: vec![0; 6] };
@@ -585,8 +478,33 @@ mod tests {
     fn a_plugin_that_cannot_load_is_a_load_error() {
         // Faulty needs `faults`: its constructor raises in the child.
         let e = faulty(serde_json::json!({}), 1.0).err().expect("no faults").to_string();
-        assert!(e.contains("loading the plugin Faulty from tests/plugins/faulty.py: TypeError:") && e.contains("faults"), "{e}");
-        let e = SealedModel::load("no_such.py", "M", &BTreeMap::new(), "m".into(), 1.0, 60.0, 8192).err().expect("no file").to_string();
+        assert!(
+            e.contains("loading the plugin Faulty from tests/plugins/faulty.py in ") && e.contains(": TypeError:") && e.contains("faults"),
+            "{e}"
+        );
+        let e = SealedModel::load("no_such.py", "M", &BTreeMap::new(), "m".into(), opts(1.0, 8192)).err().expect("no file").to_string();
         assert!(e.contains("no plugin file") && e.contains("no_such.py"), "{e}");
+    }
+
+    /// Every load error names the Python it used; a package flowbench's venv lacks is answered
+    /// with the way to name another, and a named Python that is not there is named with the key.
+    #[test]
+    fn a_load_error_names_its_python_and_a_missing_package_points_to_another() {
+        let venv = Interpreter::of(None);
+        let kwargs = serde_json::from_value(serde_json::json!({"module": "flowbench_no_such_package"})).unwrap();
+        let e = SealedModel::load("tests/plugins/own_env.py", "OwnEnv", &kwargs, "own".into(), opts(30.0, 8192)).err().unwrap().to_string();
+        let expect = format!(
+            "loading the plugin OwnEnv from tests/plugins/own_env.py in {} (flowbench's venv): ModuleNotFoundError:",
+            venv.path.display()
+        );
+        assert!(e.starts_with(&expect) && e.contains("flowbench_no_such_package"), "{e}");
+        assert!(e.ends_with(OWN_PYTHON_HINT), "{e}");
+        let python = Interpreter::of(Some(Path::new("/nonexistent/bin/python")));
+        let e =
+            SealedModel::load("tests/plugins/own_env.py", "OwnEnv", &kwargs, "own".into(), SealedOptions { python, ..opts(30.0, 8192) })
+                .err()
+                .unwrap()
+                .to_string();
+        assert_eq!(e, "no Python at /nonexistent/bin/python for the plugin's process (flow.sealed_python, --sealed-python)");
     }
 }

@@ -3,8 +3,9 @@
 //! environment or machine.
 //!
 //! - `GET /v2/info` → `{"protocol": "flowbench-flow", "version": 2, "model": NAME, "needs_rgb": BOOL,
-//!   "wants": [NAME]}`; the client checks both at start-up (the handshake). A 404 there is a
-//!   version-1 server: the client asks `/v1/info` and speaks version 1 to it.
+//!   "wants": [NAME]}`, and optionally `"model_version": STR`; the client checks both at start-up
+//!   (the handshake). A 404 there is a version-1 server: the client asks `/v1/info` and speaks
+//!   version 1 to it. NAME (with its version) is the model's name in the results ([`declared_name`]).
 //! - `POST /v2/predict` with `{"version": 2, "scene": ARRAY, "query": ARRAY, "instruction": STR,
 //!   "horizon": T, "seed": U64, "camera": CAMERA}`, plus `"depth"`, `"rgb"`, `"query_pixels"`
 //!   ARRAYs as the model wants them, → `{"flow": ARRAY}` (positions, or pixels to lift: `lift.rs`),
@@ -80,10 +81,42 @@ struct Info {
     protocol: String,
     version: u32,
     model: String,
+    /// The model's own version, when the server gives one.
+    #[serde(default)]
+    model_version: Option<String>,
     #[serde(default = "yes")]
     needs_rgb: bool,
     #[serde(default)]
     wants: Vec<String>,
+}
+
+/// The model's name in records, tables and the leaderboard: the name the server's handshake
+/// declares, with `@VERSION` when it declares its `model_version`. Not the URL: its port changes
+/// from run to run (`flowbench.evaluate` takes a free one), so the same model would have a new
+/// name each time; the URL stays in `config.json` (`run.model`), the run's provenance. A name
+/// that reads as one of flowbench's model strings (`oracle`, `python:…`) is refused, so a
+/// served model can never pass for a built-in one, nor take its notes on the leaderboard.
+pub fn declared_name(url: &str, model: &str, version: Option<&str>) -> Result<String, FlowError> {
+    let refuse = |field: &str, value: &str, why: &str| {
+        FlowError::Load(format!(
+            "the model server at {url} declares {field} {value:?} in its info, {why}; name the model otherwise (flowbench.evaluate(name=…), serve.py --name)"
+        ))
+    };
+    for (field, value) in [("model", Some(model)), ("model_version", version)] {
+        match value {
+            Some(v) if v.trim().is_empty() => return Err(refuse(field, v, "which is blank")),
+            Some(v) if v.chars().any(char::is_control) => return Err(refuse(field, v, "which holds a control character")),
+            _ => {}
+        }
+    }
+    let kind = model.split(':').next().unwrap_or_default().trim();
+    if crate::spec::model::model_kind(kind).is_some() || model.starts_with('{') {
+        return Err(refuse("model", model, "which reads as one of flowbench's own model strings (run.model)"));
+    }
+    Ok(match version {
+        Some(v) => format!("{model}@{v}"),
+        None => model.to_string(),
+    })
 }
 
 /// The camera as a version-2 request carries it, in JSON numbers (exact: shortest round trip).
@@ -228,7 +261,7 @@ impl ServerModel {
         let wants = Wants::from_names(info.wants.iter().map(String::as_str))
             .map_err(|e| FlowError::Load(format!("the model server at {url}: {e}")))?;
         let agent = ureq::AgentBuilder::new().timeout(timeout).build();
-        let label = format!("server:{url}[{}]", info.model);
+        let label = declared_name(url, &info.model, info.model_version.as_deref())?;
         Ok(Self { url: url.to_string(), agent, timeout, retry, label, needs_rgb: info.needs_rgb, version: info.version, wants })
     }
 
@@ -437,6 +470,26 @@ mod tests {
         assert_eq!(body["version"], 1);
         for key in ["camera", "depth", "rgb", "query_pixels"] {
             assert!(body.get(key).is_none(), "a version-1 request has no {key}: {body}");
+        }
+    }
+
+    #[test]
+    fn a_served_model_is_named_by_its_handshake_not_its_url() {
+        let (url, _) = old_server();
+        let m = ServerModel::connect(&url, 5.0, 0.0).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(m.name(), "old", "the handshake's name, without the port");
+        assert_eq!(declared_name(&url, "StraightLine", Some("1.2")).unwrap(), "StraightLine@1.2");
+        for (name, version, why) in [
+            ("", None, "which is blank"),
+            ("Mine", Some(" "), "which is blank"),
+            ("Mine\nsecond line", None, "control character"),
+            ("oracle", None, "flowbench's own model strings"),
+            ("python:m.py:M", None, "flowbench's own model strings"),
+            ("{\"class\":\"M\"}", None, "flowbench's own model strings"),
+        ] {
+            let e = declared_name("http://127.0.0.1:1", name, version).unwrap_err().to_string();
+            assert!(e.contains(why) && e.contains("http://127.0.0.1:1") && e.contains("evaluate(name="), "{name:?}: {e}");
+            assert_eq!(e.lines().count(), 1, "{e}");
         }
     }
 

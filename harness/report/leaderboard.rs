@@ -188,6 +188,10 @@ pub fn eval_hash(config: &serde_json::Value) -> String {
     if let Some(flow) = c.get_mut("flow").and_then(|f| f.as_object_mut()) {
         flow.remove("isolation");
     }
+    // Never in config.json; the typed round trip above writes it as null. (The `run` ones stay:
+    // every run has them at their defaults there, and taking them out would change every group's
+    // evaluation hash the committed boards show.)
+    crate::config::load::without_flow_execution_keys(&mut c);
     config_hash(&c)
 }
 

@@ -18,6 +18,9 @@ pub struct Hello {
     /// The run directory, where a worker writes the videos `run.videos` asks for.
     #[serde(default)]
     pub run_dir: Option<std::path::PathBuf>,
+    /// `flow.sealed_python`, which `config` lacks: how the run is carried out, never recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sealed_python: Option<std::path::PathBuf>,
 }
 
 /// One episode to run.

@@ -11,7 +11,7 @@ use std::path::PathBuf;
 use std::process::{Command, Stdio};
 use std::sync::mpsc::Sender;
 
-use super::protocol::{line, Hello, Reply};
+use super::protocol::{line, Reply};
 use super::supervisor::{relay_stderr, tail_text, Event, JobSource, WorkerContext, WorkerStats};
 use crate::flow::exit::describe_exit;
 use crate::sim::python::{project_root, venv_dir};
@@ -79,7 +79,7 @@ fn run_driver(
     }
     let mut child = cmd.spawn().map_err(|error| RayError::Spawn { python: python.clone(), error })?;
     let tail = relay_stderr(child.stderr.take().expect("piped"), "[ray]".into(), ctx.progress.clone());
-    let mut input = line(&Hello { config: ctx.config.clone(), run_dir: ctx.run_dir.clone() });
+    let mut input = line(&ctx.hello());
     let mut sent = 0;
     while let Some(job) = jobs.next_job() {
         input += &line(&job);

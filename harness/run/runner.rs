@@ -188,7 +188,8 @@ fn execute(
         videos,
         progress.clone(),
     )
-    .with_memory_ceiling(cfg.run.max_worker_rss_mb);
+    .with_memory_ceiling(cfg.run.max_worker_rss_mb)
+    .with_sealed_python(cfg.flow.sealed_python.clone());
     let slots = opts.jobs.max(1).min(pending.len().max(1));
     let queue = Mutex::new(pending);
     let (tx, rx) = channel();

@@ -69,7 +69,8 @@ pub fn serve_slot(input: impl BufRead + Send, out: &mut impl Write, exe: PathBuf
     // Worker output goes to this process's stderr, which the executor keeps in its logs.
     let videos = cfg.run.videos != crate::config::run::VideoSelect::None;
     let progress = Progress::new(ProgressMode::Lines, 0, 0);
-    let ctx = WorkerContext::new(exe, hello.config, hello.run_dir, cfg.run.wall_timeout_s, videos, progress);
+    let ctx = WorkerContext::new(exe, hello.config, hello.run_dir, cfg.run.wall_timeout_s, videos, progress)
+        .with_sealed_python(hello.sealed_python);
     let jobs = IncomingJobs { lines: Mutex::new(Some(lines)) };
     let blank_record = |job: &Job, model: &str| blank_record(&cfg, &tasks, job, model);
     let (tx, rx) = channel();

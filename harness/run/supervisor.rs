@@ -38,6 +38,8 @@ pub struct WorkerContext {
     pub wall_timeout_s: f64,
     /// `run.max_worker_rss_mb` in kB: a worker resident over it after an episode is replaced.
     pub max_rss_kb: Option<u64>,
+    /// `flow.sealed_python`, sent in the hello beside `config`, which lacks it.
+    pub sealed_python: Option<PathBuf>,
     pub progress: Progress,
 }
 
@@ -60,8 +62,20 @@ impl WorkerContext {
             job_timeout: Self::job_timeout_for(wall_timeout_s, videos),
             wall_timeout_s,
             max_rss_kb: None,
+            sealed_python: None,
             progress,
         }
+    }
+
+    /// Sealed plugins run `python` (`flow.sealed_python`) instead of flowbench's venv's.
+    pub fn with_sealed_python(mut self, python: Option<PathBuf>) -> Self {
+        self.sealed_python = python;
+        self
+    }
+
+    /// The first line to each worker.
+    pub fn hello(&self) -> Hello {
+        Hello { config: self.config.clone(), run_dir: self.run_dir.clone(), sealed_python: self.sealed_python.clone() }
     }
 
     /// Replaces a worker resident over `mb` MB after an episode (`run.max_worker_rss_mb`).
@@ -257,7 +271,7 @@ impl WorkerProcess {
     /// Starts a worker and waits for it to be ready: its model's name and package versions.
     fn start(ctx: &WorkerContext, slot: usize) -> Result<(Self, String, BTreeMap<String, String>), WorkerError> {
         let mut w = Self::spawn(ctx, slot)?;
-        let hello = line(&Hello { config: ctx.config.clone(), run_dir: ctx.run_dir.clone() });
+        let hello = line(&ctx.hello());
         if let Err(error) = w.send(&hello) {
             let exit = describe_exit(w.reap());
             return Err(WorkerError::NoHello { exit, error, stderr: w.tail() });

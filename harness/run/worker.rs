@@ -88,7 +88,8 @@ struct Held {
 
 fn start(hello: &str) -> Result<Held, StartError> {
     let hello: Hello = serde_json::from_str(hello).map_err(StartError::Hello)?;
-    let cfg: Config = serde_json::from_value(hello.config).map_err(StartError::Config)?;
+    let mut cfg: Config = serde_json::from_value(hello.config).map_err(StartError::Config)?;
+    cfg.flow.sealed_python = hello.sealed_python;
     let tasks = tasks_of(&cfg)?;
     let model = build_model(&cfg.run.model, &cfg.model_settings())?;
     let kin = Kinematics::from_mjcf(crate::sim::robot_mjcf()?)?;

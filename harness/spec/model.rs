@@ -60,14 +60,14 @@ pub const MODEL_KINDS: [ModelKind; 7] = [
         string_form: Some("python:PATH.py:Class or python:package.module:Class"),
         fields: &["path", "module", "class", "kwargs"],
         privileged: false,
-        about: "a plugin class, sealed in its own process (flow.isolation)",
+        about: "a plugin class, sealed in its own process (flow.isolation), in flowbench's venv or flow.sealed_python",
     },
     ModelKind {
         kind: "server",
         string_form: Some("server:http://HOST:PORT"),
         fields: &["url"],
         privileged: false,
-        about: "a model server speaking flowbench's HTTP protocol",
+        about: "a model server speaking flowbench's HTTP protocol, named as its handshake declares",
     },
 ];
 

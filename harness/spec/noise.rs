@@ -113,7 +113,7 @@ impl NoiseParams {
     }
 
     /// `sigma=2,bias_deg=10`: the parameters that differ from the defaults, in key order.
-    pub(super) fn to_args(&self) -> String {
+    pub(crate) fn to_args(&self) -> String {
         let d = NoiseParams::default().values();
         NOISE_KEYS
             .iter()

@@ -50,6 +50,13 @@ fn bad_input_exits_non_zero_with_one_line_naming_the_problem() {
     // Nothing to resume.
     refused(&["run", "--resume", dir.to_str().unwrap()], "no run to resume");
     refused(&["run", "--resume", dir.to_str().unwrap(), "--out", out], "--out");
+    // Said to flowbench.evaluate's caller in its own words.
+    refused(&["run", "--resume", dir.to_str().unwrap(), "--caller", "python"], "resume=True: no run to resume");
+    refused(&["run", "--caller", "shell"], "shell");
+    // A sealed plugin's Python: named, and not beside a plugin run in the worker's own.
+    refused(&["run", "--sealed-python", "", "--out", out], "--sealed-python");
+    refused(&["run", "--set", "flow.sealed_python=''", "--out", out], "must name a Python");
+    refused(&["run", "--sealed-python", "/x/python", "--set", "flow.isolation=in_process", "--out", out], "flow.isolation is in_process");
     // Unknown or missing models.
     let (code, text) = flowbench(&["run", "--model", "orakel", "--out", out]);
     assert!(code == 2 && text.contains("unknown model `orakel`"), "{text}");

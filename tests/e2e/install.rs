@@ -1,8 +1,9 @@
 //! The installed CLI and the Python API (docs/install.md, docs/python.md): the binary run from a
 //! folder outside the checkout finds the project's files through its compiled-in project root
 //! (as an installed copy does), a config's relative tasks_file resolves against the config's
-//! folder, `doctor` passes here and fails clearly without a venv, and a script using
-//! `flowbench.evaluate` scores a model object it holds.
+//! folder, `doctor` passes here and fails clearly without a venv, a script using
+//! `flowbench.evaluate` scores a model object it holds, under the model's own name whatever port
+//! served it, and Ctrl-C there is answered with the Python call that resumes.
 
 use std::path::Path;
 use std::process::Command;
@@ -70,7 +71,7 @@ fn doctor_passes_here_and_names_each_failed_check() {
     let dir = scratch("install-doctor");
     let (code, text) = installed_in(&dir, &["doctor"], &[]);
     assert_eq!(code, 0, "{text}");
-    for check in ["project", "venv", "numpy", "mujoco", "gl", "sapien", "pinocchio"] {
+    for check in ["project", "venv", "numpy", "mujoco", "gl", "sapien", "pinocchio", "sealed"] {
         assert!(text.lines().any(|l| l.starts_with("ok") && l.split_whitespace().nth(1) == Some(check)), "{check} passes: {text}");
     }
     assert!(text.contains("not blank") && text.contains("Mesa"), "the frame and the Mesa version: {text}");
@@ -78,7 +79,9 @@ fn doctor_passes_here_and_names_each_failed_check() {
     assert_eq!(code, 1, "{text}");
     let venv = text.lines().find(|l| l.starts_with("FAIL  venv")).unwrap_or_else(|| panic!("a venv line: {text}"));
     assert!(venv.contains("/nonexistent-venv") && venv.contains("FLOWBENCH_VENV"), "{venv}");
-    assert!(text.contains("doctor: 6 of 7 checks failed"), "{text}");
+    let sealed = text.lines().find(|l| l.starts_with("FAIL  sealed")).unwrap_or_else(|| panic!("a sealed line: {text}"));
+    assert!(sealed.contains("/nonexistent-venv/bin/python (flowbench's venv): cannot start it"), "{sealed}");
+    assert!(text.contains("doctor: 7 of 8 checks failed"), "{text}");
     let (code, text) = flowbench_in(&dir, &["doctor", "--paths"]);
     assert_eq!(code, 0, "{text}");
     assert!(text.contains(&format!("root: {}", root().display())), "{text}");
@@ -131,18 +134,24 @@ print("table", res.table_md.splitlines()[0])
 print("listening", *model.listening)
 "#;
 
-#[test]
-fn a_script_scores_a_model_object_it_holds_through_the_python_api() {
-    let dir = scratch("install-python-api");
-    std::fs::write(dir.join("score.py"), SCRIPT).unwrap();
-    let out = Command::new(venv_python())
-        .arg("score.py")
-        .current_dir(&dir)
+/// `text` saved as `file` in `dir` and run there with the venv's Python, the checkout's Python
+/// API and this build's binary (FLOWBENCH_ROOT unset: the binary finds its own root).
+fn api_script(dir: &Path, file: &str, text: &str) -> std::process::Output {
+    std::fs::write(dir.join(file), text).unwrap();
+    Command::new(venv_python())
+        .arg(file)
+        .current_dir(dir)
         .env("PYTHONPATH", root().join("python/src"))
         .env("FLOWBENCH_BIN", env!("CARGO_BIN_EXE_flowbench"))
         .env_remove("FLOWBENCH_ROOT")
         .output()
-        .expect("the script runs");
+        .expect("the script runs")
+}
+
+#[test]
+fn a_script_scores_a_model_object_it_holds_through_the_python_api() {
+    let dir = scratch("install-python-api");
+    let out = api_script(&dir, "score.py", SCRIPT);
     let (stdout, stderr) = (String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
     assert!(out.status.success(), "{stderr}{stdout}");
     let result = stdout.lines().find(|l| l.starts_with("result ")).unwrap_or_else(|| panic!("{stdout}"));
@@ -151,11 +160,13 @@ fn a_script_scores_a_model_object_it_holds_through_the_python_api() {
     assert!(words[4].parse::<u32>().unwrap() > 0, "the model object in the script's process was called: {result}");
     assert_eq!(words[5], "drawer-close");
     assert!(stderr.contains("drawer-close #0: "), "progress shows: {stderr}");
-    assert!(stdout.contains("table ## flowbench: server:http://127.0.0.1:"), "{stdout}");
+    // The model's own name (its class's), not the URL of the port it was served on.
+    assert!(stdout.contains("table ## flowbench: Still ") && !stdout.contains("server:"), "{stdout}");
     // The model server evaluate started listened on loopback only: one IPv4 socket on 127.0.0.1
     // (0100007F in /proc/net/tcp), at the port the run recorded, and nothing on any other address.
-    let port: u16 =
-        stdout.split("server:http://127.0.0.1:").nth(1).and_then(|s| s.split(|c: char| !c.is_ascii_digit()).next()?.parse().ok()).unwrap();
+    let config: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("run/config.json")).unwrap()).unwrap();
+    let url = config["run"]["model"].as_str().unwrap();
+    let port: u16 = url.strip_prefix("server:http://127.0.0.1:").and_then(|p| p.parse().ok()).unwrap_or_else(|| panic!("{url}"));
     let listening = stdout.lines().find(|l| l.starts_with("listening")).unwrap_or_else(|| panic!("{stdout}"));
     assert_eq!(listening, format!("listening tcp:0100007F:{port:04X}"), "{stdout}");
 }
@@ -230,7 +241,11 @@ fn ctrl_c_in_the_python_api_stops_the_run_and_the_same_call_resumes_it() {
     assert!(sent, "an episode line came: {stderr}");
     // The script's own last line, after the binary's output it relays.
     assert_eq!((code, stdout.lines().last()), (130, Some("interrupted")), "{stderr}");
-    assert!(stderr.contains("out='run', resume=True"), "how to continue: {stderr}");
+    // How to continue, once, from the binary: the Python call, never `flowbench run --resume`,
+    // which would find no model server.
+    assert!(stderr.contains("continue the run with\n  flowbench.evaluate(model, out='run', resume=True)\n"), "{stderr}");
+    assert_eq!(stderr.matches("resume=True").count(), 1, "{stderr}");
+    assert!(!stderr.contains("--resume"), "{stderr}");
     let kept = crate::util::run_episodes(&dir.join("run")).len();
     assert!(kept >= 1, "the first episode is kept");
     let (code, stdout, stderr) = script_in(&dir, |_, _| {});
@@ -238,4 +253,47 @@ fn ctrl_c_in_the_python_api_stops_the_run_and_the_same_call_resumes_it() {
     assert!(stderr.contains(&format!("({kept} already recorded")), "resumed, not rerun: {stderr}");
     let trials: Vec<u32> = crate::util::run_episodes(&dir.join("run")).iter().map(|r| r.trial).collect();
     assert_eq!(trials, [0, 1, 2]);
+}
+
+const TWICE: &str = r#"
+import numpy as np
+import flowbench
+
+class Still:
+    needs_rgb = False
+
+    def predict(self, scene, query, instruction, horizon, rng):
+        return np.repeat(query[:, None, :], horizon + 1, axis=1)
+
+common = dict(tasks=["drawer-close"], trials=1, backend="mujoco", jobs=1, quiet=True)
+# Each call serves the model on a port of its own.
+flowbench.evaluate(Still(), out="runs/first", **common)
+flowbench.evaluate(Still(), out="runs/second", name="Still", **common)
+flowbench.evaluate(Still(), out="named/run", name="still-model", version="2", **common)
+"#;
+
+#[test]
+fn two_evaluate_runs_of_one_model_are_one_model_on_the_leaderboard() {
+    let dir = scratch("install-python-name");
+    let out = api_script(&dir, "twice.py", TWICE);
+    assert!(out.status.success(), "{}{}", String::from_utf8_lossy(&out.stderr), String::from_utf8_lossy(&out.stdout));
+    let json = |p: &str| -> serde_json::Value { serde_json::from_str(&std::fs::read_to_string(dir.join(p)).unwrap()).unwrap() };
+    for run in ["runs/first", "runs/second"] {
+        assert_eq!(json(&format!("{run}/summary.json"))["provenance"]["model"], "Still", "{run}");
+        // The URL stays in the run's config, its provenance.
+        let url = json(&format!("{run}/config.json"))["run"]["model"].as_str().unwrap().to_string();
+        assert!(url.starts_with("server:http://127.0.0.1:"), "{url}");
+    }
+    assert_eq!(json("named/run/summary.json")["provenance"]["model"], "still-model@2");
+    // The folder's model notes name the model once, for both runs.
+    std::fs::write(dir.join("runs/models.yaml"), "Still:\n  name: the still model\n  params: 0\n").unwrap();
+    let (code, text) = flowbench_in(&dir, &["leaderboard", "runs", "--out", "board"]);
+    assert_eq!(code, 0, "{text}");
+    let board = std::fs::read_to_string(dir.join("board/leaderboard.md")).unwrap();
+    let rows: Vec<&str> = board.lines().filter(|l| l.starts_with("| 1 | ")).collect();
+    assert_eq!(rows.len(), 2, "{board}");
+    // (A `[dirty tree]` mark may follow the name, from a checkout with changes.)
+    assert!(rows.iter().all(|r| r.starts_with("| 1 | the still model ") && r.contains(" | 0/1 (0%) | ")), "{board}");
+    assert_eq!(board.matches("model `Still`").count(), 2, "{board}");
+    assert!(!board.contains("server:"), "{board}");
 }

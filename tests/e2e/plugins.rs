@@ -117,7 +117,8 @@ fn the_sealed_the_in_process_and_the_server_paths_give_the_same_episodes() {
     let inside = run(&dir.join("inside"), &["--model", &model, "--tasks", tasks, "--set", "flow.isolation=in_process"]);
     let server = Server::start(plugin, "{}");
     let remote = run(&dir.join("remote"), &["--model", &format!("server:{}", server.url), "--tasks", tasks]);
-    assert!(remote[0].model.starts_with("server:http://127.0.0.1:"), "{}", remote[0].model);
+    // Named by its handshake (serve.py's FILE.py:Class), not by the URL of its port.
+    assert_eq!(remote[0].model, "surface_normal.py:SurfaceNormal");
     assert_eq!((sealed.len(), inside.len(), remote.len()), (2, 2, 2));
     for ((a, b), c) in sealed.iter().zip(&inside).zip(&remote) {
         assert!(a.predictions > 0 && a.ade_cm.is_some(), "{a:?}");

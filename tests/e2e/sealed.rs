@@ -1,6 +1,7 @@
 //! Sealed models: a Python plugin runs in a child process of its worker and cannot reach the
 //! simulator, while the debugging switch `flow.isolation: in_process` lets the same plugin find
-//! it and says so in the run's provenance; a child that dies or hangs costs only its episode.
+//! it and says so in the run's provenance; a child that dies or hangs costs only its episode; a
+//! plugin that needs a package flowbench's venv lacks runs in the user's own Python.
 
 use std::path::Path;
 
@@ -119,7 +120,9 @@ fn a_plugin_process_that_dies_or_hangs_costs_its_episode_and_is_restarted() {
         &root(),
         &["run", "--model", "python:tests/plugins/faulty.py:Faulty", "--trials", "1", "--out", none.to_str().unwrap()],
     );
-    assert!(code == 2 && text.contains("loading the plugin Faulty from tests/plugins/faulty.py: TypeError:"), "{text}");
+    let venv = flowbench::sim::python::venv_dir().join("bin/python");
+    let said = format!("loading the plugin Faulty from tests/plugins/faulty.py in {} (flowbench's venv): TypeError:", venv.display());
+    assert!(code == 2 && text.contains(&said), "{text}");
     assert!(run_episodes_or_none(&none).is_empty(), "{text}");
 }
 
@@ -130,4 +133,54 @@ fn run_episodes_or_none(dir: &Path) -> Vec<EpisodeRecord> {
     } else {
         Vec::new()
     }
+}
+
+/// The user's own environment (`make own-venv`: `.venv-own`, numpy and a package `.venv` lacks).
+fn own_python() -> std::path::PathBuf {
+    let python = root().join(".venv-own/bin/python");
+    assert!(python.exists(), "no {}: run `make own-venv` (make test does)", python.display());
+    python
+}
+
+/// The lock's pin of `package` (`package==VERSION`).
+fn pin(lock: &str, package: &str) -> String {
+    let text = std::fs::read_to_string(root().join(lock)).unwrap();
+    text.lines().find(|l| l.starts_with(&format!("{package}=="))).unwrap_or_else(|| panic!("{lock} pins no {package}")).to_string()
+}
+
+#[test]
+fn a_plugin_that_needs_a_package_the_venv_lacks_runs_sealed_in_its_own_python() {
+    assert_eq!(pin("tests/plugins/requirements-own-venv.lock", "numpy"), pin("requirements.lock", "numpy"));
+    let own = own_python();
+    let dir = scratch("own-venv");
+    let model = ["--model", "python:tests/plugins/own_env.py:OwnEnv", "--tasks", "drawer-close"];
+    // In flowbench's venv the plugin cannot load, and the one line says in which Python and
+    // what to do.
+    let (code, text) = run_code(&dir.join("venv"), &model);
+    let venv = flowbench::sim::python::venv_dir().join("bin/python");
+    let said = text.lines().find(|l| l.contains("ModuleNotFoundError")).unwrap_or_else(|| panic!("{text}"));
+    assert!(code == 2 && said.contains(&format!("in {} (flowbench's venv)", venv.display())), "{text}");
+    assert!(said.contains("No module named 'tabulate'") && said.contains("--sealed-python PATH (flow.sealed_python)"), "{said}");
+    // Named with the flag, relative to the folder the command runs in, it runs there.
+    let out = dir.join("own");
+    let text = run(&out, &[&model[..], &["--sealed-python", ".venv-own/bin/python"]].concat());
+    assert!(text.contains(&format!("OwnEnv: tabulate 0.9.0 in {}", root().join(".venv-own").display())), "{text}");
+    let rs = run_episodes(&out);
+    assert!(rs.len() == 1 && rs[0].failure != Some(FailureLabel::ModelError) && rs[0].predictions > 0, "{rs:?}");
+    // Where the model ran is not what it was evaluated on: not recorded, so the run resumes with
+    // it given again (nothing left to run here) as with any other Python.
+    assert!(json(&out.join("config.json"))["flow"].get("sealed_python").is_none());
+    let (code, text) = flowbench_in(&root(), &["run", "--resume", out.to_str().unwrap(), "--sealed-python", own.to_str().unwrap()]);
+    assert!(code == 0 && text.contains("1 of 1 episodes already recorded"), "{text}");
+    // A Python that is not there stops the run naming the flag's key.
+    let (code, text) = run_code(&dir.join("none"), &[&model[..], &["--sealed-python", "/nonexistent/bin/python"]].concat());
+    assert!(
+        code == 2 && text.contains("no Python at /nonexistent/bin/python for the plugin's process (flow.sealed_python, --sealed-python)"),
+        "{text}"
+    );
+    // doctor checks it as a sealed plugin's Python.
+    let (code, text) = flowbench_in(&dir, &["doctor", "--sealed-python", own.to_str().unwrap()]);
+    let line = text.lines().find(|l| l.split_whitespace().nth(1) == Some("sealed")).unwrap_or_else(|| panic!("{text}"));
+    let expect = format!("ok    sealed     {}: Python 3.", own.display());
+    assert!(code == 0 && line.starts_with(&expect) && line.contains(&pin("requirements.lock", "numpy").replace("==", " ")), "{text}");
 }

@@ -92,8 +92,8 @@ class ThreadingServer(ThreadingMixIn, HTTPServer):
 class Served:
     """``model`` on http://127.0.0.1:PORT (``port`` 0: any free one) while the block runs."""
 
-    def __init__(self, model, name, root, port=0):
-        handler = serve_module(root).make_handler(Serialized(model), name)
+    def __init__(self, model, name, root, port=0, version=None):
+        handler = serve_module(root).make_handler(Serialized(model), name, version)
         try:
             self.server = ThreadingServer(("127.0.0.1", port), handler)
         except OSError as e:
@@ -149,7 +149,9 @@ def default_out(backend, name):
     return Path("results") / "runs" / f"{stamp}-{backend or 'default'}-{safe}"
 
 
-def evaluate(model, tasks=None, trials=None, backend=None, *, seed=None, jobs=None, out=None, resume=False, config=None, sets=None, name=None, quiet=False):
+def evaluate(
+    model, tasks=None, trials=None, backend=None, *, seed=None, jobs=None, out=None, resume=False, config=None, sets=None, name=None, version=None, quiet=False
+):
     """Runs flowbench on ``model`` (any object with ``predict(scene, query, instruction, horizon,
     rng)``, as a plugin class's instance) and returns the run's :class:`Result`.
 
@@ -158,7 +160,8 @@ def evaluate(model, tasks=None, trials=None, backend=None, *, seed=None, jobs=No
     {"policy.beta": 1, ...} as ``--set``s; out: the run folder (default
     results/runs/<time>-<backend>-<class>); resume: continue the run in ``out`` when it has one
     (a run stopped by Ctrl-C, or one to top up with more trials), else start it there; name: the
-    model's name in the handshake (default its class name); quiet: no progress lines.
+    model's name in the results and on the leaderboard (default its class name), and version its
+    version, recorded as NAME@VERSION; quiet: no progress lines.
     """
     if not callable(getattr(model, "predict", None)):
         raise TypeError(f"{type(model).__name__} has no predict(scene, query, instruction, horizon, rng) method")
@@ -169,9 +172,11 @@ def evaluate(model, tasks=None, trials=None, backend=None, *, seed=None, jobs=No
     resuming = resume and (out / "config.json").is_file()
     port = recorded_port(out) if resuming else 0
     flags = run_flags(tasks, trials, backend, seed, jobs, config, sets)
-    with Served(model, name, root, port) as served:
+    with Served(model, name, root, port, version) as served:
         where = ["--resume", str(out)] if resuming else ["--out", str(out)]
-        args = [binary, "run", "--model", f"server:{served.url}", *where, *flags]
+        # --caller python: the binary's advice (how to resume, what a resume refuses) is this
+        # call's, resume=True, not `flowbench run --resume`, which would find no model server.
+        args = [binary, "run", "--model", f"server:{served.url}", "--caller", "python", *where, *flags]
         proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, bufsize=1, start_new_session=True)
         last_err, last_out = [], []
         relays = [
@@ -191,7 +196,9 @@ def evaluate(model, tasks=None, trials=None, backend=None, *, seed=None, jobs=No
             proc.wait()
             for t in relays:
                 t.join()
-            print(f"flowbench: interrupted; continue with flowbench.evaluate(model, out={str(out)!r}, resume=True)", file=sys.stderr)
+            # The binary said how to continue unless it was stopped before it could.
+            if not any("resume=True" in line for line in last_err):
+                print(f"flowbench: interrupted; continue with flowbench.evaluate(model, out={str(out)!r}, resume=True)", file=sys.stderr)
             raise
         for t in relays:
             t.join()
