@@ -44,6 +44,8 @@ mod lift2d;
 mod memory;
 #[path = "e2e/noisy.rs"]
 mod noisy;
+#[path = "e2e/observe.rs"]
+mod observe;
 #[path = "e2e/oracle.rs"]
 mod oracle;
 #[path = "e2e/osc.rs"]

@@ -1,6 +1,6 @@
 //! The flowbench command line: `run` the benchmark (resumable, on N worker processes), `list`
 //! the tasks, `models` the model kinds, `doctor` the install, `check` a tasks file, `compare` two runs, `sweep` a grid or variants of config
-//! keys, `gate` a run against a baseline, `leaderboard`, `render` one episode's video, `perf` the
+//! keys, `gate` a run against a baseline, `leaderboard`, `observe` a model's first call, `render` one episode's video, `perf` the
 //! speed benchmark, `reproduce` a committed run; `worker` and `slot` are the drivers' own. Exit
 //! codes: 0 ok, 1 the gate found a regression or a rerun differs for real, 2 an error, 3 a rerun
 //! equal only within tolerance (or in a failure message's wording).
@@ -18,6 +18,7 @@ mod interrupt;
 mod leaderboard;
 mod list;
 mod models;
+mod observe;
 mod output;
 mod overrides;
 mod perf;
@@ -65,6 +66,9 @@ enum Command {
     Gate(gate::GateArgs),
     /// Write leaderboard.md and a sortable, self-contained leaderboard.html from finished runs.
     Leaderboard(leaderboard::LeaderboardArgs),
+    /// What a model is handed at one episode's first model call (the cloud, the query points, the
+    /// instruction, the camera and the images), and the oracle's flow for it, as an npz.
+    Observe(observe::ObserveArgs),
     /// Write an animated GIF of one episode from the viewer camera (config `video`), with the query
     /// points, the predicted flow and the planned TCP path drawn in.
     Render(render::RenderArgs),
@@ -98,7 +102,7 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    let cli = match Cli::try_parse() {
+    let cli = match parse() {
         Ok(c) => c,
         Err(e) => return clap_error(e),
     };
@@ -123,6 +127,7 @@ fn dispatch(command: Command) -> Result<ExitCode> {
         Command::Sweep(args) => done(sweep::sweep_command(args)),
         Command::Gate(args) => gate::gate_command(args),
         Command::Leaderboard(args) => done(leaderboard::leaderboard_command(args)),
+        Command::Observe(args) => done(observe::observe_command(args)),
         Command::Render(args) => done(render::render_command(args)),
         Command::Perf(args) => done(perf::perf_command(args)),
         Command::Soak(args) => soak::soak_command(args),
@@ -134,6 +139,14 @@ fn dispatch(command: Command) -> Result<ExitCode> {
         Command::Worker(args) => done(worker::worker_command(args)),
         Command::Slot(args) => done(worker::slot_command(args)),
     }
+}
+
+/// The command line, a negative number taken as a flag's value: `--trials -1` is then refused as
+/// an invalid value of `--trials`, not as an unexpected argument `-1`.
+fn parse() -> Result<Cli, clap::Error> {
+    use clap::{CommandFactory, FromArgMatches};
+    let command = Cli::command().mut_subcommands(|c| c.allow_negative_numbers(true));
+    Cli::from_arg_matches(&command.try_get_matches()?)
 }
 
 /// A bad flag in one line (clap's first line and its tip), exit status 2; help and version as clap prints them.

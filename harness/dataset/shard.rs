@@ -1,17 +1,18 @@
 //! A shard: up to `clips_per_shard` clips as one `.npz` that `numpy.load` opens, each array with a
 //! leading clip axis, padded to the dataset's fixed row counts (docs/dataset.md lists the arrays).
-//! Stored (uncompressed) zip entries with a fixed timestamp, so equal clips give equal bytes.
+//! Stored (uncompressed) zip entries with a fixed timestamp (`results::npz`), so equal clips give
+//! equal bytes.
 
 use std::fs::File;
-use std::io::{self, BufWriter, Read, Seek, Write};
+use std::io::{self, Read, Seek, Write};
 use std::path::Path;
 
-use npyz::{AutoSerialize, DType, Deserialize, NpyFile, Serialize, TypeStr, WriterBuilder};
-use zip::write::SimpleFileOptions;
-use zip::{CompressionMethod, DateTime, ZipArchive, ZipWriter};
+use npyz::{DType, Deserialize, NpyFile};
+use zip::{ZipArchive, ZipWriter};
 
 use super::schema::{Clip, PointClass, PADDING};
 use super::DatasetError;
+use crate::results::npz::{plain, strings, write_npz};
 
 /// The fixed row counts every shard of a dataset pads to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -24,130 +25,15 @@ pub struct ShardShape {
     pub horizon: usize,
 }
 
-fn entry_options() -> SimpleFileOptions {
-    SimpleFileOptions::default()
-        .compression_method(CompressionMethod::Stored)
-        .last_modified_time(DateTime::default())
-        .unix_permissions(0o644)
-}
-
-/// One array: `name.npy` in the archive, C order.
-fn put<T, W>(zip: &mut ZipWriter<W>, name: &str, dtype: DType, shape: &[usize], values: impl IntoIterator<Item = T>) -> io::Result<()>
-where
-    T: Serialize,
-    W: Write + Seek,
-{
-    zip.start_file(format!("{name}.npy"), entry_options())?;
-    let shape: Vec<u64> = shape.iter().map(|&n| n as u64).collect();
-    let mut w = npyz::WriteOptions::<T>::new().dtype(dtype).shape(&shape).writer(&mut *zip).begin_nd()?;
-    w.extend(values)?;
-    w.finish()
-}
-
-fn plain<T: AutoSerialize>(
-    zip: &mut ZipWriter<impl Write + Seek>,
-    name: &str,
-    shape: &[usize],
-    values: impl IntoIterator<Item = T>,
-) -> io::Result<()> {
-    put(zip, name, T::default_dtype(), shape, values)
-}
-
-/// A 1-d array of strings as numpy's `<U{n}`, n the longest.
-fn strings(zip: &mut ZipWriter<impl Write + Seek>, name: &str, values: &[&str]) -> io::Result<()> {
-    let n = values.iter().map(|s| s.chars().count()).max().unwrap_or(0).max(1);
-    let dtype = DType::new_scalar(format!("<U{n}").parse::<TypeStr>().map_err(io::Error::other)?);
-    zip.start_file(format!("{name}.npy"), entry_options())?;
-    let mut w = npyz::WriteOptions::<str>::new().dtype(dtype).shape(&[values.len() as u64]).writer(&mut *zip).begin_nd()?;
-    for s in values {
-        w.push(*s)?;
-    }
-    w.finish()
-}
-
 /// Rows of `rows` padded with `pad` up to `n`, flattened.
 fn padded<T: Copy, const K: usize>(rows: &[[T; K]], n: usize, pad: T) -> impl Iterator<Item = T> + '_ {
     (0..n).flat_map(move |i| rows.get(i).copied().unwrap_or([pad; K]))
 }
 
-/// Writes `clips` to `path` through a temporary file renamed into place, so a killed export
-/// never leaves a partial shard under the final name; a write that fails (a full disk) removes
-/// the temporary file and reports the first error only.
+/// Writes `clips` to `path` (`shard-NNNNN.npz`) through `shard-NNNNN.npz.part`, renamed when
+/// complete (`results::npz::write_npz`).
 pub fn write_shard(path: &Path, clips: &[Clip], shape: ShardShape) -> Result<(), DatasetError> {
-    let tmp = path.with_extension("npz.part");
-    let io_err = |e: io::Error| DatasetError::Io { path: path.to_path_buf(), error: e };
-    let write = || -> io::Result<()> {
-        let file = File::create(&tmp)?;
-        let mut zip = ZipWriter::new(Latched::new(BufWriter::new(file)));
-        write_arrays(&mut zip, clips, shape)?;
-        let mut inner = zip.finish().map_err(io::Error::other)?;
-        inner.flush()?;
-        inner.inner.into_inner().map_err(|e| e.into_error())?.sync_data()
-    };
-    if let Err(e) = write() {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(io_err(e));
-    }
-    std::fs::rename(&tmp, path).map_err(io_err)
-}
-
-/// A writer that, after its first error, takes and drops everything it is given, keeping the
-/// positions a file would have: a `ZipWriter` dropped after a failed write would otherwise try to
-/// finish its archive once more and print that second failure to stderr itself. The first error
-/// is the one returned.
-struct Latched<W> {
-    inner: W,
-    failed: bool,
-    /// The position and the length the stream has, as this writer has seen them.
-    pos: u64,
-    len: u64,
-}
-
-impl<W> Latched<W> {
-    fn new(inner: W) -> Self {
-        Self { inner, failed: false, pos: 0, len: 0 }
-    }
-
-    fn moved(&mut self, pos: u64) -> u64 {
-        self.pos = pos;
-        self.len = self.len.max(pos);
-        pos
-    }
-}
-
-impl<W: Write> Write for Latched<W> {
-    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
-        if self.failed {
-            self.moved(self.pos + buf.len() as u64);
-            return Ok(buf.len());
-        }
-        let n = self.inner.write(buf).inspect_err(|_| self.failed = true)?;
-        self.moved(self.pos + n as u64);
-        Ok(n)
-    }
-
-    fn flush(&mut self) -> io::Result<()> {
-        if self.failed {
-            return Ok(());
-        }
-        self.inner.flush().inspect_err(|_| self.failed = true)
-    }
-}
-
-impl<W: Seek> Seek for Latched<W> {
-    fn seek(&mut self, to: io::SeekFrom) -> io::Result<u64> {
-        if self.failed {
-            let at = |base: u64, d: i64| base.checked_add_signed(d).ok_or_else(|| io::Error::from(io::ErrorKind::InvalidInput));
-            let pos = match to {
-                io::SeekFrom::Start(p) => p,
-                io::SeekFrom::Current(d) => at(self.pos, d)?,
-                io::SeekFrom::End(d) => at(self.len, d)?,
-            };
-            return Ok(self.moved(pos));
-        }
-        let pos = self.inner.seek(to).inspect_err(|_| self.failed = true)?;
-        Ok(self.moved(pos))
-    }
+    write_npz(path, |zip| write_arrays(zip, clips, shape)).map_err(|e| DatasetError::Io { path: path.to_path_buf(), error: e })
 }
 
 fn write_arrays<W: Write + Seek>(zip: &mut ZipWriter<W>, clips: &[Clip], s: ShardShape) -> io::Result<()> {
@@ -422,6 +308,7 @@ fn read_arrays<R: Read + Seek>(a: &mut Arrays<R>) -> Result<Vec<Clip>, ArrayErro
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
+    use crate::results::npz::entry_options;
 
     /// The bytes of a shard of `clips`, as `write_shard` writes them.
     pub(crate) fn shard_bytes(clips: &[Clip], shape: ShardShape) -> Vec<u8> {

@@ -111,7 +111,8 @@ pub struct View<'a> {
     pub pose: Isometry3<f64>,
     /// H×W linear depth (z, metres), row 0 at the top, the depth noise included; 0 where the
     /// cloud took no point (no surface, or outside `observe.min_depth_m`..`max_depth_m`).
-    pub depth: &'a [f32],
+    /// `None` where there is no image (the offline score: a dataset keeps only the camera).
+    pub depth: Option<&'a [f32]>,
     /// H×W×3 colour bytes, when the step rendered colour (the model reads RGB).
     pub rgb: Option<&'a [u8]>,
 }
@@ -138,7 +139,7 @@ pub struct FlowInput<'a> {
     /// Seed for any sampling the model does, fixed per (trial, step).
     pub seed: u64,
     pub privileged: Option<&'a Privileged>,
-    /// The step's camera and image; `None` where there is none (the offline score).
+    /// The step's camera and image; `None` where there is no camera.
     pub view: Option<&'a View<'a>>,
 }
 

@@ -28,7 +28,7 @@ fn query() -> Vec<Point3<f64>> {
 fn with_input<R>(t: usize, f: impl FnOnce(&FlowInput<'_>) -> R) -> R {
     let scene = Cloud { points: query(), colors: vec![[0.5; 3]; 4], labels: vec![0; 4] };
     let q = query();
-    let view = View { intrinsics: Intrinsics::from_fovy(64, 48, 45.0), pose: Isometry3::identity(), depth: &[], rgb: None };
+    let view = View { intrinsics: Intrinsics::from_fovy(64, 48, 45.0), pose: Isometry3::identity(), depth: Some(&[]), rgb: None };
     let input = FlowInput { scene: &scene, query: &q, instruction: "open Safe", horizon: t, seed: 1, privileged: None, view: Some(&view) };
     f(&input)
 }

@@ -541,7 +541,7 @@ mod tests {
         let (mut depth, mut rgb) = (vec![0.5f32; 64 * 48], vec![0u8; 64 * 48 * 3]);
         depth[5 * 64 + 7] = 1.25;
         rgb[(5 * 64 + 7) * 3..][..3].copy_from_slice(&[10, 20, 30]);
-        let view = super::super::View { intrinsics: k, pose: level_camera(), depth: &depth, rgb: Some(&rgb) };
+        let view = super::super::View { intrinsics: k, pose: level_camera(), depth: Some(&depth), rgb: Some(&rgb) };
         let pose: Vec<Vec<f64>> = (0..4).map(|r| (0..4).map(|c| level_camera().to_homogeneous()[(r, c)]).collect()).collect();
         let expect = serde_json::json!({"expect": {
             "keys": ["intrinsics", "image_size", "camera_pose", "gravity", "depth", "rgb", "query_pixels"],
@@ -566,7 +566,7 @@ mod tests {
     #[test]
     fn the_example_2d_plugin_rises_once_lifted() {
         let k = crate::observe::Intrinsics::from_fovy(640, 480, 45.0);
-        let view = super::super::View { intrinsics: k, pose: level_camera(), depth: &[], rgb: None };
+        let view = super::super::View { intrinsics: k, pose: level_camera(), depth: Some(&[]), rgb: None };
         let mut m =
             SealedModel::load("policies/examples/lift_in_image.py", "LiftInImage", &BTreeMap::new(), "lift".into(), 30.0, 60.0, 8192)
                 .unwrap_or_else(|e| panic!("{e}"));

@@ -125,13 +125,13 @@ pub struct Extras {
 }
 
 impl Extras {
-    /// What `wants` asks of `input` (nothing without a view: the offline score has none).
+    /// What `wants` asks of `input` (no image without one: the offline score has only the camera).
     pub fn of(wants: Wants, input: &FlowInput<'_>) -> Self {
         let view = input.view;
         let (width, height) = view.map_or((0, 0), |v| (v.intrinsics.width, v.intrinsics.height));
         let image = view.filter(|_| wants.rgbd);
         Self {
-            depth: image.map(|v| v.depth.to_vec()),
+            depth: image.and_then(|v| v.depth.map(<[f32]>::to_vec)),
             rgb: image.and_then(|v| v.rgb.map(<[u8]>::to_vec)),
             query_pixels: view.filter(|_| wants.pixels).map(|v| v.pixels(input.query).into_iter().flatten().collect()),
             width,
@@ -429,7 +429,7 @@ mod tests {
         let scene = crate::observe::Cloud { points: vec![nalgebra::Point3::new(0.0, 0.0, 0.8)], colors: vec![[0.5; 3]], labels: vec![0] };
         let query = [nalgebra::Point3::new(0.0, 0.0, 0.8), nalgebra::Point3::new(0.01, 0.0, 0.8)];
         let k = crate::observe::Intrinsics::from_fovy(64, 48, 45.0);
-        let view = View { intrinsics: k, pose: nalgebra::Isometry3::identity(), depth: &[], rgb: None };
+        let view = View { intrinsics: k, pose: nalgebra::Isometry3::identity(), depth: Some(&[]), rgb: None };
         let input = FlowInput { scene: &scene, query: &query, instruction: "x", horizon: 1, seed: 3, privileged: None, view: Some(&view) };
         let f = m.predict(&input).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(f[0].tracks[1][1], query[1]);

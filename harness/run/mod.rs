@@ -1,9 +1,10 @@
 //! Running episodes: the episode loop, the driver over tasks × trials with its worker processes
 //! and their supervisors (on this machine, or as tasks on a Ray cluster), resumable results,
-//! progress, per-stage timings, and rollout videos.
+//! progress, per-stage timings, rollout videos, and an episode's first model call (`first_call.rs`).
 
 pub mod controller_cost;
 pub mod episode;
+pub mod first_call;
 pub mod floor;
 pub mod perf;
 pub mod plan;

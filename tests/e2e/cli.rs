@@ -24,6 +24,9 @@ fn bad_input_exits_non_zero_with_one_line_naming_the_problem() {
     refused(&["run", "--jbos", "2"], "--jbos");
     refused(&["run", "--jobs", "0"], "0");
     refused(&["run", "--trials", "many"], "many");
+    // Regression: a negative number was read as a flag, "unexpected argument '-1'".
+    refused(&["run", "--trials", "-1"], "invalid value '-1' for '--trials");
+    refused(&["export", "--clips-per-task", "4", "--val", "-2", "--out", out], "invalid value '-2' for '--val");
     // A bad value of a flag is named as the flag typed, not as a --set in flowbench.yaml.
     let (_, text) = flowbench(&["run", "--trials", "0", "--out", out]);
     assert!(text.starts_with("error: --trials 0: ") && !text.contains("--set") && !text.contains("flowbench.yaml"), "{text}");

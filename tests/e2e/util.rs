@@ -246,6 +246,15 @@ pub fn venv_python() -> PathBuf {
     flowbench::sim::python::venv_dir().join("bin/python")
 }
 
+/// The venv's Python to run the script `script` in `dir` with the checkout's Python API
+/// (`python/src`) importable and this build's binary as its `FLOWBENCH_BIN`.
+pub fn api_script(dir: &std::path::Path, script: &str) -> Command {
+    let mut command = Command::new(venv_python());
+    command.arg(script).current_dir(dir);
+    command.env("PYTHONPATH", root().join("python/src")).env("FLOWBENCH_BIN", env!("CARGO_BIN_EXE_flowbench"));
+    command
+}
+
 /// One `#[test]` per controller for a check that takes the controller (on MuJoCo, which has all
 /// three), by name (`cargo test osc` runs the OSC ones).
 macro_rules! per_controller {

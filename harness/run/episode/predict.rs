@@ -41,7 +41,7 @@ impl Episode<'_> {
         let privileged = self.privileged(obs)?;
         // The image only for a model that asked for it (a copy, its no-point pixels zeroed).
         let depth = if self.model.wants().rgbd { model_depth(&obs.frame.depth, &cfg.observe) } else { Vec::new() };
-        let view = View { intrinsics: obs.intrinsics, pose: self.camera, depth: &depth, rgb: obs.frame.rgb.as_deref() };
+        let view = View { intrinsics: obs.intrinsics, pose: self.camera, depth: Some(&depth), rgb: obs.frame.rgb.as_deref() };
         let mut input = FlowInput {
             scene: &obs.cloud,
             query: &query,
