@@ -117,7 +117,7 @@ fn request(args: &ExportArgs, ids: Vec<String>) -> ExportRequest {
 
 /// The manifest an export of `req` starts with (no clips counted yet).
 fn new_manifest(cfg: &Config, resolved: serde_json::Value, tasks: &Tasks, req: ExportRequest) -> Manifest {
-    let checkout = Checkout::of(Path::new("."));
+    let checkout = Checkout::of_project();
     Manifest {
         schema_version: SCHEMA_VERSION,
         flowbench_version: env!("CARGO_PKG_VERSION").into(),

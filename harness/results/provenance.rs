@@ -56,6 +56,12 @@ pub struct Checkout {
 }
 
 impl Checkout {
+    /// The project's checkout (`sim::python::project_root`, where its files are read from) as it
+    /// is now, whatever the current folder: not another repository the command runs in.
+    pub fn of_project() -> Self {
+        Self::of(&crate::sim::python::project_root())
+    }
+
     /// The checkout in `dir` as it is now.
     pub fn of(dir: &Path) -> Self {
         let sha = git(dir, &["rev-parse", "--short=12", "HEAD"]).unwrap_or_else(|| "unknown".into());

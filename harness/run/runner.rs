@@ -116,7 +116,7 @@ pub fn run(plan: &RunPlan, opts: &RunOptions) -> Result<RunOutcome, RunError> {
     let cpu_before = children_cpu_s();
     let started = unix_now();
     // The code as it is when the run starts.
-    let checkout = Checkout::of(&crate::sim::python::project_root());
+    let checkout = Checkout::of_project();
     let (store, finished, rerun) = if plan.resume {
         let r = Store::resume(&plan.out, plan.rerun)?;
         (r.store, r.finished, r.rerun)

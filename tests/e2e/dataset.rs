@@ -157,6 +157,38 @@ fn exports_are_the_same_bytes_at_any_jobs_and_after_a_kill() {
     }
 }
 
+/// What `git ARGS` prints in `dir`.
+fn git(dir: &Path, args: &[&str]) -> String {
+    let out = Command::new("git")
+        .args(["-c", "user.name=t", "-c", "user.email=t@t", "-c", "commit.gpgsign=false"])
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "git {args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8_lossy(&out.stdout).trim().to_string()
+}
+
+/// Regression: `export` read the commit of the current folder, not of the project, so run
+/// outside the checkout it recorded `"git_sha": "unknown"`, and inside another repository that
+/// repository's commit.
+#[test]
+fn an_export_records_the_projects_commit_from_any_folder() {
+    let dir = scratch("export-sha");
+    git(&dir, &["init", "-q"]);
+    std::fs::write(dir.join("notes.txt"), "another repository").unwrap();
+    git(&dir, &["add", "notes.txt"]);
+    git(&dir, &["commit", "-q", "-m", "other"]);
+    let other = git(&dir, &["rev-parse", "--short=12", "HEAD"]);
+    let args = ["export", "--tasks", "safe-close", "--clips-per-task", "1", "--val", "0", "--test", "0", "--jobs", "1", "--out", "d"];
+    let (code, text) = crate::util::flowbench_in(&dir, &args);
+    assert_eq!(code, 0, "{text}");
+    let manifest: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("d/manifest.json")).unwrap()).unwrap();
+    let project = git(&root(), &["rev-parse", "--short=12", "HEAD"]);
+    assert_ne!(project, other);
+    assert_eq!(manifest["git_sha"], project.as_str(), "the project's commit, not the current folder's ({other})");
+}
+
 #[test]
 fn the_docs_loading_example_loads_an_exported_shard() {
     let dir = scratch("export-docs");
