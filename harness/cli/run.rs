@@ -8,6 +8,7 @@ use serde_json::Value;
 
 use flowbench::config::{config_diff, load_config, recorded_before_native_osc, Config, RENAMED_OSC};
 use flowbench::judge::failure::FailureLabel;
+use flowbench::report::model_errors::{distinct_reasons, reason_lines, Reason};
 use flowbench::results::provenance::utc_timestamp;
 use flowbench::results::store::read_episodes;
 use flowbench::run::plan::RunPlan;
@@ -95,19 +96,25 @@ pub fn run_command(args: RunArgs) -> Result<()> {
     eprintln!("{}", outcome_line(&outcome, &opts.executor));
     eprintln!("results: {}", out.display());
     let overall = &rs.summary.overall;
+    let reasons = model_error_reasons(&out);
+    if !reasons.is_empty() {
+        let all_in = out.join("episodes.jsonl").display().to_string();
+        reason_lines(&reasons, overall.trials as usize, "episode", &all_in).iter().for_each(|l| eprintln!("{l}"));
+    }
     if overall.trials > 0 && rs.summary.model_errors == overall.trials {
-        bail!("every episode ({}) ended as model_error: the model never gave a usable flow; {}", overall.trials, first_model_error(&out));
+        let first = reasons.first().map(|r| format!("the first said: {}", r.message));
+        let first = first.unwrap_or_else(|| format!("see {}", out.join("episodes.jsonl").display()));
+        bail!("every episode ({}) ended as model_error: the model never gave a usable flow; {first}", overall.trials);
     }
     Ok(())
 }
 
-/// The first model error's message, for the one-line reason of a run that had nothing else.
-fn first_model_error(dir: &std::path::Path) -> String {
+/// The distinct messages of the run's model errors, so that the terminal shows why the model
+/// failed (the table only counts them).
+fn model_error_reasons(dir: &std::path::Path) -> Vec<Reason> {
     let episodes = read_episodes(&dir.join("episodes.jsonl")).unwrap_or_default();
-    match episodes.iter().find_map(|r| r.message.as_deref()) {
-        Some(m) => format!("the first said: {m}"),
-        None => format!("see {}", dir.join("episodes.jsonl").display()),
-    }
+    let errors = episodes.iter().filter(|r| r.failure == Some(FailureLabel::ModelError));
+    distinct_reasons(errors.filter_map(|r| Some((format!("{} #{}", r.task, r.trial), r.message.as_deref()?))))
 }
 
 /// The config of the run in `dir`: its saved config.json, which the flags may only repeat, or

@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use clap::Args;
 
 use flowbench::config::load::tasks_of;
@@ -12,6 +12,7 @@ use flowbench::dataset::score::{score_split, ScoreOptions, DEFAULT_QUERIES};
 use flowbench::dataset::score_check::check_dataset;
 use flowbench::dataset::score_report::{markdown, summarize, write_report, ScoreSource};
 use flowbench::flow::build_model;
+use flowbench::report::model_errors::{distinct_reasons, reason_lines};
 
 use crate::flags::ConfigArgs;
 use crate::overrides::Overrides;
@@ -64,7 +65,18 @@ pub fn score_command(args: ScoreArgs) -> Result<()> {
     let out = args.out.clone().unwrap_or_else(|| default_out(&args.data, &report.source.model, &args.split));
     write_report(&out, &report).with_context(|| format!("cannot write the score into {}", out.display()))?;
     println!("{}", markdown(&report));
-    eprintln!("written: {}, {}", out.join("score.json").display(), out.join("score.md").display());
+    let written = out.join("score.json").display().to_string();
+    eprintln!("written: {written}, {}", out.join("score.md").display());
+    let errors = report.per_clip.iter().filter_map(|c| Some((format!("{} seed {}", c.task, c.seed), c.model_error.as_deref()?)));
+    let reasons = distinct_reasons(errors);
+    if !reasons.is_empty() {
+        reason_lines(&reasons, report.overall.clips, "clip", &written).iter().for_each(|l| eprintln!("{l}"));
+    }
+    let o = &report.overall;
+    if o.clips > 0 && o.model_errors == o.clips {
+        let first = reasons.first().map(|r| r.message.as_str()).unwrap_or_default();
+        bail!("every clip ({}) was a model_error: the model never gave a usable flow; the first said: {first}", o.clips);
+    }
     Ok(())
 }
 

@@ -5,7 +5,10 @@
 //! Each clip is one model call, set up as evaluation sets up a policy step: the scene cloud
 //! without the embodiment's points, the task's instruction, T from the clip, and a seeded random
 //! subset of the clip's candidates as the query points (the paper's test rule, 128 per call).
-//! Only a built-in reference model (`needs_privileged`) is handed the clip's true motion.
+//! Only a built-in reference model (`needs_privileged`) is handed the clip's true motion. A model
+//! that `wants` the camera or the query pixels gets them from the clip's `camera_K` and
+//! `camera_pose` (and its 2D tracks are lifted as in a run); one that wants the images cannot be
+//! scored here, since a dataset keeps none.
 
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
@@ -17,8 +20,8 @@ use super::DatasetError;
 use crate::flow::accuracy::{ade_fde_cm, Accuracy};
 use crate::flow::config::SampleSelect;
 use crate::flow::select::choose;
-use crate::flow::{predict_checked, Flow, FlowInput, FlowPredictor, Privileged};
-use crate::observe::Cloud;
+use crate::flow::{predict_checked, Flow, FlowInput, FlowPredictor, Privileged, View};
+use crate::observe::{Cloud, Intrinsics};
 use crate::spec::seed::SeedRng;
 
 /// Query points per model call unless `--queries` says otherwise (the paper's test rule).
@@ -70,6 +73,8 @@ pub enum ScoreError {
     Shard(#[from] DatasetError),
     #[error("{shard}: clip {seed} of task {task} has no candidate query points")]
     NoCandidates { shard: String, seed: u64, task: String },
+    #[error("the model wants `rgbd`, the depth and colour images, which a dataset does not keep; score it in a run (`flowbench run`)")]
+    WantsImages,
 }
 
 /// The query points of a call on `clip`: `n` of its candidates drawn without replacement from
@@ -106,6 +111,14 @@ fn isometry(m: [[f64; 4]; 4]) -> Isometry3<f64> {
     Isometry3::from_parts(Translation3::from(Vector3::new(m[0][3], m[1][3], m[2][3])), UnitQuaternion::new_normalize(*q.quaternion()))
 }
 
+/// The clip's camera intrinsics, with the image size: the harness's cameras put the principal
+/// point at the image centre (`Intrinsics::from_fovy`), so K gives the size as well.
+pub fn intrinsics(clip: &Clip) -> Intrinsics {
+    let k = clip.camera_k.map(|row| row.map(f64::from));
+    let size = |c: f64| (2.0 * c).round().max(0.0) as usize;
+    Intrinsics { width: size(k[0][2]), height: size(k[1][2]), fx: k[0][0], fy: k[1][1], cx: k[0][2], cy: k[1][2] }
+}
+
 /// The clip's truth for the queried points, as a reference model reads it.
 pub fn privileged(clip: &Clip, subset: &[usize]) -> Privileged {
     Privileged {
@@ -122,6 +135,7 @@ pub fn score_clip(model: &mut dyn FlowPredictor, clip: &Clip, opts: &ScoreOption
     let query: Vec<Point3<f64>> = subset.iter().map(|&i| point(&clip.query[i])).collect();
     let reference = Flow { tracks: subset.iter().map(|&i| clip.flow[i].iter().map(|p| point(p)).collect()).collect() };
     let truth = privileged(clip, &subset);
+    let view = View { intrinsics: intrinsics(clip), pose: truth.camera_pose, depth: None, rgb: None };
     let input = FlowInput {
         scene: &scene,
         query: &query,
@@ -129,7 +143,7 @@ pub fn score_clip(model: &mut dyn FlowPredictor, clip: &Clip, opts: &ScoreOption
         horizon: clip.horizon(),
         seed: SeedRng::new(clip.seed).fork("score/model").next_u64(),
         privileged: model.needs_privileged().then_some(&truth),
-        view: None,
+        view: Some(&view),
     };
     let mut score =
         ClipScore { task: clip.task.clone(), seed: clip.seed, queries: query.len(), samples: 0, k: 0, accuracy: None, model_error: None };
@@ -159,6 +173,9 @@ pub fn score_split(
     opts: &ScoreOptions,
     progress: &mut dyn FnMut(usize),
 ) -> Result<Vec<ClipScore>, ScoreError> {
+    if model.wants().rgbd {
+        return Err(ScoreError::WantsImages);
+    }
     let mut out = Vec::new();
     for shard in &data.shards {
         for clip in read_shard(shard)? {
@@ -347,6 +364,45 @@ pub(crate) mod tests {
         let k1 = score_clip(&mut reference, &clip, &ScoreOptions { samples: Some(1), ..opts(128) });
         assert_eq!(k1.k, 1);
         assert!(k1.accuracy.unwrap().min_ade_cm > 0.5 && k1.accuracy.unwrap().ade_cm < 1e-4);
+    }
+
+    /// A model that wants the camera and the query pixels: checks what the clip hands it and
+    /// answers with its query pixels held still, as a 2D-track model would.
+    struct StillPixels {
+        seen: Option<(usize, usize, Isometry3<f64>)>,
+    }
+
+    impl FlowPredictor for StillPixels {
+        fn name(&self) -> String {
+            "still pixels".into()
+        }
+        fn wants(&self) -> crate::flow::Wants {
+            crate::flow::Wants { camera: true, rgbd: false, pixels: true }
+        }
+        fn predict(&mut self, input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
+            let view = input.view.expect("the clip's camera");
+            self.seen = Some((view.intrinsics.width, view.intrinsics.height, view.pose));
+            let pixels = view.pixels(input.query);
+            let t1 = input.horizon + 1;
+            let data: Vec<f64> = pixels.iter().flat_map(|p| std::iter::repeat_n(*p, t1).flatten()).collect();
+            crate::flow::lift::answer_flows(&[pixels.len(), t1, 2], &data, input)
+        }
+    }
+
+    /// Regression: `score` handed no camera to a model that declares `wants`, though the shards
+    /// carry `camera_K` and `camera_pose`; every clip was a model error.
+    #[test]
+    fn a_model_that_wants_the_camera_gets_the_clips_and_its_pixels_are_lifted() {
+        let clip = synthetic_clip(7, "safe-open", 60);
+        let mut model = StillPixels { seen: None };
+        let s = score_clip(&mut model, &clip, &opts(128));
+        let (w, h, pose) = model.seen.unwrap();
+        assert_eq!((w, h), (640, 360), "the image size of K's principal point");
+        assert_eq!(pose, privileged(&clip, &[]).camera_pose);
+        // Still pixels lift to still points: null's score.
+        let still = score_clip(&mut NullModel, &clip, &opts(128));
+        let (a, b) = (s.accuracy.expect("scored, not a model error"), still.accuracy.unwrap());
+        assert!((a.ade_cm - b.ade_cm).abs() < 1e-9 && (a.fde_cm - b.fde_cm).abs() < 1e-9, "{a:?} {b:?}");
     }
 
     #[test]

@@ -171,6 +171,29 @@ mod tests {
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
+    /// A model that wants the images is refused before any clip: a dataset keeps none.
+    #[test]
+    fn a_model_that_wants_the_images_is_refused() {
+        struct Images;
+        impl crate::flow::FlowPredictor for Images {
+            fn name(&self) -> String {
+                "images".into()
+            }
+            fn wants(&self) -> crate::flow::Wants {
+                crate::flow::Wants { camera: false, rgbd: true, pixels: false }
+            }
+            fn predict(&mut self, _: &crate::flow::FlowInput<'_>) -> Result<Vec<crate::flow::Flow>, crate::flow::FlowError> {
+                unreachable!("refused before any call")
+            }
+        }
+        let dir = dataset("images", |_| {});
+        let data = check_dataset(&dir, &tasks(), "test").unwrap();
+        let opts = ScoreOptions { queries: 128, samples: None, sample_select: SampleSelect::Longest };
+        let e = score_split(&mut Images, &data, &opts, &mut |_| {}).unwrap_err().to_string();
+        assert!(e.contains("wants `rgbd`") && e.contains("flowbench run"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
     #[test]
     fn another_schema_version_is_refused_naming_the_field() {
         let e = refusal("version", "test", |m| m["schema_version"] = json!(SCHEMA_VERSION + 1));

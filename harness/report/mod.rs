@@ -14,6 +14,7 @@ pub mod leaderboard_page;
 pub mod markdown;
 pub mod marks;
 pub mod mcnemar;
+pub mod model_errors;
 pub mod model_notes;
 pub mod newcombe;
 pub mod paper;

@@ -139,7 +139,11 @@ fn each_bad_output_is_a_model_error_and_the_other_episodes_complete() {
     let faults = r#"{"open Safe": "nan", "close Safe": "shape", "open Laptop": "raise", "close Laptop": "jump"}"#;
     let cfg =
         write_model_config(&dir, &format!("{{kind: python, path: tests/plugins/faulty.py, class: Faulty, kwargs: {{faults: {faults}}}}}"));
-    let rs = run(&dir.join("run"), &["--config", &cfg, "--tasks", "safe-open,safe-close,laptop-open,laptop-close,mug-pickup"]);
+    let out = dir.join("run");
+    let tasks = "safe-open,safe-close,laptop-open,laptop-close,mug-pickup";
+    let (code, text) = flowbench_in(&root(), &["run", "--config", &cfg, "--tasks", tasks, "--trials", "1", "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{text}");
+    let rs = run_episodes(&out);
     let by = |t: &str| rs.iter().find(|r| r.task == t).unwrap_or_else(|| panic!("{t} missing"));
     assert_model_error(by("safe-open"), "not finite");
     assert_model_error(by("safe-close"), "T+1");
@@ -150,6 +154,13 @@ fn each_bad_output_is_a_model_error_and_the_other_episodes_complete() {
     assert!(mug.failure != Some(FailureLabel::ModelError) && mug.steps > 1, "{mug:?}");
     let summary = std::fs::read_to_string(dir.join("run/summary.json")).unwrap();
     assert!(summary.contains("\"model_errors\": 4"), "{summary}");
+    // Regression: the terminal said only "model_error in 4 episode(s): check the model plugin";
+    // the reasons were in episodes.jsonl alone. The first three distinct ones are printed.
+    assert!(text.contains("model_error in 4 of 5 episodes; the reasons, first seen first:"), "{text}");
+    let reasons: Vec<&str> = text.lines().filter(|l| l.starts_with("  1× ")).collect();
+    assert_eq!(reasons.len(), 3, "{text}");
+    assert!(reasons.iter().all(|l| l.contains("(first: ") && l.contains(" #0)")), "{text}");
+    assert!(text.contains(&format!("and 1 more reason; every one is in {}", out.join("episodes.jsonl").display())), "{text}");
 }
 
 #[test]

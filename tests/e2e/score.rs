@@ -144,3 +144,42 @@ fn a_dataset_it_does_not_know_is_refused_with_one_line() {
         std::fs::remove_dir_all(d).unwrap();
     }
 }
+
+/// Regressions: a model whose every clip was a `model_error` printed "scored 6/6 clips" and
+/// exited 0, and a model that declares `wants` was handed no camera, though the shards carry
+/// `camera_K` and `camera_pose`. Now the first exits 2 with its reason; the 2D example plugin
+/// (camera and query pixels, pixel answers) is scored; a model that wants the images, which a
+/// dataset does not keep, is refused in one line.
+#[test]
+fn a_model_that_always_fails_exits_2_and_one_that_wants_the_camera_gets_it() {
+    let (dir, _) = dataset("wants", |_| {});
+    let raising = dir.join("raising.yaml");
+    let faulty = crate::util::root().join("tests/plugins/faulty.py");
+    let kwargs = r#"{faults: {"open Safe": raise}}"#;
+    std::fs::write(&raising, format!("run:\n  model: {{kind: python, path: {}, class: Faulty, kwargs: {kwargs}}}\n", faulty.display()))
+        .unwrap();
+    let (code, text) = score(&dir, &["--config", raising.to_str().unwrap()]);
+    assert_eq!(code, 2, "{text}");
+    assert!(text.contains("model_error in 6 of 6 clips; the reasons, first seen first:"), "{text}");
+    assert!(text.contains("6× the model failed: RuntimeError: the model's weights are missing"), "{text}");
+    let last = text.lines().find(|l| l.starts_with("error: ")).unwrap_or_else(|| panic!("{text}"));
+    assert!(last.contains("every clip (6) was a model_error") && last.contains("weights are missing"), "{last}");
+    assert!(dir.join("scores").read_dir().unwrap().next().is_some(), "the report is still written");
+
+    let lift = crate::util::root().join("policies/examples/lift_in_image.py");
+    let (code, text) =
+        score(&dir, &["--model", &format!("python:{}:LiftInImage", lift.display()), "--out", dir.join("lift").to_str().unwrap()]);
+    assert_eq!(code, 0, "{text}");
+    let r = read_json(&dir.join("lift/score.json"));
+    assert_eq!((r["overall"]["clips"].as_u64(), r["overall"]["model_errors"].as_u64()), (Some(6), Some(0)), "{text}");
+
+    let images = dir.join("images.yaml");
+    let inputs = crate::util::root().join("tests/plugins/inputs.py");
+    std::fs::write(
+        &images,
+        format!("run:\n  model: {{kind: python, path: {}, class: Inputs, kwargs: {{expect: {{}}}}}}\n", inputs.display()),
+    )
+    .unwrap();
+    refused(&dir, &["--config", images.to_str().unwrap()], "wants `rgbd`");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
