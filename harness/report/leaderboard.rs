@@ -10,7 +10,7 @@ use crate::config::TASK_DEFINITIONS_KEY;
 use crate::report::html::url_path;
 use crate::report::marks::{marks, Mark};
 use crate::report::model_notes::{notes_for, ModelNotes};
-use crate::report::paper::{paper_row, paper_total};
+use crate::report::paper::{paper_pooled, paper_row, paper_total};
 use crate::report::run_folders::{Found, Skipped};
 use crate::report::run_summary::read_run;
 use crate::report::summary::Summary;
@@ -101,7 +101,7 @@ impl Group {
     /// them when the paper has every one of them (146/180 for all 18), else `None`, so that a
     /// pooled figure never stands beside a different task set.
     pub fn paper_pooled(&self) -> Option<(u32, u32)> {
-        self.task_set.iter().try_fold((0, 0), |(s, n), (t, _)| paper_row(t).map(|r| (s + r.successes, n + r.trials)))
+        paper_pooled(self.task_set.iter().map(|(t, _)| t.as_str()))
     }
 
     /// The paper row's name: the real robot, and over which tasks when not all 18.

@@ -86,6 +86,12 @@ pub fn paper_total() -> (u32, u32) {
     PAPER.iter().fold((0, 0), |(s, n), r| (s + r.successes, n + r.trials))
 }
 
+/// The paper's `(successes, trials)` pooled over `tasks` when it has every one of them, else
+/// `None`: a pooled figure is only set beside a run's over the same tasks.
+pub fn paper_pooled<'a>(tasks: impl IntoIterator<Item = &'a str>) -> Option<(u32, u32)> {
+    tasks.into_iter().try_fold((0, 0), |(s, n), t| paper_row(t).map(|r| (s + r.successes, n + r.trials)))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -98,6 +104,13 @@ mod tests {
         // Every task has 10 trials, so the mean over tasks equals the pooled rate.
         let mean = PAPER.iter().map(|r| r.successes as f64 / r.trials as f64).sum::<f64>() / PAPER.len() as f64;
         assert!((mean - 146.0 / 180.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_pooled_figure_is_over_the_tasks_asked_for() {
+        assert_eq!(paper_pooled(PAPER.iter().map(|r| r.task)), Some(paper_total()));
+        assert_eq!(paper_pooled(["safe-open", "drawer-close"]), Some((19, 20)));
+        assert_eq!(paper_pooled(["safe-open", "kettle-pour"]), None);
     }
 
     #[test]

@@ -5,7 +5,7 @@ use std::fmt::Write;
 
 use crate::judge::failure::FailureLabel;
 use crate::report::marks::Mark;
-use crate::report::paper::{paper_row, paper_total};
+use crate::report::paper::{paper_pooled, paper_row};
 use crate::report::summary::{task_order, Summary, TaskSummary};
 
 /// The stable CSV header; scripts index by these names.
@@ -129,15 +129,14 @@ pub fn table_markdown(s: &Summary, title: &str, marks: &[Mark]) -> String {
         let _ = writeln!(out, "| {object_cell} | {action} | {success} | {ci} | {} | {ade} | {failures} |", paper_md(task));
     }
     let o = &s.overall;
-    let (ps, pn) = paper_total();
+    let paper = paper_overall(s).map(|(ps, pn)| frac(ps, pn)).unwrap_or_else(|| "—".to_string());
     let _ = writeln!(
         out,
-        "| **Overall** | | **{}**, mean over tasks {} | [{}, {}] | {} | {} | {} |",
+        "| **Overall** | | **{}**, mean over tasks {} | [{}, {}] | {paper} | {} | {} |",
         frac(o.successes, o.trials),
         pct(s.mean_task_rate),
         pct(o.ci_low),
         pct(o.ci_high),
-        frac(ps, pn),
         ade_md(o.ade_cm, o.fde_cm),
         failures_md(&s.failures)
     );
@@ -174,6 +173,12 @@ pub fn table_markdown(s: &Summary, title: &str, marks: &[Mark]) -> String {
         }
     }
     out
+}
+
+/// The paper's pooled figure over the run's counted tasks (not its n/a ones), which the
+/// **Overall** row is set beside; `None` when the paper lacks one of them.
+fn paper_overall(s: &Summary) -> Option<(u32, u32)> {
+    paper_pooled(s.tasks.iter().filter(|t| !s.na_tasks.contains(&t.task)).map(|t| t.task.as_str()))
 }
 
 /// ADE / FDE in cm, or — without predictions.
@@ -232,7 +237,7 @@ pub fn table_csv(s: &Summary) -> String {
         let _ = writeln!(out, "{},{},{},{rest}", csv_field(task), csv_field(&object), csv_field(&action));
     }
     let o = &s.overall;
-    let (ps, pn) = paper_total();
+    let (ps, pn) = paper_overall(s).map(|(ps, pn)| (ps.to_string(), pn.to_string())).unwrap_or_default();
     let _ = writeln!(
         out,
         "overall,,,{},{},{:.4},{:.4},{:.4},{ps},{pn},{},{},{},{},{},{},{}",
@@ -295,12 +300,13 @@ mod tests {
         assert_eq!(lines[5], "|  | putdown | 7/10 (70%) | [40%, 89%] | 9/10 (90%) | 0.45 / 0.90 | ik_failure×2, timeout×1 |");
         assert_eq!(lines[6], "| Clothes | fold† | 10/10 (100%) | [72%, 100%] | 8/10 (80%) | 0.45 / 0.90 | — |");
         assert_eq!(lines[7], "| Safe | open | n/a | — | 9/10 (90%) | — | — |");
-        // 26/30 pooled; the mean over tasks is (0.9 + 0.7 + 1.0) / 3.
+        // 26/30 pooled; the mean over tasks is (0.9 + 0.7 + 1.0) / 3. Beside it the paper over the
+        // same counted tasks, 27/30 (regression: the paper's 146/180 over all 18 stood there).
         let (lo, hi) = (s.overall.ci_low, s.overall.ci_high);
         assert_eq!(
             lines[8],
             format!(
-                "| **Overall** | | **26/30 (87%)**, mean over tasks 87% | [{}, {}] | 146/180 (81%) | 0.45 / 0.90 | ik_failure×2, timeout×2 |",
+                "| **Overall** | | **26/30 (87%)**, mean over tasks 87% | [{}, {}] | 27/30 (90%) | 0.45 / 0.90 | ik_failure×2, timeout×2 |",
                 pct(lo),
                 pct(hi)
             )
@@ -352,7 +358,8 @@ mod tests {
         assert!(lines[3].ends_with(",8,10,true,,0.4500,0.9000,,0,0"));
         assert_eq!(lines[4], "safe-open,Safe,open,0,0,,,,9,10,false,n/a,,,,0,0");
         assert!(lines[5].starts_with("overall,,,30,26,0.8667,"));
-        assert!(lines[5].ends_with(",146,180,true,ik_failure:2;timeout:2,0.4500,0.9000,,0,0"));
+        // The paper over the same three counted tasks (the n/a safe-open left out): 27/30.
+        assert!(lines[5].ends_with(",27,30,true,ik_failure:2;timeout:2,0.4500,0.9000,,0,0"));
         assert_eq!(lines.len(), 6);
         for l in &lines {
             assert_eq!(l.split(',').count(), 17, "{l}");
@@ -365,9 +372,12 @@ mod tests {
         let md = table_markdown(&s, "t", &[]);
         assert!(md.contains("| kettle | pour | 0/1 (0%) | [0%, 79%] | — | 0.00 / 0.00 | model_error×1 |"));
         assert!(md.contains("model_error in 1 episode(s)"));
+        // The paper has no kettle-pour: no pooled figure beside the run's.
+        assert!(md.lines().any(|l| l.starts_with("| **Overall** |") && l.contains("] | — |")), "{md}");
         assert!(!md.contains(ASSISTED_NOTE));
         let csv = table_csv(&s);
         assert!(csv.contains("kettle-pour,kettle,pour,1,0,0.0000,0.0000,0.7935,,,false,model_error:1,0.0000,0.0000,,1,0"));
+        assert!(csv.contains("\noverall,,,1,0,0.0000,0.0000,0.7935,,,false,"), "{csv}");
         assert_eq!(csv_field("a,b"), "\"a,b\"");
         // grasp_disturbed is the harness's fault: a failure in the rates, a note and a column apart.
         let s = summarize(&[rec("toycar-putdown", 0, Some(GraspDisturbed)), rec("toycar-putdown", 1, None)], &[]);
