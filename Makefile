@@ -35,12 +35,12 @@ venv: $(VENV)/.installed
 
 # --no-deps: the lock pins every transitive package; the resolver would otherwise downgrade numpy
 # for robosuite's mink pin (docs/backends.md). Then the Python API (python/, docs/python.md),
-# editable, so the venv's `import flowbench` is the checkout's; pip builds it with setuptools from
-# PyPI (the venv's own setuptools cannot build a wheel).
+# editable, so the venv's `import flowbench` is the checkout's; built with the lock's flit_core
+# (no build isolation: nothing more from PyPI), which writes nothing into the checkout.
 $(VENV)/.installed: requirements.lock python/pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install -q --disable-pip-version-check --no-deps -r requirements.lock
-	$(VENV)/bin/pip install -q --disable-pip-version-check --no-deps -e ./python
+	$(VENV)/bin/pip install -q --disable-pip-version-check --no-deps --no-build-isolation -e ./python
 	touch $@
 
 build:

@@ -1,6 +1,6 @@
 //! What Ctrl-C prints: a run stopped by SIGINT keeps every episode already recorded (each is
-//! flushed as it ends), so the handler only says how to continue, then exits 130 as a shell
-//! expects. The workers are in the terminal's process group and get the signal themselves.
+//! flushed as it ends), so the handler only removes the run's lock file, says how to continue,
+//! then exits 130 as a shell expects. The workers are in the terminal's process group and get the signal themselves.
 
 use std::path::Path;
 use std::sync::atomic::{AtomicPtr, AtomicUsize, Ordering};
@@ -25,6 +25,8 @@ pub fn on_interrupt(message: String) {
 }
 
 extern "C" fn interrupted(_: libc::c_int) {
+    // `_exit` runs no destructor: the run's lock file is removed here (the kernel drops the lock).
+    flowbench::results::store::unlink_held_lock();
     let (ptr, len) = (MESSAGE.load(Ordering::SeqCst), MESSAGE_LEN.load(Ordering::SeqCst));
     // SAFETY: ptr and len describe the leaked message (len 0 while it is being replaced).
     unsafe {

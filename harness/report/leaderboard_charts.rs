@@ -50,13 +50,35 @@ struct Bar {
     ci: (f64, f64),
 }
 
-/// A name cut to `max` characters (with …), so a long plugin path does not push the chart away.
-fn short(s: &str, max: usize) -> String {
-    if s.chars().count() <= max {
-        s.to_string()
-    } else {
-        s.chars().take(max - 1).collect::<String>() + "…"
+/// A label broken into lines of at most `max` characters at spaces, never inside a word (a word
+/// longer than `max`, a plugin path, has a line of its own): a label is never cut short, so two
+/// runs that differ only at the end of a long name stay told apart.
+fn wrap(s: &str, max: usize) -> Vec<String> {
+    let mut lines: Vec<String> = Vec::new();
+    for word in s.split(' ') {
+        match lines.last_mut() {
+            Some(line) if line.chars().count() + 1 + word.chars().count() <= max => {
+                line.push(' ');
+                line.push_str(word);
+            }
+            _ => lines.push(word.to_string()),
+        }
     }
+    lines
+}
+
+/// Vertical distance between a label's lines.
+const LINE_H: f64 = 14.0;
+
+/// An SVG `<text>` of `lines` (escaped), its first baseline at `y`, each next one a line below.
+fn text_lines(class: &str, x: f64, y: f64, anchor: &str, lines: &[String]) -> String {
+    let mut out = format!("<text class=\"{class}\" x=\"{x:.1}\" y=\"{y:.1}\" text-anchor=\"{anchor}\">");
+    for (i, line) in lines.iter().enumerate() {
+        let dy = if i == 0 { 0.0 } else { LINE_H };
+        let _ = write!(out, "<tspan x=\"{x:.1}\" dy=\"{dy}\">{}</tspan>", html_escape(line));
+    }
+    out.push_str("</text>");
+    out
 }
 
 /// A row's label: `rank. name`, or `— name` for an unranked one.
@@ -96,35 +118,39 @@ const COUNT_W: f64 = 80.0;
 const ROW_H: f64 = 26.0;
 const AXIS_H: f64 = 40.0;
 
+/// Characters of a success-chart label's line, about what its column holds.
+const LABEL_CHARS: usize = 42;
+
 /// The success chart: one row per run (then the paper's pooled row when it covers the group's
-/// tasks), a bar to the pooled rate and the 95% Wilson interval as whiskers.
+/// tasks), a bar to the pooled rate and the 95% Wilson interval as whiskers. A long label takes
+/// more lines and its row grows to hold them.
 pub fn success_chart_svg(g: &Group) -> String {
     let rows = bars(g);
-    let height = 20.0 + ROW_H * rows.len() as f64 + AXIS_H;
+    let labels: Vec<Vec<String>> = rows.iter().map(|b| wrap(&b.label, LABEL_CHARS)).collect();
+    let row_h: Vec<f64> = labels.iter().map(|l| ROW_H + LINE_H * (l.len() - 1) as f64).collect();
+    let bottom = 20.0 + row_h.iter().sum::<f64>();
+    let height = bottom + AXIS_H;
     let x = |p: f64| LABEL_W + p * (CHART_W - LABEL_W - COUNT_W);
     let mut s = String::new();
     let _ = write!(
         s,
         "<svg class=\"chart success-chart\" xmlns=\"http://www.w3.org/2000/svg\" width=\"{CHART_W}\" height=\"{height}\" viewBox=\"0 0 {CHART_W} {height}\" role=\"img\" aria-label=\"success with 95% Wilson intervals\">"
     );
-    let bottom = 20.0 + ROW_H * rows.len() as f64;
     for tick in (0..=100).step_by(20) {
         let tx = x(f64::from(tick) / 100.0);
         let _ = write!(s, "<line class=\"grid\" x1=\"{tx:.1}\" y1=\"10\" x2=\"{tx:.1}\" y2=\"{bottom:.1}\"/><text class=\"tick\" x=\"{tx:.1}\" y=\"{:.1}\" text-anchor=\"middle\">{tick}%</text>", bottom + 16.0);
     }
     let _ = write!(s, "<text class=\"axis-title\" x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\">success, pooled over the group's tasks (95% Wilson interval)</text>", x(0.5), bottom + 34.0);
-    for (i, b) in rows.iter().enumerate() {
-        let y = 20.0 + ROW_H * (i as f64 + 0.5);
+    let mut top = 20.0;
+    for ((b, label), h) in rows.iter().zip(&labels).zip(&row_h) {
+        let y = top + h / 2.0;
+        top += h;
         let tip = format!("{}: {}/{} ({}), 95% CI [{}, {}]", b.label, b.successes, b.trials, pct(b.rate), pct(b.ci.0), pct(b.ci.1));
         let _ =
             write!(s, "<g class=\"bar {}\" data-label=\"{}\"><title>{}</title>", b.kind.class(), html_escape(&b.label), html_escape(&tip));
-        let _ = write!(
-            s,
-            "<text class=\"label\" x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"end\">{}</text>",
-            LABEL_W - 8.0,
-            y + 4.0,
-            html_escape(&short(&b.label, 42))
-        );
+        // The lines centred on the bar.
+        let first = y + 4.0 - LINE_H * (label.len() - 1) as f64 / 2.0;
+        s.push_str(&text_lines("label", LABEL_W - 8.0, first, "end", label));
         let _ = write!(s, "<rect x=\"{:.1}\" y=\"{:.1}\" width=\"{:.1}\" height=\"12\"/>", x(0.0), y - 6.0, x(b.rate) - x(0.0));
         let (lo, hi) = (x(b.ci.0), x(b.ci.1));
         let _ = write!(
@@ -220,17 +246,30 @@ pub fn ade_scatter_svg(g: &Group) -> String {
             px + 4.0
         );
         let _ = write!(s, "<circle cx=\"{px:.1}\" cy=\"{py:.1}\" r=\"5\"/>");
-        // A label right of its point, or left of it in the plot's right third, so it stays inside.
-        let (lx, anchor) = if px > l + (CHART_W - l - r) * 0.66 { (px - 8.0, "end") } else { (px + 8.0, "start") };
-        let _ = write!(
-            s,
-            "<text class=\"label\" x=\"{lx:.1}\" y=\"{:.1}\" text-anchor=\"{anchor}\">{}</text></g>",
-            py - 6.0,
-            html_escape(&short(&row_label(e), 28))
-        );
+        let label = wrap(&row_label(e), SCATTER_CHARS);
+        let (lx, ly, anchor) = scatter_label_at(px, py, &label);
+        s.push_str(&text_lines("label", lx, ly, anchor, &label));
+        s.push_str("</g>");
     }
     s.push_str("</svg>");
     s
+}
+
+/// Characters of a scatter label's line.
+const SCATTER_CHARS: usize = 28;
+/// About the width of a character of the charts' 12 px sans-serif, to keep a label inside.
+const CHAR_W: f64 = 6.5;
+
+/// Where a point's label goes, as (x, first baseline, anchor): right of the point, or left of it
+/// when it would run past the chart's right edge; above it, or below when its lines would rise
+/// past the chart's top (the oracle's point, at 0 cm and 100 %, sits in the top-left corner).
+fn scatter_label_at(px: f64, py: f64, lines: &[String]) -> (f64, f64, &'static str) {
+    let width = lines.iter().map(|l| l.chars().count()).max().unwrap_or(0) as f64 * CHAR_W;
+    let (lx, anchor) = if px + 8.0 + width > CHART_W { (px - 8.0, "end") } else { (px + 8.0, "start") };
+    let above = py - 6.0 - LINE_H * (lines.len() - 1) as f64;
+    // A baseline 12 px down leaves the glyphs above it inside the chart.
+    let ly = if above < 12.0 { py + 18.0 } else { above };
+    (lx, ly, anchor)
 }
 
 /// `2`, `0.5`, `2.5`: a tick's number without trailing zeros.
@@ -276,7 +315,7 @@ pub fn heatmap_html(g: &Group) -> String {
     }
     s.push_str("</tr></thead><tbody>\n");
     for e in &g.entries {
-        let _ = write!(s, "<tr class=\"{}\"><td class=\"model\">{}</td>", Kind::of(e).class(), html_escape(&short(&row_label(e), 48)));
+        let _ = write!(s, "<tr class=\"{}\"><td class=\"model\">{}</td>", Kind::of(e).class(), html_escape(&row_label(e)));
         for t in &tasks {
             match e.summary.tasks.iter().find(|x| x.task == *t) {
                 Some(x) => s.push_str(&heat_cell(t, x.successes, x.trials)),
@@ -314,6 +353,42 @@ mod tests {
         assert_eq!(heat_colour(0.0), ("#f7fbff".to_string(), "#111"));
         assert_eq!(heat_colour(1.0), ("#08306b".to_string(), "#fff"));
         assert_eq!(heat_colour(0.5).0, "#6baed6");
-        assert_eq!(short("abcdef", 4), "abc…");
+    }
+
+    /// Regression: labels were cut with "…" (two runs differing at the end of a long name looked
+    /// alike), and the oracle's label, at the scatter's top-left corner, rose past the chart.
+    #[test]
+    fn labels_wrap_whole_and_stay_inside_the_chart() {
+        let name = "1. ScaleFlow-style baseline (full weights, trained in simulation)";
+        let lines = wrap(name, LABEL_CHARS);
+        assert_eq!(lines, ["1. ScaleFlow-style baseline (full weights,", "trained in simulation)"]);
+        assert_eq!(lines.join(" "), name);
+        assert_eq!(wrap("python:/a/very/long/path/to/a/plugin.py:Model x", 10), ["python:/a/very/long/path/to/a/plugin.py:Model", "x"]);
+        // The corner point (ADE 0, success 100 %): the label goes below the point, not off the top.
+        let (l, _, t, _) = PAD;
+        let oracle = wrap("— oracle (simulator ground truth)", SCATTER_CHARS);
+        let (lx, ly, anchor) = scatter_label_at(l, t, &oracle);
+        assert!(ly - 12.0 >= 0.0 && anchor == "start" && lx > l, "{lx} {ly} {anchor}");
+        // At the right edge it is drawn leftwards, at mid-height above the point.
+        let (lx, ly, anchor) = scatter_label_at(CHART_W - 30.0, 200.0, &oracle);
+        assert!(anchor == "end" && lx < CHART_W - 30.0 && ly < 200.0, "{lx} {ly} {anchor}");
+    }
+
+    #[test]
+    fn the_success_chart_holds_each_label_whole() {
+        use crate::report::leaderboard::tests::{entry, group};
+        let long = "a model whose name is long enough to take two lines of the chart labels";
+        let g = group(&["safe-open"], vec![entry(long, 5, false), entry("short", 6, false)]);
+        let svg = success_chart_svg(&g);
+        assert!(!svg.contains('…'), "{svg}");
+        let shown: Vec<String> = svg
+            .split("<text class=\"label\"")
+            .skip(1)
+            .map(|t| {
+                let lines = t.split("</text>").next().unwrap().split("</tspan>").filter_map(|p| p.rsplit("\">").next());
+                lines.filter(|l| !l.is_empty()).collect::<Vec<_>>().join(" ")
+            })
+            .collect();
+        assert!(shown.iter().any(|l| l.ends_with(long)), "{shown:?}");
     }
 }

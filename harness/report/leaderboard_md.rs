@@ -11,6 +11,7 @@ use crate::report::markdown::{md_code, md_text};
 use crate::report::marks::marked;
 use crate::report::model_notes::{is_web_link, params_text};
 use crate::report::table::pct;
+use crate::spec::words::count;
 
 /// Text from results in a Markdown cell or line: nothing in it is markup (`report::markdown`).
 pub fn md_cell(s: &str) -> String {
@@ -104,14 +105,14 @@ fn videos_md(out: &mut String, g: &Group) {
 }
 
 /// Where and how each run of a group was made, one line per run.
-fn provenance_md(out: &mut String, g: &Group) {
+pub(crate) fn provenance_md(out: &mut String, g: &Group) {
     out.push_str("\nProvenance:\n\n");
     for e in &g.entries {
         let p = &e.provenance;
         let pkgs: Vec<String> = p.packages.iter().map(|(k, v)| format!("{k} {v}")).collect();
         let _ = writeln!(
             out,
-            "- {}: model {}; {}; flowbench {} (git {}{}); {}; config {}; tasks sha256 {}; base seed {}, {} trials per task; started {}",
+            "- {}: model {}; {}; flowbench {} (git {}{}); {}; config {}; tasks sha256 {}; base seed {}, {} per task; started {}",
             marked(&md_cell(e.display_name()), &e.marks),
             md_code(&e.model),
             md_code(&e.dir.display().to_string()),
@@ -122,7 +123,7 @@ fn provenance_md(out: &mut String, g: &Group) {
             md_cell(&p.config_hash),
             md_cell(&tasks_sha(p)),
             p.base_seed,
-            p.trials,
+            count(p.trials, "trial"),
             md_cell(&p.started_at)
         );
     }

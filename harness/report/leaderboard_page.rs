@@ -13,6 +13,7 @@ use crate::report::marks::{marked, Mark};
 use crate::report::model_notes::{is_web_link, params_text};
 use crate::report::paper::paper_row;
 use crate::report::table::{pct, ASSISTED_NOTE};
+use crate::spec::words::count;
 
 /// What every board says first.
 pub(crate) const INTRO: &str = "Runs are ranked only against runs evaluated the same way: the same resolved config (with the task \
@@ -84,11 +85,11 @@ pub(crate) fn video_text(v: &VideoLink) -> String {
 pub(crate) fn group_title(g: &Group) -> String {
     let trials: Vec<u32> = g.task_set.iter().map(|(_, n)| *n).collect();
     let per_task = if trials.iter().all(|n| Some(n) == trials.first()) {
-        format!("{} trials per task", trials.first().unwrap_or(&0))
+        format!("{} per task", count(*trials.first().unwrap_or(&0), "trial"))
     } else {
         "mixed trials".into()
     };
-    let tasks = if g.task_set.len() == 1 { "1 task".to_string() } else { format!("{} tasks", g.task_set.len()) };
+    let tasks = count(g.task_set.len() as u64, "task");
     format!("Runs on {}, {tasks}, {per_task}, evaluation config {}", g.backend, g.eval_hash)
 }
 
@@ -334,7 +335,7 @@ fn provenance_html(out: &mut String, g: &Group, e: &Entry) {
         format!("tasks sha256 {}", html_escape(&tasks_sha(p))),
         format!("packages: {}", html_escape(&p.packages.iter().map(|(k, v)| format!("{k} {v}")).collect::<Vec<_>>().join(", "))),
         format!("config hash {}, evaluation hash {}", html_escape(&p.config_hash), html_escape(&g.eval_hash)),
-        format!("base seed {}, {} trials per task, started {}", p.base_seed, p.trials, html_escape(&p.started_at)),
+        format!("base seed {}, {} per task, started {}", p.base_seed, count(p.trials, "trial"), html_escape(&p.started_at)),
         format!("CPU: {}", html_escape(if p.cpu.is_empty() { "—" } else { &p.cpu })),
     ];
     let seeds: Vec<String> = e
@@ -352,6 +353,22 @@ fn provenance_html(out: &mut String, g: &Group, e: &Entry) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Regression: a one-trial group's title said "1 trials per task".
+    #[test]
+    fn counts_in_the_title_and_the_provenance_agree_with_their_number() {
+        let mut one = crate::report::leaderboard::tests::entry("m", 1, false);
+        one.provenance.trials = 1;
+        let mut g = crate::report::leaderboard::tests::group(&["safe-open"], vec![one]);
+        g.task_set[0].1 = 1;
+        assert!(group_title(&g).contains("on mujoco, 1 task, 1 trial per task,"), "{}", group_title(&g));
+        let mut html = String::new();
+        provenance_html(&mut html, &g, &g.entries[0]);
+        assert!(html.contains("base seed 0, 1 trial per task,"), "{html}");
+        let mut md = String::new();
+        crate::report::leaderboard_md::provenance_md(&mut md, &g);
+        assert!(md.contains("1 trial per task;") && !md.contains("trials per task"), "{md}");
+    }
 
     #[test]
     fn the_page_has_the_figures_the_badges_and_the_skipped_folders() {

@@ -6,6 +6,7 @@ use std::collections::BTreeSet;
 use std::fs::{File, OpenOptions};
 use std::io::{BufRead, BufReader, Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicPtr, Ordering};
 
 use serde::Deserialize;
 
@@ -50,18 +51,44 @@ pub struct Store {
 
 /// `run.lock`, flock-ed for the store's life: one writer per run directory. The kernel drops
 /// the lock with its process, so a killed run never leaves it stale; a run that ends removes
-/// the file as well.
+/// the file as well, and so does one stopped by Ctrl-C ([`unlink_held_lock`]).
 struct RunLock {
     path: PathBuf,
     _file: File,
+    /// This lock's path in [`HELD`], as an address (a pointer would make the store `!Send`).
+    held: usize,
+}
+
+/// The path of the lock this process holds, as a C string, for the interrupt handler, which
+/// exits without running destructors; null when it holds none. Each path is leaked: the handler
+/// may be reading one when its lock is dropped (a few bytes a run).
+static HELD: AtomicPtr<libc::c_char> = AtomicPtr::new(std::ptr::null_mut());
+
+/// Removes the run lock this process holds, if any. Async-signal-safe (an atomic load and
+/// `unlink`): for a SIGINT handler that then `_exit`s, so Ctrl-C leaves no `run.lock` behind.
+pub fn unlink_held_lock() {
+    let path = HELD.load(Ordering::SeqCst);
+    if !path.is_null() {
+        // SAFETY: a NUL-terminated path leaked by `lock`, never freed.
+        unsafe { libc::unlink(path) };
+    }
 }
 
 impl Drop for RunLock {
     fn drop(&mut self) {
+        let _ = HELD.compare_exchange(self.held as *mut libc::c_char, std::ptr::null_mut(), Ordering::SeqCst, Ordering::SeqCst);
         // Unlinked while still held: a flowbench that opens the old file now fails to lock it
         // or, once it is closed, sees it is no longer the path's (`lock`), and tries again.
         let _ = std::fs::remove_file(&self.path);
     }
+}
+
+/// The lock on `path`, made known to [`unlink_held_lock`].
+fn held(path: PathBuf, file: File) -> RunLock {
+    use std::os::unix::ffi::OsStrExt;
+    let c = std::ffi::CString::new(path.as_os_str().as_bytes()).map(std::ffi::CString::into_raw).unwrap_or(std::ptr::null_mut());
+    HELD.store(c, Ordering::SeqCst);
+    RunLock { path, _file: file, held: c as usize }
 }
 
 fn lock(dir: &Path) -> Result<RunLock, StoreError> {
@@ -74,10 +101,10 @@ fn lock(dir: &Path) -> Result<RunLock, StoreError> {
         if unsafe { libc::flock(f.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) } != 0 {
             return Err(StoreError::Busy { path: dir.to_path_buf() });
         }
-        let held = f.metadata().map_err(write_err(&path))?;
+        let meta = f.metadata().map_err(write_err(&path))?;
         // The file a finishing run removed between our open and our lock: lock the new one.
         match std::fs::metadata(&path) {
-            Ok(now) if (now.dev(), now.ino()) == (held.dev(), held.ino()) => return Ok(RunLock { path, _file: f }),
+            Ok(now) if (now.dev(), now.ino()) == (meta.dev(), meta.ino()) => return Ok(held(path, f)),
             _ => continue,
         }
     }

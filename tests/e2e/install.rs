@@ -160,6 +160,36 @@ fn a_script_scores_a_model_object_it_holds_through_the_python_api() {
     assert_eq!(listening, format!("listening tcp:0100007F:{port:04X}"), "{stdout}");
 }
 
+const REFUSED: &str = r#"
+import os
+import numpy as np
+import flowbench
+
+class Still:
+    def predict(self, scene, query, instruction, horizon, rng):
+        return np.repeat(query[:, None, :], horizon + 1, axis=1)
+
+try:
+    flowbench.evaluate(Still(), tasks=["safe-opne"], trials=1, out="never", quiet=True)
+except flowbench.RunError as e:
+    print("refused", e.run_dir, os.path.exists("never"))
+    print("message", e)
+"#;
+
+/// Regression: a run refused before it started raised a `RunError` naming a run folder that was
+/// never made.
+#[test]
+fn a_run_refused_before_it_starts_names_no_folder() {
+    let dir = scratch("install-python-refused");
+    std::fs::write(dir.join("refused.py"), REFUSED).unwrap();
+    let out = crate::util::api_script(&dir, "refused.py").output().expect("the script runs");
+    let (stdout, stderr) = (String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success(), "{stderr}{stdout}");
+    assert!(stdout.contains("refused None False"), "{stdout}");
+    let message = stdout.lines().find(|l| l.starts_with("message ")).unwrap_or_else(|| panic!("{stdout}"));
+    assert!(message.contains("safe-opne") && message.contains("nothing was recorded") && !message.contains("never"), "{message}");
+}
+
 const INTERRUPTIBLE: &str = r#"
 import sys
 import numpy as np
@@ -238,4 +268,45 @@ fn ctrl_c_in_the_python_api_stops_the_run_and_the_same_call_resumes_it() {
     assert!(stderr.contains(&format!("({kept} already recorded")), "resumed, not rerun: {stderr}");
     let trials: Vec<u32> = crate::util::run_episodes(&dir.join("run")).iter().map(|r| r.trial).collect();
     assert_eq!(trials, [0, 1, 2]);
+}
+
+/// Every file under `dir` but Python's byte-code caches, relative to it, sorted.
+fn files_under(dir: &Path) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for entry in std::fs::read_dir(&d).unwrap() {
+            let path = entry.unwrap().path();
+            if path.file_name().is_some_and(|n| n == "__pycache__") {
+                continue;
+            }
+            if path.is_dir() {
+                stack.push(path.clone());
+            }
+            out.push(path.strip_prefix(dir).unwrap().display().to_string());
+        }
+    }
+    out.sort();
+    out
+}
+
+/// Regression: `pip install ./python` built with setuptools, which wrote `python/build/` and an
+/// egg-info into the checkout. With flit_core (the venv's, from requirements.lock: no index is
+/// asked) the package is installed and the checkout's `python/` is as it was.
+#[test]
+fn pip_install_of_the_python_api_writes_nothing_into_the_checkout() {
+    let target = scratch("install-pip").join("site");
+    let python = root().join("python");
+    let before = files_under(&python);
+    let out = Command::new(venv_python())
+        .args(["-m", "pip", "install", "-q", "--disable-pip-version-check", "--no-deps", "--no-build-isolation", "--no-index", "--target"])
+        .arg(&target)
+        .arg(&python)
+        .output()
+        .expect("pip runs");
+    let said = String::from_utf8_lossy(&out.stderr);
+    let hint = if said.contains("flit_core") { "the venv lacks requirements.lock's flit-core: `make venv` installs it\n" } else { "" };
+    assert!(out.status.success(), "{hint}{said}{}", String::from_utf8_lossy(&out.stdout));
+    assert!(target.join("flowbench/_observe.py").is_file(), "the package is installed");
+    assert_eq!(files_under(&python), before, "pip wrote into {}", python.display());
 }

@@ -170,12 +170,15 @@ fn ctrl_c_says_how_to_resume() {
     while !dir.join("config.json").exists() && Instant::now() < until {
         std::thread::sleep(Duration::from_millis(50));
     }
+    assert!(dir.join("run.lock").exists(), "the run holds its lock");
     // SAFETY: a signal to the child this test started.
     assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
     let out = child.wait_with_output().unwrap();
     let text = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(130), "{text}");
     assert!(text.contains(&format!("run --resume {}", dir.display())), "{text}");
+    // Regression: the handler exits without destructors, and run.lock outlived the run.
+    assert!(!dir.join("run.lock").exists(), "Ctrl-C left run.lock behind");
 }
 
 #[test]

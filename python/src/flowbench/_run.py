@@ -23,7 +23,8 @@ from ._results import load
 
 
 class RunError(RuntimeError):
-    """The flowbench binary exited with an error; ``run_dir`` holds what it recorded."""
+    """The flowbench binary exited with an error; ``run_dir`` holds what it recorded, or is None
+    when it failed before making the run's folder."""
 
     def __init__(self, message, run_dir):
         super().__init__(message)
@@ -197,5 +198,8 @@ def evaluate(model, tasks=None, trials=None, backend=None, *, seed=None, jobs=No
             t.join()
     if code != 0:
         said = next((line.strip() for line in reversed(last_err) if line.startswith("error:")), f"exit status {code}")
+        # A run refused before it started (a bad flag, an unknown task) made no folder to name.
+        if not (out / "config.json").is_file():
+            raise RunError(f"flowbench run failed ({said}); nothing was recorded", None)
         raise RunError(f"flowbench run failed ({said}); its folder is {out}", out)
     return load(out)
