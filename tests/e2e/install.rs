@@ -326,6 +326,8 @@ fn two_evaluate_runs_of_one_model_are_one_model_on_the_leaderboard() {
     assert!(rows.iter().all(|r| r.starts_with("| 1 | the still model ") && r.contains(" | 0/1 (0%) | ")), "{board}");
     assert_eq!(board.matches("model `Still`").count(), 2, "{board}");
     assert!(!board.contains("server:"), "{board}");
+}
+
 /// Every file under `dir` but Python's byte-code caches, relative to it, sorted.
 fn files_under(dir: &Path) -> Vec<String> {
     let mut out = Vec::new();
