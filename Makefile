@@ -10,7 +10,7 @@ MESA_VERSION := 25.0.7-2~bpo12+1
 BACKPORTS_SOURCES := /etc/apt/sources.list.d/flowbench-bookworm-backports.sources
 export PYO3_PYTHON := $(shell command -v $(PYTHON))
 
-.PHONY: setup apt venv own-venv build build-tests install bench perf soak test test-unit test-e2e test-models fuzz gate leaderboard docs dataset dataset-closed-loop train-venv train ablation sim-vs-real controllers clean-venv
+.PHONY: setup apt venv own-venv build build-tests install bench perf soak test test-unit test-e2e test-models fuzz gate leaderboard docs dataset dataset-closed-loop train-venv train data-scale-train ablation sim-vs-real controllers clean-venv
 
 setup: apt venv build
 
@@ -202,6 +202,19 @@ train: train-venv
 	  (cd models && OPENBLAS_NUM_THREADS=1 ../$(TRAIN_VENV)/bin/python -m scaleflow.train --data ../$(DATASET_DIR) \
 	    --out scaleflow/weights/$$v --variant $$v --steps $(TRAIN_STEPS) --eval-every 500 --seed 0 \
 	    $(if $(TRAIN_STOP_AFTER),--stop-after $(TRAIN_STOP_AFTER))) || exit 1; \
+	done
+
+# The data-scale study's trainings (results/data-scale/): the full recipe on the first 504 and
+# 2,016 of the reference dataset's 8,064 training clips (1/16 and 1/4; the shards interleave the
+# tasks scene by scene, so every subset holds each task's clips alike) at the full model's budget
+# and seed; all 8,064 is weights/full. Each resumes from its checkpoint; TRAIN_STOP_AFTER as above.
+DATA_SCALE_CLIPS := 504 2016
+data-scale-train: train-venv
+	@[ -f $(DATASET_DIR)/manifest.json ] || $(MAKE) dataset
+	for n in $(DATA_SCALE_CLIPS); do \
+	  (cd models && OPENBLAS_NUM_THREADS=1 ../$(TRAIN_VENV)/bin/python -m scaleflow.train --data ../$(DATASET_DIR) \
+	    --out scaleflow/weights/data-scale/clips-$$n --variant full --train-clips $$n --steps $(TRAIN_STEPS) \
+	    --eval-every 500 --seed 0 $(if $(TRAIN_STOP_AFTER),--stop-after $(TRAIN_STOP_AFTER))) || exit 1; \
 	done
 
 # The baseline on the paper's tasks (MuJoCo 18 × 10 beside the leaderboard's runs, SAPIEN 17 × 10),
