@@ -58,6 +58,8 @@ mod perf;
 mod plugins;
 #[path = "e2e/putdown.rs"]
 mod putdown;
+#[path = "e2e/rank.rs"]
+mod rank;
 #[path = "e2e/ray.rs"]
 mod ray;
 #[path = "e2e/reachability.rs"]

@@ -66,7 +66,8 @@ enum Command {
     Sweep(sweep::SweepArgs),
     /// Exit 1 when the run's success is significantly lower than the baseline's, overall or on any task (Holm), one-sided α = 0.05.
     Gate(gate::GateArgs),
-    /// Write leaderboard.md and a sortable, self-contained leaderboard.html from finished runs.
+    /// Write leaderboard.md and a sortable, self-contained leaderboard.html from finished runs;
+    /// with --rank RUN, rank RUN against them on its own episodes, paired (rank.md, rank.csv).
     Leaderboard(leaderboard::LeaderboardArgs),
     /// What a model is handed at one episode's first model call (the cloud, the query points, the
     /// instruction, the camera and the images), and the oracle's flow for it, as an npz.

@@ -10,7 +10,8 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use serde_json::Value;
 
-use flowbench::config::{config_diff, config_hash, load_config, recorded_before_native_osc, Config, RENAMED_OSC, TASK_DEFINITIONS_KEY};
+use flowbench::config::selection::selection_diff;
+use flowbench::config::{config_diff, config_hash, load_config, recorded_before_native_osc, Config, RENAMED_OSC};
 use flowbench::report::reproduce::{clip, compare_episodes, counts_text, match_line, overall, Tolerance};
 use flowbench::report::run_summary::{read_run, RunDir};
 use flowbench::results::provenance::tasks_sha256;
@@ -104,9 +105,6 @@ fn rerun_now(args: &ReproduceArgs, committed: &RunDir, recorded_cfg: &Config, sa
     Ok((rerun, out, Some(plan.task_ids.clone()), plan.cfg.run.trials))
 }
 
-/// The keys a rerun may set apart from the committed run's config: which part of it ran.
-const RERUN_SELECTION: [&str; 2] = ["run.trials", "run.tasks"];
-
 /// A finished rerun in `dir`: its config must be the committed run's but for its tasks and trials,
 /// and the comparison covers what it ran (narrowed by `--tasks` and `--trials`).
 fn given_rerun(dir: &Path, args: &ReproduceArgs, saved: &Path) -> Result<Rerun> {
@@ -115,13 +113,9 @@ fn given_rerun(dir: &Path, args: &ReproduceArgs, saved: &Path) -> Result<Rerun> 
         serde_json::from_str(&text).with_context(|| format!("{} is not JSON", path.display()))
     };
     let theirs = dir.join("config.json");
-    let (mut committed_cfg, mut rerun_cfg) = (read_json(saved)?, read_json(&theirs)?);
+    let (committed_cfg, rerun_cfg) = (read_json(saved)?, read_json(&theirs)?);
     // A rerun of some tasks records only their definitions: each must be the committed one.
-    let (ours, ran) = (take_definitions(&mut committed_cfg), take_definitions(&mut rerun_cfg));
-    let mut diff = definitions_diff(&ours, &ran);
-    diff.extend(
-        config_diff(&committed_cfg, &rerun_cfg).into_iter().filter(|d| !RERUN_SELECTION.iter().any(|k| d.starts_with(&format!("{k}:")))),
-    );
+    let diff = selection_diff(&committed_cfg, &rerun_cfg);
     if !diff.is_empty() {
         let shown: Vec<String> = diff.iter().map(|d| clip(d, 120)).collect();
         bail!("--rerun {}: not a rerun of {}, its config differs ({})", dir.display(), saved.display(), shown.join(", "));
@@ -135,44 +129,6 @@ fn given_rerun(dir: &Path, args: &ReproduceArgs, saved: &Path) -> Result<Rerun> 
     let trials = args.trials.map_or(ran_trials, |n| n.min(ran_trials));
     let rerun = read_episodes(&dir.join("episodes.jsonl"))?;
     Ok((rerun, dir.to_path_buf(), tasks, trials))
-}
-
-/// The task definitions a config.json records, taken out of it (`Null` when it has none).
-fn take_definitions(config: &mut Value) -> Value {
-    config.as_object_mut().and_then(|c| c.remove(TASK_DEFINITIONS_KEY)).unwrap_or(Value::Null)
-}
-
-/// How a rerun's task definitions differ from the committed ones: every task, object and scene
-/// the rerun defines must be the committed entry of that id; the rerun may define fewer.
-fn definitions_diff(committed: &Value, rerun: &Value) -> Vec<String> {
-    let (Some(ours), Some(ran)) = (committed.as_object(), rerun.as_object()) else {
-        let has = |v: &Value| if v.is_null() { "none" } else { "some" };
-        return if committed == rerun {
-            Vec::new()
-        } else {
-            vec![format!("{TASK_DEFINITIONS_KEY}: {} recorded → {}", has(committed), has(rerun))]
-        };
-    };
-    let mut out = Vec::new();
-    for (section, entries) in ran {
-        let Some(list) = entries.as_array() else {
-            out.extend(
-                config_diff(&ours.get(section).cloned().unwrap_or(Value::Null), entries)
-                    .into_iter()
-                    .map(|d| format!("{TASK_DEFINITIONS_KEY}.{section}{d}")),
-            );
-            continue;
-        };
-        let theirs = ours.get(section).and_then(Value::as_array).cloned().unwrap_or_default();
-        for e in list {
-            let id = e.get("id").and_then(Value::as_str).unwrap_or("?");
-            match theirs.iter().find(|c| c.get("id") == e.get("id")) {
-                None => out.push(format!("{TASK_DEFINITIONS_KEY}.{section}.{id}: not in the committed run")),
-                Some(c) => out.extend(config_diff(c, e).into_iter().map(|d| format!("{TASK_DEFINITIONS_KEY}.{section}.{id}.{d}"))),
-            }
-        }
-    }
-    out
 }
 
 /// The config as the current code reads it must be the config the run recorded, hash and all:

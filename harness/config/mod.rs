@@ -12,6 +12,7 @@ mod load_fuzz;
 mod overrides;
 mod rules;
 pub mod run;
+pub mod selection;
 pub mod sweep;
 #[cfg(test)]
 mod sweep_fuzz;

@@ -184,7 +184,8 @@ fn unpaired_reason(common: &[&str], a: &ByTask, b: &ByTask) -> Option<String> {
     None
 }
 
-fn paired_difference(a: &Rate, b: &Rate, discordant: (u64, u64)) -> Difference {
+/// B − A and its exact McNemar test, from both rates and the discordant pairs (A only, B only).
+pub(crate) fn paired_difference(a: &Rate, b: &Rate, discordant: (u64, u64)) -> Difference {
     let (only_a, only_b) = discordant;
     Difference {
         diff: b.rate - a.rate,

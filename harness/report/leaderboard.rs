@@ -158,11 +158,16 @@ pub enum LeaderboardError {
 /// was carried out, `config::run::EXECUTION_KEYS`, never reaches config.json.)
 const NOT_EVALUATION: [&str; 3] = ["model", "record_flows", "videos"];
 
-/// The hash of what a run was evaluated on: its resolved config without the model and without
-/// the switches that only record or distribute (`NOT_EVALUATION`, and the `video` block), since
-/// those leave every episode as it was. Where the model ran (`flow.isolation`) is the model's
-/// side too: an in-process run ranks beside sealed ones, marked by its provenance.
+/// The hash of what a run was evaluated on ([`eval_tree`]).
 pub fn eval_hash(config: &serde_json::Value) -> String {
+    config_hash(&eval_tree(config))
+}
+
+/// What a run was evaluated on: its resolved config without the model and without the switches
+/// that only record or distribute (`NOT_EVALUATION`, and the `video` block), since those leave
+/// every episode as it was. Where the model ran (`flow.isolation`) is the model's side too: an
+/// in-process run ranks beside sealed ones, marked by its provenance.
+pub fn eval_tree(config: &serde_json::Value) -> serde_json::Value {
     // Through the typed config first, so a run saved before a knob existed (its config.json
     // lacks the key; the knob's default applies) ranks with runs that spell the default out.
     let mut c = match serde_json::from_value::<Config>(config.clone()) {
@@ -192,7 +197,7 @@ pub fn eval_hash(config: &serde_json::Value) -> String {
     // every run has them at their defaults there, and taking them out would change every group's
     // evaluation hash the committed boards show.)
     crate::config::load::without_flow_execution_keys(&mut c);
-    config_hash(&c)
+    c
 }
 
 /// Whether the model a run's config names reads simulator state; `false` when it names none
@@ -231,20 +236,41 @@ pub fn relative_to(target: &Path, base: &Path) -> PathBuf {
     rel
 }
 
+impl Entry {
+    /// A run on a board, unranked yet, without videos: its marks from its provenance, a run
+    /// recorded before provenance said whether its model is privileged judged by the model its
+    /// config names.
+    pub(crate) fn new(dir: &Path, config: &serde_json::Value, p: &Provenance, notes: ModelNotes, summary: Summary) -> Entry {
+        let mut provenance = p.clone();
+        provenance.privileged |= config_model_privileged(config);
+        let seeds =
+            summary.tasks.iter().map(|t| (t.task.clone(), (0..t.trials).map(|i| trial_seed(p.base_seed, &t.task, i)).collect())).collect();
+        Entry {
+            dir: dir.to_path_buf(),
+            model: p.model.clone(),
+            marks: marks(&provenance),
+            rank: None,
+            notes,
+            provenance,
+            summary,
+            seeds,
+            videos: Vec::new(),
+        }
+    }
+}
+
+/// A run's `config.json`.
+pub(crate) fn read_config(dir: &Path) -> Result<serde_json::Value, LeaderboardError> {
+    let path = dir.join("config.json");
+    let err = |message: String| LeaderboardError::Config { path: path.clone(), message };
+    let text = std::fs::read_to_string(&path).map_err(|e| err(e.to_string()))?;
+    serde_json::from_str(&text).map_err(|e| err(e.to_string()))
+}
+
 fn read_entry(dir: &Path, out: &Path, notes: &mut NotesCache) -> Result<(Entry, String), LeaderboardError> {
     let run = read_run(dir)?;
-    let cfg_path = dir.join("config.json");
-    let cfg_err = |message: String| LeaderboardError::Config { path: cfg_path.clone(), message };
-    let text = std::fs::read_to_string(&cfg_path).map_err(|e| cfg_err(e.to_string()))?;
-    let config: serde_json::Value = serde_json::from_str(&text).map_err(|e| cfg_err(e.to_string()))?;
+    let config = read_config(dir)?;
     let p = &run.summary.provenance;
-    let seeds = run
-        .summary
-        .summary
-        .tasks
-        .iter()
-        .map(|t| (t.task.clone(), (0..t.trials).map(|i| trial_seed(p.base_seed, &t.task, i)).collect()))
-        .collect();
     let mut videos: Vec<VideoLink> = run
         .episodes
         .iter()
@@ -256,24 +282,13 @@ fn read_entry(dir: &Path, out: &Path, notes: &mut NotesCache) -> Result<(Entry, 
         })
         .collect();
     videos.sort_by(|a, b| (&a.task, a.trial).cmp(&(&b.task, b.trial)));
-    let mut provenance = p.clone();
-    provenance.privileged |= config_model_privileged(&config);
-    let entry = Entry {
-        dir: dir.to_path_buf(),
-        model: p.model.clone(),
-        marks: marks(&provenance),
-        rank: None,
-        notes: notes_for(dir, &p.model, notes)?,
-        provenance,
-        summary: run.summary.summary.clone(),
-        seeds,
-        videos,
-    };
+    let mut entry = Entry::new(dir, &config, p, notes_for(dir, &p.model, notes)?, run.summary.summary.clone());
+    entry.videos = videos;
     Ok((entry, eval_hash(&config)))
 }
 
 /// The folders' `models.yaml`, each read once.
-type NotesCache = BTreeMap<PathBuf, BTreeMap<String, ModelNotes>>;
+pub(crate) type NotesCache = BTreeMap<PathBuf, BTreeMap<String, ModelNotes>>;
 
 /// `a`'s success rate against `b`'s, from the counts (k/n), so equal fractions compare equal
 /// whatever their float rounding.
@@ -289,7 +304,7 @@ fn by_rate(a: &Entry, b: &Entry) -> std::cmp::Ordering {
 /// then all model errors) and ranks the ranked ones by competition ranking: runs with equal k/n
 /// share a rank, and the next rank skips as many (1, 1, 3). The mean over tasks and the model
 /// string only order the rows within a tie.
-fn rank(entries: &mut [Entry]) {
+pub(crate) fn rank(entries: &mut [Entry]) {
     entries.sort_by(|a, b| {
         a.unranked()
             .cmp(&b.unranked())

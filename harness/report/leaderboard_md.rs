@@ -20,7 +20,7 @@ pub fn md_cell(s: &str) -> String {
 
 /// The model cell: the shown name (a link when the notes give a web address) and the run's
 /// marks, which are the board's own text.
-fn model_md(e: &Entry) -> String {
+pub(crate) fn model_md(e: &Entry) -> String {
     let name = marked(&md_cell(e.display_name()), &e.marks);
     match e.notes.link.as_deref().filter(|l| is_web_link(l)) {
         Some(link) => format!("[{name}](<{link}>)"),

@@ -26,6 +26,8 @@ pub mod run_summary;
 pub mod sim_vs_real;
 pub mod soak;
 pub mod stats;
+pub mod subset_rank;
+pub mod subset_rank_md;
 pub mod summary;
 pub mod sweep_table;
 pub mod table;

@@ -23,6 +23,7 @@ fn blocks(readme: &str, heading: &str) -> Vec<(String, String)> {
 }
 
 fn link(dir: &Path, name: &str) {
+    std::fs::create_dir_all(dir.join(name).parent().unwrap()).unwrap();
     std::os::unix::fs::symlink(root().join(name), dir.join(name)).unwrap();
 }
 
@@ -30,7 +31,7 @@ fn link(dir: &Path, name: &str) {
 fn the_plug_in_your_model_steps_work_as_written() {
     let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
     let dir = scratch("readme");
-    for name in ["target", "policies", "flowbench.yaml", "tasks.yaml"] {
+    for name in ["target", "policies", "flowbench.yaml", "tasks.yaml", "results/leaderboard-runs"] {
         link(&dir, name);
     }
     // The venv the tests run with (FLOWBENCH_VENV, else the project's .venv), where the README's
@@ -55,6 +56,11 @@ fn the_plug_in_your_model_steps_work_as_written() {
     let runs = dir.join("results/runs");
     let table = std::fs::read_to_string(runs.join("my-model/table.md")).unwrap();
     assert!(table.contains("| Drawer | open (pull) | ") && table.contains("python:my_model.py:MyModel"), "{table}");
+    let rank = std::fs::read_to_string(runs.join("my-model/rank.md")).unwrap();
+    assert!(
+        rank.starts_with("## python:my\\_model.py:MyModel") && rank.contains(" ranked on its own 2 episodes against 4 runs\n"),
+        "{rank}"
+    );
     let (plain, bigger, served) =
         (run_episodes(&runs.join("my-model")), run_episodes(&runs.join("my-model-3cm")), run_episodes(&runs.join("my-model-server")));
     assert!(plain.len() == 2 && bigger.len() == 2 && served.len() == 2);
