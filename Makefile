@@ -10,7 +10,7 @@ MESA_VERSION := 25.0.7-2~bpo12+1
 BACKPORTS_SOURCES := /etc/apt/sources.list.d/flowbench-bookworm-backports.sources
 export PYO3_PYTHON := $(shell command -v $(PYTHON))
 
-.PHONY: setup apt venv own-venv build build-tests install bench perf soak test test-unit test-e2e test-models fuzz gate leaderboard docs dataset dataset-closed-loop train-venv train ablation sim-vs-real controllers clean-venv
+.PHONY: setup apt venv own-venv build build-tests install bench perf perf-batching soak test test-unit test-e2e test-models fuzz gate leaderboard docs dataset dataset-closed-loop train-venv train ablation sim-vs-real controllers clean-venv
 
 setup: apt venv build
 
@@ -78,6 +78,11 @@ bench: setup
 perf: setup
 	$(CARGO) bench --locked --features bench --bench pure --bench plugin
 	./target/release/flowbench perf
+
+# Batched serving (docs/perf.md, "Batched serving"): served runs of a fixed-cost model with and
+# without predict_batch at each worker count, into results/perf/<date>-<machine>/batching/.
+perf-batching: setup
+	$(VENV)/bin/python benches/batching.py
 
 # A worker's memory over a long run (docs/perf.md, "Soak"): the oracle on every task in turn, 300
 # episodes on one worker, per engine, into results/soak/<date>-<machine>/<backend>/ (rss.csv,

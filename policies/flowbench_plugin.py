@@ -40,6 +40,15 @@ exactly what it declared (a plugin without ``wants`` is called as above, with fi
               rgb          (H, W, 3) uint8, or None when ``needs_rgb`` is False
     "pixels"  query_pixels (N_q, 2) float64: the (u, v) of each query point
 
+A served plugin (``policies/serve.py``, ``flowbench.evaluate``) may also define
+``predict_batch(requests)``: the server then gathers the workers' pending requests (those that
+arrive within ``batch_window_ms`` of the first, ``policies/batching.py``) into one call, for a
+model that answers many at once for about the price of one (a GPU's). Each request is a
+``Request`` with ``scene``, ``query``, ``instruction``, ``horizon``, ``rng`` and ``context``
+(None without ``wants``), exactly ``predict``'s arguments, its ``rng`` seeded by that request
+alone; it returns one answer per request, in order. Draw each request's numbers from its own
+``rng`` and the results do not depend on how requests were batched.
+
 flowbench constructs the class once per worker and calls ``predict`` once per policy step:
 sealed in a child process of the worker (``--model python:path/to/file.py:MyModel`` or
 ``python:package.module:MyModel``; ``policies/sealed.py``), in the worker's own interpreter
@@ -184,26 +193,91 @@ def context(model, camera, arrays):
     return ctx
 
 
-def predict(model, scene, query, instruction, horizon, seed, camera=None, arrays=None):
-    """Calls the plugin (with ``context`` when it declared ``wants``) and returns its answer as a
-    C-contiguous float64 array of 3 or 4 dimensions, positions or pixels. The content is checked
-    by the harness, not here."""
-    rng = np.random.default_rng(seed)
-    if wants(model):
-        answer = model.predict(scene, query, instruction, horizon, rng, context=context(model, camera, arrays or {}))
-    else:
-        answer = model.predict(scene, query, instruction, horizon, rng)
+class Request:
+    """One policy step's call, as ``predict_batch`` gets it: ``predict``'s arguments by name, and
+    ``context`` (None for a plugin without ``wants``)."""
+
+    __slots__ = ("scene", "query", "instruction", "horizon", "rng", "context")
+
+    def __init__(self, scene, query, instruction, horizon, rng, context=None):
+        self.scene, self.query, self.instruction, self.horizon = scene, query, instruction, horizon
+        self.rng, self.context = rng, context
+
+
+def request(model, scene, query, instruction, horizon, seed, camera=None, arrays=None):
+    """The call for one request of the harness. Its ``rng`` is seeded by the request's own seed
+    alone, so a request draws the same numbers whether it is answered alone or in a batch."""
+    ctx = context(model, camera, arrays or {}) if wants(model) else None
+    return Request(scene, query, instruction, horizon, np.random.default_rng(seed), ctx)
+
+
+def answer_array(answer, who="predict"):
+    """A plugin's answer as a C-contiguous float64 array of 3 or 4 dimensions, positions or
+    pixels. The content is checked by the harness, not here."""
     out = np.ascontiguousarray(np.asarray(answer, dtype=np.float64))
     if out.ndim not in (3, 4) or out.shape[-1] not in (2, 3):
         raise ValueError(
-            f"predict returned an array of shape {out.shape}; expected (N_q, T+1, 3) or (M, N_q, T+1, 3), "
+            f"{who} returned an array of shape {out.shape}; expected (N_q, T+1, 3) or (M, N_q, T+1, 3), "
             "or pixels (N_q, T+1, 2) or (M, N_q, T+1, 2)"
         )
     return out
 
 
+def call(model, req):
+    """``model.predict`` on one request (with ``context`` when the plugin declared ``wants``)."""
+    args = (req.scene, req.query, req.instruction, req.horizon, req.rng)
+    answer = model.predict(*args) if req.context is None else model.predict(*args, context=req.context)
+    return answer_array(answer)
+
+
+def predict(model, scene, query, instruction, horizon, seed, camera=None, arrays=None):
+    """Calls the plugin on one request and returns its answer (``answer_array``)."""
+    return call(model, request(model, scene, query, instruction, horizon, seed, camera, arrays))
+
+
+def batched(model):
+    """Whether the plugin answers many requests in one call (``predict_batch``)."""
+    return callable(getattr(model, "predict_batch", None))
+
+
+class BatchFailure(Exception):
+    """A request's share of a ``predict_batch`` call that failed: its message is the reply's
+    whole error (the plugin's own exception is described in it)."""
+
+
+def plural(n, word):
+    return f"{n} {word}" if n == 1 else f"{n} {word}s"
+
+
+def predict_batch(model, requests):
+    """``model.predict_batch(requests)``: one outcome per request, in order, each an answer
+    (``answer_array``) or a ``BatchFailure`` to raise in that request's thread. A call that raises
+    or answers with the wrong count fails every request in it; a bad answer fails only its own."""
+    n = len(requests)
+    try:
+        answers = model.predict_batch(list(requests))
+    except Exception as e:  # the plugin's own failure: every request of the call shares it
+        why = f"predict_batch raised {describe(e)}; the {plural(n, 'request')} of that call failed with it"
+        return [BatchFailure(why) for _ in requests]
+    try:
+        answers = list(answers)
+    except TypeError:
+        why = f"predict_batch returned a {type(answers).__name__}, not a list of {plural(n, 'answer')}, one per request"
+        return [BatchFailure(why) for _ in requests]
+    if len(answers) != n:
+        why = f"predict_batch returned {plural(len(answers), 'answer')} for {plural(n, 'request')}; it must return one per request, in order"
+        return [BatchFailure(why) for _ in requests]
+    outcomes = []
+    for i, answer in enumerate(answers):
+        try:
+            outcomes.append(answer_array(answer, f"predict_batch (its answer {i + 1} of {n})"))
+        except (ValueError, TypeError) as e:
+            outcomes.append(BatchFailure(describe(e)))
+    return outcomes
+
+
 # The harness's own Python files: a location in one of them says nothing to a plugin's author.
-HARNESS_FILES = {os.path.join(os.path.dirname(os.path.abspath(__file__)), f) for f in ("flowbench_plugin.py", "sealed.py", "serve.py")}
+HARNESS_FILES = {os.path.join(os.path.dirname(os.path.abspath(__file__)), f) for f in ("flowbench_plugin.py", "sealed.py", "serve.py", "batching.py")}
 
 
 def user_frame(filename):

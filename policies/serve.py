@@ -25,9 +25,11 @@ camera's OpenCV optical frame; CAMERA is {"intrinsics": 3x3, "width", "height", 
 query_pixels (N_q, 2) float64. The flow is (N_q, T+1, 3) or (M, N_q, T+1, 3) float64 positions,
 or (N_q, T+1, 2) or (M, N_q, T+1, 2) pixels (docs/models.md).
 
-Only the standard library and numpy. It serves one request at a time (a plugin need not be
-thread-safe) and binds to 127.0.0.1 unless told otherwise. `--port 0` picks a free port; the
-first line printed names the address.
+Only the standard library and numpy. Each worker's connection is answered in a thread of its
+own; the plugin is called with one request at a time (it need not be thread-safe), or, when it
+defines predict_batch, with the requests pending together (policies/batching.py:
+`--batch-window-ms`, `--max-batch`, `--no-batch`). It binds to 127.0.0.1 unless told otherwise.
+`--port 0` picks a free port; the first line printed names the address.
 """
 
 import argparse
@@ -35,9 +37,10 @@ import base64
 import json
 import os
 import sys
-from http.server import BaseHTTPRequestHandler, HTTPServer
+from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import batching  # noqa: E402
 import flowbench_plugin  # noqa: E402
 
 
@@ -55,7 +58,11 @@ def encode(flow):
 VERSION_OF = {"/v1": 1, "/v2": 2}
 
 
-def make_handler(model, name, model_version=None):
+def make_handler(model, name, model_version=None, calls=None):
+    """The request handler serving ``model``, which ``calls`` calls (``batching.caller``; default
+    one request at a time)."""
+    calls = batching.Serial(model) if calls is None else calls
+
     class Handler(BaseHTTPRequestHandler):
         protocol_version = "HTTP/1.1"
 
@@ -90,9 +97,12 @@ def make_handler(model, name, model_version=None):
             except (ValueError, KeyError, TypeError) as e:
                 return self.reply(400, {"error": f"bad request: {flowbench_plugin.describe(e)}"})
             try:
-                flow = flowbench_plugin.predict(
+                call = flowbench_plugin.request(
                     model, scene, query, req["instruction"], int(req["horizon"]), int(req["seed"]), req.get("camera"), extra
                 )
+                flow = calls.predict(call)
+            except flowbench_plugin.BatchFailure as e:  # already in words, the plugin's exception in them
+                return self.reply(500, {"error": str(e)})
             except Exception as e:  # the plugin's own failure, reported to the harness as model_error
                 return self.reply(500, {"error": flowbench_plugin.describe(e)})
             self.reply(200, {"flow": encode(flow)})
@@ -108,13 +118,27 @@ def main():
     ap.add_argument("--port", type=int, default=8765, help="port (0: any free port)")
     ap.add_argument("--name", help="the model's name in flowbench's results (default: FILE.py:Class of --plugin)")
     ap.add_argument("--model-version", help="the model's version, recorded with its name as NAME@VERSION")
+    ap.add_argument(
+        "--batch-window-ms",
+        type=float,
+        default=batching.WINDOW_MS,
+        help=f"for a plugin with predict_batch: how long the first pending request waits for others (default {batching.WINDOW_MS:g})",
+    )
+    ap.add_argument("--max-batch", type=int, help="for a plugin with predict_batch: the most requests in one call (default: no limit)")
+    ap.add_argument("--no-batch", action="store_true", help="call predict on one request at a time even if the plugin has predict_batch")
     args = ap.parse_args()
+    try:
+        batching.check_options(args.batch_window_ms, args.max_batch, ("--batch-window-ms", "--max-batch"))
+    except ValueError as e:
+        ap.error(str(e))
     target, _, cls = args.plugin.rpartition(":")
     if not target:
         ap.error("--plugin must be PATH.py:Class or module:Class")
     model = flowbench_plugin.load(target, cls, json.loads(args.kwargs))
     name = args.name or flowbench_plugin.plugin_name(target, cls)
-    server = HTTPServer((args.host, args.port), make_handler(model, name, args.model_version))
+    calls = batching.caller(model, not args.no_batch, args.batch_window_ms, args.max_batch)
+    server = ThreadingHTTPServer((args.host, args.port), make_handler(model, name, args.model_version, calls))
+    print(f"serve.py: {calls.mode()}", file=sys.stderr, flush=True)
     print(f"serving {flowbench_plugin.PROTOCOL}/{flowbench_plugin.VERSION} on http://{args.host}:{server.server_address[1]}", flush=True)
     try:
         server.serve_forever()

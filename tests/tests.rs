@@ -8,6 +8,8 @@ mod util;
 
 #[path = "e2e/baseline.rs"]
 mod baseline;
+#[path = "e2e/batching.rs"]
+mod batching;
 #[path = "e2e/cli.rs"]
 mod cli;
 #[path = "e2e/committed.rs"]

@@ -25,8 +25,14 @@ impl Server {
 
     /// On `port` (0: a free one).
     pub(crate) fn start_on(plugin: &str, kwargs: &str, port: u16) -> Server {
+        Server::start_with(plugin, kwargs, port, &[])
+    }
+
+    /// On `port`, with more of `serve.py`'s flags.
+    pub(crate) fn start_with(plugin: &str, kwargs: &str, port: u16, flags: &[&str]) -> Server {
         let mut child = Command::new(venv_python())
             .args(["policies/serve.py", "--plugin", plugin, "--kwargs", kwargs, "--port", &port.to_string()])
+            .args(flags)
             .current_dir(root())
             .stdout(Stdio::piped())
             .spawn()
@@ -128,7 +134,7 @@ fn the_sealed_the_in_process_and_the_server_paths_give_the_same_episodes() {
     }
 }
 
-fn assert_model_error(r: &EpisodeRecord, needle: &str) {
+pub(crate) fn assert_model_error(r: &EpisodeRecord, needle: &str) {
     assert_eq!(r.failure, Some(FailureLabel::ModelError), "{}: {:?}", r.task, r.message);
     let msg = r.message.as_deref().unwrap_or_default();
     assert!(msg.contains(needle), "{}: the message should mention `{needle}`: {msg}", r.task);

@@ -69,35 +69,23 @@ def serve_module(root):
     return sys.modules[name]
 
 
-class Serialized:
-    """The model behind a lock: the workers' requests are answered in threads, the model is
-    called by one at a time (it need not be thread-safe). Every other attribute is the model's."""
-
-    def __init__(self, model):
-        self._model = model
-        self._lock = threading.Lock()
-
-    def predict(self, *args, **kwargs):
-        with self._lock:
-            return self._model.predict(*args, **kwargs)
-
-    def __getattr__(self, name):
-        return getattr(self._model, name)
-
-
 class ThreadingServer(ThreadingMixIn, HTTPServer):
     # One thread per connection: each worker keeps its connection open between requests.
     daemon_threads = True
 
 
 class Served:
-    """``model`` on http://127.0.0.1:PORT (``port`` 0: any free one) while the block runs."""
+    """``model`` on http://127.0.0.1:PORT (``port`` 0: any free one) while the block runs. The
+    workers' requests are answered in threads; ``calls`` (``batching.caller``) calls the model:
+    one request at a time, or the pending ones together in ``predict_batch``."""
 
-    def __init__(self, model, name, root, port=0, version=None):
-        handler = serve_module(root).make_handler(Serialized(model), name, version)
+    def __init__(self, model, name, root, calls, port=0, version=None):
+        self.calls = calls
+        handler = serve_module(root).make_handler(model, name, version, calls)
         try:
             self.server = ThreadingServer(("127.0.0.1", port), handler)
         except OSError as e:
+            calls.close()
             raise RuntimeError(f"cannot serve the model on 127.0.0.1:{port} ({e})") from e
         self.url = f"http://127.0.0.1:{self.server.server_address[1]}"
         self.thread = threading.Thread(target=self.server.serve_forever, name="flowbench-model-server", daemon=True)
@@ -109,6 +97,14 @@ class Served:
     def __exit__(self, *exc):
         self.server.shutdown()
         self.server.server_close()
+        self.calls.close()
+
+
+def model_calls(root, model, batch, window_ms, max_batch):
+    """How the served model is called (``batching.caller`` of the project's ``policies/``): a bad
+    ``batch_window_ms`` or ``max_batch`` stops here, before the run, naming the argument."""
+    batching = serve_module(root).batching
+    return batching.caller(model, batch, batching.WINDOW_MS if window_ms is None else window_ms, max_batch)
 
 
 def relay(stream, sink, keep):
@@ -151,7 +147,23 @@ def default_out(backend, name):
 
 
 def evaluate(
-    model, tasks=None, trials=None, backend=None, *, seed=None, jobs=None, out=None, resume=False, config=None, sets=None, name=None, version=None, quiet=False
+    model,
+    tasks=None,
+    trials=None,
+    backend=None,
+    *,
+    seed=None,
+    jobs=None,
+    out=None,
+    resume=False,
+    config=None,
+    sets=None,
+    name=None,
+    version=None,
+    batch=True,
+    batch_window_ms=None,
+    max_batch=None,
+    quiet=False,
 ):
     """Runs flowbench on ``model`` (any object with ``predict(scene, query, instruction, horizon,
     rng)``, as a plugin class's instance) and returns the run's :class:`Result`.
@@ -162,7 +174,10 @@ def evaluate(
     results/runs/<time>-<backend>-<class>); resume: continue the run in ``out`` when it has one
     (a run stopped by Ctrl-C, or one to top up with more trials), else start it there; name: the
     model's name in the results and on the leaderboard (default its class name), and version its
-    version, recorded as NAME@VERSION; quiet: no progress lines.
+    version, recorded as NAME@VERSION; batch: call ``predict_batch`` with the workers' pending
+    requests together when the model defines it (False: ``predict``, one request at a time);
+    batch_window_ms: how long the first pending request waits for others (default 5 ms);
+    max_batch: the most requests in one call (default no limit); quiet: no progress lines.
     """
     if not callable(getattr(model, "predict", None)):
         raise TypeError(f"{type(model).__name__} has no predict(scene, query, instruction, horizon, rng) method")
@@ -173,7 +188,8 @@ def evaluate(
     resuming = resume and (out / "config.json").is_file()
     port = recorded_port(out) if resuming else 0
     flags = run_flags(tasks, trials, backend, seed, jobs, config, sets)
-    with Served(model, name, root, port, version) as served:
+    calls = model_calls(root, model, batch, batch_window_ms, max_batch)
+    with Served(model, name, root, calls, port, version) as served:
         where = ["--resume", str(out)] if resuming else ["--out", str(out)]
         # --caller python: the binary's advice (how to resume, what a resume refuses) is this
         # call's, resume=True, not `flowbench run --resume`, which would find no model server.
