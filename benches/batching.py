@@ -83,6 +83,27 @@ def one_run(args, binary, sleep_ms, mode, jobs, repeat):
     return row, eps
 
 
+def modes(repeat):
+    """The two modes, the first alternating from repeat to repeat, so neither always follows the
+    other."""
+    return ("one", "batched") if repeat % 2 else ("batched", "one")
+
+
+def record(path, columns, plan, measure):
+    """``measure(*point)`` for each point of ``plan``, each row written to the CSV at ``path`` as
+    it comes (a stopped benchmark keeps what it measured); returns the rows."""
+    rows = []
+    with open(path, "w", newline="") as f:
+        out = csv.DictWriter(f, columns)
+        out.writeheader()
+        for point in plan:
+            rows.append(measure(*point))
+            out.writerow(rows[-1])
+            f.flush()
+            print(rows[-1], flush=True)
+    return rows
+
+
 def medians(rows):
     """(sleep_ms, jobs, mode) -> the medians of wall_s, predictions_per_s and mean_batch."""
     groups = {}
@@ -127,22 +148,17 @@ def main():
     args = ap.parse_args()
     binary = os.environ.get("FLOWBENCH_BIN", str(ROOT / "target/release/flowbench"))
     args.out.mkdir(parents=True, exist_ok=True)
-    rows, first = [], {}
-    with open(args.out / "batching.csv", "w", newline="") as f:
-        out = csv.DictWriter(f, COLUMNS)
-        out.writeheader()
-        for repeat in range(1, args.repeats + 1):
-            for sleep_ms in [float(s) for s in args.sleep_ms.split(",")]:
-                for jobs in [int(j) for j in args.jobs.split(",")]:
-                    # Alternate which mode goes first, so neither always follows the other.
-                    for mode in ("one", "batched") if repeat % 2 else ("batched", "one"):
-                        row, eps = one_run(args, binary, sleep_ms, mode, jobs, repeat)
-                        if first.setdefault(jobs, eps) != eps:
-                            sys.exit(f"{mode} at --jobs {jobs} (sleep {sleep_ms:g} ms, repeat {repeat}) gave other episodes")
-                        rows.append(row)
-                        out.writerow(row)
-                        f.flush()
-                        print(row, flush=True)
+    first = {}
+
+    def measure(repeat, sleep_ms, jobs, mode):
+        row, eps = one_run(args, binary, sleep_ms, mode, jobs, repeat)
+        if first.setdefault(jobs, eps) != eps:
+            sys.exit(f"{mode} at --jobs {jobs} (sleep {sleep_ms:g} ms, repeat {repeat}) gave other episodes")
+        return row
+
+    sleeps, jobs = [float(s) for s in args.sleep_ms.split(",")], [int(j) for j in args.jobs.split(",")]
+    plan = [(r, s, j, m) for r in range(1, args.repeats + 1) for s in sleeps for j in jobs for m in modes(r)]
+    rows = record(args.out / "batching.csv", COLUMNS, plan, measure)
     report(args, rows, "python benches/batching.py " + " ".join(sys.argv[1:]))
 
 

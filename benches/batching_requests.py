@@ -15,7 +15,6 @@ medians and the command) into `--out`, beside benches/batching.py's full runs.
 
 import argparse
 import base64
-import csv
 import http.client
 import json
 import os
@@ -28,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from batching import ROOT, machine, serve
+from batching import ROOT, machine, modes, record, serve
 
 COLUMNS = ["sleep_ms", "mode", "clients", "repeat", "seconds", "requests", "requests_per_s", "calls", "mean_batch", "load_1m"]
 
@@ -128,18 +127,9 @@ def main():
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "perf" / f"{time.strftime('%Y-%m-%d', time.gmtime())}-{machine()}" / "batching")
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
-    rows = []
-    with open(args.out / "requests.csv", "w", newline="") as f:
-        out = csv.DictWriter(f, COLUMNS)
-        out.writeheader()
-        for repeat in range(1, args.repeats + 1):
-            for clients in [int(c) for c in args.clients.split(",")]:
-                for mode in ("one", "batched") if repeat % 2 else ("batched", "one"):
-                    row = measure(args, mode, clients, repeat)
-                    rows.append(row)
-                    out.writerow(row)
-                    f.flush()
-                    print(row, flush=True)
+    clients = [int(c) for c in args.clients.split(",")]
+    plan = [(r, c, m) for r in range(1, args.repeats + 1) for c in clients for m in modes(r)]
+    rows = record(args.out / "requests.csv", COLUMNS, plan, lambda r, c, m: measure(args, m, c, r))
     report(args, rows, "python benches/batching_requests.py " + " ".join(sys.argv[1:]))
 
 
