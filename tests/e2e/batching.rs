@@ -200,7 +200,9 @@ except ValueError as e:
     print("refused", e)
 one, batched = Jittered(), Jittered()
 a = flowbench.evaluate(one, out="one", batch=False, **common)
-b = flowbench.evaluate(batched, out="batched", batch_window_ms=1000, max_batch=2, **common)
+# Two workers, each waiting up to 5 s for the other's request: one call holds both unless a
+# worker falls 5 s behind the other (the lone requests at the run's end cost the wait).
+b = flowbench.evaluate(batched, out="batched", batch_window_ms=5000, max_batch=2, **common)
 same = [(x["ade_cm"], x["steps"]) for x in a.episodes] == [(x["ade_cm"], x["steps"]) for x in b.episodes]
 print("same", same, len(a.episodes))
 print("one", sorted(set(one.sizes)), len(one.sizes))
