@@ -203,7 +203,9 @@ a = flowbench.evaluate(one, out="one", batch=False, **common)
 # Two workers, each waiting up to 5 s for the other's request: one call holds both unless a
 # worker falls 5 s behind the other (the lone requests at the run's end cost the wait).
 b = flowbench.evaluate(batched, out="batched", batch_window_ms=5000, max_batch=2, **common)
-same = [(x["ade_cm"], x["steps"]) for x in a.episodes] == [(x["ade_cm"], x["steps"]) for x in b.episodes]
+# Two workers record episodes in the order they end, which timing decides: compare by trial.
+key = lambda run: sorted((x["task"], x["trial"], x["ade_cm"], x["steps"]) for x in run.episodes)
+same = key(a) == key(b)
 print("same", same, len(a.episodes))
 print("one", sorted(set(one.sizes)), len(one.sizes))
 print("batched", max(batched.sizes), min(batched.sizes) > 0, sum(batched.sizes))
