@@ -6,7 +6,7 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 
 use flowbench::config::load_config;
-use flowbench::report::soak::{growth, write_soak, GROWTH_TARGET};
+use flowbench::report::soak::write_soak;
 use flowbench::results::provenance::{cpu_name, unix_now, utc_timestamp};
 use flowbench::run::perf::{load_1m, machine};
 use flowbench::run::plan::{unsupported_tasks, RunPlan};
@@ -67,7 +67,7 @@ pub fn soak_command(args: SoakArgs) -> Result<std::process::ExitCode> {
     let context = context_lines(&plan, runnable, &outcome, args.jobs, started, load_before);
     let traces = write_soak(&out, &args.backend, &outcome.memory, &context)?;
     eprintln!("soak: {}", out.join("soak.md").display());
-    let grew = traces.iter().filter_map(|t| growth(&t.rss_mb)).any(|g| g.growth > GROWTH_TARGET);
+    let grew = traces.iter().filter_map(|t| t.growth()).any(|g| !g.met());
     Ok(if grew { std::process::ExitCode::from(1) } else { std::process::ExitCode::SUCCESS })
 }
 

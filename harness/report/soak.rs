@@ -11,6 +11,7 @@ use plotters::prelude::*;
 
 use crate::report::plot::{draw_legend, PlotError};
 use crate::results::memory::MemorySample;
+use crate::results::store::write_whole;
 
 /// Episodes of a worker's warm-up: more than one cycle of the tasks (18), so the window has met
 /// every scene kind once.
@@ -30,8 +31,9 @@ pub enum SoakError {
 /// lines above the table. Returns the traces.
 pub fn write_soak(dir: &Path, backend: &str, samples: &[MemorySample], context: &[String]) -> Result<Vec<WorkerTrace>, SoakError> {
     let traces = traces(samples);
+    // Through a temporary file, as every run file: a full disk leaves the old file, not a torn one.
     let write =
-        |name: &str, text: &str| std::fs::write(dir.join(name), text).map_err(|error| SoakError::Write { path: dir.join(name), error });
+        |name: &str, text: &str| write_whole(&dir.join(name), text).map_err(|error| SoakError::Write { path: dir.join(name), error });
     write("rss.csv", &soak_csv(&traces))?;
     write("rss.svg", &soak_svg(backend, &traces)?)?;
     write("soak.md", &soak_markdown(backend, &traces, context))?;
@@ -79,6 +81,20 @@ pub struct Growth {
     pub growth: f64,
     /// The least-squares slope of RSS after the warm-up, MB per 100 episodes.
     pub slope_mb_per_100: f64,
+}
+
+impl Growth {
+    /// Whether the growth is within [`GROWTH_TARGET`]: the one rule the report and the exit code share.
+    pub fn met(&self) -> bool {
+        self.growth <= GROWTH_TARGET
+    }
+}
+
+impl WorkerTrace {
+    /// This worker's growth after its warm-up ([`growth`]).
+    pub fn growth(&self) -> Option<Growth> {
+        growth(&self.rss_mb)
+    }
 }
 
 /// `None` for a trace too short to have a warm-up and a last window apart.
@@ -157,9 +173,9 @@ pub fn soak_markdown(backend: &str, traces: &[WorkerTrace], context: &[String]) 
     s += "|---|---|---|---|---|---|---|---|\n";
     for t in traces {
         let peak = t.peak_rss_mb.last().copied().unwrap_or(0.0);
-        match growth(&t.rss_mb) {
+        match t.growth() {
             Some(g) => {
-                let met = if g.growth <= GROWTH_TARGET { "met" } else { "missed" };
+                let met = if g.met() { "met" } else { "missed" };
                 let _ = writeln!(
                     s,
                     "| {} | {} | {:.0} | {:.0} | {:+.1} % | ≤ {:.0} %: {met} | {:+.1} | {peak:.0} |",
