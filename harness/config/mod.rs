@@ -16,6 +16,7 @@ pub mod selection;
 pub mod sweep;
 #[cfg(test)]
 mod sweep_fuzz;
+mod tree;
 
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
