@@ -1,31 +1,37 @@
 //! The layer rule, checked on the source tree: which layer may import which (`ALLOWED`), and the
 //! length limit on functions. docs/architecture.md explains the layers; these tests keep the code
-//! to what it says. Both read the files under harness/ as text, so they need no build of their own.
+//! to what it says. They read the library's own syntax trees (`syn`), so every form of path counts
+//! (grouped and multi-line `use`, `super::` and `self::` paths, paths inside macros) and no
+//! comment or string does; items under `#[cfg(test)]` may reach anywhere.
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 use std::fs;
 use std::path::{Path, PathBuf};
 
-/// Every layer of the library, bottom first, and the layers its code may name with `crate::`.
-/// A layer only lists layers before it, so the table itself cannot hold a cycle (tested below).
+use proc_macro2::{Spacing, TokenStream, TokenTree};
+use syn::visit::{self, Visit};
+
+/// Every layer of the library, bottom first, and the layers its code names. A layer only lists
+/// layers before it, so the table itself cannot hold a cycle, and lists only what it uses, so a
+/// new import across layers is a decision made here (both tested below).
 /// `run` and `report` are peers: the CLI calls one, then the other; `dataset` sits above both.
 pub const ALLOWED: &[(&str, &[&str])] = &[
     ("spec", &[]),
     ("scene", &["spec"]),
-    ("sim", &["spec", "scene"]),
-    ("observe", &["spec", "scene", "sim"]),
+    ("sim", &["scene"]),
+    ("observe", &["spec", "sim"]),
     ("flow", &["spec", "scene", "sim", "observe"]),
     ("policy", &["spec", "flow"]),
     ("control", &["spec", "scene", "sim"]),
     ("judge", &["spec", "scene", "sim"]),
-    ("video", &["spec", "scene", "sim"]),
-    ("config", &["spec", "scene", "sim", "observe", "flow", "policy", "control", "judge", "video"]),
-    ("results", &["spec", "scene", "sim", "observe", "flow", "policy", "control", "judge", "video", "config"]),
+    ("video", &["spec", "sim"]),
+    ("config", &["spec", "scene", "sim", "observe", "flow", "policy", "control", "video"]),
+    ("results", &["spec", "sim", "judge", "config"]),
     ("run", &["spec", "scene", "sim", "observe", "flow", "policy", "control", "judge", "video", "config", "results"]),
     ("report", &["spec", "judge", "config", "results"]),
-    // Making and scoring datasets uses the episode's parts (scene, observe, the oracle's rule), the
-    // run's workers and progress, and report's statistics.
-    ("dataset", &["spec", "scene", "sim", "observe", "flow", "policy", "control", "judge", "video", "config", "results", "run", "report"]),
+    // Making and scoring datasets uses the episode's parts (the scene, its observation, the
+    // oracle's flow, the grasp) and the run's workers and progress.
+    ("dataset", &["spec", "scene", "sim", "observe", "flow", "control", "config", "results", "run"]),
 ];
 
 /// The longest a function may be without a `// long: <reason>` comment on the line above it.
@@ -61,65 +67,217 @@ fn layer_files(root: &Path, layer: &str) -> Vec<PathBuf> {
     }
 }
 
-/// A line without its `//` comment and with string and char literals emptied, so that neither
-/// a doc link nor a brace inside a string counts. Good enough for this code base's style.
-fn code_of(line: &str) -> String {
-    let mut out = String::with_capacity(line.len());
-    let mut chars = line.chars().peekable();
-    while let Some(c) = chars.next() {
-        match c {
-            '/' if chars.peek() == Some(&'/') => break,
-            '"' => {
-                out.push('"');
-                while let Some(s) = chars.next() {
-                    if s == '\\' {
-                        chars.next();
-                    } else if s == '"' {
+/// The module a library file is: `run/episode/step.rs` is `run::episode::step`, a `mod.rs` its
+/// folder's module, `lib.rs` the crate root.
+fn module_of(root: &Path, file: &Path) -> Vec<String> {
+    let rel = file.strip_prefix(root).unwrap_or(file).with_extension("");
+    let mut module: Vec<String> = rel.iter().map(|p| p.to_string_lossy().into_owned()).collect();
+    if module.last().is_some_and(|m| m == "mod" || m == "lib") {
+        module.pop();
+    }
+    module
+}
+
+/// The layer an absolute or relative (`super::`, `self::`) path from `module` lands in; `None` for
+/// a path that starts with a local name, an extern crate or a primitive.
+fn layer_of(module: &[String], segments: &[String]) -> Option<String> {
+    let (first, rest) = segments.split_first()?;
+    if first == "crate" {
+        return rest.first().cloned();
+    }
+    if first != "super" && first != "self" {
+        return None;
+    }
+    let mut at = module.to_vec();
+    let mut rest = segments;
+    while let Some((s, tail)) = rest.split_first() {
+        match s.as_str() {
+            "super" => {
+                at.pop()?;
+            }
+            "self" => {}
+            _ => break,
+        }
+        rest = tail;
+    }
+    at.extend(rest.iter().cloned());
+    at.first().cloned()
+}
+
+/// `#[cfg(test)]` (and `#[test]`): code that only the unit tests compile.
+fn test_only(attrs: &[syn::Attribute]) -> bool {
+    attrs.iter().any(|a| {
+        a.path().is_ident("test") || (a.path().is_ident("cfg") && a.meta.require_list().is_ok_and(|l| l.tokens.to_string() == "test"))
+    })
+}
+
+fn item_attrs(item: &syn::Item) -> &[syn::Attribute] {
+    use syn::Item::*;
+    match item {
+        Const(i) => &i.attrs,
+        Enum(i) => &i.attrs,
+        ExternCrate(i) => &i.attrs,
+        Fn(i) => &i.attrs,
+        ForeignMod(i) => &i.attrs,
+        Impl(i) => &i.attrs,
+        Macro(i) => &i.attrs,
+        Mod(i) => &i.attrs,
+        Static(i) => &i.attrs,
+        Struct(i) => &i.attrs,
+        Trait(i) => &i.attrs,
+        TraitAlias(i) => &i.attrs,
+        Type(i) => &i.attrs,
+        Union(i) => &i.attrs,
+        Use(i) => &i.attrs,
+        _ => &[],
+    }
+}
+
+/// The paths starting `crate`, `super` or `self` in a macro's tokens, which syn leaves unparsed.
+fn paths_in_tokens(tokens: TokenStream, out: &mut Vec<Vec<String>>) {
+    let tokens: Vec<TokenTree> = tokens.into_iter().collect();
+    let mut i = 0;
+    while i < tokens.len() {
+        match &tokens[i] {
+            TokenTree::Group(g) => paths_in_tokens(g.stream(), out),
+            TokenTree::Ident(id) if ["crate", "super", "self"].contains(&id.to_string().as_str()) => {
+                let mut path = vec![id.to_string()];
+                while let [TokenTree::Punct(a), TokenTree::Punct(b), TokenTree::Ident(next), ..] = &tokens[i + 1..] {
+                    if a.as_char() != ':' || a.spacing() != Spacing::Joint || b.as_char() != ':' {
                         break;
                     }
+                    path.push(next.to_string());
+                    i += 3;
                 }
-                out.push('"');
+                out.push(path);
             }
-            // A char literal ('x', '\n', '{'), not a lifetime ('a): the quote closes within 3.
-            '\'' => {
-                let ahead: String = chars.clone().take(3).collect();
-                match ahead.find('\'') {
-                    Some(n) if n > 0 => {
-                        chars.nth(n);
-                        out.push_str("' '");
-                    }
-                    _ => out.push(c),
-                }
-            }
-            _ => out.push(c),
+            _ => {}
         }
+        i += 1;
     }
-    out
 }
 
-/// The lines before the file's `mod tests`: the unit tests may reach anywhere.
-fn library_lines(text: &str) -> Vec<&str> {
-    let lines: Vec<&str> = text.lines().collect();
-    let end = lines.iter().position(|l| l.trim_start().starts_with("mod tests")).unwrap_or(lines.len());
-    // The `#[cfg(test)]` above `mod tests` belongs to the tests too.
-    let end = if end > 0 && end < lines.len() && lines[end - 1].trim() == "#[cfg(test)]" { end - 1 } else { end };
-    lines[..end].to_vec()
+/// A library function: its name and the lines of its `fn` and its closing brace (1-based).
+struct FnLines {
+    name: String,
+    first: usize,
+    last: usize,
 }
 
-/// The layers a file names as `crate::<layer>`.
-fn layers_named(text: &str) -> BTreeSet<String> {
-    let mut out = BTreeSet::new();
-    for line in library_lines(text) {
-        let code = code_of(line);
-        for (at, _) in code.match_indices("crate::") {
-            let rest = &code[at + "crate::".len()..];
-            let name: String = rest.chars().take_while(|c| c.is_ascii_alphanumeric() || *c == '_').collect();
-            if !name.is_empty() {
-                out.insert(name);
-            }
+/// What one file's library code names and defines.
+#[derive(Default)]
+struct FileReader {
+    module: Vec<String>,
+    layers: BTreeSet<String>,
+    fns: Vec<FnLines>,
+}
+
+impl FileReader {
+    fn read(root: &Path, file: &Path) -> FileReader {
+        let text = fs::read_to_string(file).unwrap_or_else(|e| panic!("reading {}: {e}", file.display()));
+        FileReader::of_source(module_of(root, file), &text).unwrap_or_else(|e| panic!("parsing {}: {e}", file.display()))
+    }
+
+    fn of_source(module: Vec<String>, text: &str) -> syn::Result<FileReader> {
+        let tree = syn::parse_file(text)?;
+        let mut reader = FileReader { module, ..FileReader::default() };
+        reader.visit_file(&tree);
+        Ok(reader)
+    }
+
+    fn name(&mut self, segments: &[String]) {
+        if let Some(layer) = layer_of(&self.module, segments) {
+            self.layers.insert(layer);
         }
     }
-    out
+
+    fn use_tree(&mut self, prefix: &mut Vec<String>, tree: &syn::UseTree) {
+        match tree {
+            syn::UseTree::Path(p) => {
+                prefix.push(p.ident.to_string());
+                self.use_tree(prefix, &p.tree);
+                prefix.pop();
+            }
+            syn::UseTree::Name(n) => self.name(&[prefix.clone(), vec![n.ident.to_string()]].concat()),
+            syn::UseTree::Rename(r) => self.name(&[prefix.clone(), vec![r.ident.to_string()]].concat()),
+            syn::UseTree::Glob(_) => self.name(prefix),
+            syn::UseTree::Group(g) => g.items.iter().for_each(|t| self.use_tree(prefix, t)),
+        }
+    }
+
+    fn function(&mut self, sig: &syn::Signature, body: &syn::Block) {
+        let first = sig.fn_token.span.start().line;
+        let last = body.brace_token.span.close().start().line;
+        self.fns.push(FnLines { name: sig.ident.to_string(), first, last });
+    }
+}
+
+impl<'ast> Visit<'ast> for FileReader {
+    fn visit_item(&mut self, item: &'ast syn::Item) {
+        if !test_only(item_attrs(item)) {
+            visit::visit_item(self, item);
+        }
+    }
+
+    fn visit_item_mod(&mut self, m: &'ast syn::ItemMod) {
+        // An inline `mod x { ... }` is a module of its own; `mod x;` is its own file.
+        if m.content.is_some() {
+            self.module.push(m.ident.to_string());
+            visit::visit_item_mod(self, m);
+            self.module.pop();
+        }
+    }
+
+    fn visit_item_use(&mut self, u: &'ast syn::ItemUse) {
+        self.use_tree(&mut Vec::new(), &u.tree);
+    }
+
+    fn visit_path(&mut self, p: &'ast syn::Path) {
+        let segments: Vec<String> = p.segments.iter().map(|s| s.ident.to_string()).collect();
+        self.name(&segments);
+        visit::visit_path(self, p);
+    }
+
+    fn visit_macro(&mut self, m: &'ast syn::Macro) {
+        let mut paths = Vec::new();
+        paths_in_tokens(m.tokens.clone(), &mut paths);
+        paths.iter().for_each(|p| self.name(p));
+        visit::visit_macro(self, m);
+    }
+
+    fn visit_item_fn(&mut self, f: &'ast syn::ItemFn) {
+        self.function(&f.sig, &f.block);
+        visit::visit_item_fn(self, f);
+    }
+
+    fn visit_impl_item_fn(&mut self, f: &'ast syn::ImplItemFn) {
+        if !test_only(&f.attrs) {
+            self.function(&f.sig, &f.block);
+            visit::visit_impl_item_fn(self, f);
+        }
+    }
+
+    fn visit_trait_item_fn(&mut self, f: &'ast syn::TraitItemFn) {
+        if let Some(body) = &f.default {
+            self.function(&f.sig, body);
+        }
+        visit::visit_trait_item_fn(self, f);
+    }
+}
+
+/// The layers each layer's files name, by layer.
+fn layers_used(root: &Path) -> BTreeMap<&'static str, BTreeSet<String>> {
+    let known: BTreeSet<&str> = ALLOWED.iter().map(|(l, _)| *l).collect();
+    ALLOWED
+        .iter()
+        .map(|(layer, _)| {
+            let mut used = BTreeSet::new();
+            for file in layer_files(root, layer) {
+                used.extend(FileReader::read(root, &file).layers.into_iter().filter(|n| n != layer && known.contains(n.as_str())));
+            }
+            (*layer, used)
+        })
+        .collect()
 }
 
 /// Every import that breaks `ALLOWED`, as "file imports layer".
@@ -127,8 +285,7 @@ fn wrong_way_imports(root: &Path) -> Vec<String> {
     let mut out = Vec::new();
     for (layer, allowed) in ALLOWED {
         for file in layer_files(root, layer) {
-            let text = fs::read_to_string(&file).expect("a readable source file");
-            for named in layers_named(&text) {
+            for named in FileReader::read(root, &file).layers {
                 let known = ALLOWED.iter().any(|(l, _)| *l == named);
                 if known && named != *layer && !allowed.contains(&named.as_str()) {
                     out.push(format!("{} imports crate::{named}", file.strip_prefix(root).unwrap_or(&file).display()));
@@ -139,13 +296,19 @@ fn wrong_way_imports(root: &Path) -> Vec<String> {
     out
 }
 
-/// Whether a trimmed line starts a function item (`fn`, `pub fn`, `pub(crate) const fn`, ...).
-fn starts_fn(trimmed: &str) -> bool {
-    let mut rest = trimmed;
-    for prefix in ["pub(crate) ", "pub(super) ", "pub ", "const ", "async ", "unsafe ", "extern \"C\" "] {
-        rest = rest.strip_prefix(prefix).unwrap_or(rest);
+/// Every layer that `ALLOWED` lets a layer import and none of its files does, as "layer: other":
+/// the table says what each layer uses, not what it might.
+fn unused_allowances(root: &Path) -> Vec<String> {
+    let used = layers_used(root);
+    let mut out = Vec::new();
+    for (layer, allowed) in ALLOWED {
+        for a in *allowed {
+            if !used[layer].contains(*a) {
+                out.push(format!("{layer}: {a}"));
+            }
+        }
     }
-    rest.starts_with("fn ")
+    out
 }
 
 /// Every library function longer than `MAX_FN_LINES` without a `// long:` reason above it, as
@@ -154,61 +317,40 @@ fn long_functions(root: &Path) -> Vec<String> {
     let mut out = Vec::new();
     for file in rust_files(root) {
         let text = fs::read_to_string(&file).expect("a readable source file");
-        let lines = library_lines(&text);
-        let mut i = 0;
-        while i < lines.len() {
-            if !starts_fn(lines[i].trim_start()) {
-                i += 1;
-                continue;
-            }
-            let end = function_end(&lines, i);
-            let n = end - i + 1;
-            let excused = (0..i)
+        let lines: Vec<&str> = text.lines().collect();
+        for f in FileReader::read(root, &file).fns {
+            let n = f.last - f.first + 1;
+            let excused = (0..f.first - 1)
                 .rev()
                 .take_while(|&k| lines[k].trim_start().starts_with("//") || lines[k].trim_start().starts_with("#["))
                 .any(|k| lines[k].trim_start().starts_with("// long:"));
             if n > MAX_FN_LINES && !excused {
-                let name: String =
-                    lines[i].split("fn ").nth(1).unwrap_or("").chars().take_while(|c| c.is_alphanumeric() || *c == '_').collect();
-                out.push(format!("{}:{} {name} ({n} lines)", file.strip_prefix(root).unwrap_or(&file).display(), i + 1));
+                out.push(format!("{}:{} {} ({n} lines)", file.strip_prefix(root).unwrap_or(&file).display(), f.first, f.name));
             }
-            i = end + 1;
         }
     }
     out
-}
-
-/// The line that closes the function starting at `start` (its own line for a bodiless `fn ...;`).
-fn function_end(lines: &[&str], start: usize) -> usize {
-    let mut depth = 0i32;
-    let mut opened = false;
-    for (k, line) in lines.iter().enumerate().skip(start) {
-        let code = code_of(line);
-        for c in code.chars() {
-            match c {
-                '{' => {
-                    depth += 1;
-                    opened = true;
-                }
-                '}' => depth -= 1,
-                _ => {}
-            }
-        }
-        if (opened && depth <= 0) || (!opened && code.trim_end().ends_with(';')) {
-            return k;
-        }
-    }
-    lines.len() - 1
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    fn layers_in(module: &str, text: &str) -> Vec<String> {
+        let module = module.split("::").filter(|m| !m.is_empty()).map(String::from).collect();
+        FileReader::of_source(module, text).expect("the planted source parses").layers.into_iter().collect()
+    }
+
     #[test]
     fn no_layer_imports_one_above_it() {
         let wrong = wrong_way_imports(&harness_dir());
         assert!(wrong.is_empty(), "imports against the layer rule (harness/layers.rs ALLOWED):\n{}", wrong.join("\n"));
+    }
+
+    #[test]
+    fn the_table_allows_only_what_each_layer_uses() {
+        let unused = unused_allowances(&harness_dir());
+        assert!(unused.is_empty(), "ALLOWED lets these layers import layers they never name (drop them):\n{}", unused.join("\n"));
     }
 
     #[test]
@@ -242,20 +384,46 @@ mod tests {
     }
 
     #[test]
-    fn imports_are_found_in_code_and_not_in_comments_or_strings() {
-        let text = "use crate::spec::x;\n/// see [`crate::run::y`]\nlet s = \"crate::report\"; f(crate::sim::z); // crate::video\n";
-        let named: Vec<String> = layers_named(text).into_iter().collect();
-        assert_eq!(named, ["sim", "spec"]);
-        // The unit tests at the end of a file may reach anywhere.
-        assert!(layers_named("fn a() {}\n#[cfg(test)]\nmod tests {\n use crate::run::x;\n}\n").is_empty());
+    fn every_form_of_import_is_caught() {
+        // Grouped and nested.
+        assert_eq!(layers_in("flow::lift", "use crate::{run::a, sim::{b, c}};"), ["run", "sim"]);
+        // Multi-line, with a glob and a rename.
+        assert_eq!(layers_in("flow", "use crate::{\n    report::*,\n    video::Clip as C,\n};"), ["report", "video"]);
+        // Up out of the layer with `super::super`, and staying inside it with one `super`.
+        assert_eq!(layers_in("flow::wire::frame", "fn f() { super::super::super::judge::x(); }"), ["judge"]);
+        assert_eq!(layers_in("flow::wire::frame", "use super::super::lift::Y;"), ["flow"]);
+        // A path in an expression, a type and a macro's tokens.
+        assert_eq!(
+            layers_in("flow", "fn f(x: crate::spec::T) { crate::sim::g(); println!(\"{}\", crate::run::h()); }"),
+            ["run", "sim", "spec"]
+        );
+        // An inline module is a module of its own for `super`.
+        assert_eq!(layers_in("flow", "mod inner { use super::super::control::K; }"), ["control"]);
     }
 
     #[test]
-    fn a_function_ends_at_its_closing_brace_whatever_its_strings_hold() {
-        let lines = ["fn a() {", "    let s = \"}\";", "    let c = '{';", "    if x { y }", "}", "fn b() {}"];
-        assert_eq!(function_end(&lines, 0), 4);
-        assert_eq!(function_end(&lines, 5), 5);
-        assert_eq!(function_end(&["fn f(&self) -> u8;"], 0), 0);
-        assert!(starts_fn("pub(crate) const fn x() {") && !starts_fn("// fn x"));
+    fn comments_strings_and_test_code_are_not_imports() {
+        assert!(layers_in("flow", "/// see [`crate::run::y`]\nfn f() { let s = \"crate::report\"; } // crate::video").is_empty());
+        // `#[cfg(test)]` on any item, whatever its visibility; `pub(crate) mod tests` without it is library code.
+        assert!(layers_in("flow", "#[cfg(test)]\npub(crate) mod tests {\n    use crate::run::x;\n}").is_empty());
+        assert!(layers_in("flow", "#[cfg(test)]\nfn helper() { crate::run::x(); }").is_empty());
+        assert_eq!(layers_in("flow", "pub(crate) mod tests {\n    use crate::run::x;\n}"), ["run"]);
+    }
+
+    #[test]
+    fn a_function_spans_its_fn_line_to_its_closing_brace_whatever_its_strings_hold() {
+        let text = "fn a() {\n    let s = \"}\";\n    let c = '{';\n    if x { y }\n}\nfn b() {}\nstruct S;\nimpl S {\n    pub(crate) const fn m(&self)\n    {\n    }\n}\n";
+        let fns = FileReader::of_source(vec![], text).expect("parses").fns;
+        let spans: Vec<(&str, usize, usize)> = fns.iter().map(|f| (f.name.as_str(), f.first, f.last)).collect();
+        assert_eq!(spans, [("a", 1, 5), ("b", 6, 6), ("m", 9, 11)]);
+    }
+
+    #[test]
+    fn a_file_knows_its_module() {
+        let root = Path::new("/h");
+        assert_eq!(module_of(root, Path::new("/h/run/episode/step.rs")), ["run", "episode", "step"]);
+        assert_eq!(module_of(root, Path::new("/h/run/mod.rs")), ["run"]);
+        assert!(module_of(root, Path::new("/h/lib.rs")).is_empty());
+        assert_eq!(layer_of(&["run".into()], &["super".into(), "super".into(), "x".into()]), None);
     }
 }

@@ -1,9 +1,8 @@
 //! flowbench: a benchmark harness for robot-manipulation policies driven by predicted 3D flow.
 //!
-//! Layers, from the bottom up (dependencies are meant to point downward only; docs/architecture.md
-//! lists the imports that do not yet):
-//! `spec` → `scene`/`sim`/`observe` → `flow`/`policy`/`control`/`judge`/`video` → `run`; `report`
-//! reads results only. docs/architecture.md has the pipeline, docs/conventions.md the binding
+//! Layers, from the bottom up, each importing only layers below it (`layers.rs` holds the table
+//! and tests it): `spec` → `scene`/`sim`/`observe` → `flow`/`policy`/`control`/`judge`/`video` →
+//! `config` → `results` → `run`/`report` → `dataset`. docs/architecture.md has the pipeline, docs/conventions.md the binding
 //! conventions.
 
 pub mod config;
