@@ -14,8 +14,8 @@ use crate::spec::task::TaskFile;
 pub struct Provenance {
     pub flowbench_version: String,
     pub git_sha: String,
-    /// The checkout had uncommitted changes to tracked files when the run started
-    /// (`git status --porcelain --untracked-files=no`): `git_sha` is not all of the code that ran.
+    /// The checkout had uncommitted changes to tracked files outside `results/` when the run
+    /// started (`Checkout::dirty`): `git_sha` is not all of the code that ran.
     #[serde(default)]
     pub git_dirty: bool,
     pub backend: String,
@@ -50,8 +50,9 @@ pub struct Provenance {
 pub struct Checkout {
     /// The commit, 12 hex digits; `unknown` outside a git checkout.
     pub sha: String,
-    /// Tracked files had uncommitted changes (new untracked files, such as results, do not
-    /// count): the code that ran is not the commit `sha` names. `false` outside a checkout.
+    /// Tracked files had uncommitted changes: the code that ran is not the commit `sha` names.
+    /// Neither untracked files nor `results/` count: a committed run being remade in place, or
+    /// a new one beside it, is output, not code. `false` outside a checkout.
     pub dirty: bool,
 }
 
@@ -65,7 +66,8 @@ impl Checkout {
     /// The checkout in `dir` as it is now.
     pub fn of(dir: &Path) -> Self {
         let sha = git(dir, &["rev-parse", "--short=12", "HEAD"]).unwrap_or_else(|| "unknown".into());
-        let dirty = git(dir, &["status", "--porcelain", "--untracked-files=no"]).is_some_and(|s| !s.is_empty());
+        let dirty =
+            git(dir, &["status", "--porcelain", "--untracked-files=no", "--", ".", ":(exclude)results"]).is_some_and(|s| !s.is_empty());
         Self { sha, dirty }
     }
 }
@@ -121,7 +123,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_tracked_change_makes_the_tree_dirty_and_an_untracked_file_does_not() {
+    fn a_tracked_change_makes_the_tree_dirty_and_an_untracked_file_or_a_result_does_not() {
         let dir = std::env::temp_dir().join(format!("flowbench-provenance-{}-git", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
@@ -146,6 +148,12 @@ mod tests {
         assert_eq!(clean.sha.len(), 12);
         std::fs::write(dir.join("results.json"), "{}").unwrap();
         assert!(!Checkout::of(&dir).dirty, "untracked files are not the code");
+        std::fs::create_dir_all(dir.join("results/run")).unwrap();
+        std::fs::write(dir.join("results/run/table.md"), "old").unwrap();
+        run(&["add", "results"]);
+        run(&["commit", "-q", "-m", "a run"]);
+        std::fs::remove_file(dir.join("results/run/table.md")).unwrap();
+        assert!(!Checkout::of(&dir).dirty, "a committed run remade in place is not the code");
         std::fs::write(dir.join("a.txt"), "b").unwrap();
         assert!(Checkout::of(&dir).dirty);
         std::fs::remove_dir_all(&dir).unwrap();
