@@ -10,7 +10,7 @@ MESA_VERSION := 25.0.7-2~bpo12+1
 BACKPORTS_SOURCES := /etc/apt/sources.list.d/flowbench-bookworm-backports.sources
 export PYO3_PYTHON := $(shell command -v $(PYTHON))
 
-.PHONY: setup apt venv own-venv build build-tests install bench perf perf-batching soak test test-unit test-e2e test-models fuzz gate leaderboard docs dataset dataset-closed-loop train-venv train data-scale-train ablation sim-vs-real controllers clean-venv
+.PHONY: setup apt venv own-venv build build-tests install bench perf perf-batching soak test test-unit test-e2e test-models fuzz gate leaderboard docs dataset dataset-closed-loop train-venv train data-scale-train data-scale ablation sim-vs-real controllers clean-venv
 
 setup: apt venv build
 
@@ -221,6 +221,18 @@ data-scale-train: train-venv
 	    --out scaleflow/weights/data-scale/clips-$$n --variant full --train-clips $$n --steps $(TRAIN_STEPS) \
 	    --eval-every 500 --seed 0 $(if $(TRAIN_STOP_AFTER),--stop-after $(TRAIN_STOP_AFTER))) || exit 1; \
 	done
+
+# The data-scale study itself (results/data-scale/): sweeps/data-scale.yaml (each training's weights on
+# the 18 tasks × 10 trials), each weights' offline score on the reference test split, and the table
+# and plot of both against the number of training clips (models/scaleflow/data_scale.py). Resumes.
+DATA_SCALE_DIR := results/data-scale
+data-scale: setup
+	./target/release/flowbench sweep sweeps/data-scale.yaml --out $(DATA_SCALE_DIR)
+	for p in clips=8064:full clips=2016:data-scale/clips-2016 clips=504:data-scale/clips-504; do \
+	  ./target/release/flowbench score --model baseline:models/scaleflow/weights/$${p#*:}/weights.npz --data $(DATASET_DIR) \
+	    --split test --out $(DATA_SCALE_DIR)/scores/$${p%%:*} || exit 1; \
+	done
+	cd models && ../$(VENV)/bin/python -m scaleflow.data_scale --dir ../$(DATA_SCALE_DIR) --root ..
 
 # The baseline on the paper's tasks (MuJoCo 18 × 10 beside the leaderboard's runs, SAPIEN 17 × 10),
 # the four training variants on the paper's ablation tasks × 30 trials (seed 0: every variant meets
