@@ -145,15 +145,18 @@ fn needs_more_seeds(best: Option<&GraspPlan>, scores_sight: bool, search: Config
 
 /// The plan from the IK solution `q0` at `path[0]`: whether the rest of the path stays solvable
 /// (each waypoint's IK seeded by the last, with `q0` as the posture), and the smallest joint
-/// margin and sight clearance along it.
+/// margin and sight clearance along it. `None` when it cannot score above `to_beat` (the best
+/// feasible plan's score): margin and clearance only fall along the path, so neither does the
+/// score of the part followed so far (`score_of`), and once that is no higher than `to_beat` the
+/// rest of the path cannot make this plan the better one.
 fn follow_path(
     kin: &Kinematics,
     path: &[Isometry3<f64>],
     q0: [f64; 7],
     cfg: &ControlConfig,
     sight: Option<&Sight<'_>>,
-    seeds_tried: u32,
-) -> Result<GraspPlan, GraspError> {
+    to_beat: Option<f64>,
+) -> Result<Option<GraspPlan>, GraspError> {
     let mut q = q0;
     let mut margin = kin.margin(&q);
     let mut clearance = match sight {
@@ -162,6 +165,9 @@ fn follow_path(
     };
     let mut feasible = true;
     for x in &path[1..] {
+        if to_beat.is_some_and(|b| score_of(clearance, margin, sight.is_some()) <= b) {
+            return Ok(None);
+        }
         let s = kin.ik_with_posture(x, &q, &q0, &cfg.ik)?;
         if !s.converged {
             feasible = false;
@@ -173,25 +179,32 @@ fn follow_path(
             clearance = clearance.min(sight_clearance(kin, &q, v)?);
         }
     }
-    Ok(GraspPlan {
+    Ok(Some(GraspPlan {
         q: q0,
         path_feasible: feasible,
         path_len: path.len(),
         margin: if feasible { margin } else { f64::NEG_INFINITY },
         clearance,
-        seeds_tried,
-    })
+        seeds_tried: 0,
+    }))
 }
 
-/// How good a plan is: infeasible ones last; with a camera, the clearance up to
-/// `CLEARANCE_ENOUGH_M` plus a small joint-margin term; without one, the joint margin alone.
+/// How good a plan is: infeasible ones last, then `score_of` its clearance and margin.
 fn score(plan: &GraspPlan, scores_sight: bool) -> f64 {
-    if !plan.path_feasible {
-        f64::NEG_INFINITY
-    } else if scores_sight {
-        plan.clearance.min(CLEARANCE_ENOUGH_M) + MARGIN_WEIGHT * plan.margin.min(MARGIN_CAP)
+    if plan.path_feasible {
+        score_of(plan.clearance, plan.margin, scores_sight)
     } else {
-        plan.margin
+        f64::NEG_INFINITY
+    }
+}
+
+/// With a camera, the clearance up to `CLEARANCE_ENOUGH_M` plus a small joint-margin term;
+/// without one, the joint margin alone. It never rises when either falls.
+fn score_of(clearance: f64, margin: f64, scores_sight: bool) -> f64 {
+    if scores_sight {
+        clearance.min(CLEARANCE_ENOUGH_M) + MARGIN_WEIGHT * margin.min(MARGIN_CAP)
+    } else {
+        margin
     }
 }
 
@@ -236,7 +249,15 @@ pub fn search_configuration(
             }
             continue;
         }
-        let plan = follow_path(kin, path, sol.q, cfg, sight.as_ref(), k / 2 + 1)?;
+        // `nearest` takes the first plan it makes, so there is nothing to beat.
+        let to_beat = match &best {
+            Some((s, b)) if b.path_feasible && cfg.grasp.config_search == ConfigSearch::IdealPath => Some(*s),
+            _ => None,
+        };
+        let Some(mut plan) = follow_path(kin, path, sol.q, cfg, sight.as_ref(), to_beat)? else {
+            continue;
+        };
+        plan.seeds_tried = k / 2 + 1;
         if cfg.grasp.config_search == ConfigSearch::Nearest && (plan.path_feasible || k % 2 == 1) {
             return Ok(plan);
         }
@@ -337,5 +358,54 @@ mod tests {
         // Without a camera there is no line of sight to keep clear.
         assert!(!needs_more_seeds(Some(&plan(true, 0.0)), false, IdealPath));
         assert!(!needs_more_seeds(None, true, Nearest));
+    }
+
+    /// The score that `follow_path` bounds with the part of the path followed so far.
+    #[test]
+    fn the_score_never_rises_as_clearance_or_margin_falls() {
+        let values = [0.0, 0.01, 0.05, CLEARANCE_ENOUGH_M, 0.3, MARGIN_CAP, 1.0, f64::INFINITY];
+        for sight in [true, false] {
+            for (&c, &m) in values.iter().zip(values.iter().rev()) {
+                for (&c2, &m2) in values.iter().filter(|&&x| x <= c).zip(values.iter().filter(|&&x| x <= m)) {
+                    assert!(score_of(c2, m2, sight) <= score_of(c, m, sight), "{c2} {m2} against {c} {m}");
+                }
+            }
+        }
+    }
+
+    /// `follow_path` gives a plan up only when following all of it would not score above
+    /// `to_beat`, and a plan it makes is the one the whole follow makes.
+    #[test]
+    fn a_path_is_given_up_only_when_it_cannot_beat_the_best() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let cfg = crate::config::load_config(&root.join("flowbench.yaml"), None, &[]).unwrap().0.control;
+        let kin = Kinematics::from_mjcf(crate::sim::robot_mjcf().unwrap()).unwrap();
+        let eye = Point3::new(-0.265, 0.26, 1.095);
+        let sight = Sight { eye: &eye, skeleton: kin.frame_ids(&SKELETON).unwrap() };
+        let start = kin.fk(&kin.home).unwrap();
+        let path: Vec<_> = (0..12).map(|k| Isometry3::translation(0.0, 0.02 * k as f64, 0.01 * k as f64) * start).collect();
+        let mut rng = SeedRng::new(5);
+        let (mut made, mut given_up) = (0, 0);
+        for _ in 0..12 {
+            let sol = kin.ik(&path[0], &kin.random_q(&mut rng), &cfg.ik).unwrap();
+            if !sol.converged {
+                continue;
+            }
+            let whole = follow_path(&kin, &path, sol.q, &cfg, Some(&sight), None).unwrap().expect("nothing to beat");
+            let s = score(&whole, true);
+            for to_beat in [s - 1e-3, s, s + 1e-3, 0.5 * s] {
+                match follow_path(&kin, &path, sol.q, &cfg, Some(&sight), Some(to_beat)).unwrap() {
+                    Some(plan) => {
+                        assert_eq!(plan, whole);
+                        made += 1;
+                    }
+                    None => {
+                        assert!(s <= to_beat, "gave up a plan scoring {s} against {to_beat}");
+                        given_up += 1;
+                    }
+                }
+            }
+        }
+        assert!(made > 0 && given_up > 0, "{made} plans made, {given_up} given up");
     }
 }

@@ -1,6 +1,7 @@
 //! Kinematics of the Panda with Pinocchio (through pyo3), built from the engine's own robot MJCF
 //! so it matches by construction: FK of the TCP, its Jacobian, and damped-least-squares IK.
 
+use std::collections::HashSet;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
@@ -149,19 +150,16 @@ impl Kinematics {
     /// FK and the 6×7 Jacobian of the TCP (linear rows first, in world-aligned axes):
     /// `computeFrameJacobian` runs the forward kinematics itself, so only the TCP's placement is
     /// read after it.
-    fn fk_jacobian(&self, q: &[f64; 7]) -> Result<(Isometry3<f64>, SMatrix<f64, 6, 7>), KinematicsError> {
-        Python::attach(|py| -> PyResult<(Isometry3<f64>, SMatrix<f64, 6, 7>)> {
-            let (m, d) = (self.model.bind(py), self.data.bind(py));
-            let ref_frame = self.calls.local_world_aligned.bind(py);
-            let j = self.calls.frame_jacobian.bind(py).call1((m, d, self.full_q(py, q), self.frame, ref_frame))?;
-            let j = j.cast_into::<PyArrayDyn<f64>>()?;
-            let jr = j.readonly();
-            let js = jr.as_slice()?;
-            let nv = js.len() / 6;
-            let jac = SMatrix::<f64, 6, 7>::from_fn(|r, c| js[r * nv + c]);
-            Ok((self.frame_placement(py, self.frame)?, jac))
-        })
-        .map_err(py_err)
+    fn fk_jacobian(&self, py: Python<'_>, q: &[f64; 7]) -> PyResult<(Isometry3<f64>, SMatrix<f64, 6, 7>)> {
+        let (m, d) = (self.model.bind(py), self.data.bind(py));
+        let ref_frame = self.calls.local_world_aligned.bind(py);
+        let j = self.calls.frame_jacobian.bind(py).call1((m, d, self.full_q(py, q), self.frame, ref_frame))?;
+        let j = j.cast_into::<PyArrayDyn<f64>>()?;
+        let jr = j.readonly();
+        let js = jr.as_slice()?;
+        let nv = js.len() / 6;
+        let jac = SMatrix::<f64, 6, 7>::from_fn(|r, c| js[r * nv + c]);
+        Ok((self.frame_placement(py, self.frame)?, jac))
     }
 
     /// The placement of `frame` from the joint placements of the last kinematics pass, as
@@ -207,12 +205,36 @@ impl Kinematics {
         self.ik_ns.load(Ordering::Relaxed) as f64 * 1e-9
     }
 
+    /// The solver, holding the interpreter for the whole solve: taking it for each of the
+    /// solve's kinematics calls cost about a tenth of each call (docs/perf.md).
     fn solve(&self, target: &Isometry3<f64>, seed: &[f64; 7], posture: &[f64; 7], cfg: &IkConfig) -> Result<IkResult, KinematicsError> {
+        Python::attach(|py| self.iterate(py, target, seed, posture, cfg, true)).map(|(r, _)| r).map_err(py_err)
+    }
+
+    /// The solution and the iterations run. An iteration's only state is q (the target, posture
+    /// and gains are fixed), so a q that comes back, bit for bit, starts a cycle: the loop would
+    /// go round it to the iteration cap, never converging (it did not the first time round) and
+    /// never improving on `best`. `until_cycle` returns `best` there, what the cap would have
+    /// returned; most failing solves from a random seed end in such a cycle (docs/perf.md).
+    /// Without it the loop runs to the cap, as the unit test's reference.
+    fn iterate(
+        &self,
+        py: Python<'_>,
+        target: &Isometry3<f64>,
+        seed: &[f64; 7],
+        posture: &[f64; 7],
+        cfg: &IkConfig,
+        until_cycle: bool,
+    ) -> PyResult<(IkResult, u32)> {
         let margin = 1e-3;
         let mut q = *seed;
         let mut best = IkResult { q, converged: false, pos_err_m: f64::INFINITY, rot_err_deg: f64::INFINITY };
-        for _ in 0..cfg.max_iters {
-            let (x, j) = self.fk_jacobian(&q)?;
+        let mut seen = HashSet::new();
+        for it in 0..cfg.max_iters {
+            if until_cycle && !seen.insert(q.map(f64::to_bits)) {
+                return Ok((best, it));
+            }
+            let (x, j) = self.fk_jacobian(py, &q)?;
             let dp = target.translation.vector - x.translation.vector;
             let dr = (target.rotation * x.rotation.inverse()).scaled_axis();
             let (pe, re) = (dp.norm(), dr.norm().to_degrees());
@@ -220,7 +242,7 @@ impl Kinematics {
                 best = IkResult { q, converged: false, pos_err_m: pe, rot_err_deg: re };
             }
             if pe < cfg.tol_m && re < cfg.tol_deg {
-                return Ok(IkResult { q, converged: true, pos_err_m: pe, rot_err_deg: re });
+                return Ok((IkResult { q, converged: true, pos_err_m: pe, rot_err_deg: re }, it + 1));
             }
             let mut err = Vector6::new(dp.x, dp.y, dp.z, dr.x, dr.y, dr.z);
             // Long jumps leave the region where the linearisation holds.
@@ -229,7 +251,7 @@ impl Kinematics {
                 err.fixed_rows_mut::<3>(0).scale_mut(0.1 / n);
             }
             let jjt: Matrix6<f64> = j * j.transpose() + Matrix6::identity() * cfg.damping.max(1e-9);
-            let Some(inv) = jjt.try_inverse() else { break };
+            let Some(inv) = jjt.try_inverse() else { return Ok((best, it + 1)) };
             let pinv = j.transpose() * inv;
             let null = SMatrix::<f64, 7, 7>::identity() - pinv * j;
             let pull = SMatrix::<f64, 7, 1>::from_fn(|i, _| 0.2 * (posture[i] - q[i]));
@@ -238,7 +260,7 @@ impl Kinematics {
                 q[i] = (q[i] + dq[i].clamp(-0.5, 0.5)).clamp(self.lower[i] + margin, self.upper[i] - margin);
             }
         }
-        Ok(best)
+        Ok((best, cfg.max_iters))
     }
 
     /// A uniformly random configuration within the limits.
@@ -269,4 +291,39 @@ pub fn pose_error(a: &Isometry3<f64>, b: &Isometry3<f64>) -> (f64, f64) {
     let dp = (a.translation.vector - b.translation.vector).norm();
     let dr = (a.rotation.inverse() * b.rotation).angle().to_degrees();
     (dp, dr)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn panda() -> Kinematics {
+        Kinematics::from_mjcf(crate::sim::robot_mjcf().unwrap()).unwrap()
+    }
+
+    /// Stopping at a repeated configuration returns, bit for bit, what running to the cap
+    /// returns: from random seeds towards targets in reach and out of it (where every solve
+    /// fails), and it does stop early, or the comparison would show nothing.
+    #[test]
+    fn a_solve_stopped_at_a_cycle_returns_what_the_iteration_cap_returns() {
+        let kin = panda();
+        let cfg = IkConfig { tol_m: 1e-3, tol_deg: 0.5, max_iters: 200, damping: 1e-4, max_failures: 3 };
+        let mut rng = SeedRng::new(11);
+        let reach = kin.fk(&kin.home).unwrap();
+        let targets = [reach, Isometry3::translation(0.2, 0.0, -0.1) * reach, Isometry3::translation(1.5, 0.0, 0.0) * reach];
+        let (mut solves, mut stopped) = (0, 0);
+        Python::attach(|py| {
+            for target in &targets {
+                for _ in 0..40 {
+                    let seed = kin.random_q(&mut rng);
+                    let (cut, n) = kin.iterate(py, target, &seed, &seed, &cfg, true).unwrap();
+                    let (full, _) = kin.iterate(py, target, &seed, &seed, &cfg, false).unwrap();
+                    assert_eq!(cut, full, "from {seed:?}");
+                    solves += 1;
+                    stopped += usize::from(!cut.converged && n < cfg.max_iters);
+                }
+            }
+        });
+        assert!(stopped * 10 >= solves, "only {stopped} of {solves} solves stopped at a cycle");
+    }
 }
