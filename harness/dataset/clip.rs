@@ -225,6 +225,7 @@ fn make_view(
         camera: &camera,
         rgb: true,
         remove_robot: req.embodiment != Embodiment::Robot,
+        whole_image: false,
     };
     let scanned = timed(&mut times.scan_s, || scan(engine, &opts, &mut root.fork("scan")))?;
     let (cloud, k) = (scanned.cloud, scanned.intrinsics);

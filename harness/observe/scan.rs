@@ -31,6 +31,9 @@ pub struct ScanOptions<'a> {
     pub rgb: bool,
     /// Leave the robot's pixels out (`observe.remove_robot`; the export keeps a robot embodiment).
     pub remove_robot: bool,
+    /// The frame's image goes on past the cloud (to a model that wants it), so all of it must be
+    /// coloured; the export keeps only the cloud.
+    pub whole_image: bool,
 }
 
 /// Keeps the points inside the workspace box (robot base frame, `[[x0, x1], [y0, y1], [z0, z1]]`):
@@ -43,6 +46,15 @@ fn crop_to_workspace(cloud: &Cloud, camera: &Isometry3<f64>, ws: &[[f64; 2]; 3])
         })
         .collect();
     cloud.select(&keep)
+}
+
+/// Whether no colour of the robot's pixels can reach the scan's output: the image goes no further
+/// than the cloud, and the cloud leaves out every robot pixel (the robot removed by a mask that
+/// may grow but never shrinks: no erosion, no missed blobs). Then the colour pass may leave the
+/// robot out (`Engine::render_without_robot_colour`), and the cloud is the same to the bit.
+fn robot_colour_unused(opts: &ScanOptions<'_>) -> bool {
+    let mask = &opts.observe.robot_mask;
+    !opts.whole_image && opts.remove_robot && mask.erode_px == 0 && mask.missed_blobs == 0
 }
 
 /// One scan: the cloud, the intrinsics of the rendered frame, which pixels the robot mask
@@ -63,7 +75,7 @@ pub struct Scan {
 pub fn scan(engine: &mut dyn Engine, opts: &ScanOptions<'_>, rng: &mut SeedRng) -> Result<Scan, ScanError> {
     let cfg = opts.observe;
     let (mut noise_rng, mut mask_rng) = (rng.fork("depth-noise"), rng.fork("robot-mask"));
-    let mut frame = engine.render(opts.rgb)?;
+    let mut frame = if opts.rgb && robot_colour_unused(opts) { engine.render_without_robot_colour()? } else { engine.render(opts.rgb)? };
     add_depth_noise(&mut frame.depth, cfg.depth_noise_m, &mut noise_rng);
     let k = Intrinsics::from_fovy(frame.width, frame.height, opts.fovy_deg);
     let bp = BackprojectOptions { min_depth: cfg.min_depth_m, max_depth: cfg.max_depth_m, stride: 1 };

@@ -84,6 +84,18 @@ pub struct Frame {
     pub rgb: Option<Vec<u8>>,
 }
 
+impl Frame {
+    /// Blacks out the colour of every pixel labelled as one of `robot` (the robot's bodies).
+    pub fn blacken(&mut self, robot: &[i32]) {
+        let Some(rgb) = self.rgb.as_mut() else { return };
+        for (px, label) in rgb.chunks_exact_mut(3).zip(&self.labels) {
+            if robot.contains(label) {
+                px.fill(0);
+            }
+        }
+    }
+}
+
 /// Wall time an engine spent in its own work since it was built, seconds (timings only).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct EngineTime {
@@ -141,6 +153,15 @@ pub trait Engine {
     /// at the first call (docs/controllers.md); SAPIEN has none.
     fn run_pose(&mut self, steps: usize, reference: &mut dyn FnMut(f64) -> Isometry3<f64>) -> Result<(), SimError>;
     fn render(&mut self, rgb: bool) -> Result<Frame, SimError>;
+    /// As `render(true)`, for a caller that wants the colour of every pixel but the robot's,
+    /// which are black: a cloud that leaves the robot out (`observe::scan`). MuJoCo's colour pass
+    /// then does not draw the robot, whose meshes are most of the pass's time; by default the
+    /// whole frame is rendered and the robot's pixels blacked out.
+    fn render_without_robot_colour(&mut self) -> Result<Frame, SimError> {
+        let mut frame = self.render(true)?;
+        frame.blacken(&self.robot_labels());
+        Ok(frame)
+    }
     /// An RGB image (row-major, row 0 at the top, 3 bytes a pixel) from a viewer camera, for
     /// videos only: it reads the state and changes nothing the physics or the observations see.
     fn render_view(&mut self, view: &View) -> Result<Vec<u8>, SimError> {

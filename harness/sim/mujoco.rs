@@ -14,12 +14,13 @@ use super::python::{describe, init};
 use super::{mjcf, ArmState, Backend, Engine, EngineTime, Frame, SimError, TaskState};
 use crate::scene::{Fingers, SceneDesc};
 
+mod cull;
 mod floor;
 mod model;
 mod render;
 mod task;
 use model::{f64s, ints, Names, RobotIndices};
-use render::{DepthMap, View, ViewerState};
+use render::{Colour, DepthMap, View, ViewerState};
 use task::{TaskIndex, TaskReader};
 
 /// Finger position targets: joint 1 opens towards +, joint 2 towards − (robosuite's gripper).
@@ -148,6 +149,14 @@ impl MujocoEngine {
 
     fn joint_id(&self, name: &str) -> Result<usize, SimError> {
         self.joints.get(name).copied().ok_or_else(|| SimError::UnknownName { kind: "joint", name: name.into() })
+    }
+
+    fn timed_render(&mut self, colour: Colour) -> Result<Frame, SimError> {
+        let started = std::time::Instant::now();
+        let frame = self.render_frame(colour);
+        self.busy.render_s += started.elapsed().as_secs_f64();
+        self.busy.renders += 1;
+        frame
     }
 
     fn forward(&self, py: Python<'_>) -> PyResult<()> {
@@ -399,11 +408,11 @@ impl Engine for MujocoEngine {
     }
 
     fn render(&mut self, rgb: bool) -> Result<Frame, SimError> {
-        let started = std::time::Instant::now();
-        let frame = self.render_frame(rgb);
-        self.busy.render_s += started.elapsed().as_secs_f64();
-        self.busy.renders += 1;
-        frame
+        self.timed_render(if rgb { Colour::Full } else { Colour::None })
+    }
+
+    fn render_without_robot_colour(&mut self) -> Result<Frame, SimError> {
+        self.timed_render(Colour::WithoutRobot)
     }
 
     fn render_view(&mut self, view: &crate::sim::View) -> Result<Vec<u8>, SimError> {

@@ -48,7 +48,14 @@ pub fn observe_scene(
     rng: &mut SeedRng,
 ) -> Result<Observation, ScanError> {
     let mut anchor_rng = rng.fork("query-anchor");
-    let opts = ScanOptions { observe: &cfg.observe, fovy_deg: cfg.camera.fovy_deg, camera, rgb, remove_robot: cfg.observe.remove_robot };
+    let opts = ScanOptions {
+        observe: &cfg.observe,
+        fovy_deg: cfg.camera.fovy_deg,
+        camera,
+        rgb,
+        remove_robot: cfg.observe.remove_robot,
+        whole_image: true,
+    };
     let scanned = scan(engine, &opts, rng)?;
     let cloud = scanned.cloud;
     let tcp = engine.tcp_pose()?;

@@ -104,6 +104,9 @@ impl Engine for RecordedEngine<'_> {
     fn render(&mut self, rgb: bool) -> Result<Frame, SimError> {
         self.inner.render(rgb)
     }
+    fn render_without_robot_colour(&mut self) -> Result<Frame, SimError> {
+        self.inner.render_without_robot_colour()
+    }
     fn render_view(&mut self, view: &View) -> Result<Vec<u8>, SimError> {
         self.inner.render_view(view)
     }

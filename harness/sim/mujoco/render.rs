@@ -1,87 +1,139 @@
 //! The MuJoCo backend's observation rendering: one GL context and one `MjrContext` per worker,
-//! shared by every scene with the same render assets, and depth plus labels from one
-//! segmentation pass.
+//! shared by every scene with the same render assets, depth plus labels from one segmentation
+//! pass, and the meshes out of the camera's view left out of both passes (`cull.rs`).
 
 use numpy::{PyArrayDyn, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyModule;
 
+use super::cull::Frustum;
 use super::model::id_of;
 use super::{py_err, MujocoEngine, SimError};
 use crate::sim::{Frame, View as Viewer};
 
+/// A geom group that the observation's and the viewer's scene options hide (MjvOption shows
+/// groups 0–2), where a pass puts the geoms it leaves out. Only the visualiser reads geom groups
+/// after compiling.
+const HIDDEN_GROUP: i32 = 3;
+
+/// The colour a frame gets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Colour {
+    /// Depth and labels only.
+    None,
+    Full,
+    /// Every pixel's but the robot's, which are black (`Engine::render_without_robot_colour`).
+    WithoutRobot,
+}
+
 impl MujocoEngine {
-    pub(super) fn render_frame(&mut self, rgb: bool) -> Result<Frame, SimError> {
+    pub(super) fn render_frame(&mut self, colour: Colour) -> Result<Frame, SimError> {
+        self.render_passes(colour, true)
+    }
+
+    /// The frame's passes: the segmentation pass, which gives the depth too, then the colour
+    /// pass if any, each with the meshes out of view left out unless `cull` is false (the
+    /// reference the leaving out is tested against). The colour pass without the robot draws a
+    /// scene of its own, with the robot's geoms left out as well; a model with any translucent
+    /// geom draws the whole scene instead, since its colours could show the robot behind them.
+    fn render_passes(&mut self, colour: Colour, cull: bool) -> Result<Frame, SimError> {
         let (w, h) = (self.width, self.height);
         Python::attach(|py| -> PyResult<Frame> {
             self.ensure_view(py)?;
             let this = &*self;
             let v = this.view.as_ref().expect("made above");
-            let mj = this.mj.bind(py);
-            let (m, d) = (this.m.bind(py), this.d.bind(py));
-            let (con, scn, rect) = (v.con.bind(py), v.scn.bind(py), v.rect.bind(py));
             gl_context(py, w, h)?.call_method0("make_current")?;
-            let rnd = mj.getattr("mjtRndFlag")?;
-            let (segment, idcolor) = (rnd.getattr("mjRND_SEGMENT")?, rnd.getattr("mjRND_IDCOLOR")?);
-            let flags = scn.getattr("flags")?;
-            let cat_all = mj.getattr("mjtCatBit")?.getattr("mjCAT_ALL")?.getattr("value")?;
-            mj.getattr("mjv_updateScene")?.call1((m, d, v.opt.bind(py), py.None(), v.cam.bind(py), cat_all, scn))?;
-            check_scene_room(scn)?;
-            // One segmentation pass gives both images: its depth buffer is the depth (mujoco's
-            // Renderer draws its depth pass with these same flags), its colours the segment ids.
-            flags.set_item(&segment, true)?;
-            flags.set_item(&idcolor, true)?;
-            let read = mj.getattr("mjr_readPixels")?;
-            mj.getattr("mjr_render")?.call1((rect, scn, con))?;
-            read.call1((v.rgb.bind(py), v.depth.bind(py), rect, con))?;
-            flags.set_item(&segment, false)?;
-            flags.set_item(&idcolor, false)?;
-            let depth = {
-                let raw = v.depth.bind(py).cast::<PyArrayDyn<f32>>()?.readonly();
-                flip_rows(raw.as_slice()?, w, 1).into_iter().map(|z| this.depth_map.linear(z)).collect()
-            };
-            // Segment id s + 1 in a pixel's colour is the scene's geom s (0: nothing), as in
-            // mujoco's Renderer; each becomes its body's label (or the flex's).
-            let mjt = mj.getattr("mjtObj")?;
-            let geom_t: i32 = mjt.getattr("mjOBJ_GEOM")?.extract()?;
-            let flex_t: i32 = mjt.getattr("mjOBJ_FLEX")?.extract()?;
-            let ngeom: usize = scn.getattr("ngeom")?.extract()?;
-            let geoms = scn.getattr("geoms")?;
-            let mut by_segid = vec![-1i32; ngeom + 1];
-            for i in 0..ngeom {
-                let g = geoms.get_item(i)?;
-                let segid: i32 = g.getattr("segid")?.extract()?;
-                if segid < 0 || segid as usize >= ngeom {
-                    continue;
-                }
-                let (id, t): (i32, i32) = (g.getattr("objid")?.extract()?, g.getattr("objtype")?.extract()?);
-                by_segid[segid as usize + 1] = match (id, t) {
-                    (id, t) if t == geom_t && id >= 0 => this.geom_body[id as usize],
-                    (id, t) if t == flex_t && id >= 0 => (this.nbody + id as usize) as i32,
-                    _ => -1,
-                };
+            let unseen = if cull { v.frustum.unseen(this.d.bind(py))? } else { Vec::new() };
+            this.update_scene(py, v, &unseen)?;
+            let (depth, labels) = this.segmentation_pass(py, v)?;
+            let mut frame = Frame { width: w, height: h, depth, labels, rgb: None };
+            if colour == Colour::WithoutRobot && v.opaque {
+                let mut hidden = [unseen, v.robot_geoms.clone()].concat();
+                hidden.sort_unstable();
+                hidden.dedup();
+                this.update_scene(py, v, &hidden)?;
             }
-            let labels = {
-                let raw = v.rgb.bind(py).cast::<PyArrayDyn<u8>>()?.readonly();
-                flip_rows(raw.as_slice()?, w, 3)
-                    .chunks_exact(3)
-                    .map(|p| {
-                        let s = usize::from(p[0]) + (usize::from(p[1]) << 8) + (usize::from(p[2]) << 16);
-                        by_segid.get(s).copied().unwrap_or(-1)
-                    })
-                    .collect()
-            };
-            let rgb = if rgb {
-                mj.getattr("mjr_render")?.call1((rect, scn, con))?;
-                read.call1((v.rgb.bind(py), py.None(), rect, con))?;
-                let raw = v.rgb.bind(py).cast::<PyArrayDyn<u8>>()?.readonly();
-                Some(flip_rows(raw.as_slice()?, w, 3))
-            } else {
-                None
-            };
-            Ok(Frame { width: w, height: h, depth, labels, rgb })
+            if colour != Colour::None {
+                frame.rgb = Some(this.colour_pass(py, v)?);
+            }
+            if colour == Colour::WithoutRobot {
+                frame.blacken(&this.robot_labels);
+            }
+            Ok(frame)
         })
         .map_err(py_err)
+    }
+
+    /// Fills the view's scene from the data, with the geoms `hidden` left out.
+    fn update_scene(&self, py: Python<'_>, v: &View, hidden: &[usize]) -> PyResult<()> {
+        let mj = self.mj.bind(py);
+        let (m, d, scn) = (self.m.bind(py), self.d.bind(py), v.scn.bind(py));
+        let cat_all = mj.getattr("mjtCatBit")?.getattr("mjCAT_ALL")?.getattr("value")?;
+        with_hidden(m, hidden, || mj.getattr("mjv_updateScene")?.call1((m, d, v.opt.bind(py), py.None(), v.cam.bind(py), cat_all, scn)))?;
+        check_scene_room(scn)
+    }
+
+    /// One segmentation pass gives both images: its depth buffer is the depth (mujoco's
+    /// Renderer draws its depth pass with these same flags), its colours the segment ids.
+    fn segmentation_pass(&self, py: Python<'_>, v: &View) -> PyResult<(Vec<f32>, Vec<i32>)> {
+        let w = self.width;
+        let mj = self.mj.bind(py);
+        let (con, scn, rect) = (v.con.bind(py), v.scn.bind(py), v.rect.bind(py));
+        let rnd = mj.getattr("mjtRndFlag")?;
+        let (segment, idcolor) = (rnd.getattr("mjRND_SEGMENT")?, rnd.getattr("mjRND_IDCOLOR")?);
+        let flags = scn.getattr("flags")?;
+        flags.set_item(&segment, true)?;
+        flags.set_item(&idcolor, true)?;
+        mj.getattr("mjr_render")?.call1((rect, scn, con))?;
+        mj.getattr("mjr_readPixels")?.call1((v.rgb.bind(py), v.depth.bind(py), rect, con))?;
+        flags.set_item(&segment, false)?;
+        flags.set_item(&idcolor, false)?;
+        let depth = {
+            let raw = v.depth.bind(py).cast::<PyArrayDyn<f32>>()?.readonly();
+            flip_rows(raw.as_slice()?, w, 1).into_iter().map(|z| self.depth_map.linear(z)).collect()
+        };
+        // Segment id s + 1 in a pixel's colour is the scene's geom s (0: nothing), as in
+        // mujoco's Renderer; each becomes its body's label (or the flex's).
+        let mjt = mj.getattr("mjtObj")?;
+        let geom_t: i32 = mjt.getattr("mjOBJ_GEOM")?.extract()?;
+        let flex_t: i32 = mjt.getattr("mjOBJ_FLEX")?.extract()?;
+        let ngeom: usize = scn.getattr("ngeom")?.extract()?;
+        let geoms = scn.getattr("geoms")?;
+        let mut by_segid = vec![-1i32; ngeom + 1];
+        for i in 0..ngeom {
+            let g = geoms.get_item(i)?;
+            let segid: i32 = g.getattr("segid")?.extract()?;
+            if segid < 0 || segid as usize >= ngeom {
+                continue;
+            }
+            let (id, t): (i32, i32) = (g.getattr("objid")?.extract()?, g.getattr("objtype")?.extract()?);
+            by_segid[segid as usize + 1] = match (id, t) {
+                (id, t) if t == geom_t && id >= 0 => self.geom_body[id as usize],
+                (id, t) if t == flex_t && id >= 0 => (self.nbody + id as usize) as i32,
+                _ => -1,
+            };
+        }
+        let labels = {
+            let raw = v.rgb.bind(py).cast::<PyArrayDyn<u8>>()?.readonly();
+            flip_rows(raw.as_slice()?, w, 3)
+                .chunks_exact(3)
+                .map(|p| {
+                    let s = usize::from(p[0]) + (usize::from(p[1]) << 8) + (usize::from(p[2]) << 16);
+                    by_segid.get(s).copied().unwrap_or(-1)
+                })
+                .collect()
+        };
+        Ok((depth, labels))
+    }
+
+    /// The colour pass on the view's scene as last updated.
+    fn colour_pass(&self, py: Python<'_>, v: &View) -> PyResult<Vec<u8>> {
+        let mj = self.mj.bind(py);
+        let (con, scn, rect) = (v.con.bind(py), v.scn.bind(py), v.rect.bind(py));
+        mj.getattr("mjr_render")?.call1((rect, scn, con))?;
+        mj.getattr("mjr_readPixels")?.call1((v.rgb.bind(py), py.None(), rect, con))?;
+        let raw = v.rgb.bind(py).cast::<PyArrayDyn<u8>>()?.readonly();
+        Ok(flip_rows(raw.as_slice()?, self.width, 3))
     }
 
     /// A rollout video's frame: the observation's scene and context, seen from a free camera
@@ -124,28 +176,19 @@ impl MujocoEngine {
             cam.setattr("elevation", (f.z / f.norm()).asin().to_degrees())?;
             let global = m.getattr("vis")?.getattr("global_")?;
             let fovy = global.getattr("fovy")?;
-            // robosuite's robot collision meshes are green and in group 0 with the scene's own
-            // geoms: for this pass they go to group 3, which the scene option hides. Only the
-            // visualiser reads geom groups after compiling.
-            let groups = m.getattr("geom_group")?.cast_into::<PyArrayDyn<i32>>()?;
-            let set_groups = |g: i32| -> PyResult<()> {
-                // SAFETY: the model owns the buffer; nothing else touches it while the GIL is held.
-                let all = unsafe { groups.as_slice_mut()? };
-                s.robot_collision.iter().for_each(|&i| all[i] = g);
-                Ok(())
-            };
             gl_context(py, self.width, self.height)?.call_method0("make_current")?;
             global.setattr("fovy", viewer.fovy_deg)?;
-            set_groups(3)?;
             let (scn, con) = (v.scn.bind(py), v.con.bind(py));
             let cat_all = mj.getattr("mjtCatBit")?.getattr("mjCAT_ALL")?.getattr("value")?;
-            let drawn = mj
-                .getattr("mjv_updateScene")?
-                .call1((m, d, v.opt.bind(py), py.None(), cam, cat_all, scn))
-                .and_then(|_| mj.getattr("mjr_render")?.call1((s.rect.bind(py), scn, con)))
-                .and_then(|_| mj.getattr("mjr_readPixels")?.call1((s.rgb.bind(py), py.None(), s.rect.bind(py), con)));
+            // robosuite's robot collision meshes are green and in group 0 with the scene's own
+            // geoms: this pass hides them.
+            let drawn = with_hidden(m, &s.robot_collision, || {
+                mj.getattr("mjv_updateScene")?
+                    .call1((m, d, v.opt.bind(py), py.None(), cam, cat_all, scn))
+                    .and_then(|_| mj.getattr("mjr_render")?.call1((s.rect.bind(py), scn, con)))
+                    .and_then(|_| mj.getattr("mjr_readPixels")?.call1((s.rgb.bind(py), py.None(), s.rect.bind(py), con)))
+            });
             global.setattr("fovy", fovy)?;
-            set_groups(0)?;
             drawn?;
             let raw = s.rgb.bind(py).cast::<PyArrayDyn<u8>>()?.readonly();
             Ok(flip_rows(raw.as_slice()?, w, 3))
@@ -184,6 +227,8 @@ impl MujocoEngine {
         let rect = mj.getattr("MjrRect")?.call1((0, 0, self.width, self.height))?;
         let rgb = np.call_method1("zeros", ((self.height, self.width, 3), "uint8"))?;
         let depth = np.call_method1("zeros", ((self.height, self.width), "float32"))?;
+        let frustum = Frustum::of(m, &self.camera, self.width, self.height)?;
+        let robot_geoms = (0..self.geom_body.len()).filter(|&g| self.robot_labels.contains(&self.geom_body[g])).collect();
         self.view = Some(View {
             con: con.unbind(),
             scn: scn.unbind(),
@@ -192,6 +237,9 @@ impl MujocoEngine {
             rect: rect.unbind(),
             rgb: rgb.unbind(),
             depth: depth.unbind(),
+            frustum,
+            robot_geoms,
+            opaque: opaque(m)?,
         });
         Ok(())
     }
@@ -203,6 +251,33 @@ impl View {
         let all = [&self.con, &self.scn, &self.opt, &self.cam, &self.rect, &self.rgb, &self.depth];
         pyo3::types::PyTuple::new(py, all.map(|h| h.bind(py)))
     }
+}
+
+/// Whether every geom, material and flex of the model is drawn opaque (alpha 1).
+fn opaque(m: &Bound<'_, PyAny>) -> PyResult<bool> {
+    for field in ["geom_rgba", "mat_rgba", "flex_rgba"] {
+        let rgba = m.getattr(field)?.cast_into::<PyArrayDyn<f32>>()?;
+        if rgba.readonly().as_slice()?.chunks_exact(4).any(|c| c[3] < 1.0) {
+            return Ok(false);
+        }
+    }
+    Ok(true)
+}
+
+/// Runs `f` (a pass's scene update) with the geoms `hidden` in `HIDDEN_GROUP`, and puts their
+/// groups back after, whatever `f` returned.
+fn with_hidden<R>(m: &Bound<'_, PyAny>, hidden: &[usize], f: impl FnOnce() -> PyResult<R>) -> PyResult<R> {
+    let groups = m.getattr("geom_group")?.cast_into::<PyArrayDyn<i32>>()?;
+    // SAFETY: the model owns the buffer; nothing else touches it while the GIL is held, and no
+    // slice of it is alive while `f` runs.
+    let saved: Vec<i32> = {
+        let all = unsafe { groups.as_slice_mut()? };
+        hidden.iter().map(|&g| std::mem::replace(&mut all[g], HIDDEN_GROUP)).collect()
+    };
+    let r = f();
+    let all = unsafe { groups.as_slice_mut()? };
+    hidden.iter().zip(&saved).for_each(|(&g, &group)| all[g] = group);
+    r
 }
 
 /// The image upside down: GL's rows start at the bottom, the harness's at the top.
@@ -376,6 +451,12 @@ pub(super) struct View {
     rect: Py<PyAny>,
     rgb: Py<PyAny>,
     depth: Py<PyAny>,
+    /// The camera's view, for leaving out the meshes it cannot see.
+    frustum: Frustum,
+    /// The robot's geoms, which a colour pass without the robot leaves out.
+    robot_geoms: Vec<usize>,
+    /// No geom, material or flex of the model is translucent.
+    opaque: bool,
 }
 
 /// The viewer camera's state (see `MujocoEngine::render_viewer`), for one image size.
@@ -391,6 +472,39 @@ pub(super) struct ViewerState {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sim::Engine;
+
+    /// Leaving out the meshes out of view, and the robot from a colour pass whose robot colours
+    /// are not wanted, changes no pixel: each frame is the one drawn with every geom, bit for bit
+    /// (bar the robot's colours, blacked out), with the arm where the export parks it beside the
+    /// view (`dataset/clip.rs`; about half its meshes are out of the view) and at robosuite's
+    /// home configuration, reaching into the view.
+    #[test]
+    fn frames_leaving_out_what_cannot_show_are_the_whole_renders_to_the_bit() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let cfg = crate::config::load_config(&root.join("flowbench.yaml"), None, &[]).unwrap().0;
+        let tasks = crate::spec::load_tasks(&root.join("tasks.yaml")).unwrap();
+        let t = tasks.task("safe-open").unwrap();
+        let trial = crate::scene::build_trial(t, tasks.object(&t.object).unwrap(), tasks.scene(&t.scene).unwrap(), &cfg.camera, 3);
+        let mut engine = MujocoEngine::new(&trial.desc).unwrap();
+        let pi = std::f64::consts::PI;
+        let parked = [-2.6, -0.3, 0.0, -2.4, 0.0, 2.0, 0.8];
+        let home = [0.0, pi / 16.0, 0.0, -pi / 2.0 - pi / 3.0, 0.0, pi - 0.2, pi / 4.0];
+        for (q, out_of_view) in [(parked, true), (home, false)] {
+            engine.set_arm(&q).unwrap();
+            let whole = engine.render_passes(Colour::Full, false).unwrap();
+            let robot = engine.robot_labels.clone();
+            assert!(whole.labels.iter().any(|l| robot.contains(l)), "the arm shows at {q:?}");
+            let unseen = Python::attach(|py| engine.view.as_ref().unwrap().frustum.unseen(engine.d.bind(py))).unwrap();
+            assert!(!out_of_view || unseen.len() > 10, "{} meshes out of view at {q:?}", unseen.len());
+            assert!(engine.render_passes(Colour::Full, true).unwrap() == whole, "leaving out the unseen meshes changed the frame");
+            let mut blacked = whole.clone();
+            blacked.blacken(&robot);
+            assert!(engine.render_passes(Colour::WithoutRobot, true).unwrap() == blacked, "the colours without the robot differ");
+            let bare = engine.render_passes(Colour::None, true).unwrap();
+            assert!(bare.depth == whole.depth && bare.labels == whole.labels && bare.rgb.is_none());
+        }
+    }
 
     /// A scene sized by `scene_capacity` holds every geom; a full one is refused instead of
     /// drawn without some of them.
