@@ -235,9 +235,6 @@ pub fn search_configuration(
     let seeds = cfg.grasp.seeds.max(1);
     let max_seeds = cfg.grasp.max_seeds.max(seeds);
     let mut tried = 0;
-    let i0 = super::kinematics::ITERS.load(std::sync::atomic::Ordering::Relaxed);
-    let t0 = std::time::Instant::now();
-    let r = (|| {
     for k in 0..2 * max_seeds {
         if k >= 2 * seeds && k % 2 == 0 && !needs_more_seeds(best.as_ref().map(|(_, b)| b), eye.is_some(), cfg.grasp.config_search) {
             break;
@@ -280,13 +277,6 @@ pub fn search_configuration(
         }
         None => Err(GraspError::Unreachable { seeds: tried, pos_mm: closest.0 * 1000.0, rot_deg: closest.1 }),
     }
-    })();
-    if let Some(f) = std::env::var_os("FB_ITERS") {
-        use std::io::Write;
-        let mut o = std::fs::OpenOptions::new().create(true).append(true).open(f).unwrap();
-        writeln!(o, "{} {:.6}", super::kinematics::ITERS.load(std::sync::atomic::Ordering::Relaxed) - i0, t0.elapsed().as_secs_f64()).unwrap();
-    }
-    r
 }
 
 /// What the grasp phase holds while the fingers close, so that closing them neither does nor

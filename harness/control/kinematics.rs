@@ -40,7 +40,6 @@ pub struct IkResult {
     pub rot_err_deg: f64,
 }
 
-pub static ITERS: AtomicU64 = AtomicU64::new(0);
 pub struct Kinematics {
     model: Py<PyAny>,
     data: Py<PyAny>,
@@ -235,7 +234,6 @@ impl Kinematics {
             if until_cycle && !seen.insert(q.map(f64::to_bits)) {
                 return Ok((best, it));
             }
-            ITERS.fetch_add(1, Ordering::Relaxed);
             let (x, j) = self.fk_jacobian(py, &q)?;
             let dp = target.translation.vector - x.translation.vector;
             let dr = (target.rotation * x.rotation.inverse()).scaled_axis();
