@@ -27,7 +27,8 @@ use crate::spec::task::{Criterion, Motion, ObjectSpec, SceneSpec, TaskSpec};
 /// Clips are drawn from the start up to this fraction past the goal (`Clip::progress`).
 pub const MAX_PROGRESS: f64 = 1.1;
 
-/// The arm folded back and to the side, out of the camera's view, when it is not the embodiment.
+/// The arm folded back and to the side when it is not the embodiment: its wrist and hand out of
+/// the camera's view, its lower links still in part of it (cut out of the cloud with the robot).
 const PARKED_Q: [f64; 7] = [-2.6, -0.3, 0.0, -2.4, 0.0, 2.0, 0.8];
 
 /// What holds the grasp point in an exported clip.
