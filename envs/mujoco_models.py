@@ -12,6 +12,15 @@ which means a fresh compile.
 
 A model is taken out while an engine uses it and given back when the engine is dropped, so no
 two engines ever share one.
+
+A worker's first trial of a structure has no kept model to edit. Compiling the whole scene then
+costs about 2 s in a fresh process (MuJoCo reads and processes the Panda's meshes) and 60-90 ms
+after, and the compiler's copies of the meshes set the worker's peak memory. So a fresh compile
+is also written to a cache on disk (harness/sim/mujoco/templates.rs) as MuJoCo's binary model, a
+template, and a later miss, in any worker or process, loads it (about 0.1 s, and no compiler): a
+structure's template is edited like a kept model, which makes a model of another trial this
+trial's; a scene the edit does not cover (the cloth) has a template of its own, keyed by its whole
+fragment. A template that does not load, or whose objects are not the trial's, is compiled again.
 """
 
 import functools
@@ -46,6 +55,13 @@ EDITED_INTS = ("geom_type",)
 NQ = (7, 4, 1, 1)
 NV = (6, 3, 1, 1)
 
+# The per-coordinate and per-box fields the edit copies besides the objects' own rows.
+COORDINATE_FIELDS = ("qpos0", "qpos_spring")
+BOX_FIELD = "bvh_aabb"
+
+# The robot's names (robosuite's prefixes): every other name of a scene is its objects'.
+ROBOT_PREFIXES = ("robot0_", "gripper0_")
+
 
 class NotEditable(Exception):
     """The objects' model cannot stand for the scene's (an unnamed object, a flex)."""
@@ -66,6 +82,36 @@ def structure_key(objects):
             h.update(attr.encode())
             h.update(np.ascontiguousarray(value).tobytes())
     return h.hexdigest()
+
+
+def template_key(objects, structure):
+    """The key of a structure's template on disk: its structure key, and every number of the
+    objects' model that the edit leaves as the template has it (the arrays it does not copy, the
+    options, the visual settings). A template written by another version of the scene code, whose
+    objects differ in any of those, is then another template, never this one."""
+    h = hashlib.sha256(structure.encode())
+    copied = _copied_fields(objects)
+    for attr in sorted(dir(objects)):
+        value = getattr(objects, attr)
+        if not attr.startswith("_") and attr not in copied and isinstance(value, np.ndarray) and value.dtype.kind == "f":
+            h.update(attr.encode())
+            h.update(np.ascontiguousarray(value).tobytes())
+    settings = [objects.opt] + [getattr(objects.vis, part) for part in ("global_", "quality", "headlight", "map", "scale", "rgba")]
+    for struct in settings:
+        for attr in sorted(a for a in dir(struct) if not a.startswith("_")):
+            value = getattr(struct, attr)
+            if not callable(value):
+                h.update(attr.encode())
+                h.update(np.ascontiguousarray(value, dtype=float).tobytes())
+    return h.hexdigest()
+
+
+def _copied_fields(objects):
+    """The fields of the objects' model the edit copies into a full model."""
+    fields = set(COORDINATE_FIELDS) | {BOX_FIELD} | set(_per_object_fields(objects, "dof", objects.nv))
+    for prefix, count in COUNTS.items():
+        fields.update(_per_object_fields(objects, prefix, getattr(objects, count)))
+    return fields
 
 
 def _per_object_fields(model, prefix, count):
@@ -111,7 +157,7 @@ class Edit:
             q_dst += range(full.jnt_qposadr[j], full.jnt_qposadr[j] + NQ[t])
             v_src += range(objects.jnt_dofadr[i], objects.jnt_dofadr[i] + NV[t])
             v_dst += range(full.jnt_dofadr[j], full.jnt_dofadr[j] + NV[t])
-        for attr in ("qpos0", "qpos_spring"):
+        for attr in COORDINATE_FIELDS:
             self.rows.append((attr, np.array(q_src, dtype=int), np.array(q_dst, dtype=int)))
         for attr in _per_object_fields(objects, "dof", objects.nv):
             self.rows.append((attr, np.array(v_src, dtype=int), np.array(v_dst, dtype=int)))
@@ -123,7 +169,7 @@ class Edit:
                 raise NotEditable("a body whose bounding-volume tree differs")
             b_src += range(objects.body_bvhadr[i], objects.body_bvhadr[i] + objects.body_bvhnum[i])
             b_dst += range(full.body_bvhadr[j], full.body_bvhadr[j] + full.body_bvhnum[j])
-        self.rows.append(("bvh_aabb", np.array(b_src, dtype=int), np.array(b_dst, dtype=int)))
+        self.rows.append((BOX_FIELD, np.array(b_src, dtype=int), np.array(b_dst, dtype=int)))
 
     def apply(self, full, objects):
         for attr, src, dst in self.rows:
@@ -145,13 +191,17 @@ class KeptModels:
         self.models = OrderedDict()  # structure key -> (model, Edit)
         self.compiled = 0
         self.edited = 0
+        self.loaded = 0  # templates loaded from disk (and edited)
 
-    def take(self, objects_xml, editable):
+    def take(self, objects_xml, editable, templates=None):
         """The model of a scene (its objects fragment), and the handle to give it back with (None:
-        not to be kept). ``editable`` is False for a scene the edit does not cover (the cloth)."""
-        if not editable or self.kept == 0:
+        not to be kept). ``editable`` is False for a scene the edit does not cover (the cloth).
+        ``templates`` is the cache on disk (harness/sim/mujoco/templates.rs), or None."""
+        if self.kept == 0:
             self.compiled += 1
             return fresh(objects_xml), None
+        if not editable:
+            return self._whole(objects_xml, templates), None
         objects = mujoco.MjModel.from_xml_string(objects_alone(objects_xml))
         key = structure_key(objects)
         if key in self.models:
@@ -161,12 +211,35 @@ class KeptModels:
             return full, (key, edit)
         while len(self.models) >= self.kept:
             self.models.popitem(last=False)  # freed before the compile, so memory stays bounded
+        on_disk = None if templates is None else template_key(objects, key)
+        loaded = None if on_disk is None else editable_template(templates, on_disk, objects)
+        if loaded is not None:
+            full, edit = loaded
+            edit.apply(full, objects)
+            self.loaded += 1
+            return full, (key, edit)
         self.compiled += 1
         full = fresh(objects_xml)
         try:
-            return full, (key, Edit(full, objects))
+            edit = Edit(full, objects)
         except NotEditable:
             return full, None
+        if on_disk is not None:
+            store_template(templates, on_disk, full)
+        return full, (key, edit)
+
+    def _whole(self, objects_xml, templates):
+        """A scene the edit does not cover: its own template, else a fresh compile stored as one."""
+        key = None if templates is None else whole_key(objects_xml)
+        full = None if key is None else load_template(templates, key)
+        if full is not None:
+            self.loaded += 1
+            return full
+        self.compiled += 1
+        full = fresh(objects_xml)
+        if key is not None:
+            store_template(templates, key, full)
+        return full
 
     def give_back(self, model, handle):
         if handle is None:
@@ -181,16 +254,69 @@ class KeptModels:
 @functools.lru_cache(maxsize=1)
 def worker_models():
     """The process's kept models (one worker per process). FLOWBENCH_KEPT_MODELS sets how many
-    (0: every trial compiles afresh, as a reference for speed)."""
+    (0: every trial compiles afresh, without templates, as a reference for speed)."""
     return KeptModels(int(os.environ.get("FLOWBENCH_KEPT_MODELS", KEPT)))
 
 
-def take(objects_xml, editable):
-    return worker_models().take(objects_xml, editable)
+def take(objects_xml, editable, templates=None):
+    return worker_models().take(objects_xml, editable, templates)
 
 
 def give_back(model, handle):
     worker_models().give_back(model, handle)
+
+
+def whole_key(objects_xml):
+    """The key of a scene's own template: its whole fragment, every number of the trial in it (the
+    robot and the code that composes it are the cache's stack)."""
+    return hashlib.sha256(b"whole scene\n" + objects_xml.encode()).hexdigest()
+
+
+def load_template(templates, key):
+    """A template from disk, or None: the cache has none, or MuJoCo cannot load the one it has
+    (refused, to be compiled again). The cache has checked the file's length and digest."""
+    path = templates.find(key)
+    if path is None:
+        return None
+    try:
+        return mujoco.MjModel.from_binary_path(path)
+    except ValueError as e:
+        templates.reject(key, str(e))
+        return None
+
+
+def editable_template(templates, key, objects):
+    """A structure's template from disk with its edit, or None: also when its objects are not these
+    (refused): what MuJoCo made of the file is checked, not only the file."""
+    full = load_template(templates, key)
+    if full is None:
+        return None
+    try:
+        if not same_objects(full, objects):
+            raise NotEditable("its objects are not the scene's")
+        return full, Edit(full, objects)
+    except NotEditable as e:
+        templates.reject(key, str(e))
+        return None
+
+
+def store_template(templates, key, full):
+    """Writes a fresh compile, before anything edits it, as the template of its key."""
+    buffer = np.empty(mujoco.mj_sizeModel(full), dtype=np.uint8)
+    mujoco.mj_saveModel(full, None, buffer)
+    templates.store(key, buffer)
+
+
+def same_objects(full, objects):
+    """Whether the full model's objects (every name not the robot's, in order, with the world)
+    are the objects model's, type by type: a template of more or fewer distractors is not."""
+    for prefix, obj in OBJECTS.items():
+        count = COUNTS[prefix]
+        names = [mujoco.mj_id2name(full, obj, i) or "" for i in range(getattr(full, count))]
+        theirs = [mujoco.mj_id2name(objects, obj, i) or "" for i in range(getattr(objects, count))]
+        if [n for n in names if not n.startswith(ROBOT_PREFIXES)] != theirs:
+            return False
+    return True
 
 
 def fresh(objects_xml):

@@ -74,6 +74,8 @@ mod reproduce;
 mod runs;
 #[path = "e2e/sapien_shader.rs"]
 mod sapien_shader;
+#[path = "e2e/scene_cache.rs"]
+mod scene_cache;
 #[path = "e2e/scene_compose.rs"]
 mod scene_compose;
 #[path = "e2e/score.rs"]

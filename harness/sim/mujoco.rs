@@ -18,9 +18,12 @@ mod floor;
 mod model;
 mod render;
 mod task;
+mod template_cache;
+mod templates;
 use model::{f64s, ints, Names, RobotIndices};
 use render::{DepthMap, View, ViewerState};
 use task::{TaskIndex, TaskReader};
+pub use templates::{cache_dir, template_cache_at, CACHE_VAR};
 
 /// Finger position targets: joint 1 opens towards +, joint 2 towards − (robosuite's gripper).
 const FINGER_OPEN_M: f64 = 0.04;

@@ -11,7 +11,7 @@ use crate::util::{all_task_ids, config, tasks};
 
 /// Every task's first `trials` trials in plan order: (name, objects fragment, whether the scene
 /// has no cloth).
-fn trial_fragments(trials: u64) -> Vec<(String, String, bool)> {
+pub fn trial_fragments(trials: u64) -> Vec<(String, String, bool)> {
     let cfg = config();
     let mut out = Vec::new();
     for id in all_task_ids() {

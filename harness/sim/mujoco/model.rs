@@ -43,7 +43,8 @@ pub(super) fn ints(obj: &Bound<'_, PyAny>, attr: &str) -> PyResult<Vec<i64>> {
 
 /// The trial's model, with the integrator, solver and offscreen buffer every scene gets, and the
 /// handle to give it back with when the engine is done (`envs/mujoco_models.py`: a model kept
-/// from an earlier trial of the same structure, edited to this one, else a fresh compile).
+/// from an earlier trial of the same structure, or its template from the cache on disk, edited to
+/// this one, else a fresh compile).
 pub(super) fn take<'py>(
     py: Python<'py>,
     mj: &Bound<'py, PyModule>,
@@ -57,8 +58,9 @@ pub(super) fn take<'py>(
     }
     // The cloth's equality constraints name the robot's hand, which the objects alone lack.
     let editable = scene.cloth.is_none();
+    let templates = super::templates::process_cache(py);
     let (m, handle): (Bound<'py, PyAny>, Bound<'py, PyAny>) =
-        py.import("envs.mujoco_models")?.getattr("take")?.call1((fragment, editable))?.extract()?;
+        py.import("envs.mujoco_models")?.getattr("take")?.call1((fragment, editable, templates))?.extract()?;
     set_options(mj, &m, scene)?;
     Ok((m, handle))
 }
