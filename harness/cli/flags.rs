@@ -88,6 +88,7 @@ impl RunnerArgs {
             exe: current_exe()?,
             progress: progress_mode(),
             executor,
+            worker_env: Vec::new(),
         })
     }
 }

@@ -61,7 +61,13 @@ pub fn soak_command(args: SoakArgs) -> Result<std::process::ExitCode> {
     plan.interleaved = true;
     let started = unix_now();
     let load_before = load_1m();
-    let opts = RunOptions { jobs: args.jobs as usize, exe: current_exe()?, progress: progress_mode(), executor: Executor::Local };
+    let opts = RunOptions {
+        jobs: args.jobs as usize,
+        exe: current_exe()?,
+        progress: progress_mode(),
+        executor: Executor::Local,
+        worker_env: Vec::new(),
+    };
     let outcome = run(&plan, &opts).with_context(|| format!("the soak run, {}", plan.out.display()))?;
     summarize(&plan, &outcome)?;
     let context = context_lines(&plan, runnable, &outcome, args.jobs, started, load_before);

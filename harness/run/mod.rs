@@ -5,6 +5,7 @@
 pub mod controller_cost;
 pub mod episode;
 pub mod first_call;
+pub mod first_scene;
 pub mod floor;
 pub mod malloc;
 pub mod perf;

@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 
 use super::controller_cost::{controller_cost_rows, measure_controller_cost, ControllerCost};
+use super::first_scene::{measure_first_scene, FirstScene};
 use super::floor::{floor_tasks, measure_floor, summarize_floor, FloorError, FloorSample, FloorSummary};
 use super::plan::RunPlan;
 use super::progress::ProgressMode;
@@ -25,13 +26,15 @@ use crate::spec::Tasks;
 
 /// The targets (docs/perf.md): the full benchmark's wall time at `FULL_RUN_JOBS` workers, the
 /// harness's own overhead, the speed-up of a second worker, a worker's peak memory, episodes over
-/// their engine floor, and a sealed plugin call's overhead.
+/// their engine floor, a fresh worker's first scene from the template cache, and a sealed plugin
+/// call's overhead.
 pub const FULL_RUN_TARGET_S: f64 = 45.0;
 pub const FULL_RUN_JOBS: u32 = 2;
 pub const OVERHEAD_TARGET: f64 = 0.15;
 pub const SPEEDUP_TARGET: f64 = 1.8;
 pub const RSS_TARGET_MB: f64 = 600.0;
 pub const FLOOR_TARGET: f64 = 1.5;
+pub const FIRST_SCENE_TARGET_S: f64 = 0.15;
 pub const PLUGIN_CALL_TARGET_MS: f64 = 2.0;
 /// The dataset export's throughput, at `EXPORT_JOBS` workers.
 pub const EXPORT_TARGET_CLIPS_PER_S: f64 = 20.0;
@@ -249,6 +252,15 @@ pub fn export_rows(e: &ExportSpeed) -> Vec<Row> {
     rows
 }
 
+/// A fresh worker's first scene with an empty template cache and with a filled one, the latter
+/// against its target.
+pub fn first_scene_rows(f: &FirstScene) -> Vec<Row> {
+    vec![
+        Row::new("first_scene_s.cold", None, f.cold_s, "s"),
+        Row::new("first_scene_s.warm", None, f.warm_s, "s").target("<=", FIRST_SCENE_TARGET_S),
+    ]
+}
+
 /// The sealed plugin call's median from criterion's estimates (`criterion_csv`), as a row
 /// against its target, when `cargo bench --bench plugin` has run.
 pub fn plugin_row(criterion: &str) -> Option<Row> {
@@ -297,6 +309,20 @@ fn controller_cost(plan: &PerfPlan) -> Result<Vec<ControllerCost>> {
     measure_controller_cost(&plan.cfg, &plan.tasks, &ids).context("the controllers' cost")
 }
 
+/// The first scene of the floor's first task, on MuJoCo (whose scenes have templates); `None`
+/// on SAPIEN.
+fn first_scene(plan: &PerfPlan, exe: &Path, dir: &Path) -> Result<Option<FirstScene>> {
+    if plan.cfg.run.backend != crate::sim::Backend::Mujoco {
+        eprintln!("perf: no first-scene measurement: SAPIEN builds every scene afresh");
+        return Ok(None);
+    }
+    let Some(task) = floor_tasks(&planned(plan)).first().and_then(|id| plan.tasks.task(id)).map(|t| t.id.clone()) else {
+        return Ok(None);
+    };
+    eprintln!("perf: a fresh worker's first scene of {}, with an empty template cache and a filled one", task.as_str());
+    measure_first_scene(plan, exe, &task, dir).map(Some).context("the first-scene measurement")
+}
+
 /// The floor episodes of the plan's tasks; `None`, with a note, on an engine without a floor.
 fn engine_floor(plan: &PerfPlan) -> Result<Option<(Vec<FloorSample>, FloorSummary)>> {
     let ids = floor_tasks(&planned(plan));
@@ -333,8 +359,8 @@ pub fn perf(
         // perf owns its run folders: a previous measurement is replaced.
         let _ = std::fs::remove_dir_all(&dir);
         let run_plan = RunPlan::new(cfg.clone(), resolved.clone(), tasks.clone(), dir.clone(), false)?;
-        let outcome = run(&run_plan, &RunOptions { jobs: jobs as usize, exe: exe.to_path_buf(), progress, executor: Executor::Local })
-            .with_context(|| format!("the perf run at --jobs {jobs}, {}", dir.display()))?;
+        let opts = RunOptions { jobs: jobs as usize, exe: exe.to_path_buf(), progress, executor: Executor::Local, worker_env: Vec::new() };
+        let outcome = run(&run_plan, &opts).with_context(|| format!("the perf run at --jobs {jobs}, {}", dir.display()))?;
         summarize(&run_plan, &outcome).with_context(|| format!("the perf run at --jobs {jobs}, {}", dir.display()))?;
         let records = read_episodes(&dir.join("episodes.jsonl"))?;
         eprintln!("perf: --jobs {jobs}: {} in {:.1} s", crate::spec::words::count(records.len() as u64, "episode"), outcome.wall_s);
@@ -347,6 +373,7 @@ pub fn perf(
     let speed = export(&out.join("export")).context("the perf export")?;
     eprintln!("perf: export at --jobs {}: {} clips in {:.1} s", speed.jobs, speed.clips, speed.wall_s);
     rows.extend(export_rows(&speed));
+    rows.extend(first_scene(plan, exe, &out.join("first-scene"))?.as_ref().map(first_scene_rows).unwrap_or_default());
     let floor = engine_floor(plan)?;
     rows.extend(floor.as_ref().map(|(_, f)| floor_rows(f)).unwrap_or_default());
     rows.extend(controller_cost_rows(&controller_cost(plan)?));

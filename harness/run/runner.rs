@@ -60,6 +60,9 @@ pub struct RunOptions {
     pub exe: PathBuf,
     pub progress: ProgressMode,
     pub executor: Executor,
+    /// Environment variables the local executor's workers get besides the driver's (`flowbench
+    /// perf` points their scene-template cache at a folder of its own).
+    pub worker_env: Vec<(String, PathBuf)>,
 }
 
 /// What a run did, besides its episodes: what its summary needs, and how it went.
@@ -189,7 +192,8 @@ fn execute(
         progress.clone(),
     )
     .with_memory_ceiling(cfg.run.max_worker_rss_mb)
-    .with_sealed_python(cfg.flow.sealed_python.clone());
+    .with_sealed_python(cfg.flow.sealed_python.clone())
+    .with_env(opts.worker_env.clone());
     let slots = opts.jobs.max(1).min(pending.len().max(1));
     let queue = Mutex::new(pending);
     let (tx, rx) = channel();

@@ -40,6 +40,8 @@ pub struct WorkerContext {
     pub max_rss_kb: Option<u64>,
     /// `flow.sealed_python`, sent in the hello beside `config`, which lacks it.
     pub sealed_python: Option<PathBuf>,
+    /// Environment variables each worker gets besides the driver's.
+    pub env: Vec<(String, PathBuf)>,
     pub progress: Progress,
 }
 
@@ -63,6 +65,7 @@ impl WorkerContext {
             wall_timeout_s,
             max_rss_kb: None,
             sealed_python: None,
+            env: Vec::new(),
             progress,
         }
     }
@@ -70,6 +73,12 @@ impl WorkerContext {
     /// Sealed plugins run `python` (`flow.sealed_python`) instead of flowbench's venv's.
     pub fn with_sealed_python(mut self, python: Option<PathBuf>) -> Self {
         self.sealed_python = python;
+        self
+    }
+
+    /// Gives each worker these environment variables besides the driver's.
+    pub fn with_env(mut self, env: Vec<(String, PathBuf)>) -> Self {
+        self.env = env;
         self
     }
 
@@ -215,6 +224,7 @@ impl WorkerProcess {
     fn spawn(ctx: &WorkerContext, slot: usize) -> Result<Self, WorkerError> {
         let mut child = Command::new(&ctx.exe)
             .args(["worker", "--driver-pid", &std::process::id().to_string()])
+            .envs(ctx.env.iter().map(|(k, v)| (k, v)))
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())

@@ -33,6 +33,12 @@ fn miss_reason(r: &Row, rows: &[Row], floor: Option<&FloorSummary>) -> String {
     if r.metric == "osc_over_joint_episode_s" {
         return osc_gap(rows);
     }
+    if r.metric == "first_scene_s.warm" {
+        let cold = rows.iter().find(|x| x.metric == "first_scene_s.cold").map(|x| x.value).unwrap_or(f64::NAN);
+        return format!(
+            "; the template's load (MuJoCo reading its 38 MB model) and edit, against {cold:.2} s to compile the scene in a fresh worker"
+        );
+    }
     if r.metric.starts_with("plugin_call_ms") {
         return "; the figure is the whole call of a plugin that does almost nothing: the arrays' trip to the plugin's process and back"
             .into();
