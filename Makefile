@@ -97,14 +97,14 @@ soak: setup
 # and `cargo test` on the same dependency features, so the crate is not compiled twice), then the
 # unit tests beside the end-to-end tests, which run in three processes, one test thread each: the
 # embedded interpreter is one per process and each scene's GL context belongs to the thread that
-# made it. E2E_SECOND are the second process's filters (SAPIEN's tests, the cross-engine ones, and
-# the OSC setup's conformance and reversed flow), E2E_THIRD the third's (Ray's, the tests that wait
+# made it. E2E_SECOND are the second process's filters (SAPIEN's tests, the cross-engine ones, the
+# OSC setup's conformance and reversed flow, and the scene templates'), E2E_THIRD the third's (Ray's, the tests that wait
 # out a hung worker, plugin or server or a killed server's retries, and the MuJoCo oracle, reachability, the baseline, the
 # dataset, the gate and the OSC setup's null model, which make its CPU time the others'); the first
 # runs every other test. The filters must not overlap: a test two of them match runs twice.
 # Balanced by measured cost: docs/testing.md. The target fails if any process fails.
 E2E_SECOND := ::sapien sapien_shader:: conformance::every_task_builds_and_observes_cleanly::mujoco_osc \
-	honesty::reversed_flow_fails_every_open_and_close_task::mujoco_osc cross_engine:: cli::a_sapien_run
+	honesty::reversed_flow_fails_every_open_and_close_task::mujoco_osc cross_engine:: cli::a_sapien_run scene_cache::
 E2E_THIRD := ray:: runs::a_worker_that_aborts_or_hangs plugins::a_slow_or_dead_server sealed::a_plugin_process_that_dies_or_hangs \
 	faults::a_killed_model_server \
 	oracle::the_oracle_solves_each_task_and_reruns_identically::mujoco reachability:: baseline:: dataset:: gate:: \

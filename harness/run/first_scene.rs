@@ -40,22 +40,27 @@ pub struct FirstScene {
     pub warm_s: f64,
 }
 
-/// Measures `task`'s first scene in `dir` (its runs, and the cache they use, which is the
-/// workers' own: the user's is never emptied).
+/// Measures `task`'s first scene, its runs in `dir`. The runs' cache is a temporary folder of
+/// their own, removed after: the user's is never emptied, and no model file is left in `dir`.
 pub fn measure_first_scene(plan: &PerfPlan, exe: &Path, task: &TaskId, dir: &Path) -> Result<FirstScene, FirstSceneError> {
-    let cache = dir.join("cache");
+    let cache = std::env::temp_dir().join(format!("flowbench-first-scene-{}", std::process::id()));
     let (mut cold, mut warm) = (Vec::new(), Vec::new());
     for i in 0..REPEATS {
-        match std::fs::remove_dir_all(&cache) {
-            Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(FirstSceneError::Clear { dir: cache, source: e }),
-            _ => {}
-        }
+        clear(&cache)?;
         cold.push(scene_s(plan, exe, task, &cache, &dir.join(format!("cold{i}")))?);
         warm.push(scene_s(plan, exe, task, &cache, &dir.join(format!("warm{i}")))?);
     }
+    clear(&cache)?;
     cold.sort_by(f64::total_cmp);
     warm.sort_by(f64::total_cmp);
     Ok(FirstScene { task: task.as_str().to_string(), cold_s: cold[REPEATS / 2], warm_s: warm[REPEATS / 2] })
+}
+
+fn clear(cache: &Path) -> Result<(), FirstSceneError> {
+    match std::fs::remove_dir_all(cache) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(FirstSceneError::Clear { dir: cache.to_path_buf(), source: e }),
+        _ => Ok(()),
+    }
 }
 
 /// One run of trial 0 of `task` on one worker with its template cache in `cache`: the seconds of

@@ -22,7 +22,7 @@ pub fn target_lines(rows: &[Row], floor: Option<&FloorSummary>) -> Vec<String> {
 /// Why `r` missed its target, from the run's other figures (`; …`, or empty).
 fn miss_reason(r: &Row, rows: &[Row], floor: Option<&FloorSummary>) -> String {
     if r.metric.starts_with("peak_rss") {
-        return "; memory is not a stage: it is the worker's embedded interpreter with mujoco, robosuite and Pinocchio, one compiled scene (the Panda's 330k-vertex visual meshes) and their GPU copy (docs/perf.md)".into();
+        return "; memory is not a stage: it is the worker's embedded interpreter with mujoco, robosuite and Pinocchio, the compiled scene in use and the two it keeps (the Panda's 330k-vertex visual meshes in each) and their GPU copy, and, where a scene was compiled rather than loaded from its template (a cold cache), the compiler's copies of the meshes and MuJoCo's asset cache (docs/perf.md)".into();
     }
     if r.metric == "episode_over_floor" {
         return floor.map(floor_gap).unwrap_or_default();
@@ -34,10 +34,7 @@ fn miss_reason(r: &Row, rows: &[Row], floor: Option<&FloorSummary>) -> String {
         return osc_gap(rows);
     }
     if r.metric == "first_scene_s.warm" {
-        let cold = rows.iter().find(|x| x.metric == "first_scene_s.cold").map(|x| x.value).unwrap_or(f64::NAN);
-        return format!(
-            "; the template's load (MuJoCo reading its 38 MB model) and edit, against {cold:.2} s to compile the scene in a fresh worker"
-        );
+        return first_scene_gap(rows);
     }
     if r.metric.starts_with("plugin_call_ms") {
         return "; the figure is the whole call of a plugin that does almost nothing: the arrays' trip to the plugin's process and back"
@@ -117,6 +114,17 @@ fn osc_gap(rows: &[Row]) -> String {
     }
 }
 
+/// What a warm first scene is, against the cold one, on how loaded a machine.
+fn first_scene_gap(rows: &[Row]) -> String {
+    let value = |metric: &str| rows.iter().find(|x| x.metric == metric).map(|x| x.value).unwrap_or(f64::NAN);
+    format!(
+        "; it is the template's load (MuJoCo reading its 38 MB model into fresh memory) and edit, against {:.2} s to compile the scene in a fresh worker; the machine's 1-minute load was {:.1} on {:.0} cores",
+        value("first_scene_s.cold"),
+        value("load_avg_1m_before"),
+        value("cores")
+    )
+}
+
 /// The stage that takes the largest share of the run's episode time.
 pub fn dominant(rows: &[Row], jobs: u32) -> Option<(String, f64)> {
     rows.iter()
@@ -171,6 +179,24 @@ mod tests {
         );
         assert!(!lines[2].contains("cloud"), "only the two largest: {}", lines[2]);
         assert_eq!(lines[3], "- met `plugin_call_ms.sealed`: 0.900 ms against <= 2");
+    }
+
+    #[test]
+    fn a_slow_warm_first_scene_is_set_against_the_cold_one_and_the_load() {
+        let rows = vec![
+            Row::new("first_scene_s.cold", None, 2.0, "s"),
+            Row::new("first_scene_s.warm", None, 0.25, "s").target("<=", 0.15),
+            Row::new("load_avg_1m_before", None, 9.5, "load"),
+            Row::new("cores", None, 2.0, "cores"),
+        ];
+        let lines = target_lines(&rows, None);
+        assert_eq!(lines.len(), 1);
+        assert!(
+            lines[0].starts_with("- **missed** `first_scene_s.warm`: 0.250 s against <= 0.15; it is the template's load"),
+            "{}",
+            lines[0]
+        );
+        assert!(lines[0].contains("against 2.00 s to compile") && lines[0].ends_with("load was 9.5 on 2 cores"), "{}", lines[0]);
     }
 
     #[test]

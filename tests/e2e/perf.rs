@@ -1,5 +1,6 @@
-//! `flowbench perf` on a small plan: the run, the export and the engine floor it measures, each
-//! target it has a figure for judged met or missed in `perf.csv`, and a line for each in `perf.md`.
+//! `flowbench perf` on a small plan: the run, the export, a fresh worker's first scene and the
+//! engine floor it measures, each target it has a figure for judged met or missed in `perf.csv`,
+//! and a line for each in `perf.md`.
 
 use crate::util::{flowbench, scratch};
 
@@ -35,11 +36,16 @@ fn perf_measures_a_small_plan_and_judges_each_target() {
     }
     // The step loop's time inside MuJoCo's calls is part of it.
     assert!(value("physics_us_per_step.in_engine") < value("physics_us_per_step.episode"));
+    // A fresh worker's first scene, with a template cache of perf's own, empty and then filled.
+    for m in ["first_scene_s.cold", "first_scene_s.warm"] {
+        assert!(value(m) > 0.0 && value(m).is_finite(), "{m} = {}", value(m));
+    }
+    assert!(out.join("first-scene/warm0/episodes.jsonl").is_file(), "the first-scene runs are kept");
 
     let md = std::fs::read_to_string(out.join("perf.md")).unwrap();
     let judged: Vec<_> = rows.iter().filter(|r| !r.2.is_empty()).collect();
     let names: Vec<&str> = judged.iter().map(|r| r.0.as_str()).collect();
-    for m in ["peak_rss_per_worker_mb", "overhead_over_engine", "export_clips_per_s", "episode_over_floor"] {
+    for m in ["peak_rss_per_worker_mb", "overhead_over_engine", "export_clips_per_s", "episode_over_floor", "first_scene_s.warm"] {
         assert!(names.contains(&m), "{m} is not judged against its target: {names:?}");
     }
     for (metric, _, _, met) in judged {
