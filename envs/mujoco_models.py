@@ -99,10 +99,10 @@ def template_key(objects, structure):
     settings = [objects.opt] + [getattr(objects.vis, part) for part in ("global_", "quality", "headlight", "map", "scale", "rgba")]
     for struct in settings:
         for attr in sorted(a for a in dir(struct) if not a.startswith("_")):
-            value = getattr(struct, attr)
-            if not callable(value):
+            value = np.asarray(getattr(struct, attr))
+            if value.dtype.kind in "biuf":
                 h.update(attr.encode())
-                h.update(np.ascontiguousarray(value, dtype=float).tobytes())
+                h.update(np.ascontiguousarray(value).tobytes())
     return h.hexdigest()
 
 

@@ -154,8 +154,10 @@ impl TemplateCache {
         let now = SystemTime::now();
         let mut models = Vec::new();
         for e in fs::read_dir(&self.dir)?.flatten() {
-            let (path, meta) = (e.path(), e.metadata()?);
-            let modified = meta.modified()?;
+            // Another process may have removed the file since the listing.
+            let Ok(meta) = e.metadata() else { continue };
+            let Ok(modified) = meta.modified() else { continue };
+            let path = e.path();
             let name = e.file_name().to_string_lossy().into_owned();
             if name.ends_with(".tmp") && now.duration_since(modified).unwrap_or_default() > STALE_TEMPORARY {
                 let _ = fs::remove_file(&path);
@@ -290,6 +292,27 @@ mod tests {
         fs::remove_file(&model).unwrap();
         cache.store("s1", b"model one").unwrap();
         assert_eq!(fs::read(cache.find("s1").unwrap().unwrap()).unwrap(), b"model one", "a refused entry is written again");
+        fs::remove_dir_all(&cache.dir).unwrap();
+    }
+
+    #[test]
+    fn writers_at_once_leave_whole_files_for_a_reader() {
+        let cache = TemplateCache::new(scratch("writers"), stack());
+        let payloads = [vec![b'a'; 3 << 20], vec![b'b'; 2 << 20]];
+        std::thread::scope(|scope| {
+            for p in &payloads {
+                let cache = &cache;
+                scope.spawn(move || (0..20).for_each(|_| cache.store("s1", p).unwrap()));
+            }
+            for _ in 0..200 {
+                // A check of one writer beside the other's model is refused, never read as one.
+                if let Ok(Some(path)) = cache.find("s1") {
+                    let bytes = fs::read(path).unwrap();
+                    assert!(payloads.contains(&bytes), "a torn model file of {} bytes", bytes.len());
+                }
+            }
+        });
+        assert_eq!(fs::read_dir(&cache.dir).unwrap().count(), 2, "no writer's temporary file is left");
         fs::remove_dir_all(&cache.dir).unwrap();
     }
 
