@@ -299,19 +299,20 @@ mod tests {
     fn writers_at_once_leave_whole_files_for_a_reader() {
         let cache = TemplateCache::new(scratch("writers"), stack());
         let payloads = [vec![b'a'; 3 << 20], vec![b'b'; 2 << 20]];
+        let (model, _) = cache.entry("s1");
         std::thread::scope(|scope| {
             for p in &payloads {
                 let cache = &cache;
                 scope.spawn(move || (0..20).for_each(|_| cache.store("s1", p).unwrap()));
             }
-            for _ in 0..200 {
-                // A check of one writer beside the other's model is refused, never read as one.
-                if let Ok(Some(path)) = cache.find("s1") {
-                    let bytes = fs::read(path).unwrap();
+            // As MuJoCo reads it: the model file at its path, whenever there is one, is a whole one.
+            for _ in 0..400 {
+                if let Ok(bytes) = fs::read(&model) {
                     assert!(payloads.contains(&bytes), "a torn model file of {} bytes", bytes.len());
                 }
             }
         });
+        assert!(cache.find("s1").unwrap().is_some());
         assert_eq!(fs::read_dir(&cache.dir).unwrap().count(), 2, "no writer's temporary file is left");
         fs::remove_dir_all(&cache.dir).unwrap();
     }
