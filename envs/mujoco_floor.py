@@ -17,17 +17,28 @@ CHUNK = 100
 
 def physics(mujoco, m, d, steps):
     """Seconds for `steps` calls of `mj_step`, in chunks of `CHUNK` from copies of `d` (the copies
-    are not timed)."""
-    total, left = 0.0, steps
+    are not timed), and the solver's iterations over them, counted as the harness's step loop
+    counts them (`solver_iterations`)."""
+    total, iterations, left = 0.0, 0, steps
     while left > 0:
         n = min(CHUNK, left)
         run = copy.copy(d)  # MjData's copy is a deep copy
-        started = time.perf_counter()
         for _ in range(n):
+            # Each step timed alone, so that counting its iterations stays outside the timing.
+            started = time.perf_counter()
             mujoco.mj_step(m, run)
-        total += time.perf_counter() - started
+            total += time.perf_counter() - started
+            iterations += solver_iterations(run)
         left -= n
-    return total
+    return total, iterations
+
+
+def solver_iterations(d):
+    """The step's solver iterations: its slowest island's, none without constraints (MuJoCo keeps
+    one count per island and leaves those past `nisland` stale)."""
+    if d.nefc == 0:
+        return 0
+    return int(d.solver_niter[: max(d.nisland, 1)].max())
 
 
 def render(mujoco, m, d, view, frames):

@@ -186,8 +186,16 @@ mod tests {
                 render_s: render.0,
                 physics_steps: 1000,
                 renders: 4,
+                solver_iterations: 0,
             },
-            floor: EngineTime { physics_s: physics.2, physics_in_engine_s: physics.2, render_s: render.1, physics_steps: 1000, renders: 4 },
+            floor: EngineTime {
+                physics_s: physics.2,
+                physics_in_engine_s: physics.2,
+                render_s: render.1,
+                physics_steps: 1000,
+                renders: 4,
+                solver_iterations: 0,
+            },
         }
     }
 

@@ -2,6 +2,7 @@
 //! and their supervisors (on this machine, or as tasks on a Ray cluster), resumable results,
 //! progress, per-stage timings, rollout videos, and an episode's first model call (`first_call.rs`).
 
+pub mod cloth_cost;
 pub mod controller_cost;
 pub mod episode;
 pub mod first_call;

@@ -10,6 +10,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 
+use super::cloth_cost::{cloth_rows, with_cloth, CLOTH_TASK};
 use super::controller_cost::{controller_cost_rows, measure_controller_cost, ControllerCost};
 use super::first_scene::{measure_first_scene, FirstScene};
 use super::floor::{floor_tasks, measure_floor, summarize_floor, FloorError, FloorSample, FloorSummary};
@@ -270,20 +271,22 @@ pub fn plugin_row(criterion: &str) -> Option<Row> {
 
 /// One line per floor episode, for perf.md.
 fn floor_table(samples: &[FloorSample]) -> String {
-    let mut md = "\nThe engine floor, per episode (trial 0, in the perf process; physics µs per step in the episode / inside its engine calls / on the bare engine, render ms per frame in the episode / on the bare engine):\n\n| task | physics steps | renders | physics | render | episode s | floor s | episode / floor |\n|---|---|---|---|---|---|---|---|\n".to_string();
+    let mut md = "\nThe engine floor, per episode (trial 0, in the perf process; physics µs per step in the episode / inside its engine calls / on the bare engine, solver iterations per step in the episode / on the bare engine, render ms per frame in the episode / on the bare engine):\n\n| task | physics steps | renders | physics | solver iterations | render | episode s | floor s | episode / floor |\n|---|---|---|---|---|---|---|---|---|\n".to_string();
     for s in samples {
         let (h, f) = (&s.harness, &s.floor);
         let floor_s = f.physics_s + f.render_s;
         let (steps, frames) = (h.physics_steps.max(1) as f64, h.renders.max(1) as f64);
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {:.1} / {:.1} / {:.1} | {:.1} / {:.1} | {:.3} | {:.3} | {:.2} |",
+            "| {} | {} | {} | {:.1} / {:.1} / {:.1} | {:.1} / {:.1} | {:.1} / {:.1} | {:.3} | {:.3} | {:.2} |",
             s.task,
             h.physics_steps,
             h.renders,
             1e6 * h.physics_s / steps,
             1e6 * h.physics_in_engine_s / steps,
             1e6 * f.physics_s / steps,
+            h.solver_iterations as f64 / steps,
+            f.solver_iterations as f64 / steps,
             1e3 * h.render_s / frames,
             1e3 * f.render_s / frames,
             s.episode_s,
@@ -323,12 +326,19 @@ fn first_scene(plan: &PerfPlan, exe: &Path, dir: &Path) -> Result<Option<FirstSc
     measure_first_scene(plan, exe, &task, dir).map(Some).context("the first-scene measurement")
 }
 
-/// The floor episodes of the plan's tasks; `None`, with a note, on an engine without a floor.
+/// The floor episodes of the plan's tasks, and the fold's when the plan has it (its rows apart,
+/// `cloth_cost.rs`; the summary is the floor tasks'); `None`, with a note, on an engine without
+/// a floor.
 fn engine_floor(plan: &PerfPlan) -> Result<Option<(Vec<FloorSample>, FloorSummary)>> {
-    let ids = floor_tasks(&planned(plan));
+    let planned = planned(plan);
+    let floor_ids = floor_tasks(&planned);
+    let ids = with_cloth(&floor_ids, &planned);
     eprintln!("perf: the engine floor on {}", ids.join(", "));
     match measure_floor(&plan.cfg, &plan.tasks, &ids) {
-        Ok(samples) => Ok(summarize_floor(&samples).map(|s| (samples, s))),
+        Ok(samples) => {
+            let floor_samples: Vec<FloorSample> = samples.iter().filter(|s| floor_ids.contains(&s.task)).cloned().collect();
+            Ok(summarize_floor(&floor_samples).map(|s| (samples, s)))
+        }
         Err(FloorError::Floor { source: source @ crate::sim::SimError::Unsupported { .. }, .. }) => {
             eprintln!("perf: no engine floor: {source}");
             Ok(None)
@@ -376,6 +386,8 @@ pub fn perf(
     rows.extend(first_scene(plan, exe, &out.join("first-scene"))?.as_ref().map(first_scene_rows).unwrap_or_default());
     let floor = engine_floor(plan)?;
     rows.extend(floor.as_ref().map(|(_, f)| floor_rows(f)).unwrap_or_default());
+    let cloth = floor.as_ref().and_then(|(samples, _)| samples.iter().find(|s| s.task == CLOTH_TASK));
+    rows.extend(cloth.map(cloth_rows).unwrap_or_default());
     rows.extend(controller_cost_rows(&controller_cost(plan)?));
     rows.push(Row::new("load_avg_1m_before", None, load_before, "load"));
     rows.push(Row::new("load_avg_1m_after", None, load_1m(), "load"));
@@ -392,7 +404,7 @@ pub fn perf(
     }
     std::fs::write(out.join("perf.csv"), csv(&rows)).with_context(|| format!("writing {}", out.join("perf.csv").display()))?;
     let header = format!(
-        "# flowbench perf, {} on {}\n\n`flowbench perf --trials {}{} --jobs {}`: the oracle on MuJoCo. Stage times are wall ms per policy step (setup amortised), summed over the run's episodes; `other` is what no named stage covers. `overhead_over_engine` = other / (scene + render + physics); `harness_over_engine` counts cloud, reference, kabsch, ik and ruckig as harness too; `worker_busy_share` is the share of the workers' wall time spent inside episodes; `cores_used` = the workers' CPU time / wall time (what the shared machine gave the run). The engine floor: a few tasks' trial 0 run again in the perf process, then the bare engine (a Python loop over `mj_step`, the observation's render pass) on the same scene for the same physics steps and renders; `episode_over_floor` = the episodes' wall time / the floor's. The same tasks' trial 0 under the joint controller and the native OSC, in the perf process: `osc_over_joint_episode_s` = the OSC's episodes' wall time / the joint controller's. `first_scene_s` is a fresh worker's first scene (trial 0 of the floor's first task, a worker of its own) with an empty scene-template cache and with the one that run filled, medians of three. The machine's 1-minute load average was {:.1} before and {:.1} after (2 cores, shared).",
+        "# flowbench perf, {} on {}\n\n`flowbench perf --trials {}{} --jobs {}`: the oracle on MuJoCo. Stage times are wall ms per policy step (setup amortised), summed over the run's episodes; `other` is what no named stage covers. `overhead_over_engine` = other / (scene + render + physics); `harness_over_engine` counts cloud, reference, kabsch, ik and ruckig as harness too; `worker_busy_share` is the share of the workers' wall time spent inside episodes; `cores_used` = the workers' CPU time / wall time (what the shared machine gave the run). The engine floor: a few tasks' trial 0 run again in the perf process, then the bare engine (a Python loop over `mj_step`, the observation's render pass) on the same scene for the same physics steps and renders; `episode_over_floor` = the episodes' wall time / the floor's. The fold (`cloth_*`, when the run has it): its trial 0 beside its own floor in the same way, ms and solver iterations per physics step, and its wall time (`cloth_episode_s`). The same tasks' trial 0 under the joint controller and the native OSC, in the perf process: `osc_over_joint_episode_s` = the OSC's episodes' wall time / the joint controller's. `first_scene_s` is a fresh worker's first scene (trial 0 of the floor's first task, a worker of its own) with an empty scene-template cache and with the one that run filled, medians of three. The machine's 1-minute load average was {:.1} before and {:.1} after (2 cores, shared).",
         utc_timestamp(started),
         machine(),
         cfg.run.trials,

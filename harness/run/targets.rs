@@ -1,6 +1,7 @@
 //! `flowbench perf`'s verdicts: one met / missed line for each row that carries a target
 //! (docs/perf.md has the targets), with the reason for a miss taken from the same run's figures.
 
+use super::cloth_cost::cloth_gap;
 use super::floor::FloorSummary;
 use super::perf::Row;
 
@@ -35,6 +36,9 @@ fn miss_reason(r: &Row, rows: &[Row], floor: Option<&FloorSummary>) -> String {
     }
     if r.metric == "first_scene_s.warm" {
         return first_scene_gap(rows);
+    }
+    if r.metric == "cloth_episode_s" {
+        return cloth_gap(rows);
     }
     if r.metric.starts_with("plugin_call_ms") {
         return "; the figure is the whole call of a plugin that does almost nothing: the arrays' trip to the plugin's process and back"

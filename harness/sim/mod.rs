@@ -111,6 +111,9 @@ pub struct EngineTime {
     /// `flowbench perf` reruns the same counts on the bare engine).
     pub physics_steps: u64,
     pub renders: u64,
+    /// The constraint solver's iterations over those physics steps, each step counting its
+    /// slowest island's (MuJoCo's `solver_niter`; 0 on an engine that does not report them).
+    pub solver_iterations: u64,
 }
 
 impl EngineTime {

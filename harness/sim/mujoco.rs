@@ -49,6 +49,25 @@ pub fn robot_mjcf() -> Result<&'static str, SimError> {
 /// the loop reads it) → motor torques.
 type PyTorques<'a> = dyn FnMut(Python<'_>, f64, &ArmState, Option<&TaskState>) -> PyResult<[f64; 7]> + 'a;
 
+/// What one step loop spent inside MuJoCo's step calls, and its solver's iterations.
+#[derive(Default)]
+struct LoopCount {
+    in_engine_s: f64,
+    solver_iterations: u64,
+}
+
+/// The last step's solver iterations: its slowest island's (the cloth's, in a fold), none
+/// without constraints. MuJoCo keeps one count per island and leaves those past `nisland` stale.
+fn solver_iterations(d: &Bound<'_, PyAny>, niter: &Bound<'_, PyArrayDyn<i32>>) -> PyResult<u64> {
+    if d.getattr("nefc")?.extract::<usize>()? == 0 {
+        return Ok(0);
+    }
+    let islands = d.getattr("nisland")?.extract::<usize>()?.max(1);
+    // SAFETY: a view into MjData's buffer, read while the GIL is held.
+    let counts = unsafe { niter.as_slice()? };
+    Ok(counts[..islands.min(counts.len())].iter().copied().max().unwrap_or(0).max(0) as u64)
+}
+
 pub struct MujocoEngine {
     mj: Py<PyModule>,
     m: Py<PyAny>,
@@ -179,11 +198,21 @@ impl MujocoEngine {
         self.with_data(py, attr, |s| s[at..at + n].to_vec())
     }
 
+    /// `step_loop`, its time, steps and solver iterations counted in `busy`.
+    fn counted_steps(&mut self, steps: usize, with_task: bool, torques: &mut PyTorques<'_>) -> Result<(), SimError> {
+        let started = Instant::now();
+        let mut count = LoopCount::default();
+        let result = self.step_loop(steps, with_task, torques, &mut count);
+        self.busy.add_physics(started, count.in_engine_s, steps);
+        self.busy.solver_iterations += count.solver_iterations;
+        result
+    }
+
     /// The physics loop of `run`, `run_task` and `run_pose`: before each step, `torques(py, time,
     /// state, task)` gives the arm's motor commands (clamped to the motors' range), with the task
-    /// state read only `with_task`. `in_engine` gathers the seconds spent inside MuJoCo's two step
-    /// calls.
-    fn step_loop(&self, steps: usize, with_task: bool, torques: &mut PyTorques<'_>, in_engine: &mut f64) -> Result<(), SimError> {
+    /// state read only `with_task`. `count` gathers the seconds spent inside MuJoCo's two step
+    /// calls and the solver's iterations.
+    fn step_loop(&self, steps: usize, with_task: bool, torques: &mut PyTorques<'_>, count: &mut LoopCount) -> Result<(), SimError> {
         let result = Python::attach(|py| -> PyResult<Option<f64>> {
             let mj = self.mj.bind(py);
             let (m, d) = (self.m.bind(py), self.d.bind(py));
@@ -193,6 +222,7 @@ impl MujocoEngine {
             let qvel = d.getattr("qvel")?.cast_into::<PyArrayDyn<f64>>()?;
             let bias = d.getattr("qfrc_bias")?.cast_into::<PyArrayDyn<f64>>()?;
             let ctrl = d.getattr("ctrl")?.cast_into::<PyArrayDyn<f64>>()?;
+            let niter = d.getattr("solver_niter")?.cast_into::<PyArrayDyn<i32>>()?;
             let reader = if with_task { Some(TaskReader::new(mj, m, d, self.task_index.clone())?) } else { None };
             let mut time: f64 = d.getattr("time")?.extract()?;
             for _ in 0..steps {
@@ -200,7 +230,7 @@ impl MujocoEngine {
                 // torques set between step1 and step2 act over the step (MuJoCo's split step).
                 let t = Instant::now();
                 step1.call1((m, d))?;
-                *in_engine += t.elapsed().as_secs_f64();
+                count.in_engine_s += t.elapsed().as_secs_f64();
                 let mut s = ArmState::default();
                 {
                     // SAFETY: views into MjData's buffers, read while the GIL is held; none
@@ -227,7 +257,8 @@ impl MujocoEngine {
                 }
                 let t = Instant::now();
                 step2.call1((m, d))?;
-                *in_engine += t.elapsed().as_secs_f64();
+                count.in_engine_s += t.elapsed().as_secs_f64();
+                count.solver_iterations += solver_iterations(d, &niter)?;
                 time += self.dt;
             }
             // Objects can blow up too, not only the arm.
@@ -369,45 +400,28 @@ impl Engine for MujocoEngine {
     }
 
     fn run(&mut self, steps: usize, law: &mut dyn FnMut(f64, &ArmState) -> [f64; 7]) -> Result<(), SimError> {
-        let started = Instant::now();
-        let mut in_engine = 0.0;
-        let result = self.step_loop(steps, false, &mut |_, t, s, _| Ok(law(t, s)), &mut in_engine);
-        self.busy.add_physics(started, in_engine, steps);
-        result
+        self.counted_steps(steps, false, &mut |_, t, s, _| Ok(law(t, s)))
     }
 
     fn run_task(&mut self, steps: usize, law: &mut dyn FnMut(f64, &ArmState, &TaskState) -> [f64; 7]) -> Result<(), SimError> {
-        let started = Instant::now();
-        let mut in_engine = 0.0;
-        let result = self.step_loop(steps, true, &mut |_, t, s, task| Ok(law(t, s, task.expect("the loop reads it"))), &mut in_engine);
-        self.busy.add_physics(started, in_engine, steps);
-        result
+        self.counted_steps(steps, true, &mut |_, t, s, task| Ok(law(t, s, task.expect("the loop reads it"))))
     }
 
     fn run_pose(&mut self, steps: usize, reference: &mut dyn FnMut(f64) -> Isometry3<f64>) -> Result<(), SimError> {
-        let started = Instant::now();
         let osc = self.osc()?;
         let torques = Python::attach(|py| -> PyResult<Py<PyAny>> { Ok(py.import("envs.mujoco_osc")?.getattr("torques")?.unbind()) })
             .map_err(py_err)?;
-        let mut in_engine = 0.0;
-        let result = self.step_loop(
-            steps,
-            false,
-            &mut |py, t, _, _| {
-                let x = reference(t);
-                let (p, r) = (x.translation.vector, x.rotation.scaled_axis());
-                let goal = numpy::PyArray1::from_slice(py, &[p.x, p.y, p.z, r.x, r.y, r.z]);
-                // robosuite's torques already carry qfrc_bias: nothing is added to them here.
-                let tau = torques.bind(py).call1((osc.bind(py), goal))?.cast_into::<PyArrayDyn<f64>>()?;
-                let tau = tau.readonly();
-                let mut out = [0.0; 7];
-                out.copy_from_slice(&tau.as_slice()?[..7]);
-                Ok(out)
-            },
-            &mut in_engine,
-        );
-        self.busy.add_physics(started, in_engine, steps);
-        result
+        self.counted_steps(steps, false, &mut |py, t, _, _| {
+            let x = reference(t);
+            let (p, r) = (x.translation.vector, x.rotation.scaled_axis());
+            let goal = numpy::PyArray1::from_slice(py, &[p.x, p.y, p.z, r.x, r.y, r.z]);
+            // robosuite's torques already carry qfrc_bias: nothing is added to them here.
+            let tau = torques.bind(py).call1((osc.bind(py), goal))?.cast_into::<PyArrayDyn<f64>>()?;
+            let tau = tau.readonly();
+            let mut out = [0.0; 7];
+            out.copy_from_slice(&tau.as_slice()?[..7]);
+            Ok(out)
+        })
     }
 
     fn render(&mut self, rgb: bool) -> Result<Frame, SimError> {

@@ -19,7 +19,7 @@ impl MujocoEngine {
                 self.ensure_view(py)?;
             }
             let (mj, m, d) = (self.mj.bind(py), self.m.bind(py), self.d.bind(py));
-            let physics_s: f64 = floor.getattr("physics")?.call1((mj, m, d, steps))?.extract()?;
+            let (physics_s, solver_iterations): (f64, u64) = floor.getattr("physics")?.call1((mj, m, d, steps))?.extract()?;
             let mut render_s = 0.0;
             if renders > 0 {
                 gl_context(py, self.width, self.height)?.call_method0("make_current")?;
@@ -28,7 +28,7 @@ impl MujocoEngine {
                 times.sort_by(f64::total_cmp);
                 render_s = times[times.len() / 2] * renders as f64;
             }
-            Ok(EngineTime { render_s, physics_s, physics_in_engine_s: physics_s, physics_steps: steps, renders })
+            Ok(EngineTime { render_s, physics_s, physics_in_engine_s: physics_s, physics_steps: steps, renders, solver_iterations })
         })
         .map_err(py_err)
     }
