@@ -152,9 +152,9 @@ mod tests {
 
     #[test]
     fn shipped_sweeps_resolve_every_point() {
-        for name in ["noise-curve", "paper-ablations", "leaderboard", "ci-gate"] {
-            let s = load_sweep(&root().join(format!("sweeps/{name}.yaml"))).unwrap_or_else(|e| panic!("{e}"));
-            resolve_points(&s, &root().join("flowbench.yaml"), None, &[]).unwrap_or_else(|e| panic!("{name}: {e}"));
+        for path in crate::spec::sweep::shipped_sweep_files() {
+            let s = load_sweep(&path).unwrap_or_else(|e| panic!("{e}"));
+            resolve_points(&s, &root().join("flowbench.yaml"), None, &[]).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         }
     }
 }

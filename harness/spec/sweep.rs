@@ -225,6 +225,20 @@ fn expand(file: &SweepFile) -> Result<Vec<Point>, (String, String)> {
     Ok(points)
 }
 
+/// Every sweep file the project ships (`sweeps/*.yaml`), sorted, for the tests that check them
+/// all: a new sweep is checked without being named anywhere.
+#[cfg(test)]
+pub(crate) fn shipped_sweep_files() -> Vec<PathBuf> {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("sweeps");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+        .map(|e| e.expect("a readable sweeps/ entry").path())
+        .filter(|p| p.extension().is_some_and(|x| x == "yaml"))
+        .collect();
+    files.sort();
+    files
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -300,9 +314,11 @@ mod tests {
 
     #[test]
     fn shipped_sweeps_parse() {
-        for name in ["noise-curve", "paper-ablations", "leaderboard", "ci-gate"] {
-            let s = load_sweep(&root().join(format!("sweeps/{name}.yaml"))).unwrap_or_else(|e| panic!("{e}"));
-            assert_eq!(s.file.name, name);
+        let files = shipped_sweep_files();
+        assert!(files.len() >= 6, "{files:?}");
+        for path in files {
+            let s = load_sweep(&path).unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(s.file.name, path.file_stem().unwrap().to_string_lossy(), "{}", path.display());
         }
         assert_eq!(load_sweep(&root().join("sweeps/noise-curve.yaml")).unwrap().points.len(), 6);
     }

@@ -2,19 +2,18 @@
 //! edits are refused in one line ending with the file, and a grid of any size either expands to
 //! its product or, past [`MAX_POINTS`], is refused naming `grid` before it is expanded.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use proptest::prelude::*;
 
 use super::fuzz::{apply, config, edits, one_line_naming};
 use super::sweep::{parse_sweep, MAX_POINTS};
 
-/// The shipped sweep files, by name.
-pub(crate) const SHIPPED: [&str; 5] = ["noise-curve", "paper-ablations", "leaderboard", "ci-gate", "controllers"];
-
+/// The text of one of the shipped sweep files (`sweeps/*.yaml`), by index, wrapping round.
 pub(crate) fn shipped_text(i: usize) -> String {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("sweeps/{}.yaml", SHIPPED[i % SHIPPED.len()]));
-    std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+    let files = super::sweep::shipped_sweep_files();
+    let path = &files[i % files.len()];
+    std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
 proptest! {
