@@ -4,30 +4,38 @@ the surface-normal example's (deterministic, so batched and one-at-a-time runs a
 episodes). ``predict`` answers one request, ``predict_batch`` many, each after sleeping ``ms``;
 with ``log``, each call appends its number of requests as a line."""
 
-import os
-import sys
-import time
+from __future__ import annotations
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "policies", "examples"))
-from surface_normal import SurfaceNormal  # noqa: E402
+import time
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+# policies/examples is on PYTHONPATH: benches/batching.py serves this plugin so.
+from surface_normal import SurfaceNormal
+
+if TYPE_CHECKING:  # served by policies/serve.py, beside which the plugin interface is
+    from flowbench_plugin import Request
 
 
 class FixedCost(SurfaceNormal):
-    def __init__(self, ms=50.0, log=None):
+    def __init__(self, ms: float = 50.0, log: str | None = None):
         super().__init__()
         self.seconds, self.log = float(ms) / 1000.0, log
 
-    def record(self, n):
+    def record(self, n: int) -> None:
         if self.log:
             with open(self.log, "a") as f:
                 f.write(f"{n}\n")
 
-    def predict(self, scene, query, instruction, horizon, rng):
+    def predict(
+        self, scene: np.ndarray, query: np.ndarray, instruction: str, horizon: int, rng: np.random.Generator
+    ) -> np.ndarray:
         time.sleep(self.seconds)
         self.record(1)
         return super().predict(scene, query, instruction, horizon, rng)
 
-    def predict_batch(self, requests):
+    def predict_batch(self, requests: list[Request]) -> list[np.ndarray]:
         time.sleep(self.seconds)
         self.record(len(requests))
         return [super(FixedCost, self).predict(r.scene, r.query, r.instruction, r.horizon, r.rng) for r in requests]

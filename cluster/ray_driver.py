@@ -9,9 +9,10 @@ import json
 import os
 import socket
 import sys
+from typing import Any
 
 
-def main():
+def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--address", help="the cluster (default: RAY_ADDRESS, else the one started on this machine)")
     ap.add_argument("--exe", required=True, help="the flowbench executable, at the same path on every node")
@@ -23,13 +24,13 @@ def main():
     proto = os.fdopen(os.dup(1), "w")
     os.dup2(2, 1)
 
-    def reply(obj):
+    def reply(obj: dict[str, Any]) -> None:
         proto.write(json.dumps(obj) + "\n")
         proto.flush()
 
     hello = sys.stdin.readline().rstrip("\n")
     jobs = [line.rstrip("\n") for line in sys.stdin if line.strip()]
-    sys.path.insert(0, args.root)
+    # The project root is on PYTHONPATH (harness/run/ray.rs), as on every Ray worker's below.
     import ray
 
     from cluster.ray_task import run_episode

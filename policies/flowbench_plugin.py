@@ -59,6 +59,8 @@ start equal to the query, at most 1 m per step); a bad answer or an exception en
 as ``model_error``.
 """
 
+from __future__ import annotations
+
 import importlib
 import importlib.util
 import math
@@ -66,6 +68,9 @@ import os
 import sys
 import sysconfig
 import traceback
+from collections.abc import Sequence
+from types import TracebackType
+from typing import Any
 
 import numpy as np
 
@@ -82,15 +87,18 @@ DTYPES = {"float32": "<f4", "float64": "<f8", "uint8": "|u1", "<f4": "<f4", "<f8
 ITEMSIZE = {"float32": 4, "float64": 8, "uint8": 1, "<f4": 4, "<f8": 8, "|u1": 1}
 DTYPE_WORDS = '"float32" or "float64" (numpy\'s "<f4" or "<f8" also), little-endian'
 
+# A plugin class's instance: any object with ``predict`` (above).
+Plugin = Any
 
-def load(target, class_name, kwargs=None):
+
+def load(target: str, class_name: str, kwargs: dict[str, Any] | None = None) -> Plugin:
     """Imports ``target`` (a ``.py`` file path, or a dotted module name) and returns
     ``class_name(**kwargs)``."""
     if target.endswith(".py") or os.sep in target:
         path = os.path.abspath(target)
         if not os.path.isfile(path):
             raise FileNotFoundError(f"no plugin file {path}")
-        # Let the plugin import its neighbours.
+        # The loader's rule (docs/models.md): a plugin file imports its neighbours.
         folder = os.path.dirname(path)
         if folder not in sys.path:
             sys.path.insert(0, folder)
@@ -100,6 +108,7 @@ def load(target, class_name, kwargs=None):
         sys.modules[name] = module
         spec.loader.exec_module(module)
     else:
+        # The loader's rule (docs/models.md): a module resolves against the current folder.
         if os.getcwd() not in sys.path:
             sys.path.insert(0, os.getcwd())
         module = importlib.import_module(target)
@@ -113,11 +122,11 @@ def load(target, class_name, kwargs=None):
     return model
 
 
-def needs_rgb(model):
+def needs_rgb(model: Plugin) -> bool:
     return bool(getattr(model, "needs_rgb", True))
 
 
-def wants(model):
+def wants(model: Plugin) -> list[str]:
     """The inputs the plugin declared (``wants``), as a list in ``WANTS`` order."""
     declared = getattr(model, "wants", ())
     if isinstance(declared, str) or not all(isinstance(w, str) for w in declared):
@@ -128,12 +137,12 @@ def wants(model):
     return [w for w in WANTS if w in declared]
 
 
-def plugin_name(target, class_name):
+def plugin_name(target: str, class_name: str) -> str:
     """The name a plugin reports in the handshake: ``file.py:Class`` or ``module:Class``."""
     return f"{os.path.basename(target)}:{class_name}"
 
 
-def info(model, name, version=VERSION, model_version=None):
+def info(model: Plugin, name: str, version: int = VERSION, model_version: str | None = None) -> dict[str, Any]:
     """The protocol's handshake answer for a loaded plugin, in ``version``'s words. ``name`` (and
     ``model_version``, when given) is the model's name in flowbench's results: a served model is
     recorded as ``NAME`` or ``NAME@MODEL_VERSION``, never by its URL."""
@@ -145,13 +154,13 @@ def info(model, name, version=VERSION, model_version=None):
     return answer
 
 
-def check_version(request):
+def check_version(request: dict[str, Any]) -> None:
     """Refuses a request of a protocol version this side does not speak."""
     if request.get("version") not in VERSIONS:
         raise ValueError(f"protocol version {request.get('version')} requested; this side speaks {', '.join(map(str, VERSIONS))}")
 
 
-def array_from_buffer(dtype, shape, buffer):
+def array_from_buffer(dtype: str, shape: Sequence[int], buffer: bytes | bytearray) -> np.ndarray:
     """The array a protocol ARRAY describes, over ``buffer`` (no copy: a writable buffer gives a
     writable array). Checks the dtype and that the buffer holds exactly the shape."""
     if dtype not in DTYPES:
@@ -164,20 +173,22 @@ def array_from_buffer(dtype, shape, buffer):
     return np.frombuffer(buffer, dtype=DTYPES[dtype]).reshape(shape)
 
 
-def flow_to_wire(flow):
+def flow_to_wire(flow: np.ndarray) -> np.ndarray:
     """A flow as the protocol sends it: C-contiguous little-endian float64."""
     return np.ascontiguousarray(flow, dtype=DTYPES["float64"])
 
 
-def context(model, camera, arrays):
+def context(model: Plugin, camera: dict[str, Any] | None, arrays: dict[str, np.ndarray]) -> dict[str, Any]:
     """The ``context`` keyword for a plugin that declared ``wants``: exactly what it declared.
     ``camera`` is the request's camera (a dict, None from a version-1 client) and ``arrays`` its
     extra arrays (``depth``, ``rgb``, ``query_pixels``)."""
-    ctx = {}
+    ctx: dict[str, Any] = {}
     for want in wants(model):
         if want == "camera":
             if camera is None:
-                raise ValueError("the plugin wants the camera, which this request does not carry (a version-1 client, or the offline score)")
+                raise ValueError(
+                    "the plugin wants the camera, which this request does not carry (a version-1 client, or the offline score)"
+                )
             ctx["intrinsics"] = np.array(camera["intrinsics"], dtype=np.float64)
             ctx["image_size"] = (int(camera["width"]), int(camera["height"]))
             ctx["camera_pose"] = np.array(camera["pose"], dtype=np.float64)
@@ -199,19 +210,36 @@ class Request:
 
     __slots__ = ("scene", "query", "instruction", "horizon", "rng", "context")
 
-    def __init__(self, scene, query, instruction, horizon, rng, context=None):
+    def __init__(
+        self,
+        scene: np.ndarray,
+        query: np.ndarray,
+        instruction: str,
+        horizon: int,
+        rng: np.random.Generator,
+        context: dict[str, Any] | None = None,
+    ):
         self.scene, self.query, self.instruction, self.horizon = scene, query, instruction, horizon
         self.rng, self.context = rng, context
 
 
-def request(model, scene, query, instruction, horizon, seed, camera=None, arrays=None):
+def request(
+    model: Plugin,
+    scene: np.ndarray,
+    query: np.ndarray,
+    instruction: str,
+    horizon: int,
+    seed: int,
+    camera: dict[str, Any] | None = None,
+    arrays: dict[str, np.ndarray] | None = None,
+) -> Request:
     """The call for one request of the harness. Its ``rng`` is seeded by the request's own seed
     alone, so a request draws the same numbers whether it is answered alone or in a batch."""
     ctx = context(model, camera, arrays or {}) if wants(model) else None
     return Request(scene, query, instruction, horizon, np.random.default_rng(seed), ctx)
 
 
-def answer_array(answer, who="predict"):
+def answer_array(answer: Any, who: str = "predict") -> np.ndarray:
     """A plugin's answer as a C-contiguous float64 array of 3 or 4 dimensions, positions or
     pixels. The content is checked by the harness, not here."""
     out = np.ascontiguousarray(np.asarray(answer, dtype=np.float64))
@@ -223,19 +251,28 @@ def answer_array(answer, who="predict"):
     return out
 
 
-def call(model, req):
+def call(model: Plugin, req: Request) -> np.ndarray:
     """``model.predict`` on one request (with ``context`` when the plugin declared ``wants``)."""
     args = (req.scene, req.query, req.instruction, req.horizon, req.rng)
     answer = model.predict(*args) if req.context is None else model.predict(*args, context=req.context)
     return answer_array(answer)
 
 
-def predict(model, scene, query, instruction, horizon, seed, camera=None, arrays=None):
+def predict(
+    model: Plugin,
+    scene: np.ndarray,
+    query: np.ndarray,
+    instruction: str,
+    horizon: int,
+    seed: int,
+    camera: dict[str, Any] | None = None,
+    arrays: dict[str, np.ndarray] | None = None,
+) -> np.ndarray:
     """Calls the plugin on one request and returns its answer (``answer_array``)."""
     return call(model, request(model, scene, query, instruction, horizon, seed, camera, arrays))
 
 
-def batched(model):
+def batched(model: Plugin) -> bool:
     """Whether the plugin answers many requests in one call (``predict_batch``)."""
     return callable(getattr(model, "predict_batch", None))
 
@@ -245,11 +282,11 @@ class BatchFailure(Exception):
     whole error (the plugin's own exception is described in it)."""
 
 
-def plural(n, word):
+def plural(n: int, word: str) -> str:
     return f"{n} {word}" if n == 1 else f"{n} {word}s"
 
 
-def predict_batch(model, requests):
+def predict_batch(model: Plugin, requests: Sequence[Request]) -> list[np.ndarray | BatchFailure]:
     """``model.predict_batch(requests)``: one outcome per request, in order, each an answer
     (``answer_array``) or a ``BatchFailure`` to raise in that request's thread. A call that raises
     or answers with the wrong count fails every request in it; a bad answer fails only its own."""
@@ -265,9 +302,12 @@ def predict_batch(model, requests):
         why = f"predict_batch returned a {type(answers).__name__}, not a list of {plural(n, 'answer')}, one per request"
         return [BatchFailure(why) for _ in requests]
     if len(answers) != n:
-        why = f"predict_batch returned {plural(len(answers), 'answer')} for {plural(n, 'request')}; it must return one per request, in order"
+        why = (
+            f"predict_batch returned {plural(len(answers), 'answer')} for {plural(n, 'request')}; "
+            "it must return one per request, in order"
+        )
         return [BatchFailure(why) for _ in requests]
-    outcomes = []
+    outcomes: list[np.ndarray | BatchFailure] = []
     for i, answer in enumerate(answers):
         try:
             outcomes.append(answer_array(answer, f"predict_batch (its answer {i + 1} of {n})"))
@@ -277,10 +317,13 @@ def predict_batch(model, requests):
 
 
 # The harness's own Python files: a location in one of them says nothing to a plugin's author.
-HARNESS_FILES = {os.path.join(os.path.dirname(os.path.abspath(__file__)), f) for f in ("flowbench_plugin.py", "sealed.py", "serve.py", "batching.py")}
+HARNESS_FILES = {
+    os.path.join(os.path.dirname(os.path.abspath(__file__)), f)
+    for f in ("flowbench_plugin.py", "sealed.py", "serve.py", "batching.py")
+}
 
 
-def user_frame(filename):
+def user_frame(filename: str) -> bool:
     """Whether a traceback frame is the user's: not the harness's glue, not the import machinery
     (``<frozen importlib._bootstrap>``, the standard library's importlib)."""
     if filename.startswith("<"):
@@ -290,10 +333,12 @@ def user_frame(filename):
 
 
 # Installed code (the standard library, site-packages): a plugin's author looks for their own line.
-LIBRARY_DIRS = tuple({os.path.abspath(p) + os.sep for k, p in sysconfig.get_paths().items() if k in ("stdlib", "platstdlib", "purelib", "platlib")})
+LIBRARY_DIRS = tuple(
+    {os.path.abspath(p) + os.sep for k, p in sysconfig.get_paths().items() if k in ("stdlib", "platstdlib", "purelib", "platlib")}
+)
 
 
-def describe(exc, tb=None):
+def describe(exc: BaseException, tb: TracebackType | None = None) -> str:
     """One line for an exception: its type and message, and where in the user's code it was
     raised: the innermost frame of their own files, else of the libraries they called; none when
     the harness itself refused (no such class: its message says so). A syntax error is located

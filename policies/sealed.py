@@ -3,8 +3,8 @@
 (started by the worker, never by hand). The plugin sees only what the protocol hands it; the
 simulator lives in the worker's interpreter, out of reach. Only the standard library, numpy and
 the plugin are imported here, never an engine. It runs in flowbench's venv, or in the user's own
-Python (``flow.sealed_python``), which needs numpy and nothing of flowbench's: this file and
-``flowbench_plugin.py`` are found beside each other.
+Python (``flow.sealed_python``), which needs numpy and nothing of flowbench's: the worker runs
+this file as a script, so ``flowbench_plugin.py`` beside it is on the path.
 
 The worker and this process speak flowbench's flow protocol (version 2, the messages of
 ``policies/serve.py``) over this process's stdin and stdout, one message at a time:
@@ -29,17 +29,24 @@ then the raw bytes of the arrays the header lists under "arrays" (``[{"name", "d
 The process ends when the worker closes its stdin.
 """
 
+from __future__ import annotations
+
 import json
 import math
 import os
 import signal
 import struct
 import sys
+from collections.abc import Sequence
+from io import BufferedReader, BufferedWriter
+from typing import TYPE_CHECKING, Any
 
-POLICIES = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, POLICIES)
-# The project root, as on the in-process path: `python:policies.examples.x:Class` imports here too.
-sys.path.append(os.path.dirname(POLICIES))
+if TYPE_CHECKING:  # numpy is imported with the plugin interface, once the protocol is up (main)
+    import numpy as np
+
+# Kept: a plugin named as a module (`python:policies.examples.x:Class`) imports from the project
+# root, as on the in-process path, in a Python that may not have the project (flow.sealed_python).
+sys.path.append(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 # The plugin interface, imported once the protocol is up (``main``): a Python without numpy is
 # told so in a reply, which the run reports in one line, not in a traceback before the first one.
 flowbench_plugin = None
@@ -49,7 +56,7 @@ MAX_HEADER = 1 << 20
 MAX_ARRAY = 1 << 30
 
 
-def protocol_streams():
+def protocol_streams() -> tuple[BufferedReader, BufferedWriter]:
     """Private copies of stdin and stdout for the protocol; fd 0 becomes /dev/null and fd 1 the
     stderr, so nothing the plugin reads or prints (Python or C) touches the protocol."""
     rx = os.fdopen(os.dup(0), "rb")
@@ -63,7 +70,7 @@ def protocol_streams():
     return rx, tx
 
 
-def read_exactly(rx, n):
+def read_exactly(rx: BufferedReader, n: int) -> bytearray | None:
     """n bytes into a fresh bytearray (writable, so numpy views of it are too); None at a clean
     end of stream before the first byte."""
     buf = bytearray(n)
@@ -78,7 +85,7 @@ def read_exactly(rx, n):
     return buf
 
 
-def read_message(rx):
+def read_message(rx: BufferedReader) -> tuple[dict[str, Any], dict[str, np.ndarray]] | tuple[None, None]:
     """(header, {name: array}), or (None, None) when the worker has closed the stream."""
     raw = read_exactly(rx, 4)
     if raw is None:
@@ -104,7 +111,7 @@ def read_message(rx):
     return header, arrays
 
 
-def write_message(tx, header, arrays=()):
+def write_message(tx: BufferedWriter, header: dict[str, Any], arrays: Sequence[tuple[str, np.ndarray]] = ()) -> None:
     """Writes one message; `arrays` are (name, C-contiguous little-endian float64 array)."""
     header = dict(header, arrays=[{"name": n, "dtype": "float64", "shape": list(x.shape)} for n, x in arrays])
     head = json.dumps(header).encode()
@@ -115,7 +122,7 @@ def write_message(tx, header, arrays=()):
     tx.flush()
 
 
-def serve(rx, tx, model):
+def serve(rx: BufferedReader, tx: BufferedWriter, model: Any) -> None:
     """Answers predict requests until the worker closes the stream."""
     while True:
         header, arrays = read_message(rx)
@@ -141,7 +148,7 @@ def serve(rx, tx, model):
         write_message(tx, {"type": "flow"}, [("flow", flowbench_plugin.flow_to_wire(flow))])
 
 
-def main():
+def main() -> None:
     # Ctrl-C reaches the whole process group: the worker ends, and with it this process
     # (PR_SET_PDEATHSIG), without a KeyboardInterrupt trace per worker in the log.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -153,7 +160,10 @@ def main():
     try:
         import flowbench_plugin
     except ImportError as e:
-        error = f"flowbench's plugin interface cannot be imported ({type(e).__name__}: {e}): it needs numpy in the plugin's Python (pip install numpy)"
+        error = (
+            f"flowbench's plugin interface cannot be imported ({type(e).__name__}: {e}): "
+            "it needs numpy in the plugin's Python (pip install numpy)"
+        )
         write_message(tx, {"type": "error", "error": error})
         return
     try:

@@ -32,24 +32,32 @@ defines predict_batch, with the requests pending together (policies/batching.py:
 `--port 0` picks a free port; the first line printed names the address.
 """
 
+from __future__ import annotations
+
 import argparse
 import base64
 import json
 import os
 import sys
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+from typing import TYPE_CHECKING, Any
 
+if TYPE_CHECKING:  # numpy comes with the plugin interface below
+    import numpy as np
+
+# Kept: flowbench.evaluate loads this file by path in the user's Python, where (unlike a script's)
+# its folder is not on the path, and its neighbours must import from there.
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import batching  # noqa: E402
 import flowbench_plugin  # noqa: E402
 
 
-def decode(a):
+def decode(a: dict[str, Any]) -> np.ndarray:
     # A bytearray, so the plugin gets a writable array as on the other paths.
     return flowbench_plugin.array_from_buffer(a.get("dtype"), a["shape"], bytearray(base64.b64decode(a["data"])))
 
 
-def encode(flow):
+def encode(flow: np.ndarray) -> dict[str, Any]:
     x = flowbench_plugin.flow_to_wire(flow)
     return {"dtype": "float64", "shape": list(x.shape), "data": base64.b64encode(x.tobytes()).decode("ascii")}
 
@@ -58,7 +66,12 @@ def encode(flow):
 VERSION_OF = {"/v1": 1, "/v2": 2}
 
 
-def make_handler(model, name, model_version=None, calls=None):
+def make_handler(
+    model: flowbench_plugin.Plugin,
+    name: str,
+    model_version: str | None = None,
+    calls: batching.Serial | batching.Batcher | None = None,
+) -> type[BaseHTTPRequestHandler]:
     """The request handler serving ``model``, which ``calls`` calls (``batching.caller``; default
     one request at a time)."""
     calls = batching.Serial(model) if calls is None else calls
@@ -66,7 +79,7 @@ def make_handler(model, name, model_version=None, calls=None):
     class Handler(BaseHTTPRequestHandler):
         protocol_version = "HTTP/1.1"
 
-        def reply(self, code, body):
+        def reply(self, code: int, body: dict[str, Any]) -> None:
             data = json.dumps(body).encode()
             self.send_response(code)
             self.send_header("Content-Type", "application/json")
@@ -74,16 +87,16 @@ def make_handler(model, name, model_version=None, calls=None):
             self.end_headers()
             self.wfile.write(data)
 
-        def log_message(self, fmt, *args):
+        def log_message(self, fmt: str, *args: Any) -> None:
             pass
 
-        def do_GET(self):
+        def do_GET(self) -> None:
             version = VERSION_OF.get(self.path.removesuffix("/info"))
             if version is None or not self.path.endswith("/info"):
                 return self.reply(404, {"error": f"no endpoint {self.path}; try /v2/info"})
             self.reply(200, flowbench_plugin.info(model, name, version, model_version))
 
-        def do_POST(self):
+        def do_POST(self) -> None:
             version = VERSION_OF.get(self.path.removesuffix("/predict"))
             if version is None or not self.path.endswith("/predict"):
                 return self.reply(404, {"error": f"no endpoint {self.path}; try /v2/predict"})
@@ -110,7 +123,7 @@ def make_handler(model, name, model_version=None, calls=None):
     return Handler
 
 
-def main():
+def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--plugin", required=True, help="PATH.py:Class or package.module:Class")
     ap.add_argument("--kwargs", default="{}", help="keyword arguments for the class, as JSON")
@@ -122,10 +135,15 @@ def main():
         "--batch-window-ms",
         type=float,
         default=batching.WINDOW_MS,
-        help=f"for a plugin with predict_batch: how long the first pending request waits for others (default {batching.WINDOW_MS:g})",
+        help="for a plugin with predict_batch: how long the first pending request waits for others "
+        f"(default {batching.WINDOW_MS:g})",
     )
-    ap.add_argument("--max-batch", type=int, help="for a plugin with predict_batch: the most requests in one call (default: no limit)")
-    ap.add_argument("--no-batch", action="store_true", help="call predict on one request at a time even if the plugin has predict_batch")
+    ap.add_argument(
+        "--max-batch", type=int, help="for a plugin with predict_batch: the most requests in one call (default: no limit)"
+    )
+    ap.add_argument(
+        "--no-batch", action="store_true", help="call predict on one request at a time even if the plugin has predict_batch"
+    )
     args = ap.parse_args()
     try:
         batching.check_options(args.batch_window_ms, args.max_batch, ("--batch-window-ms", "--max-batch"))
@@ -139,7 +157,8 @@ def main():
     calls = batching.caller(model, not args.no_batch, args.batch_window_ms, args.max_batch)
     server = ThreadingHTTPServer((args.host, args.port), make_handler(model, name, args.model_version, calls))
     print(f"serve.py: {calls.mode()}", file=sys.stderr, flush=True)
-    print(f"serving {flowbench_plugin.PROTOCOL}/{flowbench_plugin.VERSION} on http://{args.host}:{server.server_address[1]}", flush=True)
+    protocol = f"{flowbench_plugin.PROTOCOL}/{flowbench_plugin.VERSION}"
+    print(f"serving {protocol} on http://{args.host}:{server.server_address[1]}", flush=True)
     try:
         server.serve_forever()
     except KeyboardInterrupt:

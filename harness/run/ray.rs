@@ -67,6 +67,14 @@ fn run_driver(
     if let Some(a) = address {
         cmd.args(["--address", a]);
     }
+    // The driver imports `cluster.ray_task` from the project root, as its Ray workers do (the
+    // job's PYTHONPATH, docs/cluster.md); whatever PYTHONPATH the user has comes after it.
+    let mut python_path = root.clone().into_os_string();
+    if let Some(theirs) = std::env::var_os("PYTHONPATH").filter(|p| !p.is_empty()) {
+        python_path.push(":");
+        python_path.push(theirs);
+    }
+    cmd.env("PYTHONPATH", python_path);
     cmd.stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::piped());
     // The driver ends with this process, and Ray ends its job's tasks with the driver: no
     // orphaned episodes run on after a `kill -9`.

@@ -34,6 +34,9 @@ impl Server {
             .args(["policies/serve.py", "--plugin", plugin, "--kwargs", kwargs, "--port", &port.to_string()])
             .args(flags)
             .current_dir(root())
+            // A test plugin may build on an example (batched.py on surface_normal.py), imported
+            // from the examples' folder as a user's plugin imports its own libraries.
+            .env("PYTHONPATH", root().join("policies/examples"))
             .stdout(Stdio::piped())
             .spawn()
             .expect("the reference server starts");

@@ -24,8 +24,8 @@ fn sapien_s_observation_shader_draws_the_default_shaders_depth_labels_and_colour
     assert!(!specs.is_empty(), "no task runs on SAPIEN");
     let out = std::process::Command::new(venv_python())
         .arg(root().join("tests/e2e/sapien_shader_check.py"))
-        .arg(root())
         .args(&specs)
+        .env("PYTHONPATH", root())
         .env("PYTHONDONTWRITEBYTECODE", "1")
         .output()
         .unwrap();

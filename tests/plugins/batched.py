@@ -6,38 +6,44 @@ method, how many requests, their instructions). ``faults`` maps an instruction t
 holding it does: ``raise``, ``count`` (one answer too few) or ``shape`` (that request's answer
 has the wrong shape)."""
 
+from __future__ import annotations
+
 import json
-import os
-import sys
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "policies", "examples"))
-from surface_normal import SurfaceNormal  # noqa: E402
+# policies/examples is on PYTHONPATH: the tests serve this plugin so (tests/e2e/plugins.rs).
+from surface_normal import SurfaceNormal
+
+if TYPE_CHECKING:  # served by policies/serve.py, beside which the plugin interface is
+    from flowbench_plugin import Request
 
 
 class Jittered(SurfaceNormal):
-    def __init__(self, log=None, faults=None, noise_m=0.002):
+    def __init__(self, log: str | None = None, faults: dict[str, str] | None = None, noise_m: float = 0.002):
         super().__init__()
         self.log, self.faults, self.noise_m = log, dict(faults or {}), float(noise_m)
 
-    def one(self, scene, query, instruction, horizon, rng):
+    def one(self, scene: np.ndarray, query: np.ndarray, instruction: str, horizon: int, rng: np.random.Generator) -> np.ndarray:
         flow = super().predict(scene, query, instruction, horizon, rng)
         # One offset per step for every point (a rigid motion still), the start left on the query.
         noise = rng.normal(0.0, self.noise_m, size=(horizon, 3)).cumsum(axis=0)
         flow[:, 1:, :] += noise[None, :, :]
         return flow
 
-    def record(self, method, instructions):
+    def record(self, method: str, instructions: list[str]) -> None:
         if self.log:
             with open(self.log, "a") as f:
                 f.write(json.dumps({"method": method, "size": len(instructions), "instructions": instructions}) + "\n")
 
-    def predict(self, scene, query, instruction, horizon, rng):
+    def predict(
+        self, scene: np.ndarray, query: np.ndarray, instruction: str, horizon: int, rng: np.random.Generator
+    ) -> np.ndarray:
         self.record("predict", [instruction])
         return self.one(scene, query, instruction, horizon, rng)
 
-    def predict_batch(self, requests):
+    def predict_batch(self, requests: list[Request]) -> list[Any]:
         self.record("predict_batch", [r.instruction for r in requests])
         faults = {self.faults.get(r.instruction) for r in requests}
         if "raise" in faults:
