@@ -24,6 +24,7 @@ import sys
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -32,21 +33,24 @@ from batching import ROOT, machine, modes, record, serve
 COLUMNS = ["sleep_ms", "mode", "clients", "repeat", "seconds", "requests", "requests_per_s", "calls", "mean_batch", "load_1m"]
 
 
-def wire(x, dtype):
+def wire(x: np.ndarray, dtype: str) -> dict[str, Any]:
     x = np.ascontiguousarray(x, dtype=dtype)
     return {"dtype": np.dtype(dtype).name, "shape": list(x.shape), "data": base64.b64encode(x.tobytes()).decode("ascii")}
 
 
-def body(seed):
+def body(seed: int) -> bytes:
     """A version-2 predict request of a policy step's size: a patch of scene in front of the camera."""
     rng = np.random.default_rng(seed)
-    scene = np.concatenate([rng.uniform(-0.2, 0.2, (2048, 2)), rng.uniform(0.7, 0.9, (2048, 1)), rng.uniform(0, 1, (2048, 3))], axis=1)
+    scene = np.concatenate(
+        [rng.uniform(-0.2, 0.2, (2048, 2)), rng.uniform(0.7, 0.9, (2048, 1)), rng.uniform(0, 1, (2048, 3))], axis=1
+    )
     query = np.concatenate([rng.uniform(-0.05, 0.05, (128, 2)), np.full((128, 1), 0.8)], axis=1)
-    req = {"version": 2, "scene": wire(scene, "float32"), "query": wire(query, "float64"), "instruction": "open Safe", "horizon": 3, "seed": seed}
+    req = {"version": 2, "scene": wire(scene, "float32"), "query": wire(query, "float64")}
+    req.update(instruction="open Safe", horizon=3, seed=seed)
     return json.dumps(req).encode()
 
 
-def client(url, index, args, until, answered, errors):
+def client(url: str, index: int, args: argparse.Namespace, until: float, answered: list[int], errors: list[str]) -> None:
     """One worker: its step, then its request, until `until`; counts the answers."""
     host, port = url.removeprefix("http://").split(":")
     conn = http.client.HTTPConnection(host, int(port), timeout=60)
@@ -65,7 +69,7 @@ def client(url, index, args, until, answered, errors):
     conn.close()
 
 
-def measure(args, mode, clients, repeat):
+def measure(args: argparse.Namespace, mode: str, clients: int, repeat: int) -> dict[str, Any]:
     log = args.out / "requests" / f"{mode}-clients{clients}-r{repeat}.calls"
     log.parent.mkdir(parents=True, exist_ok=True)
     log.unlink(missing_ok=True)
@@ -87,22 +91,24 @@ def measure(args, mode, clients, repeat):
     if errors:
         sys.exit("; ".join(errors))
     sizes = [int(n) for n in log.read_text().split()]
-    row = dict(sleep_ms=args.sleep_ms, mode=mode, clients=clients, repeat=repeat, seconds=round(seconds, 3), requests=sum(answered))
-    row.update(requests_per_s=round(sum(answered) / seconds, 3), calls=len(sizes), mean_batch=round(sum(sizes) / len(sizes), 3), load_1m=load)
+    row = dict(sleep_ms=args.sleep_ms, mode=mode, clients=clients, repeat=repeat, seconds=round(seconds, 3))
+    row.update(requests=sum(answered), requests_per_s=round(sum(answered) / seconds, 3), calls=len(sizes))
+    row.update(mean_batch=round(sum(sizes) / len(sizes), 3), load_1m=load)
     return row
 
 
-def report(args, rows, command):
+def report(args: argparse.Namespace, rows: list[dict[str, Any]], command: str) -> None:
     groups = {}
     for r in rows:
         groups.setdefault((r["clients"], r["mode"]), []).append(r)
     med = {k: {c: statistics.median(r[c] for r in g) for c in ("requests_per_s", "mean_batch")} for k, g in groups.items()}
+    loads = [r["load_1m"] for r in rows]
     lines = [
         "# Batched serving without the simulation: requests per second",
         "",
         f"`{command}`, {len(rows)} measurements of {args.seconds:g} s; medians over {args.repeats} repeats. Each client",
         f"sleeps {args.step_ms.replace(',', '-')} ms (its step) between requests; every model call costs {args.sleep_ms:g} ms.",
-        f"Machine: {os.cpu_count()} cores; 1-minute load before the runs {min(r['load_1m'] for r in rows):.1f}-{max(r['load_1m'] for r in rows):.1f}.",
+        f"Machine: {os.cpu_count()} cores; 1-minute load before the runs {min(loads):.1f}-{max(loads):.1f}.",
         "",
         "| clients | requests/s (one) | requests/s (batched) | batched / one | requests per call |",
         "|---|---|---|---|---|",
@@ -111,12 +117,13 @@ def report(args, rows, command):
         one, bat = med.get((clients, "one")), med.get((clients, "batched"))
         if one and bat:
             ratio = bat["requests_per_s"] / one["requests_per_s"]
-            lines.append(f"| {clients} | {one['requests_per_s']:.1f} | {bat['requests_per_s']:.1f} | {ratio:.2f} | {bat['mean_batch']:.2f} |")
+            cells = [f"{one['requests_per_s']:.1f}", f"{bat['requests_per_s']:.1f}", f"{ratio:.2f}", f"{bat['mean_batch']:.2f}"]
+            lines.append(f"| {clients} | " + " | ".join(cells) + " |")
     (args.out / "requests.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
 
-def main():
+def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--sleep-ms", type=float, default=50.0, help="the model call's cost in ms")
     ap.add_argument("--clients", default="1,2,4,8,16", help="client counts, comma-separated")
@@ -124,7 +131,8 @@ def main():
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--window-ms", type=float, default=5.0, help="serve.py's --batch-window-ms for the batched runs")
-    ap.add_argument("--out", type=Path, default=ROOT / "results" / "perf" / f"{time.strftime('%Y-%m-%d', time.gmtime())}-{machine()}" / "batching")
+    dated = f"{time.strftime('%Y-%m-%d', time.gmtime())}-{machine()}"
+    ap.add_argument("--out", type=Path, default=ROOT / "results" / "perf" / dated / "batching")
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     clients = [int(c) for c in args.clients.split(",")]

@@ -9,10 +9,10 @@ import os
 import subprocess
 
 # This process's slot: (the run's hello line, the slot process), or None.
-_slot = None
+_slot: tuple[str, subprocess.Popen[str]] | None = None
 
 
-def _open(hello):
+def _open(hello: str) -> subprocess.Popen[str]:
     exe = os.environ["FLOWBENCH_EXE"]
     # --parent-pid: the slot (and its worker) die with this process, so a lost Ray worker
     # leaves no episode running that nobody will record.
@@ -28,7 +28,7 @@ def _open(hello):
     return proc
 
 
-def run_episode(hello, job):
+def run_episode(hello: str, job: str) -> list[str]:
     """Runs one job line of the run whose hello line is `hello`; returns the slot's reply lines
     for it: a `ready` when its worker started, then the episode's `done`, or one `fatal`."""
     global _slot

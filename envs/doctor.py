@@ -17,11 +17,11 @@ MJCF = """
 """
 
 
-def numpy_check():
+def numpy_check() -> str:
     return f"numpy {np.__version__}"
 
 
-def mujoco_check():
+def mujoco_check() -> str:
     import mujoco
 
     m = mujoco.MjModel.from_xml_string(MJCF)
@@ -34,7 +34,7 @@ def mujoco_check():
     return f"mujoco {mujoco.__version__}: stepped"
 
 
-def egl_check():
+def egl_check() -> str:
     """A frame rendered through MuJoCo's GL backend (MUJOCO_GL, default egl: Mesa on the CPU)."""
     import os
 
@@ -55,7 +55,7 @@ def egl_check():
     return f"{os.environ.get('MUJOCO_GL', '?')}: a 64x64 frame rendered, not blank; {gl}"
 
 
-def gl_strings():
+def gl_strings() -> str:
     """The GL renderer and version of the current context (Mesa names itself in the version)."""
     try:
         from OpenGL import GL
@@ -67,7 +67,7 @@ def gl_strings():
         return f"GL strings unavailable ({type(e).__name__})"
 
 
-def sapien_check():
+def sapien_check() -> str:
     import sapien
 
     scene = sapien.Scene()
@@ -82,7 +82,7 @@ def sapien_check():
     return f"sapien {sapien.__version__}: stepped"
 
 
-def pinocchio_check():
+def pinocchio_check() -> str:
     import pinocchio
 
     return f"pinocchio {pinocchio.__version__}"

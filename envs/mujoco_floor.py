@@ -6,16 +6,27 @@ the bindings, in the same embedded interpreter the episode used. Both loops work
 episode's last state, so they change nothing the episode recorded.
 """
 
+from __future__ import annotations
+
 import copy
 import time
+from types import ModuleType
+from typing import TYPE_CHECKING
 
+if TYPE_CHECKING:  # the harness hands over its own mujoco module and objects
+    import numpy as np
+    from mujoco import MjData, MjModel, MjrContext, MjrRect, MjvCamera, MjvOption, MjvScene
+
+    # The observation's render state (harness/sim/mujoco/render.rs): context, scene, options,
+    # camera, viewport, and the RGB and depth buffers read back into.
+    View = tuple[MjrContext, MjvScene, MjvOption, MjvCamera, MjrRect, np.ndarray, np.ndarray]
 
 # Steps run from each fresh copy of the last state: with the controls held as they are, the arm
 # stays close to where the episode left it (in its grasp, its contacts as they were) over 0.2 s.
 CHUNK = 100
 
 
-def physics(mujoco, m, d, steps):
+def physics(mujoco: ModuleType, m: MjModel, d: MjData, steps: int) -> tuple[float, int]:
     """Seconds for `steps` calls of `mj_step`, in chunks of `CHUNK` from copies of `d` (the copies
     are not timed), and the solver's iterations over them, counted as the harness's step loop
     counts them (`solver_iterations`)."""
@@ -33,7 +44,7 @@ def physics(mujoco, m, d, steps):
     return total, iterations
 
 
-def solver_iterations(d):
+def solver_iterations(d: MjData) -> int:
     """The step's solver iterations: its slowest island's, none without constraints (MuJoCo keeps
     one count per island and leaves those past `nisland` stale)."""
     if d.nefc == 0:
@@ -41,7 +52,7 @@ def solver_iterations(d):
     return int(d.solver_niter[: max(d.nisland, 1)].max())
 
 
-def render(mujoco, m, d, view, frames):
+def render(mujoco: ModuleType, m: MjModel, d: MjData, view: View, frames: int) -> list[float]:
     """Per-frame seconds of `frames` renders of the observation's pass (the scene update, the
     segmentation render that also fills the depth buffer, the read-back), as the harness draws
     it but without turning the pixels into depth and labels."""

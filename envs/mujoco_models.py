@@ -27,6 +27,7 @@ import functools
 import hashlib
 import os
 from collections import OrderedDict
+from typing import Protocol
 
 import mujoco
 import numpy as np
@@ -67,7 +68,18 @@ class NotEditable(Exception):
     """The objects' model cannot stand for the scene's (an unnamed object, a flex)."""
 
 
-def structure_key(objects):
+class Templates(Protocol):
+    """The cache of templates on disk as the harness hands it over (harness/sim/mujoco/templates.rs,
+    which checks each file's length and digest): a key's file, a new file, a file refused."""
+
+    def find(self, key: str) -> str | None: ...
+
+    def store(self, key: str, mjb: np.ndarray) -> None: ...
+
+    def reject(self, key: str, reason: str) -> None: ...
+
+
+def structure_key(objects: mujoco.MjModel) -> str:
     """A digest of everything in the objects' compiled model that is not a number of the trial:
     its sizes, names and every integer array but the edited ones."""
     h = hashlib.sha256()
@@ -84,7 +96,7 @@ def structure_key(objects):
     return h.hexdigest()
 
 
-def template_key(objects, structure):
+def template_key(objects: mujoco.MjModel, structure: str) -> str:
     """The key of a structure's template on disk: its structure key, and every number of the
     objects' model that the edit leaves as the template has it (the arrays it does not copy, the
     options, the visual settings). A template written by another version of the scene code, whose
@@ -96,7 +108,8 @@ def template_key(objects, structure):
         if not attr.startswith("_") and attr not in copied and isinstance(value, np.ndarray) and value.dtype.kind == "f":
             h.update(attr.encode())
             h.update(np.ascontiguousarray(value).tobytes())
-    settings = [objects.opt] + [getattr(objects.vis, part) for part in ("global_", "quality", "headlight", "map", "scale", "rgba")]
+    visual = ("global_", "quality", "headlight", "map", "scale", "rgba")
+    settings = [objects.opt] + [getattr(objects.vis, part) for part in visual]
     for struct in settings:
         for attr in sorted(a for a in dir(struct) if not a.startswith("_")):
             value = np.asarray(getattr(struct, attr))
@@ -106,7 +119,7 @@ def template_key(objects, structure):
     return h.hexdigest()
 
 
-def _copied_fields(objects):
+def _copied_fields(objects: mujoco.MjModel) -> set[str]:
     """The fields of the objects' model the edit copies into a full model."""
     fields = set(COORDINATE_FIELDS) | {BOX_FIELD} | set(_per_object_fields(objects, "dof", objects.nv))
     for prefix, count in COUNTS.items():
@@ -114,7 +127,7 @@ def _copied_fields(objects):
     return fields
 
 
-def _per_object_fields(model, prefix, count):
+def _per_object_fields(model: mujoco.MjModel, prefix: str, count: int) -> list[str]:
     """The fields of one object type that hold a row of numbers per object."""
     out = []
     for attr in dir(model):
@@ -131,11 +144,12 @@ class Edit:
     """Where each of the objects' rows lands in the full model: computed once per kept model,
     since every trial of its structure has the same names in the same places."""
 
-    def __init__(self, full, objects):
+    def __init__(self, full: mujoco.MjModel, objects: mujoco.MjModel):
         if objects.nflex or objects.neq:
             raise NotEditable("a flex or an equality constraint")
-        self.rows = []  # (field, rows in the objects' model, rows in the full model)
-        self.scratch = None  # the MjData mj_setConst works in, made at the first edit
+        # (field, rows in the objects' model, rows in the full model)
+        self.rows: list[tuple[str, np.ndarray, np.ndarray]] = []
+        self.scratch: mujoco.MjData | None = None  # the MjData mj_setConst works in, made at the first edit
         for prefix, obj in OBJECTS.items():
             n = getattr(objects, COUNTS[prefix])
             src = np.arange(n)
@@ -149,7 +163,7 @@ class Edit:
             if prefix == "body":
                 self._bounding_volumes(full, objects, src, dst)
 
-    def _joint_coordinates(self, full, objects, src, dst):
+    def _joint_coordinates(self, full: mujoco.MjModel, objects: mujoco.MjModel, src: np.ndarray, dst: np.ndarray) -> None:
         q_src, q_dst, v_src, v_dst = [], [], [], []
         for i, j in zip(src, dst):
             t = objects.jnt_type[i]
@@ -162,7 +176,7 @@ class Edit:
         for attr in _per_object_fields(objects, "dof", objects.nv):
             self.rows.append((attr, np.array(v_src, dtype=int), np.array(v_dst, dtype=int)))
 
-    def _bounding_volumes(self, full, objects, src, dst):
+    def _bounding_volumes(self, full: mujoco.MjModel, objects: mujoco.MjModel, src: np.ndarray, dst: np.ndarray) -> None:
         b_src, b_dst = [], []
         for i, j in zip(src, dst):
             if objects.body_bvhnum[i] != full.body_bvhnum[j]:
@@ -171,7 +185,7 @@ class Edit:
             b_dst += range(full.body_bvhadr[j], full.body_bvhadr[j] + full.body_bvhnum[j])
         self.rows.append((BOX_FIELD, np.array(b_src, dtype=int), np.array(b_dst, dtype=int)))
 
-    def apply(self, full, objects):
+    def apply(self, full: mujoco.MjModel, objects: mujoco.MjModel) -> None:
         for attr, src, dst in self.rows:
             getattr(full, attr)[dst] = getattr(objects, attr)[src]
         # Body masses and inertias feed what MuJoCo derives at qpos0 (dof_M0, invweight0, the
@@ -183,17 +197,21 @@ class Edit:
         mujoco.mj_setConst(full, self.scratch)
 
 
+# What a model is given back with: its structure key and its edit, or None (not to be kept).
+Handle = tuple[str, Edit] | None
+
+
 class KeptModels:
     """The worker's kept models, most recently given back last."""
 
-    def __init__(self, kept=KEPT):
+    def __init__(self, kept: int = KEPT):
         self.kept = kept
-        self.models = OrderedDict()  # structure key -> (model, Edit)
+        self.models: OrderedDict[str, tuple[mujoco.MjModel, Edit]] = OrderedDict()  # structure key -> (model, Edit)
         self.compiled = 0
         self.edited = 0
         self.loaded = 0  # templates loaded from disk (and edited)
 
-    def take(self, objects_xml, editable, templates=None):
+    def take(self, objects_xml: str, editable: bool, templates: Templates | None = None) -> tuple[mujoco.MjModel, Handle]:
         """The model of a scene (its objects fragment), and the handle to give it back with (None:
         not to be kept). ``editable`` is False for a scene the edit does not cover (the cloth).
         ``templates`` is the cache on disk (harness/sim/mujoco/templates.rs), or None."""
@@ -228,7 +246,7 @@ class KeptModels:
             store_template(templates, on_disk, full)
         return full, (key, edit)
 
-    def _whole(self, objects_xml, templates):
+    def _whole(self, objects_xml: str, templates: Templates | None) -> mujoco.MjModel:
         """A scene the edit does not cover: its own template, else a fresh compile stored as one."""
         key = None if templates is None else whole_key(objects_xml)
         full = None if key is None else load_template(templates, key)
@@ -241,7 +259,7 @@ class KeptModels:
             store_template(templates, key, full)
         return full
 
-    def give_back(self, model, handle):
+    def give_back(self, model: mujoco.MjModel, handle: Handle) -> None:
         if handle is None:
             return
         key, edit = handle
@@ -252,27 +270,27 @@ class KeptModels:
 
 
 @functools.lru_cache(maxsize=1)
-def worker_models():
+def worker_models() -> KeptModels:
     """The process's kept models (one worker per process). FLOWBENCH_KEPT_MODELS sets how many
     (0: every trial compiles afresh, without templates, as a reference for speed)."""
     return KeptModels(int(os.environ.get("FLOWBENCH_KEPT_MODELS", KEPT)))
 
 
-def take(objects_xml, editable, templates=None):
+def take(objects_xml: str, editable: bool, templates: Templates | None = None) -> tuple[mujoco.MjModel, Handle]:
     return worker_models().take(objects_xml, editable, templates)
 
 
-def give_back(model, handle):
+def give_back(model: mujoco.MjModel, handle: Handle) -> None:
     worker_models().give_back(model, handle)
 
 
-def whole_key(objects_xml):
+def whole_key(objects_xml: str) -> str:
     """The key of a scene's own template: its whole fragment, every number of the trial in it (the
     robot and the code that composes it are the cache's stack)."""
     return hashlib.sha256(b"whole scene\n" + objects_xml.encode()).hexdigest()
 
 
-def load_template(templates, key):
+def load_template(templates: Templates, key: str) -> mujoco.MjModel | None:
     """A template from disk, or None: the cache has none, or MuJoCo cannot load the one it has
     (refused, to be compiled again). The cache has checked the file's length and digest."""
     path = templates.find(key)
@@ -285,7 +303,7 @@ def load_template(templates, key):
         return None
 
 
-def editable_template(templates, key, objects):
+def editable_template(templates: Templates, key: str, objects: mujoco.MjModel) -> tuple[mujoco.MjModel, Edit] | None:
     """A structure's template from disk with its edit, or None: also when its objects are not these
     (refused): what MuJoCo made of the file is checked, not only the file."""
     full = load_template(templates, key)
@@ -300,14 +318,14 @@ def editable_template(templates, key, objects):
         return None
 
 
-def store_template(templates, key, full):
+def store_template(templates: Templates, key: str, full: mujoco.MjModel) -> None:
     """Writes a fresh compile, before anything edits it, as the template of its key."""
     buffer = np.empty(mujoco.mj_sizeModel(full), dtype=np.uint8)
     mujoco.mj_saveModel(full, None, buffer)
     templates.store(key, buffer)
 
 
-def same_objects(full, objects):
+def same_objects(full: mujoco.MjModel, objects: mujoco.MjModel) -> bool:
     """Whether the full model's objects (every name not the robot's, in order, with the world)
     are the objects model's, type by type: a template of more or fewer distractors is not."""
     for prefix, obj in OBJECTS.items():
@@ -319,13 +337,13 @@ def same_objects(full, objects):
     return True
 
 
-def fresh(objects_xml):
+def fresh(objects_xml: str) -> mujoco.MjModel:
     """A newly compiled model of the scene: what a miss makes, and the reference the kept ones
     are tested against."""
     return mujoco.MjModel.from_xml_string(compose(objects_xml))
 
 
-def differences(a, b):
+def differences(a: mujoco.MjModel, b: mujoco.MjModel) -> list[str]:
     """The fields in which two models differ: every array, and the statistics MuJoCo derives."""
     out = []
     for attr in dir(a):

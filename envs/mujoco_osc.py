@@ -7,9 +7,17 @@ Why Python here: the controller is a robosuite object that reads the simulator t
 own ``MjSim`` wrapper; building it takes a dozen robosuite calls that are simplest where they live.
 """
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from envs.mujoco_scene import quiet_robosuite
+
+if TYPE_CHECKING:  # the engine's own objects, and robosuite's controllers (imported by `make`)
+    import mujoco
+    from robosuite.controllers.parts.arm.osc import OperationalSpaceController
 
 ARM_JOINTS = [f"robot0_joint{i}" for i in range(1, 8)]
 ARM_MOTORS = [f"robot0_torq_j{i}" for i in range(1, 8)]
@@ -21,7 +29,7 @@ PREFIX = "robot0_"
 BASE_SITE = f"{PREFIX}{PART}_center"
 
 
-def make(model, data):
+def make(model: mujoco.MjModel, data: mujoco.MjData) -> OperationalSpaceController:
     """robosuite's OperationalSpaceController with its default OSC_POSE gains (kp 150, damping
     ratio 1), taking absolute goals (position, axis-angle) in the world frame. Its MjSim wraps
     ``model`` and reads ``data``, the engine's own MjData: the mass matrix, the site Jacobians, the
@@ -61,14 +69,14 @@ def make(model, data):
     return controller
 
 
-def update_origin(controller):
+def update_origin(controller: OperationalSpaceController) -> None:
     """The controller's frame from the arm's base site, as robosuite's composite controller does
     before every control call."""
     d, sid = controller.sim.data, controller.sim.model.site_name2id(BASE_SITE)
     controller.update_origin(np.array(d.site_xpos[sid]), np.array(d.site_xmat[sid].reshape(3, 3)))
 
 
-def torques(controller, goal):
+def torques(controller: OperationalSpaceController, goal: np.ndarray) -> np.ndarray:
     """One control call, after mj_step1: the goal ``[x, y, z, rx, ry, rz]`` (world, axis-angle),
     then the torques, gravity and bias compensation (``qfrc_bias``) included."""
     update_origin(controller)

@@ -5,25 +5,32 @@ Why Python here: robosuite's model classes (``MujocoWorldBase``, ``Panda``, ``Pa
 the supported way to assemble its shipped Panda MJCF, with its ``robot0_``/``gripper0_`` prefixes.
 """
 
+from __future__ import annotations
+
 import copy
 import functools
 import os
 import sys
 import tempfile
 import types
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # robosuite is imported only when a scene is composed (quiet_robosuite)
+    from robosuite.models import MujocoWorldBase
 
 
 class _Unused(types.ModuleType):
     """Stands in for an optional robosuite dependency while robosuite imports: `jit` and any
     other decorator pass the function through (robosuite's own ENABLE_NUMBA=False path)."""
 
-    def __getattr__(self, name):
+    def __getattr__(self, name: str) -> Callable[..., Any]:
         if name.startswith("__"):
             raise AttributeError(name)
         return lambda *args, **kwargs: args[0] if len(args) == 1 and callable(args[0]) and not kwargs else (lambda f: f)
 
 
-def quiet_robosuite():
+def quiet_robosuite() -> None:
     """Imports robosuite without its import-time warnings about optional extras (a private macro
     file, mink, robosuite_models) that flowbench does not use; later errors still print.
 
@@ -47,7 +54,7 @@ def quiet_robosuite():
     logger.setLevel(logging.ERROR)
 
 
-def _robot_world():
+def _robot_world() -> MujocoWorldBase:
     quiet_robosuite()
     from robosuite.models import MujocoWorldBase
     from robosuite.models.grippers import PandaGripper
@@ -61,7 +68,7 @@ def _robot_world():
 
 
 @functools.lru_cache(maxsize=1)
-def _cached_robot_world():
+def _cached_robot_world() -> MujocoWorldBase:
     """The Panda's world, built once per process: robosuite reads and merges its robot and gripper
     files each time it builds one (about 30 ms), and every scene starts from the same one."""
     return _robot_world()
@@ -85,7 +92,7 @@ def compose_fresh(objects_xml: str) -> str:
 
 
 @functools.lru_cache(maxsize=1)
-def _bare_world():
+def _bare_world() -> MujocoWorldBase:
     """robosuite's world with no robot: its compiler settings, options and defaults."""
     quiet_robosuite()
     from robosuite.models import MujocoWorldBase
@@ -100,7 +107,7 @@ def objects_alone(objects_xml: str) -> str:
     return _merged(copy.deepcopy(_bare_world()), objects_xml)
 
 
-def _merged(world, objects_xml: str) -> str:
+def _merged(world: MujocoWorldBase, objects_xml: str) -> str:
     from robosuite.models.base import MujocoXML
 
     fd, path = tempfile.mkstemp(suffix=".xml", prefix="flowbench_objects_")

@@ -17,10 +17,26 @@ sizes; sphere [r]; capsule and cylinder [r, half length], along the local z axis
 "conaffinity", "visual"}.
 """
 
+from __future__ import annotations
+
 import functools
 import os
+from collections.abc import Sequence
+from types import ModuleType
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:  # SAPIEN is imported only when a scene is built (World)
+    from sapien import Entity, Pose
+    from sapien.physx import PhysxArticulation, PhysxMaterial, PhysxRigidBaseComponent, PhysxRigidBodyComponent
+    from sapien.render import RenderCameraComponent
+
+# A body tree or a geom as above, and the builder's input (harness/sim/sapien/builder_input.rs).
+Body = dict[str, Any]
+Spec = dict[str, Any]
+# A body's shapes while it is built: {"collision": [PhysX shapes], "visual": [render shapes]}.
+Shapes = dict[str, list[Any]]
 
 # The observation camera's shader (see `World.__init__`): position and segmentation only.
 OBSERVATION_SHADER = os.path.join(os.path.dirname(os.path.abspath(__file__)), "sapien_observation_shader")
@@ -41,11 +57,11 @@ _MIN_MASS = 1e-5
 _MIN_INERTIA = 1e-9
 
 
-def _pose(sapien, v):
+def _pose(sapien: ModuleType, v: Sequence[float]) -> Pose:
     return sapien.Pose(np.asarray(v[:3], dtype=np.float64), np.asarray(v[3:7], dtype=np.float64))
 
 
-def _quat_x_to(axis):
+def _quat_x_to(axis: Sequence[float]) -> list[float]:
     """A rotation (w, x, y, z) taking the x axis to ``axis``: PhysX joints act along their x."""
     a = np.asarray(axis, dtype=np.float64)
     a = a / np.linalg.norm(a)
@@ -58,7 +74,7 @@ def _quat_x_to(axis):
     return list(q / np.linalg.norm(q))
 
 
-def _quat_mul(a, b):
+def _quat_mul(a: Sequence[float], b: Sequence[float]) -> list[float]:
     w1, x1, y1, z1 = a
     w2, x2, y2, z2 = b
     return [
@@ -74,7 +90,7 @@ def _quat_mul(a, b):
 
 
 @functools.lru_cache(maxsize=1)
-def robot_tree():
+def robot_tree() -> dict[str, Any]:
     """The robot-only MJCF compiled by MuJoCo: its body tree (root ``robot0_base``), the mesh
     table (vertices, triangles), the TCP site's body and pose, and the actuators by joint."""
     import mujoco
@@ -83,16 +99,17 @@ def robot_tree():
 
     m = mujoco.MjModel.from_xml_string(robot_xml())
 
-    def name(obj, i):
+    def name(obj: mujoco.mjtObj, i: int) -> str:
         return mujoco.mj_id2name(m, obj, i) or ""
 
     meshes = []
     for i in range(m.nmesh):
         va, vn = m.mesh_vertadr[i], m.mesh_vertnum[i]
         fa, fn = m.mesh_faceadr[i], m.mesh_facenum[i]
-        meshes.append((np.array(m.mesh_vert[va : va + vn], dtype=np.float32), np.array(m.mesh_face[fa : fa + fn], dtype=np.uint32)))
+        vertices = np.array(m.mesh_vert[va : va + vn], dtype=np.float32)
+        meshes.append((vertices, np.array(m.mesh_face[fa : fa + fn], dtype=np.uint32)))
 
-    def rgba(g):
+    def rgba(g: int) -> list[float]:
         mat = m.geom_matid[g]
         return [float(x) for x in (m.mat_rgba[mat] if mat >= 0 else m.geom_rgba[g])]
 
@@ -159,7 +176,8 @@ def robot_tree():
     roots = [body for body in bodies.values() if body["parent"] == 0]
     assert len(roots) == 1, "the robot MJCF has one root body"
     s = m.site("gripper0_grip_site").id
-    tcp = {"body": name(mujoco.mjtObj.mjOBJ_BODY, m.site_bodyid[s]), "pose": [float(x) for x in (*m.site_pos[s], *m.site_quat[s])]}
+    tcp_pose = [float(x) for x in (*m.site_pos[s], *m.site_quat[s])]
+    tcp = {"body": name(mujoco.mjtObj.mjOBJ_BODY, m.site_bodyid[s]), "pose": tcp_pose}
     # Joint-transmission actuators: the arm's torque motors (their ctrlrange clamps the
     # controller's torques) and the fingers' position servos (kp, force range).
     actuators = {}
@@ -175,7 +193,7 @@ def robot_tree():
 
 
 @functools.lru_cache(maxsize=None)
-def _flat_mesh(index):
+def _flat_mesh(index: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """A mesh as un-indexed triangles with face normals (flat shading, as MuJoCo draws it)."""
     v, f = robot_tree()["meshes"][index]
     tri = v[f.reshape(-1)].reshape(-1, 3, 3)
@@ -192,7 +210,7 @@ def _flat_mesh(index):
 # Collision filtering as MuJoCo does it.
 
 
-def _weld_groups(root, world_welded):
+def _weld_groups(root: Body, world_welded: bool) -> tuple[dict[str, str], dict[str, str]]:
     """MuJoCo filters contacts within a weld group (bodies joined without a joint) and between a
     weld group and its parent's, unless either is welded to the world. Returns each body's weld
     group ("world" for a fixed root and what hangs on it without a joint) and each jointed
@@ -212,14 +230,14 @@ def _weld_groups(root, world_welded):
     return weld, parent_of
 
 
-def _ignore_bits(root, world_welded):
+def _ignore_bits(root: Body, world_welded: bool) -> dict[str, int]:
     """SAPIEN's group 2 per body: two shapes of one articulation whose bits meet never collide.
     One bit per weld group of several bodies, one per filtered parent–child weld pair."""
     weld, parent_of = _weld_groups(root, world_welded)
     bits = {}
     next_bit = 0
 
-    def new_bit():
+    def new_bit() -> int:
         nonlocal next_bit
         assert next_bit < 32, "too many weld groups for SAPIEN's 32-bit ignore group"
         next_bit += 1
@@ -249,7 +267,7 @@ def _ignore_bits(root, world_welded):
 class World:
     """One trial's SAPIEN scene and the handles the Rust engine reads and drives."""
 
-    def __init__(self, spec):
+    def __init__(self, spec: Spec):
         import sapien
 
         self.sapien = sapien
@@ -309,7 +327,7 @@ class World:
         self.camera = self.add_camera(cam["name"], OBSERVATION_SHADER)
         self.rgb_camera = None
 
-    def add_camera(self, name, shader):
+    def add_camera(self, name: str, shader: str) -> RenderCameraComponent:
         """A camera at the observation's pose and intrinsics, drawing with ``shader`` (a SAPIEN
         shader folder). The folder is SAPIEN's global setting for new cameras: it is put back
         as it was, whatever happens."""
@@ -317,13 +335,14 @@ class World:
         before = sapien.render.get_camera_shader_dir()
         sapien.render.set_camera_shader_dir(shader)
         try:
-            camera = self.scene.add_camera(name, int(cam["width"]), int(cam["height"]), float(np.deg2rad(cam["fovy_deg"])), 0.01, 10.0)
+            fovy = float(np.deg2rad(cam["fovy_deg"]))
+            camera = self.scene.add_camera(name, int(cam["width"]), int(cam["height"]), fovy, 0.01, 10.0)
         finally:
             sapien.render.set_camera_shader_dir(before)
         camera.entity.set_pose(_pose(sapien, cam["pose"]))
         return camera
 
-    def _lights(self, spec):
+    def _lights(self, spec: Spec) -> None:
         # MuJoCo lights the scene with its headlight (ambient 0.1, diffuse 0.4 from the camera)
         # and the scene's two directional lights; SAPIEN has no headlight, and an ambient 0.3
         # stands in for it. Only RGB depends on this, not depth or labels.
@@ -331,13 +350,13 @@ class World:
         for direction, color in spec["lights"]:
             self.scene.add_directional_light(direction, color, shadow=False)
 
-    def _material(self, friction):
+    def _material(self, friction: float) -> PhysxMaterial:
         key = round(float(friction), 6)
         if key not in self._materials:
             self._materials[key] = self.sapien.physx.PhysxMaterial(key, key, 0.0)
         return self._materials[key]
 
-    def _shapes(self, builder, body, ignore_bits, id_group):
+    def _shapes(self, builder: Shapes, body: Body, ignore_bits: int, id_group: int) -> None:
         sapien = self.sapien
         meshes = robot_tree()["meshes"]
         groups = [1, 1, ignore_bits, id_group]
@@ -380,7 +399,7 @@ class World:
                 v.local_pose = p
                 builder["visual"].append(v)
 
-    def _entity(self, body, component, shapes):
+    def _entity(self, body: Body, component: PhysxRigidBaseComponent, shapes: Shapes) -> Entity:
         """An entity with the body's collision shapes on ``component`` and its visuals."""
         sapien = self.sapien
         for s in shapes["collision"]:
@@ -396,7 +415,7 @@ class World:
         self.entities[body["name"]] = entity
         return entity
 
-    def _component(self, body, component, shapes):
+    def _component(self, body: Body, component: PhysxRigidBodyComponent, shapes: Shapes) -> Entity:
         """As ``_entity``, for a moving body: MuJoCo's mass, centre and inertia, no damping."""
         component.mass = max(float(body["mass"]), _MIN_MASS)
         component.cmass_local_pose = _pose(self.sapien, body["com"])
@@ -407,7 +426,7 @@ class World:
         component.angular_damping = 0.0
         return self._entity(body, component, shapes)
 
-    def _articulation(self, root, fixed, robot=False):
+    def _articulation(self, root: Body, fixed: bool, robot: bool = False) -> PhysxArticulation:
         """An articulation from a body tree: one link per body, fixed joints for bodies that
         MuJoCo welds to their parent."""
         sapien = self.sapien
@@ -479,7 +498,7 @@ class World:
             self.robot_joint_damping = np.asarray(damping, dtype=np.float64)
         return art
 
-    def _top_level(self, body):
+    def _top_level(self, body: Body) -> None:
         sapien = self.sapien
         j = body["joint"]
         free = j is not None and j["kind"] == "free"
@@ -506,7 +525,7 @@ class World:
 
     # -----------------------------------------------------------------------------------------
 
-    def render(self, rgb=False):
+    def render(self, rgb: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         """Linear depth along the optical axis (NaN where nothing was hit), entity labels (−1
         for none) and, with ``rgb``, the colours as bytes (else None), each row-major with row 0
         at the top.
@@ -522,7 +541,7 @@ class World:
         return pictures(camera, default_shaders=rgb, rgb=rgb)
 
 
-def pictures(camera, default_shaders, rgb):
+def pictures(camera: RenderCameraComponent, default_shaders: bool, rgb: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """A camera's last picture as `World.render` returns it; ``default_shaders`` says which
     shaders drew it, which decides how an undrawn pixel is told."""
     pos = camera.get_picture("Position")
@@ -541,12 +560,12 @@ def pictures(camera, default_shaders, rgb):
     return np.ascontiguousarray(depth), np.ascontiguousarray(labels), colours
 
 
-def _names(body):
+def _names(body: Body) -> list[str]:
     out = [body["name"]]
     for c in body["children"]:
         out.extend(_names(c))
     return out
 
 
-def build(spec):
+def build(spec: Spec) -> World:
     return World(spec)

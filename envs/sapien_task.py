@@ -10,11 +10,19 @@ joints' inertia the same way: one step from rest under the torque M·a accelerat
 the joints' dry friction (tests/e2e/osc.rs).
 """
 
+from __future__ import annotations
+
 import functools
 import os
 import tempfile
+from typing import TYPE_CHECKING
 
 from envs.mujoco_scene import robot_xml
+
+if TYPE_CHECKING:  # Pinocchio and SAPIEN are imported when the first SAPIEN scene asks
+    import pinocchio
+
+    from envs.sapien_scene import World
 
 # The TCP in Pinocchio: the gripper0_eef body, where robosuite's grip_site sits (its origin,
 # unrotated); harness/control/kinematics.rs says why not the site itself.
@@ -23,7 +31,7 @@ ARM_JOINTS = [f"robot0_joint{i}" for i in range(1, 8)]
 
 
 @functools.lru_cache(maxsize=1)
-def _model():
+def _model() -> pinocchio.Model:
     """Pinocchio's model of the robot-only MJCF, built once per process (the parser reads files)."""
     import pinocchio
 
@@ -36,7 +44,7 @@ def _model():
         os.remove(path)
 
 
-def model_for(world):
+def model_for(world: World) -> tuple[pinocchio.Model, pinocchio.Data, int, list[int], list[int]]:
     """The model, a data of its own for this world, the TCP frame's id, and two index maps:
     for each of Pinocchio's coordinates the robot articulation's DoF it is (SAPIEN's active joints
     carry the MJCF's names), and the arm joints' columns in Pinocchio's velocity vector."""

@@ -12,18 +12,27 @@ request outstanding, so a call holds at most as many requests as there are worke
 Only the standard library and ``flowbench_plugin``.
 """
 
+from __future__ import annotations
+
 import math
 import threading
 import time
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import flowbench_plugin
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from flowbench_plugin import Plugin, Request
 
 # Long enough to catch requests of workers stepping together (a policy step's simulation is tens
 # of milliseconds or more), short beside a model call worth batching; docs/models.md.
 WINDOW_MS = 5.0
 
 
-def check_options(window_ms, max_batch, what=("batch_window_ms", "max_batch")):
+def check_options(window_ms: float, max_batch: int | None, what: Sequence[str] = ("batch_window_ms", "max_batch")) -> None:
     """Refuses a window that is not a finite number of milliseconds >= 0, or a ``max_batch`` that
     is not a whole number >= 1 (None: no limit); ``what`` names the two options in the error."""
     if isinstance(window_ms, bool) or not isinstance(window_ms, (int, float)) or not math.isfinite(window_ms) or window_ms < 0:
@@ -36,42 +45,43 @@ class Serial:
     """``predict`` on one request at a time, in the caller's thread (the model need not be
     thread-safe)."""
 
-    def __init__(self, model):
+    def __init__(self, model: Plugin):
         self.model = model
         self._lock = threading.Lock()
 
-    def predict(self, req):
+    def predict(self, req: Request) -> np.ndarray:
         with self._lock:
             return flowbench_plugin.call(self.model, req)
 
-    def mode(self):
+    def mode(self) -> str:
         return "one request at a time (predict)"
 
-    def close(self):
+    def close(self) -> None:
         pass
 
 
 class Slot:
     """Where the batcher leaves one request's outcome for the thread waiting on it."""
 
-    def __init__(self, req):
-        self.req, self.outcome = req, None
+    def __init__(self, req: Request):
+        self.req: Request = req
+        self.outcome: np.ndarray | BaseException | None = None
         self.done = threading.Event()
 
 
 class Batcher:
     """``predict_batch`` on the pending requests, from one thread of its own (module docstring)."""
 
-    def __init__(self, model, window_ms=WINDOW_MS, max_batch=None):
+    def __init__(self, model: Plugin, window_ms: float = WINDOW_MS, max_batch: int | None = None):
         check_options(window_ms, max_batch)
         self.model, self.window, self.max_batch = model, window_ms / 1000.0, max_batch or math.inf
-        self._pending = []  # (arrival time, Slot), oldest first
+        self._pending: list[tuple[float, Slot]] = []  # (arrival time, Slot), oldest first
         self._cond = threading.Condition()
         self._closed = False
         self._thread = threading.Thread(target=self._serve, name="flowbench-batcher", daemon=True)
         self._thread.start()
 
-    def predict(self, req):
+    def predict(self, req: Request) -> np.ndarray:
         """The answer to ``req``, once a ``predict_batch`` call has given it; raises its failure."""
         slot = Slot(req)
         with self._cond:
@@ -84,11 +94,11 @@ class Batcher:
             raise slot.outcome
         return slot.outcome
 
-    def mode(self):
+    def mode(self) -> str:
         most = "any number" if self.max_batch == math.inf else f"at most {self.max_batch}"
         return f"pending requests batched into predict_batch (window {self.window * 1000:g} ms, {most} per call)"
 
-    def close(self):
+    def close(self) -> None:
         """Lets the batcher's thread end once the requests already pending are answered, so a
         finished ``evaluate`` leaves no thread holding the model. Not waited for: a model still
         in a call (a hung one, after Ctrl-C) must not hold up the caller."""
@@ -96,7 +106,7 @@ class Batcher:
             self._closed = True
             self._cond.notify()
 
-    def _take(self):
+    def _take(self) -> list[Slot]:
         """The next call's slots: waits for a request, then for the window or a full batch. Empty
         once closed with nothing pending."""
         with self._cond:
@@ -111,7 +121,7 @@ class Batcher:
             taken, self._pending = self._pending[:n], self._pending[n:]
         return [slot for _, slot in taken]
 
-    def _serve(self):
+    def _serve(self) -> None:
         while True:
             slots = self._take()
             if not slots:
@@ -122,7 +132,7 @@ class Batcher:
                 slot.done.set()
 
 
-def caller(model, batch=True, window_ms=WINDOW_MS, max_batch=None):
+def caller(model: Plugin, batch: bool = True, window_ms: float = WINDOW_MS, max_batch: int | None = None) -> Serial | Batcher:
     """A ``Batcher`` for a plugin with ``predict_batch`` (unless ``batch`` is False), else
     ``Serial``."""
     check_options(window_ms, max_batch)

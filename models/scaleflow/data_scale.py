@@ -16,6 +16,8 @@ import csv
 import json
 import math
 import os
+from collections.abc import Callable
+from typing import Any
 
 # The paper's per-task columns worth a glance beside the total: the openings its ablation reads.
 OPENINGS = ("safe-open", "drawer-open-pull", "drawer-open-grasp", "fridge-open-pull", "laptop-open")
@@ -25,7 +27,7 @@ class ReportError(Exception):
     """A missing or malformed input, named by its path."""
 
 
-def _read_json(path):
+def _read_json(path: str) -> Any:
     try:
         with open(path) as f:
             return json.load(f)
@@ -35,7 +37,7 @@ def _read_json(path):
         raise ReportError(f"{path}: not JSON ({e})") from None
 
 
-def weights_of(run_dir):
+def weights_of(run_dir: str) -> str:
     """The weights file a point's run evaluated, from its config.json's run.model."""
     path = os.path.join(run_dir, "config.json")
     model = _read_json(path).get("run", {}).get("model", "")
@@ -45,7 +47,7 @@ def weights_of(run_dir):
     return weights
 
 
-def point_row(sweep_row, root, out_dir):
+def point_row(sweep_row: dict[str, str], root: str, out_dir: str) -> dict[str, Any]:
     """One point of the study: its success from the sweep, its training, its offline score."""
     point = sweep_row["point"]
     weights = weights_of(os.path.join(out_dir, point))
@@ -66,13 +68,15 @@ def point_row(sweep_row, root, out_dir):
         "loop_ade_cm": float(sweep_row["ade_cm"]) if sweep_row.get("ade_cm") else None,
         "test_ade_cm": (float(ade["mean"]), float(ade["ci_low"]), float(ade["ci_high"])),
         "test_clips": int(score["overall"]["clips"]),
-        "openings": {t: (int(sweep_row[f"{t}_successes"]), int(sweep_row[f"{t}_trials"])) for t in OPENINGS if f"{t}_trials" in sweep_row},
+        "openings": {
+            t: (int(sweep_row[f"{t}_successes"]), int(sweep_row[f"{t}_trials"])) for t in OPENINGS if f"{t}_trials" in sweep_row
+        },
         "verdict": sweep_row.get("verdict") or "reference",
         "p": sweep_row.get("p") or "",
     }
 
 
-def read_points(out_dir, root):
+def read_points(out_dir: str, root: str) -> list[dict[str, Any]]:
     path = os.path.join(out_dir, "sweep.csv")
     try:
         with open(path, newline="") as f:
@@ -85,8 +89,9 @@ def read_points(out_dir, root):
     return sorted(points, key=lambda p: p["clips"])
 
 
-def table(points):
-    head = ["training clips", "success", "95% CI", *OPENINGS, "offline ADE, test (cm)", "best val ADE (cm) @ step", "in-loop ADE (cm)", "vs all clips"]
+def table(points: list[dict[str, Any]]) -> str:
+    head = ["training clips", "success", "95% CI", *OPENINGS]
+    head += ["offline ADE, test (cm)", "best val ADE (cm) @ step", "in-loop ADE (cm)", "vs all clips"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for p in points:
         lo, hi = p["ci"]
@@ -108,11 +113,19 @@ def table(points):
     return "\n".join(lines)
 
 
-def _log_x(clips, lo, hi, x0, w):
+def _log_x(clips: float, lo: float, hi: float, x0: float, w: float) -> float:
     return x0 + (math.log10(clips) - math.log10(lo)) / max(math.log10(hi) - math.log10(lo), 1e-9) * w
 
 
-def _panel(points, y0, title, value, band, ymax, unit):
+def _panel(
+    points: list[dict[str, Any]],
+    y0: float,
+    title: str,
+    value: Callable[[dict[str, Any]], float],
+    band: Callable[[dict[str, Any]], tuple[float, float]],
+    ymax: float,
+    unit: str,
+) -> str:
     """One panel against log(clips): a marker per point, its interval as a whisker."""
     x0, w, h = 80, 560, 170
     lo, hi = points[0]["clips"] / 1.5, points[-1]["clips"] * 1.5
@@ -135,28 +148,49 @@ def _panel(points, y0, title, value, band, ymax, unit):
     return "".join(out)
 
 
-def plot(points, path, paper_rate=None):
-    top = _panel(points, 40, "closed-loop success (18 tasks × 10, MuJoCo), 95% CI", lambda p: 100 * p["rate"], lambda p: (100 * p["ci"][0], 100 * p["ci"][1]), 100, "%")
+def plot(points: list[dict[str, Any]], path: str, paper_rate: float | None = None) -> None:
+    top = _panel(
+        points,
+        40,
+        "closed-loop success (18 tasks × 10, MuJoCo), 95% CI",
+        lambda p: 100 * p["rate"],
+        lambda p: (100 * p["ci"][0], 100 * p["ci"][1]),
+        100,
+        "%",
+    )
     if paper_rate is not None:
         y = 40 + 170 - paper_rate * 170
         top += f'<line x1="80" x2="640" y1="{y:.1f}" y2="{y:.1f}" stroke="#d62728" stroke-dasharray="4 3"/>'
-        top += f'<text x="636" y="{y - 4:.1f}" font-size="10" text-anchor="end" fill="#d62728">paper, real robot: {100 * paper_rate:.0f}%</text>'
+        top += (
+            f'<text x="636" y="{y - 4:.1f}" font-size="10" text-anchor="end" fill="#d62728">'
+            f"paper, real robot: {100 * paper_rate:.0f}%</text>"
+        )
     ymax = max(p["test_ade_cm"][2] for p in points) * 1.2
-    bottom = _panel(points, 280, "offline ADE on the test split (cm), 95% bootstrap CI", lambda p: p["test_ade_cm"][0], lambda p: p["test_ade_cm"][1:], round(ymax, 1) or 1, "")
+    bottom = _panel(
+        points,
+        280,
+        "offline ADE on the test split (cm), 95% bootstrap CI",
+        lambda p: p["test_ade_cm"][0],
+        lambda p: p["test_ade_cm"][1:],
+        round(ymax, 1) or 1,
+        "",
+    )
     label = '<text x="360" y="490" font-size="11" text-anchor="middle">training clips (log scale)</text>'
-    svg = f'<svg xmlns="http://www.w3.org/2000/svg" width="700" height="500" font-family="sans-serif">{top}{bottom}{label}</svg>\n'
+    head = '<svg xmlns="http://www.w3.org/2000/svg" width="700" height="500" font-family="sans-serif">'
+    svg = f"{head}{top}{bottom}{label}</svg>\n"
     with open(path, "w") as f:
         f.write(svg)
 
 
-def write(out_dir, root):
+def write(out_dir: str, root: str) -> list[dict[str, Any]]:
     points = read_points(out_dir, root)
     steps = sorted({p["steps"] for p in points})
     md = [
         "# Success against data scale",
         "",
         "The learned baseline's full recipe trained on nested subsets of the reference dataset's training clips, "
-        f"{' / '.join(f'{s:,}' for s in steps)} steps of 32 clips each, seed 0; each evaluated closed loop on all 18 tasks × 10 trials "
+        f"{' / '.join(f'{s:,}' for s in steps)} steps of 32 clips each, seed 0; "
+        "each evaluated closed loop on all 18 tasks × 10 trials "
         "(MuJoCo, seed 0) and offline on the test split. Made by `make data-scale`; "
         "`vs all clips` is the sweep's paired McNemar test against the model trained on every clip.",
         "",
@@ -171,7 +205,7 @@ def write(out_dir, root):
     return points
 
 
-def main(argv=None):
+def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--dir", required=True, help="the study's folder: the sweep's --out, with scores/<point>/score.json")
     ap.add_argument("--root", default=".", help="the project root the runs' weights paths are relative to")

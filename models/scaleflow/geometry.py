@@ -3,12 +3,13 @@
 for both training and inference means the two cannot disagree on which points are grouped."""
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy.spatial import cKDTree
 
 
-def farthest_points(points, m):
+def farthest_points(points: np.ndarray, m: int) -> np.ndarray:
     """Indices of ``m`` farthest-point samples of each cloud in ``points`` (B, N, 3), starting at
     index 0 as PointNet++'s sampler does. Returns (B, min(m, N)) int32."""
     b, n, _ = points.shape
@@ -32,7 +33,7 @@ def farthest_points(points, m):
     return idx
 
 
-def nearest(points, targets, k):
+def nearest(points: np.ndarray, targets: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
     """Indices (len(targets), k) int32 of the ``k`` points of ``points`` nearest each target, and
     their distances; fewer points than ``k`` repeat the farthest one."""
     k_eff = min(k, len(points))
@@ -45,7 +46,7 @@ def nearest(points, targets, k):
     return idx.astype(np.int32), dist.astype(np.float32)
 
 
-def interpolation(sources, targets):
+def interpolation(sources: np.ndarray, targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """3-NN inverse-distance weights from ``sources`` to ``targets``: indices (T, 3) and weights
     (T, 3) summing to 1, PointNet++'s feature propagation rule."""
     idx, dist = nearest(sources, targets, 3)
@@ -70,11 +71,11 @@ class Graph:
 
     FIELDS = ("centres1", "neighbours1", "centres2", "neighbours2", "interp1_idx", "interp1_w", "interp2_idx", "interp2_w")
 
-    def arrays(self):
+    def arrays(self) -> list[np.ndarray]:
         return [getattr(self, f) for f in self.FIELDS]
 
 
-def graphs(points, n_query, cfg):
+def graphs(points: np.ndarray, n_query: int, cfg: dict[str, Any]) -> list[Graph]:
     """The [`Graph`] of each cloud in ``points`` (B, N, 3), whose last ``n_query`` rows are the
     query points. Farthest-point sampling runs over scene and queries together, as the paper's."""
     c1 = farthest_points(points, cfg["centres1"])
@@ -91,6 +92,6 @@ def graphs(points, n_query, cfg):
     return out
 
 
-def stack(graph_list):
+def stack(graph_list: list[Graph]) -> Graph:
     """The graphs of a batch as one array per field, batch first."""
     return Graph(*[np.stack([getattr(g, f) for g in graph_list]) for f in Graph.FIELDS])

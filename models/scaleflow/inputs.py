@@ -6,11 +6,13 @@ import numpy as np
 from . import geometry, network, text
 
 
-def colour(rgb):
+def colour(rgb: np.ndarray) -> np.ndarray:
     return (rgb - network.RGB_MEAN) / network.RGB_STD
 
 
-def prepare(scene_xyz, scene_rgb, query, instruction, vocab, cfg):
+def prepare(
+    scene_xyz: np.ndarray, scene_rgb: np.ndarray, query: np.ndarray, instruction: str, vocab: list[str], cfg: network.Config
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[np.ndarray], np.ndarray]:
     """(scene (N, 6), query (Q, 3), ids, mask, graph arrays, centre): float32, centred."""
     centre = query.mean(axis=0)
     xyz = (scene_xyz - centre).astype(np.float32)

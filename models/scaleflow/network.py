@@ -14,7 +14,17 @@ Shape of the network (docs/baseline.md):
 LayerNorm stands where the paper has BatchNorm: no running statistics to carry through JAX.
 """
 
+from collections.abc import Sequence
+from types import ModuleType
+from typing import Any
+
 import numpy as np
+
+# An array of the module ``xp``: numpy's at inference, jax.numpy's in training.
+Array = Any
+# The parameters by name (``shapes``), and a network config (``DEFAULT_CONFIG``'s keys).
+Params = dict[str, Array]
+Config = dict[str, Any]
 
 DEFAULT_CONFIG = {
     "horizon": 3,
@@ -39,14 +49,14 @@ RGB_MEAN = np.array([0.4626, 0.4625, 0.4625], dtype=np.float32)
 RGB_STD = np.array([0.6936, 0.6853, 0.6806], dtype=np.float32)
 
 
-def shapes(cfg, vocab_size):
+def shapes(cfg: Config, vocab_size: int) -> dict[str, tuple[int, ...]]:
     """Every parameter's name and shape."""
-    out = {}
+    out: dict[str, tuple[int, ...]] = {}
 
-    def linear(name, i, o):
+    def linear(name: str, i: int, o: int) -> None:
         out[name + "/w"], out[name + "/b"] = (i, o), (o,)
 
-    def norm(name, n):
+    def norm(name: str, n: int) -> None:
         out[name + "/scale"], out[name + "/shift"] = (n,), (n,)
 
     t, c1, c2, g, fq, h = cfg["text_dim"], cfg["c1"], cfg["c2"], cfg["global"], cfg["query_dim"], cfg["hidden"]
@@ -86,7 +96,7 @@ def shapes(cfg, vocab_size):
 OUTPUT_LAYERS = ("dec/step2", "dec/scale2", "enc/mu", "enc/logvar")
 
 
-def init(cfg, vocab_size, seed):
+def init(cfg: Config, vocab_size: int, seed: int) -> dict[str, np.ndarray]:
     """Seeded initial parameters (numpy float32): He-normal weights, zero biases, unit norms."""
     rng = np.random.default_rng(seed)
     params = {}
@@ -104,38 +114,48 @@ def init(cfg, vocab_size, seed):
     return {k: v.astype(np.float32) for k, v in params.items()}
 
 
-def linear(p, name, x):
+def linear(p: Params, name: str, x: Array) -> Array:
     return x @ p[name + "/w"] + p[name + "/b"]
 
 
-def layer_norm(p, name, x, xp):
+def layer_norm(p: Params, name: str, x: Array, xp: ModuleType) -> Array:
     mean = x.mean(axis=-1, keepdims=True)
     var = ((x - mean) ** 2).mean(axis=-1, keepdims=True)
     return (x - mean) / xp.sqrt(var + 1e-5) * p[name + "/scale"] + p[name + "/shift"]
 
 
-def relu(x, xp):
+def relu(x: Array, xp: ModuleType) -> Array:
     return xp.maximum(x, 0.0)
 
 
-def elu(x, xp):
+def elu(x: Array, xp: ModuleType) -> Array:
     return xp.where(x > 0, x, xp.exp(xp.minimum(x, 0.0)) - 1.0)
 
 
-def text_vector(p, word_ids, word_mask, xp):
+def text_vector(p: Params, word_ids: Array, word_mask: Array, xp: ModuleType) -> Array:
     table = p["text/words"][word_ids]
     mean = (table * word_mask[:, None]).sum(axis=0) / xp.maximum(word_mask.sum(), 1.0)
     return layer_norm(p, "text/norm", linear(p, "text/l2", elu(linear(p, "text/l1", mean), xp)), xp)
 
 
-def pooled(p, name, y, xp):
+def pooled(p: Params, name: str, y: Array, xp: ModuleType) -> Array:
     """ReLU, max over the neighbours, LayerNorm, then a pointwise layer. Normalising after the
     max rather than per neighbour keeps the (centres, k, C) tensor to two passes."""
     y = layer_norm(p, name + "/norm1", relu(y, xp).max(axis=1), xp)
     return relu(layer_norm(p, name + "/norm2", linear(p, name + "/l2", y), xp), xp)
 
 
-def first_abstraction(p, points, point_input, is_query, text, centres, neighbours, radius, xp):
+def first_abstraction(
+    p: Params,
+    points: Array,
+    point_input: Array,
+    is_query: Array,
+    text: Array,
+    centres: Array,
+    neighbours: Array,
+    radius: float,
+    xp: ModuleType,
+) -> Array:
     """Level 1: one linear on [offset / radius, point input (RGB + XYZ, or the query embedding),
     text] per neighbour, written as a sum so that only data is gathered (no gradient flows
     through the gather)."""
@@ -146,7 +166,9 @@ def first_abstraction(p, points, point_input, is_query, text, centres, neighbour
     return pooled(p, "sa1", y, xp)
 
 
-def set_abstraction(p, name, points, feat, centres, neighbours, radius, xp):
+def set_abstraction(
+    p: Params, name: str, points: Array, feat: Array, centres: Array, neighbours: Array, radius: float, xp: ModuleType
+) -> Array:
     """A later level: one linear on [offset / radius, neighbour feature], the feature half run
     once per point before the gather."""
     offsets = (points[neighbours] - centres[:, None, :]) / radius
@@ -154,11 +176,20 @@ def set_abstraction(p, name, points, feat, centres, neighbours, radius, xp):
     return pooled(p, name, y, xp)
 
 
-def interpolate(feat, idx, weights, xp):
+def interpolate(feat: Array, idx: Array, weights: Array, xp: ModuleType) -> Array:
     return (feat[idx] * weights[..., None]).sum(axis=-2)
 
 
-def condition(p, cfg, scene, query, word_ids, word_mask, graph, xp):
+def condition(
+    p: Params,
+    cfg: Config,
+    scene: Array,
+    query: Array,
+    word_ids: Array,
+    word_mask: Array,
+    graph: Sequence[Array],
+    xp: ModuleType,
+) -> Array:
     """The CVAE's condition per query, (Q, 3 + query_dim). ``scene`` (N, 6) is XYZ + normalised
     RGB and ``query`` (Q, 3), both centred on the queries' mean; ``graph`` is geometry.Graph's
     arrays in order."""
@@ -167,24 +198,27 @@ def condition(p, cfg, scene, query, word_ids, word_mask, graph, xp):
     text = text_vector(p, word_ids, word_mask, xp)
     points = xp.concatenate([scene[:, :3], query], axis=0)
     # A query point's input is the learned embedding in place of RGB + XYZ (zeros here).
-    point_input = xp.concatenate([xp.concatenate([scene[:, 3:6], scene[:, :3]], axis=1), xp.zeros((n_query, 6), scene.dtype)], axis=0)
+    rgb_xyz = xp.concatenate([scene[:, 3:6], scene[:, :3]], axis=1)
+    point_input = xp.concatenate([rgb_xyz, xp.zeros((n_query, 6), scene.dtype)], axis=0)
     is_query = xp.concatenate([xp.zeros(scene.shape[0], scene.dtype), xp.ones(n_query, scene.dtype)])
     level1 = points[c1_idx]
     h1 = first_abstraction(p, points, point_input, is_query, text, level1, nbr1, cfg["r1"], xp)
     level2 = level1[c2_idx]
     h2 = set_abstraction(p, "sa2", level1, h1, level2, nbr2, cfg["r2"], xp)
     glob = relu(layer_norm(p, "global/norm", linear(p, "global", h2), xp), xp).max(axis=0)
-    f = xp.concatenate([interpolate(h1, i1, w1, xp), interpolate(h2, i2, w2, xp), xp.broadcast_to(glob, (n_query, glob.shape[0]))], axis=1)
+    f = xp.concatenate(
+        [interpolate(h1, i1, w1, xp), interpolate(h2, i2, w2, xp), xp.broadcast_to(glob, (n_query, glob.shape[0]))], axis=1
+    )
     fq = linear(p, "query/l2", relu(layer_norm(p, "query/norm", linear(p, "query/l1", f), xp), xp))
     return xp.concatenate([query, fq], axis=1)
 
 
-def encode(p, unit, scale, cond, xp):
+def encode(p: Params, unit: Array, scale: Array, cond: Array, xp: ModuleType) -> tuple[Array, Array]:
     h = elu(linear(p, "enc/l2", elu(linear(p, "enc/l1", xp.concatenate([unit, scale[:, None], cond], axis=1)), xp)), xp)
     return linear(p, "enc/mu", h), linear(p, "enc/logvar", h)
 
 
-def decode(p, z, cond, xp):
+def decode(p: Params, z: Array, cond: Array, xp: ModuleType) -> tuple[Array, Array]:
     """The unit trajectory (.., 3T) and the scale (..,) for latents ``z`` and conditions."""
     h = elu(linear(p, "dec/l2", elu(linear(p, "dec/l1", xp.concatenate([z, cond], axis=-1)), xp)), xp)
     unit = linear(p, "dec/step2", elu(linear(p, "dec/step1", h), xp))
@@ -192,7 +226,7 @@ def decode(p, z, cond, xp):
     return unit, scale
 
 
-def total_length_normalised(traj, xp):
+def total_length_normalised(traj: Array, xp: ModuleType) -> tuple[Array, Array]:
     """Total Length Normalisation of trajectories (Q, T+1, 3): the steps divided by the path
     length s, flattened to (Q, 3T), and s (Q,). A step's length is sqrt(|d|² + 1e-12), so a
     still point's s is T µm rather than 0; its unit steps are 0 either way."""
@@ -203,7 +237,7 @@ def total_length_normalised(traj, xp):
     return unit.reshape(traj.shape[0], -1), scale
 
 
-def positions(query, unit, scale, xp):
+def positions(query: Array, unit: Array, scale: Array, xp: ModuleType) -> Array:
     """Positions (.., Q, T+1, 3) from the query points and the predicted unit steps and scales."""
     steps = unit.reshape(unit.shape[:-1] + (-1, 3)) * scale[..., None, None]
     start = xp.broadcast_to(query[..., :, None, :], steps.shape[:-2] + (1, 3))
@@ -213,7 +247,18 @@ def positions(query, unit, scale, xp):
 LOSS_WEIGHTS = {"step": 1.0, "scale": 25.0, "kl": 1.0, "acc": 1.0}
 
 
-def losses(p, cfg, scene, query, traj, word_ids, word_mask, graph, eps, xp):
+def losses(
+    p: Params,
+    cfg: Config,
+    scene: Array,
+    query: Array,
+    traj: Array,
+    word_ids: Array,
+    word_mask: Array,
+    graph: Sequence[Array],
+    eps: Array,
+    xp: ModuleType,
+) -> dict[str, Array]:
     """The paper's four loss terms for one cloud (each a sum over its features, a mean over the
     queries): unit trajectory, scale (m²), KL to N(0, I), and accumulated positions (m²)."""
     cond = condition(p, cfg, scene, query, word_ids, word_mask, graph, xp)
@@ -230,11 +275,21 @@ def losses(p, cfg, scene, query, traj, word_ids, word_mask, graph, eps, xp):
     }
 
 
-def total(terms):
+def total(terms: dict[str, Array]) -> Array:
     return sum(LOSS_WEIGHTS[k] * v for k, v in terms.items())
 
 
-def sample(p, cfg, scene, query, word_ids, word_mask, graph, z, xp):
+def sample(
+    p: Params,
+    cfg: Config,
+    scene: Array,
+    query: Array,
+    word_ids: Array,
+    word_mask: Array,
+    graph: Sequence[Array],
+    z: Array,
+    xp: ModuleType,
+) -> Array:
     """Positions (M, Q, T+1, 3) for latents ``z`` (M, latent): one latent per sample, shared by
     every query (the paper's consistent sampling)."""
     cond = condition(p, cfg, scene, query, word_ids, word_mask, graph, xp)

@@ -2,13 +2,21 @@
 holding every parameter, the vocabulary and the network config as JSON."""
 
 import json
+import os
+from typing import Any
 
 import numpy as np
 
 from . import network
 
 
-def save(path, params, cfg, vocab, meta=None):
+def save(
+    path: str | os.PathLike[str],
+    params: network.Params,
+    cfg: network.Config,
+    vocab: list[str],
+    meta: dict[str, Any] | None = None,
+) -> None:
     arrays = {"param/" + k: np.asarray(v, dtype=np.float32) for k, v in params.items()}
     arrays["vocabulary"] = np.array(vocab)
     arrays["config"] = np.array(json.dumps(cfg, sort_keys=True))
@@ -20,7 +28,7 @@ class WeightsError(ValueError):
     pass
 
 
-def load(path):
+def load(path: str | os.PathLike[str]) -> tuple[dict[str, np.ndarray], network.Config, list[str], dict[str, Any]]:
     """(params, cfg, vocab, meta) from ``path``; a file that is not this network's says why."""
     with np.load(path, allow_pickle=False) as f:
         names = set(f.files)

@@ -9,6 +9,8 @@ learning, right for picking things up and wrong for most else: a floor, not a mo
     flowbench run --model python:policies/examples/lift_in_image.py:LiftInImage
 """
 
+from typing import Any
+
 import numpy as np
 
 
@@ -18,15 +20,23 @@ class LiftInImage:
     # the image adds "rgbd": context["depth"] (H, W) float32 metres (0 = none), context["rgb"].
     wants = {"camera", "pixels"}
 
-    def __init__(self, step_m=0.03):
+    def __init__(self, step_m: float = 0.03):
         self.step_m = float(step_m)
 
-    def predict(self, scene, query, instruction, horizon, rng, context):
+    def predict(
+        self,
+        scene: np.ndarray,
+        query: np.ndarray,
+        instruction: str,
+        horizon: int,
+        rng: np.random.Generator,
+        context: dict[str, Any],
+    ) -> np.ndarray:
         k = context["intrinsics"]
         up = -context["gravity"]  # camera frame, unit length
         start = context["query_pixels"]  # (N_q, 2): step 0 of every track
 
-        def pixel(points):
+        def pixel(points: np.ndarray) -> np.ndarray:
             uvw = points @ k.T
             return uvw[:, :2] / uvw[:, 2:3]
 

@@ -16,11 +16,11 @@ INTO_THE_SURFACE = ("close", "push", "putdown", "fold")
 class SurfaceNormal:
     needs_rgb = False
 
-    def __init__(self, step_m=0.03, radius_m=0.06):
+    def __init__(self, step_m: float = 0.03, radius_m: float = 0.06):
         self.step_m = float(step_m)
         self.radius_m = float(radius_m)
 
-    def normal(self, scene, centre):
+    def normal(self, scene: np.ndarray, centre: np.ndarray) -> np.ndarray:
         xyz = scene[:, :3].astype(np.float64)
         near = xyz[np.linalg.norm(xyz - centre, axis=1) < self.radius_m]
         if len(near) < 3:
@@ -29,7 +29,9 @@ class SurfaceNormal:
         n = vt[-1]
         return n if np.dot(n, -centre) > 0 else -n
 
-    def predict(self, scene, query, instruction, horizon, rng):
+    def predict(
+        self, scene: np.ndarray, query: np.ndarray, instruction: str, horizon: int, rng: np.random.Generator
+    ) -> np.ndarray:
         centre = query.mean(axis=0)
         n = self.normal(scene, centre)
         if instruction.split()[0].lower() in INTO_THE_SURFACE:

@@ -13,10 +13,12 @@ import numpy as np
 class TowardCamera:
     needs_rgb = False  # geometry only: the harness can skip colour rendering
 
-    def __init__(self, step_m=0.03):
+    def __init__(self, step_m: float = 0.03):
         self.step_m = float(step_m)
 
-    def predict(self, scene, query, instruction, horizon, rng):
+    def predict(
+        self, scene: np.ndarray, query: np.ndarray, instruction: str, horizon: int, rng: np.random.Generator
+    ) -> np.ndarray:
         # The camera is the origin of the optical frame, so "towards the camera" is -query.
         direction = -query / np.linalg.norm(query, axis=1, keepdims=True)
         steps = np.arange(horizon + 1)[None, :, None] * self.step_m

@@ -53,7 +53,7 @@ fn a_sealed_plugin_cannot_reach_the_simulator_and_an_in_process_one_can() {
     // The plugin reports what it found by raising at its first prediction.
     let nothing = message(&sealed[0]);
     assert!(
-        nothing.ends_with(": RuntimeError: snoop: 0 MjData, 0 engine objects, engine modules [] (at snoop.py:43 in predict)"),
+        nothing.ends_with(": RuntimeError: snoop: 0 MjData, 0 engine objects, engine modules [] (at snoop.py:47 in predict)"),
         "{nothing}"
     );
     // The same search in the simulator's interpreter finds the engine and its state: the test

@@ -12,7 +12,7 @@ import numpy as np
 class Faulty:
     needs_rgb = False
 
-    def __init__(self, faults, seconds=5.0, chatty=False, pid_dir=None):
+    def __init__(self, faults: dict[str, str], seconds: float = 5.0, chatty: bool = False, pid_dir: str | None = None):
         self.faults, self.seconds = dict(faults), float(seconds)
         if pid_dir:
             # One file per process that constructed the class: a test checks they all ended.
@@ -21,7 +21,9 @@ class Faulty:
             # A plugin that prints: its stdout must never reach the worker's protocol.
             print("Faulty: loaded with", self.faults, flush=True)
 
-    def predict(self, scene, query, instruction, horizon, rng):
+    def predict(
+        self, scene: np.ndarray, query: np.ndarray, instruction: str, horizon: int, rng: np.random.Generator
+    ) -> np.ndarray:
         still = np.repeat(query[:, None, :], horizon + 1, axis=1)
         fault = self.faults.get(instruction)
         if fault is None:
@@ -57,7 +59,9 @@ class Samples:
 
     needs_rgb = False
 
-    def predict(self, scene, query, instruction, horizon, rng):
+    def predict(
+        self, scene: np.ndarray, query: np.ndarray, instruction: str, horizon: int, rng: np.random.Generator
+    ) -> np.ndarray:
         still = np.repeat(query[None, :, None, :], horizon + 1, axis=2)
         samples = np.repeat(still, 4, axis=0)
         samples[2] += rng.normal(0.0, 0.01, size=(1, horizon + 1, 3)) * (np.arange(horizon + 1) > 0)[None, :, None]

@@ -2,16 +2,26 @@
 in the request (`expect`), and raises naming the first thing that differs; it answers with its
 query pixels, still, as a 2D model would."""
 
+from typing import Any
+
 import numpy as np
 
 
 class Inputs:
     wants = {"camera", "rgbd", "pixels"}
 
-    def __init__(self, expect):
+    def __init__(self, expect: dict[str, Any]):
         self.expect = expect
 
-    def predict(self, scene, query, instruction, horizon, rng, context):
+    def predict(
+        self,
+        scene: np.ndarray,
+        query: np.ndarray,
+        instruction: str,
+        horizon: int,
+        rng: np.random.Generator,
+        context: dict[str, Any],
+    ) -> np.ndarray:
         e = self.expect
         assert sorted(context) == sorted(e["keys"]), f"context keys {sorted(context)}"
         k = context["intrinsics"]

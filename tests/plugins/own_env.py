@@ -13,10 +13,12 @@ import numpy as np
 class OwnEnv:
     needs_rgb = False
 
-    def __init__(self, module="tabulate"):
+    def __init__(self, module: str = "tabulate"):
         self.package = importlib.import_module(module)
         # Which Python runs it, in the run's log (the child's prints go to its worker's stderr).
         print(f"OwnEnv: {module} {self.package.__version__} in {sys.prefix}", flush=True)
 
-    def predict(self, scene, query, instruction, horizon, rng):
+    def predict(
+        self, scene: np.ndarray, query: np.ndarray, instruction: str, horizon: int, rng: np.random.Generator
+    ) -> np.ndarray:
         return np.repeat(query[:, None, :], horizon + 1, axis=1)

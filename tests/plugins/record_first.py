@@ -3,6 +3,7 @@
 tracks. The test compares the file with what `flowbench.observe` returns for the same episode."""
 
 import os
+from typing import Any
 
 import numpy as np
 
@@ -10,10 +11,18 @@ import numpy as np
 class RecordFirst:
     wants = {"camera", "rgbd", "pixels"}
 
-    def __init__(self, out):
+    def __init__(self, out: str):
         self.out = out
 
-    def predict(self, scene, query, instruction, horizon, rng, context):
+    def predict(
+        self,
+        scene: np.ndarray,
+        query: np.ndarray,
+        instruction: str,
+        horizon: int,
+        rng: np.random.Generator,
+        context: dict[str, Any],
+    ) -> np.ndarray:
         if not os.path.exists(self.out):
             arrays = {k: np.asarray(v) for k, v in context.items()}
             part = self.out + ".part.npz"

@@ -9,7 +9,7 @@ import numpy as np
 class Replay:
     needs_rgb = False
 
-    def __init__(self, flows):
+    def __init__(self, flows: str):
         self.table = {}
         with open(flows) as f:
             for line in f:
@@ -17,7 +17,9 @@ class Replay:
                 key = (s["instruction"], np.asarray(s["query"], dtype=np.float64).tobytes())
                 self.table[key] = np.asarray(s["flow"], dtype=np.float64)
 
-    def predict(self, scene, query, instruction, horizon, rng):
+    def predict(
+        self, scene: np.ndarray, query: np.ndarray, instruction: str, horizon: int, rng: np.random.Generator
+    ) -> np.ndarray:
         key = (instruction, np.ascontiguousarray(query, dtype=np.float64).tobytes())
         if key not in self.table:
             raise KeyError(f"no recorded flow for these {len(query)} query points")

@@ -8,13 +8,15 @@ controller (`osc-robosuite`), whose robosuite wrapper holds the engine's `MjData
 
 import gc
 import sys
+from collections.abc import Iterable
+from typing import Any
 
 import numpy as np
 
 ENGINES = ("mujoco", "sapien")
 
 
-def reachable():
+def reachable() -> Iterable[Any]:
     """Every object reachable from those the collector tracks (MjData itself is not tracked;
     whatever holds it, a module, an instance, a frame, is)."""
     stack, seen = gc.get_objects(), {}
@@ -29,10 +31,12 @@ def reachable():
 class Snoop:
     needs_rgb = False
 
-    def __init__(self, at_call=2):
+    def __init__(self, at_call: int = 2):
         self.at_call, self.calls = int(at_call), 0
 
-    def predict(self, scene, query, instruction, horizon, rng):
+    def predict(
+        self, scene: np.ndarray, query: np.ndarray, instruction: str, horizon: int, rng: np.random.Generator
+    ) -> np.ndarray:
         self.calls += 1
         if self.calls < self.at_call:
             return np.repeat(query[:, None, :], horizon + 1, axis=1)

@@ -71,7 +71,8 @@ class HandMaskAugmentation(unittest.TestCase):
             counts[0 if kept == 0 else 1 if kept == 1 else 2] += 1
         np.testing.assert_allclose(counts / counts.sum(), (0.5, 0.2, 0.3), atol=0.05)
         # The full recipe's samples do show the hand, so the test above can fail.
-        self.assertTrue(any(hand_in_sample(augment.training_sample(clip, rng, augment.VARIANTS["full"], vocab)) for _ in range(50)))
+        full = augment.VARIANTS["full"]
+        self.assertTrue(any(hand_in_sample(augment.training_sample(clip, rng, full, vocab)) for _ in range(50)))
 
 
 class QueryPointSampling(unittest.TestCase):
@@ -84,7 +85,8 @@ class QueryPointSampling(unittest.TestCase):
 
     def test_the_full_recipe_takes_the_anchor_rule_three_times_in_ten(self):
         flow, pool, rng = line_flow(), np.arange(1000), np.random.default_rng(3)
-        anchored = np.mean([is_anchor_run(augment.sample_queries(pool, flow, rng, augment.VARIANTS["full"].qps_random)) for _ in range(DRAWS)])
+        p_random = augment.VARIANTS["full"].qps_random
+        anchored = np.mean([is_anchor_run(augment.sample_queries(pool, flow, rng, p_random)) for _ in range(DRAWS)])
         self.assertAlmostEqual(anchored, 0.3, delta=0.06)
 
 
@@ -94,7 +96,8 @@ class ScaleRebalance(unittest.TestCase):
         for name in ("full", "no-hma", "no-qps"):
             self.assertTrue(augment.VARIANTS[name].rebalance, name)
         for name in ("no-rebalance", "no-hma", "no-qps"):
-            changed = [f for f in ("rebalance", "hma_rules", "qps_random") if getattr(augment.VARIANTS[name], f) != getattr(augment.VARIANTS["full"], f)]
+            knobs = ("rebalance", "hma_rules", "qps_random")
+            changed = [f for f in knobs if getattr(augment.VARIANTS[name], f) != getattr(augment.VARIANTS["full"], f)]
             self.assertEqual(len(changed), 1, f"{name} changes {changed}: an ablation variant drops one augmentation")
 
 

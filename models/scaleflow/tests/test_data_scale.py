@@ -27,7 +27,8 @@ def make_study(root, points):
         os.makedirs(os.path.join(out, "scores", label))
         with open(os.path.join(out, "scores", label, "score.json"), "w") as f:
             json.dump({"overall": {"clips": 36, "ade_cm": {"mean": ade, "ci_low": ade - 0.05, "ci_high": ade + 0.05}}}, f)
-        row = {"point": label, "variant": label, "trials": 20, "successes": successes, "rate": successes / 20, "ci_low": 0.1, "ci_high": 0.9, "ade_cm": 1.0}
+        row = {"point": label, "variant": label, "trials": 20, "successes": successes, "rate": successes / 20}
+        row.update(ci_low=0.1, ci_high=0.9, ade_cm=1.0)
         for t in TASKS:
             row[f"{t}_successes"], row[f"{t}_trials"] = successes // 2, 10
         row["verdict"], row["p"] = ("", "") if clips == max(c for _, c, _, _ in points) else ("worse", "0.01")

@@ -76,7 +76,8 @@ class Resume(unittest.TestCase):
             tiny_dataset(data)
 
             def run(out):
-                return loop.Run(data, os.path.join(tmp, out), augment.VARIANTS["full"], "full", 7, BATCH, 0, 3, 1e-3, checkpoint_every=2)
+                full = augment.VARIANTS["full"]
+                return loop.Run(data, os.path.join(tmp, out), full, "full", 7, BATCH, 0, 3, 1e-3, checkpoint_every=2)
 
             whole = loop.train(run("whole"))
             self.assertIsNone(loop.train(run("parts"), stop_after=3))
@@ -103,7 +104,8 @@ class Resume(unittest.TestCase):
             curves = []
             for d in ("whole", "parts"):
                 with open(os.path.join(tmp, d, "train.json")) as f:
-                    curves.append({k: v for k, v in json.load(f).items() if k in ("history", "validation", "best_step", "best_val_ade_cm")})
+                    kept = ("history", "validation", "best_step", "best_val_ade_cm")
+                    curves.append({k: v for k, v in json.load(f).items() if k in kept})
             self.assertEqual(curves[0], curves[1])
             self.assertEqual(whole["best_step"], parts["best_step"])
             # A finished run is not trained again.

@@ -5,11 +5,11 @@ OUT/checkpoint.npz when one is there, and a finished run is not trained again.""
 import argparse
 import sys
 
-from .loop import Run, train
 from .augment import VARIANTS
+from .loop import Run, train
 
 
-def main(argv=None):
+def main(argv: list[str] | None = None) -> int | None:
     ap = argparse.ArgumentParser(prog="python -m scaleflow.train", description=__doc__)
     ap.add_argument("--data", required=True, help="a flowbench export (make dataset: data/reference)")
     ap.add_argument("--out", required=True, help="folder for weights.npz, train.json and loss.svg")
@@ -35,7 +35,19 @@ def main(argv=None):
     for flag, value in counts.items():
         if value is not None and value < 1:
             ap.error(f"{flag} must be >= 1, got {value}")
-    run = Run(args.data, args.out, VARIANTS[args.variant], args.variant, args.steps, args.batch, args.seed, args.eval_every, args.lr, args.checkpoint_every, args.train_clips)
+    run = Run(
+        args.data,
+        args.out,
+        VARIANTS[args.variant],
+        args.variant,
+        args.steps,
+        args.batch,
+        args.seed,
+        args.eval_every,
+        args.lr,
+        args.checkpoint_every,
+        args.train_clips,
+    )
     try:
         train(run, stop_after=args.stop_after, fresh=args.fresh)
     except (FileNotFoundError, ValueError) as e:

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import inputs, text
-from .clips import HAND
+from .clips import HAND, Clip
 
 SCENE_POINTS = 2048
 QUERIES = 128
@@ -29,7 +29,7 @@ class Variant:
     HMA rule probabilities (p_h1, p_h2, p_h3) and QPS's p_s1."""
 
     rebalance: bool = True
-    hma_rules: tuple = HMA_RULES
+    hma_rules: tuple[float, float, float] = HMA_RULES
     qps_random: float = QPS_RANDOM
 
 
@@ -53,7 +53,7 @@ class Sample:
     mask: np.ndarray
 
 
-def sample_queries(pool, flow, rng, p_random):
+def sample_queries(pool: np.ndarray, flow: np.ndarray, rng: np.random.Generator, p_random: float) -> np.ndarray:
     """QPS: 128 random pool entries (probability ``p_random``, the paper's p_s1), else the 128
     nearest a random anchor. A pool under 128 is drawn with replacement."""
     if len(pool) < QUERIES:
@@ -65,7 +65,7 @@ def sample_queries(pool, flow, rng, p_random):
     return pool[np.argsort(np.linalg.norm(start - anchor, axis=1), kind="stable")[:QUERIES]]
 
 
-def hand_mask(xyz, label, rng, rules):
+def hand_mask(xyz: np.ndarray, label: np.ndarray, rng: np.random.Generator, rules: tuple[float, float, float]) -> np.ndarray:
     """HMA: which scene points to keep. With probabilities ``rules`` (p_h1, p_h2, p_h3): rule 0
     drops the hand, rule 1 keeps it, rule 2 drops the hand within 12 cm of a random hand point."""
     keep = np.ones(len(label), dtype=bool)
@@ -80,7 +80,7 @@ def hand_mask(xyz, label, rng, rules):
     return keep
 
 
-def refill(n, rng, size=SCENE_POINTS):
+def refill(n: int, rng: np.random.Generator, size: int = SCENE_POINTS) -> np.ndarray:
     """Indices of ``n`` points, topped up to ``size`` with random repeats (the paper's refill)."""
     idx = np.arange(n)
     if n >= size:
@@ -88,7 +88,7 @@ def refill(n, rng, size=SCENE_POINTS):
     return np.concatenate([idx, rng.integers(0, n, size - n)])
 
 
-def rotation(rng):
+def rotation(rng: np.random.Generator) -> np.ndarray:
     ax, ay, az = rng.uniform(-1.0, 1.0, 3) * ROTATE_PI * np.pi
     rx = np.array([[1, 0, 0], [0, np.cos(ax), -np.sin(ax)], [0, np.sin(ax), np.cos(ax)]])
     ry = np.array([[np.cos(ay), 0, np.sin(ay)], [0, 1, 0], [-np.sin(ay), 0, np.cos(ay)]])
@@ -96,7 +96,7 @@ def rotation(rng):
     return rz @ ry @ rx
 
 
-def colours(rgb, rng):
+def colours(rgb: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """Auto-contrast (p = 0.2, blended by a random factor), then the whole cloud's colour dropped
     to zero (p = 0.2)."""
     if rng.random() < AUTO_CONTRAST_P:
@@ -109,7 +109,7 @@ def colours(rgb, rng):
     return rgb
 
 
-def training_sample(clip, rng, variant, vocab):
+def training_sample(clip: Clip, rng: np.random.Generator, variant: Variant, vocab: list[str]) -> Sample:
     """One augmented training sample of ``clip``."""
     picked = sample_queries(clip.pool, clip.flow, rng, variant.qps_random)
     traj = clip.flow[picked].astype(np.float64)
@@ -127,12 +127,12 @@ def training_sample(clip, rng, variant, vocab):
     return Sample(scene, traj[:, 0].astype(np.float32), traj.astype(np.float32), ids, mask)
 
 
-def evaluation_queries(n_candidates, count=QUERIES):
+def evaluation_queries(n_candidates: int, count: int = QUERIES) -> np.ndarray:
     """Evenly strided candidates (all of them, repeated, when there are fewer): deterministic."""
     return np.floor(np.arange(count) * n_candidates / count).astype(np.int64)
 
 
-def evaluation_sample(clip, vocab):
+def evaluation_sample(clip: Clip, vocab: list[str]) -> Sample:
     """``clip`` as evaluation shows it: no hand, no augmentation, strided queries, centred."""
     traj = clip.flow[evaluation_queries(len(clip.flow))].astype(np.float64)
     kept = np.flatnonzero(clip.label != HAND)

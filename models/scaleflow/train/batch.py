@@ -1,11 +1,14 @@
 """Samples stacked into the arrays one training step takes, with their grouping graphs."""
 
+from typing import Any
+
 import numpy as np
 
 from .. import geometry
+from .augment import Sample
 
 
-def stack(samples, cfg):
+def stack(samples: list[Sample], cfg: dict[str, Any]) -> dict[str, Any]:
     """A dict of batch-first arrays: scene, query, traj, ids, mask, and the graph's fields."""
     scene = np.stack([s.scene for s in samples])
     query = np.stack([s.query for s in samples])

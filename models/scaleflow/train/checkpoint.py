@@ -5,7 +5,9 @@ and the run's identity, so a checkpoint is never resumed into a different run.""
 import hashlib
 import json
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import jax
 import jax.numpy as jnp
@@ -18,7 +20,7 @@ class CheckpointError(ValueError):
     pass
 
 
-def data_fingerprint(paths):
+def data_fingerprint(paths: Sequence[str]) -> str:
     """sha256 of the shards' bytes, in order: a resumed run must read the very same clips."""
     h = hashlib.sha256()
     for p in paths:
@@ -34,16 +36,25 @@ class Progress:
     """The loop's state besides the parameters and optimiser state."""
 
     step: int = 0  # steps done
-    history: list = field(default_factory=list)
-    validation: list = field(default_factory=list)
+    history: list[dict[str, float]] = field(default_factory=list)
+    validation: list[dict[str, float]] = field(default_factory=list)
     best_ade: float = float("inf")
     best_step: int = -1
-    best_params: dict = None
-    clocks: dict = field(default_factory=lambda: {"seconds": 0.0, "compute_s": 0.0, "batch_wait_s": 0.0, "batch_make_s": 0.0, "validation_s": 0.0, "compile_s": 0.0})
+    best_params: dict[str, np.ndarray] | None = None
+    clocks: dict[str, float] = field(
+        default_factory=lambda: {
+            "seconds": 0.0,
+            "compute_s": 0.0,
+            "batch_wait_s": 0.0,
+            "batch_make_s": 0.0,
+            "validation_s": 0.0,
+            "compile_s": 0.0,
+        }
+    )
     sessions: int = 0
 
 
-def save(path, identity, params, opt_state, progress):
+def save(path: str, identity: dict[str, Any], params: dict[str, jax.Array], opt_state: Any, progress: Progress) -> None:
     """Written to a temporary file and renamed, so a kill mid-write leaves the last checkpoint."""
     arrays = {"param/" + k: np.asarray(v) for k, v in params.items()}
     for i, leaf in enumerate(jax.tree_util.tree_leaves(opt_state)):
@@ -67,18 +78,29 @@ def save(path, identity, params, opt_state, progress):
     os.replace(tmp, path)
 
 
-def load(path, identity, opt_template):
+def load(path: str, identity: dict[str, Any], opt_template: Any) -> tuple[dict[str, jax.Array], Any, Progress]:
     """(params, opt_state, progress) from ``path``; a checkpoint of another run says how it differs."""
     with np.load(path, allow_pickle=False) as f:
         doc = json.loads(str(f["state"]))
         if doc["identity"] != identity:
             differ = sorted(k for k in set(identity) | set(doc["identity"]) if identity.get(k) != doc["identity"].get(k))
-            raise CheckpointError(f"{path}: a checkpoint of another run (it differs in {', '.join(differ)}); remove it or pass --fresh")
+            raise CheckpointError(
+                f"{path}: a checkpoint of another run (it differs in {', '.join(differ)}); remove it or pass --fresh"
+            )
         params = {k[len("param/") :]: jnp.asarray(f[k]) for k in f.files if k.startswith("param/")}
         best = {k[len("best/") :]: f[k] for k in f.files if k.startswith("best/")}
         leaves = [jnp.asarray(f[k]) for k in sorted(k for k in f.files if k.startswith("opt/"))]
     treedef = jax.tree_util.tree_structure(opt_template)
     if treedef.num_leaves != len(leaves):
         raise CheckpointError(f"{path}: {len(leaves)} optimiser arrays, this optimiser has {treedef.num_leaves}")
-    progress = Progress(doc["step"], doc["history"], doc["validation"], doc["best_ade"], doc["best_step"], best or None, doc["clocks"], doc["sessions"])
+    progress = Progress(
+        doc["step"],
+        doc["history"],
+        doc["validation"],
+        doc["best_ade"],
+        doc["best_step"],
+        best or None,
+        doc["clocks"],
+        doc["sessions"],
+    )
     return params, jax.tree_util.tree_unflatten(treedef, leaves), progress

@@ -23,7 +23,7 @@ class Clip:
     pool: np.ndarray  # candidate indices to draw queries from (rebalanced or not)
 
 
-def shard_paths(data_dir, split):
+def shard_paths(data_dir: str, split: str) -> list[str]:
     manifest = os.path.join(data_dir, "manifest.json")
     if not os.path.isfile(manifest):
         raise FileNotFoundError(f"{manifest}: no dataset there (make dataset writes data/reference)")
@@ -37,11 +37,12 @@ def shard_paths(data_dir, split):
     return paths
 
 
-def read_shard(path):
+def read_shard(path: str) -> list[Clip]:
     """Every clip of one shard, padding removed."""
     clips = []
     with np.load(path, allow_pickle=False) as d:
-        arrays = {k: d[k] for k in ("scene", "scene_count", "scene_label", "flow", "query_count", "query_label", "instruction", "task")}
+        names = ("scene", "scene_count", "scene_label", "flow", "query_count", "query_label", "instruction", "task")
+        arrays = {k: d[k] for k in names}
     for i in range(len(arrays["scene_count"])):
         ns, nq = int(arrays["scene_count"][i]), int(arrays["query_count"][i])
         scene = arrays["scene"][i, :ns]
@@ -60,7 +61,7 @@ def read_shard(path):
     return clips
 
 
-def read_split(data_dir, split, rebalanced, seed, limit=None):
+def read_split(data_dir: str, split: str, rebalanced: bool, seed: int, limit: int | None = None) -> list[Clip]:
     """The split's clips in shard order (the first ``limit`` of them); ``rebalanced`` gives each
     clip its scale-rebalanced pool."""
     clips = []
@@ -78,11 +79,11 @@ def read_split(data_dir, split, rebalanced, seed, limit=None):
     return clips
 
 
-def path_lengths(flow):
+def path_lengths(flow: np.ndarray) -> np.ndarray:
     return np.linalg.norm(np.diff(flow, axis=1), axis=-1).sum(axis=1)
 
 
-def kmeans_1d(values, k, iterations=50):
+def kmeans_1d(values: np.ndarray, k: int, iterations: int = 50) -> np.ndarray:
     """Cluster labels of 1-D ``values`` by k-means from evenly spaced quantile starts
     (deterministic, no library needed for one dimension)."""
     centres = np.quantile(values, (np.arange(k) + 0.5) / k)
@@ -95,7 +96,7 @@ def kmeans_1d(values, k, iterations=50):
     return labels
 
 
-def rebalance(lengths, rng, clusters=4, temperature=1.0):
+def rebalance(lengths: np.ndarray, rng: np.random.Generator, clusters: int = 4, temperature: float = 1.0) -> np.ndarray:
     """The paper's scale rebalance: cluster the candidates by path length, then resample each
     cluster to n_max · softmax-weight ratio (never fewer than it has), so rare scales are
     drawn about as often as common ones. Returns a pool of candidate indices with repeats."""

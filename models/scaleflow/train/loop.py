@@ -6,7 +6,9 @@ import os
 import queue
 import threading
 import time
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from typing import Any
 
 import jax
 import jax.numpy as jnp
@@ -21,32 +23,53 @@ WEIGHT_DECAY = 1e-4
 CLIP_NORM = 10.0
 WARMUP = 0.05  # of the steps: the paper's 10 of 200 epochs
 VAL_SAMPLES = 4
+# What train.json's "data" is relative to.
+PROJECT_ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..", ".."))
 
 
-def optimiser(steps, lr):
+# The parameters as the step holds them, and a batch as `batch.stack` makes it.
+Params = dict[str, jax.Array]
+Batch = dict[str, Any]
+# The jitted step: (params, optimiser state, batch, noise) -> (params, state, loss, loss terms).
+Step = Callable[[Params, optax.OptState, Batch, jax.Array], tuple[Params, optax.OptState, jax.Array, dict[str, jax.Array]]]
+
+
+def optimiser(steps: int, lr: float) -> optax.GradientTransformation:
     schedule = optax.warmup_cosine_decay_schedule(lr / 1000, lr, max(1, int(WARMUP * steps)), steps, lr / 1000)
     # No decay on biases, norms and embeddings: only on the 2-D weight matrices.
     decay = lambda params: {k: k.endswith("/w") or k.endswith("/offset") for k in params}  # noqa: E731
     return optax.chain(optax.clip_by_global_norm(CLIP_NORM), optax.adamw(schedule, weight_decay=WEIGHT_DECAY, mask=decay))
 
 
-def loss_fn(cfg):
-    def one(p, scene, query, traj, ids, mask, graph, eps):
+def loss_fn(cfg: network.Config) -> Callable[[Params, Batch, jax.Array], tuple[jax.Array, dict[str, jax.Array]]]:
+    def one(
+        p: Params,
+        scene: jax.Array,
+        query: jax.Array,
+        traj: jax.Array,
+        ids: jax.Array,
+        mask: jax.Array,
+        graph: list[jax.Array],
+        eps: jax.Array,
+    ) -> dict[str, jax.Array]:
         return network.losses(p, cfg, scene, query, traj, ids, mask, graph, eps, jnp)
 
-    def batch_loss(p, b, eps):
-        terms = jax.vmap(one, in_axes=(None, 0, 0, 0, 0, 0, 0, 0))(p, b["scene"], b["query"], b["traj"], b["ids"], b["mask"], b["graph"], eps)
+    def batch_loss(p: Params, b: Batch, eps: jax.Array) -> tuple[jax.Array, dict[str, jax.Array]]:
+        per_cloud = jax.vmap(one, in_axes=(None, 0, 0, 0, 0, 0, 0, 0))
+        terms = per_cloud(p, b["scene"], b["query"], b["traj"], b["ids"], b["mask"], b["graph"], eps)
         terms = {k: v.mean() for k, v in terms.items()}
         return network.total(terms), terms
 
     return batch_loss
 
 
-def make_step(cfg, opt):
+def make_step(cfg: network.Config, opt: optax.GradientTransformation) -> Step:
     grad = jax.value_and_grad(loss_fn(cfg), has_aux=True)
 
     @jax.jit
-    def step(p, state, b, eps):
+    def step(
+        p: Params, state: optax.OptState, b: Batch, eps: jax.Array
+    ) -> tuple[Params, optax.OptState, jax.Array, dict[str, jax.Array]]:
         (total, terms), g = grad(p, b, eps)
         updates, state = opt.update(g, state, p)
         return optax.apply_updates(p, updates), state, total, terms
@@ -54,10 +77,10 @@ def make_step(cfg, opt):
     return step
 
 
-_COMPILED = {}
+_COMPILED: dict[tuple[str, int, float], tuple[optax.GradientTransformation, Step]] = {}
 
 
-def compiled(cfg, steps, lr):
+def compiled(cfg: network.Config, steps: int, lr: float) -> tuple[optax.GradientTransformation, Step]:
     """The optimiser and jitted step of a (config, budget, rate), made once per process: a resumed
     or repeated run in the same process reuses the compiled step instead of compiling it again."""
     key = (json.dumps(cfg, sort_keys=True), steps, lr)
@@ -67,13 +90,23 @@ def compiled(cfg, steps, lr):
     return _COMPILED[key]
 
 
-def batches(train_clips, variant, vocab, cfg, start, steps, size, seed, clocks):
+def batches(
+    train_clips: list[clips.Clip],
+    variant: augment.Variant,
+    vocab: list[str],
+    cfg: network.Config,
+    start: int,
+    steps: int,
+    size: int,
+    seed: int,
+    clocks: dict[str, float],
+) -> Iterator[Batch]:
     """The batch of every step from ``start`` on, made in a thread ahead of the step; step k's
     batch depends only on (seed, k), so a run is the same however the thread is scheduled and
     wherever it was resumed. ``clocks["batch_make_s"]`` counts the thread's own time."""
-    out = queue.Queue(maxsize=3)
+    out: queue.Queue[Batch] = queue.Queue(maxsize=3)
 
-    def work():
+    def work() -> None:
         for k in range(start, steps):
             t = time.perf_counter()
             rng = np.random.default_rng([seed, k])
@@ -87,7 +120,7 @@ def batches(train_clips, variant, vocab, cfg, start, steps, size, seed, clocks):
         yield out.get()
 
 
-def validation_ade_cm(params, cfg, val_samples, seed):
+def validation_ade_cm(params: dict[str, np.ndarray], cfg: network.Config, val_samples: list[augment.Sample], seed: int) -> float:
     """Mean over clips and VAL_SAMPLES latents of the ADE (cm), with numpy inference: the same
     code path the plugin runs."""
     z = np.random.default_rng([seed, 1]).standard_normal((VAL_SAMPLES, cfg["latent"])).astype(np.float32)
@@ -115,9 +148,9 @@ class Run:
     checkpoint_every: int = 250
     # The first this many training clips (None: all). The export orders clips scene by scene
     # across the tasks, so a prefix keeps every task and the smaller subsets nest in the larger.
-    train_clips: int = None
+    train_clips: int | None = None
 
-    def identity(self, fingerprint):
+    def identity(self, fingerprint: str) -> dict[str, Any]:
         return {
             "variant": self.variant_name,
             "augmentations": augmentations(self.variant),
@@ -131,18 +164,19 @@ class Run:
         }
 
 
-def augmentations(variant):
+def augmentations(variant: augment.Variant) -> dict[str, Any]:
     return {"rebalance": variant.rebalance, "hma_rules": list(variant.hma_rules), "qps_random": variant.qps_random}
 
 
-def train(run, stop_after=None, fresh=False):
+def train(run: Run, stop_after: int | None = None, fresh: bool = False) -> dict[str, Any] | None:
     """Train ``run`` from its checkpoint (or from scratch), at most ``stop_after`` steps in this
     process; the weights, train.json and loss.svg are written when the last step is done."""
     os.makedirs(run.out_dir, exist_ok=True)
     train_clips = clips.read_split(run.data_dir, "train", run.variant.rebalance, run.seed, run.train_clips)
     vocab = text.vocabulary(c.instruction for c in train_clips)
     val = [augment.evaluation_sample(c, vocab) for c in clips.read_split(run.data_dir, "val", False, run.seed)]
-    identity = run.identity(checkpoint.data_fingerprint(clips.shard_paths(run.data_dir, "train") + clips.shard_paths(run.data_dir, "val")))
+    shards = clips.shard_paths(run.data_dir, "train") + clips.shard_paths(run.data_dir, "val")
+    identity = run.identity(checkpoint.data_fingerprint(shards))
     cfg = dict(network.DEFAULT_CONFIG)
     opt, step = compiled(cfg, run.steps, run.lr)
     params = {k: jnp.asarray(v) for k, v in network.init(cfg, len(vocab), run.seed).items()}
@@ -169,7 +203,7 @@ def train(run, stop_after=None, fresh=False):
     return meta
 
 
-def finished(out_dir, identity):
+def finished(out_dir: str, identity: dict[str, Any]) -> dict[str, Any] | None:
     """The train.json of a completed run with this identity in ``out_dir``, or None."""
     path = os.path.join(out_dir, "train.json")
     if not (os.path.isfile(path) and os.path.isfile(os.path.join(out_dir, "weights.npz"))):
@@ -179,7 +213,19 @@ def finished(out_dir, identity):
     return meta if all(meta.get(k) == v for k, v in identity.items()) else None
 
 
-def steps(run, identity, cfg, step, params, state, progress, train_clips, vocab, val, until):
+def steps(
+    run: Run,
+    identity: dict[str, Any],
+    cfg: network.Config,
+    step: Step,
+    params: Params,
+    state: optax.OptState,
+    progress: checkpoint.Progress,
+    train_clips: list[clips.Clip],
+    vocab: list[str],
+    val: list[augment.Sample],
+    until: int,
+) -> tuple[Params, optax.OptState]:
     """Steps ``progress.step`` to ``until``: validation every ``eval_every``, a checkpoint every
     ``checkpoint_every``. The step is waited for, so the clocks split data from compute."""
     key, clocks = jax.random.PRNGKey(run.seed), progress.clocks
@@ -212,7 +258,9 @@ def steps(run, identity, cfg, step, params, state, progress, train_clips, vocab,
     return params, state
 
 
-def validate(params, cfg, val, seed, progress, bar):
+def validate(
+    params: Params, cfg: network.Config, val: list[augment.Sample], seed: int, progress: checkpoint.Progress, bar: tqdm
+) -> None:
     t = time.perf_counter()
     host = {n: np.asarray(v) for n, v in params.items()}
     ade = validation_ade_cm(host, cfg, val, seed)
@@ -223,7 +271,7 @@ def validate(params, cfg, val, seed, progress, bar):
     bar.write(f"step {progress.step}: validation ADE {ade:.2f} cm (best {progress.best_ade:.2f} at {progress.best_step})")
 
 
-def throughput(clocks, steps_done):
+def throughput(clocks: dict[str, float], steps_done: int) -> dict[str, float | None]:
     """Steps per second and where a step's time goes, over every session of the run (the first
     step of each session, which compiles, counted apart)."""
     timed = max(1, steps_done - 1)
@@ -237,7 +285,15 @@ def throughput(clocks, steps_done):
     }
 
 
-def write_outputs(run, identity, cfg, vocab, progress, n_train, n_val):
+def write_outputs(
+    run: Run,
+    identity: dict[str, Any],
+    cfg: network.Config,
+    vocab: list[str],
+    progress: checkpoint.Progress,
+    n_train: int,
+    n_val: int,
+) -> dict[str, Any]:
     meta = {
         **identity,
         "best_step": progress.best_step,
@@ -248,13 +304,19 @@ def write_outputs(run, identity, cfg, vocab, progress, n_train, n_val):
         "sessions": progress.sessions,
         "throughput": throughput(progress.clocks, progress.step),
         "parameters": int(sum(v.size for v in progress.best_params.values())),
-        "data": os.path.relpath(os.path.abspath(run.data_dir), os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..", ".."))),
+        "data": os.path.relpath(os.path.abspath(run.data_dir), PROJECT_ROOT),
     }
     weights.save(os.path.join(run.out_dir, "weights.npz"), progress.best_params, cfg, vocab, meta)
     with open(os.path.join(run.out_dir, "train.json"), "w") as f:
         json.dump({**meta, "config": cfg, "history": progress.history, "validation": progress.validation}, f, indent=1)
     svg.loss_curve(
-        os.path.join(run.out_dir, "loss.svg"), run.variant_name, [(h["step"], h["loss"]) for h in progress.history], [(v["step"], v["val_ade_cm"]) for v in progress.validation]
+        os.path.join(run.out_dir, "loss.svg"),
+        run.variant_name,
+        [(h["step"], h["loss"]) for h in progress.history],
+        [(v["step"], v["val_ade_cm"]) for v in progress.validation],
     )
-    print(f"{run.variant_name}: {run.steps} steps in {meta['seconds']:.0f} s, best validation ADE {progress.best_ade:.2f} cm at step {progress.best_step} -> {run.out_dir}")
+    print(
+        f"{run.variant_name}: {run.steps} steps in {meta['seconds']:.0f} s, best validation ADE {progress.best_ade:.2f} cm "
+        f"at step {progress.best_step} -> {run.out_dir}"
+    )
     return meta

@@ -13,7 +13,7 @@ from .. import network, text, weights
 from . import checkpoint, clips
 
 
-def instructions(data_dir):
+def instructions(data_dir: str) -> list[str]:
     """Every training clip's instruction, read without loading the clips' arrays."""
     out = []
     for path in clips.shard_paths(data_dir, "train"):
@@ -22,7 +22,7 @@ def instructions(data_dir):
     return out
 
 
-def main(argv=None):
+def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m scaleflow.train.snapshot", description=__doc__)
     ap.add_argument("--run", required=True, help="the training's --out folder (holding checkpoint.npz)")
     ap.add_argument("--data", required=True, help="the training's --data")
@@ -38,9 +38,11 @@ def main(argv=None):
     if not best:
         print(f"error: {path}: no validated weights yet (before the first validation)", file=sys.stderr)
         return 2
-    meta = {**state["identity"], "snapshot_of_step": state["step"], "best_step": state["best_step"], "best_val_ade_cm": state["best_ade"]}
+    meta = {**state["identity"], "snapshot_of_step": state["step"]}
+    meta.update(best_step=state["best_step"], best_val_ade_cm=state["best_ade"])
     weights.save(args.to, best, dict(network.DEFAULT_CONFIG), text.vocabulary(instructions(args.data)), meta)
-    print(f"{args.to}: the best weights of {path} (validation ADE {state['best_ade']:.2f} cm at step {state['best_step']} of {state['step']})")
+    said = f"validation ADE {state['best_ade']:.2f} cm at step {state['best_step']} of {state['step']}"
+    print(f"{args.to}: the best weights of {path} ({said})")
     return 0
 
 

@@ -2,10 +2,14 @@
 below, against the step."""
 
 import math
+from collections.abc import Sequence
+
+# A curve: (step, value) pairs.
+Points = Sequence[tuple[float, float]]
 
 
-def polyline(points, x0, y0, w, h, xmax, ymin, ymax, log):
-    def fy(v):
+def polyline(points: Points, x0: float, y0: float, w: float, h: float, xmax: float, ymin: float, ymax: float, log: bool) -> str:
+    def fy(v: float) -> float:
         if log:
             v, lo, hi = math.log10(max(v, 1e-9)), math.log10(ymin), math.log10(ymax)
         else:
@@ -15,7 +19,7 @@ def polyline(points, x0, y0, w, h, xmax, ymin, ymax, log):
     return " ".join(f"{x0 + x / max(xmax, 1) * w:.1f},{fy(y):.1f}" for x, y in points)
 
 
-def panel(title, points, y0, xmax, log, colour, unit):
+def panel(title: str, points: Points, y0: float, xmax: float, log: bool, colour: str, unit: str) -> str:
     if not points:
         return ""
     ys = [y for _, y in points]
@@ -34,7 +38,7 @@ def panel(title, points, y0, xmax, log, colour, unit):
     )
 
 
-def loss_curve(path, title, train, val):
+def loss_curve(path: str, title: str, train: Points, val: Points) -> None:
     """``train`` and ``val``: lists of (step, value); val ADE in cm."""
     xmax = max([s for s, _ in train] + [s for s, _ in val] + [1])
     body = panel(f"{title}: training loss (log)", train, 40, xmax, True, "#1f77b4", "")

@@ -5,13 +5,19 @@ The flowbench binary runs the episode up to that call (``flowbench observe``, th
 code path) and writes the call's arrays to an npz, which this module reads.
 """
 
+from __future__ import annotations
+
+import os
 import subprocess
 import tempfile
+from collections.abc import Mapping
 from pathlib import Path
+from types import ModuleType
+from typing import Any
 
 import numpy as np
 
-from ._run import install_paths, find_binary, run_flags, serve_module
+from ._run import find_binary, install_paths, run_flags, serve_module
 
 
 class ObserveError(RuntimeError):
@@ -20,7 +26,11 @@ class ObserveError(RuntimeError):
 
 
 # The ``context`` keys a plugin gets for each of its ``wants`` (policies/flowbench_plugin.py).
-CONTEXT_KEYS = {"camera": ("intrinsics", "image_size", "camera_pose", "gravity"), "rgbd": ("depth", "rgb"), "pixels": ("query_pixels",)}
+CONTEXT_KEYS = {
+    "camera": ("intrinsics", "image_size", "camera_pose", "gravity"),
+    "rgbd": ("depth", "rgb"),
+    "pixels": ("query_pixels",),
+}
 
 
 class Observation:
@@ -33,7 +43,7 @@ class Observation:
     ``step`` is the policy step of the call (1 unless steps without query points came first).
     """
 
-    def __init__(self, arrays, backend, needs_rgb, root):
+    def __init__(self, arrays: Mapping[str, np.ndarray], backend: str | None, needs_rgb: bool, root: str):
         self.task = str(arrays["task"])
         self.trial = int(arrays["trial"])
         self.episode_seed = int(arrays["episode_seed"])
@@ -59,16 +69,16 @@ class Observation:
         everything = type("Everything", (), {"wants": set(CONTEXT_KEYS)})()
         self.context = self._glue().context(everything, self.camera, self.arrays)
 
-    def _glue(self):
+    def _glue(self) -> ModuleType:
         """The project's plugin glue (policies/flowbench_plugin.py), which every model path calls
         a plugin through."""
         return serve_module(self._root).flowbench_plugin
 
-    def rng(self):
+    def rng(self) -> np.random.Generator:
         """A fresh copy of the ``rng`` the model is handed for this call."""
         return np.random.default_rng(self.seed)
 
-    def predict(self, model):
+    def predict(self, model: Any) -> np.ndarray:
         """Calls ``model.predict`` as the harness would at this step (with ``context`` holding
         what its ``wants`` declares) and returns its answer as a float64 array, unchecked."""
         glue = self._glue()
@@ -79,14 +89,23 @@ class Observation:
             )
         return glue.predict(model, self.scene, self.query, self.instruction, self.horizon, self.seed, self.camera, self.arrays)
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         return (
             f"Observation({self.task} #{self.trial} on {self.backend or 'the default backend'}, step {self.step}: "
             f"{len(self.scene)} scene points, {len(self.query)} query points, {self.instruction!r})"
         )
 
 
-def observe(task, trial=0, backend=None, *, seed=None, config=None, sets=None, needs_rgb=True):
+def observe(
+    task: str,
+    trial: int = 0,
+    backend: str | None = None,
+    *,
+    seed: int | None = None,
+    config: str | os.PathLike[str] | None = None,
+    sets: Mapping[str, Any] | None = None,
+    needs_rgb: bool = True,
+) -> Observation:
     """What a model is handed at trial ``trial`` of ``task``'s first model call, and the oracle's
     flow for it, as an :class:`Observation`.
 
@@ -104,7 +123,8 @@ def observe(task, trial=0, backend=None, *, seed=None, config=None, sets=None, n
             args.append("--no-rgb")
         done = subprocess.run(args, capture_output=True, text=True)
         if done.returncode != 0:
-            said = next((line for line in reversed(done.stderr.splitlines()) if line.startswith("error:")), f"exit status {done.returncode}")
+            errors = (line for line in reversed(done.stderr.splitlines()) if line.startswith("error:"))
+            said = next(errors, f"exit status {done.returncode}")
             raise ObserveError(f"flowbench observe failed ({said})")
         with np.load(out) as npz:
             arrays = {k: npz[k] for k in npz.files}

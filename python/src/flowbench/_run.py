@@ -6,6 +6,8 @@ the binary runs ``flowbench run --model server:URL`` in a session of its own, so
 passed on to it once, as a terminal would, and the run stays resumable.
 """
 
+from __future__ import annotations
+
 import importlib.util
 import json
 import os
@@ -15,23 +17,26 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Iterable, Mapping, Sequence
 from http.server import HTTPServer
 from pathlib import Path
 from socketserver import ThreadingMixIn
+from types import ModuleType, TracebackType
+from typing import IO, Any
 
-from ._results import load
+from ._results import Result, load
 
 
 class RunError(RuntimeError):
     """The flowbench binary exited with an error; ``run_dir`` holds what it recorded, or is None
     when it failed before making the run's folder."""
 
-    def __init__(self, message, run_dir):
+    def __init__(self, message: str, run_dir: Path | None):
         super().__init__(message)
         self.run_dir = run_dir
 
 
-def find_binary():
+def find_binary() -> str:
     """The flowbench executable: ``FLOWBENCH_BIN``, else ``flowbench`` on the PATH (``make
     install``), else the checkout's ``target/release/flowbench`` when this package is that
     checkout's ``python/`` folder."""
@@ -46,10 +51,12 @@ def find_binary():
     checkout = Path(__file__).resolve().parents[3] / "target" / "release" / "flowbench"
     if os.access(checkout, os.X_OK):
         return str(checkout)
-    raise FileNotFoundError("no flowbench binary: put it on the PATH (make install), build the checkout (make build), or set FLOWBENCH_BIN")
+    raise FileNotFoundError(
+        "no flowbench binary: put it on the PATH (make install), build the checkout (make build), or set FLOWBENCH_BIN"
+    )
 
 
-def install_paths(binary):
+def install_paths(binary: str) -> dict[str, str]:
     """Where the binary finds its files (``flowbench doctor --paths``): root, config, venv, ..."""
     out = subprocess.run([binary, "doctor", "--paths"], capture_output=True, text=True)
     if out.returncode != 0:
@@ -57,7 +64,7 @@ def install_paths(binary):
     return dict(line.split(": ", 1) for line in out.stdout.splitlines() if ": " in line)
 
 
-def serve_module(root):
+def serve_module(root: str | os.PathLike[str]) -> ModuleType:
     """The project's ``policies/serve.py``, imported from the binary's project root."""
     path = Path(root) / "policies" / "serve.py"
     name = "flowbench_serve"
@@ -79,7 +86,7 @@ class Served:
     workers' requests are answered in threads; ``calls`` (``batching.caller``) calls the model:
     one request at a time, or the pending ones together in ``predict_batch``."""
 
-    def __init__(self, model, name, root, calls, port=0, version=None):
+    def __init__(self, model: Any, name: str, root: str, calls: Any, port: int = 0, version: str | None = None):
         self.calls = calls
         handler = serve_module(root).make_handler(model, name, version, calls)
         try:
@@ -90,24 +97,24 @@ class Served:
         self.url = f"http://127.0.0.1:{self.server.server_address[1]}"
         self.thread = threading.Thread(target=self.server.serve_forever, name="flowbench-model-server", daemon=True)
 
-    def __enter__(self):
+    def __enter__(self) -> Served:
         self.thread.start()
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: type[BaseException] | BaseException | TracebackType | None) -> None:
         self.server.shutdown()
         self.server.server_close()
         self.calls.close()
 
 
-def model_calls(root, model, batch, window_ms, max_batch):
+def model_calls(root: str, model: Any, batch: bool, window_ms: float | None, max_batch: int | None) -> Any:
     """How the served model is called (``batching.caller`` of the project's ``policies/``): a bad
     ``batch_window_ms`` or ``max_batch`` stops here, before the run, naming the argument."""
     batching = serve_module(root).batching
     return batching.caller(model, batch, batching.WINDOW_MS if window_ms is None else window_ms, max_batch)
 
 
-def relay(stream, sink, keep):
+def relay(stream: Iterable[str], sink: IO[str] | None, keep: list[str]) -> None:
     """Copies the binary's output to this process's stream line by line (a notebook shows
     sys.stderr, not the file descriptor the binary inherits), keeping the last lines."""
     for line in stream:
@@ -118,7 +125,15 @@ def relay(stream, sink, keep):
             sink.flush()
 
 
-def run_flags(tasks, trials, backend, seed, jobs, config, sets):
+def run_flags(
+    tasks: str | Sequence[str] | None,
+    trials: int | None,
+    backend: str | None,
+    seed: int | None,
+    jobs: int | None,
+    config: str | os.PathLike[str] | None,
+    sets: Mapping[str, Any] | None,
+) -> list[str]:
     """The ``flowbench run`` flags of ``evaluate``'s arguments."""
     flags = []
     if tasks is not None:
@@ -131,40 +146,42 @@ def run_flags(tasks, trials, backend, seed, jobs, config, sets):
     return flags
 
 
-def recorded_port(run_dir):
+def recorded_port(run_dir: Path) -> int:
     """The loopback port a run in ``run_dir`` recorded its model server at (``run.model``)."""
     model = json.loads((run_dir / "config.json").read_text())["run"]["model"]
     prefix = "server:http://127.0.0.1:"
     if not isinstance(model, str) or not model.startswith(prefix):
-        raise ValueError(f"{run_dir} is not a run of flowbench.evaluate (its model is {model!r}); resume it with `flowbench run --resume`")
+        raise ValueError(
+            f"{run_dir} is not a run of flowbench.evaluate (its model is {model!r}); resume it with `flowbench run --resume`"
+        )
     return int(model[len(prefix):].rstrip("/"))
 
 
-def default_out(backend, name):
+def default_out(backend: str | None, name: str) -> Path:
     stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
     safe = "".join(c if c.isalnum() or c in "=.-" else "_" for c in name)[:60]
     return Path("results") / "runs" / f"{stamp}-{backend or 'default'}-{safe}"
 
 
 def evaluate(
-    model,
-    tasks=None,
-    trials=None,
-    backend=None,
+    model: Any,
+    tasks: str | Sequence[str] | None = None,
+    trials: int | None = None,
+    backend: str | None = None,
     *,
-    seed=None,
-    jobs=None,
-    out=None,
-    resume=False,
-    config=None,
-    sets=None,
-    name=None,
-    version=None,
-    batch=True,
-    batch_window_ms=None,
-    max_batch=None,
-    quiet=False,
-):
+    seed: int | None = None,
+    jobs: int | None = None,
+    out: str | os.PathLike[str] | None = None,
+    resume: bool = False,
+    config: str | os.PathLike[str] | None = None,
+    sets: Mapping[str, Any] | None = None,
+    name: str | None = None,
+    version: str | None = None,
+    batch: bool = True,
+    batch_window_ms: float | None = None,
+    max_batch: int | None = None,
+    quiet: bool = False,
+) -> Result:
     """Runs flowbench on ``model`` (any object with ``predict(scene, query, instruction, horizon,
     rng)``, as a plugin class's instance) and returns the run's :class:`Result`.
 
@@ -194,7 +211,9 @@ def evaluate(
         # --caller python: the binary's advice (how to resume, what a resume refuses) is this
         # call's, resume=True, not `flowbench run --resume`, which would find no model server.
         args = [binary, "run", "--model", f"server:{served.url}", "--caller", "python", *where, *flags]
-        proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, bufsize=1, start_new_session=True)
+        proc = subprocess.Popen(
+            args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, bufsize=1, start_new_session=True
+        )
         last_err, last_out = [], []
         relays = [
             threading.Thread(target=relay, args=(proc.stderr, None if quiet else sys.stderr, last_err), daemon=True),
@@ -215,7 +234,8 @@ def evaluate(
                 t.join()
             # The binary said how to continue unless it was stopped before it could.
             if not any("resume=True" in line for line in last_err):
-                print(f"flowbench: interrupted; continue with flowbench.evaluate(model, out={str(out)!r}, resume=True)", file=sys.stderr)
+                again = f"flowbench.evaluate(model, out={str(out)!r}, resume=True)"
+                print(f"flowbench: interrupted; continue with {again}", file=sys.stderr)
             raise
         for t in relays:
             t.join()
