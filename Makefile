@@ -10,7 +10,7 @@ MESA_VERSION := 25.0.7-2~bpo12+1
 BACKPORTS_SOURCES := /etc/apt/sources.list.d/flowbench-bookworm-backports.sources
 export PYO3_PYTHON := $(shell command -v $(PYTHON))
 
-.PHONY: setup apt venv own-venv build build-tests install bench perf perf-batching soak test test-unit test-e2e test-models fuzz gate leaderboard docs dataset dataset-closed-loop train-venv train data-scale-train data-scale ablation sim-vs-real controllers clean-venv
+.PHONY: setup apt venv own-venv lint-venv build build-tests install bench perf perf-batching soak test test-unit test-e2e test-models lint-python fuzz gate leaderboard docs dataset dataset-closed-loop train-venv train data-scale-train data-scale ablation sim-vs-real controllers clean-venv
 
 setup: apt venv build
 
@@ -53,6 +53,15 @@ own-venv: $(OWN_VENV)/.installed
 $(OWN_VENV)/.installed: $(OWN_LOCK)
 	$(PYTHON) -m venv $(OWN_VENV)
 	$(OWN_VENV)/bin/pip install -q --disable-pip-version-check --no-deps -r $(OWN_LOCK)
+	touch $@
+
+# The Python linter, ruff, pinned in requirements-lint.lock: a venv of its own, one wheel.
+LINT_VENV ?= .venv-lint
+lint-venv: $(LINT_VENV)/.installed
+
+$(LINT_VENV)/.installed: requirements-lint.lock
+	$(PYTHON) -m venv $(LINT_VENV)
+	$(LINT_VENV)/bin/pip install -q --disable-pip-version-check --no-deps -r requirements-lint.lock
 	touch $@
 
 build:
@@ -112,15 +121,16 @@ E2E_THIRD := ray:: runs::a_worker_that_aborts_or_hangs plugins::a_slow_or_dead_s
 # The venvs install (pip: mostly one core, unpacking and byte-compiling) while Cargo compiles the
 # binary and the test executables, so the first `make test` of a clone waits for the longer of the
 # two rather than their sum.
-# Then the unit and the model tests run beside the end-to-end processes (a minute of CPU that
-# would otherwise be the suite's serial start).
+# Then the unit and the model tests and the Python lint run beside the end-to-end processes (a
+# minute of CPU that would otherwise be the suite's serial start).
 test: apt
-	$(MAKE) -j3 venv train-venv own-venv build-tests
+	$(MAKE) -j3 venv train-venv own-venv lint-venv build-tests
 	$(MAKE) -j2 test-unit test-e2e
 
 test-unit: build-tests venv train-venv
 	$(CARGO) test --release --locked --lib -- --test-threads=1
 	$(MAKE) test-models
+	$(MAKE) lint-python
 
 test-e2e: build-tests venv own-venv
 	CARGO="$(CARGO)" setup/test-e2e.sh "$(E2E_SECOND)" "$(E2E_THIRD)"
@@ -137,6 +147,10 @@ fuzz: build-tests
 test-models:
 	cd models && OPENBLAS_NUM_THREADS=1 ../$(VENV)/bin/python -m unittest discover -s scaleflow/tests -t . -p 'test_*.py'
 	cd models && OPENBLAS_NUM_THREADS=1 ../$(TRAIN_VENV)/bin/python -m unittest scaleflow.tests.training_smoke
+
+# ruff on every Python file of the checkout, with ruff.toml's rules (docs/testing.md, "Python").
+lint-python: lint-venv
+	$(LINT_VENV)/bin/ruff check .
 
 # The regression gate as a user's CI runs it: sweeps/ci-gate.yaml (the oracle on the committed
 # ci-gate baseline's tasks, trials and seed), then `gate` on its one point (exit 1 on a
