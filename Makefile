@@ -10,7 +10,7 @@ MESA_VERSION := 25.0.7-2~bpo12+1
 BACKPORTS_SOURCES := /etc/apt/sources.list.d/flowbench-bookworm-backports.sources
 export PYO3_PYTHON := $(shell command -v $(PYTHON))
 
-.PHONY: setup apt venv own-venv lint-venv build build-tests install bench perf perf-batching soak test test-unit test-e2e test-models lint-python fuzz gate leaderboard docs dataset dataset-closed-loop train-venv train data-scale-train data-scale ablation sim-vs-real controllers clean-venv
+.PHONY: setup apt venv own-venv lint-venv build build-tests install bench perf perf-batching soak test test-unit test-e2e test-models test-python lint-python fuzz gate leaderboard docs dataset dataset-closed-loop train-venv train data-scale-train data-scale ablation sim-vs-real controllers clean-venv
 
 setup: apt venv build
 
@@ -121,8 +121,8 @@ E2E_THIRD := ray:: runs::a_worker_that_aborts_or_hangs plugins::a_slow_or_dead_s
 # The venvs install (pip: mostly one core, unpacking and byte-compiling) while Cargo compiles the
 # binary and the test executables, so the first `make test` of a clone waits for the longer of the
 # two rather than their sum.
-# Then the unit and the model tests and the Python lint run beside the end-to-end processes (a
-# minute of CPU that would otherwise be the suite's serial start).
+# Then the unit, the model and the Python tests and the Python lint run beside the end-to-end
+# processes (a minute of CPU that would otherwise be the suite's serial start).
 test: apt
 	$(MAKE) -j3 venv train-venv own-venv lint-venv build-tests
 	$(MAKE) -j2 test-unit test-e2e
@@ -130,6 +130,7 @@ test: apt
 test-unit: build-tests venv train-venv
 	$(CARGO) test --release --locked --lib -- --test-threads=1
 	$(MAKE) test-models
+	$(MAKE) test-python
 	$(MAKE) lint-python
 
 test-e2e: build-tests venv own-venv
@@ -147,6 +148,13 @@ fuzz: build-tests
 test-models:
 	cd models && OPENBLAS_NUM_THREADS=1 ../$(VENV)/bin/python -m unittest discover -s scaleflow/tests -t . -p 'test_*.py'
 	cd models && OPENBLAS_NUM_THREADS=1 ../$(TRAIN_VENV)/bin/python -m unittest scaleflow.tests.training_smoke
+
+# The Python glue's and the Python API's own tests, with the project venv: envs/tests/ from the
+# root (MuJoCo's models, robosuite's scene, the SAPIEN builder's parts that need no renderer), and
+# python/tests/ with the checkout's python/src first on the path, whichever flowbench the venv has.
+test-python: venv
+	OPENBLAS_NUM_THREADS=1 $(VENV)/bin/python -m unittest discover -s envs/tests -t . -p 'test_*.py'
+	cd python && OPENBLAS_NUM_THREADS=1 PYTHONPATH=src ../$(VENV)/bin/python -m unittest discover -s tests -t . -p 'test_*.py'
 
 # ruff on every Python file of the checkout, with ruff.toml's rules (docs/testing.md, "Python").
 lint-python: lint-venv
