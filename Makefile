@@ -50,19 +50,22 @@ OWN_VENV ?= .venv-own
 OWN_LOCK := tests/plugins/requirements-own-venv.lock
 own-venv: $(OWN_VENV)/.installed
 
+# A venv of only what a lock pins (--no-deps), and its stamp: $(call lock_venv,VENV,LOCK).
+define lock_venv
+	$(PYTHON) -m venv $(1)
+	$(1)/bin/pip install -q --disable-pip-version-check --no-deps -r $(2)
+	touch $(1)/.installed
+endef
+
 $(OWN_VENV)/.installed: $(OWN_LOCK)
-	$(PYTHON) -m venv $(OWN_VENV)
-	$(OWN_VENV)/bin/pip install -q --disable-pip-version-check --no-deps -r $(OWN_LOCK)
-	touch $@
+	$(call lock_venv,$(OWN_VENV),$(OWN_LOCK))
 
 # The Python linter, ruff, pinned in requirements-lint.lock: a venv of its own, one wheel.
 LINT_VENV ?= .venv-lint
 lint-venv: $(LINT_VENV)/.installed
 
 $(LINT_VENV)/.installed: requirements-lint.lock
-	$(PYTHON) -m venv $(LINT_VENV)
-	$(LINT_VENV)/bin/pip install -q --disable-pip-version-check --no-deps -r requirements-lint.lock
-	touch $@
+	$(call lock_venv,$(LINT_VENV),requirements-lint.lock)
 
 build:
 	$(CARGO) build --release --locked
@@ -209,9 +212,7 @@ TRAIN_VENV ?= .venv-train
 train-venv: $(TRAIN_VENV)/.installed
 
 $(TRAIN_VENV)/.installed: requirements-train.lock
-	$(PYTHON) -m venv $(TRAIN_VENV)
-	$(TRAIN_VENV)/bin/pip install -q --disable-pip-version-check --no-deps -r requirements-train.lock
-	touch $@
+	$(call lock_venv,$(TRAIN_VENV),requirements-train.lock)
 
 # The learned baseline's four training variants (the paper's augmentation ablation), seed 0, one
 # common budget of TRAIN_STEPS steps of 32 clips each, on the reference dataset, one training at a
