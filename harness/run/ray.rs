@@ -5,9 +5,10 @@
 //! local `--jobs`.
 
 use std::collections::BTreeSet;
+use std::ffi::OsString;
 use std::io::{BufRead, BufReader, Write};
 use std::os::unix::process::CommandExt;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::mpsc::Sender;
 
@@ -67,14 +68,7 @@ fn run_driver(
     if let Some(a) = address {
         cmd.args(["--address", a]);
     }
-    // The driver imports `cluster.ray_task` from the project root, as its Ray workers do (the
-    // job's PYTHONPATH, docs/cluster.md); whatever PYTHONPATH the user has comes after it.
-    let mut python_path = root.clone().into_os_string();
-    if let Some(theirs) = std::env::var_os("PYTHONPATH").filter(|p| !p.is_empty()) {
-        python_path.push(":");
-        python_path.push(theirs);
-    }
-    cmd.env("PYTHONPATH", python_path);
+    cmd.env("PYTHONPATH", driver_python_path(&root));
     cmd.stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::piped());
     // The driver ends with this process, and Ray ends its job's tasks with the driver: no
     // orphaned episodes run on after a `kill -9`.
@@ -128,4 +122,15 @@ fn run_driver(
         Some(s) if s.success() => Err(RayError::Unanswered { answered: answered.len(), sent }),
         _ => Err(RayError::Died { exit: describe_exit(status), stderr: tail_text(&tail) }),
     }
+}
+
+/// The driver's PYTHONPATH: the project root, from which it imports `cluster.ray_task` as its Ray
+/// workers do (the job's PYTHONPATH, docs/cluster.md), then whatever PYTHONPATH the user has.
+fn driver_python_path(root: &Path) -> OsString {
+    let mut path = root.as_os_str().to_owned();
+    if let Some(theirs) = std::env::var_os("PYTHONPATH").filter(|p| !p.is_empty()) {
+        path.push(":");
+        path.push(theirs);
+    }
+    path
 }
