@@ -10,7 +10,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 
+use super::cloth_cost::{cloth_rows, with_cloth, CLOTH_TASK};
 use super::controller_cost::{controller_cost_rows, measure_controller_cost, ControllerCost};
+use super::first_scene::{measure_first_scene, FirstScene};
 use super::floor::{floor_tasks, measure_floor, summarize_floor, FloorError, FloorSample, FloorSummary};
 use super::plan::RunPlan;
 use super::progress::ProgressMode;
@@ -25,13 +27,15 @@ use crate::spec::Tasks;
 
 /// The targets (docs/perf.md): the full benchmark's wall time at `FULL_RUN_JOBS` workers, the
 /// harness's own overhead, the speed-up of a second worker, a worker's peak memory, episodes over
-/// their engine floor, and a sealed plugin call's overhead.
+/// their engine floor, a fresh worker's first scene from the template cache, and a sealed plugin
+/// call's overhead.
 pub const FULL_RUN_TARGET_S: f64 = 45.0;
 pub const FULL_RUN_JOBS: u32 = 2;
 pub const OVERHEAD_TARGET: f64 = 0.15;
 pub const SPEEDUP_TARGET: f64 = 1.8;
 pub const RSS_TARGET_MB: f64 = 600.0;
 pub const FLOOR_TARGET: f64 = 1.5;
+pub const FIRST_SCENE_TARGET_S: f64 = 0.15;
 pub const PLUGIN_CALL_TARGET_MS: f64 = 2.0;
 /// The dataset export's throughput, at `EXPORT_JOBS` workers.
 pub const EXPORT_TARGET_CLIPS_PER_S: f64 = 20.0;
@@ -249,6 +253,15 @@ pub fn export_rows(e: &ExportSpeed) -> Vec<Row> {
     rows
 }
 
+/// A fresh worker's first scene with an empty template cache and with a filled one, the latter
+/// against its target.
+pub fn first_scene_rows(f: &FirstScene) -> Vec<Row> {
+    vec![
+        Row::new("first_scene_s.cold", None, f.cold_s, "s"),
+        Row::new("first_scene_s.warm", None, f.warm_s, "s").target("<=", FIRST_SCENE_TARGET_S),
+    ]
+}
+
 /// The sealed plugin call's median from criterion's estimates (`criterion_csv`), as a row
 /// against its target, when `cargo bench --bench plugin` has run.
 pub fn plugin_row(criterion: &str) -> Option<Row> {
@@ -258,20 +271,22 @@ pub fn plugin_row(criterion: &str) -> Option<Row> {
 
 /// One line per floor episode, for perf.md.
 fn floor_table(samples: &[FloorSample]) -> String {
-    let mut md = "\nThe engine floor, per episode (trial 0, in the perf process; physics µs per step in the episode / inside its engine calls / on the bare engine, render ms per frame in the episode / on the bare engine):\n\n| task | physics steps | renders | physics | render | episode s | floor s | episode / floor |\n|---|---|---|---|---|---|---|---|\n".to_string();
+    let mut md = "\nThe engine floor, per episode (trial 0, in the perf process; physics µs per step in the episode / inside its engine calls / on the bare engine, solver iterations per step in the episode / on the bare engine, render ms per frame in the episode / on the bare engine):\n\n| task | physics steps | renders | physics | solver iterations | render | episode s | floor s | episode / floor |\n|---|---|---|---|---|---|---|---|---|\n".to_string();
     for s in samples {
         let (h, f) = (&s.harness, &s.floor);
         let floor_s = f.physics_s + f.render_s;
         let (steps, frames) = (h.physics_steps.max(1) as f64, h.renders.max(1) as f64);
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {:.1} / {:.1} / {:.1} | {:.1} / {:.1} | {:.3} | {:.3} | {:.2} |",
+            "| {} | {} | {} | {:.1} / {:.1} / {:.1} | {:.1} / {:.1} | {:.1} / {:.1} | {:.3} | {:.3} | {:.2} |",
             s.task,
             h.physics_steps,
             h.renders,
             1e6 * h.physics_s / steps,
             1e6 * h.physics_in_engine_s / steps,
             1e6 * f.physics_s / steps,
+            h.solver_iterations as f64 / steps,
+            f.solver_iterations as f64 / steps,
             1e3 * h.render_s / frames,
             1e3 * f.render_s / frames,
             s.episode_s,
@@ -297,12 +312,33 @@ fn controller_cost(plan: &PerfPlan) -> Result<Vec<ControllerCost>> {
     measure_controller_cost(&plan.cfg, &plan.tasks, &ids).context("the controllers' cost")
 }
 
-/// The floor episodes of the plan's tasks; `None`, with a note, on an engine without a floor.
+/// The first scene of the floor's first task, on MuJoCo (whose scenes have templates); `None`
+/// on SAPIEN.
+fn first_scene(plan: &PerfPlan, exe: &Path, dir: &Path) -> Result<Option<FirstScene>> {
+    if plan.cfg.run.backend != crate::sim::Backend::Mujoco {
+        eprintln!("perf: no first-scene measurement: SAPIEN builds every scene afresh");
+        return Ok(None);
+    }
+    let Some(task) = floor_tasks(&planned(plan)).first().and_then(|id| plan.tasks.task(id)).map(|t| t.id.clone()) else {
+        return Ok(None);
+    };
+    eprintln!("perf: a fresh worker's first scene of {}, with an empty template cache and a filled one", task.as_str());
+    measure_first_scene(plan, exe, &task, dir).map(Some).context("the first-scene measurement")
+}
+
+/// The floor episodes of the plan's tasks, and the fold's when the plan has it (its rows apart,
+/// `cloth_cost.rs`; the summary is the floor tasks'); `None`, with a note, on an engine without
+/// a floor.
 fn engine_floor(plan: &PerfPlan) -> Result<Option<(Vec<FloorSample>, FloorSummary)>> {
-    let ids = floor_tasks(&planned(plan));
+    let planned = planned(plan);
+    let floor_ids = floor_tasks(&planned);
+    let ids = with_cloth(&floor_ids, &planned);
     eprintln!("perf: the engine floor on {}", ids.join(", "));
     match measure_floor(&plan.cfg, &plan.tasks, &ids) {
-        Ok(samples) => Ok(summarize_floor(&samples).map(|s| (samples, s))),
+        Ok(samples) => {
+            let floor_samples: Vec<FloorSample> = samples.iter().filter(|s| floor_ids.contains(&s.task)).cloned().collect();
+            Ok(summarize_floor(&floor_samples).map(|s| (samples, s)))
+        }
         Err(FloorError::Floor { source: source @ crate::sim::SimError::Unsupported { .. }, .. }) => {
             eprintln!("perf: no engine floor: {source}");
             Ok(None)
@@ -333,8 +369,8 @@ pub fn perf(
         // perf owns its run folders: a previous measurement is replaced.
         let _ = std::fs::remove_dir_all(&dir);
         let run_plan = RunPlan::new(cfg.clone(), resolved.clone(), tasks.clone(), dir.clone(), false)?;
-        let outcome = run(&run_plan, &RunOptions { jobs: jobs as usize, exe: exe.to_path_buf(), progress, executor: Executor::Local })
-            .with_context(|| format!("the perf run at --jobs {jobs}, {}", dir.display()))?;
+        let opts = RunOptions { jobs: jobs as usize, exe: exe.to_path_buf(), progress, executor: Executor::Local, worker_env: Vec::new() };
+        let outcome = run(&run_plan, &opts).with_context(|| format!("the perf run at --jobs {jobs}, {}", dir.display()))?;
         summarize(&run_plan, &outcome).with_context(|| format!("the perf run at --jobs {jobs}, {}", dir.display()))?;
         let records = read_episodes(&dir.join("episodes.jsonl"))?;
         eprintln!("perf: --jobs {jobs}: {} in {:.1} s", crate::spec::words::count(records.len() as u64, "episode"), outcome.wall_s);
@@ -347,8 +383,11 @@ pub fn perf(
     let speed = export(&out.join("export")).context("the perf export")?;
     eprintln!("perf: export at --jobs {}: {} clips in {:.1} s", speed.jobs, speed.clips, speed.wall_s);
     rows.extend(export_rows(&speed));
+    rows.extend(first_scene(plan, exe, &out.join("first-scene"))?.as_ref().map(first_scene_rows).unwrap_or_default());
     let floor = engine_floor(plan)?;
     rows.extend(floor.as_ref().map(|(_, f)| floor_rows(f)).unwrap_or_default());
+    let cloth = floor.as_ref().and_then(|(samples, _)| samples.iter().find(|s| s.task == CLOTH_TASK));
+    rows.extend(cloth.map(cloth_rows).unwrap_or_default());
     rows.extend(controller_cost_rows(&controller_cost(plan)?));
     rows.push(Row::new("load_avg_1m_before", None, load_before, "load"));
     rows.push(Row::new("load_avg_1m_after", None, load_1m(), "load"));
@@ -365,7 +404,7 @@ pub fn perf(
     }
     std::fs::write(out.join("perf.csv"), csv(&rows)).with_context(|| format!("writing {}", out.join("perf.csv").display()))?;
     let header = format!(
-        "# flowbench perf, {} on {}\n\n`flowbench perf --trials {}{} --jobs {}`: the oracle on MuJoCo. Stage times are wall ms per policy step (setup amortised), summed over the run's episodes; `other` is what no named stage covers. `overhead_over_engine` = other / (scene + render + physics); `harness_over_engine` counts cloud, reference, kabsch, ik and ruckig as harness too; `worker_busy_share` is the share of the workers' wall time spent inside episodes; `cores_used` = the workers' CPU time / wall time (what the shared machine gave the run). The engine floor: a few tasks' trial 0 run again in the perf process, then the bare engine (a Python loop over `mj_step`, the observation's render pass) on the same scene for the same physics steps and renders; `episode_over_floor` = the episodes' wall time / the floor's. The same tasks' trial 0 under the joint controller and the native OSC, in the perf process: `osc_over_joint_episode_s` = the OSC's episodes' wall time / the joint controller's. The machine's 1-minute load average was {:.1} before and {:.1} after (2 cores, shared).",
+        "# flowbench perf, {} on {}\n\n`flowbench perf --trials {}{} --jobs {}`: the oracle on MuJoCo. Stage times are wall ms per policy step (setup amortised), summed over the run's episodes; `other` is what no named stage covers. `overhead_over_engine` = other / (scene + render + physics); `harness_over_engine` counts cloud, reference, kabsch, ik and ruckig as harness too; `worker_busy_share` is the share of the workers' wall time spent inside episodes; `cores_used` = the workers' CPU time / wall time (what the shared machine gave the run). The engine floor: a few tasks' trial 0 run again in the perf process, then the bare engine (a Python loop over `mj_step`, the observation's render pass) on the same scene for the same physics steps and renders; `episode_over_floor` = the episodes' wall time / the floor's. The fold (`cloth_*`, when the run has it): its trial 0 beside its own floor in the same way, ms and solver iterations per physics step, and its wall time (`cloth_episode_s`). The same tasks' trial 0 under the joint controller and the native OSC, in the perf process: `osc_over_joint_episode_s` = the OSC's episodes' wall time / the joint controller's. `first_scene_s` is a fresh worker's first scene (trial 0 of the floor's first task, a worker of its own) with an empty scene-template cache and with the one that run filled, medians of three. The machine's 1-minute load average was {:.1} before and {:.1} after (2 cores, shared).",
         utc_timestamp(started),
         machine(),
         cfg.run.trials,
