@@ -16,22 +16,24 @@ use syn::visit::{self, Visit};
 /// new import across layers is a decision made here (both tested below).
 /// `run` and `report` are peers: the CLI calls one, then the other; `dataset` sits above both.
 pub const ALLOWED: &[(&str, &[&str])] = &[
+    ("child", &[]),
     ("spec", &[]),
     ("scene", &["spec"]),
     ("sim", &["scene"]),
     ("observe", &["spec", "sim"]),
-    ("flow", &["spec", "scene", "sim", "observe"]),
+    ("flow", &["child", "spec", "scene", "sim", "observe"]),
     ("policy", &["spec", "flow"]),
-    ("control", &["spec", "scene", "sim"]),
+    ("control", &["spec", "sim"]),
     ("judge", &["spec", "scene", "sim"]),
     ("video", &["spec", "sim"]),
+    ("grasp", &["spec", "scene", "sim", "control"]),
     ("config", &["spec", "scene", "sim", "observe", "flow", "policy", "control", "video"]),
     ("results", &["spec", "sim", "judge", "config"]),
-    ("run", &["spec", "scene", "sim", "observe", "flow", "policy", "control", "judge", "video", "config", "results"]),
+    ("run", &["child", "spec", "scene", "sim", "observe", "flow", "policy", "control", "judge", "video", "grasp", "config", "results"]),
     ("report", &["spec", "judge", "config", "results"]),
     // Making and scoring datasets uses the episode's parts (the scene, its observation, the
     // oracle's flow, the grasp) and the run's workers and progress.
-    ("dataset", &["spec", "scene", "sim", "observe", "flow", "control", "config", "results", "run"]),
+    ("dataset", &["child", "spec", "scene", "sim", "observe", "flow", "control", "grasp", "config", "results", "run"]),
 ];
 
 /// The longest a function may be without a `// long: <reason>` comment on the line above it.

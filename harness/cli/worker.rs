@@ -5,12 +5,9 @@ use clap::Args;
 
 use crate::flags::current_exe;
 
+/// No flags: the driver starts it tied to its own thread (`child::die_with_spawner`).
 #[derive(Args)]
-pub struct WorkerArgs {
-    /// The driver's process id: the worker ends when the driver does.
-    #[arg(long)]
-    driver_pid: u32,
-}
+pub struct WorkerArgs {}
 
 #[derive(Args)]
 pub struct SlotArgs {
@@ -20,19 +17,18 @@ pub struct SlotArgs {
 }
 
 /// Episodes over a stdin/stdout protocol, until the driver closes stdin or ends.
-pub fn worker_command(args: WorkerArgs) -> Result<()> {
+pub fn worker_command(_args: WorkerArgs) -> Result<()> {
     // Before any thread starts: glibc fixes its arena cap when a thread first needs one.
     flowbench::run::malloc::limit_arenas(flowbench::run::malloc::WORKER_ARENAS);
     // Then: nothing a plugin prints may reach the protocol.
     let mut proto = flowbench::run::worker::protect_stdout().context("setting up the worker's protocol")?;
-    flowbench::run::worker::die_with_parent(args.driver_pid);
     flowbench::run::worker::serve(std::io::stdin().lock(), &mut proto)?;
     Ok(())
 }
 
 /// A worker's supervisor inside a Ray task: jobs on stdin, records on stdout.
 pub fn slot_command(args: SlotArgs) -> Result<()> {
-    flowbench::run::worker::die_with_parent(args.parent_pid);
+    flowbench::child::die_with_parent(args.parent_pid);
     let mut out = std::io::stdout().lock();
     flowbench::run::slot::serve_slot(std::io::BufReader::new(std::io::stdin()), &mut out, current_exe()?)?;
     Ok(())

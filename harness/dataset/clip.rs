@@ -10,9 +10,9 @@ use nalgebra::{Isometry3, Point3};
 
 use super::schema::{Clip, PointClass};
 use crate::config::Config;
-use crate::control::grasp::{grasp_pose, search_configuration, GraspError};
 use crate::control::kinematics::Kinematics;
 use crate::flow::{FlowError, FlowInput, FlowPredictor, Oracle, Privileged};
+use crate::grasp::{grasp_pose, search_configuration, GraspError};
 use crate::observe::scan::{scan, ScanError, ScanOptions};
 use crate::observe::{Cloud, Intrinsics};
 use crate::run::episode::grasp_phase::set_initial_state;

@@ -16,10 +16,9 @@ use super::clip::{make_scene_clips, ClipError, ClipTimes, Embodiment, SceneReque
 use super::manifest::{ExportRequest, Manifest, SkippedClip, SplitSummary, SPLITS};
 use super::shard::{write_shard, ShardShape};
 use super::DatasetError;
+use crate::child::{describe_exit, die_with_spawner, relay_stderr};
 use crate::config::Config;
 use crate::control::kinematics::Kinematics;
-use crate::run::progress::{Progress, ProgressMode};
-use crate::run::supervisor::{relay_stderr, tail_text};
 use crate::spec::load::Tasks;
 use crate::spec::seed::export_seed;
 
@@ -249,15 +248,15 @@ fn one_worker(
     queue: &Mutex<VecDeque<usize>>,
     on_clips: &(dyn Fn(usize, &ClipTimes) + Sync),
 ) -> Result<(), DatasetError> {
-    let mut child = Command::new(exe)
-        .args(["export-worker".as_ref(), dir.as_os_str()])
+    // Tied to this thread, which waits for it: an export killed leaves no worker writing.
+    let mut child = die_with_spawner(Command::new(exe).args(["export-worker".as_ref(), dir.as_os_str()]))
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
         .map_err(|e| DatasetError::Worker { worker: k, message: format!("cannot start {}: {e}", exe.display()) })?;
     // Drained as it comes (a full stderr pipe would stall the worker); its tail names a failure.
-    let tail = relay_stderr(child.stderr.take().expect("piped"), String::new(), Progress::new(ProgressMode::Quiet, 0, 0));
+    let tail = relay_stderr(child.stderr.take().expect("piped"), |_| {});
     let mut stdin = child.stdin.take();
     hand_next(&mut stdin, queue);
     let stdout = child.stdout.take().expect("piped");
@@ -273,7 +272,7 @@ fn one_worker(
     if status.success() {
         return Ok(());
     }
-    Err(DatasetError::Worker { worker: k, message: format!("{} ({})", tail_text(&tail), crate::flow::exit::describe_exit(Some(status))) })
+    Err(DatasetError::Worker { worker: k, message: format!("{} ({})", tail.text(), describe_exit(Some(status))) })
 }
 
 /// The manifest's splits once every shard is done: the clips written and skipped.

@@ -7,7 +7,6 @@ pub mod accuracy;
 pub mod build;
 pub mod builtin;
 pub mod config;
-pub mod exit;
 pub mod frame;
 pub mod lift;
 pub mod noisy;

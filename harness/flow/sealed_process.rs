@@ -4,16 +4,15 @@
 
 use std::io::{self, Read, Write};
 use std::os::fd::{AsRawFd, RawFd};
-use std::os::unix::process::CommandExt;
 use std::path::Path;
 use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use serde::Serialize;
 
-use super::exit::describe_exit;
 use super::frame::{read_message, write_message, Array, ArrayHead, FrameError};
 use super::sealed::{parse_reply, Reply};
+use crate::child::{describe_exit, die_with_spawner};
 
 /// The thread-count variables a sealed plugin's process gets set to 1 (unless already set).
 const SINGLE_THREAD_VARS: [&str; 3] = ["OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"];
@@ -117,7 +116,6 @@ impl Live {
     /// `python` on `script`, its stdio piped, its stderr the worker's, killed past `memory_mb`
     /// resident while its parent waits on it.
     pub(super) fn spawn(python: &Path, script: &Path, memory_mb: u64) -> io::Result<Self> {
-        let parent = std::process::id();
         let mut cmd = Command::new(python);
         cmd.arg(script).stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::inherit());
         // One BLAS / OpenMP thread per plugin unless the user says otherwise: every worker has a
@@ -129,17 +127,8 @@ impl Live {
                 cmd.env(var, "1");
             }
         }
-        // SAFETY: only async-signal-safe calls between fork and exec. The kernel kills the child
-        // when the thread that spawned it ends (the worker's main thread: its whole life).
-        unsafe {
-            cmd.pre_exec(move || {
-                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL);
-                if libc::getppid() as u32 != parent {
-                    libc::_exit(1);
-                }
-                Ok(())
-            });
-        }
+        // Killed when the thread that spawned it ends: the worker's main thread, its whole life.
+        die_with_spawner(&mut cmd);
         let mut process = cmd.spawn()?;
         let (to, from) = (process.stdin.take().expect("piped"), process.stdout.take().expect("piped"));
         // SAFETY: fcntl on the parent's end of a pipe this process owns.

@@ -7,14 +7,13 @@
 use std::collections::BTreeSet;
 use std::ffi::OsString;
 use std::io::{BufRead, BufReader, Write};
-use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::mpsc::Sender;
 
 use super::protocol::{line, Reply};
-use super::supervisor::{relay_stderr, tail_text, Event, JobSource, WorkerContext, WorkerStats};
-use crate::flow::exit::describe_exit;
+use super::supervisor::{Event, JobSource, WorkerContext, WorkerStats};
+use crate::child::{describe_exit, die_with_spawner, relay_stderr};
 use crate::sim::python::{project_root, venv_dir};
 
 /// Why the Ray driver could not run the episodes.
@@ -72,15 +71,10 @@ fn run_driver(
     cmd.stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::piped());
     // The driver ends with this process, and Ray ends its job's tasks with the driver: no
     // orphaned episodes run on after a `kill -9`.
-    // SAFETY: prctl is async-signal-safe, as pre_exec requires.
-    unsafe {
-        cmd.pre_exec(|| {
-            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL);
-            Ok(())
-        });
-    }
+    die_with_spawner(&mut cmd);
     let mut child = cmd.spawn().map_err(|error| RayError::Spawn { python: python.clone(), error })?;
-    let tail = relay_stderr(child.stderr.take().expect("piped"), "[ray]".into(), ctx.progress.clone());
+    let progress = ctx.progress.clone();
+    let tail = relay_stderr(child.stderr.take().expect("piped"), move |l| progress.println(&format!("[ray] {l}")));
     let mut input = line(&ctx.hello());
     let mut sent = 0;
     while let Some(job) = jobs.next_job() {
@@ -120,7 +114,7 @@ fn run_driver(
     match status {
         Some(s) if s.success() && answered.len() == sent => Ok(()),
         Some(s) if s.success() => Err(RayError::Unanswered { answered: answered.len(), sent }),
-        _ => Err(RayError::Died { exit: describe_exit(status), stderr: tail_text(&tail) }),
+        _ => Err(RayError::Died { exit: describe_exit(status), stderr: tail.text() }),
     }
 }
 

@@ -5,22 +5,19 @@
 //! and the run goes on.
 
 use std::collections::{BTreeMap, VecDeque};
-use std::io::{BufRead, BufReader, Read, Write};
+use std::io::{BufRead, BufReader, Write};
 use std::path::PathBuf;
 use std::process::{Child, ChildStdin, Command, ExitStatus, Stdio};
 use std::sync::mpsc::{channel, Receiver, RecvTimeoutError, Sender};
-use std::sync::{Arc, Mutex};
+use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use super::progress::Progress;
 use super::protocol::{line, Hello, Job, Reply};
-use crate::flow::exit::describe_exit;
+use crate::child::{describe_exit, die_with_spawner, relay_stderr, StderrTail};
 use crate::judge::failure::FailureLabel;
 use crate::results::memory::Memory;
 use crate::results::record::{EpisodeRecord, StepFlow};
-
-/// Lines of a worker's stderr kept for the message when it dies before it is ready.
-const STDERR_TAIL: usize = 20;
 
 /// What every worker of a run shares.
 pub struct WorkerContext {
@@ -179,7 +176,7 @@ struct WorkerProcess {
     child: Child,
     stdin: ChildStdin,
     replies: Receiver<FromWorker>,
-    stderr_tail: Arc<Mutex<VecDeque<String>>>,
+    stderr_tail: StderrTail,
 }
 
 /// How one job ended, seen from the supervisor.
@@ -194,36 +191,10 @@ enum Answer {
     Hung,
 }
 
-/// Shows a child's stderr in the run's log, each line after `prefix`, and keeps its last lines
-/// for the message when the child dies.
-pub fn relay_stderr(stderr: impl Read + Send + 'static, prefix: String, progress: Progress) -> Arc<Mutex<VecDeque<String>>> {
-    let tail = Arc::new(Mutex::new(VecDeque::new()));
-    let kept = tail.clone();
-    std::thread::spawn(move || {
-        for l in BufReader::new(stderr).lines() {
-            let Ok(l) = l else { break };
-            progress.println(&format!("{prefix} {l}"));
-            let mut t = kept.lock().expect("the tail lock");
-            t.push_back(l);
-            if t.len() > STDERR_TAIL {
-                t.pop_front();
-            }
-        }
-    });
-    tail
-}
-
-/// The kept lines of [`relay_stderr`], in one line.
-pub fn tail_text(tail: &Mutex<VecDeque<String>>) -> String {
-    // The stderr reader may still be draining a dying process's last lines.
-    std::thread::sleep(Duration::from_millis(50));
-    tail.lock().expect("the tail lock").iter().cloned().collect::<Vec<_>>().join(" | ")
-}
-
 impl WorkerProcess {
     fn spawn(ctx: &WorkerContext, slot: usize) -> Result<Self, WorkerError> {
-        let mut child = Command::new(&ctx.exe)
-            .args(["worker", "--driver-pid", &std::process::id().to_string()])
+        // The worker lives as long as this slot's thread wants it, and dies with it.
+        let mut child = die_with_spawner(Command::new(&ctx.exe).arg("worker"))
             .envs(ctx.env.iter().map(|(k, v)| (k, v)))
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
@@ -247,7 +218,8 @@ impl WorkerProcess {
             }
             let _ = tx.send(FromWorker::Closed);
         });
-        let stderr_tail = relay_stderr(stderr, format!("[worker {slot}]"), ctx.progress.clone());
+        let progress = ctx.progress.clone();
+        let stderr_tail = relay_stderr(stderr, move |l| progress.println(&format!("[worker {slot}] {l}")));
         Ok(Self { child, stdin, replies, stderr_tail })
     }
 
@@ -275,7 +247,7 @@ impl WorkerProcess {
     }
 
     fn tail(&self) -> String {
-        tail_text(&self.stderr_tail)
+        self.stderr_tail.text()
     }
 
     /// Starts a worker and waits for it to be ready: its model's name and package versions.

@@ -65,18 +65,6 @@ pub fn protect_stdout() -> std::io::Result<File> {
     }
 }
 
-/// Ends this process when its driver (`parent`) dies, even by `kill -9`: no orphan keeps
-/// running episodes nobody records.
-pub fn die_with_parent(parent: u32) {
-    // SAFETY: prctl and getppid have no memory effects.
-    unsafe {
-        libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL);
-        if libc::getppid() as u32 != parent {
-            libc::_exit(1);
-        }
-    }
-}
-
 /// What a worker holds for its whole life.
 struct Held {
     cfg: Config,

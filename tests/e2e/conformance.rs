@@ -6,8 +6,8 @@
 use std::collections::HashSet;
 
 use flowbench::control::configured::controller_for;
-use flowbench::control::grasp::execute_grasp;
 use flowbench::control::kinematics::pose_error;
+use flowbench::grasp::execute_grasp;
 use flowbench::run::episode::grasp_phase::plan_grasp;
 use flowbench::run::episode::observe::observe_scene;
 use flowbench::scene::build_trial;

@@ -2,9 +2,9 @@
 //! every joint limit is the same number, and the same torque-controlled robot motion moves an
 //! articulated part by the same amount in both.
 
-use flowbench::control::grasp::{execute_grasp, grasp_pose, ideal_tcp_path, steps_to_goal};
 use flowbench::control::tracking::{follow, hold};
 use flowbench::control::trajectory::Segment;
+use flowbench::grasp::{execute_grasp, grasp_pose, ideal_tcp_path, steps_to_follow};
 use flowbench::run::episode::grasp_phase::plan_grasp;
 use flowbench::scene::desc::{Body, JointKind};
 use flowbench::scene::{build_trial, Part, TrialScene};
@@ -203,7 +203,7 @@ fn every_joint_carries_its_own_armature_damping_and_friction_in_both_engines() {
 
 /// The joint waypoints of the task's ideal motion from the grasp, solved once (on MuJoCo's state),
 /// as rest-to-rest Ruckig segments: the motion both engines then track with the same controller.
-fn planned_motion(id: &str, t: &TrialScene) -> (flowbench::control::grasp::GraspPlan, Vec<Segment>) {
+fn planned_motion(id: &str, t: &TrialScene) -> (flowbench::grasp::GraspPlan, Vec<Segment>) {
     let cfg = config();
     let task = tasks().task(id).unwrap();
     let kin = kinematics();
@@ -213,7 +213,7 @@ fn planned_motion(id: &str, t: &TrialScene) -> (flowbench::control::grasp::Grasp
     let start = record_start(mj.as_ref(), t).unwrap();
     let state = part_state(mj.as_ref(), t, &start).unwrap();
     let target = grasp_pose(mj.as_ref(), &t.grasp).unwrap();
-    let path = ideal_tcp_path(&target, &task.motion, task.action, &state, steps_to_goal(task, cfg.policy.plan_step));
+    let path = ideal_tcp_path(&target, &task.motion, task.action, &state, steps_to_follow(task, cfg.policy.plan_step));
     // The search may have chosen the grasp turned half a turn about the approach axis (a parallel
     // gripper is symmetric): follow the path in the orientation the start configuration has.
     let half_turn = nalgebra::Isometry3::rotation(Vector3::z() * std::f64::consts::PI);
@@ -239,7 +239,7 @@ fn planned_motion(id: &str, t: &TrialScene) -> (flowbench::control::grasp::Grasp
 }
 
 /// Places the trial's initial state and the grasp, then tracks the segments for `DRIVE_S`.
-fn drive(engine: &mut dyn Engine, t: &TrialScene, plan: &flowbench::control::grasp::GraspPlan, segs: &[Segment]) -> f64 {
+fn drive(engine: &mut dyn Engine, t: &TrialScene, plan: &flowbench::grasp::GraspPlan, segs: &[Segment]) -> f64 {
     let cfg = config();
     if let Some((joint, q)) = &t.initial.joint {
         engine.set_joint(joint, *q).unwrap();

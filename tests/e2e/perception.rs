@@ -7,8 +7,8 @@
 use std::collections::HashSet;
 
 use flowbench::config::{load_config, Config};
-use flowbench::control::grasp::execute_grasp;
 use flowbench::flow::builtin::Oracle;
+use flowbench::grasp::execute_grasp;
 use flowbench::judge::failure::FailureLabel;
 use flowbench::observe::query::draw_anchor;
 use flowbench::run::episode::grasp_phase::plan_grasp;

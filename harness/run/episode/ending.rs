@@ -4,8 +4,8 @@
 //! ending its label says (`StepError::ending`).
 
 use crate::control::controller::ControlError;
-use crate::control::grasp::GraspError;
 use crate::flow::FlowError;
+use crate::grasp::GraspError;
 use crate::judge::criteria::JudgeError;
 use crate::judge::failure::FailureLabel;
 use crate::sim::SimError;

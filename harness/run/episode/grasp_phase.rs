@@ -10,8 +10,8 @@ use super::EpisodeSpec;
 use crate::config::Config;
 use crate::control::configured::controller_for;
 use crate::control::controller::Controller;
-use crate::control::grasp::{execute_grasp, grasp_pose, ideal_tcp_path, search_configuration, steps_to_goal, GraspError, GraspPlan};
 use crate::control::kinematics::Kinematics;
+use crate::grasp::{execute_grasp, grasp_pose, ideal_tcp_path, search_configuration, steps_to_follow, GraspError, GraspPlan};
 use crate::judge::failure::FailureLabel;
 use crate::judge::grasp_phase::grasp_disturbance;
 use crate::judge::state::ReleaseState;
@@ -57,7 +57,7 @@ pub fn plan_grasp(
     let start = record_start(engine, trial)?;
     let target = grasp_pose(engine, &trial.grasp)?;
     let state = part_state(engine, trial, &start)?;
-    let path = ideal_tcp_path(&target, &task.motion, task.action, &state, steps_to_goal(task, cfg.policy.plan_step));
+    let path = ideal_tcp_path(&target, &task.motion, task.action, &state, steps_to_follow(task, cfg.policy.plan_step));
     // The camera's position, for the search's occlusion term.
     let eye = Point3::from(trial.desc.camera.pose_optical.translation.vector);
     let plan = search_configuration(kin, &path, &cfg.control, Some(&eye), &mut rng.fork("grasp-ik"))?;

@@ -4,7 +4,7 @@
 //! hold is checked: an object that left the hand earlier was dropped, wherever it landed.
 
 use crate::control::controller::Controller;
-use crate::control::grasp::grasp_pose;
+use crate::grasp::grasp_pose;
 use crate::scene::{Fingers, Part, TrialScene};
 use crate::sim::measure::{bottom_z, cloth_centroid};
 use crate::sim::{Engine, SimError};

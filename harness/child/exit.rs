@@ -1,6 +1,4 @@
-//! A child process's end in words, for the records and messages of the processes the harness
-//! starts: a sealed plugin's process (`flow::sealed`) and the run's workers and Ray driver
-//! (`run::supervisor`, `run::ray`). It lives in the lower of those layers so that both use it.
+//! A child process's end in words, for the records and messages that name it.
 
 use std::os::unix::process::ExitStatusExt;
 use std::process::ExitStatus;

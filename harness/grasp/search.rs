@@ -1,48 +1,13 @@
-//! The scripted grasp phase, standing in for the paper's manual arm positioning: choose an arm
-//! configuration at the grasp pose (privileged state), place the arm there and close the fingers.
-//! It must not do the task; the episode records how much the task measure moved during it.
+//! The search for the arm's start configuration at the grasp pose, and the score that ranks the
+//! configurations it finds.
 
 use nalgebra::{Isometry3, Point3};
 
-use super::controller::steps_for;
-use super::kinematics::{Kinematics, KinematicsError};
-use super::tracking::hold;
+use super::sight::{sight_clearance, Sight, SKELETON};
+use super::GraspError;
 use crate::control::config::{ConfigSearch, ControlConfig};
-use crate::scene::motion::{ideal_increments, PartState};
-use crate::scene::{Grasp, Part, TrialScene};
-use crate::sim::{Engine, SimError};
+use crate::control::kinematics::Kinematics;
 use crate::spec::seed::SeedRng;
-use crate::spec::task::{Action, Criterion, Motion, TaskSpec};
-
-/// How long the grasp phase runs, from placing the arm to the loop's start.
-const GRASP_SETTLE_S: f64 = 0.6;
-/// At most this many flow steps of ideal motion are checked for reachability.
-const MAX_PATH_STEPS: usize = 60;
-
-/// How many flow steps of ideal motion the arm must be able to follow: up to the success
-/// threshold plus one policy step of overshoot for the unbounded motions (lifting, pushing,
-/// opening towards a far limit); bounded motions (closing, sliding, lowering, folding) end by
-/// themselves.
-pub fn steps_to_goal(task: &TaskSpec, plan_step: usize) -> usize {
-    let n = match (&task.success, &task.motion) {
-        (Criterion::Lifted { min_m }, Motion::Lift { step_m }) | (Criterion::Pushed { min_m }, Motion::Push { step_m }) => {
-            (min_m / step_m).ceil() as usize
-        }
-        (Criterion::RevoluteOpen { min_deg }, Motion::Rotate { step_deg }) => (min_deg / step_deg).ceil() as usize,
-        _ => return MAX_PATH_STEPS,
-    };
-    (n + plan_step).min(MAX_PATH_STEPS)
-}
-
-#[derive(Debug, thiserror::Error)]
-pub enum GraspError {
-    #[error(transparent)]
-    Sim(#[from] SimError),
-    #[error(transparent)]
-    Kinematics(#[from] KinematicsError),
-    #[error("no IK solution at the grasp pose from {seeds} seeds (best {pos_mm:.1} mm, {rot_deg:.1}°)")]
-    Unreachable { seeds: u32, pos_mm: f64, rot_deg: f64 },
-}
 
 /// The chosen start configuration and what the search found.
 #[derive(Debug, Clone, PartialEq)]
@@ -60,75 +25,12 @@ pub struct GraspPlan {
     pub seeds_tried: u32,
 }
 
-/// The TCP pose the grasp asks for, from the engine's current state of the grasped body.
-pub fn grasp_pose(engine: &dyn Engine, grasp: &Grasp) -> Result<Isometry3<f64>, SimError> {
-    let body = engine.body_pose(&grasp.body)?;
-    Ok(if grasp.position_only {
-        Isometry3::from_parts((body.translation.vector + grasp.tcp_in_body.translation.vector).into(), grasp.tcp_in_body.rotation)
-    } else {
-        body * grasp.tcp_in_body
-    })
-}
-
-/// TCP poses along the ideal motion, starting at `start_tcp` (X_{k+1} = T_k · X_k), for at most
-/// `steps` flow steps.
-pub fn ideal_tcp_path(start_tcp: &Isometry3<f64>, motion: &Motion, action: Action, state: &PartState, steps: usize) -> Vec<Isometry3<f64>> {
-    let mut path = vec![*start_tcp];
-    let mut x = *start_tcp;
-    for t in ideal_increments(motion, action, state, steps) {
-        if t.translation.vector.norm() < 1e-6 && t.rotation.angle() < 1e-6 {
-            break;
-        }
-        x = t * x;
-        path.push(x);
-    }
-    path
-}
-
-/// The arm's skeleton for the occlusion score: shoulder, elbow, wrist and flange link origins,
-/// then the TCP (robosuite's Panda frame names, the same in Pinocchio).
-const SKELETON: [&str; 6] = ["robot0_link3", "robot0_link4", "robot0_link5", "robot0_link6", "robot0_link7", "gripper0_eef"];
-/// The last part of the line of sight, next to the TCP, is always behind the hand; the score
-/// looks at the rest of it (the hand itself is the same in every configuration).
-const SIGHT_SKIP_M: f64 = 0.15;
 /// Clearance beyond this is enough: about a link's radius (≈ 7 cm) plus the half-width of the
 /// view cone onto the 10 cm query ball at that distance. Above it, the joint margin decides.
 const CLEARANCE_ENOUGH_M: f64 = 0.15;
 /// Joint margin (rad) traded against clearance (m) once both are scored: 0.5 rad ≈ 5 cm.
 const MARGIN_WEIGHT: f64 = 0.1;
 const MARGIN_CAP: f64 = 0.5;
-
-fn point_segment_distance(p: &Point3<f64>, a: &Point3<f64>, b: &Point3<f64>) -> f64 {
-    let ab = b - a;
-    let t = ((p - a).dot(&ab) / ab.norm_squared().max(1e-12)).clamp(0.0, 1.0);
-    (p - (a + ab * t)).norm()
-}
-
-/// The camera's position and the Pinocchio ids of the `SKELETON` frames, for `sight_clearance`.
-struct Sight<'a> {
-    eye: &'a Point3<f64>,
-    skeleton: Vec<usize>,
-}
-
-/// How far the arm's skeleton (without the hand) stays from the camera's line of sight to the
-/// TCP, sampled along each link: the paper's camera stands behind the robot, and an elbow or a
-/// forearm in that line hides the gripper's surroundings, which are the flow model's query points.
-fn sight_clearance(kin: &Kinematics, q: &[f64; 7], sight: &Sight<'_>) -> Result<f64, KinematicsError> {
-    let eye = sight.eye;
-    let pts = kin.frame_positions(q, &sight.skeleton)?;
-    let tcp = pts[pts.len() - 1];
-    let dir = (eye - tcp).try_normalize(1e-9).unwrap_or_else(nalgebra::Vector3::z);
-    let near = tcp + dir * SIGHT_SKIP_M;
-    let mut best = f64::INFINITY;
-    // The links up to the flange (link7); the hand below it is fixed relative to the TCP.
-    for w in pts[..pts.len() - 1].windows(2) {
-        for i in 0..=10 {
-            let p = w[0] + (w[1] - w[0]) * (f64::from(i) / 10.0);
-            best = best.min(point_segment_distance(&p, &near, eye));
-        }
-    }
-    Ok(best)
-}
 
 /// Whether `ideal_path` should draw seeds beyond `control.grasp.seeds`: only while the best plan
 /// so far is infeasible or lets the arm into the camera's line of sight to the gripper (with the
@@ -277,67 +179,6 @@ pub fn search_configuration(
         }
         None => Err(GraspError::Unreachable { seeds: tried, pos_mm: closest.0 * 1000.0, rot_deg: closest.1 }),
     }
-}
-
-/// What the grasp phase holds while the fingers close, so that closing them neither does nor
-/// undoes the task: as a person hands an object over, or steadies a door, until the grip is made.
-enum Hold<'a> {
-    /// An in-hand object's weight is carried; contacts still move it, so it centres between the
-    /// pads. Without this the held car fell free until the grip caught it, 1.0–1.4 cm on SAPIEN.
-    Weight(&'a str),
-    /// An object on the table stays where it is (re-placed, at rest, after every step).
-    Pose(&'a str, Isometry3<f64>),
-    /// A part's joint stays at its coordinate, so fingers hitting the handle cannot swing it.
-    Joint(&'a str, f64),
-    /// The cloth: the assisted grasp attaches it where it lies.
-    Nothing,
-}
-
-/// How long the fingers get to close on the held object and reach their force.
-const CLOSE_S: f64 = 0.3;
-/// How long everything then settles with the object let go, before the loop starts.
-const SETTLE_S: f64 = GRASP_SETTLE_S - CLOSE_S;
-
-/// Places the arm at `plan.q`, sets the fingers as the grasp asks, holds the task object while
-/// they close (`Hold`), then lets it go and lets everything settle with the arm holding still.
-/// `in_hand` objects are put between the fingers first (putdown starts with the object held).
-pub fn execute_grasp(
-    engine: &mut dyn Engine,
-    trial: &TrialScene,
-    plan: &GraspPlan,
-    in_hand_object: Option<(&str, Isometry3<f64>)>,
-    cfg: &ControlConfig,
-) -> Result<(), SimError> {
-    engine.set_arm(&plan.q)?;
-    if let Some((body, pose)) = in_hand_object {
-        engine.set_free_pose(body, &pose)?;
-    }
-    engine.set_fingers(Some(trial.grasp.start_opening_m), trial.grasp.fingers)?;
-    if !trial.grasp.attach.is_empty() {
-        engine.set_attached(&trial.grasp.attach, true)?;
-    }
-    let held = match (&trial.part, in_hand_object) {
-        (Part::Free { .. }, Some((body, _))) => Hold::Weight(body),
-        (Part::Free { body, .. }, None) => Hold::Pose(body, engine.body_pose(body)?),
-        (Part::Revolute { joint, .. } | Part::Prismatic { joint, .. }, _) => Hold::Joint(joint, engine.joint_q(joint)?),
-        (Part::Cloth { .. }, _) => Hold::Nothing,
-    };
-    if let Hold::Weight(body) = held {
-        engine.set_weightless(body, true)?;
-    }
-    let dt = engine.physics_dt();
-    for _ in 0..steps_for(engine, CLOSE_S) {
-        hold(engine, &plan.q, dt, cfg)?;
-        match held {
-            Hold::Pose(body, pose) => engine.set_free_pose(body, &pose)?,
-            Hold::Joint(joint, q) => engine.set_joint(joint, q)?,
-            Hold::Weight(_) | Hold::Nothing => {}
-        }
-    }
-    if let Hold::Weight(body) = held {
-        engine.set_weightless(body, false)?;
-    }
-    hold(engine, &plan.q, SETTLE_S, cfg)
 }
 
 #[cfg(test)]
