@@ -10,7 +10,7 @@ MESA_VERSION := 25.0.7-2~bpo12+1
 BACKPORTS_SOURCES := /etc/apt/sources.list.d/flowbench-bookworm-backports.sources
 export PYO3_PYTHON := $(shell command -v $(PYTHON))
 
-.PHONY: setup apt venv own-venv lint-venv build build-tests install bench perf perf-batching soak test test-unit test-e2e test-models test-python lint-python fuzz gate leaderboard docs dataset dataset-closed-loop train-venv train data-scale-train data-scale ablation sim-vs-real controllers clean-venv
+.PHONY: setup apt venv own-venv lint-venv build build-tests install bench perf perf-batching soak test test-unit test-e2e test-models test-python lint-python lint-rust fuzz gate leaderboard docs dataset dataset-closed-loop train-venv train data-scale-train data-scale ablation sim-vs-real controllers clean-venv
 
 setup: apt venv build
 
@@ -135,6 +135,7 @@ test-unit: build-tests venv train-venv
 	$(MAKE) test-models
 	$(MAKE) test-python
 	$(MAKE) lint-python
+	$(MAKE) lint-rust
 
 test-e2e: build-tests venv own-venv
 	CARGO="$(CARGO)" setup/test-e2e.sh "$(E2E_SECOND)" "$(E2E_THIRD)"
@@ -162,6 +163,12 @@ test-python: venv
 # ruff on every Python file of the checkout, with ruff.toml's rules (docs/testing.md, "Python").
 lint-python: lint-venv
 	$(LINT_VENV)/bin/ruff check .
+
+# Clippy on every target with its warnings as errors, and rustfmt's check (rustfmt.toml). Clippy
+# checks the dependencies once into target/ (about a minute of a fresh clone's CPU).
+lint-rust:
+	$(CARGO) clippy --release --locked --all-targets -- -D warnings
+	$(CARGO) fmt --all -- --check
 
 # The regression gate as a user's CI runs it: sweeps/ci-gate.yaml (the oracle on the committed
 # ci-gate baseline's tasks, trials and seed), then `gate` on its one point (exit 1 on a

@@ -265,11 +265,8 @@ impl Kinematics {
 
     /// A uniformly random configuration within the limits.
     pub fn random_q(&self, rng: &mut SeedRng) -> [f64; 7] {
-        let mut q = [0.0; 7];
-        for i in 0..7 {
-            q[i] = rng.range(self.lower[i], self.upper[i]);
-        }
-        q
+        // from_fn calls in index order, so the draws are those of a loop over the joints.
+        std::array::from_fn(|i| rng.range(self.lower[i], self.upper[i]))
     }
 
     /// The smallest distance of any joint to its limit.

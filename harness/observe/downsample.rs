@@ -35,8 +35,8 @@ pub fn voxel_downsample(cloud: &Cloud, voxel: f64) -> Cloud {
         labels.clear();
         for &(_, i) in run {
             sum += cloud.points[i].coords;
-            for k in 0..3 {
-                color[k] += f64::from(cloud.colors[i][k]);
+            for (sum, &c) in color.iter_mut().zip(&cloud.colors[i]) {
+                *sum += f64::from(c);
             }
             let l = cloud.labels[i];
             match labels.iter_mut().find(|(x, _)| *x == l) {
@@ -343,13 +343,15 @@ mod tests {
     /// The straightforward versions: a map per voxel, and FPS on the points themselves.
     fn reference_voxel(cloud: &Cloud, voxel: f64) -> Cloud {
         use std::collections::BTreeMap;
-        let mut grid: BTreeMap<(i64, i64, i64), (Vector3<f64>, [f64; 3], usize, BTreeMap<i32, usize>)> = BTreeMap::new();
+        // A voxel's sums: positions, colours, points, and points by label.
+        type Voxel = (Vector3<f64>, [f64; 3], usize, BTreeMap<i32, usize>);
+        let mut grid: BTreeMap<(i64, i64, i64), Voxel> = BTreeMap::new();
         for ((p, c), &l) in cloud.points.iter().zip(&cloud.colors).zip(&cloud.labels) {
             let key = ((p.x / voxel).floor() as i64, (p.y / voxel).floor() as i64, (p.z / voxel).floor() as i64);
             let v = grid.entry(key).or_insert_with(|| (Vector3::zeros(), [0.0; 3], 0, BTreeMap::new()));
             v.0 += p.coords;
-            for k in 0..3 {
-                v.1[k] += f64::from(c[k]);
+            for (sum, &ck) in v.1.iter_mut().zip(c) {
+                *sum += f64::from(ck);
             }
             v.2 += 1;
             *v.3.entry(l).or_insert(0) += 1;
@@ -399,7 +401,7 @@ mod tests {
                 pts.push([i as f64 * 0.01, j as f64 * 0.01, 0.5 + 0.002 * ((i * j) % 7) as f64]);
             }
         }
-        pts.extend_from_slice(&pts[..50].to_vec());
+        pts.extend_from_within(..50);
         let grid = cloud_of(&pts, &vec![0; pts.len()]);
         for cap in [1, 2, 100, 1000, grid.len() - 1] {
             assert_eq!(

@@ -494,7 +494,10 @@ mod tests {
         let mut b = a.clone();
         b.measure = Some(0.18 + 3e-9);
         let exact = Tolerance { rel: 0.0 };
-        assert_eq!(classes(&compare_episodes(&[a.clone()], &[b.clone()], &exact)[0].verdict), [("measure", FieldClass::BeyondTolerance)]);
+        assert_eq!(
+            classes(&compare_episodes(std::slice::from_ref(&a), std::slice::from_ref(&b), &exact)[0].verdict),
+            [("measure", FieldClass::BeyondTolerance)]
+        );
         assert_eq!(classes(&one(a, b).verdict), [("measure", FieldClass::WithinTolerance)]);
         assert_eq!(
             Tolerance::default().describe(),

@@ -180,7 +180,7 @@ impl Store {
         }
         let lock = lock(dir)?;
         let ep_path = dir.join("episodes.jsonl");
-        let torn = OpenOptions::new().create(true).read(true).write(true).open(&ep_path).map_err(write_err(&ep_path))?;
+        let torn = OpenOptions::new().create(true).truncate(false).read(true).write(true).open(&ep_path).map_err(write_err(&ep_path))?;
         cut_torn_tail(&torn).map_err(write_err(&ep_path))?;
         drop(torn);
         let rerun = match rerun {

@@ -142,7 +142,8 @@ mod tests {
         let id: SceneId = serde_json::from_str("\"office\"").unwrap();
         assert_eq!(serde_json::to_string(&id).unwrap(), "\"office\"");
         let owned = String::from("office");
-        assert!(id == "office" && id == *"office" && id == owned && owned == id);
+        assert!(id == "office" && id == *"office" && id == owned);
+        assert!(owned == id, "and the other way round");
         assert_eq!(format!("[{id:<8}]"), "[office  ]", "padded as a string is");
         let e = serde_json::from_str::<TaskId>("\"Safe_Open\"").unwrap_err().to_string();
         assert!(e.contains("`Safe_Open` is not a valid id"), "{e}");

@@ -16,7 +16,7 @@ fn worlds_alive(py: Python<'_>) -> PyResult<usize> {
     let objects = py.import("gc")?.call_method0("get_objects")?;
     let mut n = 0;
     for o in objects.try_iter()? {
-        if o?.get_type().name()?.to_string() == "World" {
+        if o?.get_type().name()? == "World" {
             n += 1;
         }
     }
