@@ -145,3 +145,24 @@ video:
     position_m: [1.25, -0.8, 0.75]
     look_at_m: [0.45, 0.05, 0.25]
     fovy_deg: 45
+sim:
+  # MuJoCo's options in a scene with a cloth (clothes-fold: 363 cloth DoFs, 320 edge constraints);
+  # the rigid scenes keep robosuite's (Newton, 2 ms) whatever these say, and SAPIEN has no cloth.
+  # Recorded in config.json only when they differ from these defaults, the step every committed
+  # fold ran with. docs/perf.md ("The cloth's physics step") measures the others side by side.
+  cloth:
+    # cg, newton or pgs, with its iteration cap and tolerance, and the line search's.
+    solver: cg
+    iterations: 100
+    tolerance: 1.0e-8
+    ls_iterations: 50
+    ls_tolerance: 0.01
+    # elliptic or pyramidal friction cones; impratio (>= 1) is elliptic cones' friction-to-normal
+    # impedance ratio (robosuite's world: 20).
+    cone: elliptic
+    impratio: 20
+    # MuJoCo's noslip pass after the solve (0: none), and warm starts from the last step's forces.
+    noslip_iterations: 0
+    warmstart: true
+    # The physics step of a cloth scene (at most 0.01 s); the controller runs at every step.
+    timestep_s: 0.002

@@ -18,7 +18,7 @@ use syn::visit::{self, Visit};
 pub const ALLOWED: &[(&str, &[&str])] = &[
     ("spec", &[]),
     ("scene", &["spec"]),
-    ("sim", &["scene"]),
+    ("sim", &["spec", "scene"]),
     ("observe", &["spec", "sim"]),
     ("flow", &["spec", "scene", "sim", "observe"]),
     ("policy", &["spec", "flow"]),

@@ -12,6 +12,7 @@ use super::tree::{locate_in_tree, merge, read_yaml_value, split_field, touches};
 use super::{Config, TASK_DEFINITIONS_KEY};
 use crate::control::config::ControllerKind;
 use crate::flow::config::FlowConfig;
+use crate::sim::config::SimConfig;
 use crate::sim::python::project_root;
 use crate::spec::field::FieldError;
 use crate::spec::load::{SpecError, Tasks};
@@ -96,8 +97,15 @@ pub fn without_flow_execution_keys(tree: &mut Value) {
 /// Takes out of a resolved tree the knobs its run cannot read: `control.osc` unless the native
 /// OSC runs. Its gains change no other controller's episode, and every config recorded before the
 /// knob existed (every committed result's) keeps its hash and still reproduces. So are the `flow`
-/// knobs of how a faulty model is borne ([`FlowConfig::DEFAULT_KNOBS`]) when at their default.
+/// knobs of how a faulty model is borne ([`FlowConfig::DEFAULT_KNOBS`]) and the engines' `sim`
+/// knobs when at their default.
 pub fn without_unused_knobs(tree: &mut Value) {
+    let default_sim = serde_json::to_value(SimConfig::default()).expect("the sim knobs serialize");
+    if let Some(top) = tree.as_object_mut() {
+        if top.get("sim") == Some(&default_sim) {
+            top.remove("sim");
+        }
+    }
     if let Some(flow) = tree.get_mut("flow").and_then(Value::as_object_mut) {
         for (key, default) in FlowConfig::DEFAULT_KNOBS {
             if flow.get(key).and_then(Value::as_f64) == Some(default) {
@@ -262,6 +270,7 @@ mod tests {
     use super::*;
     use crate::config::{config_diff, config_hash, sha256_hex, without_task_definitions, TASK_DEFINITIONS_KEY};
     use crate::control::config::ControllerKind;
+    use crate::sim::config::Solver;
 
     fn root() -> PathBuf {
         PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -500,6 +509,47 @@ mod tests {
         // A recorded osc run's config reads back with its gains as it wrote them.
         let (_, again) = load_config(&temp_file("osc-run", &osc.to_string()), None, &[]).unwrap();
         assert_eq!(config_diff(&osc["control"], &again["control"]), Vec::<String>::new());
+    }
+
+    #[test]
+    fn the_cloth_step_is_recorded_only_away_from_its_default() {
+        let (c, v) = load_config(&base(), None, &[]).unwrap();
+        assert_eq!(c.sim, SimConfig::default(), "flowbench.yaml's cloth step is the default");
+        assert!(v.get("sim").is_none(), "a run at the default records no sim knobs: {v}");
+        // Every committed run recorded before the knob keeps its hash: the MuJoCo oracle's.
+        let committed_path = root().join("results/baselines/oracle-mujoco/config.json");
+        let raw: Value = serde_json::from_str(&std::fs::read_to_string(&committed_path).unwrap()).unwrap();
+        let (recorded, committed) = load_config(&committed_path, None, &[]).unwrap();
+        assert_eq!((config_diff(&raw, &committed), recorded.sim), (Vec::<String>::new(), SimConfig::default()));
+        let (c, w) =
+            load_config(&base(), None, &sets(&["sim.cloth.tolerance=1e-6", "sim.cloth.timestep_s=0.004", "sim.cloth.solver=newton"]))
+                .unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!((c.sim.cloth.tolerance, c.sim.cloth.timestep_s, c.sim.cloth.solver), (1e-6, 0.004, Solver::Newton));
+        assert_eq!(
+            (&w["sim"]["cloth"]["tolerance"], &w["sim"]["cloth"]["solver"]),
+            (&serde_json::json!(1e-6), &serde_json::json!("newton"))
+        );
+        assert_ne!(config_hash(&w), config_hash(&v));
+        // The run's recorded config reads back as it was written.
+        let (again, back) = load_config(&temp_file("cloth-run", &w.to_string()), None, &[]).unwrap();
+        assert_eq!((again.sim, config_diff(&w["sim"], &back["sim"])), (c.sim, Vec::<String>::new()));
+        for (arg, field) in [
+            ("sim.cloth.solver=cholesky", "sim.cloth.solver"),
+            ("sim.cloth.cone=round", "sim.cloth.cone"),
+            ("sim.cloth.iterations=0", "sim.cloth.iterations"),
+            ("sim.cloth.iterations=-5", "sim.cloth.iterations"),
+            ("sim.cloth.tolerance=-1e-6", "sim.cloth.tolerance"),
+            ("sim.cloth.impratio=0", "sim.cloth.impratio"),
+            ("sim.cloth.warmstart=sometimes", "sim.cloth.warmstart"),
+            ("sim.cloth.timestep_s=0", "sim.cloth.timestep_s"),
+            ("sim.cloth.timestep_s=0.1", "sim.cloth.timestep_s"),
+        ] {
+            let e = load_config(&base(), None, &sets(&[arg])).unwrap_err();
+            assert!(matches!(&e, SpecError::Invalid { field: f, .. } if f == field), "{arg}: {e}");
+            assert!(e.to_string().contains(&format!("--set {arg}")), "{e}");
+        }
+        let e = load_config(&base(), None, &sets(&["sim.cloth.substeps=2"])).unwrap_err().to_string();
+        assert!(e.contains("sim.cloth.substeps"), "an unknown knob is named: {e}");
     }
 
     #[test]

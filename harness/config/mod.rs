@@ -30,6 +30,7 @@ use crate::flow::config::FlowConfig;
 use crate::observe::config::ObserveConfig;
 use crate::policy::config::PolicyConfig;
 use crate::scene::config::CameraConfig;
+use crate::sim::config::SimConfig;
 use crate::spec::task::TaskFile;
 use crate::video::config::VideoConfig;
 use run::RunConfig;
@@ -49,6 +50,11 @@ pub struct Config {
     /// Rollout videos (`flowbench render`, `run.videos`): they never change an episode.
     #[serde(default)]
     pub video: VideoConfig,
+    /// The engines' own options (the cloth's step). Defaulted, and recorded in config.json only
+    /// when not at the default (`config::load`), so every run recorded before the knob existed
+    /// keeps its hash.
+    #[serde(default)]
+    pub sim: SimConfig,
     /// The resolved definitions of the run's tasks (their tasks-file entries with the objects
     /// and scenes they use, in the tasks file's schema). Never set in flowbench.yaml: the run
     /// plan writes them into `config.json` (`run::runner::RunPlan`), so that its hashes cover

@@ -24,5 +24,6 @@ pub(super) fn validate_config(c: &Config) -> Result<(), FieldError> {
     if c.run.videos != VideoSelect::None && !backend.renders_views() {
         return Err(FieldError::new("run.videos", format!("videos need run.backend mujoco (viewer-camera rendering), got `{backend}`")));
     }
-    c.video.validate().map_err(|e| e.within("video"))
+    c.video.validate().map_err(|e| e.within("video"))?;
+    c.sim.validate().map_err(|e| e.within("sim"))
 }

@@ -188,7 +188,7 @@ pub fn make_scene_clips(
         trial.desc.bodies.push(hand_proxy(&Isometry3::translation(0.0, 0.0, -2.0), trial.grasp.start_opening_m));
     }
     let opened = timed(&mut times.scene_s, || -> Result<_, SimError> {
-        let engine = sim::open(req.cfg.run.backend, &trial.desc)?;
+        let engine = sim::open(req.cfg.run.backend, &trial.desc, &req.cfg.sim)?;
         let rest = Rest::read(engine.as_ref(), &trial)?;
         Ok((engine, rest))
     });

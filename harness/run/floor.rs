@@ -183,6 +183,7 @@ mod tests {
             harness: EngineTime {
                 physics_s: physics.0,
                 physics_in_engine_s: physics.1,
+                physics_cpu_s: 0.0,
                 render_s: render.0,
                 physics_steps: 1000,
                 renders: 4,
@@ -191,6 +192,7 @@ mod tests {
             floor: EngineTime {
                 physics_s: physics.2,
                 physics_in_engine_s: physics.2,
+                physics_cpu_s: 0.0,
                 render_s: render.1,
                 physics_steps: 1000,
                 renders: 4,

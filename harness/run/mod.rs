@@ -4,6 +4,7 @@
 
 pub mod cloth_cost;
 pub mod controller_cost;
+pub mod engine_counts;
 pub mod episode;
 pub mod first_call;
 pub mod first_scene;

@@ -3,6 +3,7 @@
 
 mod allocator;
 pub mod backend;
+pub mod config;
 pub mod doctor;
 pub mod measure;
 pub mod mjcf;
@@ -107,6 +108,9 @@ pub struct EngineTime {
     /// `mj_step2`, SAPIEN's scene step): the rest is the step loop's own work (reading the state,
     /// the control law, writing the torques).
     pub physics_in_engine_s: f64,
+    /// The CPU seconds of the thread that ran those physics steps: `physics_s` without the time
+    /// a shared machine gave to other processes (0 where not measured: the bare-engine floor).
+    pub physics_cpu_s: f64,
     /// How many physics steps and observation renders those seconds cover (the floor in
     /// `flowbench perf` reruns the same counts on the bare engine).
     pub physics_steps: u64,
@@ -119,11 +123,34 @@ pub struct EngineTime {
 impl EngineTime {
     /// Counts `steps` physics steps that began at `started`, `in_engine` seconds of them inside
     /// the engine's own step calls.
-    pub fn add_physics(&mut self, started: std::time::Instant, in_engine: f64, steps: usize) {
-        self.physics_s += started.elapsed().as_secs_f64();
+    pub fn add_physics(&mut self, started: LoopStart, in_engine: f64, steps: usize) {
+        self.physics_s += started.wall.elapsed().as_secs_f64();
+        self.physics_cpu_s += thread_cpu_s() - started.cpu_s;
         self.physics_in_engine_s += in_engine;
         self.physics_steps += steps as u64;
     }
+}
+
+/// When a physics loop began, by the wall clock and by its thread's CPU clock.
+pub struct LoopStart {
+    wall: std::time::Instant,
+    cpu_s: f64,
+}
+
+impl LoopStart {
+    pub fn now() -> Self {
+        Self { wall: std::time::Instant::now(), cpu_s: thread_cpu_s() }
+    }
+}
+
+/// The calling thread's CPU seconds so far (user + system).
+fn thread_cpu_s() -> f64 {
+    let mut t = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: clock_gettime fills the timespec it is given.
+    if unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) } != 0 {
+        return 0.0;
+    }
+    t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9
 }
 
 /// What the harness needs from a physics engine with the Panda in it.
@@ -240,10 +267,10 @@ pub fn unsupported(backend: Backend, scene: &crate::scene::SceneDesc) -> Option<
     (scene.cloth.is_some() && !backend.models_cloth()).then_some("cloth")
 }
 
-/// Builds one trial's world on `backend`.
-pub fn open(backend: Backend, scene: &crate::scene::SceneDesc) -> Result<Box<dyn Engine>, SimError> {
+/// Builds one trial's world on `backend`, with the engine's knobs `sim` (`sim.*`).
+pub fn open(backend: Backend, scene: &crate::scene::SceneDesc, sim: &config::SimConfig) -> Result<Box<dyn Engine>, SimError> {
     match backend {
-        Backend::Mujoco => Ok(Box::new(mujoco::MujocoEngine::new(scene)?)),
+        Backend::Mujoco => Ok(Box::new(mujoco::MujocoEngine::new(scene, &sim.cloth)?)),
         Backend::Sapien => Ok(Box::new(sapien::SapienEngine::new(scene)?)),
     }
 }

@@ -10,6 +10,7 @@ use numpy::{PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyModule;
 
+use super::config::ClothStep;
 use super::python::{describe, init};
 use super::{mjcf, ArmState, Backend, Engine, EngineTime, Frame, SimError, TaskState};
 use crate::scene::{Fingers, SceneDesc};
@@ -114,13 +115,14 @@ impl Drop for MujocoEngine {
 }
 
 impl MujocoEngine {
-    /// Builds the model of one trial's scene: robosuite's Panda merged with the scene fragment.
-    pub fn new(scene: &SceneDesc) -> Result<Self, SimError> {
+    /// Builds the model of one trial's scene: robosuite's Panda merged with the scene fragment,
+    /// stepped with `cloth`'s options when it has a cloth.
+    pub fn new(scene: &SceneDesc, cloth: &ClothStep) -> Result<Self, SimError> {
         let robot_xml = robot_mjcf()?;
         let fragment = mjcf::scene_fragment(scene);
         Python::attach(|py| -> PyResult<Self> {
             let mj = py.import("mujoco")?;
-            let (m, kept) = model::take(py, &mj, fragment, scene)?;
+            let (m, kept) = model::take(py, &mj, fragment, scene, cloth)?;
             let depth_map = model::depth_map(&m)?;
             let d = mj.getattr("MjData")?.call1((&m,))?;
             let RobotIndices { arm_qpos, arm_dof, arm_ctrl, arm_ctrl_range, finger_qpos, finger_dof, finger_ctrl, tcp_site } =
@@ -200,7 +202,7 @@ impl MujocoEngine {
 
     /// `step_loop`, its time, steps and solver iterations counted in `busy`.
     fn counted_steps(&mut self, steps: usize, with_task: bool, torques: &mut PyTorques<'_>) -> Result<(), SimError> {
-        let started = Instant::now();
+        let started = super::LoopStart::now();
         let mut count = LoopCount::default();
         let result = self.step_loop(steps, with_task, torques, &mut count);
         self.busy.add_physics(started, count.in_engine_s, steps);

@@ -325,7 +325,7 @@ impl SapienEngine {
 
     /// The step loop, timed as the episode's physics, its blow-up an error.
     fn timed_steps(&mut self, steps: usize, task_model: Option<&TaskModel>, law: &mut Law<'_>) -> Result<(), SimError> {
-        let started = std::time::Instant::now();
+        let started = super::LoopStart::now();
         let mut in_engine = 0.0;
         let unstable = self.step_loop(steps, task_model, law, &mut in_engine);
         self.busy.add_physics(started, in_engine, steps);

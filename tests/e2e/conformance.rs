@@ -11,6 +11,7 @@ use flowbench::control::kinematics::pose_error;
 use flowbench::run::episode::grasp_phase::plan_grasp;
 use flowbench::run::episode::observe::observe_scene;
 use flowbench::scene::build_trial;
+use flowbench::sim::config::SimConfig;
 use flowbench::sim::open;
 use flowbench::spec::seed::SeedRng;
 
@@ -30,7 +31,8 @@ fn conformance(setup: Setup) {
         let a = build_trial(t, o, s, &cfg.camera, 7);
         assert_eq!(a, build_trial(t, o, s, &cfg.camera, 7), "{id}: the same seed built another scene");
         assert_ne!(a.desc, build_trial(t, o, s, &cfg.camera, 8).desc, "{id}: another seed built the same scene");
-        let mut engine = open(setup.backend.parse().expect("a backend"), &a.desc).unwrap_or_else(|e| panic!("{id}: {e}"));
+        let mut engine =
+            open(setup.backend.parse().expect("a backend"), &a.desc, &SimConfig::default()).unwrap_or_else(|e| panic!("{id}: {e}"));
         let labels: HashSet<i32> = a.object_bodies.iter().filter_map(|b| engine.label(b)).collect();
         assert!(!labels.is_empty(), "{id}: the object has no segmentation labels");
         let camera = a.desc.camera.pose_optical;

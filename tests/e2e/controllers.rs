@@ -7,6 +7,7 @@ use flowbench::control::configured::controller_for;
 use flowbench::control::controller::Reach;
 use flowbench::control::kinematics::pose_error;
 use flowbench::scene::build_trial;
+use flowbench::sim::config::SimConfig;
 use flowbench::sim::{open, Backend};
 use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
 
@@ -26,7 +27,7 @@ fn free_space_moves(controller: ControllerKind) -> Vec<(Isometry3<f64>, f64, f64
     let cfg = config_under(controller);
     let t = tasks().task("mug-pickup").unwrap();
     let trial = build_trial(t, tasks().object(&t.object).unwrap(), tasks().scene(&t.scene).unwrap(), &cfg.camera, 3);
-    let mut engine = open(Backend::Mujoco, &trial.desc).unwrap();
+    let mut engine = open(Backend::Mujoco, &trial.desc, &SimConfig::default()).unwrap();
     let kin = kinematics();
     // The hand 35 cm above the table, pointing down, well above the mug and the distractors.
     let home = kin.fk(&kin.home).unwrap();

@@ -8,6 +8,7 @@ use flowbench::control::trajectory::Segment;
 use flowbench::run::episode::grasp_phase::plan_grasp;
 use flowbench::scene::desc::{Body, JointKind};
 use flowbench::scene::{build_trial, Part, TrialScene};
+use flowbench::sim::config::SimConfig;
 use flowbench::sim::measure::{part_state, record_start};
 use flowbench::sim::{open, Backend, Engine};
 use flowbench::spec::seed::{trial_seed, SeedRng};
@@ -115,8 +116,8 @@ fn joint_limits_are_the_same_numbers_in_both_engines() {
     let f32_eq = |a: f64, b: f64| (a as f32) == (b as f32);
     for id in task_ids_on("sapien") {
         let t = trial(&id);
-        let mj = open(Backend::Mujoco, &t.desc).unwrap();
-        let sp = open(Backend::Sapien, &t.desc).unwrap();
+        let mj = open(Backend::Mujoco, &t.desc, &SimConfig::default()).unwrap();
+        let sp = open(Backend::Sapien, &t.desc, &SimConfig::default()).unwrap();
         let mut joints: Vec<(String, [f64; 2])> = Vec::new();
         for b in bodies(&t) {
             if let Some(j) = b.joint.as_ref().filter(|j| j.kind != JointKind::Free) {
@@ -207,7 +208,7 @@ fn planned_motion(id: &str, t: &TrialScene) -> (flowbench::control::grasp::Grasp
     let cfg = config();
     let task = tasks().task(id).unwrap();
     let kin = kinematics();
-    let mut mj = open(Backend::Mujoco, &t.desc).unwrap();
+    let mut mj = open(Backend::Mujoco, &t.desc, &SimConfig::default()).unwrap();
     let seed = trial_seed(cfg.run.seed, id, 0);
     let (plan, _) = plan_grasp(mj.as_mut(), t, task, kin, &cfg, &SeedRng::new(seed)).unwrap();
     let start = record_start(mj.as_ref(), t).unwrap();
@@ -276,8 +277,8 @@ fn the_same_robot_motion_moves_a_part_the_same_in_both_engines() {
     {
         let t = trial(id);
         let (plan, segs) = planned_motion(id, &t);
-        let q_mj = drive(open(Backend::Mujoco, &t.desc).unwrap().as_mut(), &t, &plan, &segs);
-        let q_sp = drive(open(Backend::Sapien, &t.desc).unwrap().as_mut(), &t, &plan, &segs);
+        let q_mj = drive(open(Backend::Mujoco, &t.desc, &SimConfig::default()).unwrap().as_mut(), &t, &plan, &segs);
+        let q_sp = drive(open(Backend::Sapien, &t.desc, &SimConfig::default()).unwrap().as_mut(), &t, &plan, &segs);
         let start = t.initial.joint.as_ref().map(|(_, q)| *q).unwrap_or(0.0);
         assert!((q_mj - start).abs() > 2.0 * tolerance, "{id}: MuJoCo's part hardly moved ({start:.3} → {q_mj:.3} {unit})");
         assert!((q_mj - q_sp).abs() < tolerance, "{id}: MuJoCo {q_mj:.4} {unit}, SAPIEN {q_sp:.4} {unit} (from {start:.4})");

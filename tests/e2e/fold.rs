@@ -4,10 +4,11 @@
 //! Regression (issue #12): the fold was judged horizontally only and the cloth was never let go,
 //! so holding the grasped edge 10 cm above the far edge counted as folded.
 
+use flowbench::config::{load_config, Config};
 use flowbench::flow::{Flow, FlowError, FlowInput, FlowPredictor, Oracle};
 use nalgebra::Vector3;
 
-use crate::util::episode_with;
+use crate::util::{episode_in, root};
 
 /// How high above the oracle's fold arc the hovering model keeps the grasped edge.
 const HOVER_M: f64 = 0.10;
@@ -42,9 +43,18 @@ impl FlowPredictor for Hover {
     }
 }
 
+/// The project's config, with the `--set`s of `FLOWBENCH_FOLD_SET` (space-separated, e.g.
+/// `sim.cloth.timestep_s=0.005`): the rule checked under another cloth step before it is
+/// considered (docs/perf.md, "The cloth's physics step"); unset, the step every run has.
+fn fold_config() -> Config {
+    let sets: Vec<String> =
+        std::env::var("FLOWBENCH_FOLD_SET").map(|s| s.split_whitespace().map(String::from).collect()).unwrap_or_default();
+    load_config(&root().join("flowbench.yaml"), None, &sets).unwrap_or_else(|e| panic!("FLOWBENCH_FOLD_SET: {e}")).0
+}
+
 #[test]
 fn an_edge_held_over_the_far_edge_is_no_fold() {
-    let hover = episode_with("clothes-fold", 0, &mut Hover { oracle: Oracle::new() });
+    let hover = episode_in(&fold_config(), "clothes-fold", 0, &mut Hover { oracle: Oracle::new() });
     let gap = hover.measure.expect("a measure");
     // The edge did get over the far edge: the horizontal rule alone would have called it folded.
     assert!(gap < 0.05, "the hovering edge never reached the far edge (gap {gap:.3} m)");

@@ -3,6 +3,7 @@
 
 use flowbench::control::kinematics::pose_error;
 use flowbench::scene::build_trial;
+use flowbench::sim::config::SimConfig;
 use flowbench::sim::open;
 use flowbench::spec::seed::SeedRng;
 
@@ -14,7 +15,7 @@ fn fk_matches(backend: &str) {
     let cfg = config();
     let t = tasks().task("safe-open").unwrap();
     let trial = build_trial(t, tasks().object(&t.object).unwrap(), tasks().scene(&t.scene).unwrap(), &cfg.camera, 1);
-    let mut engine = open(backend.parse().expect("a backend"), &trial.desc).unwrap();
+    let mut engine = open(backend.parse().expect("a backend"), &trial.desc, &SimConfig::default()).unwrap();
     let kin = kinematics();
     let mut rng = SeedRng::new(20);
     for _ in 0..20 {

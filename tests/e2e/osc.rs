@@ -14,6 +14,7 @@ use flowbench::control::osc_law::{osc_torques, OscGains, PoseRef};
 use flowbench::control::trajectory::CartesianSegment;
 use flowbench::run::episode::grasp_phase::plan_grasp;
 use flowbench::scene::{build_trial, Part};
+use flowbench::sim::config::SimConfig;
 use flowbench::sim::measure::{part_state, record_start};
 use flowbench::sim::{open, Engine, TaskState};
 use flowbench::spec::seed::SeedRng;
@@ -35,7 +36,7 @@ fn free_space(backend: &str, at: Vector3<f64>) -> (Box<dyn Engine>, [f64; 7]) {
     let cfg = osc_config(backend);
     let t = tasks().task("mug-pickup").unwrap();
     let trial = build_trial(t, tasks().object(&t.object).unwrap(), tasks().scene(&t.scene).unwrap(), &cfg.camera, 3);
-    let mut engine = open(backend.parse().expect("a backend"), &trial.desc).unwrap();
+    let mut engine = open(backend.parse().expect("a backend"), &trial.desc, &SimConfig::default()).unwrap();
     let kin = kinematics();
     let start = Isometry3::from_parts(Translation3::from(at), kin.fk(&kin.home).unwrap().rotation);
     let sol = kin.ik(&start, &kin.home, &cfg.control.ik).unwrap();
@@ -207,7 +208,7 @@ fn yields_to_a_hinge(backend: &str) {
     let trial = build_trial(task, tasks().object(&task.object).unwrap(), tasks().scene(&task.scene).unwrap(), &cfg.camera, 7);
     let Part::Revolute { joint, .. } = &trial.part else { panic!("safe-open's part is a hinge") };
     let Motion::Rotate { step_deg } = task.motion else { panic!("safe-open's motion is a rotation") };
-    let mut engine = open(backend.parse().expect("a backend"), &trial.desc).unwrap();
+    let mut engine = open(backend.parse().expect("a backend"), &trial.desc, &SimConfig::default()).unwrap();
     let (plan, in_hand) = plan_grasp(engine.as_mut(), &trial, task, kinematics(), &cfg, &SeedRng::new(7)).unwrap();
     execute_grasp(engine.as_mut(), &trial, &plan, in_hand.as_ref().map(|(b, p)| (b.as_str(), *p)), &cfg.control).unwrap();
     let (door0, grip) = (engine.joint_q(joint).unwrap(), engine.finger_opening().unwrap());

@@ -14,6 +14,7 @@ use flowbench::observe::query::draw_anchor;
 use flowbench::run::episode::grasp_phase::plan_grasp;
 use flowbench::run::episode::observe::{observe_scene, Observation};
 use flowbench::scene::build_trial;
+use flowbench::sim::config::SimConfig;
 use flowbench::sim::{open, Engine};
 use flowbench::spec::seed::SeedRng;
 
@@ -48,7 +49,8 @@ impl Grasped {
         let cfg = config_with(backend, &[]);
         let t = tasks().task(task).unwrap();
         let trial = build_trial(t, tasks().object(&t.object).unwrap(), tasks().scene(&t.scene).unwrap(), &cfg.camera, seed);
-        let mut engine = open(backend.parse().expect("a backend"), &trial.desc).unwrap_or_else(|e| panic!("{backend}: {e}"));
+        let mut engine =
+            open(backend.parse().expect("a backend"), &trial.desc, &SimConfig::default()).unwrap_or_else(|e| panic!("{backend}: {e}"));
         let (plan, in_hand) = plan_grasp(engine.as_mut(), &trial, t, kinematics(), &cfg, &SeedRng::new(seed)).unwrap();
         execute_grasp(engine.as_mut(), &trial, &plan, in_hand.as_ref().map(|(b, p)| (b.as_str(), *p)), &cfg.control).unwrap();
         let object = trial.object_bodies.iter().filter_map(|b| engine.label(b)).collect();

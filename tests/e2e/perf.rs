@@ -69,7 +69,14 @@ fn perf_measures_a_small_plan_and_judges_each_target() {
     let md = std::fs::read_to_string(out.join("perf.md")).unwrap();
     let judged: Vec<_> = rows.iter().filter(|r| !r.2.is_empty()).collect();
     let names: Vec<&str> = judged.iter().map(|r| r.0.as_str()).collect();
-    for m in ["peak_rss_per_worker_mb", "overhead_over_engine", "export_clips_per_s", "episode_over_floor", "first_scene_s.warm", "cloth_episode_s"] {
+    for m in [
+        "peak_rss_per_worker_mb",
+        "overhead_over_engine",
+        "export_clips_per_s",
+        "episode_over_floor",
+        "first_scene_s.warm",
+        "cloth_episode_s",
+    ] {
         assert!(names.contains(&m), "{m} is not judged against its target: {names:?}");
     }
     for (metric, _, _, met) in judged {

@@ -3,6 +3,7 @@
 
 use flowbench::run::episode::grasp_phase::plan_grasp;
 use flowbench::scene::{build_trial_from, extreme_draws};
+use flowbench::sim::config::SimConfig;
 use flowbench::sim::{open, Backend};
 use flowbench::spec::seed::SeedRng;
 
@@ -17,7 +18,7 @@ fn every_task_is_reachable_at_its_randomisation_extremes() {
         let (o, s) = (tasks().object(&t.object).unwrap(), tasks().scene(&t.scene).unwrap());
         for (k, draw) in extreme_draws(t).iter().enumerate() {
             let trial = build_trial_from(t, o, s, &cfg.camera, k as u64, draw);
-            let mut engine = open(Backend::Mujoco, &trial.desc).unwrap();
+            let mut engine = open(Backend::Mujoco, &trial.desc, &SimConfig::default()).unwrap();
             match plan_grasp(engine.as_mut(), &trial, t, kinematics(), &cfg, &SeedRng::new(k as u64)) {
                 Ok((plan, _)) if plan.path_feasible => {}
                 Ok((plan, _)) => failures.push(format!("{id} {draw:?}: the ideal path leaves IK's reach ({} waypoints)", plan.path_len)),

@@ -9,6 +9,7 @@
 use flowbench::control::tracking::hold;
 use flowbench::scene::desc::{at, Body, Geom, Shape};
 use flowbench::scene::{build_trial, Part};
+use flowbench::sim::config::SimConfig;
 use flowbench::sim::{open, Engine};
 use flowbench::spec::seed::trial_seed;
 use flowbench::spec::task::Builder;
@@ -60,7 +61,7 @@ fn wheels_roll_and_the_car_stops(backend: &str) {
     let pusher_start = pusher.pose;
     trial.desc.bodies.push(pusher);
 
-    let mut engine = open(backend.parse().expect("a backend"), &trial.desc).unwrap();
+    let mut engine = open(backend.parse().expect("a backend"), &trial.desc, &SimConfig::default()).unwrap();
     let home = kinematics().home;
     engine.set_arm(&home).unwrap();
     // The car settles onto its wheels first.

@@ -88,7 +88,7 @@ pub fn run_episode_recorded(
 ) -> EpisodeResult {
     let mut tally = Tally::start(spec, model.name(), kin);
     let trial = build_trial(spec.task, spec.object, spec.scene, &spec.cfg.camera, spec.seed);
-    let opened = tally.stages.time("scene", || sim::open(spec.cfg.run.backend, &trial.desc));
+    let opened = tally.stages.time("scene", || sim::open(spec.cfg.run.backend, &trial.desc, &spec.cfg.sim));
     let mut engine = match opened {
         Ok(inner) => RecordedEngine { inner, recorder },
         Err(e) => return tally.no_scene(e),

@@ -10,7 +10,9 @@ use crate::control::kinematics::Kinematics;
 use crate::judge::criteria::criterion_measure_unit;
 use crate::judge::failure::FailureLabel;
 use crate::results::record::{EpisodeRecord, StepFlow};
+use crate::run::engine_counts;
 use crate::run::stages::Stages;
+use crate::run::usage::own_cpu_s;
 use crate::sim::{Engine, SimError};
 
 use super::recorder::RecordedEngine;
@@ -69,6 +71,8 @@ pub struct Tally {
     /// The IK's and Ruckig's busy seconds before the episode (they count the worker's whole life).
     ik_before: f64,
     ruckig_before: f64,
+    /// The worker's CPU seconds before the episode (`run::engine_counts`).
+    cpu_before: f64,
 }
 
 fn mean(xs: &[f64]) -> Option<f64> {
@@ -88,6 +92,7 @@ impl Tally {
             stages: Stages::default(),
             ik_before: kin.ik_seconds(),
             ruckig_before: crate::control::trajectory::planning_seconds(),
+            cpu_before: own_cpu_s(),
         }
     }
 
@@ -123,6 +128,7 @@ impl Tally {
         r.model_latency_ms = self.latency_ms;
         r.wall_time_s = self.wall.elapsed().as_secs_f64();
         r.stage_wall_ms = self.stages.into_ms(self.wall.elapsed());
+        engine_counts::append(r, &busy, own_cpu_s() - self.cpu_before);
         EpisodeResult { record: self.record, flows: self.flows }
     }
 }

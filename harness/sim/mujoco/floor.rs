@@ -28,7 +28,15 @@ impl MujocoEngine {
                 times.sort_by(f64::total_cmp);
                 render_s = times[times.len() / 2] * renders as f64;
             }
-            Ok(EngineTime { render_s, physics_s, physics_in_engine_s: physics_s, physics_steps: steps, renders, solver_iterations })
+            Ok(EngineTime {
+                render_s,
+                physics_s,
+                physics_in_engine_s: physics_s,
+                physics_cpu_s: 0.0,
+                physics_steps: steps,
+                renders,
+                solver_iterations,
+            })
         })
         .map_err(py_err)
     }

@@ -10,6 +10,7 @@ use pyo3::types::PyModule;
 
 use super::render::DepthMap;
 use crate::scene::SceneDesc;
+use crate::sim::config::ClothStep;
 
 const ARM_JOINTS: [&str; 7] =
     ["robot0_joint1", "robot0_joint2", "robot0_joint3", "robot0_joint4", "robot0_joint5", "robot0_joint6", "robot0_joint7"];
@@ -50,6 +51,7 @@ pub(super) fn take<'py>(
     mj: &Bound<'py, PyModule>,
     fragment: String,
     scene: &SceneDesc,
+    cloth: &ClothStep,
 ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
     // A debugging aid: the composed model, to open in MuJoCo's viewer.
     if let Some(path) = std::env::var_os("FLOWBENCH_DUMP_MJCF") {
@@ -61,7 +63,7 @@ pub(super) fn take<'py>(
     let templates = super::templates::process_cache(py);
     let (m, handle): (Bound<'py, PyAny>, Bound<'py, PyAny>) =
         py.import("envs.mujoco_models")?.getattr("take")?.call1((fragment, editable, templates))?.extract()?;
-    set_options(mj, &m, scene)?;
+    set_options(mj, &m, scene, cloth)?;
     Ok((m, handle))
 }
 
@@ -71,20 +73,14 @@ pub(super) fn give_back(py: Python<'_>, m: &Bound<'_, PyAny>, handle: &Bound<'_,
     Ok(())
 }
 
-fn set_options(mj: &Bound<'_, PyModule>, m: &Bound<'_, PyAny>, scene: &SceneDesc) -> PyResult<()> {
+fn set_options(mj: &Bound<'_, PyModule>, m: &Bound<'_, PyAny>, scene: &SceneDesc, cloth: &ClothStep) -> PyResult<()> {
     // implicitfast keeps the cloth's bending stable at 2 ms (docs/backends.md); same for every scene.
     let integ = mj.getattr("mjtIntegrator")?.getattr("mjINT_IMPLICITFAST")?;
     m.getattr("opt")?.setattr("integrator", integ)?;
-    // A cloth adds 3 DoFs per vertex (11×11: 363), and Newton factorizes the nv×nv
-    // constraint Hessian every step. Measured in the clothes-fold scene driven through the
-    // fold: 4.6 ms/step with Newton, 0.95 ms with CG, which folds the same (gap 2–3 mm).
-    // Only scenes with a flex switch; the rigid tasks keep Newton. Elliptic cones and
-    // robosuite's impratio stay for every scene: pyramidal cones cost more here (1.6 ms,
-    // more friction rows) and, with a mocap hand, let the cloth's lower half slide off.
+    // Only scenes with a flex take the cloth's options; the rigid tasks keep robosuite's (Newton).
     let nflex: usize = m.getattr("nflex")?.extract()?;
     if nflex > 0 {
-        let cg = mj.getattr("mjtSolver")?.getattr("mjSOL_CG")?;
-        m.getattr("opt")?.setattr("solver", cg)?;
+        cloth_options(mj, &m.getattr("opt")?, cloth)?;
     }
     let vis_global = m.getattr("vis")?.getattr("global_")?;
     vis_global.setattr("offwidth", scene.camera.width.max(640))?;
@@ -92,6 +88,27 @@ fn set_options(mj: &Bound<'_, PyModule>, m: &Bound<'_, PyAny>, scene: &SceneDesc
     // No multisampling: the segmentation pass draws without it anyway (the same pixels,
     // measured), and resolving a 4× buffer on every read-back tripled its cost on the CPU.
     m.getattr("vis")?.getattr("quality")?.setattr("offsamples", 0)?;
+    Ok(())
+}
+
+/// Sets every option `cloth` has, so that a model loaded from a template steps as a fresh
+/// compile does. The default's reasons, and what the others cost, are in docs/perf.md ("The
+/// cloth's physics step"): a cloth adds 3 DoFs per vertex (11×11: 363), and Newton factorises the
+/// nv×nv constraint Hessian every step; elliptic cones stay because pyramidal ones add friction
+/// rows and, with a mocap hand, let the cloth's lower half slide off.
+fn cloth_options(mj: &Bound<'_, PyModule>, opt: &Bound<'_, PyAny>, cloth: &ClothStep) -> PyResult<()> {
+    opt.setattr("solver", mj.getattr("mjtSolver")?.getattr(cloth.solver.mujoco_name())?)?;
+    opt.setattr("iterations", cloth.iterations)?;
+    opt.setattr("tolerance", cloth.tolerance)?;
+    opt.setattr("ls_iterations", cloth.ls_iterations)?;
+    opt.setattr("ls_tolerance", cloth.ls_tolerance)?;
+    opt.setattr("cone", mj.getattr("mjtCone")?.getattr(cloth.cone.mujoco_name())?)?;
+    opt.setattr("impratio", cloth.impratio)?;
+    opt.setattr("noslip_iterations", cloth.noslip_iterations)?;
+    let no_warmstart: i64 = mj.getattr("mjtDisableBit")?.getattr("mjDSBL_WARMSTART")?.extract()?;
+    let flags: i64 = opt.getattr("disableflags")?.extract()?;
+    opt.setattr("disableflags", if cloth.warmstart { flags & !no_warmstart } else { flags | no_warmstart })?;
+    opt.setattr("timestep", cloth.timestep_s)?;
     Ok(())
 }
 

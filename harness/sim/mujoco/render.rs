@@ -486,7 +486,7 @@ mod tests {
         let tasks = crate::spec::load_tasks(&root.join("tasks.yaml")).unwrap();
         let t = tasks.task("safe-open").unwrap();
         let trial = crate::scene::build_trial(t, tasks.object(&t.object).unwrap(), tasks.scene(&t.scene).unwrap(), &cfg.camera, 3);
-        let mut engine = MujocoEngine::new(&trial.desc).unwrap();
+        let mut engine = MujocoEngine::new(&trial.desc, &Default::default()).unwrap();
         let pi = std::f64::consts::PI;
         let parked = [-2.6, -0.3, 0.0, -2.4, 0.0, 2.0, 0.8];
         let home = [0.0, pi / 16.0, 0.0, -pi / 2.0 - pi / 3.0, 0.0, pi - 0.2, pi / 4.0];
