@@ -10,7 +10,7 @@ MESA_VERSION := 25.0.7-2~bpo12+1
 BACKPORTS_SOURCES := /etc/apt/sources.list.d/flowbench-bookworm-backports.sources
 export PYO3_PYTHON := $(shell command -v $(PYTHON))
 
-.PHONY: setup apt venv own-venv build build-tests install bench perf perf-batching soak test test-unit test-e2e test-models fuzz gate leaderboard docs dataset dataset-closed-loop train-venv train data-scale-train data-scale ablation sim-vs-real controllers clean-venv
+.PHONY: setup apt venv own-venv lint-venv build build-tests install bench perf perf-batching soak test test-unit test-e2e test-models test-python lint-python lint-rust fuzz gate leaderboard docs dataset dataset-closed-loop train-venv train data-scale-train data-scale ablation sim-vs-real controllers clean-venv
 
 setup: apt venv build
 
@@ -50,10 +50,22 @@ OWN_VENV ?= .venv-own
 OWN_LOCK := tests/plugins/requirements-own-venv.lock
 own-venv: $(OWN_VENV)/.installed
 
+# A venv of only what a lock pins (--no-deps), and its stamp: $(call lock_venv,VENV,LOCK).
+define lock_venv
+	$(PYTHON) -m venv $(1)
+	$(1)/bin/pip install -q --disable-pip-version-check --no-deps -r $(2)
+	touch $(1)/.installed
+endef
+
 $(OWN_VENV)/.installed: $(OWN_LOCK)
-	$(PYTHON) -m venv $(OWN_VENV)
-	$(OWN_VENV)/bin/pip install -q --disable-pip-version-check --no-deps -r $(OWN_LOCK)
-	touch $@
+	$(call lock_venv,$(OWN_VENV),$(OWN_LOCK))
+
+# The Python linter, ruff, pinned in requirements-lint.lock: a venv of its own, one wheel.
+LINT_VENV ?= .venv-lint
+lint-venv: $(LINT_VENV)/.installed
+
+$(LINT_VENV)/.installed: requirements-lint.lock
+	$(call lock_venv,$(LINT_VENV),requirements-lint.lock)
 
 build:
 	$(CARGO) build --release --locked
@@ -112,15 +124,18 @@ E2E_THIRD := ray:: runs::a_worker_that_aborts_or_hangs plugins::a_slow_or_dead_s
 # The venvs install (pip: mostly one core, unpacking and byte-compiling) while Cargo compiles the
 # binary and the test executables, so the first `make test` of a clone waits for the longer of the
 # two rather than their sum.
-# Then the unit and the model tests run beside the end-to-end processes (a minute of CPU that
-# would otherwise be the suite's serial start).
+# Then the unit, the model and the Python tests and the Python lint run beside the end-to-end
+# processes (a minute of CPU that would otherwise be the suite's serial start).
 test: apt
-	$(MAKE) -j3 venv train-venv own-venv build-tests
+	$(MAKE) -j3 venv train-venv own-venv lint-venv build-tests
 	$(MAKE) -j2 test-unit test-e2e
 
 test-unit: build-tests venv train-venv
 	$(CARGO) test --release --locked --lib -- --test-threads=1
 	$(MAKE) test-models
+	$(MAKE) test-python
+	$(MAKE) lint-python
+	$(MAKE) lint-rust
 
 test-e2e: build-tests venv own-venv
 	CARGO="$(CARGO)" setup/test-e2e.sh "$(E2E_SECOND)" "$(E2E_THIRD)"
@@ -137,6 +152,23 @@ fuzz: build-tests
 test-models:
 	cd models && OPENBLAS_NUM_THREADS=1 ../$(VENV)/bin/python -m unittest discover -s scaleflow/tests -t . -p 'test_*.py'
 	cd models && OPENBLAS_NUM_THREADS=1 ../$(TRAIN_VENV)/bin/python -m unittest scaleflow.tests.training_smoke
+
+# The Python glue's and the Python API's own tests, with the project venv: envs/tests/ from the
+# root (MuJoCo's models, robosuite's scene, the SAPIEN builder's parts that need no renderer), and
+# python/tests/ with the checkout's python/src first on the path, whichever flowbench the venv has.
+test-python: venv
+	OPENBLAS_NUM_THREADS=1 $(VENV)/bin/python -m unittest discover -s envs/tests -t . -p 'test_*.py'
+	cd python && OPENBLAS_NUM_THREADS=1 PYTHONPATH=src ../$(VENV)/bin/python -m unittest discover -s tests -t . -p 'test_*.py'
+
+# ruff on every Python file of the checkout, with ruff.toml's rules (docs/testing.md, "Python").
+lint-python: lint-venv
+	$(LINT_VENV)/bin/ruff check .
+
+# Clippy on every target with its warnings as errors, and rustfmt's check (rustfmt.toml). Clippy
+# checks the dependencies once into target/ (about a minute of a fresh clone's CPU).
+lint-rust:
+	$(CARGO) clippy --release --locked --all-targets -- -D warnings
+	$(CARGO) fmt --all -- --check
 
 # The regression gate as a user's CI runs it: sweeps/ci-gate.yaml (the oracle on the committed
 # ci-gate baseline's tasks, trials and seed), then `gate` on its one point (exit 1 on a
@@ -187,9 +219,7 @@ TRAIN_VENV ?= .venv-train
 train-venv: $(TRAIN_VENV)/.installed
 
 $(TRAIN_VENV)/.installed: requirements-train.lock
-	$(PYTHON) -m venv $(TRAIN_VENV)
-	$(TRAIN_VENV)/bin/pip install -q --disable-pip-version-check --no-deps -r requirements-train.lock
-	touch $@
+	$(call lock_venv,$(TRAIN_VENV),requirements-train.lock)
 
 # The learned baseline's four training variants (the paper's augmentation ablation), seed 0, one
 # common budget of TRAIN_STEPS steps of 32 clips each, on the reference dataset, one training at a
