@@ -125,6 +125,9 @@ impl Cone {
 mod tests {
     use super::*;
 
+    /// A field's name and a change that spoils it.
+    type Spoil = (&'static str, fn(&mut ClothStep));
+
     fn field_of(c: &ClothStep) -> String {
         SimConfig { cloth: c.clone() }.validate().unwrap_err().field
     }
@@ -133,7 +136,7 @@ mod tests {
     fn the_default_is_valid_and_bad_values_are_refused_naming_the_field() {
         let good = ClothStep::default();
         assert!(SimConfig { cloth: good.clone() }.validate().is_ok());
-        let cases: [(&str, fn(&mut ClothStep)); 9] = [
+        let cases: [Spoil; 9] = [
             ("cloth.iterations", |c| c.iterations = 0),
             ("cloth.tolerance", |c| c.tolerance = -1e-6),
             ("cloth.tolerance", |c| c.tolerance = f64::NAN),
