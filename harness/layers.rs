@@ -19,7 +19,7 @@ pub const ALLOWED: &[(&str, &[&str])] = &[
     ("child", &[]),
     ("spec", &[]),
     ("scene", &["spec"]),
-    ("sim", &["scene"]),
+    ("sim", &["spec", "scene"]),
     ("observe", &["spec", "sim"]),
     ("flow", &["child", "spec", "scene", "sim", "observe"]),
     ("policy", &["spec", "flow"]),
