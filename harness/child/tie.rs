@@ -10,13 +10,11 @@ use std::process::Command;
 /// the process.
 pub fn die_with_spawner(cmd: &mut Command) -> &mut Command {
     let parent = std::process::id();
-    // SAFETY: only async-signal-safe calls between fork and exec.
+    // SAFETY: die_with_parent makes only async-signal-safe calls (prctl, getppid, _exit), as
+    // the code between fork and exec must.
     unsafe {
         cmd.pre_exec(move || {
-            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL);
-            if libc::getppid() as u32 != parent {
-                libc::_exit(1);
-            }
+            die_with_parent(parent);
             Ok(())
         });
     }
