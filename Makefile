@@ -10,7 +10,7 @@ MESA_VERSION := 25.0.7-2~bpo12+1
 BACKPORTS_SOURCES := /etc/apt/sources.list.d/flowbench-bookworm-backports.sources
 export PYO3_PYTHON := $(shell command -v $(PYTHON))
 
-.PHONY: setup apt venv own-venv lint-venv build build-tests install bench perf perf-batching soak test test-unit test-e2e test-models test-python lint-python lint-rust fuzz gate leaderboard docs dataset dataset-closed-loop train-venv train data-scale-train data-scale ablation sim-vs-real controllers clean-venv
+.PHONY: setup apt venv own-venv lint-venv build build-tests install bench perf perf-batching soak test test-unit test-e2e test-models test-python lint-python lint-rust fuzz gate leaderboard docs dataset dataset-closed-loop train-venv train train-closed-loop data-scale-train data-scale ablation sim-vs-real controllers clean-venv
 
 setup: apt venv build
 
@@ -238,6 +238,15 @@ train: train-venv
 	    --out scaleflow/weights/$$v --variant $$v --steps $(TRAIN_STEPS) --eval-every 500 --seed 0 \
 	    $(if $(TRAIN_STOP_AFTER),--stop-after $(TRAIN_STOP_AFTER))) || exit 1; \
 	done
+
+# The closed loop's recipe trained (docs/baseline.md, "a second recipe"): the full variant's
+# augmentations, budget and seed on data/closed-loop/ (`make dataset-closed-loop`) instead of the
+# reference dataset, into models/scaleflow/weights/closed-loop/. Resumes; TRAIN_STOP_AFTER as above.
+train-closed-loop: train-venv
+	@[ -f $(CLOSED_LOOP_DIR)/manifest.json ] || $(MAKE) dataset-closed-loop
+	cd models && OPENBLAS_NUM_THREADS=1 ../$(TRAIN_VENV)/bin/python -m scaleflow.train --data ../$(CLOSED_LOOP_DIR) \
+	  --out scaleflow/weights/closed-loop --variant full --steps $(TRAIN_STEPS) --eval-every 500 --seed 0 \
+	  $(if $(TRAIN_STOP_AFTER),--stop-after $(TRAIN_STOP_AFTER))
 
 # The data-scale study's trainings (results/data-scale/): the full recipe on the first 504 and
 # 2,016 of the reference dataset's 8,064 training clips (1/16 and 1/4; the shards interleave the
