@@ -53,13 +53,14 @@ struct ExportLine {
     args: ExportArgs,
 }
 
-/// A small export as `flowbench export` makes it: 4 training clips (one scene) of each task, two
-/// scenes to a shard (so that both workers have shards to take), at `EXPORT_JOBS` workers, into
-/// `dir` (replaced).
+/// A small export shaped like `make dataset`'s: 16 training clips of each task, four scenes of
+/// four clips, a shard of 16, at `EXPORT_JOBS` workers, into `dir` (replaced). A dataset's worker
+/// opens each task's scene structure many times and pays its first open once, so one scene a task
+/// measured mostly first opens and start-up (results/perf/2026-12-24-vm/export-shape/).
 fn export_speed(dir: &Path, tasks: Option<&[String]>, base_config: Option<&Path>) -> Result<ExportSpeed> {
     let _ = std::fs::remove_dir_all(dir);
     let jobs = EXPORT_JOBS.to_string();
-    let mut line: Vec<String> = ["export", "--clips-per-task", "4", "--val", "0", "--test", "0", "--clips-per-shard", "8", "--jobs", &jobs]
+    let mut line: Vec<String> = ["export", "--clips-per-task", "16", "--val", "0", "--test", "0", "--clips-per-scene", "4", "--clips-per-shard", "16", "--jobs", &jobs]
         .map(String::from)
         .into();
     line.extend(["--out".into(), dir.display().to_string()]);
