@@ -35,8 +35,8 @@ fn perf_measures_a_small_plan_and_judges_each_target() {
     let value = |m: &str| rows.iter().find(|r| r.0 == m).unwrap_or_else(|| panic!("perf.csv has no {m}")).1;
     assert_eq!(value("episodes"), 3.0);
     assert_eq!(value("successes"), 3.0, "the oracle solves the three tasks");
-    // 4 clips of each task, made by the export's workers.
-    assert_eq!(value("export_clips"), 12.0);
+    // 16 clips of each task (four scenes of four), made by the export's workers.
+    assert_eq!(value("export_clips"), 48.0);
     assert!(value("export_clips_per_s") > 0.0);
     // The floor steps and renders the same scenes on the bare engine; its summary is the rigid
     // tasks', the fold has rows of its own.
