@@ -10,7 +10,7 @@ MESA_VERSION := 25.0.7-2~bpo12+1
 BACKPORTS_SOURCES := /etc/apt/sources.list.d/flowbench-bookworm-backports.sources
 export PYO3_PYTHON := $(shell command -v $(PYTHON))
 
-.PHONY: setup apt venv own-venv lint-venv build build-tests install bench perf perf-batching soak test test-unit test-e2e test-models test-python lint-python lint-rust fuzz gate leaderboard docs dataset dataset-closed-loop train-venv train train-closed-loop data-scale-train data-scale ablation sim-vs-real controllers clean-venv
+.PHONY: setup apt venv own-venv lint-venv build build-tests install bench perf perf-batching soak test test-unit test-e2e test-models test-python lint-python lint-rust fuzz gate leaderboard docs dataset dataset-closed-loop train-venv train train-closed-loop closed-loop-recipe data-scale-train data-scale ablation sim-vs-real controllers clean-venv
 
 setup: apt venv build
 
@@ -247,6 +247,22 @@ train-closed-loop: train-venv
 	cd models && OPENBLAS_NUM_THREADS=1 ../$(TRAIN_VENV)/bin/python -m scaleflow.train --data ../$(CLOSED_LOOP_DIR) \
 	  --out scaleflow/weights/closed-loop --variant full --steps $(TRAIN_STEPS) --eval-every 500 --seed 0 \
 	  $(if $(TRAIN_STOP_AFTER),--stop-after $(TRAIN_STOP_AFTER))
+
+# The closed loop's recipe evaluated (results/closed-loop-recipe/): its weights on the main benchmark
+# (MuJoCo 18 x 10, a leaderboard run beside the paper's recipe) and on SAPIEN (17 x 10), each paired
+# trial by trial with the paper's recipe (`compare`), and both weights' offline scores on both
+# datasets' test splits. Each run resumes.
+CLOSED_LOOP_MODEL := baseline:models/scaleflow/weights/closed-loop/weights.npz
+CLOSED_LOOP_RESULTS := results/closed-loop-recipe
+closed-loop-recipe: setup
+	./target/release/flowbench run --model $(CLOSED_LOOP_MODEL) --backend mujoco --trials 10 --out results/leaderboard-runs/closed-loop-recipe
+	./target/release/flowbench run --model $(CLOSED_LOOP_MODEL) --backend sapien --trials 10 --out $(CLOSED_LOOP_RESULTS)/sapien
+	./target/release/flowbench compare results/leaderboard-runs/baseline results/leaderboard-runs/closed-loop-recipe --out $(CLOSED_LOOP_RESULTS)/compare-mujoco
+	./target/release/flowbench compare results/sim-vs-real/baseline-sapien $(CLOSED_LOOP_RESULTS)/sapien --out $(CLOSED_LOOP_RESULTS)/compare-sapien
+	for w in full closed-loop; do for d in reference closed-loop; do \
+	  ./target/release/flowbench score --model baseline:models/scaleflow/weights/$$w/weights.npz --data data/$$d --split test \
+	    --out $(CLOSED_LOOP_RESULTS)/scores/$$w-on-$$d || exit 1; \
+	done; done
 
 # The data-scale study's trainings (results/data-scale/): the full recipe on the first 504 and
 # 2,016 of the reference dataset's 8,064 training clips (1/16 and 1/4; the shards interleave the
