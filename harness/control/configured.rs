@@ -7,7 +7,7 @@ use super::osc::OscController;
 use super::osc_law::OscGains;
 use super::osc_robosuite::RobosuiteOscController;
 use crate::control::config::{ControlConfig, ControllerKind};
-use crate::sim::{Engine, SimError};
+use crate::sim::{Inspect, SimError};
 
 /// The configured controller, taking over after the grasp phase: the arm was placed at `q_grasp`
 /// and holds there.
@@ -15,7 +15,7 @@ pub fn controller_for<'a>(
     cfg: &'a ControlConfig,
     kin: &'a Kinematics,
     q_grasp: [f64; 7],
-    engine: &dyn Engine,
+    engine: &dyn Inspect,
 ) -> Result<Box<dyn Controller + 'a>, SimError> {
     Ok(match cfg.controller {
         ControllerKind::Joint => Box::new(JointController::new(cfg, kin, q_grasp)),

@@ -6,7 +6,7 @@ use nalgebra::Isometry3;
 
 use super::kinematics::{IkResult, KinematicsError};
 use super::trajectory::TrajectoryError;
-use crate::sim::{Engine, SimError};
+use crate::sim::{Engine, SimError, Step};
 
 #[derive(Debug, thiserror::Error)]
 pub enum ControlError {
@@ -37,6 +37,6 @@ pub trait Controller {
 }
 
 /// Whole physics steps in `seconds`.
-pub(crate) fn steps_for(engine: &dyn Engine, seconds: f64) -> usize {
+pub(crate) fn steps_for(engine: &dyn Step, seconds: f64) -> usize {
     (seconds / engine.physics_dt()).round().max(0.0) as usize
 }

@@ -9,7 +9,7 @@ use super::controller::{steps_for, ControlError, Controller, Reach};
 use super::osc_law::{osc_torques, OscGains, PoseRef};
 use super::trajectory::CartesianSegment;
 use crate::control::config::ControlConfig;
-use crate::sim::{Engine, SimError};
+use crate::sim::{Engine, Inspect, SimError};
 
 pub struct OscController<'a> {
     cfg: &'a ControlConfig,
@@ -23,7 +23,7 @@ pub struct OscController<'a> {
 impl<'a> OscController<'a> {
     /// Starts by holding the TCP and the arm where they are: where the grasp phase left them, so
     /// taking over from the grasp phase's joint hold does not jerk the arm.
-    pub fn new(cfg: &'a ControlConfig, gains: OscGains, engine: &dyn Engine) -> Result<Self, SimError> {
+    pub fn new(cfg: &'a ControlConfig, gains: OscGains, engine: &dyn Inspect) -> Result<Self, SimError> {
         Ok(Self { cfg, gains, x_cmd: engine.tcp_pose()?, posture: engine.arm_state()?.q })
     }
 }

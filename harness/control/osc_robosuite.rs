@@ -8,7 +8,7 @@ use nalgebra::Isometry3;
 use super::controller::{steps_for, ControlError, Controller, Reach};
 use super::trajectory::CartesianSegment;
 use crate::control::config::ControlConfig;
-use crate::sim::{Engine, SimError};
+use crate::sim::{Engine, Inspect, SimError};
 
 pub struct RobosuiteOscController<'a> {
     cfg: &'a ControlConfig,
@@ -19,7 +19,7 @@ pub struct RobosuiteOscController<'a> {
 impl<'a> RobosuiteOscController<'a> {
     /// Starts by holding the TCP where it is: where the grasp phase left it, so taking over
     /// from the grasp phase's joint hold does not jerk the arm.
-    pub fn new(cfg: &'a ControlConfig, engine: &dyn Engine) -> Result<Self, SimError> {
+    pub fn new(cfg: &'a ControlConfig, engine: &dyn Inspect) -> Result<Self, SimError> {
         Ok(Self { cfg, x_cmd: engine.tcp_pose()? })
     }
 }

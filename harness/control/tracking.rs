@@ -4,7 +4,7 @@
 use super::controller::steps_for;
 use super::trajectory::Segment;
 use crate::control::config::ControlConfig;
-use crate::sim::{ArmState, Engine, SimError};
+use crate::sim::{ArmState, SimError, Step};
 
 /// τ = Kp (q_ref − q) + Kd (q̇_ref − q̇) + bias.
 pub fn impedance(s: &ArmState, q_ref: &[f64; 7], qd_ref: &[f64; 7], cfg: &ControlConfig) -> [f64; 7] {
@@ -16,7 +16,7 @@ pub fn impedance(s: &ArmState, q_ref: &[f64; 7], qd_ref: &[f64; 7], cfg: &Contro
 }
 
 /// Tracks `seg` from its start to its end, sampling the reference at every physics step.
-pub fn follow(engine: &mut dyn Engine, seg: &Segment, cfg: &ControlConfig) -> Result<(), SimError> {
+pub fn follow(engine: &mut dyn Step, seg: &Segment, cfg: &ControlConfig) -> Result<(), SimError> {
     let t0 = engine.time();
     let n = steps_for(engine, seg.duration_s).max(1);
     engine.run(n, &mut |t, s| {
@@ -26,7 +26,7 @@ pub fn follow(engine: &mut dyn Engine, seg: &Segment, cfg: &ControlConfig) -> Re
 }
 
 /// Holds the arm at `q` for `seconds`.
-pub fn hold(engine: &mut dyn Engine, q: &[f64; 7], seconds: f64, cfg: &ControlConfig) -> Result<(), SimError> {
+pub fn hold(engine: &mut dyn Step, q: &[f64; 7], seconds: f64, cfg: &ControlConfig) -> Result<(), SimError> {
     let n = steps_for(engine, seconds);
     engine.run(n, &mut |_, s| impedance(s, q, &[0.0; 7], cfg))
 }

@@ -20,7 +20,7 @@ use crate::scene::hand_proxy::{hand_proxy, HAND_PROXY_BODY};
 use crate::scene::motion::{advance, ideal_increments, joint_goal, PartState};
 use crate::scene::{build_trial, Part, TrialScene};
 use crate::sim::measure::{part_state, record_start, PartStart};
-use crate::sim::{self, labels_of, Engine, SimError};
+use crate::sim::{self, labels_of, Inspect, Posing, SimError};
 use crate::spec::seed::SeedRng;
 use crate::spec::task::{Criterion, Motion, ObjectSpec, SceneSpec, TaskSpec};
 
@@ -148,7 +148,7 @@ struct Rest {
 }
 
 impl Rest {
-    fn read(engine: &dyn Engine, trial: &TrialScene) -> Result<Self, SimError> {
+    fn read(engine: &dyn Inspect, trial: &TrialScene) -> Result<Self, SimError> {
         let free_pose = match &trial.part {
             Part::Free { body, .. } => Some((body.clone(), engine.body_pose(body)?)),
             _ => None,
@@ -164,7 +164,7 @@ impl Rest {
     }
 
     /// The scene back as built, then in the trial's initial state.
-    fn restore(&self, engine: &mut dyn Engine, trial: &TrialScene) -> Result<(), SimError> {
+    fn restore(&self, engine: &mut dyn Posing, trial: &TrialScene) -> Result<(), SimError> {
         if let Some((body, pose)) = &self.free_pose {
             engine.set_free_pose(body, pose)?;
         }
@@ -203,7 +203,7 @@ pub fn make_scene_clips(
 fn make_view(
     req: &SceneRequest<'_>,
     kin: Option<&Kinematics>,
-    engine: &mut dyn Engine,
+    engine: &mut dyn Posing,
     built: &Built<'_>,
     view: u32,
     times: &mut ClipTimes,
@@ -250,7 +250,7 @@ fn make_view(
 /// that `make_view` does not fill).
 fn label(
     req: &SceneRequest<'_>,
-    engine: &dyn Engine,
+    engine: &dyn Inspect,
     built: &Built<'_>,
     start: &PartStart,
     cloud: &Cloud,
@@ -314,7 +314,7 @@ fn steps_to_goal(task: &TaskSpec, state: &PartState) -> f64 {
 }
 
 /// Carries the part `progress` of the way to the goal along its ideal motion.
-fn pose_part(engine: &mut dyn Engine, trial: &TrialScene, task: &TaskSpec, start: &PartStart, progress: f64) -> Result<(), SimError> {
+fn pose_part(engine: &mut dyn Posing, trial: &TrialScene, task: &TaskSpec, start: &PartStart, progress: f64) -> Result<(), SimError> {
     let state = part_state(engine, trial, start)?;
     let steps = progress * steps_to_goal(task, &state);
     let (moved, after) = advance(&task.motion, task.action, &state, steps);
@@ -343,7 +343,7 @@ fn fold_step_rad(motion: &Motion) -> f64 {
 /// and far edges): each near-half vertex swings on a circle about the line, so the grasped edge's
 /// middle runs along the ideal fold arc. A few millimetres of lift at the end keep the two halves
 /// apart.
-fn fold_cloth(engine: &mut dyn Engine, trial: &TrialScene, near: &Point3<f64>, far: &Point3<f64>, angle: f64) -> Result<(), SimError> {
+fn fold_cloth(engine: &mut dyn Posing, trial: &TrialScene, near: &Point3<f64>, far: &Point3<f64>, angle: f64) -> Result<(), SimError> {
     let cloth = trial.desc.cloth.as_ref().ok_or_else(|| SimError::UnknownName { kind: "cloth", name: "(none)".into() })?;
     let mut u = far - near;
     u.z = 0.0;
@@ -367,7 +367,7 @@ fn fold_cloth(engine: &mut dyn Engine, trial: &TrialScene, near: &Point3<f64>, f
 /// Puts the embodiment at the grasp TCP: the hand proxy, the Panda by IK, or nothing (the arm
 /// parked out of view unless it is the embodiment).
 fn place_embodiment(
-    engine: &mut dyn Engine,
+    engine: &mut dyn Posing,
     kin: Option<&Kinematics>,
     req: &SceneRequest<'_>,
     trial: &TrialScene,
@@ -400,7 +400,7 @@ struct Classes {
 }
 
 impl Classes {
-    fn of(engine: &dyn Engine, trial: &TrialScene, embodiment: Embodiment) -> Self {
+    fn of(engine: &dyn Inspect, trial: &TrialScene, embodiment: Embodiment) -> Self {
         let other_names: Vec<String> = trial
             .desc
             .bodies

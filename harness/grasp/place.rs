@@ -7,7 +7,7 @@ use crate::control::config::ControlConfig;
 use crate::control::controller::steps_for;
 use crate::control::tracking::hold;
 use crate::scene::{Part, TrialScene};
-use crate::sim::{Engine, SimError};
+use crate::sim::{SimError, Stage};
 
 /// How long the grasp phase runs, from placing the arm to the loop's start.
 const GRASP_SETTLE_S: f64 = 0.6;
@@ -35,7 +35,7 @@ const SETTLE_S: f64 = GRASP_SETTLE_S - CLOSE_S;
 /// they close (`Hold`), then lets it go and lets everything settle with the arm holding still.
 /// `in_hand` objects are put between the fingers first (putdown starts with the object held).
 pub fn execute_grasp(
-    engine: &mut dyn Engine,
+    engine: &mut dyn Stage,
     trial: &TrialScene,
     plan: &GraspPlan,
     in_hand_object: Option<(&str, Isometry3<f64>)>,

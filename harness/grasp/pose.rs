@@ -4,7 +4,7 @@ use nalgebra::Isometry3;
 
 use crate::scene::motion::{ideal_increments, PartState};
 use crate::scene::Grasp;
-use crate::sim::{Engine, SimError};
+use crate::sim::{Inspect, SimError};
 use crate::spec::task::{Action, Criterion, Motion, TaskSpec};
 
 /// At most this many flow steps of ideal motion are checked for reachability.
@@ -26,7 +26,7 @@ pub fn steps_to_follow(task: &TaskSpec, plan_step: usize) -> usize {
 }
 
 /// The TCP pose the grasp asks for, from the engine's current state of the grasped body.
-pub fn grasp_pose(engine: &dyn Engine, grasp: &Grasp) -> Result<Isometry3<f64>, SimError> {
+pub fn grasp_pose(engine: &dyn Inspect, grasp: &Grasp) -> Result<Isometry3<f64>, SimError> {
     let body = engine.body_pose(&grasp.body)?;
     Ok(if grasp.position_only {
         Isometry3::from_parts((body.translation.vector + grasp.tcp_in_body.translation.vector).into(), grasp.tcp_in_body.rotation)

@@ -7,7 +7,7 @@ use nalgebra::Vector3;
 use crate::judge::criteria::ObjectState;
 use crate::scene::{Part, TrialScene};
 use crate::sim::measure::{bottom_z, cloth_centroid, PartStart};
-use crate::sim::{Engine, SimError};
+use crate::sim::{Inspect, SimError};
 
 /// Where the harness stands with a release (`released`) and the settle time so far.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -17,7 +17,7 @@ pub struct ReleaseState {
 }
 
 /// The part's state now, measured against its state at the start of the trial (`start`).
-pub fn object_state(engine: &dyn Engine, trial: &TrialScene, start: &PartStart, release: ReleaseState) -> Result<ObjectState, SimError> {
+pub fn object_state(engine: &dyn Inspect, trial: &TrialScene, start: &PartStart, release: ReleaseState) -> Result<ObjectState, SimError> {
     let mut s = ObjectState { released: release.released, settled_s: release.settled_s, ..Default::default() };
     match &trial.part {
         Part::Revolute { joint, .. } => s.joint_deg = Some(engine.joint_q(joint)?.to_degrees()),

@@ -11,7 +11,7 @@ use super::depth_noise::add_depth_noise;
 use super::downsample::{farthest_point_sample, voxel_downsample};
 use super::robot_mask::{removal_mask, robot_pixels};
 use super::{Cloud, Intrinsics, ObserveError};
-use crate::sim::{Engine, Frame, SimError};
+use crate::sim::{Frame, Render, SimError};
 use crate::spec::seed::SeedRng;
 
 #[derive(Debug, thiserror::Error)]
@@ -51,7 +51,7 @@ fn crop_to_workspace(cloud: &Cloud, camera: &Isometry3<f64>, ws: &[[f64; 2]; 3])
 /// Whether no colour of the robot's pixels can reach the scan's output: the image goes no further
 /// than the cloud, and the cloud leaves out every robot pixel (the robot removed by a mask that
 /// may grow but never shrinks: no erosion, no missed blobs). Then the colour pass may leave the
-/// robot out (`Engine::render_without_robot_colour`), and the cloud is the same to the bit.
+/// robot out (`Render::render_without_robot_colour`), and the cloud is the same to the bit.
 fn robot_colour_unused(opts: &ScanOptions<'_>) -> bool {
     let mask = &opts.observe.robot_mask;
     !opts.whole_image && opts.remove_robot && mask.erode_px == 0 && mask.missed_blobs == 0
@@ -72,7 +72,7 @@ pub struct Scan {
 /// The perception knobs (`observe.depth_noise_m`, `observe.robot_mask`) each draw from their own
 /// stream, forked from `rng` before anything draws, so turning one on leaves the other's draws
 /// (and FPS's, which uses `rng` itself) as they were; at their defaults they draw nothing.
-pub fn scan(engine: &mut dyn Engine, opts: &ScanOptions<'_>, rng: &mut SeedRng) -> Result<Scan, ScanError> {
+pub fn scan(engine: &mut dyn Render, opts: &ScanOptions<'_>, rng: &mut SeedRng) -> Result<Scan, ScanError> {
     let cfg = opts.observe;
     let (mut noise_rng, mut mask_rng) = (rng.fork("depth-noise"), rng.fork("robot-mask"));
     let mut frame = if opts.rgb && robot_colour_unused(opts) { engine.render_without_robot_colour()? } else { engine.render(opts.rgb)? };

@@ -12,7 +12,7 @@ use crate::config::Config;
 use crate::control::config::ControllerKind;
 use crate::control::kinematics::Kinematics;
 use crate::flow::build_model;
-use crate::sim::{Engine, EngineTime};
+use crate::sim::{EngineTime, Floor};
 use crate::spec::Tasks;
 
 /// The OSC's episodes over the joint controller's, at most.
@@ -42,7 +42,7 @@ impl ControllerCost {
 struct BusyRecorder(Option<EngineTime>);
 
 impl Recorder for BusyRecorder {
-    fn episode_ended(&mut self, engine: &mut dyn Engine) {
+    fn episode_ended(&mut self, engine: &mut dyn Floor) {
         self.0 = Some(engine.busy());
     }
 }

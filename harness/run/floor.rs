@@ -1,6 +1,6 @@
 //! The engine's floor beside the benchmark (`flowbench perf`, docs/perf.md): a few tasks'
 //! episodes run in this process, then, in the same interpreter and on the same compiled scene,
-//! the bare engine runs the physics steps and renders those episodes ran (`Engine::floor`). The
+//! the bare engine runs the physics steps and renders those episodes ran (`Floor::floor`). The
 //! physics and render stages split into engine time and harness glue, and episode / floor is a
 //! ratio, which holds on a loaded machine where absolute times do not.
 
@@ -13,7 +13,7 @@ use super::stages::STAGES;
 use crate::config::Config;
 use crate::control::kinematics::{Kinematics, KinematicsError};
 use crate::flow::{build_model, FlowError};
-use crate::sim::{Engine, EngineTime, SimError};
+use crate::sim::{EngineTime, Floor, SimError};
 use crate::spec::Tasks;
 
 /// The tasks measured when the run has them: a hinge, a slide and a free object held in the hand.
@@ -57,7 +57,7 @@ struct FloorRecorder {
 }
 
 impl Recorder for FloorRecorder {
-    fn episode_ended(&mut self, engine: &mut dyn Engine) {
+    fn episode_ended(&mut self, engine: &mut dyn Floor) {
         let started = Instant::now();
         let harness = engine.busy();
         self.measured = Some(engine.floor(harness.physics_steps, harness.renders).map(|f| (harness, f)));

@@ -10,7 +10,7 @@ use crate::config::Config;
 use crate::control::kinematics::Kinematics;
 use crate::flow::{build_model, FlowPredictor};
 use crate::results::record::EpisodeRecord;
-use crate::sim::Engine;
+use crate::sim::{Floor, Stage};
 use crate::spec::load::Tasks;
 use crate::video::draw::Overlay;
 use crate::video::{Film, FilmError};
@@ -32,7 +32,7 @@ pub enum VideoError {
 /// The film as the episode's recorder: a frame before each physics chunk while filming (from the
 /// loop's start), the policy step's flow and plan drawn in, and a last frame at the end.
 impl Recorder for Film {
-    fn before_physics(&mut self, engine: &mut dyn Engine, left: usize) -> usize {
+    fn before_physics(&mut self, engine: &mut dyn Stage, left: usize) -> usize {
         self.next_chunk(engine, left)
     }
     fn loop_started(&mut self) {
@@ -41,7 +41,7 @@ impl Recorder for Film {
     fn step_planned(&mut self, plan: Option<Overlay>) {
         self.show(plan);
     }
-    fn episode_ended(&mut self, engine: &mut dyn Engine) {
+    fn episode_ended(&mut self, engine: &mut dyn Floor) {
         self.capture(engine);
     }
     fn render_s(&self) -> f64 {

@@ -89,7 +89,7 @@ pub struct Body {
     pub joint: Option<Joint>,
     pub geoms: Vec<Geom>,
     pub children: Vec<Body>,
-    /// A top-level body without a joint that the harness moves (`Engine::move_kinematic`) and
+    /// A top-level body without a joint that the harness moves (`Stage::move_kinematic`) and
     /// physics does not: a mocap body in MuJoCo, a kinematic actor in SAPIEN. Contacts push other
     /// bodies out of its way, and nothing pushes it back (a test's pusher).
     pub kinematic: bool,

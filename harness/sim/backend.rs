@@ -32,7 +32,7 @@ impl Backend {
         self == Backend::Mujoco
     }
 
-    /// Whether it renders viewer cameras (`Engine::render_view`), which rollout videos need.
+    /// Whether it renders viewer cameras (`Render::render_view`), which rollout videos need.
     pub fn renders_views(self) -> bool {
         self == Backend::Mujoco
     }

@@ -2,7 +2,7 @@
 
 use nalgebra::{Isometry3, Point3};
 
-use super::{Engine, SimError};
+use super::{Inspect, SimError};
 use crate::scene::motion::PartState;
 use crate::scene::{Part, TrialScene};
 
@@ -16,13 +16,13 @@ pub struct PartStart {
     pub far_mid: Point3<f64>,
 }
 
-fn cloth_vertex(engine: &dyn Engine, trial: &TrialScene, v: u32) -> Result<Point3<f64>, SimError> {
+fn cloth_vertex(engine: &dyn Inspect, trial: &TrialScene, v: u32) -> Result<Point3<f64>, SimError> {
     let c = trial.desc.cloth.as_ref().ok_or_else(|| SimError::UnknownName { kind: "cloth", name: "(none)".into() })?;
     Ok(Point3::from(engine.body_pose(&c.vertex_body(v))?.translation.vector))
 }
 
 /// The centroid of some cloth vertices.
-pub fn cloth_centroid(engine: &dyn Engine, trial: &TrialScene, vs: &[u32]) -> Result<Point3<f64>, SimError> {
+pub fn cloth_centroid(engine: &dyn Inspect, trial: &TrialScene, vs: &[u32]) -> Result<Point3<f64>, SimError> {
     let mut sum = nalgebra::Vector3::zeros();
     for v in vs {
         sum += cloth_vertex(engine, trial, *v)?.coords;
@@ -34,7 +34,7 @@ fn middle(vs: &[u32]) -> u32 {
     vs[vs.len() / 2]
 }
 
-pub fn record_start(engine: &dyn Engine, trial: &TrialScene) -> Result<PartStart, SimError> {
+pub fn record_start(engine: &dyn Inspect, trial: &TrialScene) -> Result<PartStart, SimError> {
     Ok(match &trial.part {
         Part::Free { body, .. } => PartStart { pose: engine.body_pose(body)?, near_mid: Point3::origin(), far_mid: Point3::origin() },
         Part::Cloth { near_edge, far_edge } => PartStart {
@@ -60,7 +60,7 @@ pub fn bottom_z(pose: &Isometry3<f64>, bbox: &[Point3<f64>; 2]) -> f64 {
     z
 }
 
-pub fn part_state(engine: &dyn Engine, trial: &TrialScene, start: &PartStart) -> Result<PartState, SimError> {
+pub fn part_state(engine: &dyn Inspect, trial: &TrialScene, start: &PartStart) -> Result<PartState, SimError> {
     Ok(match &trial.part {
         Part::Revolute { joint, limit, .. } => {
             let (anchor, axis) = engine.joint_axis(joint)?;

@@ -1,10 +1,11 @@
-//! Simulation engines behind one trait, so the loop, the policy and the judge never know which
-//! engine runs. No engine type leaks above this layer.
+//! Simulation engines behind one interface (`engine.rs`, in parts), so the loop, the policy and
+//! the judge never know which engine runs. No engine type leaks above this layer.
 
 mod allocator;
 pub mod backend;
 pub mod config;
 pub mod doctor;
+mod engine;
 pub mod measure;
 pub mod mjcf;
 pub mod mujoco;
@@ -14,11 +15,10 @@ pub mod versions;
 
 use std::path::PathBuf;
 
-use nalgebra::{Isometry3, Point3, SMatrix, Unit, Vector3};
+use nalgebra::{Isometry3, Point3, SMatrix};
 
 pub use backend::Backend;
-
-use crate::scene::Fingers;
+pub use engine::{Engine, Floor, FullEngine, Inspect, Posing, Render, Stage, Step};
 
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
@@ -60,11 +60,11 @@ pub struct ArmState {
 
 /// What an operational-space law needs of the arm besides its joint state, read at the same
 /// instant: the TCP's pose, its Jacobian and the arm's joint-space inertia. Each engine takes
-/// them from the model it steps (docs/controllers.md), and only `Engine::run_task` reads them, so
+/// them from the model it steps (docs/controllers.md), and only `Step::run_task` reads them, so
 /// a law that does not need them pays nothing.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TaskState {
-    /// The TCP (robosuite's `grip_site`) in the base frame, as `Engine::tcp_pose` reads it.
+    /// The TCP (robosuite's `grip_site`) in the base frame, as `Inspect::tcp_pose` reads it.
     pub tcp: Isometry3<f64>,
     /// The TCP's twist per joint velocity: linear rows first, then angular, both in world axes,
     /// the linear part at the TCP's origin.
@@ -75,7 +75,7 @@ pub struct TaskState {
 }
 
 /// One rendered view: linear depth (metres along the optical axis), segmentation labels (see
-/// `Engine::label`; −1 for none) and optional RGB, all row-major with row 0 at the top.
+/// `Inspect::label`; −1 for none) and optional RGB, all row-major with row 0 at the top.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Frame {
     pub width: usize,
@@ -153,105 +153,8 @@ fn thread_cpu_s() -> f64 {
     t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9
 }
 
-/// What the harness needs from a physics engine with the Panda in it.
-pub trait Engine {
-    fn backend(&self) -> Backend;
-    /// The robot's own model description, for building the kinematics from the same source.
-    fn robot_mjcf(&self) -> &str;
-    /// Simulated time since the scene was built.
-    fn time(&self) -> f64;
-    fn physics_dt(&self) -> f64;
-
-    fn arm_state(&self) -> Result<ArmState, SimError>;
-    /// Places the arm (zero velocity): the grasp phase's stand-in for manual positioning.
-    fn set_arm(&mut self, q: &[f64; 7]) -> Result<(), SimError>;
-    /// Places the fingers at an opening (metres per finger) and commands them open or closed.
-    fn set_fingers(&mut self, opening_m: Option<f64>, command: Fingers) -> Result<(), SimError>;
-    /// Places an articulated part's joint (at rest) when the trial starts.
-    fn set_joint(&mut self, joint: &str, q: f64) -> Result<(), SimError>;
-    /// Places a free body (at rest).
-    fn set_free_pose(&mut self, body: &str, pose: &Isometry3<f64>) -> Result<(), SimError>;
-
-    /// Advances `steps` physics steps; before each, `law(time, state)` gives the arm torques.
-    fn run(&mut self, steps: usize, law: &mut dyn FnMut(f64, &ArmState) -> [f64; 7]) -> Result<(), SimError>;
-    /// As `run`, with the arm's `TaskState` handed to the law too, read before each step.
-    fn run_task(&mut self, steps: usize, law: &mut dyn FnMut(f64, &ArmState, &TaskState) -> [f64; 7]) -> Result<(), SimError>;
-    /// Advances `steps` physics steps with the engine's own operational-space controller driving
-    /// the TCP towards `reference(time)` (a base-frame pose, sampled before each step). Its torques
-    /// carry their own gravity and bias compensation. On MuJoCo this is robosuite's OSC
-    /// (`control.controller: osc-robosuite`), whose nullspace posture is the arm's configuration
-    /// at the first call (docs/controllers.md); SAPIEN has none.
-    fn run_pose(&mut self, steps: usize, reference: &mut dyn FnMut(f64) -> Isometry3<f64>) -> Result<(), SimError>;
-    fn render(&mut self, rgb: bool) -> Result<Frame, SimError>;
-    /// As `render(true)`, for a caller that wants the colour of every pixel but the robot's,
-    /// which are black: a cloud that leaves the robot out (`observe::scan`). MuJoCo's colour pass
-    /// then does not draw the robot, whose meshes are most of the pass's time; by default the
-    /// whole frame is rendered and the robot's pixels blacked out.
-    fn render_without_robot_colour(&mut self) -> Result<Frame, SimError> {
-        let mut frame = self.render(true)?;
-        frame.blacken(&self.robot_labels());
-        Ok(frame)
-    }
-    /// An RGB image (row-major, row 0 at the top, 3 bytes a pixel) from a viewer camera, for
-    /// videos only: it reads the state and changes nothing the physics or the observations see.
-    fn render_view(&mut self, view: &View) -> Result<Vec<u8>, SimError> {
-        let _ = view;
-        Err(SimError::Unsupported { backend: self.backend(), what: "viewer-camera rendering (rollout videos)" })
-    }
-
-    /// The segmentation label of a body, or of the cloth by its name.
-    fn label(&self, name: &str) -> Option<i32>;
-    /// Labels of every robot body (to remove the robot from the cloud).
-    fn robot_labels(&self) -> Vec<i32>;
-
-    fn body_pose(&self, body: &str) -> Result<Isometry3<f64>, SimError>;
-    fn body_speed(&self, body: &str) -> Result<f64, SimError>;
-    fn joint_q(&self, joint: &str) -> Result<f64, SimError>;
-    /// A hinge's or slide's anchor and the world direction in which its coordinate grows.
-    fn joint_axis(&self, joint: &str) -> Result<(Point3<f64>, Unit<Vector3<f64>>), SimError>;
-    /// A hinge's or slide's limits as the engine holds them (radians or metres).
-    fn joint_range(&self, joint: &str) -> Result<[f64; 2], SimError>;
-    /// The TCP: robosuite's `grip_site`, midway between the fingertips.
-    fn tcp_pose(&self) -> Result<Isometry3<f64>, SimError>;
-    /// Each finger's opening, metres.
-    fn finger_opening(&self) -> Result<f64, SimError>;
-    /// Carries the weight of a free body and of every body jointed below it (a toy car's wheels)
-    /// while `on`: gravity then does not move it, contacts still do. The grasp phase holds an
-    /// in-hand object so until the fingers have closed on it.
-    fn set_weightless(&mut self, body: &str, on: bool) -> Result<(), SimError>;
-    /// Where a kinematic body (`Body::kinematic`) is to be after the next physics step: the
-    /// engine moves it there at the implied velocity, whatever is in its way.
-    fn move_kinematic(&mut self, body: &str, pose: &Isometry3<f64>) -> Result<(), SimError>;
-    /// Puts a kinematic body at `pose` at once, without a physics step: data generation's posing,
-    /// never used in an episode.
-    fn place_kinematic(&mut self, body: &str, pose: &Isometry3<f64>) -> Result<(), SimError> {
-        let _ = (body, pose);
-        Err(SimError::Unsupported { backend: self.backend(), what: "placing a kinematic body" })
-    }
-    /// Puts the cloth's vertices at `positions` (world frame, vertex order), at rest, without a
-    /// physics step: data generation's posing of a fold in progress, never used in an episode.
-    fn set_cloth_vertices(&mut self, cloth: &str, positions: &[Point3<f64>]) -> Result<(), SimError> {
-        let _ = (cloth, positions);
-        Err(SimError::Unsupported { backend: self.backend(), what: "posing the cloth" })
-    }
-    /// Switches the assisted grasp's constraints, holding the vertices where they are now.
-    fn set_attached(&mut self, bodies: &[String], on: bool) -> Result<(), SimError>;
-    /// Wall time spent rendering and stepping so far, for the per-stage timings.
-    fn busy(&self) -> EngineTime {
-        EngineTime::default()
-    }
-    /// The engine's floor, for `flowbench perf` (docs/perf.md): what the bare engine takes for
-    /// `steps` physics steps and `renders` observation renders from the present state, driven by
-    /// a plain loop with none of the harness around it. Works on a copy: changes nothing the
-    /// episode sees.
-    fn floor(&mut self, steps: u64, renders: u64) -> Result<EngineTime, SimError> {
-        let _ = (steps, renders);
-        Err(SimError::Unsupported { backend: self.backend(), what: "the bare-engine floor (flowbench perf)" })
-    }
-}
-
 /// The segmentation labels of the bodies (or the cloth) named `names`, those the engine has.
-pub fn labels_of(engine: &dyn Engine, names: &[String]) -> std::collections::HashSet<i32> {
+pub fn labels_of(engine: &dyn Inspect, names: &[String]) -> std::collections::HashSet<i32> {
     names.iter().filter_map(|n| engine.label(n)).collect()
 }
 
@@ -268,7 +171,7 @@ pub fn unsupported(backend: Backend, scene: &crate::scene::SceneDesc) -> Option<
 }
 
 /// Builds one trial's world on `backend`, with the engine's knobs `sim` (`sim.*`).
-pub fn open(backend: Backend, scene: &crate::scene::SceneDesc, sim: &config::SimConfig) -> Result<Box<dyn Engine>, SimError> {
+pub fn open(backend: Backend, scene: &crate::scene::SceneDesc, sim: &config::SimConfig) -> Result<Box<dyn FullEngine>, SimError> {
     match backend {
         Backend::Mujoco => Ok(Box::new(mujoco::MujocoEngine::new(scene, &sim.cloth)?)),
         Backend::Sapien => Ok(Box::new(sapien::SapienEngine::new(scene)?)),

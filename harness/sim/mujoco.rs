@@ -12,7 +12,7 @@ use pyo3::types::PyModule;
 
 use super::config::ClothStep;
 use super::python::{describe, init};
-use super::{mjcf, ArmState, Backend, Engine, EngineTime, Frame, SimError, TaskState};
+use super::{mjcf, ArmState, Engine, EngineTime, Floor, Frame, Inspect, Posing, Render, SimError, Stage, Step, TaskState};
 use crate::scene::{Fingers, SceneDesc};
 
 mod cull;
@@ -82,7 +82,6 @@ pub struct MujocoEngine {
     camera: String,
     width: usize,
     height: usize,
-    robot_xml: &'static str,
     arm_qpos: [usize; 7],
     arm_dof: [usize; 7],
     arm_ctrl: [usize; 7],
@@ -118,7 +117,8 @@ impl MujocoEngine {
     /// Builds the model of one trial's scene: robosuite's Panda merged with the scene fragment,
     /// stepped with `cloth`'s options when it has a cloth.
     pub fn new(scene: &SceneDesc, cloth: &ClothStep) -> Result<Self, SimError> {
-        let robot_xml = robot_mjcf()?;
+        // Sets the interpreter up and builds robosuite's Panda once, so a broken install fails here.
+        robot_mjcf()?;
         let fragment = mjcf::scene_fragment(scene);
         Python::attach(|py| -> PyResult<Self> {
             let mj = py.import("mujoco")?;
@@ -142,7 +142,6 @@ impl MujocoEngine {
                 camera: scene.camera.name.clone(),
                 width: scene.camera.width,
                 height: scene.camera.height,
-                robot_xml,
                 arm_qpos,
                 arm_dof,
                 arm_ctrl,
@@ -292,15 +291,7 @@ impl MujocoEngine {
     }
 }
 
-impl Engine for MujocoEngine {
-    fn backend(&self) -> Backend {
-        Backend::Mujoco
-    }
-
-    fn robot_mjcf(&self) -> &str {
-        self.robot_xml
-    }
-
+impl Step for MujocoEngine {
     fn time(&self) -> f64 {
         Python::attach(|py| self.d.bind(py).getattr("time").and_then(|t| t.extract()).unwrap_or(f64::NAN))
     }
@@ -309,6 +300,33 @@ impl Engine for MujocoEngine {
         self.dt
     }
 
+    fn run(&mut self, steps: usize, law: &mut dyn FnMut(f64, &ArmState) -> [f64; 7]) -> Result<(), SimError> {
+        self.counted_steps(steps, false, &mut |_, t, s, _| Ok(law(t, s)))
+    }
+
+    fn run_task(&mut self, steps: usize, law: &mut dyn FnMut(f64, &ArmState, &TaskState) -> [f64; 7]) -> Result<(), SimError> {
+        self.counted_steps(steps, true, &mut |_, t, s, task| Ok(law(t, s, task.expect("the loop reads it"))))
+    }
+
+    fn run_pose(&mut self, steps: usize, reference: &mut dyn FnMut(f64) -> Isometry3<f64>) -> Result<(), SimError> {
+        let osc = self.osc()?;
+        let torques = Python::attach(|py| -> PyResult<Py<PyAny>> { Ok(py.import("envs.mujoco_osc")?.getattr("torques")?.unbind()) })
+            .map_err(py_err)?;
+        self.counted_steps(steps, false, &mut |py, t, _, _| {
+            let x = reference(t);
+            let (p, r) = (x.translation.vector, x.rotation.scaled_axis());
+            let goal = numpy::PyArray1::from_slice(py, &[p.x, p.y, p.z, r.x, r.y, r.z]);
+            // robosuite's torques already carry qfrc_bias: nothing is added to them here.
+            let tau = torques.bind(py).call1((osc.bind(py), goal))?.cast_into::<PyArrayDyn<f64>>()?;
+            let tau = tau.readonly();
+            let mut out = [0.0; 7];
+            out.copy_from_slice(&tau.as_slice()?[..7]);
+            Ok(out)
+        })
+    }
+}
+
+impl Inspect for MujocoEngine {
     fn arm_state(&self) -> Result<ArmState, SimError> {
         Python::attach(|py| -> PyResult<ArmState> {
             let mut s = ArmState::default();
@@ -325,6 +343,115 @@ impl Engine for MujocoEngine {
         .map_err(py_err)
     }
 
+    fn tcp_pose(&self) -> Result<Isometry3<f64>, SimError> {
+        let s = self.tcp_site;
+        Python::attach(|py| -> PyResult<Isometry3<f64>> {
+            let p = self.read(py, "site_xpos", 3 * s, 3)?;
+            let r = self.read(py, "site_xmat", 9 * s, 9)?;
+            let m = nalgebra::Matrix3::from_row_slice(&r);
+            let rot = UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(m));
+            Ok(Isometry3::from_parts(Translation3::new(p[0], p[1], p[2]), rot))
+        })
+        .map_err(py_err)
+    }
+
+    fn finger_opening(&self) -> Result<f64, SimError> {
+        Python::attach(|py| -> PyResult<f64> {
+            let a = self.read(py, "qpos", self.finger_qpos[0], 1)?[0];
+            let b = self.read(py, "qpos", self.finger_qpos[1], 1)?[0];
+            Ok((a - b) / 2.0)
+        })
+        .map_err(py_err)
+    }
+
+    fn body_pose(&self, body: &str) -> Result<Isometry3<f64>, SimError> {
+        let b = self.body_id(body)?;
+        Python::attach(|py| -> PyResult<Isometry3<f64>> {
+            let p = self.read(py, "xpos", 3 * b, 3)?;
+            let q = self.read(py, "xquat", 4 * b, 4)?;
+            Ok(Isometry3::from_parts(
+                Translation3::new(p[0], p[1], p[2]),
+                UnitQuaternion::from_quaternion(Quaternion::new(q[0], q[1], q[2], q[3])),
+            ))
+        })
+        .map_err(py_err)
+    }
+
+    fn body_speed(&self, body: &str) -> Result<f64, SimError> {
+        let b = self.body_id(body)?;
+        Python::attach(|py| -> PyResult<f64> {
+            let mj = self.mj.bind(py);
+            let np = py.import("numpy")?;
+            let res = np.call_method1("zeros", (6,))?;
+            let body_t = mj.getattr("mjtObj")?.getattr("mjOBJ_BODY")?;
+            mj.getattr("mj_objectVelocity")?.call1((self.m.bind(py), self.d.bind(py), body_t, b, &res, 0))?;
+            let v = res.cast_into::<PyArrayDyn<f64>>()?.readonly().as_slice()?.to_vec();
+            Ok((v[3] * v[3] + v[4] * v[4] + v[5] * v[5]).sqrt())
+        })
+        .map_err(py_err)
+    }
+
+    fn joint_q(&self, joint: &str) -> Result<f64, SimError> {
+        let j = self.joint_id(joint)?;
+        Python::attach(|py| -> PyResult<f64> {
+            let qadr = ints(self.m.bind(py), "jnt_qposadr")?[j] as usize;
+            Ok(self.read(py, "qpos", qadr, 1)?[0])
+        })
+        .map_err(py_err)
+    }
+
+    fn joint_axis(&self, joint: &str) -> Result<(Point3<f64>, Unit<Vector3<f64>>), SimError> {
+        let j = self.joint_id(joint)?;
+        Python::attach(|py| -> PyResult<(Point3<f64>, Unit<Vector3<f64>>)> {
+            let a = self.read(py, "xanchor", 3 * j, 3)?;
+            let x = self.read(py, "xaxis", 3 * j, 3)?;
+            Ok((Point3::new(a[0], a[1], a[2]), Unit::new_normalize(Vector3::new(x[0], x[1], x[2]))))
+        })
+        .map_err(py_err)
+    }
+
+    fn joint_range(&self, joint: &str) -> Result<[f64; 2], SimError> {
+        let j = self.joint_id(joint)?;
+        Python::attach(|py| -> PyResult<[f64; 2]> {
+            let r = f64s(self.m.bind(py), "jnt_range")?;
+            Ok([r[2 * j], r[2 * j + 1]])
+        })
+        .map_err(py_err)
+    }
+
+    fn label(&self, name: &str) -> Option<i32> {
+        if let Some(b) = self.bodies.get(name) {
+            return Some(*b as i32);
+        }
+        self.flex.get(name).map(|f| (self.nbody + f) as i32)
+    }
+
+    fn robot_labels(&self) -> Vec<i32> {
+        self.robot_labels.clone()
+    }
+}
+
+impl Render for MujocoEngine {
+    fn render(&mut self, rgb: bool) -> Result<Frame, SimError> {
+        self.timed_render(if rgb { Colour::Full } else { Colour::None })
+    }
+
+    fn render_without_robot_colour(&mut self) -> Result<Frame, SimError> {
+        self.timed_render(Colour::WithoutRobot)
+    }
+
+    fn render_view(&mut self, view: &crate::sim::View) -> Result<Vec<u8>, SimError> {
+        self.render_viewer(view)
+    }
+}
+
+impl Engine for MujocoEngine {
+    fn busy(&self) -> EngineTime {
+        self.busy
+    }
+}
+
+impl Stage for MujocoEngine {
     fn set_arm(&mut self, q: &[f64; 7]) -> Result<(), SimError> {
         Python::attach(|py| -> PyResult<()> {
             self.with_data(py, "qpos", |s| {
@@ -401,136 +528,6 @@ impl Engine for MujocoEngine {
         .map_err(py_err)?
     }
 
-    fn run(&mut self, steps: usize, law: &mut dyn FnMut(f64, &ArmState) -> [f64; 7]) -> Result<(), SimError> {
-        self.counted_steps(steps, false, &mut |_, t, s, _| Ok(law(t, s)))
-    }
-
-    fn run_task(&mut self, steps: usize, law: &mut dyn FnMut(f64, &ArmState, &TaskState) -> [f64; 7]) -> Result<(), SimError> {
-        self.counted_steps(steps, true, &mut |_, t, s, task| Ok(law(t, s, task.expect("the loop reads it"))))
-    }
-
-    fn run_pose(&mut self, steps: usize, reference: &mut dyn FnMut(f64) -> Isometry3<f64>) -> Result<(), SimError> {
-        let osc = self.osc()?;
-        let torques = Python::attach(|py| -> PyResult<Py<PyAny>> { Ok(py.import("envs.mujoco_osc")?.getattr("torques")?.unbind()) })
-            .map_err(py_err)?;
-        self.counted_steps(steps, false, &mut |py, t, _, _| {
-            let x = reference(t);
-            let (p, r) = (x.translation.vector, x.rotation.scaled_axis());
-            let goal = numpy::PyArray1::from_slice(py, &[p.x, p.y, p.z, r.x, r.y, r.z]);
-            // robosuite's torques already carry qfrc_bias: nothing is added to them here.
-            let tau = torques.bind(py).call1((osc.bind(py), goal))?.cast_into::<PyArrayDyn<f64>>()?;
-            let tau = tau.readonly();
-            let mut out = [0.0; 7];
-            out.copy_from_slice(&tau.as_slice()?[..7]);
-            Ok(out)
-        })
-    }
-
-    fn render(&mut self, rgb: bool) -> Result<Frame, SimError> {
-        self.timed_render(if rgb { Colour::Full } else { Colour::None })
-    }
-
-    fn render_without_robot_colour(&mut self) -> Result<Frame, SimError> {
-        self.timed_render(Colour::WithoutRobot)
-    }
-
-    fn render_view(&mut self, view: &crate::sim::View) -> Result<Vec<u8>, SimError> {
-        self.render_viewer(view)
-    }
-
-    fn busy(&self) -> EngineTime {
-        self.busy
-    }
-    fn floor(&mut self, steps: u64, renders: u64) -> Result<EngineTime, SimError> {
-        self.bare_floor(steps, renders)
-    }
-    fn label(&self, name: &str) -> Option<i32> {
-        if let Some(b) = self.bodies.get(name) {
-            return Some(*b as i32);
-        }
-        self.flex.get(name).map(|f| (self.nbody + f) as i32)
-    }
-
-    fn robot_labels(&self) -> Vec<i32> {
-        self.robot_labels.clone()
-    }
-
-    fn body_pose(&self, body: &str) -> Result<Isometry3<f64>, SimError> {
-        let b = self.body_id(body)?;
-        Python::attach(|py| -> PyResult<Isometry3<f64>> {
-            let p = self.read(py, "xpos", 3 * b, 3)?;
-            let q = self.read(py, "xquat", 4 * b, 4)?;
-            Ok(Isometry3::from_parts(
-                Translation3::new(p[0], p[1], p[2]),
-                UnitQuaternion::from_quaternion(Quaternion::new(q[0], q[1], q[2], q[3])),
-            ))
-        })
-        .map_err(py_err)
-    }
-
-    fn body_speed(&self, body: &str) -> Result<f64, SimError> {
-        let b = self.body_id(body)?;
-        Python::attach(|py| -> PyResult<f64> {
-            let mj = self.mj.bind(py);
-            let np = py.import("numpy")?;
-            let res = np.call_method1("zeros", (6,))?;
-            let body_t = mj.getattr("mjtObj")?.getattr("mjOBJ_BODY")?;
-            mj.getattr("mj_objectVelocity")?.call1((self.m.bind(py), self.d.bind(py), body_t, b, &res, 0))?;
-            let v = res.cast_into::<PyArrayDyn<f64>>()?.readonly().as_slice()?.to_vec();
-            Ok((v[3] * v[3] + v[4] * v[4] + v[5] * v[5]).sqrt())
-        })
-        .map_err(py_err)
-    }
-
-    fn joint_q(&self, joint: &str) -> Result<f64, SimError> {
-        let j = self.joint_id(joint)?;
-        Python::attach(|py| -> PyResult<f64> {
-            let qadr = ints(self.m.bind(py), "jnt_qposadr")?[j] as usize;
-            Ok(self.read(py, "qpos", qadr, 1)?[0])
-        })
-        .map_err(py_err)
-    }
-
-    fn joint_axis(&self, joint: &str) -> Result<(Point3<f64>, Unit<Vector3<f64>>), SimError> {
-        let j = self.joint_id(joint)?;
-        Python::attach(|py| -> PyResult<(Point3<f64>, Unit<Vector3<f64>>)> {
-            let a = self.read(py, "xanchor", 3 * j, 3)?;
-            let x = self.read(py, "xaxis", 3 * j, 3)?;
-            Ok((Point3::new(a[0], a[1], a[2]), Unit::new_normalize(Vector3::new(x[0], x[1], x[2]))))
-        })
-        .map_err(py_err)
-    }
-
-    fn joint_range(&self, joint: &str) -> Result<[f64; 2], SimError> {
-        let j = self.joint_id(joint)?;
-        Python::attach(|py| -> PyResult<[f64; 2]> {
-            let r = f64s(self.m.bind(py), "jnt_range")?;
-            Ok([r[2 * j], r[2 * j + 1]])
-        })
-        .map_err(py_err)
-    }
-
-    fn tcp_pose(&self) -> Result<Isometry3<f64>, SimError> {
-        let s = self.tcp_site;
-        Python::attach(|py| -> PyResult<Isometry3<f64>> {
-            let p = self.read(py, "site_xpos", 3 * s, 3)?;
-            let r = self.read(py, "site_xmat", 9 * s, 9)?;
-            let m = nalgebra::Matrix3::from_row_slice(&r);
-            let rot = UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(m));
-            Ok(Isometry3::from_parts(Translation3::new(p[0], p[1], p[2]), rot))
-        })
-        .map_err(py_err)
-    }
-
-    fn finger_opening(&self) -> Result<f64, SimError> {
-        Python::attach(|py| -> PyResult<f64> {
-            let a = self.read(py, "qpos", self.finger_qpos[0], 1)?[0];
-            let b = self.read(py, "qpos", self.finger_qpos[1], 1)?[0];
-            Ok((a - b) / 2.0)
-        })
-        .map_err(py_err)
-    }
-
     fn set_weightless(&mut self, body: &str, on: bool) -> Result<(), SimError> {
         let root = self.body_id(body)?;
         Python::attach(|py| -> PyResult<()> {
@@ -552,53 +549,6 @@ impl Engine for MujocoEngine {
                     }
                 }
             })
-        })
-        .map_err(py_err)
-    }
-
-    fn move_kinematic(&mut self, body: &str, pose: &Isometry3<f64>) -> Result<(), SimError> {
-        let b = self.body_id(body)?;
-        Python::attach(|py| -> PyResult<Result<(), SimError>> {
-            let mocap = ints(self.m.bind(py), "body_mocapid")?[b];
-            if mocap < 0 {
-                return Ok(Err(SimError::UnknownName { kind: "kinematic body", name: body.into() }));
-            }
-            let k = mocap as usize;
-            let (t, r) = (pose.translation.vector, pose.rotation);
-            self.with_data(py, "mocap_pos", |s| s[3 * k..3 * k + 3].copy_from_slice(&[t.x, t.y, t.z]))?;
-            self.with_data(py, "mocap_quat", |s| s[4 * k..4 * k + 4].copy_from_slice(&[r.w, r.i, r.j, r.k]))?;
-            Ok(Ok(()))
-        })
-        .map_err(py_err)?
-    }
-
-    fn place_kinematic(&mut self, body: &str, pose: &Isometry3<f64>) -> Result<(), SimError> {
-        self.move_kinematic(body, pose)?;
-        Python::attach(|py| self.forward(py)).map_err(py_err)
-    }
-
-    fn set_cloth_vertices(&mut self, cloth: &str, positions: &[Point3<f64>]) -> Result<(), SimError> {
-        let ids = (0..positions.len()).map(|i| self.body_id(&format!("{cloth}_{i}"))).collect::<Result<Vec<_>, _>>()?;
-        Python::attach(|py| -> PyResult<()> {
-            let m = self.m.bind(py);
-            let (jnt_adr, jnt_num, qpos_adr) = (ints(m, "body_jntadr")?, ints(m, "body_jntnum")?, ints(m, "jnt_qposadr")?);
-            let axes = f64s(m, "jnt_axis")?;
-            // A vertex body slides along its own axes: move each coordinate by the body-frame
-            // displacement from where the vertex is now.
-            let mut moves = Vec::new();
-            for (&b, target) in ids.iter().zip(positions) {
-                let p = self.read(py, "xpos", 3 * b, 3)?;
-                let q = self.read(py, "xquat", 4 * b, 4)?;
-                let r = UnitQuaternion::from_quaternion(Quaternion::new(q[0], q[1], q[2], q[3]));
-                let local = r.inverse() * (target.coords - Vector3::new(p[0], p[1], p[2]));
-                for j in jnt_adr[b]..jnt_adr[b] + jnt_num[b] {
-                    let a = Vector3::new(axes[3 * j as usize], axes[3 * j as usize + 1], axes[3 * j as usize + 2]);
-                    moves.push((qpos_adr[j as usize] as usize, a.dot(&local)));
-                }
-            }
-            self.with_data(py, "qpos", |s| moves.iter().for_each(|&(i, dq)| s[i] += dq))?;
-            self.with_data(py, "qvel", |s| s.fill(0.0))?;
-            self.forward(py)
         })
         .map_err(py_err)
     }
@@ -631,5 +581,60 @@ impl Engine for MujocoEngine {
             self.forward(py)
         })
         .map_err(py_err)
+    }
+
+    fn move_kinematic(&mut self, body: &str, pose: &Isometry3<f64>) -> Result<(), SimError> {
+        let b = self.body_id(body)?;
+        Python::attach(|py| -> PyResult<Result<(), SimError>> {
+            let mocap = ints(self.m.bind(py), "body_mocapid")?[b];
+            if mocap < 0 {
+                return Ok(Err(SimError::UnknownName { kind: "kinematic body", name: body.into() }));
+            }
+            let k = mocap as usize;
+            let (t, r) = (pose.translation.vector, pose.rotation);
+            self.with_data(py, "mocap_pos", |s| s[3 * k..3 * k + 3].copy_from_slice(&[t.x, t.y, t.z]))?;
+            self.with_data(py, "mocap_quat", |s| s[4 * k..4 * k + 4].copy_from_slice(&[r.w, r.i, r.j, r.k]))?;
+            Ok(Ok(()))
+        })
+        .map_err(py_err)?
+    }
+}
+
+impl Posing for MujocoEngine {
+    fn place_kinematic(&mut self, body: &str, pose: &Isometry3<f64>) -> Result<(), SimError> {
+        self.move_kinematic(body, pose)?;
+        Python::attach(|py| self.forward(py)).map_err(py_err)
+    }
+
+    fn set_cloth_vertices(&mut self, cloth: &str, positions: &[Point3<f64>]) -> Result<(), SimError> {
+        let ids = (0..positions.len()).map(|i| self.body_id(&format!("{cloth}_{i}"))).collect::<Result<Vec<_>, _>>()?;
+        Python::attach(|py| -> PyResult<()> {
+            let m = self.m.bind(py);
+            let (jnt_adr, jnt_num, qpos_adr) = (ints(m, "body_jntadr")?, ints(m, "body_jntnum")?, ints(m, "jnt_qposadr")?);
+            let axes = f64s(m, "jnt_axis")?;
+            // A vertex body slides along its own axes: move each coordinate by the body-frame
+            // displacement from where the vertex is now.
+            let mut moves = Vec::new();
+            for (&b, target) in ids.iter().zip(positions) {
+                let p = self.read(py, "xpos", 3 * b, 3)?;
+                let q = self.read(py, "xquat", 4 * b, 4)?;
+                let r = UnitQuaternion::from_quaternion(Quaternion::new(q[0], q[1], q[2], q[3]));
+                let local = r.inverse() * (target.coords - Vector3::new(p[0], p[1], p[2]));
+                for j in jnt_adr[b]..jnt_adr[b] + jnt_num[b] {
+                    let a = Vector3::new(axes[3 * j as usize], axes[3 * j as usize + 1], axes[3 * j as usize + 2]);
+                    moves.push((qpos_adr[j as usize] as usize, a.dot(&local)));
+                }
+            }
+            self.with_data(py, "qpos", |s| moves.iter().for_each(|&(i, dq)| s[i] += dq))?;
+            self.with_data(py, "qvel", |s| s.fill(0.0))?;
+            self.forward(py)
+        })
+        .map_err(py_err)
+    }
+}
+
+impl Floor for MujocoEngine {
+    fn floor(&mut self, steps: u64, renders: u64) -> Result<EngineTime, SimError> {
+        self.bare_floor(steps, renders)
     }
 }

@@ -11,7 +11,7 @@ use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
 use super::python::describe;
-use super::{ArmState, Backend, Engine, EngineTime, Frame, SimError, TaskState};
+use super::{ArmState, Backend, Engine, EngineTime, Floor, Frame, Inspect, Posing, Render, SimError, Stage, Step, TaskState};
 use crate::scene::desc::SceneDesc;
 use crate::scene::Fingers;
 
@@ -59,7 +59,6 @@ pub struct SapienEngine {
     free: HashMap<String, Option<Py<PyAny>>>,
     tcp_body: String,
     tcp_in_body: Isometry3<f64>,
-    robot_xml: &'static str,
     steps: u64,
     dt: f64,
     /// Time spent rendering and stepping, for the episode's `render` and `physics` stages.
@@ -163,7 +162,8 @@ impl SapienEngine {
         if let Some(what) = super::unsupported(Backend::Sapien, scene) {
             return Err(SimError::Unsupported { backend: Backend::Sapien, what });
         }
-        let robot_xml = super::robot_mjcf()?;
+        // Sets the interpreter up and builds robosuite's Panda once, so a broken install fails here.
+        super::robot_mjcf()?;
         let spec = builder_input::scene_spec(scene).to_string();
         // A debugging aid: the builder's input, to rebuild the scene in Python.
         if let Some(path) = std::env::var_os("FLOWBENCH_DUMP_SAPIEN") {
@@ -203,7 +203,6 @@ impl SapienEngine {
                 robot_labels,
                 joints,
                 free,
-                robot_xml,
                 steps: 0,
                 dt,
                 busy: EngineTime::default(),
@@ -353,15 +352,7 @@ impl SapienEngine {
     }
 }
 
-impl Engine for SapienEngine {
-    fn backend(&self) -> Backend {
-        Backend::Sapien
-    }
-
-    fn robot_mjcf(&self) -> &str {
-        self.robot_xml
-    }
-
+impl Step for SapienEngine {
     fn time(&self) -> f64 {
         self.steps as f64 * self.dt
     }
@@ -370,6 +361,32 @@ impl Engine for SapienEngine {
         self.dt
     }
 
+    fn run(&mut self, steps: usize, law: &mut dyn FnMut(f64, &ArmState) -> [f64; 7]) -> Result<(), SimError> {
+        self.timed_steps(steps, None, &mut |t, s, _| law(t, s))
+    }
+
+    fn run_task(&mut self, steps: usize, law: &mut dyn FnMut(f64, &ArmState, &TaskState) -> [f64; 7]) -> Result<(), SimError> {
+        // Made on first use: a joint-controlled run never builds it.
+        let model = match self.task_model.take() {
+            Some(m) => m,
+            None => Python::attach(|py| TaskModel::new(self.world.bind(py))).map_err(py_err)?,
+        };
+        let result = self.timed_steps(steps, Some(&model), &mut |t, s, task| law(t, s, task.expect("the loop reads it")));
+        self.task_model = Some(model);
+        result
+    }
+
+    /// robosuite's operational-space controller runs on MuJoCo's model only; the config refuses
+    /// `control.controller: osc-robosuite` on this backend before an episode starts.
+    fn run_pose(&mut self, _steps: usize, _reference: &mut dyn FnMut(f64) -> Isometry3<f64>) -> Result<(), SimError> {
+        Err(SimError::Unsupported {
+            backend: Backend::Sapien,
+            what: "robosuite's operational-space controller (use control.controller: osc or joint)",
+        })
+    }
+}
+
+impl Inspect for SapienEngine {
     fn arm_state(&self) -> Result<ArmState, SimError> {
         Python::attach(|py| -> PyResult<ArmState> {
             let (q, qd, bias) = self.robot_state(self.robot.bind(py))?;
@@ -378,6 +395,101 @@ impl Engine for SapienEngine {
         .map_err(py_err)
     }
 
+    fn tcp_pose(&self) -> Result<Isometry3<f64>, SimError> {
+        Ok(self.body_pose(&self.tcp_body)? * self.tcp_in_body)
+    }
+
+    fn finger_opening(&self) -> Result<f64, SimError> {
+        Python::attach(|py| -> PyResult<f64> {
+            let q = f64s(&self.robot.bind(py).call_method0("get_qpos")?)?;
+            Ok((q[self.fingers[0]] - q[self.fingers[1]]) / 2.0)
+        })
+        .map_err(py_err)
+    }
+
+    fn body_pose(&self, body: &str) -> Result<Isometry3<f64>, SimError> {
+        Python::attach(|py| -> Result<Isometry3<f64>, SimError> {
+            iso(&self.entity(py, body)?.call_method0("get_pose").map_err(py_err)?).map_err(py_err)
+        })
+    }
+
+    fn body_speed(&self, body: &str) -> Result<f64, SimError> {
+        Python::attach(|py| -> Result<f64, SimError> {
+            let e = self.entity(py, body)?;
+            (|| -> PyResult<f64> {
+                let physx = py.import("sapien")?.getattr("physx")?;
+                let c = e.call_method1("find_component_by_type", (physx.getattr("PhysxRigidBodyComponent")?,))?;
+                // PhysX reports the centre of mass's velocity; the body frame's origin (what
+                // MuJoCo's mj_objectVelocity reports) moves at v + ω × (origin − com).
+                let v = f64s(&c.call_method0("get_linear_velocity")?)?;
+                let w = f64s(&c.call_method0("get_angular_velocity")?)?;
+                let pose = iso(&e.call_method0("get_pose")?)?;
+                let com = pose * Point3::from(Vector3::from_vec(f64s(&c.call_method0("get_cmass_local_pose")?.getattr("p")?)?));
+                let r = pose.translation.vector - com.coords;
+                let origin = Vector3::new(v[0], v[1], v[2]) + Vector3::new(w[0], w[1], w[2]).cross(&r);
+                Ok(origin.norm())
+            })()
+            .map_err(py_err)
+        })
+    }
+
+    fn joint_q(&self, joint: &str) -> Result<f64, SimError> {
+        let j = self.joint(joint)?;
+        Python::attach(|py| -> PyResult<f64> { Ok(f64s(&j.art.bind(py).call_method0("get_qpos")?)?[j.index]) }).map_err(py_err)
+    }
+
+    fn joint_axis(&self, joint: &str) -> Result<(Point3<f64>, Unit<Vector3<f64>>), SimError> {
+        let j = self.joint(joint)?;
+        Python::attach(|py| -> PyResult<(Point3<f64>, Unit<Vector3<f64>>)> {
+            // The joint frame on the child's side, as MuJoCo's xanchor (which moves with a slide's
+            // child); PhysX joints act along their frame's x.
+            let jb = j.joint.bind(py);
+            let child = iso(&jb.call_method0("get_child_link")?.getattr("entity")?.call_method0("get_pose")?)?;
+            let frame = child * iso(&jb.call_method0("get_pose_in_child")?)?;
+            Ok((Point3::from(frame.translation.vector), Unit::new_normalize(frame.rotation * Vector3::x())))
+        })
+        .map_err(py_err)
+    }
+
+    fn joint_range(&self, joint: &str) -> Result<[f64; 2], SimError> {
+        let j = self.joint(joint)?;
+        Python::attach(|py| -> PyResult<[f64; 2]> {
+            let l = f64s(&j.joint.bind(py).call_method0("get_limits")?)?;
+            Ok([l[0], l[1]])
+        })
+        .map_err(py_err)
+    }
+
+    fn label(&self, name: &str) -> Option<i32> {
+        self.labels.get(name).copied()
+    }
+
+    fn robot_labels(&self) -> Vec<i32> {
+        self.robot_labels.clone()
+    }
+}
+
+impl Render for SapienEngine {
+    fn render(&mut self, rgb: bool) -> Result<Frame, SimError> {
+        let started = std::time::Instant::now();
+        let frame = self.render_frame(rgb);
+        self.busy.render_s += started.elapsed().as_secs_f64();
+        self.busy.renders += 1;
+        frame
+    }
+
+    fn render_view(&mut self, _view: &crate::sim::View) -> Result<Vec<u8>, SimError> {
+        Err(SimError::Unsupported { backend: Backend::Sapien, what: "viewer-camera rendering (rollout videos)" })
+    }
+}
+
+impl Engine for SapienEngine {
+    fn busy(&self) -> EngineTime {
+        self.busy
+    }
+}
+
+impl Stage for SapienEngine {
     fn set_arm(&mut self, q: &[f64; 7]) -> Result<(), SimError> {
         Python::attach(|py| {
             let dofs: Vec<(usize, f64)> = (0..7).map(|i| (self.arm[i], q[i])).collect();
@@ -434,115 +546,6 @@ impl Engine for SapienEngine {
         .map_err(py_err)
     }
 
-    /// robosuite's operational-space controller runs on MuJoCo's model only; the config refuses
-    /// `control.controller: osc-robosuite` on this backend before an episode starts.
-    fn run_pose(&mut self, _steps: usize, _reference: &mut dyn FnMut(f64) -> Isometry3<f64>) -> Result<(), SimError> {
-        Err(SimError::Unsupported {
-            backend: Backend::Sapien,
-            what: "robosuite's operational-space controller (use control.controller: osc or joint)",
-        })
-    }
-
-    fn run(&mut self, steps: usize, law: &mut dyn FnMut(f64, &ArmState) -> [f64; 7]) -> Result<(), SimError> {
-        self.timed_steps(steps, None, &mut |t, s, _| law(t, s))
-    }
-
-    fn run_task(&mut self, steps: usize, law: &mut dyn FnMut(f64, &ArmState, &TaskState) -> [f64; 7]) -> Result<(), SimError> {
-        // Made on first use: a joint-controlled run never builds it.
-        let model = match self.task_model.take() {
-            Some(m) => m,
-            None => Python::attach(|py| TaskModel::new(self.world.bind(py))).map_err(py_err)?,
-        };
-        let result = self.timed_steps(steps, Some(&model), &mut |t, s, task| law(t, s, task.expect("the loop reads it")));
-        self.task_model = Some(model);
-        result
-    }
-
-    fn render(&mut self, rgb: bool) -> Result<Frame, SimError> {
-        let started = std::time::Instant::now();
-        let frame = self.render_frame(rgb);
-        self.busy.render_s += started.elapsed().as_secs_f64();
-        self.busy.renders += 1;
-        frame
-    }
-
-    fn busy(&self) -> EngineTime {
-        self.busy
-    }
-
-    fn label(&self, name: &str) -> Option<i32> {
-        self.labels.get(name).copied()
-    }
-
-    fn robot_labels(&self) -> Vec<i32> {
-        self.robot_labels.clone()
-    }
-
-    fn body_pose(&self, body: &str) -> Result<Isometry3<f64>, SimError> {
-        Python::attach(|py| -> Result<Isometry3<f64>, SimError> {
-            iso(&self.entity(py, body)?.call_method0("get_pose").map_err(py_err)?).map_err(py_err)
-        })
-    }
-
-    fn body_speed(&self, body: &str) -> Result<f64, SimError> {
-        Python::attach(|py| -> Result<f64, SimError> {
-            let e = self.entity(py, body)?;
-            (|| -> PyResult<f64> {
-                let physx = py.import("sapien")?.getattr("physx")?;
-                let c = e.call_method1("find_component_by_type", (physx.getattr("PhysxRigidBodyComponent")?,))?;
-                // PhysX reports the centre of mass's velocity; the body frame's origin (what
-                // MuJoCo's mj_objectVelocity reports) moves at v + ω × (origin − com).
-                let v = f64s(&c.call_method0("get_linear_velocity")?)?;
-                let w = f64s(&c.call_method0("get_angular_velocity")?)?;
-                let pose = iso(&e.call_method0("get_pose")?)?;
-                let com = pose * Point3::from(Vector3::from_vec(f64s(&c.call_method0("get_cmass_local_pose")?.getattr("p")?)?));
-                let r = pose.translation.vector - com.coords;
-                let origin = Vector3::new(v[0], v[1], v[2]) + Vector3::new(w[0], w[1], w[2]).cross(&r);
-                Ok(origin.norm())
-            })()
-            .map_err(py_err)
-        })
-    }
-
-    fn joint_q(&self, joint: &str) -> Result<f64, SimError> {
-        let j = self.joint(joint)?;
-        Python::attach(|py| -> PyResult<f64> { Ok(f64s(&j.art.bind(py).call_method0("get_qpos")?)?[j.index]) }).map_err(py_err)
-    }
-
-    fn joint_axis(&self, joint: &str) -> Result<(Point3<f64>, Unit<Vector3<f64>>), SimError> {
-        let j = self.joint(joint)?;
-        Python::attach(|py| -> PyResult<(Point3<f64>, Unit<Vector3<f64>>)> {
-            // The joint frame on the child's side, as MuJoCo's xanchor (which moves with a slide's
-            // child); PhysX joints act along their frame's x.
-            let jb = j.joint.bind(py);
-            let child = iso(&jb.call_method0("get_child_link")?.getattr("entity")?.call_method0("get_pose")?)?;
-            let frame = child * iso(&jb.call_method0("get_pose_in_child")?)?;
-            Ok((Point3::from(frame.translation.vector), Unit::new_normalize(frame.rotation * Vector3::x())))
-        })
-        .map_err(py_err)
-    }
-
-    fn joint_range(&self, joint: &str) -> Result<[f64; 2], SimError> {
-        let j = self.joint(joint)?;
-        Python::attach(|py| -> PyResult<[f64; 2]> {
-            let l = f64s(&j.joint.bind(py).call_method0("get_limits")?)?;
-            Ok([l[0], l[1]])
-        })
-        .map_err(py_err)
-    }
-
-    fn tcp_pose(&self) -> Result<Isometry3<f64>, SimError> {
-        Ok(self.body_pose(&self.tcp_body)? * self.tcp_in_body)
-    }
-
-    fn finger_opening(&self) -> Result<f64, SimError> {
-        Python::attach(|py| -> PyResult<f64> {
-            let q = f64s(&self.robot.bind(py).call_method0("get_qpos")?)?;
-            Ok((q[self.fingers[0]] - q[self.fingers[1]]) / 2.0)
-        })
-        .map_err(py_err)
-    }
-
     fn set_weightless(&mut self, body: &str, on: bool) -> Result<(), SimError> {
         let art = self.free.get(body).ok_or_else(|| SimError::UnknownName { kind: "free body", name: body.into() })?;
         Python::attach(|py| -> PyResult<()> {
@@ -559,6 +562,10 @@ impl Engine for SapienEngine {
             Ok(())
         })
         .map_err(py_err)
+    }
+
+    fn set_attached(&mut self, _bodies: &[String], _on: bool) -> Result<(), SimError> {
+        Err(SimError::Unsupported { backend: Backend::Sapien, what: "the cloth's assisted grasp" })
     }
 
     fn move_kinematic(&mut self, body: &str, pose: &Isometry3<f64>) -> Result<(), SimError> {
@@ -581,7 +588,9 @@ impl Engine for SapienEngine {
             }
         })
     }
+}
 
+impl Posing for SapienEngine {
     fn place_kinematic(&mut self, body: &str, pose: &Isometry3<f64>) -> Result<(), SimError> {
         Python::attach(|py| -> Result<(), SimError> {
             let e = self.entity(py, body)?;
@@ -590,7 +599,13 @@ impl Engine for SapienEngine {
         })
     }
 
-    fn set_attached(&mut self, _bodies: &[String], _on: bool) -> Result<(), SimError> {
-        Err(SimError::Unsupported { backend: Backend::Sapien, what: "the cloth's assisted grasp" })
+    fn set_cloth_vertices(&mut self, _cloth: &str, _positions: &[Point3<f64>]) -> Result<(), SimError> {
+        Err(SimError::Unsupported { backend: Backend::Sapien, what: "posing the cloth" })
+    }
+}
+
+impl Floor for SapienEngine {
+    fn floor(&mut self, _steps: u64, _renders: u64) -> Result<EngineTime, SimError> {
+        Err(SimError::Unsupported { backend: Backend::Sapien, what: "the bare-engine floor (flowbench perf)" })
     }
 }

@@ -11,7 +11,7 @@ use nalgebra::Point3;
 use super::camera::ViewerCamera;
 use super::draw::{draw_overlay, Canvas, Overlay};
 use super::gif::{dither, encode, GifError};
-use crate::sim::{Engine, SimError, View};
+use crate::sim::{Engine, Render, SimError, View};
 use crate::video::config::VideoConfig;
 
 pub struct Film {
@@ -65,7 +65,7 @@ impl Film {
     }
 
     /// Renders one frame now, with the overlay drawn in.
-    pub fn capture(&mut self, engine: &mut dyn Engine) {
+    pub fn capture(&mut self, engine: &mut dyn Render) {
         if !self.filming {
             return;
         }

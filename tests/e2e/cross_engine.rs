@@ -10,7 +10,7 @@ use flowbench::scene::desc::{Body, JointKind};
 use flowbench::scene::{build_trial, Part, TrialScene};
 use flowbench::sim::config::SimConfig;
 use flowbench::sim::measure::{part_state, record_start};
-use flowbench::sim::{open, Backend, Engine};
+use flowbench::sim::{open, Backend, Stage};
 use flowbench::spec::seed::{trial_seed, SeedRng};
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 use pyo3::prelude::*;
@@ -240,7 +240,7 @@ fn planned_motion(id: &str, t: &TrialScene) -> (flowbench::grasp::GraspPlan, Vec
 }
 
 /// Places the trial's initial state and the grasp, then tracks the segments for `DRIVE_S`.
-fn drive(engine: &mut dyn Engine, t: &TrialScene, plan: &flowbench::grasp::GraspPlan, segs: &[Segment]) -> f64 {
+fn drive(engine: &mut dyn Stage, t: &TrialScene, plan: &flowbench::grasp::GraspPlan, segs: &[Segment]) -> f64 {
     let cfg = config();
     if let Some((joint, q)) = &t.initial.joint {
         engine.set_joint(joint, *q).unwrap();

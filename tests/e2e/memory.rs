@@ -5,7 +5,7 @@
 
 use flowbench::scene::build_trial;
 use flowbench::sim::sapien::SapienEngine;
-use flowbench::sim::Engine;
+use flowbench::sim::Render;
 use pyo3::prelude::*;
 
 use crate::util::{config, flowbench, run_episodes, scratch, tasks, without_timings};

@@ -16,7 +16,7 @@ use flowbench::run::episode::grasp_phase::plan_grasp;
 use flowbench::scene::{build_trial, Part};
 use flowbench::sim::config::SimConfig;
 use flowbench::sim::measure::{part_state, record_start};
-use flowbench::sim::{open, Engine, TaskState};
+use flowbench::sim::{open, Engine, Stage, TaskState};
 use flowbench::spec::seed::SeedRng;
 use flowbench::spec::task::{Builder, Motion};
 use nalgebra::{Isometry3, SMatrix, SVector, Translation3, Unit, UnitQuaternion, Vector3};
@@ -32,7 +32,7 @@ fn osc_config(backend: &str) -> Config {
 
 /// An engine with the arm in free space: the TCP at `at` (base frame), pointing down, above the
 /// mug-pickup scene's table (trial 3), at rest. Returns the engine and the arm's configuration.
-fn free_space(backend: &str, at: Vector3<f64>) -> (Box<dyn Engine>, [f64; 7]) {
+fn free_space(backend: &str, at: Vector3<f64>) -> (Box<dyn Stage>, [f64; 7]) {
     let cfg = osc_config(backend);
     let t = tasks().task("mug-pickup").unwrap();
     let trial = build_trial(t, tasks().object(&t.object).unwrap(), tasks().scene(&t.scene).unwrap(), &cfg.camera, 3);

@@ -12,7 +12,7 @@ use flowbench::run::episode::release::RELEASE_HEIGHT_M;
 use flowbench::run::episode::{run_episode_recorded, EpisodeSpec};
 use flowbench::scene::{build_trial, Fingers, Part};
 use flowbench::sim::measure::bottom_z;
-use flowbench::sim::Engine;
+use flowbench::sim::Stage;
 use nalgebra::{Point3, Vector3};
 
 use crate::util::{config, episode, episode_with, kinematics, tasks};
@@ -90,7 +90,7 @@ struct OpenHandAt {
 }
 
 impl Recorder for OpenHandAt {
-    fn before_physics(&mut self, engine: &mut dyn Engine, _left: usize) -> usize {
+    fn before_physics(&mut self, engine: &mut dyn Stage, _left: usize) -> usize {
         let height = bottom_z(&engine.body_pose(&self.body).expect("the held object's pose"), &self.bbox);
         self.bottom.set(height);
         if self.open_at_m.is_some_and(|at| height <= at) {

@@ -10,7 +10,7 @@ use super::Episode;
 use crate::control::controller::Reach;
 use crate::control::kinematics::{pose_error, IkResult};
 use crate::judge::failure::FailureLabel;
-use crate::sim::Engine;
+use crate::sim::Inspect;
 
 impl Episode<'_> {
     pub(super) fn execute(&mut self, targets: &[Isometry3<f64>]) -> Result<(), Ending> {

@@ -18,7 +18,7 @@ use crate::judge::state::ReleaseState;
 use crate::results::record::EpisodeRecord;
 use crate::scene::{Part, TrialScene};
 use crate::sim::measure::{part_state, record_start, PartStart};
-use crate::sim::Engine;
+use crate::sim::Stage;
 use crate::spec::seed::SeedRng;
 use crate::spec::task::TaskSpec;
 
@@ -28,7 +28,7 @@ pub type HeldObject = (String, Isometry3<f64>);
 /// Puts the task object in the trial's initial state: an articulated part at its drawn
 /// coordinate, a putdown object at its drawn height. Returns, for putdown, the held object's body
 /// and pose.
-pub fn set_initial_state(engine: &mut dyn Engine, trial: &TrialScene) -> Result<Option<HeldObject>, crate::sim::SimError> {
+pub fn set_initial_state(engine: &mut dyn Stage, trial: &TrialScene) -> Result<Option<HeldObject>, crate::sim::SimError> {
     if let Some((joint, q)) = &trial.initial.joint {
         engine.set_joint(joint, *q)?;
     }
@@ -46,7 +46,7 @@ pub fn set_initial_state(engine: &mut dyn Engine, trial: &TrialScene) -> Result<
 /// privileged placement of the arm, checked against the whole ideal motion. Returns the plan and,
 /// for putdown, the held object's body and pose.
 pub fn plan_grasp(
-    engine: &mut dyn Engine,
+    engine: &mut dyn Stage,
     trial: &TrialScene,
     task: &TaskSpec,
     kin: &Kinematics,
@@ -80,7 +80,7 @@ pub struct Grasped<'a> {
 pub fn grasp_phase<'a>(
     spec: &'a EpisodeSpec<'a>,
     kin: &'a Kinematics,
-    engine: &mut dyn Engine,
+    engine: &mut dyn Stage,
     trial: &TrialScene,
     record: &mut EpisodeRecord,
 ) -> Result<Grasped<'a>, Ending> {

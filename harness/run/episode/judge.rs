@@ -11,7 +11,7 @@ use crate::judge::criteria::{evaluate, update_settled, Verdict};
 use crate::judge::state::{object_state, ReleaseState};
 use crate::scene::TrialScene;
 use crate::sim::measure::PartStart;
-use crate::sim::Engine;
+use crate::sim::{Engine, Inspect, Step};
 use crate::spec::task::Criterion;
 
 /// The task's measure and verdict from the engine's current state.

@@ -42,7 +42,7 @@ use crate::judge::failure::FailureLabel;
 use crate::judge::state::ReleaseState;
 use crate::scene::{build_trial, TrialScene};
 use crate::sim::measure::PartStart;
-use crate::sim::{self, labels_of, Engine};
+use crate::sim::{self, labels_of, Step};
 use crate::spec::load::Tasks;
 use crate::spec::seed::{splitmix64, trial_seed, SeedRng};
 use crate::spec::task::{ObjectSpec, SceneSpec, TaskSpec};

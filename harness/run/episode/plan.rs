@@ -11,7 +11,7 @@ use super::Episode;
 use crate::flow::Flow;
 use crate::judge::failure::FailureLabel;
 use crate::policy::plan_from_flow;
-use crate::sim::Engine;
+use crate::sim::Inspect;
 use crate::video::draw::Overlay;
 
 impl Episode<'_> {

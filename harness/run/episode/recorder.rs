@@ -7,14 +7,15 @@
 use nalgebra::{Isometry3, Point3, Unit, Vector3};
 
 use crate::scene::Fingers;
-use crate::sim::{ArmState, Engine, EngineTime, Frame, SimError, TaskState, View};
+use crate::sim::{ArmState, Engine, EngineTime, Floor, Frame, FullEngine, Inspect, Render, SimError, Stage, Step, TaskState, View};
 use crate::video::draw::Overlay;
 
 /// What an episode tells its recorder, and when. Every method has a default that does nothing.
 pub trait Recorder {
     /// Before a chunk of a physics call (`left` steps of it still to run, at least one): how many
-    /// steps to run now (at least one). The engine is the trial's, in its state before the chunk.
-    fn before_physics(&mut self, engine: &mut dyn Engine, left: usize) -> usize {
+    /// steps to run now (at least one). The engine is the trial's, in its state before the chunk,
+    /// with its setters: a fault on cue stages one (the hand opens).
+    fn before_physics(&mut self, engine: &mut dyn Stage, left: usize) -> usize {
         let _ = engine;
         left
     }
@@ -26,7 +27,8 @@ pub trait Recorder {
         let _ = plan;
     }
     /// The episode has ended (the engine is in its last state); not called when no scene was built.
-    fn episode_ended(&mut self, engine: &mut dyn Engine) {
+    /// `flowbench perf` measures the bare engine's floor here, from that state.
+    fn episode_ended(&mut self, engine: &mut dyn Floor) {
         let _ = engine;
     }
     /// Wall time the recorder spent rendering, seconds (the record's `render` stage).
@@ -40,17 +42,18 @@ pub struct NoRecorder;
 
 impl Recorder for NoRecorder {}
 
-/// The trial's engine with the recorder between its physics chunks; every other call goes
-/// through unchanged.
+/// The trial's engine with the recorder between its physics chunks: it is what an episode calls
+/// (the engine's `Engine` and `Stage` parts), every call but the physics going through unchanged.
+/// The recorder's hooks get the engine itself.
 pub struct RecordedEngine<'r> {
-    pub inner: Box<dyn Engine>,
+    pub inner: Box<dyn FullEngine>,
     pub recorder: &'r mut dyn Recorder,
 }
 
 impl RecordedEngine<'_> {
     /// Runs `steps` physics steps as the recorder's chunks, each through `advance`. A call of no
     /// steps goes to the engine as it is (a run of none is the engine's to answer).
-    fn chunked(&mut self, steps: usize, advance: &mut dyn FnMut(&mut dyn Engine, usize) -> Result<(), SimError>) -> Result<(), SimError> {
+    fn chunked(&mut self, steps: usize, advance: &mut dyn FnMut(&mut dyn Step, usize) -> Result<(), SimError>) -> Result<(), SimError> {
         if steps == 0 {
             return advance(self.inner.as_mut(), 0);
         }
@@ -64,33 +67,12 @@ impl RecordedEngine<'_> {
     }
 }
 
-impl Engine for RecordedEngine<'_> {
-    fn backend(&self) -> crate::sim::Backend {
-        self.inner.backend()
-    }
-    fn robot_mjcf(&self) -> &str {
-        self.inner.robot_mjcf()
-    }
+impl Step for RecordedEngine<'_> {
     fn time(&self) -> f64 {
         self.inner.time()
     }
     fn physics_dt(&self) -> f64 {
         self.inner.physics_dt()
-    }
-    fn arm_state(&self) -> Result<ArmState, SimError> {
-        self.inner.arm_state()
-    }
-    fn set_arm(&mut self, q: &[f64; 7]) -> Result<(), SimError> {
-        self.inner.set_arm(q)
-    }
-    fn set_fingers(&mut self, opening_m: Option<f64>, command: Fingers) -> Result<(), SimError> {
-        self.inner.set_fingers(opening_m, command)
-    }
-    fn set_joint(&mut self, joint: &str, q: f64) -> Result<(), SimError> {
-        self.inner.set_joint(joint, q)
-    }
-    fn set_free_pose(&mut self, body: &str, pose: &Isometry3<f64>) -> Result<(), SimError> {
-        self.inner.set_free_pose(body, pose)
     }
     fn run(&mut self, steps: usize, law: &mut dyn FnMut(f64, &ArmState) -> [f64; 7]) -> Result<(), SimError> {
         self.chunked(steps, &mut |e, n| e.run(n, law))
@@ -101,20 +83,17 @@ impl Engine for RecordedEngine<'_> {
     fn run_pose(&mut self, steps: usize, reference: &mut dyn FnMut(f64) -> Isometry3<f64>) -> Result<(), SimError> {
         self.chunked(steps, &mut |e, n| e.run_pose(n, reference))
     }
-    fn render(&mut self, rgb: bool) -> Result<Frame, SimError> {
-        self.inner.render(rgb)
+}
+
+impl Inspect for RecordedEngine<'_> {
+    fn arm_state(&self) -> Result<ArmState, SimError> {
+        self.inner.arm_state()
     }
-    fn render_without_robot_colour(&mut self) -> Result<Frame, SimError> {
-        self.inner.render_without_robot_colour()
+    fn tcp_pose(&self) -> Result<Isometry3<f64>, SimError> {
+        self.inner.tcp_pose()
     }
-    fn render_view(&mut self, view: &View) -> Result<Vec<u8>, SimError> {
-        self.inner.render_view(view)
-    }
-    fn label(&self, name: &str) -> Option<i32> {
-        self.inner.label(name)
-    }
-    fn robot_labels(&self) -> Vec<i32> {
-        self.inner.robot_labels()
+    fn finger_opening(&self) -> Result<f64, SimError> {
+        self.inner.finger_opening()
     }
     fn body_pose(&self, body: &str) -> Result<Isometry3<f64>, SimError> {
         self.inner.body_pose(body)
@@ -131,26 +110,55 @@ impl Engine for RecordedEngine<'_> {
     fn joint_range(&self, joint: &str) -> Result<[f64; 2], SimError> {
         self.inner.joint_range(joint)
     }
-    fn tcp_pose(&self) -> Result<Isometry3<f64>, SimError> {
-        self.inner.tcp_pose()
+    fn label(&self, name: &str) -> Option<i32> {
+        self.inner.label(name)
     }
-    fn finger_opening(&self) -> Result<f64, SimError> {
-        self.inner.finger_opening()
+    fn robot_labels(&self) -> Vec<i32> {
+        self.inner.robot_labels()
     }
-    fn set_attached(&mut self, bodies: &[String], on: bool) -> Result<(), SimError> {
-        self.inner.set_attached(bodies, on)
+}
+
+impl Render for RecordedEngine<'_> {
+    fn render(&mut self, rgb: bool) -> Result<Frame, SimError> {
+        self.inner.render(rgb)
+    }
+    fn render_without_robot_colour(&mut self) -> Result<Frame, SimError> {
+        self.inner.render_without_robot_colour()
+    }
+    fn render_view(&mut self, view: &View) -> Result<Vec<u8>, SimError> {
+        self.inner.render_view(view)
+    }
+}
+
+impl Engine for RecordedEngine<'_> {
+    fn busy(&self) -> EngineTime {
+        self.inner.busy()
+    }
+}
+
+/// The grasp phase stages the scene between recorded physics chunks, and the release lets go:
+/// both go to the engine unchanged.
+impl Stage for RecordedEngine<'_> {
+    fn set_arm(&mut self, q: &[f64; 7]) -> Result<(), SimError> {
+        self.inner.set_arm(q)
+    }
+    fn set_fingers(&mut self, opening_m: Option<f64>, command: Fingers) -> Result<(), SimError> {
+        self.inner.set_fingers(opening_m, command)
+    }
+    fn set_joint(&mut self, joint: &str, q: f64) -> Result<(), SimError> {
+        self.inner.set_joint(joint, q)
+    }
+    fn set_free_pose(&mut self, body: &str, pose: &Isometry3<f64>) -> Result<(), SimError> {
+        self.inner.set_free_pose(body, pose)
     }
     fn set_weightless(&mut self, body: &str, on: bool) -> Result<(), SimError> {
         self.inner.set_weightless(body, on)
     }
+    fn set_attached(&mut self, bodies: &[String], on: bool) -> Result<(), SimError> {
+        self.inner.set_attached(bodies, on)
+    }
     fn move_kinematic(&mut self, body: &str, pose: &Isometry3<f64>) -> Result<(), SimError> {
         self.inner.move_kinematic(body, pose)
-    }
-    fn busy(&self) -> EngineTime {
-        self.inner.busy()
-    }
-    fn floor(&mut self, steps: u64, renders: u64) -> Result<EngineTime, SimError> {
-        self.inner.floor(steps, renders)
     }
 }
 
@@ -170,33 +178,12 @@ mod tests {
         SimError::Unsupported { backend: crate::sim::Backend::Mujoco, what: "anything but physics steps (the counting test engine)" }
     }
 
-    impl Engine for Counting {
-        fn backend(&self) -> crate::sim::Backend {
-            crate::sim::Backend::Mujoco
-        }
-        fn robot_mjcf(&self) -> &str {
-            ""
-        }
+    impl Step for Counting {
         fn time(&self) -> f64 {
             0.0
         }
         fn physics_dt(&self) -> f64 {
             0.002
-        }
-        fn arm_state(&self) -> Result<ArmState, SimError> {
-            Err(not_counted())
-        }
-        fn set_arm(&mut self, _: &[f64; 7]) -> Result<(), SimError> {
-            Err(not_counted())
-        }
-        fn set_fingers(&mut self, _: Option<f64>, _: Fingers) -> Result<(), SimError> {
-            Err(not_counted())
-        }
-        fn set_joint(&mut self, _: &str, _: f64) -> Result<(), SimError> {
-            Err(not_counted())
-        }
-        fn set_free_pose(&mut self, _: &str, _: &Isometry3<f64>) -> Result<(), SimError> {
-            Err(not_counted())
         }
         fn run(&mut self, steps: usize, _: &mut dyn FnMut(f64, &ArmState) -> [f64; 7]) -> Result<(), SimError> {
             self.runs.borrow_mut().push(steps);
@@ -208,14 +195,17 @@ mod tests {
         fn run_pose(&mut self, _: usize, _: &mut dyn FnMut(f64) -> Isometry3<f64>) -> Result<(), SimError> {
             Err(not_counted())
         }
-        fn render(&mut self, _: bool) -> Result<Frame, SimError> {
+    }
+
+    impl Inspect for Counting {
+        fn arm_state(&self) -> Result<ArmState, SimError> {
             Err(not_counted())
         }
-        fn label(&self, _: &str) -> Option<i32> {
-            None
+        fn tcp_pose(&self) -> Result<Isometry3<f64>, SimError> {
+            Err(not_counted())
         }
-        fn robot_labels(&self) -> Vec<i32> {
-            Vec::new()
+        fn finger_opening(&self) -> Result<f64, SimError> {
+            Err(not_counted())
         }
         fn body_pose(&self, _: &str) -> Result<Isometry3<f64>, SimError> {
             Err(not_counted())
@@ -232,19 +222,60 @@ mod tests {
         fn joint_range(&self, _: &str) -> Result<[f64; 2], SimError> {
             Err(not_counted())
         }
-        fn tcp_pose(&self) -> Result<Isometry3<f64>, SimError> {
+        fn label(&self, _: &str) -> Option<i32> {
+            None
+        }
+        fn robot_labels(&self) -> Vec<i32> {
+            Vec::new()
+        }
+    }
+
+    impl Render for Counting {
+        fn render(&mut self, _: bool) -> Result<Frame, SimError> {
             Err(not_counted())
         }
-        fn finger_opening(&self) -> Result<f64, SimError> {
+        fn render_view(&mut self, _: &View) -> Result<Vec<u8>, SimError> {
+            Err(not_counted())
+        }
+    }
+
+    impl Engine for Counting {}
+
+    impl Stage for Counting {
+        fn set_arm(&mut self, _: &[f64; 7]) -> Result<(), SimError> {
+            Err(not_counted())
+        }
+        fn set_fingers(&mut self, _: Option<f64>, _: Fingers) -> Result<(), SimError> {
+            Err(not_counted())
+        }
+        fn set_joint(&mut self, _: &str, _: f64) -> Result<(), SimError> {
+            Err(not_counted())
+        }
+        fn set_free_pose(&mut self, _: &str, _: &Isometry3<f64>) -> Result<(), SimError> {
             Err(not_counted())
         }
         fn set_weightless(&mut self, _: &str, _: bool) -> Result<(), SimError> {
             Err(not_counted())
         }
+        fn set_attached(&mut self, _: &[String], _: bool) -> Result<(), SimError> {
+            Err(not_counted())
+        }
         fn move_kinematic(&mut self, _: &str, _: &Isometry3<f64>) -> Result<(), SimError> {
             Err(not_counted())
         }
-        fn set_attached(&mut self, _: &[String], _: bool) -> Result<(), SimError> {
+    }
+
+    impl crate::sim::Posing for Counting {
+        fn place_kinematic(&mut self, _: &str, _: &Isometry3<f64>) -> Result<(), SimError> {
+            Err(not_counted())
+        }
+        fn set_cloth_vertices(&mut self, _: &str, _: &[Point3<f64>]) -> Result<(), SimError> {
+            Err(not_counted())
+        }
+    }
+
+    impl Floor for Counting {
+        fn floor(&mut self, _: u64, _: u64) -> Result<EngineTime, SimError> {
             Err(not_counted())
         }
     }
@@ -253,7 +284,7 @@ mod tests {
     struct Every(usize);
 
     impl Recorder for Every {
-        fn before_physics(&mut self, _: &mut dyn Engine, left: usize) -> usize {
+        fn before_physics(&mut self, _: &mut dyn Stage, left: usize) -> usize {
             left.min(self.0)
         }
     }

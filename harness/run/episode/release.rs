@@ -7,7 +7,7 @@ use crate::control::controller::Controller;
 use crate::grasp::grasp_pose;
 use crate::scene::{Fingers, Part, TrialScene};
 use crate::sim::measure::{bottom_z, cloth_centroid};
-use crate::sim::{Engine, SimError};
+use crate::sim::{Engine, SimError, Stage};
 use crate::spec::task::Criterion;
 
 use super::task_kind::Release;
@@ -44,7 +44,7 @@ pub fn release_due(engine: &dyn Engine, trial: &TrialScene, rule: Release, succe
 }
 
 /// Lets go by the release rule: opens the hand (putdown) or switches the assisted grasp off (the fold).
-pub fn let_go(engine: &mut dyn Engine, trial: &TrialScene, rule: Release) -> Result<(), SimError> {
+pub fn let_go(engine: &mut dyn Stage, trial: &TrialScene, rule: Release) -> Result<(), SimError> {
     match rule {
         Release::DetachOverFarEdge => engine.set_attached(&trial.grasp.attach, false),
         Release::OpenHandNearTable => engine.set_fingers(None, Fingers::Open),

@@ -1,4 +1,4 @@
-//! The engine's floor on MuJoCo (`Engine::floor`, for `flowbench perf`): the episode's physics
+//! The engine's floor on MuJoCo (`Floor::floor`, for `flowbench perf`): the episode's physics
 //! steps and observation renders again, on the bare bindings in a plain Python loop
 //! (`envs/mujoco_floor.py`), from a copy of the episode's last state.
 

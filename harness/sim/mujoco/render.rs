@@ -22,7 +22,7 @@ pub(super) enum Colour {
     /// Depth and labels only.
     None,
     Full,
-    /// Every pixel's but the robot's, which are black (`Engine::render_without_robot_colour`).
+    /// Every pixel's but the robot's, which are black (`Render::render_without_robot_colour`).
     WithoutRobot,
 }
 
@@ -472,7 +472,7 @@ pub(super) struct ViewerState {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::Engine;
+    use crate::sim::Stage;
 
     /// Leaving out the meshes out of view, and the robot from a colour pass whose robot colours
     /// are not wanted, changes no pixel: each frame is the one drawn with every geom, bit for bit
