@@ -4,15 +4,15 @@
 
 use pyo3::prelude::*;
 
-use super::render::gl_context;
+use super::gl::gl_context;
 use super::{py_err, MujocoEngine};
-use crate::sim::{EngineTime, SimError};
+use crate::sim::{EngineTime, Floor, SimError};
 
 /// Renders timed for the render floor: its median stands for every frame.
 const FLOOR_FRAMES: u64 = 5;
 
-impl MujocoEngine {
-    pub(super) fn bare_floor(&mut self, steps: u64, renders: u64) -> Result<EngineTime, SimError> {
+impl Floor for MujocoEngine {
+    fn floor(&mut self, steps: u64, renders: u64) -> Result<EngineTime, SimError> {
         Python::attach(|py| -> PyResult<EngineTime> {
             let floor = py.import("envs.mujoco_floor")?;
             if renders > 0 {
