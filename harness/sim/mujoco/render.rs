@@ -211,7 +211,7 @@ mod tests {
     /// Leaving out the meshes out of view, and the robot from a colour pass whose robot colours
     /// are not wanted, changes no pixel: each frame is the one drawn with every geom, bit for bit
     /// (bar the robot's colours, blacked out), with the arm where the export parks it beside the
-    /// view (`dataset/clip.rs`; about half its meshes are out of the view) and at robosuite's
+    /// view (`dataset/clip/pose.rs`; about half its meshes are out of the view) and at robosuite's
     /// home configuration, reaching into the view.
     #[test]
     fn frames_leaving_out_what_cannot_show_are_the_whole_renders_to_the_bit() {
