@@ -2,7 +2,7 @@
 //! inspects and renders (`Engine`); setting up its scene takes the privileged setters (`Stage`);
 //! data generation alone poses without a physics step (`Posing`), and `flowbench perf` alone
 //! measures the bare engine (`Floor`). Each backend implements every part (`FullEngine`); the
-//! episode's recorder wraps only what an episode calls (`run/episode/recorder.rs`).
+//! episode's recorder wraps only what an episode calls (`Engine` and `Stage`).
 
 use nalgebra::{Isometry3, Point3, Unit, Vector3};
 
