@@ -215,8 +215,9 @@ impl Kinematics {
     /// and gains are fixed), so a q that comes back, bit for bit, starts a cycle: the loop would
     /// go round it to the iteration cap, never converging (it did not the first time round) and
     /// never improving on `best`. `until_cycle` returns `best` there, what the cap would have
-    /// returned; most failing solves from a random seed end in such a cycle (docs/perf.md).
-    /// Without it the loop runs to the cap, as the unit test's reference.
+    /// returned; 44 % of the grasp search's failing solves ended in such a cycle
+    /// (results/perf/2026-12-24-vm/grasp-search/). Without it the loop runs to the cap, as the
+    /// unit test's reference.
     fn iterate(
         &self,
         py: Python<'_>,
