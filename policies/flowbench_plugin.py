@@ -82,7 +82,7 @@ VERSIONS = (1, 2)
 # The inputs a plugin may declare in ``wants``, in the order the harness lists them.
 WANTS = ("camera", "rgbd", "pixels")
 # The protocol's array types: little-endian, C order; numpy's own spellings of them
-# (``arr.dtype.str``) are accepted too, as on the harness's side (harness/flow/server.rs).
+# (``arr.dtype.str``) are accepted too, as on the harness's side (harness/flow/wire.rs).
 DTYPES = {"float32": "<f4", "float64": "<f8", "uint8": "|u1", "<f4": "<f4", "<f8": "<f8", "|u1": "|u1"}
 ITEMSIZE = {"float32": 4, "float64": 8, "uint8": 1, "<f4": 4, "<f8": 8, "|u1": 1}
 DTYPE_WORDS = '"float32" or "float64" (numpy\'s "<f4" or "<f8" also), little-endian'

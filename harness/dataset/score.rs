@@ -385,7 +385,7 @@ pub(crate) mod tests {
             let pixels = view.pixels(input.query);
             let t1 = input.horizon + 1;
             let data: Vec<f64> = pixels.iter().flat_map(|p| std::iter::repeat_n(*p, t1).flatten()).collect();
-            crate::flow::lift::answer_flows(&[pixels.len(), t1, 2], &data, input)
+            crate::flow::answer::answer_flows(&[pixels.len(), t1, 2], &data, input)
         }
     }
 

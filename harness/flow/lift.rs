@@ -28,8 +28,7 @@
 
 use nalgebra::{Isometry3, Matrix2x3, Matrix6, Point2, Point3, Vector3, Vector6};
 
-use super::python::{answer_dims, flows_from_array};
-use super::{Flow, FlowError, FlowInput};
+use super::Flow;
 use crate::observe::Intrinsics;
 
 /// How far a track's step-0 pixel may lie from its query point's projection.
@@ -134,29 +133,6 @@ fn fit_robust(pairs: &[(Point3<f64>, Point2<f64>)], k: &Intrinsics, start: Isome
         motion = fit_motion(&subset, k, start);
     }
     (motion, inside)
-}
-
-/// A model's answer as flows: positions, (N_q, T+1, 3) or (M, N_q, T+1, 3), as they are; pixels,
-/// (N_q, T+1, 2) or (M, N_q, T+1, 2), lifted sample by sample by this module's rule, which takes
-/// the step's camera (`input.view`).
-pub fn answer_flows(shape: &[usize], data: &[f64], input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
-    let Some(dims) = answer_dims(shape, data.len(), 2) else {
-        return flows_from_array(shape, data);
-    };
-    let Some(view) = input.view else {
-        return Err(FlowError::Invalid("the model answered with 2D tracks, which need the step's camera, and here there is none".into()));
-    };
-    let (m, n, t1) = dims?;
-    data.chunks(n * t1 * 2)
-        .enumerate()
-        .map(|(s, sample)| {
-            let pixels: Vec<Vec<[f64; 2]>> = sample.chunks(t1 * 2).map(|tr| tr.chunks(2).map(|p| [p[0], p[1]]).collect()).collect();
-            lift_tracks(&pixels, input.query, &view.intrinsics).map_err(|e| {
-                let which = if m > 1 { format!("sample {s}: ") } else { String::new() };
-                FlowError::Invalid(format!("{which}lifting the 2D tracks: {e}"))
-            })
-        })
-        .collect()
 }
 
 /// Sum of squared pixel residuals of `motion` over the correspondences (∞ if a point is behind the

@@ -4,6 +4,7 @@
 //! model-server client, and the lifting of a 2D-track model's pixels to 3D (`lift.rs`).
 
 pub mod accuracy;
+pub mod answer;
 pub mod build;
 pub mod builtin;
 pub mod config;
@@ -19,6 +20,7 @@ mod sealed_process;
 pub mod select;
 pub mod server;
 pub mod validate;
+pub mod wire;
 
 use nalgebra::{Isometry3, Point3, Vector3};
 

@@ -1,5 +1,5 @@
 //! Generated model replies (docs/testing.md, "Generated bad input"): what a model server answers
-//! a prediction with (`server.rs`: JSON with a base64 ARRAY) and what a sealed plugin's process
+//! a prediction with (`wire.rs`: JSON with a base64 ARRAY) and what a sealed plugin's process
 //! answers (`frame.rs`: a length, a JSON header, raw bytes), each made by the code's own encoder
 //! and then broken (bits flipped, bytes set, cut, put in, taken out) or made up from a random
 //! dtype, shape and data. Every one gives flows that the validation then judges, or a refusal in
@@ -12,8 +12,9 @@ use proptest::prelude::*;
 use serde_json::json;
 
 use super::frame::{f64_bytes, read_message, write_message, ArrayHead, Dtype};
-use super::sealed::{parse_reply, predicted};
-use super::server::{reply_flows, WireArray};
+use super::sealed::predicted;
+use super::server::reply_flows;
+use super::wire::{parse_reply, WireArray};
 use super::{validate_flow, Flow, FlowError, FlowInput, View};
 use crate::observe::{Cloud, Intrinsics};
 use crate::spec::fuzz::{anywhere, apply_bytes, byte_edit, config, one_line_naming, ByteEdit};

@@ -4,7 +4,7 @@
 //! plugin, numpy and the standard library. The simulator lives in the worker's interpreter, so
 //! the plugin sees only its inputs.
 //!
-//! The child speaks the model server's messages (`server.rs`) over its stdin and stdout, framed by
+//! The child speaks the model server's messages (`wire.rs`) over its stdin and stdout, framed by
 //! `frame.rs`. One child per worker, started once with the class constructed once; a child that
 //! dies or does not answer within `flow.server_timeout_s` costs its episode (`model_error`), is
 //! killed, and is started afresh at the next prediction, so in the next episode; so does one
@@ -18,13 +18,11 @@ use std::io;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use serde::{Deserialize, Serialize};
-
+use super::answer::answer_flows;
 use super::config::FlowConfig;
 use super::frame::{f32_bytes, f64_bytes, ArrayHead, Dtype, FrameError};
-use super::lift::answer_flows;
 use super::sealed_process::Live;
-use super::server::{Extras, WireCamera, PROTOCOL, VERSION};
+use super::wire::{ChildLoad, ChildPredict, ChildReply, Extras, WireCamera, PROTOCOL, VERSION};
 use super::{Flow, FlowError, FlowInput, FlowPredictor, Wants};
 use crate::sim::python::{project_root, venv_dir};
 use crate::spec::words::one_line;
@@ -86,44 +84,6 @@ pub enum PluginStartError {
 /// What a plugin that imports a package flowbench's venv lacks is told.
 const OWN_PYTHON_HINT: &str =
     "; flowbench's venv lacks it: run the plugin in your own environment's Python (numpy in it) with --sealed-python PATH (flow.sealed_python)";
-
-#[derive(Serialize)]
-struct LoadRequest<'a> {
-    #[serde(rename = "type")]
-    kind: &'static str,
-    version: u32,
-    target: &'a str,
-    class: &'a str,
-    kwargs: &'a BTreeMap<String, serde_json::Value>,
-}
-
-#[derive(Serialize)]
-struct PredictRequest<'a> {
-    #[serde(rename = "type")]
-    kind: &'static str,
-    version: u32,
-    instruction: &'a str,
-    horizon: usize,
-    seed: u64,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    camera: Option<WireCamera>,
-}
-
-#[derive(Deserialize)]
-#[serde(tag = "type", rename_all = "lowercase")]
-pub(super) enum Reply {
-    Info {
-        protocol: String,
-        version: u32,
-        needs_rgb: bool,
-        #[serde(default)]
-        wants: Vec<String>,
-    },
-    Flow {},
-    Error {
-        error: String,
-    },
-}
 
 /// How a sealed plugin's process runs: its Python and its limits.
 #[derive(Debug, Clone)]
@@ -208,18 +168,18 @@ impl SealedModel {
     fn start(&self) -> Result<(Live, bool, Vec<String>), PluginStartError> {
         let mut live = self.spawn()?;
         let plugin = format!("the plugin {} from {} in {}", self.class, self.target, self.python);
-        let req = LoadRequest { kind: "load", version: VERSION, target: &self.target, class: &self.class, kwargs: &self.kwargs };
+        let req = ChildLoad { kind: "load", version: VERSION, target: &self.target, class: &self.class, kwargs: &self.kwargs };
         match live.exchange(&req, &[], Instant::now() + self.load_timeout) {
-            Ok((Reply::Info { protocol, version, needs_rgb, wants }, _)) if protocol == PROTOCOL && version == VERSION => {
+            Ok((ChildReply::Info { protocol, version, needs_rgb, wants }, _)) if protocol == PROTOCOL && version == VERSION => {
                 Ok((live, needs_rgb, wants))
             }
-            Ok((Reply::Info { protocol, version, .. }, _)) => Err(PluginStartError::Protocol { plugin, protocol, version }),
-            Ok((Reply::Error { error }, _)) => {
+            Ok((ChildReply::Info { protocol, version, .. }, _)) => Err(PluginStartError::Protocol { plugin, protocol, version }),
+            Ok((ChildReply::Error { error }, _)) => {
                 let missing = error.starts_with("ModuleNotFoundError") && !self.python.named;
                 let hint = if missing { OWN_PYTHON_HINT } else { "" };
                 Err(PluginStartError::Refused { plugin, error: one_line(&error).into_owned(), hint })
             }
-            Ok((Reply::Flow {}, _)) => Err(PluginStartError::AnsweredFlow { plugin }),
+            Ok((ChildReply::Flow {}, _)) => Err(PluginStartError::AnsweredFlow { plugin }),
             Err(FrameError::Io(e)) if e.kind() == io::ErrorKind::TimedOut => {
                 Err(PluginStartError::LoadTimeout { plugin, timeout_s: self.load_timeout.as_secs_f64() })
             }
@@ -269,7 +229,7 @@ impl FlowPredictor for SealedModel {
         if let Some(p) = &pixels {
             arrays.push((ArrayHead { name: "query_pixels".into(), dtype: Dtype::Float64, shape: vec![input.query.len(), 2] }, &p[..]));
         }
-        let req = PredictRequest {
+        let req = ChildPredict {
             kind: "predict",
             version: VERSION,
             instruction: input.instruction,
@@ -298,20 +258,15 @@ impl FlowPredictor for SealedModel {
     }
 }
 
-/// A reply's header as the reply it is.
-pub(super) fn parse_reply(header: serde_json::Value) -> Result<Reply, FrameError> {
-    serde_json::from_value(header).map_err(|e| FrameError::Garbled(format!("an unknown reply: {e}")))
-}
-
 /// The flows of the child's answer to a prediction.
-pub(super) fn predicted(reply: Reply, arrays: &[super::frame::Array], input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
+pub(super) fn predicted(reply: ChildReply, arrays: &[super::frame::Array], input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
     match reply {
-        Reply::Error { error } => Err(FlowError::Model(one_line(&error).into_owned())),
-        Reply::Flow {} => match arrays {
+        ChildReply::Error { error } => Err(FlowError::Model(one_line(&error).into_owned())),
+        ChildReply::Flow {} => match arrays {
             [flow] if flow.head.name == "flow" => answer_flows(&flow.head.shape, &flow.to_f64(), input),
             _ => Err(FlowError::Invalid("the plugin's process answered without its one `flow` array".into())),
         },
-        Reply::Info { .. } => Err(FlowError::Invalid("the plugin's process answered a prediction with its info".into())),
+        ChildReply::Info { .. } => Err(FlowError::Invalid("the plugin's process answered a prediction with its info".into())),
     }
 }
 
@@ -351,7 +306,7 @@ mod tests {
     fn a_plugin_error_of_many_lines_is_one_line() {
         let scene = Cloud { points: vec![], colors: vec![], labels: vec![] };
         let input = FlowInput { scene: &scene, query: &[], instruction: "x", horizon: 1, seed: 0, privileged: None, view: None };
-        let e = predicted(Reply::Error { error: "ValueError: bad\nshape (at m.py:3)".into() }, &[], &input).unwrap_err().to_string();
+        let e = predicted(ChildReply::Error { error: "ValueError: bad\nshape (at m.py:3)".into() }, &[], &input).unwrap_err().to_string();
         assert_eq!(e, "the model failed: ValueError: bad\\nshape (at m.py:3)");
     }
 

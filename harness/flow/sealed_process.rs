@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 use serde::Serialize;
 
 use super::frame::{read_message, write_message, Array, ArrayHead, FrameError};
-use super::sealed::{parse_reply, Reply};
+use super::wire::{parse_reply, ChildReply};
 use crate::child::{describe_exit, die_with_spawner};
 
 /// The thread-count variables a sealed plugin's process gets set to 1 (unless already set).
@@ -152,7 +152,7 @@ impl Live {
         header: &impl Serialize,
         arrays: &[(ArrayHead, &[u8])],
         deadline: Instant,
-    ) -> Result<(Reply, Vec<Array>), FrameError> {
+    ) -> Result<(ChildReply, Vec<Array>), FrameError> {
         self.pipe.deadline = deadline;
         write_message(&mut self.pipe, header, arrays)?;
         let (header, arrays) = read_message(&mut self.pipe)?;

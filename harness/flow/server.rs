@@ -1,94 +1,20 @@
-//! The model-server client (`server:http://127.0.0.1:PORT`): flowbench's flow protocol, version 2
-//! (version 1 still spoken to an older server), over HTTP, for models that need their own
-//! environment or machine.
-//!
-//! - `GET /v2/info` → `{"protocol": "flowbench-flow", "version": 2, "model": NAME, "needs_rgb": BOOL,
-//!   "wants": [NAME]}`, and optionally `"model_version": STR`; the client checks both at start-up
-//!   (the handshake). A 404 there is a version-1 server: the client asks `/v1/info` and speaks
-//!   version 1 to it. NAME (with its version) is the model's name in the results ([`declared_name`]).
-//! - `POST /v2/predict` with `{"version": 2, "scene": ARRAY, "query": ARRAY, "instruction": STR,
-//!   "horizon": T, "seed": U64, "camera": CAMERA}`, plus `"depth"`, `"rgb"`, `"query_pixels"`
-//!   ARRAYs as the model wants them, → `{"flow": ARRAY}` (positions, or pixels to lift: `lift.rs`),
-//!   or a non-200 status with `{"error": STR}`. Version 1 (`/v1/…`) is the same without
-//!   `"wants"`, `"camera"` and the extra arrays.
-//! - An ARRAY is `{"dtype": "float32" | "float64", "shape": [..], "data": BASE64}`, the raw
-//!   little-endian C-order buffer: exact, and ~40× smaller than JSON numbers. numpy's own
-//!   spellings of the same types (`arr.dtype.str`: `"<f4"`, `"<f8"`) are accepted too
-//!   ([`DTYPE_SPELLINGS`]); a big-endian or any other type is refused with the accepted list.
+//! The model-server client (`server:http://127.0.0.1:PORT`), for models that need their own
+//! environment or machine: the handshake, the requests and their retries, over HTTP. The messages
+//! themselves are `wire.rs`'s. NAME (with its version) from the handshake is the model's name in
+//! the results ([`declared_name`]).
 
 use std::time::Duration;
 
-use base64::engine::general_purpose::STANDARD as B64;
-use base64::Engine as _;
-use serde::{Deserialize, Serialize};
-
-use super::lift::answer_flows;
-use super::python::{query_buffer, scene_buffer};
-use super::{Flow, FlowError, FlowInput, FlowPredictor, View, Wants};
+use super::answer::answer_flows;
+use super::wire::{query_buffer, scene_buffer, Extras, ServerInfo, ServerReply, ServerRequest, WireArray, WireCamera};
+use super::wire::{DTYPE_WORDS, PROTOCOL, VERSIONS};
+use super::{Flow, FlowError, FlowInput, FlowPredictor, Wants};
 use crate::spec::words::one_line;
 
-pub const PROTOCOL: &str = "flowbench-flow";
-/// Version 2 added the camera, the image, the query pixels and 2D answers (docs/models.md).
-pub const VERSION: u32 = 2;
-/// The versions this client speaks to a server.
-pub const VERSIONS: [u32; 2] = [1, 2];
 /// The handshake gets its own short limit: a server that is up answers `info` at once.
 const HANDSHAKE_TIMEOUT: Duration = Duration::from_secs(10);
 /// How long a refused connection is retried at start-up.
 const STARTUP_GRACE: Duration = Duration::from_secs(5);
-/// The accepted `dtype` spellings of an ARRAY, and the bytes per value of each.
-pub const DTYPE_SPELLINGS: [(&str, usize); 4] = [("float32", 4), ("float64", 8), ("<f4", 4), ("<f8", 8)];
-/// The accepted spellings in words, for the protocol's messages.
-const DTYPE_WORDS: &str = r#""float32" or "float64" (numpy's "<f4" or "<f8" also)"#;
-
-#[derive(Debug, Serialize, Deserialize)]
-pub struct WireArray {
-    pub dtype: String,
-    pub shape: Vec<usize>,
-    pub data: String,
-}
-
-impl WireArray {
-    fn u8(shape: Vec<usize>, v: &[u8]) -> Self {
-        Self { dtype: "uint8".into(), shape, data: B64.encode(v) }
-    }
-
-    pub(super) fn f32(shape: Vec<usize>, v: &[f32]) -> Self {
-        Self { dtype: "float32".into(), shape, data: B64.encode(v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>()) }
-    }
-
-    pub(super) fn f64(shape: Vec<usize>, v: &[f64]) -> Self {
-        Self { dtype: "float64".into(), shape, data: B64.encode(v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>()) }
-    }
-
-    fn to_f64(&self) -> Result<Vec<f64>, String> {
-        let Some(&(_, size)) = DTYPE_SPELLINGS.iter().find(|(name, _)| *name == self.dtype) else {
-            return Err(format!("flow dtype `{}`: the protocol's dtype is {DTYPE_WORDS}, little-endian", self.dtype));
-        };
-        let bytes = B64.decode(&self.data).map_err(|e| format!("flow data is not base64: {e}"))?;
-        match size {
-            8 if bytes.len() % 8 == 0 => Ok(bytes.chunks(8).map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes"))).collect()),
-            4 if bytes.len() % 4 == 0 => {
-                Ok(bytes.chunks(4).map(|c| f64::from(f32::from_le_bytes(c.try_into().expect("4 bytes")))).collect())
-            }
-            _ => Err(format!("flow dtype `{}` with {} bytes, not a whole number of values", self.dtype, bytes.len())),
-        }
-    }
-}
-
-#[derive(Debug, Deserialize)]
-struct Info {
-    protocol: String,
-    version: u32,
-    model: String,
-    /// The model's own version, when the server gives one.
-    #[serde(default)]
-    model_version: Option<String>,
-    #[serde(default = "yes")]
-    needs_rgb: bool,
-    #[serde(default)]
-    wants: Vec<String>,
-}
 
 /// The model's name in records, tables and the leaderboard: the name the server's handshake
 /// declares, with `@VERSION` when it declares its `model_version`. Not the URL: its port changes
@@ -117,88 +43,6 @@ pub fn declared_name(url: &str, model: &str, version: Option<&str>) -> Result<St
         Some(v) => format!("{model}@{v}"),
         None => model.to_string(),
     })
-}
-
-/// The camera as a version-2 request carries it, in JSON numbers (exact: shortest round trip).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct WireCamera {
-    /// K, row-major: u = fx x / z + cx, v = fy y / z + cy (pixel centres at c + 0.5).
-    pub intrinsics: [[f64; 3]; 3],
-    pub width: usize,
-    pub height: usize,
-    /// The camera's optical frame in the robot base frame, a 4×4 row-major matrix.
-    pub pose: [[f64; 4]; 4],
-    /// The direction of gravity, a unit vector in the camera's optical frame.
-    pub gravity: [f64; 3],
-}
-
-impl WireCamera {
-    pub fn of(view: &View<'_>) -> Self {
-        let k = &view.intrinsics;
-        let m = view.pose.to_homogeneous();
-        let g = view.gravity();
-        Self {
-            intrinsics: [[k.fx, 0.0, k.cx], [0.0, k.fy, k.cy], [0.0, 0.0, 1.0]],
-            width: k.width,
-            height: k.height,
-            pose: std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)])),
-            gravity: [g.x, g.y, g.z],
-        }
-    }
-}
-
-/// The arrays a model that wants them gets besides the scene and the query, by protocol name:
-/// `depth` (H, W) float32, `rgb` (H, W, 3) uint8, `query_pixels` (N_q, 2) float64.
-pub struct Extras {
-    pub depth: Option<Vec<f32>>,
-    pub rgb: Option<Vec<u8>>,
-    pub query_pixels: Option<Vec<f64>>,
-    pub width: usize,
-    pub height: usize,
-}
-
-impl Extras {
-    /// What `wants` asks of `input` (no image without one: the offline score has only the camera).
-    pub fn of(wants: Wants, input: &FlowInput<'_>) -> Self {
-        let view = input.view;
-        let (width, height) = view.map_or((0, 0), |v| (v.intrinsics.width, v.intrinsics.height));
-        let image = view.filter(|_| wants.rgbd);
-        Self {
-            depth: image.and_then(|v| v.depth.map(<[f32]>::to_vec)),
-            rgb: image.and_then(|v| v.rgb.map(<[u8]>::to_vec)),
-            query_pixels: view.filter(|_| wants.pixels).map(|v| v.pixels(input.query).into_iter().flatten().collect()),
-            width,
-            height,
-        }
-    }
-}
-
-fn yes() -> bool {
-    true
-}
-
-#[derive(Serialize)]
-struct Request<'a> {
-    version: u32,
-    scene: WireArray,
-    query: WireArray,
-    instruction: &'a str,
-    horizon: usize,
-    seed: u64,
-    // Version 2's: absent from a version-1 request.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    camera: Option<WireCamera>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    depth: Option<WireArray>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    rgb: Option<WireArray>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    query_pixels: Option<WireArray>,
-}
-
-#[derive(Deserialize)]
-struct Reply {
-    flow: WireArray,
 }
 
 pub struct ServerModel {
@@ -247,7 +91,7 @@ impl ServerModel {
             Err(e) if matches!(*e, ureq::Error::Status(404, _)) => ask_info(&probe, url, 1),
             r => r,
         };
-        let info: Info = info
+        let info: ServerInfo = info
             .map_err(|e| FlowError::Load(format!("cannot reach the model server: {}", explain(url, *e, HANDSHAKE_TIMEOUT))))?
             .into_json()
             .map_err(|e| FlowError::Load(format!("the model server at {url} sent an unreadable info: {e}")))?;
@@ -266,11 +110,11 @@ impl ServerModel {
     }
 
     /// The request for `input` in the server's version: version 1 carries none of the camera.
-    fn request<'a>(&self, input: &FlowInput<'a>) -> Request<'a> {
+    fn request<'a>(&self, input: &FlowInput<'a>) -> ServerRequest<'a> {
         let v2 = self.version >= 2;
         let extras = Extras::of(if v2 { self.wants } else { Wants::default() }, input);
         let (w, h) = (extras.width, extras.height);
-        Request {
+        ServerRequest {
             version: self.version,
             scene: WireArray::f32(vec![input.scene.len(), 6], &scene_buffer(input.scene)),
             query: WireArray::f64(vec![input.query.len(), 3], &query_buffer(input.query)),
@@ -372,37 +216,15 @@ impl FlowPredictor for ServerModel {
 
 /// The flows of a predict reply's body (`{"flow": ARRAY}`), as the server at `url` sent it.
 pub(super) fn reply_flows(body: impl std::io::Read, url: &str, input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
-    let reply: Reply =
+    let reply: ServerReply =
         serde_json::from_reader(body).map_err(|e| FlowError::Model(format!("the model server at {url} sent an unreadable reply: {e}")))?;
-    let data = reply.flow.to_f64().map_err(FlowError::Invalid)?;
+    let data = reply.flow.to_f64().map_err(|e| FlowError::Invalid(e.to_string()))?;
     answer_flows(&reply.flow.shape, &data, input)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn arrays_round_trip_exactly() {
-        let v = [0.1, -2.5e-7, 1.0 / 3.0, f64::MAX];
-        let w = WireArray::f64(vec![4], &v);
-        assert_eq!(w.to_f64().unwrap(), v);
-        let f = WireArray::f32(vec![2], &[0.1f32, 3.0]);
-        assert_eq!(f.to_f64().unwrap(), vec![f64::from(0.1f32), 3.0]);
-        let bad = WireArray { dtype: "int8".into(), shape: vec![1], data: B64.encode([1u8]) };
-        assert!(bad.to_f64().unwrap_err().contains("int8"));
-    }
-
-    #[test]
-    fn numpy_spellings_are_the_same_types_and_others_say_what_is_accepted() {
-        let v = [0.1, 1.0 / 3.0];
-        let numpy = WireArray { dtype: "<f8".into(), ..WireArray::f64(vec![2], &v) };
-        assert_eq!(numpy.to_f64().unwrap(), v);
-        let numpy = WireArray { dtype: "<f4".into(), ..WireArray::f32(vec![1], &[0.5]) };
-        assert_eq!(numpy.to_f64().unwrap(), vec![0.5]);
-        let e = WireArray { dtype: ">f8".into(), ..WireArray::f64(vec![2], &v) }.to_f64().unwrap_err();
-        assert!(e.contains(">f8") && e.contains(r#""float64""#) && e.contains(r#""<f8""#), "{e}");
-    }
 
     /// A version-1 server, as an older `serve.py`: 404 at /v2/info; at /v1/predict it answers a
     /// still flow for two points, and records each request's body.

@@ -1,8 +1,8 @@
 //! 2D-track models: the oracle's flow projected to pixels through the intrinsics, then lifted back
-//! by the harness's rule (`flow::lift`, the same call a plugin's pixels go through), solves what
-//! the oracle solves; and a 2D plugin's episode is the same sealed, in process and served.
+//! by the harness's rule (`flow::lift`, through `flow::answer::answer_flows`, the same call a
+//! plugin's pixels go through), solves what the oracle solves; and a 2D plugin's episode is the same sealed, in process and served.
 
-use flowbench::flow::lift::answer_flows;
+use flowbench::flow::answer::answer_flows;
 use flowbench::flow::{Flow, FlowError, FlowInput, FlowPredictor, Oracle, Wants};
 use flowbench::judge::failure::FailureLabel;
 use flowbench::results::record::EpisodeRecord;
