@@ -142,7 +142,7 @@ pub fn score_clip(model: &mut dyn FlowPredictor, clip: &Clip, opts: &ScoreOption
         instruction: &clip.instruction,
         horizon: clip.horizon(),
         seed: SeedRng::new(clip.seed).fork("score/model").next_u64(),
-        privileged: model.needs_privileged().then_some(&truth),
+        privileged: model.info().needs_privileged.then_some(&truth),
         view: Some(&view),
     };
     let mut score =
@@ -173,7 +173,7 @@ pub fn score_split(
     opts: &ScoreOptions,
     progress: &mut dyn FnMut(usize),
 ) -> Result<Vec<ClipScore>, ScoreError> {
-    if model.wants().rgbd {
+    if model.info().wants.rgbd {
         return Err(ScoreError::WantsImages);
     }
     let mut out = Vec::new();
@@ -329,11 +329,8 @@ pub(crate) mod tests {
     }
 
     impl FlowPredictor for Probe {
-        fn name(&self) -> String {
-            "probe".into()
-        }
-        fn needs_privileged(&self) -> bool {
-            self.privileged
+        fn info(&self) -> crate::flow::ModelInfo {
+            crate::flow::ModelInfo { needs_privileged: self.privileged, ..crate::flow::ModelInfo::named("probe") }
         }
         fn predict(&mut self, input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
             self.seen.push((input.privileged.is_some(), input.scene.len()));
@@ -373,11 +370,9 @@ pub(crate) mod tests {
     }
 
     impl FlowPredictor for StillPixels {
-        fn name(&self) -> String {
-            "still pixels".into()
-        }
-        fn wants(&self) -> crate::flow::Wants {
-            crate::flow::Wants { camera: true, rgbd: false, pixels: true }
+        fn info(&self) -> crate::flow::ModelInfo {
+            let wants = crate::flow::Wants { camera: true, rgbd: false, pixels: true };
+            crate::flow::ModelInfo { wants, ..crate::flow::ModelInfo::named("still pixels") }
         }
         fn predict(&mut self, input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
             let view = input.view.expect("the clip's camera");

@@ -176,11 +176,9 @@ mod tests {
     fn a_model_that_wants_the_images_is_refused() {
         struct Images;
         impl crate::flow::FlowPredictor for Images {
-            fn name(&self) -> String {
-                "images".into()
-            }
-            fn wants(&self) -> crate::flow::Wants {
-                crate::flow::Wants { camera: false, rgbd: true, pixels: false }
+            fn info(&self) -> crate::flow::ModelInfo {
+                let wants = crate::flow::Wants { camera: false, rgbd: true, pixels: false };
+                crate::flow::ModelInfo { wants, ..crate::flow::ModelInfo::named("images") }
             }
             fn predict(&mut self, _: &crate::flow::FlowInput<'_>) -> Result<Vec<crate::flow::Flow>, crate::flow::FlowError> {
                 unreachable!("refused before any call")

@@ -6,11 +6,11 @@
 use nalgebra::Point3;
 
 use super::lift::lift_tracks;
-use super::{Flow, FlowError, FlowInput};
+use super::{Flow, FlowError, FlowInput, InvalidFlow};
 
 /// The (samples, tracks, steps) of an answer of shape (N_q, T+1, `width`) or
 /// (M, N_q, T+1, `width`), checked against its number of values; `None` for any other shape.
-fn answer_dims(shape: &[usize], values: usize, width: usize) -> Option<Result<(usize, usize, usize), FlowError>> {
+fn answer_dims(shape: &[usize], values: usize, width: usize) -> Option<Result<(usize, usize, usize), InvalidFlow>> {
     let (m, n, t1) = match *shape {
         [n, t1, w] if w == width => (1, n, t1),
         [m, n, t1, w] if w == width => (m, n, t1),
@@ -19,22 +19,20 @@ fn answer_dims(shape: &[usize], values: usize, width: usize) -> Option<Result<(u
     // Checked: a shape's product can pass usize, and wrap onto the number of values sent.
     let expected = [m, n, t1, width].iter().try_fold(1usize, |p, &d| p.checked_mul(d));
     Some(if m == 0 {
-        Err(FlowError::Invalid("the model returned zero samples".into()))
+        Err(InvalidFlow::NoSamples)
     } else if n == 0 || t1 == 0 {
-        Err(FlowError::Invalid(format!("the model returned shape {shape:?}, with no tracks or tracks of no positions")))
+        Err(InvalidFlow::EmptyAxis { shape: shape.to_vec() })
     } else if expected != Some(values) {
-        Err(FlowError::Invalid(format!("the model returned {values} values for shape {shape:?}")))
+        Err(InvalidFlow::ValueCount { shape: shape.to_vec(), values })
     } else {
         Ok((m, n, t1))
     })
 }
 
 /// Splits a (N, T+1, 3) or (M, N, T+1, 3) array into flows.
-fn flows_from_array(shape: &[usize], data: &[f64]) -> Result<Vec<Flow>, FlowError> {
+fn flows_from_array(shape: &[usize], data: &[f64]) -> Result<Vec<Flow>, InvalidFlow> {
     let Some(dims) = answer_dims(shape, data.len(), 3) else {
-        return Err(FlowError::Invalid(format!(
-            "the model returned shape {shape:?}; expected (N_q, T+1, 3) or (M, N_q, T+1, 3), or pixels (N_q, T+1, 2) or (M, N_q, T+1, 2)"
-        )));
+        return Err(InvalidFlow::Shape { shape: shape.to_vec() });
     };
     let (_, n, t1) = dims?;
     Ok(data
@@ -49,20 +47,17 @@ fn flows_from_array(shape: &[usize], data: &[f64]) -> Result<Vec<Flow>, FlowErro
 /// which takes the step's camera (`input.view`).
 pub fn answer_flows(shape: &[usize], data: &[f64], input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
     let Some(dims) = answer_dims(shape, data.len(), 2) else {
-        return flows_from_array(shape, data);
+        return Ok(flows_from_array(shape, data)?);
     };
     let Some(view) = input.view else {
-        return Err(FlowError::Invalid("the model answered with 2D tracks, which need the step's camera, and here there is none".into()));
+        return Err(InvalidFlow::PixelsWithoutCamera.into());
     };
     let (m, n, t1) = dims?;
     data.chunks(n * t1 * 2)
         .enumerate()
         .map(|(s, sample)| {
             let pixels: Vec<Vec<[f64; 2]>> = sample.chunks(t1 * 2).map(|tr| tr.chunks(2).map(|p| [p[0], p[1]]).collect()).collect();
-            lift_tracks(&pixels, input.query, &view.intrinsics).map_err(|e| {
-                let which = if m > 1 { format!("sample {s}: ") } else { String::new() };
-                FlowError::Invalid(format!("{which}lifting the 2D tracks: {e}"))
-            })
+            lift_tracks(&pixels, input.query, &view.intrinsics).map_err(|e| InvalidFlow::Lift(e).in_sample(s, m).into())
         })
         .collect()
 }

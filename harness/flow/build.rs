@@ -36,7 +36,7 @@ pub fn build_model(spec: &ModelSpec, cfg: &ModelSettings<'_>) -> Result<Box<dyn 
             // name, not its URL (`server::declared_name`); any other base as its model string.
             let label = match **base {
                 ModelSpec::Oracle => spec.label(),
-                _ => format!("noisy:{}[{}]", params.to_args(), inner.name()),
+                _ => format!("noisy:{}[{}]", params.to_args(), inner.info().name),
             };
             Box::new(NoisyModel::new(params.clone(), inner, up_cam, label))
         }

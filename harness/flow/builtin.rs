@@ -4,7 +4,7 @@
 
 use nalgebra::Isometry3;
 
-use super::{Flow, FlowError, FlowInput, FlowPredictor};
+use super::{Flow, FlowError, FlowInput, FlowPredictor, ModelFailure, ModelInfo};
 
 /// Predicts the true future flow from simulator state, as a perfect model would.
 pub struct Oracle {
@@ -29,26 +29,16 @@ impl Default for Oracle {
 }
 
 impl FlowPredictor for Oracle {
-    fn name(&self) -> String {
-        if self.reversed {
-            "reversed".into()
-        } else {
-            "oracle".into()
-        }
-    }
-
-    fn needs_rgb(&self) -> bool {
-        false
-    }
-
-    fn needs_privileged(&self) -> bool {
-        true
+    fn info(&self) -> ModelInfo {
+        let name = if self.reversed { "reversed" } else { "oracle" };
+        ModelInfo { needs_rgb: false, needs_privileged: true, ..ModelInfo::named(name) }
     }
 
     fn predict(&mut self, input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
-        let p = input.privileged.ok_or_else(|| FlowError::Model("the oracle needs privileged simulator state".into()))?;
+        let p = input.privileged.ok_or(ModelFailure::NoPrivileged)?;
         if p.increments_world.len() < input.horizon || p.on_part.len() != input.query.len() {
-            return Err(FlowError::Model("privileged state does not match the request".into()));
+            let (increments, on_part) = (p.increments_world.len(), p.on_part.len());
+            return Err(ModelFailure::PrivilegedMismatch { increments, horizon: input.horizon, on_part, query: input.query.len() }.into());
         }
         let c = p.camera_pose;
         // The same rigid increment in camera coordinates: C⁻¹ T C.
@@ -83,12 +73,8 @@ impl FlowPredictor for Oracle {
 pub struct NullModel;
 
 impl FlowPredictor for NullModel {
-    fn name(&self) -> String {
-        "null".into()
-    }
-
-    fn needs_rgb(&self) -> bool {
-        false
+    fn info(&self) -> ModelInfo {
+        ModelInfo { needs_rgb: false, ..ModelInfo::named("null") }
     }
 
     fn predict(&mut self, input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {

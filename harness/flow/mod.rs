@@ -1,14 +1,19 @@
-//! Flow predictors: the `FlowPredictor` trait, the validation every prediction passes, the
-//! built-in models (`oracle`, `null`, `reversed`), the `noisy` error model, Python plugins (sealed
-//! in a child process, in flowbench's venv or the user's own, or in process for debugging), the
-//! model-server client, and the lifting of a 2D-track model's pixels to 3D (`lift.rs`).
+//! Flow predictors: the `FlowPredictor` trait, what a model declares of itself (`info.rs`), how
+//! it fails (`error.rs`), the validation every prediction passes, the built-in models (`oracle`,
+//! `null`, `reversed`), the `noisy` error model, Python plugins (sealed in a child process, in
+//! flowbench's venv or the user's own, or in process for debugging), the model-server client,
+//! the protocol both speak (`wire.rs`), and the reading of a model's answer (`answer.rs`), its
+//! pixels lifted to 3D (`lift.rs`).
 
 pub mod accuracy;
 pub mod answer;
 pub mod build;
 pub mod builtin;
 pub mod config;
+pub mod error;
 pub mod frame;
+pub mod info;
+pub mod interpreter;
 pub mod lift;
 pub mod noisy;
 pub mod python;
@@ -28,6 +33,8 @@ use crate::observe::{Cloud, Intrinsics};
 
 pub use build::build_model;
 pub use builtin::{NullModel, Oracle};
+pub use error::{FlowError, InvalidFlow, LoadError, ModelFailure};
+pub use info::{ModelInfo, Wants};
 pub use validate::{predict_checked, validate_flow};
 
 /// Predicted flow: `tracks[i][k]` is the position of query point `i` at step `k`, in the camera's
@@ -70,43 +77,6 @@ pub struct Privileged {
     pub on_part: Vec<bool>,
 }
 
-/// What a model may ask for beyond the cloud and the query points (docs/models.md, "Inputs"):
-/// each is sent only to a model that declares it, so a model written before these existed is
-/// called as it always was.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct Wants {
-    /// The intrinsics, the camera's pose in the robot base frame and the gravity direction.
-    pub camera: bool,
-    /// The step's depth image (and the colour image, when the model reads RGB).
-    pub rgbd: bool,
-    /// The query points' pixels.
-    pub pixels: bool,
-}
-
-impl Wants {
-    /// The names a model declares them by, in order: `camera`, `rgbd`, `pixels`.
-    pub const NAMES: [&'static str; 3] = ["camera", "rgbd", "pixels"];
-
-    /// From declared names; a name that is not one of [`Wants::NAMES`] is refused.
-    pub fn from_names<'n>(names: impl IntoIterator<Item = &'n str>) -> Result<Self, FlowError> {
-        let mut w = Wants::default();
-        for n in names {
-            match n {
-                "camera" => w.camera = true,
-                "rgbd" => w.rgbd = true,
-                "pixels" => w.pixels = true,
-                other => {
-                    return Err(FlowError::Load(format!(
-                        "the model wants `{other}`, which is not an input; the inputs are {}",
-                        Self::NAMES.join(", ")
-                    )))
-                }
-            }
-        }
-        Ok(w)
-    }
-}
-
 /// The camera of a policy step: what every model may know about it, and the image it took.
 pub struct View<'a> {
     pub intrinsics: Intrinsics,
@@ -146,32 +116,10 @@ pub struct FlowInput<'a> {
     pub view: Option<&'a View<'a>>,
 }
 
-#[derive(Debug, thiserror::Error)]
-pub enum FlowError {
-    #[error("the model failed: {0}")]
-    Model(String),
-    #[error("invalid prediction: {0}")]
-    Invalid(String),
-    #[error("{0}")]
-    Load(String),
-}
-
 /// A flow model. One instance serves one worker; `predict` is called once per policy step and
 /// returns one flow, or M samples for the harness to choose from (`flow.sample_select`).
 pub trait FlowPredictor {
-    /// The name results are reported under (`oracle`, `null`, …).
-    fn name(&self) -> String;
-    /// Whether the model reads RGB; the harness skips rendering colour when no model needs it.
-    fn needs_rgb(&self) -> bool {
-        true
-    }
-    /// Whether the model is a built-in reference that reads simulator truth.
-    fn needs_privileged(&self) -> bool {
-        false
-    }
-    /// The inputs beyond the cloud the model declared (`Wants`).
-    fn wants(&self) -> Wants {
-        Wants::default()
-    }
+    /// What the model declares of itself (`ModelInfo`), read at every step.
+    fn info(&self) -> ModelInfo;
     fn predict(&mut self, input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError>;
 }

@@ -15,7 +15,7 @@
 
 use nalgebra::{Point3, Unit, UnitQuaternion, Vector3};
 
-use super::{Flow, FlowError, FlowInput, FlowPredictor};
+use super::{Flow, FlowError, FlowInput, FlowPredictor, ModelInfo};
 use crate::spec::model::NoiseParams;
 use crate::spec::seed::SeedRng;
 
@@ -34,20 +34,9 @@ impl NoisyModel {
 }
 
 impl FlowPredictor for NoisyModel {
-    fn name(&self) -> String {
-        self.label.clone()
-    }
-
-    fn needs_rgb(&self) -> bool {
-        self.base.needs_rgb()
-    }
-
-    fn needs_privileged(&self) -> bool {
-        self.base.needs_privileged()
-    }
-
-    fn wants(&self) -> super::Wants {
-        self.base.wants()
+    /// The wrapped model's, under the noisy model's own name.
+    fn info(&self) -> ModelInfo {
+        ModelInfo { name: self.label.clone(), ..self.base.info() }
     }
 
     fn predict(&mut self, input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {

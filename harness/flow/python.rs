@@ -12,20 +12,18 @@ use pyo3::types::PyDict;
 
 use super::answer::answer_flows;
 use super::wire::{query_buffer, scene_buffer, Extras, WireCamera};
-use super::{Flow, FlowError, FlowInput, FlowPredictor, Wants};
+use super::{Flow, FlowError, FlowInput, FlowPredictor, LoadError, ModelFailure, ModelInfo};
 use crate::spec::words::one_line;
 
 pub struct PythonModel {
     glue: Py<PyModule>,
     model: Py<PyAny>,
-    label: String,
-    needs_rgb: bool,
-    wants: Wants,
+    info: ModelInfo,
 }
 
 /// The plugin glue module, on the interpreter's path once `sim::python::init` has run.
-pub(crate) fn glue(py: Python<'_>) -> Result<Bound<'_, PyModule>, FlowError> {
-    py.import("policies.flowbench_plugin").map_err(|e| FlowError::Load(format!("importing policies/flowbench_plugin.py: {e}")))
+fn glue(py: Python<'_>) -> Result<Bound<'_, PyModule>, LoadError> {
+    py.import("policies.flowbench_plugin").map_err(|e| LoadError::Glue { error: e.to_string() })
 }
 
 /// One line for a Python exception raised by plugin code: type, message and where.
@@ -41,60 +39,53 @@ fn describe(glue: &Bound<'_, PyModule>, err: &PyErr) -> String {
 impl PythonModel {
     /// Imports `target` (a `.py` path or a module) and constructs `class(**kwargs)`.
     pub fn load(target: &str, class: &str, kwargs: &BTreeMap<String, serde_json::Value>, label: String) -> Result<Self, FlowError> {
-        crate::sim::python::init().map_err(|e| FlowError::Load(e.to_string()))?;
+        crate::sim::python::init().map_err(LoadError::Interpreter)?;
         Python::attach(|py| {
             let glue = glue(py)?;
             let json = serde_json::to_string(kwargs).expect("JSON values serialise");
             let kw = py
                 .import("json")
                 .and_then(|j| j.call_method1("loads", (json,)))
-                .map_err(|e| FlowError::Load(format!("keyword arguments for {class}: {e}")))?;
-            let model = glue
-                .call_method1("load", (target, class, kw))
-                .map_err(|e| FlowError::Load(format!("loading the plugin {class} from {target}: {}", describe(&glue, &e))))?;
-            let needs_rgb = glue
-                .call_method1("needs_rgb", (&model,))
-                .and_then(|v| v.extract::<bool>())
-                .map_err(|e| FlowError::Load(format!("{class}.needs_rgb: {}", describe(&glue, &e))))?;
-            let wants = glue
-                .call_method1("wants", (&model,))
-                .and_then(|v| v.extract::<Vec<String>>())
-                .map_err(|e| FlowError::Load(format!("{class}.wants: {}", describe(&glue, &e))))?;
-            let wants = Wants::from_names(wants.iter().map(String::as_str))?;
-            Ok(Self { glue: glue.unbind(), model: model.unbind(), label, needs_rgb, wants })
+                .map_err(|e| LoadError::Kwargs { class: class.into(), error: e.to_string() })?;
+            let model = glue.call_method1("load", (target, class, kw)).map_err(|e| LoadError::Plugin {
+                class: class.into(),
+                target: target.into(),
+                error: describe(&glue, &e),
+            })?;
+            let unreadable =
+                |attribute: &'static str, e: PyErr| LoadError::Attribute { class: class.into(), attribute, error: describe(&glue, &e) };
+            let needs_rgb =
+                glue.call_method1("needs_rgb", (&model,)).and_then(|v| v.extract::<bool>()).map_err(|e| unreadable("needs_rgb", e))?;
+            let wants =
+                glue.call_method1("wants", (&model,)).and_then(|v| v.extract::<Vec<String>>()).map_err(|e| unreadable("wants", e))?;
+            let info = ModelInfo::declared(label, needs_rgb, &wants)?;
+            Ok(Self { glue: glue.unbind(), model: model.unbind(), info })
         })
     }
 }
 
 impl FlowPredictor for PythonModel {
-    fn name(&self) -> String {
-        self.label.clone()
-    }
-
-    fn needs_rgb(&self) -> bool {
-        self.needs_rgb
-    }
-
-    fn wants(&self) -> Wants {
-        self.wants
+    fn info(&self) -> ModelInfo {
+        self.info.clone()
     }
 
     fn predict(&mut self, input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
         Python::attach(|py| {
             let glue = self.glue.bind(py);
-            let to_model = |e: PyErr| FlowError::Model(describe(glue, &e));
+            let to_model = |e: PyErr| FlowError::from(ModelFailure::Raised { error: describe(glue, &e) });
             // from_vec hands the Vec's buffer to numpy; reshape makes a view, not a copy.
             let scene = PyArray1::from_vec(py, scene_buffer(input.scene)).reshape([input.scene.len(), 6]).map_err(to_model)?;
             let query = PyArray1::from_vec(py, query_buffer(input.query)).reshape([input.query.len(), 3]).map_err(to_model)?;
             // The camera only for a plugin that declared it: `context` reads it for no other.
-            let camera = match input.view.filter(|_| self.wants.camera) {
+            let wants = self.info.wants;
+            let camera = match input.view.filter(|_| wants.camera) {
                 Some(v) => {
                     let json = serde_json::to_string(&WireCamera::of(v)).expect("JSON numbers serialise");
                     Some(py.import("json").and_then(|j| j.call_method1("loads", (json,))).map_err(to_model)?)
                 }
                 None => None,
             };
-            let extras = Extras::of(self.wants, input);
+            let extras = Extras::of(wants, input);
             let (w, h) = (extras.width, extras.height);
             let arrays = PyDict::new(py);
             if let Some(d) = extras.depth {
@@ -109,11 +100,9 @@ impl FlowPredictor for PythonModel {
             }
             let args = (self.model.bind(py), scene, query, input.instruction, input.horizon, input.seed, camera, arrays);
             let out = glue.call_method1("predict", args).map_err(to_model)?;
-            let arr = out
-                .cast_into::<PyArrayDyn<f64>>()
-                .map_err(|e| FlowError::Model(format!("the plugin glue returned no float64 array: {e}")))?;
+            let arr = out.cast_into::<PyArrayDyn<f64>>().map_err(|e| ModelFailure::NotFloat64 { error: e.to_string() })?;
             let ro = arr.readonly();
-            let data = ro.as_slice().map_err(|e| FlowError::Model(format!("reading the model's array: {e}")))?;
+            let data = ro.as_slice().map_err(|e| ModelFailure::UnreadableArray { error: e.to_string() })?;
             answer_flows(ro.shape(), data, input)
         })
     }

@@ -13,73 +13,22 @@
 //! `sealed_process.rs`.
 
 use std::collections::BTreeMap;
-use std::fmt;
 use std::io;
-use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use super::answer::answer_flows;
 use super::config::FlowConfig;
+use super::error::PluginStartError;
 use super::frame::{f32_bytes, f64_bytes, ArrayHead, Dtype, FrameError};
+pub use super::interpreter::Interpreter;
 use super::sealed_process::Live;
 use super::wire::{ChildLoad, ChildPredict, ChildReply, Extras, WireCamera, PROTOCOL, VERSION};
-use super::{Flow, FlowError, FlowInput, FlowPredictor, Wants};
-use crate::sim::python::{project_root, venv_dir};
+use super::{Flow, FlowError, FlowInput, FlowPredictor, InvalidFlow, LoadError, ModelFailure, ModelInfo};
+use crate::sim::python::project_root;
 use crate::spec::words::one_line;
 
 /// The child script, relative to the project root.
 pub const CHILD_SCRIPT: &str = "policies/sealed.py";
-
-/// The Python a sealed plugin runs in, and whether the user named it.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Interpreter {
-    pub path: PathBuf,
-    /// Named by `flow.sealed_python` (`--sealed-python`), not flowbench's venv's.
-    pub named: bool,
-}
-
-impl Interpreter {
-    /// `named` (`flow.sealed_python`), else the venv's Python (`FLOWBENCH_VENV`, else `.venv`).
-    pub fn of(named: Option<&Path>) -> Self {
-        match named {
-            Some(p) => Self { path: p.to_path_buf(), named: true },
-            None => Self { path: venv_dir().join("bin/python"), named: false },
-        }
-    }
-}
-
-/// The path, and for the default which environment it is: every error names the Python it used.
-impl fmt::Display for Interpreter {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self.named {
-            true => write!(f, "{}", self.path.display()),
-            false => write!(f, "{} (flowbench's venv)", self.path.display()),
-        }
-    }
-}
-
-/// Why the plugin's process could not be started with its class constructed.
-#[derive(Debug, thiserror::Error)]
-pub enum PluginStartError {
-    #[error("no Python at {} for the plugin's process (flow.sealed_python, --sealed-python)", python.path.display())]
-    NoNamedPython { python: Interpreter },
-    #[error("no Python at {} for the plugin's process: run `make setup`, set FLOWBENCH_VENV, or name your own with --sealed-python (flow.sealed_python)", python.path.display())]
-    NoPython { python: Interpreter },
-    #[error("starting {python} for the plugin's process: {error}")]
-    Spawn { python: Interpreter, error: io::Error },
-    #[error("loading {plugin}: its process speaks {protocol} version {version}, not {PROTOCOL} version {VERSION}")]
-    Protocol { plugin: String, protocol: String, version: u32 },
-    /// The plugin's own error, as its process reported it; `hint`: what to do, or empty.
-    #[error("loading {plugin}: {error}{hint}")]
-    Refused { plugin: String, error: String, hint: &'static str },
-    #[error("loading {plugin}: its process answered with a flow")]
-    AnsweredFlow { plugin: String },
-    #[error("{plugin} did not load within {timeout_s} s (run.wall_timeout_s)")]
-    LoadTimeout { plugin: String, timeout_s: f64 },
-    /// `fate`: how the process ended (`Live::bury`).
-    #[error("loading {plugin}: {fate} (its output is above)")]
-    Died { plugin: String, fate: String },
-}
 
 /// What a plugin that imports a package flowbench's venv lacks is told.
 const OWN_PYTHON_HINT: &str =
@@ -113,9 +62,7 @@ pub struct SealedModel {
     target: String,
     class: String,
     kwargs: BTreeMap<String, serde_json::Value>,
-    label: String,
-    needs_rgb: bool,
-    wants: Wants,
+    info: ModelInfo,
     python: Interpreter,
     timeout: Duration,
     load_timeout: Duration,
@@ -138,19 +85,16 @@ impl SealedModel {
             target: target.into(),
             class: class.into(),
             kwargs: kwargs.clone(),
-            label,
-            needs_rgb: true,
-            wants: Wants::default(),
+            info: ModelInfo::named(label),
             python: opts.python,
             timeout: Duration::from_secs_f64(opts.timeout_s),
             load_timeout: Duration::from_secs_f64(opts.load_timeout_s),
             memory_mb: opts.memory_mb,
             live: None,
         };
-        let (live, needs_rgb, wants) = m.start().map_err(|e| FlowError::Load(e.to_string()))?;
+        let (live, needs_rgb, wants) = m.start().map_err(LoadError::Sealed)?;
         m.live = Some(live);
-        m.needs_rgb = needs_rgb;
-        m.wants = Wants::from_names(wants.iter().map(String::as_str))?;
+        m.info = ModelInfo::declared(m.info.name.clone(), needs_rgb, &wants)?;
         Ok(m)
     }
 
@@ -189,21 +133,13 @@ impl SealedModel {
 }
 
 impl FlowPredictor for SealedModel {
-    fn name(&self) -> String {
-        self.label.clone()
-    }
-
-    fn needs_rgb(&self) -> bool {
-        self.needs_rgb
-    }
-
-    fn wants(&self) -> Wants {
-        self.wants
+    fn info(&self) -> ModelInfo {
+        self.info.clone()
     }
 
     fn predict(&mut self, input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
         if self.live.is_none() {
-            let (live, ..) = self.start().map_err(|e| FlowError::Model(format!("restarting the plugin's process: {e}")))?;
+            let (live, ..) = self.start().map_err(ModelFailure::Restart)?;
             self.live = Some(live);
         }
         let live = self.live.as_mut().expect("started above");
@@ -212,7 +148,7 @@ impl FlowPredictor for SealedModel {
         let scene =
             f32_bytes(cloud.points.iter().zip(&cloud.colors).flat_map(|(p, c)| [p.x as f32, p.y as f32, p.z as f32, c[0], c[1], c[2]]));
         let query = f64_bytes(input.query.iter().flat_map(|p| [p.x, p.y, p.z]));
-        let extras = Extras::of(self.wants, input);
+        let extras = Extras::of(self.info.wants, input);
         let (depth, rgb) = (extras.depth.map(f32_bytes), extras.rgb);
         let pixels = extras.query_pixels.map(f64_bytes);
         let (w, h) = (extras.width, extras.height);
@@ -243,15 +179,11 @@ impl FlowPredictor for SealedModel {
             Err(e) => {
                 let timed_out = matches!(&e, FrameError::Io(io) if io.kind() == io::ErrorKind::TimedOut);
                 let fate = self.live.take().expect("live").bury(&e);
-                let what = if timed_out {
-                    format!(
-                        "the plugin did not answer within {} s (flow.server_timeout_s); its process was killed",
-                        self.timeout.as_secs_f64()
-                    )
-                } else {
-                    fate
+                let failure = match timed_out {
+                    true => ModelFailure::ChildTimeout { after_s: self.timeout.as_secs_f64() },
+                    false => ModelFailure::ChildDied { fate },
                 };
-                return Err(FlowError::Model(format!("{what}; it restarts for the next episode")));
+                return Err(failure.into());
             }
         };
         predicted(reply, &arrays, input)
@@ -261,18 +193,19 @@ impl FlowPredictor for SealedModel {
 /// The flows of the child's answer to a prediction.
 pub(super) fn predicted(reply: ChildReply, arrays: &[super::frame::Array], input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
     match reply {
-        ChildReply::Error { error } => Err(FlowError::Model(one_line(&error).into_owned())),
+        ChildReply::Error { error } => Err(ModelFailure::Raised { error: one_line(&error).into_owned() }.into()),
         ChildReply::Flow {} => match arrays {
             [flow] if flow.head.name == "flow" => answer_flows(&flow.head.shape, &flow.to_f64(), input),
-            _ => Err(FlowError::Invalid("the plugin's process answered without its one `flow` array".into())),
+            _ => Err(InvalidFlow::NoFlowArray.into()),
         },
-        ChildReply::Info { .. } => Err(FlowError::Invalid("the plugin's process answered a prediction with its info".into())),
+        ChildReply::Info { .. } => Err(InvalidFlow::InfoForPrediction.into()),
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::flow::Wants;
     use crate::observe::Cloud;
     use nalgebra::Point3;
 
@@ -313,7 +246,7 @@ mod tests {
     #[test]
     fn a_sealed_plugin_answers_and_its_errors_keep_it_alive() {
         let mut m = faulty(serde_json::json!({"faults": {"open Safe": "raise"}}), 30.0).unwrap_or_else(|e| panic!("{e}"));
-        assert!(!m.needs_rgb(), "Faulty says needs_rgb = False");
+        assert!(!m.info().needs_rgb, "Faulty says needs_rgb = False");
         let f = predict(&mut m, "close Safe").unwrap();
         assert_eq!((f.len(), f[0].len(), f[0].horizon()), (1, 2, 3));
         assert_eq!(f[0].tracks[1][3], Point3::new(0.01, 0.0, 0.8), "the still flow, bit for bit");
@@ -398,7 +331,7 @@ mod tests {
         let kwargs = serde_json::from_value(expect).unwrap();
         let mut m = SealedModel::load("tests/plugins/inputs.py", "Inputs", &kwargs, "inputs".into(), opts(30.0, 8192))
             .unwrap_or_else(|e| panic!("{e}"));
-        assert_eq!(m.wants(), Wants { camera: true, rgbd: true, pixels: true });
+        assert_eq!(m.info().wants, Wants { camera: true, rgbd: true, pixels: true });
         let scene = Cloud { points: patch(), colors: vec![[0.5; 3]; 6], labels: vec![0; 6] };
         let query = patch();
         let input = FlowInput { scene: &scene, query: &query, instruction: "x", horizon: 3, seed: 1, privileged: None, view: Some(&view) };
@@ -418,7 +351,7 @@ mod tests {
         let mut m =
             SealedModel::load("policies/examples/lift_in_image.py", "LiftInImage", &BTreeMap::new(), "lift".into(), opts(30.0, 8192))
                 .unwrap_or_else(|e| panic!("{e}"));
-        assert_eq!(m.wants(), Wants { camera: true, rgbd: false, pixels: true });
+        assert_eq!(m.info().wants, Wants { camera: true, rgbd: false, pixels: true });
         let scene = Cloud { points: patch(), colors: vec![[0.5; 3]; 6], labels: vec![0; 6] };
         let query = patch();
         let input = FlowInput { scene: &scene, query: &query, instruction: "x", horizon: 3, seed: 1, privileged: None, view: Some(&view) };
@@ -454,7 +387,7 @@ mod tests {
         );
         assert!(e.starts_with(&expect) && e.contains("flowbench_no_such_package"), "{e}");
         assert!(e.ends_with(OWN_PYTHON_HINT), "{e}");
-        let python = Interpreter::of(Some(Path::new("/nonexistent/bin/python")));
+        let python = Interpreter::of(Some(std::path::Path::new("/nonexistent/bin/python")));
         let e =
             SealedModel::load("tests/plugins/own_env.py", "OwnEnv", &kwargs, "own".into(), SealedOptions { python, ..opts(30.0, 8192) })
                 .err()

@@ -10,9 +10,10 @@ use std::time::{Duration, Instant};
 
 use serde::Serialize;
 
+use super::error::Fate;
 use super::frame::{read_message, write_message, Array, ArrayHead, FrameError};
 use super::wire::{parse_reply, ChildReply};
-use crate::child::{describe_exit, die_with_spawner};
+use crate::child::die_with_spawner;
 
 /// The thread-count variables a sealed plugin's process gets set to 1 (unless already set).
 const SINGLE_THREAD_VARS: [&str; 3] = ["OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"];
@@ -161,7 +162,7 @@ impl Live {
 
     /// Ends the child after `e` and says what happened to it. A closed pipe means the child is
     /// going: its exit status is waited for briefly, then it is killed regardless.
-    pub(super) fn bury(mut self, e: &FrameError) -> String {
+    pub(super) fn bury(mut self, e: &FrameError) -> Fate {
         let closed = matches!(e, FrameError::Io(io) if matches!(io.kind(), io::ErrorKind::UnexpectedEof | io::ErrorKind::BrokenPipe));
         let until = Instant::now() + Duration::from_secs(if closed { 2 } else { 0 });
         let status = loop {
@@ -176,8 +177,8 @@ impl Live {
         };
         let _ = self.process.wait();
         match status {
-            Some(s) => format!("the plugin's process {}", describe_exit(Some(s))),
-            None => format!("the plugin's process was killed ({e})"),
+            Some(s) => Fate::Exited(s),
+            None => Fate::Killed { why: e.to_string() },
         }
     }
 }

@@ -6,9 +6,10 @@
 use std::time::Duration;
 
 use super::answer::answer_flows;
+use super::error::{Retried, ServerFault};
 use super::wire::{query_buffer, scene_buffer, Extras, ServerInfo, ServerReply, ServerRequest, WireArray, WireCamera};
-use super::wire::{DTYPE_WORDS, PROTOCOL, VERSIONS};
-use super::{Flow, FlowError, FlowInput, FlowPredictor, Wants};
+use super::wire::{PROTOCOL, VERSIONS};
+use super::{Flow, FlowError, FlowInput, FlowPredictor, InvalidFlow, LoadError, ModelFailure, ModelInfo, Wants};
 use crate::spec::words::one_line;
 
 /// The handshake gets its own short limit: a server that is up answers `info` at once.
@@ -22,12 +23,8 @@ const STARTUP_GRACE: Duration = Duration::from_secs(5);
 /// name each time; the URL stays in `config.json` (`run.model`), the run's provenance. A name
 /// that reads as one of flowbench's model strings (`oracle`, `python:…`) is refused, so a
 /// served model can never pass for a built-in one, nor take its notes on the leaderboard.
-pub fn declared_name(url: &str, model: &str, version: Option<&str>) -> Result<String, FlowError> {
-    let refuse = |field: &str, value: &str, why: &str| {
-        FlowError::Load(format!(
-            "the model server at {url} declares {field} {value:?} in its info, {why}; name the model otherwise (flowbench.evaluate(name=…), serve.py --name)"
-        ))
-    };
+pub fn declared_name(url: &str, model: &str, version: Option<&str>) -> Result<String, LoadError> {
+    let refuse = |field: &'static str, value: &str, why: &'static str| LoadError::Name { url: url.into(), field, value: value.into(), why };
     for (field, value) in [("model", Some(model)), ("model_version", version)] {
         match value {
             Some(v) if v.trim().is_empty() => return Err(refuse(field, v, "which is blank")),
@@ -51,15 +48,20 @@ pub struct ServerModel {
     timeout: Duration,
     /// How long a request is retried while the server cannot be reached (`flow.server_retry_s`).
     retry: Duration,
-    label: String,
-    needs_rgb: bool,
+    info: ModelInfo,
     /// The protocol version the server speaks (1 or 2).
     version: u32,
-    wants: Wants,
 }
 
-/// What went wrong with a request, in words that say what to do.
-fn explain(url: &str, e: ureq::Error, timeout: Duration) -> String {
+/// Whether a transport error is the request's time limit passing (ureq says so only in words).
+fn timed_out(t: &ureq::Transport) -> bool {
+    let text = t.to_string();
+    text.contains("timed out") || text.contains("WouldBlock")
+}
+
+/// What went wrong with a request to the server at `url`, given `timeout` to answer.
+fn fault(url: &str, e: ureq::Error, timeout: Duration) -> ServerFault {
+    let url = url.to_string();
     match e {
         ureq::Error::Status(code, resp) => {
             let body = resp.into_string().unwrap_or_default();
@@ -67,16 +69,10 @@ fn explain(url: &str, e: ureq::Error, timeout: Duration) -> String {
                 .ok()
                 .and_then(|v| v.get("error").and_then(|m| m.as_str()).map(String::from))
                 .unwrap_or(body);
-            format!("the model server at {url} answered {code}: {}", one_line(&msg))
+            ServerFault::Answered { url, code, message: one_line(&msg).into_owned() }
         }
-        ureq::Error::Transport(t) => {
-            let text = t.to_string();
-            if text.contains("timed out") || text.contains("WouldBlock") {
-                format!("the model server at {url} did not answer within {} s (flow.server_timeout_s)", timeout.as_secs_f64())
-            } else {
-                format!("the model server at {url} is down or unreachable ({text}); start one with `python policies/serve.py …`")
-            }
-        }
+        ureq::Error::Transport(t) if timed_out(&t) => ServerFault::Timeout { url, after_s: timeout.as_secs_f64() },
+        ureq::Error::Transport(t) => ServerFault::Unreachable { url, detail: t.to_string() },
     }
 }
 
@@ -92,27 +88,24 @@ impl ServerModel {
             r => r,
         };
         let info: ServerInfo = info
-            .map_err(|e| FlowError::Load(format!("cannot reach the model server: {}", explain(url, *e, HANDSHAKE_TIMEOUT))))?
+            .map_err(|e| LoadError::Unreachable(fault(url, *e, HANDSHAKE_TIMEOUT)))?
             .into_json()
-            .map_err(|e| FlowError::Load(format!("the model server at {url} sent an unreadable info: {e}")))?;
+            .map_err(|e| LoadError::UnreadableInfo { url: url.into(), error: e.to_string() })?;
         if info.protocol != PROTOCOL || !VERSIONS.contains(&info.version) {
-            return Err(FlowError::Load(format!(
-                "the model server at {url} speaks {} version {}; this flowbench speaks {PROTOCOL} version 1 or 2 \
-                 (docs/models.md, \"The model server\": arrays are {{\"dtype\", \"shape\", \"data\"}}, dtype {DTYPE_WORDS})",
-                info.protocol, info.version
-            )));
+            return Err(LoadError::Protocol { url: url.into(), protocol: info.protocol, version: info.version }.into());
         }
-        let wants = Wants::from_names(info.wants.iter().map(String::as_str))
-            .map_err(|e| FlowError::Load(format!("the model server at {url}: {e}")))?;
+        let wants =
+            Wants::from_names(info.wants.iter().map(String::as_str)).map_err(|error| LoadError::ServerWants { url: url.into(), error })?;
+        let name = declared_name(url, &info.model, info.model_version.as_deref())?;
+        let declared = ModelInfo { needs_rgb: info.needs_rgb, wants, ..ModelInfo::named(name) };
         let agent = ureq::AgentBuilder::new().timeout(timeout).build();
-        let label = declared_name(url, &info.model, info.model_version.as_deref())?;
-        Ok(Self { url: url.to_string(), agent, timeout, retry, label, needs_rgb: info.needs_rgb, version: info.version, wants })
+        Ok(Self { url: url.to_string(), agent, timeout, retry, info: declared, version: info.version })
     }
 
     /// The request for `input` in the server's version: version 1 carries none of the camera.
     fn request<'a>(&self, input: &FlowInput<'a>) -> ServerRequest<'a> {
         let v2 = self.version >= 2;
-        let extras = Extras::of(if v2 { self.wants } else { Wants::default() }, input);
+        let extras = Extras::of(if v2 { self.info.wants } else { Wants::default() }, input);
         let (w, h) = (extras.width, extras.height);
         ServerRequest {
             version: self.version,
@@ -139,9 +132,7 @@ fn unreachable(e: &ureq::Error) -> bool {
     match e {
         ureq::Error::Status(..) => false,
         ureq::Error::Transport(t) => {
-            let text = t.to_string();
-            let timed_out = text.contains("timed out") || text.contains("WouldBlock");
-            !timed_out
+            !timed_out(t)
                 && matches!(
                     t.kind(),
                     ureq::ErrorKind::ConnectionFailed | ureq::ErrorKind::Io | ureq::ErrorKind::BadStatus | ureq::ErrorKind::Dns
@@ -169,12 +160,9 @@ impl ServerModel {
                     tries += 1;
                 }
                 Err(e) => {
-                    let mut why = explain(&self.url, e, self.timeout);
-                    if tries > 1 {
-                        let s = started.elapsed().as_secs_f64();
-                        why += &format!(" (tried {tries} times over {s:.1} s, flow.server_retry_s = {} s)", self.retry.as_secs_f64());
-                    }
-                    return Err(FlowError::Model(why));
+                    let retried =
+                        (tries > 1).then(|| Retried { tries, over_s: started.elapsed().as_secs_f64(), retry_s: self.retry.as_secs_f64() });
+                    return Err(ModelFailure::Server { fault: fault(&self.url, e, self.timeout), retried }.into());
                 }
             }
         }
@@ -196,16 +184,8 @@ fn ask_info(probe: &ureq::Agent, url: &str, version: u32) -> Result<ureq::Respon
 }
 
 impl FlowPredictor for ServerModel {
-    fn name(&self) -> String {
-        self.label.clone()
-    }
-
-    fn needs_rgb(&self) -> bool {
-        self.needs_rgb
-    }
-
-    fn wants(&self) -> Wants {
-        self.wants
+    fn info(&self) -> ModelInfo {
+        self.info.clone()
     }
 
     fn predict(&mut self, input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
@@ -217,14 +197,15 @@ impl FlowPredictor for ServerModel {
 /// The flows of a predict reply's body (`{"flow": ARRAY}`), as the server at `url` sent it.
 pub(super) fn reply_flows(body: impl std::io::Read, url: &str, input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
     let reply: ServerReply =
-        serde_json::from_reader(body).map_err(|e| FlowError::Model(format!("the model server at {url} sent an unreadable reply: {e}")))?;
-    let data = reply.flow.to_f64().map_err(|e| FlowError::Invalid(e.to_string()))?;
+        serde_json::from_reader(body).map_err(|e| ModelFailure::UnreadableReply { url: url.into(), error: e.to_string() })?;
+    let data = reply.flow.to_f64().map_err(InvalidFlow::Array)?;
     answer_flows(&reply.flow.shape, &data, input)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::flow::View;
 
     /// A version-1 server, as an older `serve.py`: 404 at /v2/info; at /v1/predict it answers a
     /// still flow for two points, and records each request's body.
@@ -278,9 +259,9 @@ mod tests {
     fn a_version_1_server_is_spoken_to_in_version_1() {
         let (url, requests) = old_server();
         let mut m = ServerModel::connect(&url, 5.0, 0.0).unwrap_or_else(|e| panic!("{e}"));
-        assert_eq!((m.version, m.wants), (1, Wants::default()));
+        assert_eq!((m.version, m.info.wants), (1, Wants::default()));
         // Even a client that wanted everything sends a version-1 server none of the camera.
-        m.wants = Wants { camera: true, rgbd: true, pixels: true };
+        m.info.wants = Wants { camera: true, rgbd: true, pixels: true };
         let scene = crate::observe::Cloud { points: vec![nalgebra::Point3::new(0.0, 0.0, 0.8)], colors: vec![[0.5; 3]], labels: vec![0] };
         let query = [nalgebra::Point3::new(0.0, 0.0, 0.8), nalgebra::Point3::new(0.01, 0.0, 0.8)];
         let k = crate::observe::Intrinsics::from_fovy(64, 48, 45.0);
@@ -299,7 +280,7 @@ mod tests {
     fn a_served_model_is_named_by_its_handshake_not_its_url() {
         let (url, _) = old_server();
         let m = ServerModel::connect(&url, 5.0, 0.0).unwrap_or_else(|e| panic!("{e}"));
-        assert_eq!(m.name(), "old", "the handshake's name, without the port");
+        assert_eq!(m.info().name, "old", "the handshake's name, without the port");
         assert_eq!(declared_name(&url, "StraightLine", Some("1.2")).unwrap(), "StraightLine@1.2");
         for (name, version, why) in [
             ("", None, "which is blank"),

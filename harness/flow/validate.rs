@@ -1,7 +1,7 @@
 //! The checks every prediction passes, built-in or plugin: shape, finite values, the start equal to
 //! the query points, and no absurd jumps (docs/conventions.md: `model_error`).
 
-use super::{Flow, FlowError, FlowInput, FlowPredictor};
+use super::{Flow, FlowError, FlowInput, FlowPredictor, InvalidFlow};
 use nalgebra::Point3;
 
 /// A flow step longer than this is not a motion a gripper can follow in one step.
@@ -9,24 +9,25 @@ pub const MAX_STEP_M: f64 = 1.0;
 /// Tolerance for "index 0 equals the query point".
 const START_TOL_M: f64 = 1e-3;
 
-pub fn validate_flow(flow: &Flow, query: &[Point3<f64>], horizon: usize) -> Result<(), FlowError> {
+pub fn validate_flow(flow: &Flow, query: &[Point3<f64>], horizon: usize) -> Result<(), InvalidFlow> {
     if flow.len() != query.len() {
-        return Err(FlowError::Invalid(format!("{} tracks for {} query points", flow.len(), query.len())));
+        return Err(InvalidFlow::TrackCount { tracks: flow.len(), query: query.len() });
     }
     for (i, (track, q)) in flow.tracks.iter().zip(query).enumerate() {
         if track.len() != horizon + 1 {
-            return Err(FlowError::Invalid(format!("track {i} has {} positions, expected T+1 = {}", track.len(), horizon + 1)));
+            return Err(InvalidFlow::TrackLength { track: i, len: track.len(), expected: horizon + 1 });
         }
         if let Some(k) = track.iter().position(|p| !p.coords.iter().all(|x| x.is_finite())) {
-            return Err(FlowError::Invalid(format!("track {i} step {k} is not finite (NaN/Inf)")));
+            return Err(InvalidFlow::NotFinite { track: i, step: k });
         }
-        if (track[0] - q).norm() > START_TOL_M {
-            return Err(FlowError::Invalid(format!("track {i} does not start at its query point ({:.4} m away)", (track[0] - q).norm())));
+        let away_m = (track[0] - q).norm();
+        if away_m > START_TOL_M {
+            return Err(InvalidFlow::Start { track: i, away_m });
         }
         for k in 1..track.len() {
             let d = (track[k] - track[k - 1]).norm();
             if d > MAX_STEP_M {
-                return Err(FlowError::Invalid(format!("track {i} moves {d:.2} m in step {k} (more than {MAX_STEP_M} m)")));
+                return Err(InvalidFlow::Jump { track: i, step: k, moved_m: d, limit_m: MAX_STEP_M });
             }
         }
     }
@@ -38,16 +39,10 @@ pub fn validate_flow(flow: &Flow, query: &[Point3<f64>], horizon: usize) -> Resu
 pub fn predict_checked(model: &mut dyn FlowPredictor, input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
     let samples = model.predict(input)?;
     if samples.is_empty() {
-        return Err(FlowError::Invalid("the model returned no flow".into()));
+        return Err(InvalidFlow::NoFlow.into());
     }
     for (m, s) in samples.iter().enumerate() {
-        validate_flow(s, input.query, input.horizon).map_err(|e| {
-            if samples.len() > 1 {
-                FlowError::Invalid(format!("sample {m}: {e}"))
-            } else {
-                e
-            }
-        })?;
+        validate_flow(s, input.query, input.horizon).map_err(|e| e.in_sample(m, samples.len()))?;
     }
     Ok(samples)
 }

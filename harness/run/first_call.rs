@@ -15,7 +15,7 @@ use super::plan::unsupported_tasks;
 use crate::config::Config;
 use crate::control::kinematics::Kinematics;
 use crate::flow::wire::{query_buffer, scene_buffer, Extras, WireCamera};
-use crate::flow::{Flow, FlowError, FlowInput, FlowPredictor, Oracle, Wants};
+use crate::flow::{Flow, FlowError, FlowInput, FlowPredictor, ModelInfo, Oracle, Wants};
 use crate::results::npz::{plain, string, write_npz};
 use crate::spec::load::Tasks;
 use crate::spec::seed::trial_seed;
@@ -80,22 +80,14 @@ struct Capture {
 }
 
 impl FlowPredictor for Capture {
-    fn name(&self) -> String {
-        "observe".into()
-    }
-    fn needs_rgb(&self) -> bool {
-        self.needs_rgb
-    }
-    fn needs_privileged(&self) -> bool {
-        true
-    }
-    fn wants(&self) -> Wants {
-        Wants { camera: true, rgbd: true, pixels: true }
+    fn info(&self) -> ModelInfo {
+        let wants = Wants { camera: true, rgbd: true, pixels: true };
+        ModelInfo { needs_rgb: self.needs_rgb, needs_privileged: true, wants, ..ModelInfo::named("observe") }
     }
     fn predict(&mut self, input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
-        let view = input.view.ok_or_else(|| FlowError::Model("an episode's step has a camera".into()))?;
+        let view = input.view.ok_or_else(|| FlowError::model("an episode's step has a camera"))?;
         let oracle = Oracle::new().predict(input)?.remove(0);
-        let extras = Extras::of(self.wants(), input);
+        let extras = Extras::of(self.info().wants, input);
         let inputs = Inputs {
             scene: scene_buffer(input.scene),
             query: query_buffer(input.query),
@@ -108,7 +100,7 @@ impl FlowPredictor for Capture {
             query_pixels: extras.query_pixels.unwrap_or_default(),
         };
         self.got = Some((inputs, oracle));
-        Err(FlowError::Model(STOP.into()))
+        Err(FlowError::model(STOP))
     }
 }
 

@@ -134,7 +134,7 @@ pub fn serve(input: impl BufRead, out: &mut impl Write) -> Result<(), ServeError
         Ok(h) => h,
         Err(error) => return send(out, &Reply::Fatal { error: error.to_string() }).map_err(ServeError::Reply),
     };
-    send(out, &Reply::Ready { model: held.model.name(), packages: crate::sim::versions::stack_versions(held.cfg.run.backend) })
+    send(out, &Reply::Ready { model: held.model.info().name, packages: crate::sim::versions::stack_versions(held.cfg.run.backend) })
         .map_err(ServeError::Reply)?;
     for text in lines {
         let text = text.map_err(ServeError::ReadJob)?;

@@ -5,7 +5,7 @@
 //! so holding the grasped edge 10 cm above the far edge counted as folded.
 
 use flowbench::config::{load_config, Config};
-use flowbench::flow::{Flow, FlowError, FlowInput, FlowPredictor, Oracle};
+use flowbench::flow::{Flow, FlowError, FlowInput, FlowPredictor, ModelInfo, Oracle};
 use nalgebra::Vector3;
 
 use crate::util::{episode_in, root};
@@ -19,12 +19,8 @@ struct Hover {
 }
 
 impl FlowPredictor for Hover {
-    fn name(&self) -> String {
-        "hover".into()
-    }
-
-    fn needs_privileged(&self) -> bool {
-        true
+    fn info(&self) -> ModelInfo {
+        ModelInfo { needs_privileged: true, ..ModelInfo::named("hover") }
     }
 
     fn predict(&mut self, input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {

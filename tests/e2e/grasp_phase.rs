@@ -9,7 +9,7 @@
 //! to 1.8° as the fingers hit the bar.
 
 use flowbench::config::{sha256_hex, TASK_DEFINITIONS_KEY};
-use flowbench::flow::{Flow, FlowError, FlowInput, FlowPredictor};
+use flowbench::flow::{Flow, FlowError, FlowInput, FlowPredictor, ModelInfo};
 use flowbench::judge::failure::FailureLabel;
 
 use crate::util::{config_on, episode_in, flowbench, root, run_episodes, scratch, task_ids_on};
@@ -24,16 +24,12 @@ const TRIALS: u32 = 3;
 struct StopAfterGrasp;
 
 impl FlowPredictor for StopAfterGrasp {
-    fn name(&self) -> String {
-        "stop-after-grasp".into()
-    }
-
-    fn needs_rgb(&self) -> bool {
-        false
+    fn info(&self) -> ModelInfo {
+        ModelInfo { needs_rgb: false, ..ModelInfo::named("stop-after-grasp") }
     }
 
     fn predict(&mut self, _input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
-        Err(FlowError::Model("stopped after the grasp phase".into()))
+        Err(FlowError::model("stopped after the grasp phase"))
     }
 }
 

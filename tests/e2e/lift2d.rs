@@ -3,7 +3,7 @@
 //! plugin's pixels go through), solves what the oracle solves; and a 2D plugin's episode is the same sealed, in process and served.
 
 use flowbench::flow::answer::answer_flows;
-use flowbench::flow::{Flow, FlowError, FlowInput, FlowPredictor, Oracle, Wants};
+use flowbench::flow::{Flow, FlowError, FlowInput, FlowPredictor, ModelInfo, Oracle, Wants};
 use flowbench::judge::failure::FailureLabel;
 use flowbench::results::record::EpisodeRecord;
 
@@ -14,20 +14,9 @@ use crate::util::{episode, episode_with, flowbench_in, outcome, root, run_episod
 struct ProjectedOracle(Oracle);
 
 impl FlowPredictor for ProjectedOracle {
-    fn name(&self) -> String {
-        "oracle-2d".into()
-    }
-
-    fn needs_rgb(&self) -> bool {
-        false
-    }
-
-    fn needs_privileged(&self) -> bool {
-        true
-    }
-
-    fn wants(&self) -> Wants {
-        Wants { pixels: true, ..Wants::default() }
+    fn info(&self) -> ModelInfo {
+        let wants = Wants { pixels: true, ..Wants::default() };
+        ModelInfo { needs_rgb: false, needs_privileged: true, wants, ..ModelInfo::named("oracle-2d") }
     }
 
     fn predict(&mut self, input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {

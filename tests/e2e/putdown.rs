@@ -4,7 +4,7 @@
 use std::cell::Cell;
 use std::rc::Rc;
 
-use flowbench::flow::{Flow, FlowError, FlowInput, FlowPredictor};
+use flowbench::flow::{Flow, FlowError, FlowInput, FlowPredictor, ModelInfo};
 use flowbench::judge::failure::FailureLabel;
 use flowbench::results::record::EpisodeRecord;
 use flowbench::run::episode::recorder::Recorder;
@@ -25,8 +25,8 @@ struct LowerOnce {
 }
 
 impl FlowPredictor for LowerOnce {
-    fn name(&self) -> String {
-        "lower-once".into()
+    fn info(&self) -> ModelInfo {
+        ModelInfo::named("lower-once")
     }
 
     fn predict(&mut self, input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
@@ -65,8 +65,8 @@ struct LowerTo {
 }
 
 impl FlowPredictor for LowerTo {
-    fn name(&self) -> String {
-        "lower-to".into()
+    fn info(&self) -> ModelInfo {
+        ModelInfo::named("lower-to")
     }
 
     fn predict(&mut self, input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {

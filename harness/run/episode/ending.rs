@@ -128,6 +128,7 @@ impl StepChecks {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::flow::ModelFailure;
 
     // Regression: object_dropped used to be checked before joint_limit, against the closed
     // list's order (issue #12).
@@ -148,7 +149,7 @@ mod tests {
         let judge = StepError::Judge(JudgeError::MissingField { criterion: "placed", field: "height_m" }).ending();
         assert_eq!(judge.failure, Some(FailureLabel::SimCrash));
         assert!(judge.message.unwrap().starts_with("judge: "));
-        let reference = StepError::Reference(FlowError::Invalid("no privileged state".into())).ending();
+        let reference = StepError::Reference(ModelFailure::NoPrivileged.into()).ending();
         assert_eq!(reference.failure, Some(FailureLabel::SimCrash));
         assert!(reference.message.unwrap().starts_with("the reference oracle: "));
         assert_eq!(StepError::Sim(SimError::Unstable { time_s: 1.0 }).ending().failure, Some(FailureLabel::UnstableSim));

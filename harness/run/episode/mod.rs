@@ -86,7 +86,7 @@ pub fn run_episode_recorded(
     model: &mut dyn FlowPredictor,
     recorder: &mut dyn Recorder,
 ) -> EpisodeResult {
-    let mut tally = Tally::start(spec, model.name(), kin);
+    let mut tally = Tally::start(spec, model.info().name, kin);
     let trial = build_trial(spec.task, spec.object, spec.scene, &spec.cfg.camera, spec.seed);
     let opened = tally.stages.time("scene", || sim::open(spec.cfg.run.backend, &trial.desc, &spec.cfg.sim));
     let mut engine = match opened {

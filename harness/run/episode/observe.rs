@@ -75,7 +75,7 @@ impl Episode<'_> {
     pub(super) fn observe(&mut self, step_rng: &SeedRng) -> Result<Observation, Ending> {
         // The cloud's stage is the observation less its rendering (the engine's own stage).
         let (observing, rendered) = (Instant::now(), self.engine.busy().render_s);
-        let rgb = self.model.needs_rgb();
+        let rgb = self.model.info().needs_rgb;
         let obs = observe_scene(&mut self.engine, self.spec.cfg, &self.camera, &self.object_labels, rgb, &mut step_rng.fork("observe"))?;
         self.tally.stages.add("cloud", observing.elapsed().as_secs_f64() - (self.engine.busy().render_s - rendered));
         Ok(obs)

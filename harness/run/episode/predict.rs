@@ -40,7 +40,7 @@ impl Episode<'_> {
         let referencing = Instant::now();
         let privileged = self.privileged(obs)?;
         // The image only for a model that asked for it (a copy, its no-point pixels zeroed).
-        let depth = if self.model.wants().rgbd { model_depth(&obs.frame.depth, &cfg.observe) } else { Vec::new() };
+        let depth = if self.model.info().wants.rgbd { model_depth(&obs.frame.depth, &cfg.observe) } else { Vec::new() };
         let view = View { intrinsics: obs.intrinsics, pose: self.camera, depth: Some(&depth), rgb: obs.frame.rgb.as_deref() };
         let mut input = FlowInput {
             scene: &obs.cloud,
@@ -53,7 +53,7 @@ impl Episode<'_> {
         };
         let reference = Oracle::new().predict(&input).map_err(StepError::Reference)?.remove(0);
         self.tally.stages.add("reference", referencing.elapsed().as_secs_f64());
-        if !self.model.needs_privileged() {
+        if !self.model.info().needs_privileged {
             input.privileged = None;
         }
         let called = Instant::now();
