@@ -6,6 +6,9 @@ use serde::{Deserialize, Serialize};
 #[serde(rename_all = "snake_case")]
 pub enum FailureLabel {
     SimCrash,
+    /// A bug of the harness's own, not the engine's: the judge, the reference oracle or the
+    /// controller failed where their inputs rule that out. Reports count it as any failure.
+    HarnessError,
     TimeoutWall,
     ModelError,
     UnstableSim,
@@ -20,8 +23,9 @@ pub enum FailureLabel {
 }
 
 impl FailureLabel {
-    pub const ALL: [FailureLabel; 10] = [
+    pub const ALL: [FailureLabel; 11] = [
         FailureLabel::SimCrash,
+        FailureLabel::HarnessError,
         FailureLabel::TimeoutWall,
         FailureLabel::ModelError,
         FailureLabel::UnstableSim,
@@ -36,6 +40,7 @@ impl FailureLabel {
     pub fn as_str(self) -> &'static str {
         match self {
             FailureLabel::SimCrash => "sim_crash",
+            FailureLabel::HarnessError => "harness_error",
             FailureLabel::TimeoutWall => "timeout_wall",
             FailureLabel::ModelError => "model_error",
             FailureLabel::UnstableSim => "unstable_sim",
@@ -83,12 +88,15 @@ mod tests {
         assert_eq!(FailureLabel::first(&[NoQueryPoints, ObjectDropped]), Some(ObjectDropped));
         assert_eq!(FailureLabel::first(&[ObjectDropped, JointLimit]), Some(JointLimit));
         assert_eq!(FailureLabel::first(&[IkFailure, GraspDisturbed]), Some(GraspDisturbed));
+        assert_eq!(FailureLabel::first(&[TimeoutWall, HarnessError, SimCrash]), Some(SimCrash));
+        assert_eq!(FailureLabel::first(&[ModelError, TimeoutWall, HarnessError]), Some(HarnessError));
         assert_eq!(FailureLabel::first(&[]), None);
         let names: Vec<_> = FailureLabel::ALL.iter().map(|l| l.as_str()).collect();
         assert_eq!(
             names,
             [
                 "sim_crash",
+                "harness_error",
                 "timeout_wall",
                 "model_error",
                 "unstable_sim",

@@ -101,8 +101,8 @@ fn episode_line(done: usize, total: usize, r: &EpisodeRecord, rate: f64) -> Stri
     );
     if let (false, Some(m)) = (r.success, &r.message) {
         // The harness's own faults say what happened right away.
-        use crate::judge::failure::FailureLabel::{GraspDisturbed, SimCrash, TimeoutWall};
-        if matches!(r.failure, Some(SimCrash | TimeoutWall | GraspDisturbed)) {
+        use crate::judge::failure::FailureLabel::{GraspDisturbed, HarnessError, SimCrash, TimeoutWall};
+        if matches!(r.failure, Some(SimCrash | HarnessError | TimeoutWall | GraspDisturbed)) {
             line += &format!(": {m}");
         }
     }

@@ -66,9 +66,9 @@ impl StepError {
             }
             StepError::Grasp(e) => Ending::fail(FailureLabel::IkFailure, format!("grasp phase: {e}")),
             StepError::Observation(e) => Ending::fail(FailureLabel::SimCrash, format!("observation: {e}")),
-            StepError::Control(e) => Ending::fail(FailureLabel::SimCrash, format!("control: {e}")),
-            // Neither happens in a committed run; both are the harness's, as a crash is.
-            e @ (StepError::Judge(_) | StepError::Reference(_)) => Ending::fail(FailureLabel::SimCrash, e.to_string()),
+            // None of these happens in a committed run: each is the harness's own bug, not the engine's.
+            StepError::Control(e) => Ending::fail(FailureLabel::HarnessError, format!("control: {e}")),
+            e @ (StepError::Judge(_) | StepError::Reference(_)) => Ending::fail(FailureLabel::HarnessError, e.to_string()),
         }
     }
 }
@@ -128,6 +128,7 @@ impl StepChecks {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::control::kinematics::KinematicsError;
     use crate::flow::ModelFailure;
 
     // Regression: object_dropped used to be checked before joint_limit, against the closed
@@ -145,12 +146,16 @@ mod tests {
     }
 
     #[test]
-    fn judge_and_reference_errors_are_crashes_of_their_own() {
+    fn judge_reference_and_controller_errors_are_the_harnesss_own() {
         let judge = StepError::Judge(JudgeError::MissingField { criterion: "placed", field: "height_m" }).ending();
-        assert_eq!(judge.failure, Some(FailureLabel::SimCrash));
+        assert_eq!(judge.failure, Some(FailureLabel::HarnessError));
         assert!(judge.message.unwrap().starts_with("judge: "));
         let reference = StepError::Reference(ModelFailure::NoPrivileged.into()).ending();
-        assert_eq!(reference.failure, Some(FailureLabel::SimCrash));
+        assert_eq!(reference.failure, Some(FailureLabel::HarnessError));
+        let control = StepError::Control(KinematicsError::NoFrame("tcp".into()).into()).ending();
+        assert_eq!(control.failure, Some(FailureLabel::HarnessError));
+        let engine = StepError::Control(SimError::Python("gone".into()).into()).ending();
+        assert_eq!(engine.failure, Some(FailureLabel::SimCrash));
         assert!(reference.message.unwrap().starts_with("the reference oracle: "));
         assert_eq!(StepError::Sim(SimError::Unstable { time_s: 1.0 }).ending().failure, Some(FailureLabel::UnstableSim));
     }
