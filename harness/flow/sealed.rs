@@ -22,7 +22,7 @@ use super::error::PluginStartError;
 use super::frame::{f32_bytes, f64_bytes, ArrayHead, Dtype, FrameError};
 pub use super::interpreter::Interpreter;
 use super::sealed_process::Live;
-use super::wire::{ChildLoad, ChildPredict, ChildReply, Extras, WireCamera, PROTOCOL, VERSION};
+use super::wire::{ChildLoad, ChildPredict, ChildReply, Extras, Prompt, PROTOCOL, VERSION};
 use super::{Flow, FlowError, FlowInput, FlowPredictor, InvalidFlow, LoadError, ModelFailure, ModelInfo};
 use crate::sim::python::project_root;
 use crate::spec::words::one_line;
@@ -165,14 +165,7 @@ impl FlowPredictor for SealedModel {
         if let Some(p) = &pixels {
             arrays.push((ArrayHead { name: "query_pixels".into(), dtype: Dtype::Float64, shape: vec![input.query.len(), 2] }, &p[..]));
         }
-        let req = ChildPredict {
-            kind: "predict",
-            version: VERSION,
-            instruction: input.instruction,
-            horizon: input.horizon,
-            seed: input.seed,
-            camera: input.view.map(WireCamera::of),
-        };
+        let req = ChildPredict { kind: "predict", version: VERSION, prompt: Prompt::of(input, VERSION) };
         let outcome = live.exchange(&req, &arrays, Instant::now() + self.timeout);
         let (reply, arrays) = match outcome {
             Ok(r) => r,

@@ -7,7 +7,7 @@ use std::time::Duration;
 
 use super::answer::answer_flows;
 use super::error::{Retried, ServerFault};
-use super::wire::{query_buffer, scene_buffer, Extras, ServerInfo, ServerReply, ServerRequest, WireArray, WireCamera};
+use super::wire::{query_buffer, scene_buffer, Extras, Prompt, ServerInfo, ServerReply, ServerRequest, WireArray};
 use super::wire::{PROTOCOL, VERSIONS};
 use super::{Flow, FlowError, FlowInput, FlowPredictor, InvalidFlow, LoadError, ModelFailure, ModelInfo, Wants};
 use crate::spec::words::one_line;
@@ -111,10 +111,7 @@ impl ServerModel {
             version: self.version,
             scene: WireArray::f32(vec![input.scene.len(), 6], &scene_buffer(input.scene)),
             query: WireArray::f64(vec![input.query.len(), 3], &query_buffer(input.query)),
-            instruction: input.instruction,
-            horizon: input.horizon,
-            seed: input.seed,
-            camera: input.view.filter(|_| v2).map(WireCamera::of),
+            prompt: Prompt::of(input, self.version),
             depth: extras.depth.map(|d| WireArray::f32(vec![h, w], &d)),
             rgb: extras.rgb.map(|c| WireArray::u8(vec![h, w, 3], &c)),
             query_pixels: extras.query_pixels.map(|p| WireArray::f64(vec![input.query.len(), 2], &p)),

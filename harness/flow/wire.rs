@@ -177,18 +177,34 @@ fn yes() -> bool {
     true
 }
 
+/// What every prediction request carries besides its arrays, on either transport.
+#[derive(Serialize)]
+pub(super) struct Prompt<'a> {
+    pub instruction: &'a str,
+    pub horizon: usize,
+    pub seed: u64,
+    /// Version 2's: absent from a version-1 request.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub camera: Option<WireCamera>,
+}
+
+impl<'a> Prompt<'a> {
+    /// `input`'s, as protocol version `version` carries it.
+    pub fn of(input: &FlowInput<'a>, version: u32) -> Self {
+        let camera = input.view.filter(|_| version >= 2).map(WireCamera::of);
+        Self { instruction: input.instruction, horizon: input.horizon, seed: input.seed, camera }
+    }
+}
+
 /// A prediction request to a model server (`POST /v{1,2}/predict`).
 #[derive(Serialize)]
 pub(super) struct ServerRequest<'a> {
     pub version: u32,
     pub scene: WireArray,
     pub query: WireArray,
-    pub instruction: &'a str,
-    pub horizon: usize,
-    pub seed: u64,
+    #[serde(flatten)]
+    pub prompt: Prompt<'a>,
     // Version 2's: absent from a version-1 request.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub camera: Option<WireCamera>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub depth: Option<WireArray>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -220,11 +236,8 @@ pub(super) struct ChildPredict<'a> {
     #[serde(rename = "type")]
     pub kind: &'static str,
     pub version: u32,
-    pub instruction: &'a str,
-    pub horizon: usize,
-    pub seed: u64,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub camera: Option<WireCamera>,
+    #[serde(flatten)]
+    pub prompt: Prompt<'a>,
 }
 
 /// What the sealed child answers: its info (to `load`), a flow (its array beside it), or an error.
