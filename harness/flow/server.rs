@@ -1,94 +1,21 @@
-//! The model-server client (`server:http://127.0.0.1:PORT`): flowbench's flow protocol, version 2
-//! (version 1 still spoken to an older server), over HTTP, for models that need their own
-//! environment or machine.
-//!
-//! - `GET /v2/info` → `{"protocol": "flowbench-flow", "version": 2, "model": NAME, "needs_rgb": BOOL,
-//!   "wants": [NAME]}`, and optionally `"model_version": STR`; the client checks both at start-up
-//!   (the handshake). A 404 there is a version-1 server: the client asks `/v1/info` and speaks
-//!   version 1 to it. NAME (with its version) is the model's name in the results ([`declared_name`]).
-//! - `POST /v2/predict` with `{"version": 2, "scene": ARRAY, "query": ARRAY, "instruction": STR,
-//!   "horizon": T, "seed": U64, "camera": CAMERA}`, plus `"depth"`, `"rgb"`, `"query_pixels"`
-//!   ARRAYs as the model wants them, → `{"flow": ARRAY}` (positions, or pixels to lift: `lift.rs`),
-//!   or a non-200 status with `{"error": STR}`. Version 1 (`/v1/…`) is the same without
-//!   `"wants"`, `"camera"` and the extra arrays.
-//! - An ARRAY is `{"dtype": "float32" | "float64", "shape": [..], "data": BASE64}`, the raw
-//!   little-endian C-order buffer: exact, and ~40× smaller than JSON numbers. numpy's own
-//!   spellings of the same types (`arr.dtype.str`: `"<f4"`, `"<f8"`) are accepted too
-//!   ([`DTYPE_SPELLINGS`]); a big-endian or any other type is refused with the accepted list.
+//! The model-server client (`server:http://127.0.0.1:PORT`), for models that need their own
+//! environment or machine: the handshake, the requests and their retries, over HTTP. The messages
+//! themselves are `wire.rs`'s. NAME (with its version) from the handshake is the model's name in
+//! the results ([`declared_name`]).
 
 use std::time::Duration;
 
-use base64::engine::general_purpose::STANDARD as B64;
-use base64::Engine as _;
-use serde::{Deserialize, Serialize};
-
-use super::lift::answer_flows;
-use super::python::{query_buffer, scene_buffer};
-use super::{Flow, FlowError, FlowInput, FlowPredictor, View, Wants};
+use super::answer::answer_flows;
+use super::error::{Retried, ServerFault};
+use super::wire::{query_buffer, scene_buffer, Extras, Prompt, ServerInfo, ServerReply, ServerRequest, WireArray};
+use super::wire::{PROTOCOL, VERSIONS};
+use super::{Flow, FlowError, FlowInput, FlowPredictor, InvalidFlow, LoadError, ModelFailure, ModelInfo, Wants};
 use crate::spec::words::one_line;
 
-pub const PROTOCOL: &str = "flowbench-flow";
-/// Version 2 added the camera, the image, the query pixels and 2D answers (docs/models.md).
-pub const VERSION: u32 = 2;
-/// The versions this client speaks to a server.
-pub const VERSIONS: [u32; 2] = [1, 2];
 /// The handshake gets its own short limit: a server that is up answers `info` at once.
 const HANDSHAKE_TIMEOUT: Duration = Duration::from_secs(10);
 /// How long a refused connection is retried at start-up.
 const STARTUP_GRACE: Duration = Duration::from_secs(5);
-/// The accepted `dtype` spellings of an ARRAY, and the bytes per value of each.
-pub const DTYPE_SPELLINGS: [(&str, usize); 4] = [("float32", 4), ("float64", 8), ("<f4", 4), ("<f8", 8)];
-/// The accepted spellings in words, for the protocol's messages.
-const DTYPE_WORDS: &str = r#""float32" or "float64" (numpy's "<f4" or "<f8" also)"#;
-
-#[derive(Debug, Serialize, Deserialize)]
-pub struct WireArray {
-    pub dtype: String,
-    pub shape: Vec<usize>,
-    pub data: String,
-}
-
-impl WireArray {
-    fn u8(shape: Vec<usize>, v: &[u8]) -> Self {
-        Self { dtype: "uint8".into(), shape, data: B64.encode(v) }
-    }
-
-    pub(super) fn f32(shape: Vec<usize>, v: &[f32]) -> Self {
-        Self { dtype: "float32".into(), shape, data: B64.encode(v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>()) }
-    }
-
-    pub(super) fn f64(shape: Vec<usize>, v: &[f64]) -> Self {
-        Self { dtype: "float64".into(), shape, data: B64.encode(v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>()) }
-    }
-
-    fn to_f64(&self) -> Result<Vec<f64>, String> {
-        let Some(&(_, size)) = DTYPE_SPELLINGS.iter().find(|(name, _)| *name == self.dtype) else {
-            return Err(format!("flow dtype `{}`: the protocol's dtype is {DTYPE_WORDS}, little-endian", self.dtype));
-        };
-        let bytes = B64.decode(&self.data).map_err(|e| format!("flow data is not base64: {e}"))?;
-        match size {
-            8 if bytes.len() % 8 == 0 => Ok(bytes.chunks(8).map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes"))).collect()),
-            4 if bytes.len() % 4 == 0 => {
-                Ok(bytes.chunks(4).map(|c| f64::from(f32::from_le_bytes(c.try_into().expect("4 bytes")))).collect())
-            }
-            _ => Err(format!("flow dtype `{}` with {} bytes, not a whole number of values", self.dtype, bytes.len())),
-        }
-    }
-}
-
-#[derive(Debug, Deserialize)]
-struct Info {
-    protocol: String,
-    version: u32,
-    model: String,
-    /// The model's own version, when the server gives one.
-    #[serde(default)]
-    model_version: Option<String>,
-    #[serde(default = "yes")]
-    needs_rgb: bool,
-    #[serde(default)]
-    wants: Vec<String>,
-}
 
 /// The model's name in records, tables and the leaderboard: the name the server's handshake
 /// declares, with `@VERSION` when it declares its `model_version`. Not the URL: its port changes
@@ -96,12 +23,8 @@ struct Info {
 /// name each time; the URL stays in `config.json` (`run.model`), the run's provenance. A name
 /// that reads as one of flowbench's model strings (`oracle`, `python:…`) is refused, so a
 /// served model can never pass for a built-in one, nor take its notes on the leaderboard.
-pub fn declared_name(url: &str, model: &str, version: Option<&str>) -> Result<String, FlowError> {
-    let refuse = |field: &str, value: &str, why: &str| {
-        FlowError::Load(format!(
-            "the model server at {url} declares {field} {value:?} in its info, {why}; name the model otherwise (flowbench.evaluate(name=…), serve.py --name)"
-        ))
-    };
+pub fn declared_name(url: &str, model: &str, version: Option<&str>) -> Result<String, LoadError> {
+    let refuse = |field: &'static str, value: &str, why: &'static str| LoadError::Name { url: url.into(), field, value: value.into(), why };
     for (field, value) in [("model", Some(model)), ("model_version", version)] {
         match value {
             Some(v) if v.trim().is_empty() => return Err(refuse(field, v, "which is blank")),
@@ -119,103 +42,26 @@ pub fn declared_name(url: &str, model: &str, version: Option<&str>) -> Result<St
     })
 }
 
-/// The camera as a version-2 request carries it, in JSON numbers (exact: shortest round trip).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct WireCamera {
-    /// K, row-major: u = fx x / z + cx, v = fy y / z + cy (pixel centres at c + 0.5).
-    pub intrinsics: [[f64; 3]; 3],
-    pub width: usize,
-    pub height: usize,
-    /// The camera's optical frame in the robot base frame, a 4×4 row-major matrix.
-    pub pose: [[f64; 4]; 4],
-    /// The direction of gravity, a unit vector in the camera's optical frame.
-    pub gravity: [f64; 3],
-}
-
-impl WireCamera {
-    pub fn of(view: &View<'_>) -> Self {
-        let k = &view.intrinsics;
-        let m = view.pose.to_homogeneous();
-        let g = view.gravity();
-        Self {
-            intrinsics: [[k.fx, 0.0, k.cx], [0.0, k.fy, k.cy], [0.0, 0.0, 1.0]],
-            width: k.width,
-            height: k.height,
-            pose: std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)])),
-            gravity: [g.x, g.y, g.z],
-        }
-    }
-}
-
-/// The arrays a model that wants them gets besides the scene and the query, by protocol name:
-/// `depth` (H, W) float32, `rgb` (H, W, 3) uint8, `query_pixels` (N_q, 2) float64.
-pub struct Extras {
-    pub depth: Option<Vec<f32>>,
-    pub rgb: Option<Vec<u8>>,
-    pub query_pixels: Option<Vec<f64>>,
-    pub width: usize,
-    pub height: usize,
-}
-
-impl Extras {
-    /// What `wants` asks of `input` (no image without one: the offline score has only the camera).
-    pub fn of(wants: Wants, input: &FlowInput<'_>) -> Self {
-        let view = input.view;
-        let (width, height) = view.map_or((0, 0), |v| (v.intrinsics.width, v.intrinsics.height));
-        let image = view.filter(|_| wants.rgbd);
-        Self {
-            depth: image.and_then(|v| v.depth.map(<[f32]>::to_vec)),
-            rgb: image.and_then(|v| v.rgb.map(<[u8]>::to_vec)),
-            query_pixels: view.filter(|_| wants.pixels).map(|v| v.pixels(input.query).into_iter().flatten().collect()),
-            width,
-            height,
-        }
-    }
-}
-
-fn yes() -> bool {
-    true
-}
-
-#[derive(Serialize)]
-struct Request<'a> {
-    version: u32,
-    scene: WireArray,
-    query: WireArray,
-    instruction: &'a str,
-    horizon: usize,
-    seed: u64,
-    // Version 2's: absent from a version-1 request.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    camera: Option<WireCamera>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    depth: Option<WireArray>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    rgb: Option<WireArray>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    query_pixels: Option<WireArray>,
-}
-
-#[derive(Deserialize)]
-struct Reply {
-    flow: WireArray,
-}
-
 pub struct ServerModel {
     url: String,
     agent: ureq::Agent,
     timeout: Duration,
     /// How long a request is retried while the server cannot be reached (`flow.server_retry_s`).
     retry: Duration,
-    label: String,
-    needs_rgb: bool,
+    info: ModelInfo,
     /// The protocol version the server speaks (1 or 2).
     version: u32,
-    wants: Wants,
 }
 
-/// What went wrong with a request, in words that say what to do.
-fn explain(url: &str, e: ureq::Error, timeout: Duration) -> String {
+/// Whether a transport error is the request's time limit passing (ureq says so only in words).
+fn timed_out(t: &ureq::Transport) -> bool {
+    let text = t.to_string();
+    text.contains("timed out") || text.contains("WouldBlock")
+}
+
+/// What went wrong with a request to the server at `url`, given `timeout` to answer.
+fn fault(url: &str, e: ureq::Error, timeout: Duration) -> ServerFault {
+    let url = url.to_string();
     match e {
         ureq::Error::Status(code, resp) => {
             let body = resp.into_string().unwrap_or_default();
@@ -223,16 +69,10 @@ fn explain(url: &str, e: ureq::Error, timeout: Duration) -> String {
                 .ok()
                 .and_then(|v| v.get("error").and_then(|m| m.as_str()).map(String::from))
                 .unwrap_or(body);
-            format!("the model server at {url} answered {code}: {}", one_line(&msg))
+            ServerFault::Answered { url, code, message: one_line(&msg).into_owned() }
         }
-        ureq::Error::Transport(t) => {
-            let text = t.to_string();
-            if text.contains("timed out") || text.contains("WouldBlock") {
-                format!("the model server at {url} did not answer within {} s (flow.server_timeout_s)", timeout.as_secs_f64())
-            } else {
-                format!("the model server at {url} is down or unreachable ({text}); start one with `python policies/serve.py …`")
-            }
-        }
+        ureq::Error::Transport(t) if timed_out(&t) => ServerFault::Timeout { url, after_s: timeout.as_secs_f64() },
+        ureq::Error::Transport(t) => ServerFault::Unreachable { url, detail: t.to_string() },
     }
 }
 
@@ -247,37 +87,31 @@ impl ServerModel {
             Err(e) if matches!(*e, ureq::Error::Status(404, _)) => ask_info(&probe, url, 1),
             r => r,
         };
-        let info: Info = info
-            .map_err(|e| FlowError::Load(format!("cannot reach the model server: {}", explain(url, *e, HANDSHAKE_TIMEOUT))))?
+        let info: ServerInfo = info
+            .map_err(|e| LoadError::Unreachable(fault(url, *e, HANDSHAKE_TIMEOUT)))?
             .into_json()
-            .map_err(|e| FlowError::Load(format!("the model server at {url} sent an unreadable info: {e}")))?;
+            .map_err(|e| LoadError::UnreadableInfo { url: url.into(), error: e.to_string() })?;
         if info.protocol != PROTOCOL || !VERSIONS.contains(&info.version) {
-            return Err(FlowError::Load(format!(
-                "the model server at {url} speaks {} version {}; this flowbench speaks {PROTOCOL} version 1 or 2 \
-                 (docs/models.md, \"The model server\": arrays are {{\"dtype\", \"shape\", \"data\"}}, dtype {DTYPE_WORDS})",
-                info.protocol, info.version
-            )));
+            return Err(LoadError::Protocol { url: url.into(), protocol: info.protocol, version: info.version }.into());
         }
-        let wants = Wants::from_names(info.wants.iter().map(String::as_str))
-            .map_err(|e| FlowError::Load(format!("the model server at {url}: {e}")))?;
+        let wants =
+            Wants::from_names(info.wants.iter().map(String::as_str)).map_err(|error| LoadError::ServerWants { url: url.into(), error })?;
+        let name = declared_name(url, &info.model, info.model_version.as_deref())?;
+        let declared = ModelInfo { needs_rgb: info.needs_rgb, wants, ..ModelInfo::named(name) };
         let agent = ureq::AgentBuilder::new().timeout(timeout).build();
-        let label = declared_name(url, &info.model, info.model_version.as_deref())?;
-        Ok(Self { url: url.to_string(), agent, timeout, retry, label, needs_rgb: info.needs_rgb, version: info.version, wants })
+        Ok(Self { url: url.to_string(), agent, timeout, retry, info: declared, version: info.version })
     }
 
     /// The request for `input` in the server's version: version 1 carries none of the camera.
-    fn request<'a>(&self, input: &FlowInput<'a>) -> Request<'a> {
+    fn request<'a>(&self, input: &FlowInput<'a>) -> ServerRequest<'a> {
         let v2 = self.version >= 2;
-        let extras = Extras::of(if v2 { self.wants } else { Wants::default() }, input);
+        let extras = Extras::of(if v2 { self.info.wants } else { Wants::default() }, input);
         let (w, h) = (extras.width, extras.height);
-        Request {
+        ServerRequest {
             version: self.version,
             scene: WireArray::f32(vec![input.scene.len(), 6], &scene_buffer(input.scene)),
             query: WireArray::f64(vec![input.query.len(), 3], &query_buffer(input.query)),
-            instruction: input.instruction,
-            horizon: input.horizon,
-            seed: input.seed,
-            camera: input.view.filter(|_| v2).map(WireCamera::of),
+            prompt: Prompt::of(input, self.version),
             depth: extras.depth.map(|d| WireArray::f32(vec![h, w], &d)),
             rgb: extras.rgb.map(|c| WireArray::u8(vec![h, w, 3], &c)),
             query_pixels: extras.query_pixels.map(|p| WireArray::f64(vec![input.query.len(), 2], &p)),
@@ -295,9 +129,7 @@ fn unreachable(e: &ureq::Error) -> bool {
     match e {
         ureq::Error::Status(..) => false,
         ureq::Error::Transport(t) => {
-            let text = t.to_string();
-            let timed_out = text.contains("timed out") || text.contains("WouldBlock");
-            !timed_out
+            !timed_out(t)
                 && matches!(
                     t.kind(),
                     ureq::ErrorKind::ConnectionFailed | ureq::ErrorKind::Io | ureq::ErrorKind::BadStatus | ureq::ErrorKind::Dns
@@ -325,12 +157,9 @@ impl ServerModel {
                     tries += 1;
                 }
                 Err(e) => {
-                    let mut why = explain(&self.url, e, self.timeout);
-                    if tries > 1 {
-                        let s = started.elapsed().as_secs_f64();
-                        why += &format!(" (tried {tries} times over {s:.1} s, flow.server_retry_s = {} s)", self.retry.as_secs_f64());
-                    }
-                    return Err(FlowError::Model(why));
+                    let retried =
+                        (tries > 1).then(|| Retried { tries, over_s: started.elapsed().as_secs_f64(), retry_s: self.retry.as_secs_f64() });
+                    return Err(ModelFailure::Server { fault: fault(&self.url, e, self.timeout), retried }.into());
                 }
             }
         }
@@ -352,16 +181,8 @@ fn ask_info(probe: &ureq::Agent, url: &str, version: u32) -> Result<ureq::Respon
 }
 
 impl FlowPredictor for ServerModel {
-    fn name(&self) -> String {
-        self.label.clone()
-    }
-
-    fn needs_rgb(&self) -> bool {
-        self.needs_rgb
-    }
-
-    fn wants(&self) -> Wants {
-        self.wants
+    fn info(&self) -> ModelInfo {
+        self.info.clone()
     }
 
     fn predict(&mut self, input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
@@ -372,37 +193,16 @@ impl FlowPredictor for ServerModel {
 
 /// The flows of a predict reply's body (`{"flow": ARRAY}`), as the server at `url` sent it.
 pub(super) fn reply_flows(body: impl std::io::Read, url: &str, input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
-    let reply: Reply =
-        serde_json::from_reader(body).map_err(|e| FlowError::Model(format!("the model server at {url} sent an unreadable reply: {e}")))?;
-    let data = reply.flow.to_f64().map_err(FlowError::Invalid)?;
+    let reply: ServerReply =
+        serde_json::from_reader(body).map_err(|e| ModelFailure::UnreadableReply { url: url.into(), error: e.to_string() })?;
+    let data = reply.flow.to_f64().map_err(InvalidFlow::Array)?;
     answer_flows(&reply.flow.shape, &data, input)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn arrays_round_trip_exactly() {
-        let v = [0.1, -2.5e-7, 1.0 / 3.0, f64::MAX];
-        let w = WireArray::f64(vec![4], &v);
-        assert_eq!(w.to_f64().unwrap(), v);
-        let f = WireArray::f32(vec![2], &[0.1f32, 3.0]);
-        assert_eq!(f.to_f64().unwrap(), vec![f64::from(0.1f32), 3.0]);
-        let bad = WireArray { dtype: "int8".into(), shape: vec![1], data: B64.encode([1u8]) };
-        assert!(bad.to_f64().unwrap_err().contains("int8"));
-    }
-
-    #[test]
-    fn numpy_spellings_are_the_same_types_and_others_say_what_is_accepted() {
-        let v = [0.1, 1.0 / 3.0];
-        let numpy = WireArray { dtype: "<f8".into(), ..WireArray::f64(vec![2], &v) };
-        assert_eq!(numpy.to_f64().unwrap(), v);
-        let numpy = WireArray { dtype: "<f4".into(), ..WireArray::f32(vec![1], &[0.5]) };
-        assert_eq!(numpy.to_f64().unwrap(), vec![0.5]);
-        let e = WireArray { dtype: ">f8".into(), ..WireArray::f64(vec![2], &v) }.to_f64().unwrap_err();
-        assert!(e.contains(">f8") && e.contains(r#""float64""#) && e.contains(r#""<f8""#), "{e}");
-    }
+    use crate::flow::View;
 
     /// A version-1 server, as an older `serve.py`: 404 at /v2/info; at /v1/predict it answers a
     /// still flow for two points, and records each request's body.
@@ -456,9 +256,9 @@ mod tests {
     fn a_version_1_server_is_spoken_to_in_version_1() {
         let (url, requests) = old_server();
         let mut m = ServerModel::connect(&url, 5.0, 0.0).unwrap_or_else(|e| panic!("{e}"));
-        assert_eq!((m.version, m.wants), (1, Wants::default()));
+        assert_eq!((m.version, m.info.wants), (1, Wants::default()));
         // Even a client that wanted everything sends a version-1 server none of the camera.
-        m.wants = Wants { camera: true, rgbd: true, pixels: true };
+        m.info.wants = Wants { camera: true, rgbd: true, pixels: true };
         let scene = crate::observe::Cloud { points: vec![nalgebra::Point3::new(0.0, 0.0, 0.8)], colors: vec![[0.5; 3]], labels: vec![0] };
         let query = [nalgebra::Point3::new(0.0, 0.0, 0.8), nalgebra::Point3::new(0.01, 0.0, 0.8)];
         let k = crate::observe::Intrinsics::from_fovy(64, 48, 45.0);
@@ -477,7 +277,7 @@ mod tests {
     fn a_served_model_is_named_by_its_handshake_not_its_url() {
         let (url, _) = old_server();
         let m = ServerModel::connect(&url, 5.0, 0.0).unwrap_or_else(|e| panic!("{e}"));
-        assert_eq!(m.name(), "old", "the handshake's name, without the port");
+        assert_eq!(m.info().name, "old", "the handshake's name, without the port");
         assert_eq!(declared_name(&url, "StraightLine", Some("1.2")).unwrap(), "StraightLine@1.2");
         for (name, version, why) in [
             ("", None, "which is blank"),
