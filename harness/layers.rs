@@ -32,8 +32,8 @@ pub const ALLOWED: &[(&str, &[&str])] = &[
     ("run", &["child", "spec", "scene", "sim", "observe", "flow", "policy", "control", "judge", "video", "grasp", "config", "results"]),
     ("report", &["spec", "judge", "config", "results"]),
     // Making and scoring datasets uses the episode's parts (the scene, its observation, the
-    // oracle's flow, the grasp) and the run's workers and progress.
-    ("dataset", &["child", "spec", "scene", "sim", "observe", "flow", "control", "grasp", "config", "results", "run"]),
+    // oracle's flow, the grasp) and starts its own workers, never the run's.
+    ("dataset", &["child", "spec", "scene", "sim", "observe", "flow", "control", "grasp", "config", "results"]),
 ];
 
 /// The longest a function may be without a `// long: <reason>` comment on the line above it.

@@ -5,6 +5,7 @@ mod allocator;
 pub mod backend;
 pub mod config;
 pub mod doctor;
+pub mod initial;
 pub mod measure;
 pub mod mjcf;
 pub mod mujoco;

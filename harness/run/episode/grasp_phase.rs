@@ -2,7 +2,7 @@
 //! configuration at the grasp pose (checked against the whole ideal motion), the arm placed there
 //! and the fingers closed, then the check that this neither did nor undid the task.
 
-use nalgebra::{Isometry3, Point3};
+use nalgebra::Point3;
 
 use super::ending::Ending;
 use super::judge::judge_state;
@@ -16,31 +16,12 @@ use crate::judge::failure::FailureLabel;
 use crate::judge::grasp_phase::grasp_disturbance;
 use crate::judge::state::ReleaseState;
 use crate::results::record::EpisodeRecord;
-use crate::scene::{Part, TrialScene};
+use crate::scene::TrialScene;
+use crate::sim::initial::{set_initial_state, HeldObject};
 use crate::sim::measure::{part_state, record_start, PartStart};
 use crate::sim::Engine;
 use crate::spec::seed::SeedRng;
 use crate::spec::task::TaskSpec;
-
-/// putdown: the held object's body and its pose in the hand.
-pub type HeldObject = (String, Isometry3<f64>);
-
-/// Puts the task object in the trial's initial state: an articulated part at its drawn
-/// coordinate, a putdown object at its drawn height. Returns, for putdown, the held object's body
-/// and pose.
-pub fn set_initial_state(engine: &mut dyn Engine, trial: &TrialScene) -> Result<Option<HeldObject>, crate::sim::SimError> {
-    if let Some((joint, q)) = &trial.initial.joint {
-        engine.set_joint(joint, *q)?;
-    }
-    Ok(match (&trial.part, trial.initial.held_height_m) {
-        (Part::Free { body, .. }, Some(h)) => {
-            let pose = Isometry3::translation(0.0, 0.0, h) * engine.body_pose(body)?;
-            engine.set_free_pose(body, &pose)?;
-            Some((body.clone(), pose))
-        }
-        _ => None,
-    })
-}
 
 /// Sets the trial's initial object state and chooses the grasp configuration, before any physics:
 /// privileged placement of the arm, checked against the whole ideal motion. Returns the plan and,
