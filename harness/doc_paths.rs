@@ -1,5 +1,5 @@
 //! The docs kept true to the tree: every project path the README and `docs/*.md` name in
-//! backticks (`harness/run/episode/mod.rs`, `benches/*.py`) exists, and every relative link
+//! backticks (`harness/episode/mod.rs`, `benches/*.py`) exists, and every relative link
 //! leads to a file. A moved or renamed file then fails here, not in a newcomer's hands.
 
 use std::fs;

@@ -29,7 +29,8 @@ pub const ALLOWED: &[(&str, &[&str])] = &[
     ("grasp", &["spec", "scene", "sim", "control"]),
     ("config", &["spec", "scene", "sim", "observe", "flow", "policy", "control", "video"]),
     ("results", &["spec", "sim", "judge", "config"]),
-    ("run", &["child", "spec", "scene", "sim", "observe", "flow", "policy", "control", "judge", "video", "grasp", "config", "results"]),
+    ("episode", &["child", "spec", "scene", "sim", "observe", "flow", "policy", "control", "judge", "video", "grasp", "config", "results"]),
+    ("run", &["child", "spec", "sim", "flow", "control", "judge", "config", "results", "episode"]),
     ("report", &["spec", "judge", "config", "results"]),
     // Making and scoring datasets uses the episode's parts (the scene, its observation, the
     // oracle's flow, the grasp) and starts its own workers, never the run's.
@@ -69,7 +70,7 @@ fn layer_files(root: &Path, layer: &str) -> Vec<PathBuf> {
     }
 }
 
-/// The module a library file is: `run/episode/step.rs` is `run::episode::step`, a `mod.rs` its
+/// The module a library file is: `sim/mujoco/floor.rs` is `sim::mujoco::floor`, a `mod.rs` its
 /// folder's module, `lib.rs` the crate root.
 fn module_of(root: &Path, file: &Path) -> Vec<String> {
     let rel = file.strip_prefix(root).unwrap_or(file).with_extension("");
@@ -423,7 +424,7 @@ mod tests {
     #[test]
     fn a_file_knows_its_module() {
         let root = Path::new("/h");
-        assert_eq!(module_of(root, Path::new("/h/run/episode/step.rs")), ["run", "episode", "step"]);
+        assert_eq!(module_of(root, Path::new("/h/sim/mujoco/floor.rs")), ["sim", "mujoco", "floor"]);
         assert_eq!(module_of(root, Path::new("/h/run/mod.rs")), ["run"]);
         assert!(module_of(root, Path::new("/h/lib.rs")).is_empty());
         assert_eq!(layer_of(&["run".into()], &["super".into(), "super".into(), "x".into()]), None);

@@ -11,6 +11,7 @@ pub mod control;
 pub mod dataset;
 #[cfg(test)]
 mod doc_paths;
+pub mod episode;
 pub mod flow;
 pub mod grasp;
 pub mod judge;

@@ -18,8 +18,8 @@ use flowbench::dataset::export::{create_dirs, pending, plan, run_workers, shape_
 use flowbench::dataset::manifest::{ExportRequest, Manifest};
 use flowbench::dataset::schema::SCHEMA_VERSION;
 use flowbench::dataset::score_check::dataset_tasks_sha256;
+use flowbench::episode::unsupported::unsupported_tasks;
 use flowbench::results::provenance::Checkout;
-use flowbench::run::plan::unsupported_tasks;
 use flowbench::run::progress::ProgressMode;
 use flowbench::spec::load::Tasks;
 

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::Args;
 
-use flowbench::run::plan::unsupported_tasks;
+use flowbench::episode::unsupported::unsupported_tasks;
 use flowbench::spec::load::{load_tasks, Tasks};
 use flowbench::spec::task::{Criterion, TaskSpec};
 

@@ -7,7 +7,7 @@ use anyhow::Result;
 use clap::Args;
 
 use flowbench::config::tasks_of;
-use flowbench::run::first_call::{first_call, write_first_call};
+use flowbench::episode::first_call::{first_call, write_first_call};
 
 use crate::flags::ConfigArgs;
 use crate::overrides::Overrides;

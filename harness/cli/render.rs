@@ -55,7 +55,7 @@ pub fn render_command(args: RenderArgs) -> Result<()> {
         ),
     };
     let out = args.out.unwrap_or_else(|| PathBuf::from(default_name));
-    let filmed = flowbench::run::rollout_video::render(&cfg, &tasks, &args.task, trial, seed, &out)?;
+    let filmed = flowbench::episode::rollout_video::render(&cfg, &tasks, &args.task, trial, seed, &out)?;
     let r = &filmed.episode.record;
     eprintln!(
         "{} seed {seed}: {} after {} (measure {:.3} {}); {}, {} kB, {:.1} s",

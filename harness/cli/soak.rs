@@ -6,10 +6,11 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 
 use flowbench::config::load_config;
+use flowbench::episode::unsupported::unsupported_tasks;
 use flowbench::report::soak::write_soak;
 use flowbench::results::provenance::{cpu_name, unix_now, utc_timestamp};
 use flowbench::run::perf::{load_1m, machine};
-use flowbench::run::plan::{unsupported_tasks, RunPlan};
+use flowbench::run::plan::RunPlan;
 use flowbench::run::runner::{run, Executor, RunOptions, RunOutcome};
 use flowbench::spec::load_tasks;
 use flowbench::spec::words::count;

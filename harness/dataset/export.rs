@@ -318,7 +318,7 @@ mod tests {
     use nalgebra::Isometry3;
 
     use crate::config::load_config;
-    use crate::run::episode::EpisodeSpec;
+    use crate::episode::EpisodeSpec;
     use crate::scene::desc::Shape;
     use crate::scene::{build_trial, TrialScene};
     use crate::spec::load_tasks;

@@ -57,7 +57,7 @@ pub struct EpisodeRecord {
     #[serde(default)]
     pub track_err_deg: Vec<f64>,
     pub wall_time_s: f64,
-    /// Wall time per stage of the episode, ms (`run::stages::STAGES`; they add up to
+    /// Wall time per stage of the episode, ms (`episode::stages::STAGES`; they add up to
     /// `wall_time_s`). Timings, so outside the determinism rule like `wall_time_s`.
     #[serde(default)]
     pub stage_wall_ms: BTreeMap<String, f64>,

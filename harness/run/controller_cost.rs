@@ -4,13 +4,13 @@
 //! matrix) and solves its inverses at every physics step; the bound is its episodes within about
 //! 20 % of the joint controller's.
 
-use super::episode::recorder::{NoRecorder, Recorder};
-use super::episode::{run_episode_recorded, EpisodeSpec};
 use super::floor::FloorError;
 use super::perf::Row;
 use crate::config::Config;
 use crate::control::config::ControllerKind;
 use crate::control::kinematics::Kinematics;
+use crate::episode::recorder::{NoRecorder, Recorder};
+use crate::episode::{run_episode_recorded, EpisodeSpec};
 use crate::flow::build_model;
 use crate::sim::{Engine, EngineTime};
 use crate::spec::Tasks;

@@ -7,11 +7,11 @@
 use std::collections::BTreeMap;
 use std::time::Instant;
 
-use super::episode::recorder::Recorder;
-use super::episode::{run_episode_recorded, EpisodeSpec};
-use super::stages::STAGES;
 use crate::config::Config;
 use crate::control::kinematics::{Kinematics, KinematicsError};
+use crate::episode::recorder::Recorder;
+use crate::episode::stages::STAGES;
+use crate::episode::{run_episode_recorded, EpisodeSpec};
 use crate::flow::{build_model, FlowError};
 use crate::sim::{Engine, EngineTime, SimError};
 use crate::spec::Tasks;
@@ -83,7 +83,7 @@ pub fn measure_floor(cfg: &Config, tasks: &Tasks, ids: &[String]) -> Result<Vec<
     // The process's first episode makes its GL context and loads robosuite: one episode first,
     // unmeasured, so that the measured ones cost what a warm worker's do.
     if let Some(spec) = ids.first().and_then(|id| EpisodeSpec::of(cfg, tasks, id, 0)) {
-        run_episode_recorded(&spec, &kin, model.as_mut(), &mut super::episode::recorder::NoRecorder);
+        run_episode_recorded(&spec, &kin, model.as_mut(), &mut crate::episode::recorder::NoRecorder);
     }
     let mut samples = Vec::new();
     for id in ids {

@@ -1,12 +1,10 @@
-//! Running episodes: the episode loop, the driver over tasks × trials with its worker processes
-//! and their supervisors (on this machine, or as tasks on a Ray cluster), resumable results,
-//! progress, per-stage timings, rollout videos, and an episode's first model call (`first_call.rs`).
+//! The driver: a run's plan over tasks × trials, its worker processes and their supervisors (on
+//! this machine, or as tasks on a Ray cluster), the workers' allocator (`malloc.rs`), resumable
+//! results, progress and sweeps; and the perf benchmark over it. Each worker runs one episode at
+//! a time with the layer below (`episode`).
 
 pub mod cloth_cost;
 pub mod controller_cost;
-pub mod engine_counts;
-pub mod episode;
-pub mod first_call;
 pub mod first_scene;
 pub mod floor;
 pub mod malloc;
@@ -15,12 +13,9 @@ pub mod plan;
 pub mod progress;
 pub mod protocol;
 pub mod ray;
-pub mod rollout_video;
 pub mod runner;
 pub mod slot;
-pub mod stages;
 pub mod supervisor;
 pub mod sweep;
 pub mod targets;
-pub mod usage;
 pub mod worker;

@@ -17,9 +17,9 @@ use super::floor::{floor_tasks, measure_floor, summarize_floor, FloorError, Floo
 use super::plan::RunPlan;
 use super::progress::ProgressMode;
 use super::runner::{run, Executor, RunOptions, RunOutcome};
-use super::stages::{ENGINE_STAGES, STAGES};
 use super::targets::target_lines;
 use crate::config::Config;
+use crate::episode::stages::{ENGINE_STAGES, STAGES};
 use crate::results::provenance::{unix_now, utc_timestamp};
 use crate::results::record::EpisodeRecord;
 use crate::results::store::read_episodes;

@@ -3,14 +3,14 @@
 
 use std::path::PathBuf;
 
-use super::episode::EpisodeSpec;
 use super::protocol::Job;
 use crate::config::Config;
 use crate::config::{config_diff, TASK_DEFINITIONS_KEY};
+use crate::episode::unsupported::unsupported_tasks;
+use crate::episode::EpisodeSpec;
 use crate::judge::failure::FailureLabel;
 use crate::results::record::EpisodeRecord;
 use crate::spec::load::Tasks;
-use crate::spec::seed::trial_seed;
 
 #[derive(Debug, thiserror::Error)]
 pub enum PlanError {
@@ -100,21 +100,6 @@ impl RunPlan {
 pub fn blank_record(cfg: &Config, tasks: &Tasks, job: &Job, model: &str) -> EpisodeRecord {
     let spec = EpisodeSpec::of(cfg, tasks, &job.task, job.trial).expect("jobs come from the plan's validated tasks");
     spec.blank_record(model.to_string())
-}
-
-/// The tasks whose scene the backend cannot model, with what it lacks: they are `n/a`. Every
-/// trial of a task builds the same kinds of thing, so trial 0's scene decides.
-pub fn unsupported_tasks(tasks: &Tasks, ids: &[String], cfg: &Config) -> Vec<(String, &'static str)> {
-    let mut out = Vec::new();
-    for id in ids {
-        let Some(task) = tasks.task(id) else { continue };
-        let (Some(object), Some(scene)) = (tasks.object(&task.object), tasks.scene(&task.scene)) else { continue };
-        let trial = crate::scene::build_trial(task, object, scene, &cfg.camera, trial_seed(cfg.run.seed, id, 0));
-        if let Some(what) = crate::sim::unsupported(cfg.run.backend, &trial.desc) {
-            out.push((id.clone(), what));
-        }
-    }
-    out
 }
 
 #[cfg(test)]

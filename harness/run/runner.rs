@@ -11,13 +11,14 @@ use std::sync::mpsc::channel;
 use std::sync::Mutex;
 use std::time::Instant;
 
-use super::plan::{blank_record, unsupported_tasks, RunPlan};
+use super::plan::{blank_record, RunPlan};
 use super::progress::{Progress, ProgressMode};
 use super::protocol::Job;
 use super::supervisor::{supervise, Event, JobSource, WorkerContext, WorkerError, WorkerStats};
-use super::usage::children_cpu_s;
+use crate::child::children_cpu_s;
 use crate::config::config_hash;
 use crate::config::run::{ExecutorKind, RunConfig};
+use crate::episode::unsupported::unsupported_tasks;
 use crate::flow::config::Isolation;
 use crate::results::memory::MemorySample;
 use crate::results::provenance::{cpu_name, host_name, tasks_sha256, unix_now, utc_timestamp, Checkout, Provenance};

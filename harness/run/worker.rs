@@ -6,14 +6,14 @@ use std::fs::File;
 use std::io::{BufRead, Write};
 use std::os::fd::FromRawFd;
 
-use super::episode::result::EpisodeResult;
-use super::episode::{run_episode, EpisodeSpec};
 use super::protocol::{line, Hello, Job, Reply};
-use super::rollout_video::{film_episode, same_outcome, video_path, write_video};
 use crate::config::run::VideoSelect;
 use crate::config::tasks_of;
 use crate::config::Config;
 use crate::control::kinematics::{Kinematics, KinematicsError};
+use crate::episode::result::EpisodeResult;
+use crate::episode::rollout_video::{film_episode, same_outcome, video_path, write_video};
+use crate::episode::{run_episode, EpisodeSpec};
 use crate::flow::{build_model, FlowError, FlowPredictor};
 use crate::results::memory::Memory;
 use crate::sim::SimError;

@@ -1,7 +1,7 @@
 //! Frame capture during an episode: `Film` holds the frames and the overlay of the policy step
 //! in progress and, while filming, splits the episode's physics calls at a fixed sim-time rate to
-//! render a viewer frame at each boundary (the episode's recorder, `run::rollout_video`, calls it).
-//! Rendering reads the state only and the steps run are the same, so a filmed episode is the
+//! render a viewer frame at each boundary (the episode's recorder, `episode::rollout_video`, calls
+//! it). Rendering reads the state only and the steps run are the same, so a filmed episode is the
 //! episode `run` records.
 
 use std::time::Instant;

@@ -7,9 +7,9 @@ use std::collections::HashSet;
 
 use flowbench::control::configured::controller_for;
 use flowbench::control::kinematics::pose_error;
+use flowbench::episode::grasp_phase::plan_grasp;
+use flowbench::episode::observe::observe_scene;
 use flowbench::grasp::execute_grasp;
-use flowbench::run::episode::grasp_phase::plan_grasp;
-use flowbench::run::episode::observe::observe_scene;
 use flowbench::scene::build_trial;
 use flowbench::sim::config::SimConfig;
 use flowbench::sim::open;

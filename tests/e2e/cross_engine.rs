@@ -4,8 +4,8 @@
 
 use flowbench::control::tracking::{follow, hold};
 use flowbench::control::trajectory::Segment;
+use flowbench::episode::grasp_phase::plan_grasp;
 use flowbench::grasp::{execute_grasp, grasp_pose, ideal_tcp_path, steps_to_follow};
-use flowbench::run::episode::grasp_phase::plan_grasp;
 use flowbench::scene::desc::{Body, JointKind};
 use flowbench::scene::{build_trial, Part, TrialScene};
 use flowbench::sim::config::SimConfig;

@@ -7,12 +7,12 @@
 use std::collections::HashSet;
 
 use flowbench::config::{load_config, Config};
+use flowbench::episode::grasp_phase::plan_grasp;
+use flowbench::episode::observe::{observe_scene, Observation};
 use flowbench::flow::builtin::Oracle;
 use flowbench::grasp::execute_grasp;
 use flowbench::judge::failure::FailureLabel;
 use flowbench::observe::query::draw_anchor;
-use flowbench::run::episode::grasp_phase::plan_grasp;
-use flowbench::run::episode::observe::{observe_scene, Observation};
 use flowbench::scene::build_trial;
 use flowbench::sim::config::SimConfig;
 use flowbench::sim::{open, Engine};

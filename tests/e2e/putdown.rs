@@ -4,12 +4,12 @@
 use std::cell::Cell;
 use std::rc::Rc;
 
+use flowbench::episode::recorder::Recorder;
+use flowbench::episode::release::RELEASE_HEIGHT_M;
+use flowbench::episode::{run_episode_recorded, EpisodeSpec};
 use flowbench::flow::{Flow, FlowError, FlowInput, FlowPredictor};
 use flowbench::judge::failure::FailureLabel;
 use flowbench::results::record::EpisodeRecord;
-use flowbench::run::episode::recorder::Recorder;
-use flowbench::run::episode::release::RELEASE_HEIGHT_M;
-use flowbench::run::episode::{run_episode_recorded, EpisodeSpec};
 use flowbench::scene::{build_trial, Fingers, Part};
 use flowbench::sim::measure::bottom_z;
 use flowbench::sim::Engine;

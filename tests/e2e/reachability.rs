@@ -1,7 +1,7 @@
 //! Before any physics: for every task and every corner of its randomisation, the grasp and the
 //! whole ideal motion have IK solutions from the chosen start configuration.
 
-use flowbench::run::episode::grasp_phase::plan_grasp;
+use flowbench::episode::grasp_phase::plan_grasp;
 use flowbench::scene::{build_trial_from, extreme_draws};
 use flowbench::sim::config::SimConfig;
 use flowbench::sim::{open, Backend};

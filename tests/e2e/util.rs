@@ -9,9 +9,9 @@ use flowbench::config::load_config;
 use flowbench::config::Config;
 use flowbench::control::config::ControllerKind;
 use flowbench::control::kinematics::Kinematics;
+use flowbench::episode::{run_episode, EpisodeSpec};
 use flowbench::flow::{build_model, FlowPredictor};
 use flowbench::results::record::EpisodeRecord;
-use flowbench::run::episode::{run_episode, EpisodeSpec};
 use flowbench::spec::model::ModelSpec;
 use flowbench::spec::seed::trial_seed;
 use flowbench::spec::task::Action;
@@ -169,7 +169,7 @@ pub fn all_task_ids() -> Vec<String> {
 pub fn task_ids_on(backend: &str) -> Vec<String> {
     let cfg = config_on(backend);
     let ids = all_task_ids();
-    let na: Vec<String> = flowbench::run::plan::unsupported_tasks(tasks(), &ids, &cfg).into_iter().map(|(t, _)| t).collect();
+    let na: Vec<String> = flowbench::episode::unsupported::unsupported_tasks(tasks(), &ids, &cfg).into_iter().map(|(t, _)| t).collect();
     ids.into_iter().filter(|id| !na.contains(id)).collect()
 }
 

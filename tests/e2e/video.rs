@@ -1,7 +1,7 @@
 //! Rollout videos on MuJoCo: `flowbench render` writes a GIF of the very episode `run` records,
 //! with the overlay drawn in, and `run --videos failures` films the failed episodes only.
 
-use flowbench::run::episode::{run_episode, run_episode_recorded, EpisodeSpec};
+use flowbench::episode::{run_episode, run_episode_recorded, EpisodeSpec};
 use flowbench::spec::model::ModelSpec;
 use flowbench::spec::seed::trial_seed;
 use flowbench::video::draw::{Canvas, HORIZON, QUERY};

@@ -3,9 +3,9 @@
 
 use std::path::{Path, PathBuf};
 
-use super::episode::recorder::Recorder;
-use super::episode::result::EpisodeResult;
-use super::episode::{run_episode_recorded, EpisodeSpec};
+use super::recorder::Recorder;
+use super::result::EpisodeResult;
+use super::{run_episode_recorded, EpisodeSpec};
 use crate::config::Config;
 use crate::control::kinematics::Kinematics;
 use crate::flow::{build_model, FlowPredictor};

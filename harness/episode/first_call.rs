@@ -10,8 +10,8 @@
 
 use std::path::{Path, PathBuf};
 
-use super::episode::{run_episode, EpisodeSpec};
-use super::plan::unsupported_tasks;
+use super::unsupported::unsupported_tasks;
+use super::{run_episode, EpisodeSpec};
 use crate::config::Config;
 use crate::control::kinematics::Kinematics;
 use crate::flow::python::{query_buffer, scene_buffer};

@@ -11,10 +11,18 @@
 //! | `judge`   | `judge.rs`   | hold check, release and settle (`task_kind.rs`), verdict, checks    |
 //!
 //! Each step returns `Result<_, Ending>`: `Err` ends the episode (`ending.rs`). A `Recorder`
-//! (`recorder.rs`) watches the episode (filming); what it ends as is written by `result.rs`.
+//! (`recorder.rs`) watches the episode (filming); what it ends as is written by `result.rs`, with
+//! its per-stage timings (`stages.rs`) and, for a study, its engine work (`engine_counts.rs`).
+//!
+//! The layer is one episode in this process, below the driver that runs many (`run`): which tasks
+//! a backend cannot run (`unsupported.rs`), a filmed episode (`rollout_video.rs`, `flowbench
+//! render` and a worker's videos) and an episode up to its first model call (`first_call.rs`,
+//! `flowbench observe`) sit here too.
 
 mod ending;
+pub mod engine_counts;
 mod execute;
+pub mod first_call;
 pub mod grasp_phase;
 mod judge;
 pub mod observe;
@@ -23,7 +31,10 @@ mod predict;
 pub mod recorder;
 pub mod release;
 pub mod result;
+pub mod rollout_video;
+pub mod stages;
 pub mod task_kind;
+pub mod unsupported;
 
 use std::collections::HashSet;
 

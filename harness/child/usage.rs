@@ -1,5 +1,6 @@
-//! What a run's worker processes cost the machine, for the run's outcome line and `flowbench
-//! perf` (not a result: it is not recorded in the run's directory).
+//! What processes cost the machine in CPU time: a run's workers, for the run's outcome line and
+//! `flowbench perf`, and a worker's own episode, for the engine-counts study
+//! (`episode::engine_counts`). Neither is a result: it is not recorded in the run's directory.
 
 /// CPU seconds (user + system) of this process's waited-for children so far.
 pub fn children_cpu_s() -> f64 {

@@ -5,17 +5,16 @@
 use std::time::Instant;
 
 use super::ending::Ending;
+use super::engine_counts;
+use super::recorder::RecordedEngine;
+use super::stages::Stages;
 use super::EpisodeSpec;
+use crate::child::own_cpu_s;
 use crate::control::kinematics::Kinematics;
 use crate::judge::criteria::criterion_measure_unit;
 use crate::judge::failure::FailureLabel;
 use crate::results::record::{EpisodeRecord, StepFlow};
-use crate::run::engine_counts;
-use crate::run::stages::Stages;
-use crate::run::usage::own_cpu_s;
 use crate::sim::{Engine, SimError};
-
-use super::recorder::RecordedEngine;
 
 /// An episode's results: its record, and with `run.record_flows` every step's query and flow.
 pub struct EpisodeResult {
@@ -71,7 +70,7 @@ pub struct Tally {
     /// The IK's and Ruckig's busy seconds before the episode (they count the worker's whole life).
     ik_before: f64,
     ruckig_before: f64,
-    /// The worker's CPU seconds before the episode (`run::engine_counts`).
+    /// The worker's CPU seconds before the episode (`engine_counts.rs`).
     cpu_before: f64,
 }
 
