@@ -34,7 +34,7 @@ TIMINGS = ("wall_time_s", "model_latency_ms", "stage_wall_ms", "model")
 
 
 def machine() -> str:
-    """The machine's name, as `flowbench perf` names its folder (harness/run/perf.rs)."""
+    """The machine's name, as `flowbench perf` names its folder (harness/perf/host.rs)."""
     try:
         return Path("/etc/hostname").read_text().strip() or "unknown"
     except OSError:

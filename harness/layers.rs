@@ -14,7 +14,9 @@ use syn::visit::{self, Visit};
 /// Every layer of the library, bottom first, and the layers its code names. A layer only lists
 /// layers before it, so the table itself cannot hold a cycle, and lists only what it uses, so a
 /// new import across layers is a decision made here (both tested below).
-/// `run` and `report` are peers: the CLI calls one, then the other; `dataset` sits above both.
+/// `episode` is one episode in this process; `run`, the driver, runs many on its workers. `run`
+/// and `report` are peers (the CLI calls one, then the other), `perf` runs through `run`, and
+/// `dataset` takes the episode's parts, never the episode or the driver.
 pub const ALLOWED: &[(&str, &[&str])] = &[
     ("child", &[]),
     ("spec", &[]),
@@ -32,6 +34,7 @@ pub const ALLOWED: &[(&str, &[&str])] = &[
     ("episode", &["child", "spec", "scene", "sim", "observe", "flow", "policy", "control", "judge", "video", "grasp", "config", "results"]),
     ("run", &["child", "spec", "sim", "flow", "control", "judge", "config", "results", "episode"]),
     ("report", &["spec", "judge", "config", "results"]),
+    ("perf", &["spec", "sim", "flow", "control", "config", "results", "episode", "run"]),
     // Making and scoring datasets uses the episode's parts (the scene, its observation, the
     // oracle's flow, the grasp) and starts its own workers, never the run's.
     ("dataset", &["child", "spec", "scene", "sim", "observe", "flow", "control", "grasp", "config", "results"]),

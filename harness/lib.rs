@@ -2,8 +2,9 @@
 //!
 //! Layers, from the bottom up, each importing only layers below it (`layers.rs` holds the table
 //! and tests it): `child` (the processes the harness starts) → `spec` → `scene`/`sim`/`observe` →
-//! `flow`/`policy`/`control`/`judge`/`video` → `grasp` → `config` → `results` → `run`/`report` →
-//! `dataset`. docs/architecture.md has the pipeline, docs/conventions.md the binding conventions.
+//! `flow`/`policy`/`control`/`judge`/`video` → `grasp` → `config` → `results` → `episode` (one
+//! episode) → `run` (the driver)/`report` → `perf` (the benchmark) → `dataset`.
+//! docs/architecture.md has the pipeline, docs/conventions.md the binding conventions.
 
 pub mod child;
 pub mod config;
@@ -18,6 +19,7 @@ pub mod judge;
 #[cfg(test)]
 mod layers;
 pub mod observe;
+pub mod perf;
 pub mod policy;
 pub mod report;
 pub mod results;

@@ -6,7 +6,9 @@ use anyhow::{Context, Result};
 use clap::{Args, Parser};
 
 use flowbench::config::load_config;
-use flowbench::run::perf::{perf, ExportSpeed, PerfPlan, EXPORT_JOBS};
+use flowbench::perf::metrics::{ExportSpeed, EXPORT_JOBS};
+use flowbench::perf::perf;
+use flowbench::perf::plan::PerfPlan;
 use flowbench::spec::load_tasks;
 
 use crate::export::{export, ExportArgs};

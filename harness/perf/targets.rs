@@ -3,7 +3,7 @@
 
 use super::cloth_cost::cloth_gap;
 use super::floor::FloorSummary;
-use super::perf::Row;
+use super::row::Row;
 
 /// One line per targeted row, in the rows' order: `- met `metric` (jobs 2): 41.0 s against <= 45`,
 /// or `- **missed** …; <why>`.

@@ -5,7 +5,7 @@
 //! against its target.
 
 use super::floor::FloorSample;
-use super::perf::Row;
+use super::row::Row;
 
 /// The task whose step perf measures apart.
 pub const CLOTH_TASK: &str = "clothes-fold";

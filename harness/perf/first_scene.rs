@@ -7,11 +7,11 @@ use std::path::{Path, PathBuf};
 
 use serde_json::json;
 
-use super::perf::PerfPlan;
-use super::plan::{PlanError, RunPlan};
-use super::progress::ProgressMode;
-use super::runner::{run, Executor, RunError, RunOptions};
+use super::plan::PerfPlan;
 use crate::results::store::{read_episodes, StoreError};
+use crate::run::plan::{PlanError, RunPlan};
+use crate::run::progress::ProgressMode;
+use crate::run::runner::{run, Executor, RunError, RunOptions};
 use crate::sim::mujoco::CACHE_VAR;
 use crate::spec::id::TaskId;
 

@@ -5,7 +5,7 @@
 //! 20 % of the joint controller's.
 
 use super::floor::FloorError;
-use super::perf::Row;
+use super::row::Row;
 use crate::config::Config;
 use crate::control::config::ControllerKind;
 use crate::control::kinematics::Kinematics;
