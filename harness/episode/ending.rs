@@ -12,21 +12,17 @@ use crate::sim::SimError;
 
 use crate::observe::scan::ScanError;
 
-/// How an episode ended.
+/// How an episode ended: a success has no label, a failure always has one and its message, so
+/// no ending can be both or neither.
 #[derive(Debug)]
-pub struct Ending {
-    pub success: bool,
-    pub failure: Option<FailureLabel>,
-    pub message: Option<String>,
+pub enum Ending {
+    Success,
+    Failure { label: FailureLabel, message: String },
 }
 
 impl Ending {
-    pub fn success() -> Self {
-        Self { success: true, failure: None, message: None }
-    }
-
     pub fn fail(label: FailureLabel, message: impl Into<String>) -> Self {
-        Self { success: false, failure: Some(label), message: Some(message.into()) }
+        Ending::Failure { label, message: message.into() }
     }
 }
 
@@ -145,12 +141,13 @@ mod tests {
 
     #[test]
     fn judge_and_reference_errors_are_crashes_of_their_own() {
-        let judge = StepError::Judge(JudgeError::MissingField { criterion: "placed", field: "height_m" }).ending();
-        assert_eq!(judge.failure, Some(FailureLabel::SimCrash));
-        assert!(judge.message.unwrap().starts_with("judge: "));
-        let reference = StepError::Reference(FlowError::Invalid("no privileged state".into())).ending();
-        assert_eq!(reference.failure, Some(FailureLabel::SimCrash));
-        assert!(reference.message.unwrap().starts_with("the reference oracle: "));
-        assert_eq!(StepError::Sim(SimError::Unstable { time_s: 1.0 }).ending().failure, Some(FailureLabel::UnstableSim));
+        let crash = |e: StepError, starts: &str| match e.ending() {
+            Ending::Failure { label, message } => label == FailureLabel::SimCrash && message.starts_with(starts),
+            Ending::Success => false,
+        };
+        assert!(crash(StepError::Judge(JudgeError::MissingField { criterion: "placed", field: "height_m" }), "judge: "));
+        assert!(crash(StepError::Reference(FlowError::Invalid("no privileged state".into())), "the reference oracle: "));
+        let unstable = StepError::Sim(SimError::Unstable { time_s: 1.0 }).ending();
+        assert!(matches!(unstable, Ending::Failure { label: FailureLabel::UnstableSim, .. }), "{unstable:?}");
     }
 }

@@ -51,7 +51,7 @@ impl Episode<'_> {
         r.measure = Some(verdict.measure);
         r.sim_time_s = self.engine.time() - self.t0;
         if verdict.success {
-            return Err(Ending::success());
+            return Err(Ending::Success);
         }
         let arm = self.engine.arm_state()?;
         let kin = self.kin;

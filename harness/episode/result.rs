@@ -117,9 +117,10 @@ impl Tally {
         // Closing the renderer and freeing the model belong to the scene's cost.
         self.stages.time("scene", || drop(engine));
         let r = &mut self.record;
-        r.success = ending.success;
-        r.failure = if ending.success { None } else { ending.failure.or(Some(FailureLabel::Timeout)) };
-        r.message = ending.message;
+        (r.success, r.failure, r.message) = match ending {
+            Ending::Success => (true, None, None),
+            Ending::Failure { label, message } => (false, Some(label), Some(message)),
+        };
         r.ade_cm = mean(&self.ade);
         r.fde_cm = mean(&self.fde);
         r.min_ade_cm = mean(&self.min_ade);
