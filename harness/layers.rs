@@ -14,7 +14,9 @@ use syn::visit::{self, Visit};
 /// Every layer of the library, bottom first, and the layers its code names. A layer only lists
 /// layers before it, so the table itself cannot hold a cycle, and lists only what it uses, so a
 /// new import across layers is a decision made here (both tested below).
-/// `run` and `report` are peers: the CLI calls one, then the other; `dataset` sits above both.
+/// `episode` is one episode in this process; `run`, the driver, runs many on its workers. `run`
+/// and `report` are peers (the CLI calls one, then the other), `perf` runs through `run`, and
+/// `dataset` takes the episode's parts, never the episode or the driver.
 pub const ALLOWED: &[(&str, &[&str])] = &[
     ("child", &[]),
     ("spec", &[]),
@@ -29,11 +31,13 @@ pub const ALLOWED: &[(&str, &[&str])] = &[
     ("grasp", &["spec", "scene", "sim", "control"]),
     ("config", &["spec", "scene", "sim", "observe", "flow", "policy", "control", "video"]),
     ("results", &["spec", "sim", "judge", "config"]),
-    ("run", &["child", "spec", "scene", "sim", "observe", "flow", "policy", "control", "judge", "video", "grasp", "config", "results"]),
+    ("episode", &["child", "spec", "scene", "sim", "observe", "flow", "policy", "control", "judge", "video", "grasp", "config", "results"]),
+    ("run", &["child", "spec", "sim", "flow", "control", "judge", "config", "results", "episode"]),
     ("report", &["spec", "judge", "config", "results"]),
+    ("perf", &["spec", "sim", "flow", "control", "config", "results", "episode", "run"]),
     // Making and scoring datasets uses the episode's parts (the scene, its observation, the
-    // oracle's flow, the grasp) and the run's workers and progress.
-    ("dataset", &["child", "spec", "scene", "sim", "observe", "flow", "control", "grasp", "config", "results", "run"]),
+    // oracle's flow, the grasp) and starts its own workers, never the run's.
+    ("dataset", &["child", "spec", "scene", "sim", "observe", "flow", "control", "grasp", "config", "results"]),
 ];
 
 /// The longest a function may be without a `// long: <reason>` comment on the line above it.
@@ -69,7 +73,7 @@ fn layer_files(root: &Path, layer: &str) -> Vec<PathBuf> {
     }
 }
 
-/// The module a library file is: `run/episode/step.rs` is `run::episode::step`, a `mod.rs` its
+/// The module a library file is: `sim/mujoco/floor.rs` is `sim::mujoco::floor`, a `mod.rs` its
 /// folder's module, `lib.rs` the crate root.
 fn module_of(root: &Path, file: &Path) -> Vec<String> {
     let rel = file.strip_prefix(root).unwrap_or(file).with_extension("");
@@ -423,7 +427,7 @@ mod tests {
     #[test]
     fn a_file_knows_its_module() {
         let root = Path::new("/h");
-        assert_eq!(module_of(root, Path::new("/h/run/episode/step.rs")), ["run", "episode", "step"]);
+        assert_eq!(module_of(root, Path::new("/h/sim/mujoco/floor.rs")), ["sim", "mujoco", "floor"]);
         assert_eq!(module_of(root, Path::new("/h/run/mod.rs")), ["run"]);
         assert!(module_of(root, Path::new("/h/lib.rs")).is_empty());
         assert_eq!(layer_of(&["run".into()], &["super".into(), "super".into(), "x".into()]), None);

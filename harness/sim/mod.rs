@@ -6,6 +6,7 @@ pub mod backend;
 pub mod config;
 pub mod doctor;
 mod engine;
+pub mod initial;
 pub mod measure;
 pub mod mjcf;
 pub mod mujoco;

@@ -12,21 +12,17 @@ use crate::sim::SimError;
 
 use crate::observe::scan::ScanError;
 
-/// How an episode ended.
+/// How an episode ended: a success has no label, a failure always has one and its message, so
+/// no ending can be both or neither.
 #[derive(Debug)]
-pub struct Ending {
-    pub success: bool,
-    pub failure: Option<FailureLabel>,
-    pub message: Option<String>,
+pub enum Ending {
+    Success,
+    Failure { label: FailureLabel, message: String },
 }
 
 impl Ending {
-    pub fn success() -> Self {
-        Self { success: true, failure: None, message: None }
-    }
-
     pub fn fail(label: FailureLabel, message: impl Into<String>) -> Self {
-        Self { success: false, failure: Some(label), message: Some(message.into()) }
+        Ending::Failure { label, message: message.into() }
     }
 }
 
@@ -147,16 +143,22 @@ mod tests {
 
     #[test]
     fn judge_reference_and_controller_errors_are_the_harnesss_own() {
-        let judge = StepError::Judge(JudgeError::MissingField { criterion: "placed", field: "height_m" }).ending();
-        assert_eq!(judge.failure, Some(FailureLabel::HarnessError));
-        assert!(judge.message.unwrap().starts_with("judge: "));
-        let reference = StepError::Reference(ModelFailure::NoPrivileged.into()).ending();
-        assert_eq!(reference.failure, Some(FailureLabel::HarnessError));
-        let control = StepError::Control(KinematicsError::NoFrame("tcp".into()).into()).ending();
-        assert_eq!(control.failure, Some(FailureLabel::HarnessError));
-        let engine = StepError::Control(SimError::Python("gone".into()).into()).ending();
-        assert_eq!(engine.failure, Some(FailureLabel::SimCrash));
-        assert!(reference.message.unwrap().starts_with("the reference oracle: "));
-        assert_eq!(StepError::Sim(SimError::Unstable { time_s: 1.0 }).ending().failure, Some(FailureLabel::UnstableSim));
+        let label_of = |e: StepError, starts: &str| match e.ending() {
+            Ending::Failure { label, message } => {
+                assert!(message.starts_with(starts), "{message}");
+                Some(label)
+            }
+            Ending::Success => None,
+        };
+        let judge = StepError::Judge(JudgeError::MissingField { criterion: "placed", field: "height_m" });
+        assert_eq!(label_of(judge, "judge: "), Some(FailureLabel::HarnessError));
+        let reference = StepError::Reference(ModelFailure::NoPrivileged.into());
+        assert_eq!(label_of(reference, "the reference oracle: "), Some(FailureLabel::HarnessError));
+        let control = StepError::Control(KinematicsError::NoFrame("tcp".into()).into());
+        assert_eq!(label_of(control, ""), Some(FailureLabel::HarnessError));
+        let engine = StepError::Control(SimError::Python("gone".into()).into());
+        assert_eq!(label_of(engine, ""), Some(FailureLabel::SimCrash));
+        let unstable = StepError::Sim(SimError::Unstable { time_s: 1.0 });
+        assert_eq!(label_of(unstable, ""), Some(FailureLabel::UnstableSim));
     }
 }
