@@ -62,9 +62,8 @@ struct ExportLine {
 fn export_speed(dir: &Path, tasks: Option<&[String]>, base_config: Option<&Path>) -> Result<ExportSpeed> {
     let _ = std::fs::remove_dir_all(dir);
     let jobs = EXPORT_JOBS.to_string();
-    let mut line: Vec<String> = ["export", "--clips-per-task", "16", "--val", "0", "--test", "0", "--clips-per-scene", "4", "--clips-per-shard", "16", "--jobs", &jobs]
-        .map(String::from)
-        .into();
+    let shape = ["--clips-per-task", "16", "--clips-per-scene", "4", "--clips-per-shard", "16", "--val", "0", "--test", "0"];
+    let mut line: Vec<String> = std::iter::once("export").chain(shape).chain(["--jobs", &jobs]).map(String::from).collect();
     line.extend(["--out".into(), dir.display().to_string()]);
     if let Some(t) = tasks {
         line.extend(["--tasks".into(), t.join(",")]);
