@@ -279,7 +279,9 @@ fn read_arrays<R: Read + Seek>(a: &mut Arrays<R>) -> Result<Vec<Clip>, ArrayErro
     let (scene_label, query_label) = (per_clip(scene_label, c), per_clip(query_label, c));
     let classes: Vec<u8> = PointClass::ALL.iter().map(|p| p.code()).collect();
     labelled("scene_label", &scene_label, &scene_count, &classes)?;
-    labelled("query_label", &query_label, &query_count, &[PointClass::ActiveMoving.code(), PointClass::ActiveStatic.code()])?;
+    // A candidate is never on the embodiment; `near-gripper` candidates may be of any other class.
+    let candidates: Vec<u8> = PointClass::ALL.iter().filter(|p| **p != PointClass::Embodiment).map(|p| p.code()).collect();
+    labelled("query_label", &query_label, &query_count, &candidates)?;
     let (scene, query, flow) = (per_clip(scene, c), per_clip(query, c), per_clip(flow, c));
     let (k, pose, grasp, inc) = (per_clip(k, c), per_clip(pose, c), per_clip(grasp, c), per_clip(inc, c));
     let mut out = Vec::with_capacity(c);
@@ -351,7 +353,8 @@ pub(crate) mod tests {
             scene: (0..points).map(|i| [f(i), -f(i), 1.0, 0.5, 0.25, 1.0]).collect(),
             scene_label: (0..points).map(|i| PointClass::ALL[i % 5].code()).collect(),
             query: (0..queries).map(|i| [f(i), 0.0, 1.0]).collect(),
-            query_label: (0..queries).map(|i| if i % 2 == 0 { 1 } else { 2 }).collect(),
+            // Every candidate class: the object rule's 1 and 2, and near-gripper's 0 and 3 too.
+            query_label: (0..queries).map(|i| [1, 2, 0, 3][i % 4]).collect(),
             flow: (0..queries).map(|i| (0..4).map(|t| [f(i), f(t), 1.0]).collect()).collect(),
             camera_k: [[500.0, 0.0, 320.0], [0.0, 500.0, 180.0], [0.0, 0.0, 1.0]],
             camera_pose: [[1.0, 0.0, 0.0, 0.1], [0.0, 1.0, 0.0, 0.2], [0.0, 0.0, 1.0, 0.3], [0.0, 0.0, 0.0, 1.0]],
@@ -416,6 +419,8 @@ pub(crate) mod tests {
         assert!(e.starts_with("s.npz: scene_count.npy: clip 0 counts 13, outside 0..=12"), "{e}");
         let e = with("query_label.npy", &set(12, vec![7]));
         assert!(e.starts_with("s.npz: query_label.npy: clip 0 has the label 7"), "{e}");
+        let e = with("query_label.npy", &set(12, vec![PointClass::Embodiment.code()]));
+        assert!(e.starts_with("s.npz: query_label.npy: clip 0 has the label 4, not one of [0, 1, 2, 3]"), "{e}");
         let e = with("flow.npy", &set(4, f32::NAN.to_le_bytes().to_vec()));
         assert!(e.starts_with("s.npz: flow.npy: clip 1 holds a value that is not finite"), "{e}");
     }
