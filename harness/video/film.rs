@@ -1,7 +1,7 @@
 //! Frame capture during an episode: `Film` holds the frames and the overlay of the policy step
 //! in progress and, while filming, splits the episode's physics calls at a fixed sim-time rate to
-//! render a viewer frame at each boundary (the episode's recorder, `run::rollout_video`, calls it).
-//! Rendering reads the state only and the steps run are the same, so a filmed episode is the
+//! render a viewer frame at each boundary (the episode's recorder, `episode::rollout_video`, calls
+//! it). Rendering reads the state only and the steps run are the same, so a filmed episode is the
 //! episode `run` records.
 
 use std::time::Instant;
@@ -11,7 +11,7 @@ use nalgebra::Point3;
 use super::camera::ViewerCamera;
 use super::draw::{draw_overlay, Canvas, Overlay};
 use super::gif::{dither, encode, GifError};
-use crate::sim::{Engine, SimError, View};
+use crate::sim::{Engine, Render, SimError, View};
 use crate::video::config::VideoConfig;
 
 pub struct Film {
@@ -65,7 +65,7 @@ impl Film {
     }
 
     /// Renders one frame now, with the overlay drawn in.
-    pub fn capture(&mut self, engine: &mut dyn Engine) {
+    pub fn capture(&mut self, engine: &mut dyn Render) {
         if !self.filming {
             return;
         }

@@ -4,15 +4,15 @@
 use std::cell::Cell;
 use std::rc::Rc;
 
-use flowbench::flow::{Flow, FlowError, FlowInput, FlowPredictor};
+use flowbench::episode::recorder::Recorder;
+use flowbench::episode::release::RELEASE_HEIGHT_M;
+use flowbench::episode::{run_episode_recorded, EpisodeSpec};
+use flowbench::flow::{Flow, FlowError, FlowInput, FlowPredictor, ModelInfo};
 use flowbench::judge::failure::FailureLabel;
 use flowbench::results::record::EpisodeRecord;
-use flowbench::run::episode::recorder::Recorder;
-use flowbench::run::episode::release::RELEASE_HEIGHT_M;
-use flowbench::run::episode::{run_episode_recorded, EpisodeSpec};
 use flowbench::scene::{build_trial, Fingers, Part};
 use flowbench::sim::measure::bottom_z;
-use flowbench::sim::Engine;
+use flowbench::sim::Stage;
 use nalgebra::{Point3, Vector3};
 
 use crate::util::{config, episode, episode_with, kinematics, tasks};
@@ -25,8 +25,8 @@ struct LowerOnce {
 }
 
 impl FlowPredictor for LowerOnce {
-    fn name(&self) -> String {
-        "lower-once".into()
+    fn info(&self) -> ModelInfo {
+        ModelInfo::named("lower-once")
     }
 
     fn predict(&mut self, input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
@@ -65,8 +65,8 @@ struct LowerTo {
 }
 
 impl FlowPredictor for LowerTo {
-    fn name(&self) -> String {
-        "lower-to".into()
+    fn info(&self) -> ModelInfo {
+        ModelInfo::named("lower-to")
     }
 
     fn predict(&mut self, input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
@@ -90,7 +90,7 @@ struct OpenHandAt {
 }
 
 impl Recorder for OpenHandAt {
-    fn before_physics(&mut self, engine: &mut dyn Engine, _left: usize) -> usize {
+    fn before_physics(&mut self, engine: &mut dyn Stage, _left: usize) -> usize {
         let height = bottom_z(&engine.body_pose(&self.body).expect("the held object's pose"), &self.bbox);
         self.bottom.set(height);
         if self.open_at_m.is_some_and(|at| height <= at) {
