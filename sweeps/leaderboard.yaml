@@ -1,4 +1,4 @@
-# The committed leaderboard's runs (results/leaderboard.md and .html): four models on the main
+# The committed leaderboard's runs (results/leaderboard.md and .html): five models on the main
 # benchmark (all 18 tasks × 10 trials, MuJoCo, seed 0), evaluated identically, so they rank in one
 # group. Regenerate with `make leaderboard`.
 name: leaderboard
@@ -16,3 +16,8 @@ variants:
   # clips, the committed full weights.
   - label: baseline
     set: {run.model: baseline}
+  # Not the paper's recipe (docs/baseline.md, "a second recipe"): the same model, augmentations,
+  # budget and seed, trained on clips that look like the closed loop's observations (the Panda
+  # cut out by the evaluation's robot mask, candidates from the query ball around the gripper).
+  - label: closed-loop-recipe
+    set: {run.model: "baseline:models/scaleflow/weights/closed-loop/weights.npz"}

@@ -12,3 +12,6 @@ oracle:
 baseline:
   name: ScaleFlow-style baseline (full weights, trained in simulation)
   params: 207490
+"baseline:models/scaleflow/weights/closed-loop/weights.npz":
+  name: ScaleFlow-style, closed-loop data (not the paper's recipe)
+  params: 207490
