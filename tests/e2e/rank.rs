@@ -57,12 +57,13 @@ fn a_two_task_three_trial_run_is_ranked_against_the_committed_runs_on_its_six_ep
     assert!(text.contains(&md), "it prints what it writes");
     // (`[dirty tree]` after the name when the checkout has uncommitted changes.)
     let title = md.lines().next().unwrap();
-    assert!(title.starts_with("## null ") && title.ends_with(" ranked on its own 6 episodes against 4 runs"), "{md}");
+    assert!(title.starts_with("## null ") && title.ends_with(" ranked on its own 6 episodes against 5 runs"), "{md}");
     assert!(md.contains("(6, by task, trial and seed): safe-open #0–#2; drawer-close #0–#2."), "{md}");
     assert!(!md.contains("Not paired"), "every committed run pairs: {md}");
     // Each committed run's cells are its own episodes on these 6, whatever it did on the other 174.
     for (run_dir, name) in [
         ("baseline", "ScaleFlow-style baseline (full weights, trained in simulation)"),
+        ("closed-loop-recipe", "ScaleFlow-style, closed-loop data (not the paper's recipe)"),
         ("surface-normal", "surface normal (example plugin)"),
         ("oracle", "oracle (simulator ground truth) [privileged]"),
         ("noisy-sigma2", "noisy oracle, σ = 2 cm [privileged]"),
@@ -70,18 +71,21 @@ fn a_two_task_three_trial_run_is_ranked_against_the_committed_runs_on_its_six_ep
         let c = cells(row(&md, name));
         assert_eq!(c[2..4], committed_cells(run_dir)[..], "{name}: {}", row(&md, name));
     }
-    // The baseline solved 4 of the 6 and the plugin 3, the null model none: it ranks third, the
-    // privileged runs unranked; against the baseline, 4 pairs went the baseline's way only.
+    // The closed-loop recipe solved all 6, the baseline 4 and the plugin 3, the null model none: it
+    // ranks fourth, the privileged runs unranked; against the baseline, 4 pairs went the
+    // baseline's way only.
+    let recipe = cells(row(&md, "ScaleFlow-style, closed-loop data (not the paper's recipe)"));
+    assert_eq!((recipe[0], recipe[4], recipe[7]), ("1", "6/6 (100%)", "6 / 0"), "{md}");
     let baseline = cells(row(&md, "ScaleFlow-style baseline (full weights, trained in simulation)"));
-    assert_eq!((baseline[0], baseline[4], baseline[7]), ("1", "4/6 (67%)", "4 / 0"), "{md}");
-    assert_eq!(cells(row(&md, "surface normal (example plugin)"))[0], "2", "{md}");
+    assert_eq!((baseline[0], baseline[4], baseline[7]), ("2", "4/6 (67%)", "4 / 0"), "{md}");
+    assert_eq!(cells(row(&md, "surface normal (example plugin)"))[0], "3", "{md}");
     let null = cells(md.lines().find(|l| l.contains("| **null") && l.contains("** (ranked run) |")).unwrap());
-    assert_eq!((null[0], null[2], null[3], null[4]), ("3", "0/3", "0/3", "**0/6 (0%)**"), "{md}");
+    assert_eq!((null[0], null[2], null[3], null[4]), ("4", "0/3", "0/3", "**0/6 (0%)**"), "{md}");
     assert_eq!(cells(row(&md, "oracle (simulator ground truth) [privileged]"))[0], "—");
     assert!(md.contains("no difference is detectable on 6 episodes"), "{md}");
     let csv = std::fs::read_to_string(run.join("rank.csv")).unwrap();
     assert!(
-        csv.lines().any(|l| l.starts_with("3,null,") && l.contains(",true,") && l.ends_with(",6,0,0.0000,0.0000,0.3903,,,,,,")),
+        csv.lines().any(|l| l.starts_with("4,null,") && l.contains(",true,") && l.ends_with(",6,0,0.0000,0.0000,0.3903,,,,,,")),
         "{csv}"
     );
 
@@ -99,7 +103,7 @@ fn a_two_task_three_trial_run_is_ranked_against_the_committed_runs_on_its_six_ep
     ]);
     assert_eq!(code, 0, "{text}");
     let md = std::fs::read_to_string(out.join("rank.md")).unwrap();
-    assert!(md.contains("against 6 runs"), "{md}");
+    assert!(md.contains("against 7 runs"), "{md}");
     assert!(
         md.contains("- `results/baselines/oracle-sapien`: its config differs from the ranked run's (run.backend: \"sapien\" → \"mujoco\")"),
         "{md}"
@@ -112,7 +116,7 @@ fn a_two_task_three_trial_run_is_ranked_against_the_committed_runs_on_its_six_ep
     assert_eq!((code, text.trim().lines().count()), (2, 1), "{text}");
     assert!(
         text.contains("no run given pairs with it")
-            && text.contains("and 2 more: its config differs from the ranked run's (run.seed: 0 → 1)"),
+            && text.contains("and 3 more: its config differs from the ranked run's (run.seed: 0 → 1)"),
         "{text}"
     );
     std::fs::remove_dir_all(&dir).unwrap();

@@ -58,7 +58,7 @@ fn the_plug_in_your_model_steps_work_as_written() {
     assert!(table.contains("| Drawer | open (pull) | ") && table.contains("python:my_model.py:MyModel"), "{table}");
     let rank = std::fs::read_to_string(runs.join("my-model/rank.md")).unwrap();
     assert!(
-        rank.starts_with("## python:my\\_model.py:MyModel") && rank.contains(" ranked on its own 2 episodes against 4 runs\n"),
+        rank.starts_with("## python:my\\_model.py:MyModel") && rank.contains(" ranked on its own 2 episodes against 5 runs\n"),
         "{rank}"
     );
     let (plain, bigger, served) =
