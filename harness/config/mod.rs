@@ -10,6 +10,7 @@ pub mod load;
 #[cfg(test)]
 mod load_fuzz;
 mod overrides;
+pub mod recorded;
 mod rules;
 pub mod run;
 pub mod selection;
@@ -23,7 +24,8 @@ use serde_json::Value;
 
 pub use diff::config_diff;
 pub use hash::{config_hash, sha256_hex};
-pub use load::{load_config, load_config_flagged, recorded_before_native_osc, tasks_of, RENAMED_OSC};
+pub use load::{load_config, load_config_flagged, tasks_of};
+pub use recorded::{recorded_before_native_osc, RENAMED_OSC};
 
 use crate::control::config::ControlConfig;
 use crate::flow::config::FlowConfig;

@@ -175,7 +175,7 @@ pub fn eval_tree(config: &serde_json::Value) -> serde_json::Value {
         Err(_) => config.clone(),
     };
     // As config.json records it: no knobs the run's controller does not read.
-    crate::config::load::without_unused_knobs(&mut c);
+    crate::config::recorded::without_unused_knobs(&mut c);
     if let Some(run) = c.get_mut("run").and_then(|r| r.as_object_mut()) {
         for key in NOT_EVALUATION {
             run.remove(key);
@@ -196,7 +196,7 @@ pub fn eval_tree(config: &serde_json::Value) -> serde_json::Value {
     // Never in config.json; the typed round trip above writes it as null. (The `run` ones stay:
     // every run has them at their defaults there, and taking them out would change every group's
     // evaluation hash the committed boards show.)
-    crate::config::load::without_flow_execution_keys(&mut c);
+    crate::config::recorded::without_flow_execution_keys(&mut c);
     c
 }
 
