@@ -61,6 +61,21 @@ pub fn backproject(
     k: &Intrinsics,
     opts: &BackprojectOptions,
 ) -> Result<Cloud, ObserveError> {
+    backproject_where(depth, seg, rgb, removed, k, opts, |_| true)
+}
+
+/// [`backproject`], keeping only the points `keep` accepts. A scan keeps its workspace, under
+/// half of the image's points: testing each point as it is made spares building, and then
+/// copying, the rest.
+pub fn backproject_where(
+    depth: &[f32],
+    seg: &[i32],
+    rgb: Option<&[u8]>,
+    removed: Option<&[bool]>,
+    k: &Intrinsics,
+    opts: &BackprojectOptions,
+    keep: impl Fn(&Point3<f64>) -> bool,
+) -> Result<Cloud, ObserveError> {
     opts.validate()?;
     let (w, h) = (k.width, k.height);
     let n = w * h;
@@ -85,14 +100,17 @@ pub fn backproject(
             if removed.is_some_and(|m| m[i]) {
                 continue;
             }
-            let label = seg[i];
             let u = c as f64 + 0.5;
-            cloud.points.push(Point3::new((u - k.cx) * z / k.fx, (v - k.cy) * z / k.fy, z));
+            let p = Point3::new((u - k.cx) * z / k.fx, (v - k.cy) * z / k.fy, z);
+            if !keep(&p) {
+                continue;
+            }
+            cloud.points.push(p);
             cloud.colors.push(match rgb {
                 Some(rgb) => [f32::from(rgb[3 * i]) / 255.0, f32::from(rgb[3 * i + 1]) / 255.0, f32::from(rgb[3 * i + 2]) / 255.0],
                 None => [0.5; 3],
             });
-            cloud.labels.push(label);
+            cloud.labels.push(seg[i]);
         }
     }
     Ok(cloud)
@@ -140,6 +158,21 @@ mod tests {
         let cloud = backproject(&depth, &seg, None, None, &k(), &BackprojectOptions::default()).unwrap();
         let p = cloud.points[W * H - 1];
         assert!(close(p.x, 2.0 * 3.5 / 4.0) && close(p.y, 2.0 * 2.5 / 5.0) && close(p.z, 2.0));
+    }
+
+    /// The points `keep` accepts, each with its colour and label, as back-projecting everything
+    /// and then selecting them would give.
+    #[test]
+    fn kept_points_are_those_of_the_whole_cloud_that_pass() {
+        let depth: Vec<f32> = (0..W * H).map(|i| 0.5 + (i % 5) as f32 * 0.25).collect();
+        let seg: Vec<i32> = (0..W * H).map(|i| (i % 3) as i32).collect();
+        let rgb: Vec<u8> = (0..W * H * 3).map(|i| (i * 7 % 256) as u8).collect();
+        let opts = BackprojectOptions::default();
+        let keep = |p: &Point3<f64>| p.x > -0.1 && p.z < 1.2;
+        let all = backproject(&depth, &seg, Some(&rgb), None, &k(), &opts).unwrap();
+        let chosen: Vec<usize> = (0..all.len()).filter(|&i| keep(&all.points[i])).collect();
+        assert!(!chosen.is_empty() && chosen.len() < all.len());
+        assert_eq!(backproject_where(&depth, &seg, Some(&rgb), None, &k(), &opts, keep).unwrap(), all.select(&chosen));
     }
 
     #[test]

@@ -18,15 +18,59 @@ pub fn voxel_downsample(cloud: &Cloud, voxel: f64) -> Cloud {
     if !(voxel.is_finite() && voxel > 0.0) {
         return cloud.clone();
     }
-    let mut keyed: Vec<((i64, i64, i64), usize)> = cloud
+    let keyed: Vec<((i64, i64, i64), usize)> = cloud
         .points
         .iter()
         .enumerate()
         .filter(|(_, p)| p.x.is_finite() && p.y.is_finite() && p.z.is_finite())
         .map(|(i, p)| (((p.x / voxel).floor() as i64, (p.y / voxel).floor() as i64, (p.z / voxel).floor() as i64), i))
         .collect();
-    keyed.sort_unstable();
+    match sorted_packed(&keyed) {
+        Some(packed) => average_runs(cloud, &packed),
+        None => {
+            let mut keyed = keyed;
+            keyed.sort_unstable();
+            average_runs(cloud, &keyed)
+        }
+    }
+}
 
+/// Bits a packed voxel key gives each axis.
+const AXIS_BITS: u32 = 21;
+
+/// The (key, index) pairs sorted, each key packed into one `u64` (21 bits an axis, offset by the
+/// axis's smallest key), or `None` when an axis spans 2^21 voxels or more. A scan's cloud spans a
+/// few hundred voxels an axis, and the packed pairs sort as `u128`s several times faster than
+/// tuples of three `i64`s and an index. The packing keeps the order (x, then y, then z, then the
+/// index), so the runs are the tuple sort's.
+fn sorted_packed(keyed: &[((i64, i64, i64), usize)]) -> Option<Vec<(u64, usize)>> {
+    let (mut lo, mut hi) = ([i64::MAX; 3], [i64::MIN; 3]);
+    for ((x, y, z), _) in keyed {
+        for (a, v) in [*x, *y, *z].into_iter().enumerate() {
+            lo[a] = lo[a].min(v);
+            hi[a] = hi[a].max(v);
+        }
+    }
+    if keyed.is_empty() {
+        return Some(Vec::new());
+    }
+    if !(0..3).all(|a| hi[a].checked_sub(lo[a]).is_some_and(|span| span < 1 << AXIS_BITS)) {
+        return None;
+    }
+    let mut packed: Vec<u128> = keyed
+        .iter()
+        .map(|&((x, y, z), i)| {
+            let [dx, dy, dz] = [x - lo[0], y - lo[1], z - lo[2]].map(|d| d as u64);
+            (u128::from((dx << (2 * AXIS_BITS)) | (dy << AXIS_BITS) | dz) << 64) | i as u128
+        })
+        .collect();
+    packed.sort_unstable();
+    Some(packed.into_iter().map(|p| ((p >> 64) as u64, p as u64 as usize)).collect())
+}
+
+/// One point per run of equal keys in `keyed` (sorted, each run's indices ascending): the mean
+/// position and colour, and the most frequent label (ties → the smallest id).
+fn average_runs<K: PartialEq>(cloud: &Cloud, keyed: &[(K, usize)]) -> Cloud {
     let mut out = Cloud::default();
     let mut labels: Vec<(i32, usize)> = Vec::new();
     for run in keyed.chunk_by(|a, b| a.0 == b.0) {
@@ -379,6 +423,23 @@ mod tests {
 
     // Regression: the sort-based voxel grid and the array-based FPS (made for speed) must give
     // the map-based originals' clouds bit for bit, or every episode would change.
+    /// Both ways of sorting the keys: packed (a scan's span, here across zero) and, for a cloud
+    /// wider than a packed key holds on one axis, the tuples.
+    #[test]
+    fn voxel_keys_sort_as_the_reference_packed_or_not() {
+        let mut c = random_cloud(3000, 7);
+        for p in c.points.iter_mut() {
+            p.coords -= Vector3::new(0.5, 0.25, 0.75);
+        }
+        c.labels = (0..c.len()).map(|i| (i % 3) as i32).collect();
+        assert_eq!(voxel_downsample(&c, 0.01), reference_voxel(&c, 0.01), "packed, negative keys");
+        let packed = sorted_packed(&[((-3, 0, 5), 1), ((-3, 0, 5), 0), ((-4, 9, 0), 2)]).expect("narrow");
+        assert_eq!(packed.iter().map(|&(_, i)| i).collect::<Vec<_>>(), vec![2, 0, 1]);
+        c.points[17] = Point3::new(3.0e4, -1.0, 0.0);
+        assert!(sorted_packed(&[((0, 0, 0), 0), ((3_000_000, 0, 0), 1)]).is_none(), "2^21 voxels wide");
+        assert_eq!(voxel_downsample(&c, 0.01), reference_voxel(&c, 0.01), "tuples, a far outlier");
+    }
+
     #[test]
     fn fast_downsampling_equals_the_reference_bit_for_bit() {
         for seed in 0..4 {

@@ -1,11 +1,11 @@
 //! One scan of the scene as a model sees it: render, add depth noise, back-project, leave the
-//! robot out (through the robot mask and its errors), crop to the workspace, voxelise and cap with
+//! robot out (through the robot mask and its errors), keep the workspace, voxelise and cap with
 //! FPS, in the camera's optical frame. The episode's observe step and the dataset export both scan
 //! through here, so training data and evaluation see the same camera and the same knobs.
 
-use nalgebra::Isometry3;
+use nalgebra::{Isometry3, Point3};
 
-use super::cloud::{backproject, BackprojectOptions};
+use super::cloud::{backproject_where, BackprojectOptions};
 use super::config::ObserveConfig;
 use super::depth_noise::add_depth_noise;
 use super::downsample::{farthest_point_sample, voxel_downsample};
@@ -36,16 +36,12 @@ pub struct ScanOptions<'a> {
     pub whole_image: bool,
 }
 
-/// Keeps the points inside the workspace box (robot base frame, `[[x0, x1], [y0, y1], [z0, z1]]`):
-/// the floor and the room beyond the table are not part of the scene the model reasons about.
-fn crop_to_workspace(cloud: &Cloud, camera: &Isometry3<f64>, ws: &[[f64; 2]; 3]) -> Cloud {
-    let keep: Vec<usize> = (0..cloud.len())
-        .filter(|&i| {
-            let p = camera * cloud.points[i];
-            (0..3).all(|a| p[a] >= ws[a][0] && p[a] <= ws[a][1])
-        })
-        .collect();
-    cloud.select(&keep)
+/// Whether a camera-frame point lies inside the workspace box (robot base frame, `[[x0, x1],
+/// [y0, y1], [z0, z1]]`): the floor and the room beyond the table are not part of the scene the
+/// model reasons about.
+fn in_workspace(p: &Point3<f64>, camera: &Isometry3<f64>, ws: &[[f64; 2]; 3]) -> bool {
+    let p = camera * p;
+    (0..3).all(|a| p[a] >= ws[a][0] && p[a] <= ws[a][1])
 }
 
 /// Whether no colour of the robot's pixels can reach the scan's output: the image goes no further
@@ -83,8 +79,8 @@ pub fn scan(engine: &mut dyn Render, opts: &ScanOptions<'_>, rng: &mut SeedRng) 
         let robot = robot_pixels(&frame.labels, &engine.robot_labels());
         removal_mask(&robot, frame.width, frame.height, &cfg.robot_mask, &mut mask_rng)
     });
-    let raw = backproject(&frame.depth, &frame.labels, frame.rgb.as_deref(), removed.as_deref(), &k, &bp)?;
-    let raw = crop_to_workspace(&raw, opts.camera, &cfg.workspace_m);
+    let in_view = |p: &Point3<f64>| in_workspace(p, opts.camera, &cfg.workspace_m);
+    let raw = backproject_where(&frame.depth, &frame.labels, frame.rgb.as_deref(), removed.as_deref(), &k, &bp, in_view)?;
     let cloud = farthest_point_sample(&voxel_downsample(&raw, cfg.voxel_m), cfg.max_points, rng);
     Ok(Scan { cloud, intrinsics: k, removed, frame })
 }
