@@ -74,7 +74,7 @@ mod tests {
             EngineTime { physics_s: 3.0, physics_in_engine_s: 2.7, physics_steps: 3000, solver_iterations: 120_000, ..Default::default() };
         let floor =
             EngineTime { physics_s: 2.4, physics_in_engine_s: 2.4, physics_steps: 3000, solver_iterations: 90_000, ..Default::default() };
-        FloorSample { task: CLOTH_TASK.into(), episode_s, stage_ms: BTreeMap::new(), harness, floor }
+        FloorSample { task: CLOTH_TASK.into(), trial: 0, episode_s, stage_ms: BTreeMap::new(), harness, floor }
     }
 
     #[test]

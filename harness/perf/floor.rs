@@ -39,6 +39,7 @@ pub enum FloorError {
 #[derive(Debug, Clone, PartialEq)]
 pub struct FloorSample {
     pub task: String,
+    pub trial: u32,
     /// The episode's wall time, s, without the floor's own measurement.
     pub episode_s: f64,
     /// The episode's stages, ms (its record's `stage_wall_ms`, the same correction in `other`).
@@ -75,9 +76,15 @@ pub fn floor_tasks(planned: &[String]) -> Vec<String> {
     }
 }
 
-/// Trial 0 of each task with the configured model (perf's oracle), in this process, each beside
-/// its floor.
-pub fn measure_floor(cfg: &Config, tasks: &Tasks, ids: &[String]) -> Result<Vec<FloorSample>, FloorError> {
+/// Trials `0..trials` of each task with the configured model (perf's oracle), in this process and
+/// in a worker's order (task by task), each beside its floor.
+///
+/// A task's trial 0 is the first scene of its structure in the process, which loads its template
+/// from disk; a run's later trials mostly edit a model the worker kept (envs/mujoco_models.py).
+/// Measuring only trial 0 weighed that one load as if every episode paid it: in a 180-episode
+/// run, 76–84 % of the episodes edit a kept model. The trials in the run's order weigh both as a
+/// run does, and the trial-0 episodes are still summarised apart.
+pub fn measure_floor(cfg: &Config, tasks: &Tasks, ids: &[String], trials: u32) -> Result<Vec<FloorSample>, FloorError> {
     let kin = Kinematics::from_mjcf(crate::sim::robot_mjcf().map_err(FloorError::Robot)?)?;
     let mut model = build_model(&cfg.run.model, &cfg.model_settings())?;
     // The process's first episode makes its GL context and loads robosuite: one episode first,
@@ -86,8 +93,8 @@ pub fn measure_floor(cfg: &Config, tasks: &Tasks, ids: &[String]) -> Result<Vec<
         run_episode_recorded(&spec, &kin, model.as_mut(), &mut crate::episode::recorder::NoRecorder);
     }
     let mut samples = Vec::new();
-    for id in ids {
-        let spec = EpisodeSpec::of(cfg, tasks, id, 0).ok_or_else(|| FloorError::UnknownTask(id.clone()))?;
+    for (id, trial) in ids.iter().flat_map(|id| (0..trials.max(1)).map(move |t| (id, t))) {
+        let spec = EpisodeSpec::of(cfg, tasks, id, trial).ok_or_else(|| FloorError::UnknownTask(id.clone()))?;
         let mut rec = FloorRecorder::default();
         let record = run_episode_recorded(&spec, &kin, model.as_mut(), &mut rec).record;
         let Some(measured) = rec.measured else {
@@ -98,7 +105,7 @@ pub fn measure_floor(cfg: &Config, tasks: &Tasks, ids: &[String]) -> Result<Vec<
         if let Some(other) = stage_ms.get_mut("other") {
             *other = (*other - 1e3 * rec.spent_s).max(0.0);
         }
-        samples.push(FloorSample { task: id.clone(), episode_s: record.wall_time_s - rec.spent_s, stage_ms, harness, floor });
+        samples.push(FloorSample { task: id.clone(), trial, episode_s: record.wall_time_s - rec.spent_s, stage_ms, harness, floor });
     }
     Ok(samples)
 }
@@ -116,6 +123,8 @@ pub struct FloorSummary {
     pub render_ms_floor: f64,
     /// The episodes' wall time over their floor's (bare physics and bare renders).
     pub episode_over_floor: f64,
+    /// The same over each task's trial 0 alone: its structure's first scene in the process.
+    pub first_trial_over_floor: f64,
     /// ms per episode by which each stage exceeds its floor, largest first: render, its glue;
     /// physics in two parts, `physics_glue` (the step loop's own work around the engine's calls)
     /// and `physics_engine` (the engine's calls in the episode over the bare loop's, which steps
@@ -140,7 +149,9 @@ pub fn summarize_floor(samples: &[FloorSample]) -> Option<FloorSummary> {
     let sum = |f: &dyn Fn(&FloorSample) -> f64| samples.iter().map(f).sum::<f64>();
     let steps = sum(&|s| s.harness.physics_steps as f64).max(1.0);
     let frames = sum(&|s| s.harness.renders as f64).max(1.0);
-    let floor_s = sum(&|s| s.floor.physics_s + s.floor.render_s);
+    let floor_s = |s: &FloorSample| s.floor.physics_s + s.floor.render_s;
+    let first: Vec<&FloorSample> = samples.iter().filter(|s| s.trial == 0).collect();
+    let first_over_floor = first.iter().map(|s| s.episode_s).sum::<f64>() / first.iter().map(|s| floor_s(s)).sum::<f64>().max(1e-12);
     let n = samples.len() as f64;
     let stage = |s: &FloorSample, name: &str| s.stage_ms.get(name).copied().unwrap_or(0.0);
     let mut gap_ms: Vec<(String, f64)> = STAGES
@@ -161,7 +172,8 @@ pub fn summarize_floor(samples: &[FloorSample]) -> Option<FloorSummary> {
         physics_us_floor: 1e6 * sum(&|s| s.floor.physics_s) / steps,
         render_ms_harness: 1e3 * sum(&|s| s.harness.render_s) / frames,
         render_ms_floor: 1e3 * sum(&|s| s.floor.render_s) / frames,
-        episode_over_floor: sum(&|s| s.episode_s) / floor_s.max(1e-12),
+        episode_over_floor: sum(&|s| s.episode_s) / sum(&floor_s).max(1e-12),
+        first_trial_over_floor: if first.is_empty() { f64::NAN } else { first_over_floor },
         gap_ms,
     })
 }
@@ -178,6 +190,7 @@ mod tests {
             .collect();
         FloorSample {
             task: task.into(),
+            trial: 0,
             episode_s: physics.0 + render.0 + scene_ms / 1e3,
             stage_ms,
             harness: EngineTime {
@@ -221,6 +234,20 @@ mod tests {
         assert_eq!(gap[..4], [("scene", 200.0), ("render", 40.0), ("physics_engine", 30.0), ("physics_glue", 10.0)]);
         assert!(gap[4..].iter().all(|(_, v)| *v == 0.0), "{gap:?}");
         assert_eq!(summarize_floor(&[]), None);
+    }
+
+    /// A task's later trials, which edit a kept model, count beside its trial 0, whose first
+    /// scene is summarised apart.
+    #[test]
+    fn later_trials_count_and_trial_zero_is_summarised_apart() {
+        let first = sample("a", (0.12, 0.11, 0.08), (0.16, 0.12), 200.0);
+        let later = FloorSample { trial: 1, ..sample("a", (0.12, 0.11, 0.08), (0.16, 0.12), 0.0) };
+        let s = summarize_floor(&[first, later]).unwrap();
+        // (0.48 + 0.28) / 0.4 over both, 0.48 / 0.2 over trial 0.
+        assert!((s.episode_over_floor - 1.9).abs() < 1e-9, "{s:?}");
+        assert!((s.first_trial_over_floor - 2.4).abs() < 1e-9, "{s:?}");
+        let only_later = summarize_floor(&[FloorSample { trial: 2, ..sample("b", (0.1, 0.1, 0.1), (0.1, 0.1), 0.0) }]).unwrap();
+        assert!(only_later.first_trial_over_floor.is_nan());
     }
 
     #[test]

@@ -32,29 +32,31 @@ pub fn markdown(rows: &[Row], header: &str, floor: Option<(&[FloorSample], &Floo
     md
 }
 
-/// One line per floor episode, for perf.md.
+/// One line per floor task (its trials together), for perf.md.
 fn floor_table(samples: &[FloorSample]) -> String {
-    let mut md = "\nThe engine floor, per episode (trial 0, in the perf process; physics µs per step in the episode / inside its engine calls / on the bare engine, solver iterations per step in the episode / on the bare engine, render ms per frame in the episode / on the bare engine):\n\n| task | physics steps | renders | physics | solver iterations | render | episode s | floor s | episode / floor |\n|---|---|---|---|---|---|---|---|---|\n".to_string();
-    for s in samples {
-        let (h, f) = (&s.harness, &s.floor);
-        let floor_s = f.physics_s + f.render_s;
-        let (steps, frames) = (h.physics_steps.max(1) as f64, h.renders.max(1) as f64);
+    let mut md = "\nThe engine floor, per task (its trials in a worker's order, in the perf process; physics µs per step in the episodes / inside their engine calls / on the bare engine, solver iterations per step in the episodes / on the bare engine, render ms per frame in the episodes / on the bare engine; the last column is trial 0's episode / floor alone):\n\n| task | trials | physics steps | renders | physics | solver iterations | render | episode s | floor s | episode / floor | trial 0 |\n|---|---|---|---|---|---|---|---|---|---|---|\n".to_string();
+    let mut tasks: Vec<&str> = samples.iter().map(|s| s.task.as_str()).collect();
+    tasks.dedup();
+    for task in tasks {
+        let of: Vec<&FloorSample> = samples.iter().filter(|s| s.task == task).collect();
+        let sum = |f: &dyn Fn(&FloorSample) -> f64| of.iter().map(|s| f(s)).sum::<f64>();
+        let (steps, frames) = (sum(&|s| s.harness.physics_steps as f64), sum(&|s| s.harness.renders as f64));
+        let floor_s = |s: &FloorSample| s.floor.physics_s + s.floor.render_s;
+        let first = of.iter().find(|s| s.trial == 0).map(|s| format!("{:.2}", s.episode_s / floor_s(s).max(1e-12))).unwrap_or_default();
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {:.1} / {:.1} / {:.1} | {:.1} / {:.1} | {:.1} / {:.1} | {:.3} | {:.3} | {:.2} |",
-            s.task,
-            h.physics_steps,
-            h.renders,
-            1e6 * h.physics_s / steps,
-            1e6 * h.physics_in_engine_s / steps,
-            1e6 * f.physics_s / steps,
-            h.solver_iterations as f64 / steps,
-            f.solver_iterations as f64 / steps,
-            1e3 * h.render_s / frames,
-            1e3 * f.render_s / frames,
-            s.episode_s,
-            floor_s,
-            s.episode_s / floor_s.max(1e-12)
+            "| {task} | {} | {steps} | {frames} | {:.1} / {:.1} / {:.1} | {:.1} / {:.1} | {:.1} / {:.1} | {:.3} | {:.3} | {:.2} | {first} |",
+            of.len(),
+            1e6 * sum(&|s| s.harness.physics_s) / steps.max(1.0),
+            1e6 * sum(&|s| s.harness.physics_in_engine_s) / steps.max(1.0),
+            1e6 * sum(&|s| s.floor.physics_s) / steps.max(1.0),
+            sum(&|s| s.harness.solver_iterations as f64) / steps.max(1.0),
+            sum(&|s| s.floor.solver_iterations as f64) / steps.max(1.0),
+            1e3 * sum(&|s| s.harness.render_s) / frames.max(1.0),
+            1e3 * sum(&|s| s.floor.render_s) / frames.max(1.0),
+            sum(&|s| s.episode_s),
+            sum(&floor_s),
+            sum(&|s| s.episode_s) / sum(&floor_s).max(1e-12),
         );
     }
     md

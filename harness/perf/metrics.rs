@@ -110,6 +110,7 @@ pub fn floor_rows(f: &FloorSummary) -> Vec<Row> {
         Row::new("render_ms_per_frame.floor", None, f.render_ms_floor, "ms"),
         Row::new("render_over_floor", None, f.render_over_floor(), "ratio"),
         Row::new("episode_over_floor", None, f.episode_over_floor, "ratio").target("<=", FLOOR_TARGET),
+        Row::new("episode_over_floor.trial0", None, f.first_trial_over_floor, "ratio"),
     ]
 }
 
@@ -168,6 +169,7 @@ mod tests {
             render_ms_harness: 40.0,
             render_ms_floor: 32.0,
             episode_over_floor: 1.4,
+            first_trial_over_floor: 1.9,
             gap_ms: Vec::new(),
         };
         let rows = floor_rows(&f);
@@ -176,6 +178,7 @@ mod tests {
         assert_eq!(get("physics_us_per_step.in_engine").value, 100.0);
         assert!((get("render_over_floor").value - 1.25).abs() < 1e-12);
         assert_eq!(get("episode_over_floor").met(), Some(true));
+        assert_eq!((get("episode_over_floor.trial0").value, get("episode_over_floor.trial0").met()), (1.9, None));
         assert_eq!(rows.iter().filter(|r| r.target.is_some()).count(), 1);
     }
 }

@@ -84,15 +84,26 @@ fn first_scene(plan: &PerfPlan, exe: &Path, dir: &Path) -> Result<Option<FirstSc
     measure_first_scene(plan, exe, &task, dir).map(Some).context("the first-scene measurement")
 }
 
-/// The floor episodes of the plan's tasks, and the fold's when the plan has it (its rows apart,
-/// `cloth_cost.rs`; the summary is the floor tasks'); `None`, with a note, on an engine without
-/// a floor.
+/// The floor episodes of the plan's tasks, each of its trials in a worker's order, and the fold's
+/// trial 0 when the plan has it (its rows apart, `cloth_cost.rs`; the summary is the floor
+/// tasks'); `None`, with a note, on an engine without a floor.
 fn engine_floor(plan: &PerfPlan) -> Result<Option<(Vec<FloorSample>, FloorSummary)>> {
     let planned = planned(plan);
     let floor_ids = floor_tasks(&planned);
-    let ids = with_cloth(&floor_ids, &planned);
-    eprintln!("perf: the engine floor on {}", ids.join(", "));
-    match measure_floor(&plan.cfg, &plan.tasks, &ids) {
+    // The fold's episode is 5 s: its trial 0 alone, unless it is one of the floor tasks.
+    let cloth: Vec<String> = with_cloth(&floor_ids, &planned).split_off(floor_ids.len());
+    let trials = plan.cfg.run.trials;
+    eprintln!(
+        "perf: the engine floor on {} ({} each){}",
+        floor_ids.join(", "),
+        crate::spec::words::count(u64::from(trials), "trial"),
+        cloth.first().map(|c| format!(" and {c}'s trial 0")).unwrap_or_default()
+    );
+    let measured = measure_floor(&plan.cfg, &plan.tasks, &floor_ids, trials).and_then(|mut samples| {
+        samples.extend(measure_floor(&plan.cfg, &plan.tasks, &cloth, 1)?);
+        Ok(samples)
+    });
+    match measured {
         Ok(samples) => {
             let floor_samples: Vec<FloorSample> = samples.iter().filter(|s| floor_ids.contains(&s.task)).cloned().collect();
             Ok(summarize_floor(&floor_samples).map(|s| (samples, s)))
@@ -162,7 +173,7 @@ pub fn perf(
     }
     std::fs::write(out.join("perf.csv"), csv(&rows)).with_context(|| format!("writing {}", out.join("perf.csv").display()))?;
     let header = format!(
-        "# flowbench perf, {} on {}\n\n`flowbench perf --trials {}{} --jobs {}`: the oracle on MuJoCo. Stage times are wall ms per policy step (setup amortised), summed over the run's episodes; `other` is what no named stage covers. `overhead_over_engine` = other / (scene + render + physics); `harness_over_engine` counts cloud, reference, kabsch, ik and ruckig as harness too; `worker_busy_share` is the share of the workers' wall time spent inside episodes; `cores_used` = the workers' CPU time / wall time (what the shared machine gave the run). The engine floor: a few tasks' trial 0 run again in the perf process, then the bare engine (a Python loop over `mj_step`, the observation's render pass) on the same scene for the same physics steps and renders; `episode_over_floor` = the episodes' wall time / the floor's. The fold (`cloth_*`, when the run has it): its trial 0 beside its own floor in the same way, ms and solver iterations per physics step, and its wall time (`cloth_episode_s`). The same tasks' trial 0 under the joint controller and the native OSC, in the perf process: `osc_over_joint_episode_s` = the OSC's episodes' wall time / the joint controller's. `first_scene_s` is a fresh worker's first scene (trial 0 of the floor's first task, a worker of its own) with an empty scene-template cache and with the one that run filled, medians of three. The machine's 1-minute load average was {:.1} before and {:.1} after (2 cores, shared).",
+        "# flowbench perf, {} on {}\n\n`flowbench perf --trials {}{} --jobs {}`: the oracle on MuJoCo. Stage times are wall ms per policy step (setup amortised), summed over the run's episodes; `other` is what no named stage covers. `overhead_over_engine` = other / (scene + render + physics); `harness_over_engine` counts cloud, reference, kabsch, ik and ruckig as harness too; `worker_busy_share` is the share of the workers' wall time spent inside episodes; `cores_used` = the workers' CPU time / wall time (what the shared machine gave the run). The engine floor: a few tasks' trials run again in the perf process, task by task as a worker runs them, each followed by the bare engine (a Python loop over `mj_step`, the observation's render pass) on the same scene for the same physics steps and renders; `episode_over_floor` = the episodes' wall time / the floor's, and `episode_over_floor.trial0` the same over each task's trial 0 alone (its scene structure's first in the process, loaded from its template). The fold (`cloth_*`, when the run has it): its trial 0 beside its own floor in the same way, ms and solver iterations per physics step, and its wall time (`cloth_episode_s`). The same tasks' trial 0 under the joint controller and the native OSC, in the perf process: `osc_over_joint_episode_s` = the OSC's episodes' wall time / the joint controller's. `first_scene_s` is a fresh worker's first scene (trial 0 of the floor's first task, a worker of its own) with an empty scene-template cache and with the one that run filled, medians of three. The machine's 1-minute load average was {:.1} before and {:.1} after (2 cores, shared).",
         utc_timestamp(started),
         machine(),
         cfg.run.trials,

@@ -162,6 +162,7 @@ mod tests {
             render_ms_harness: 40.0,
             render_ms_floor: 30.0,
             episode_over_floor: 2.4,
+            first_trial_over_floor: 2.4,
             gap_ms: vec![("scene".into(), 300.0), ("physics_glue".into(), 100.0), ("cloud".into(), 100.0)],
         };
         let lines = target_lines(&rows, Some(&floor));
