@@ -47,7 +47,6 @@ pub struct Kinematics {
     /// calls them hundreds of times, and the lookups cost more than the 7-DoF kinematics.
     calls: PinCalls,
     frame: usize,
-    nq: usize,
     pub lower: [f64; 7],
     pub upper: [f64; 7],
     /// The arm's start configuration before the grasp phase (robosuite's Panda init_qpos).
@@ -82,21 +81,26 @@ impl Kinematics {
             let pi = std::f64::consts::PI;
             let home = [0.0, pi / 16.0, 0.0, -pi / 2.0 - pi / 3.0, 0.0, pi - 0.2, pi / 4.0];
             let calls = PinCalls {
+                q: PyArray1::zeros(py, nq, false).unbind(),
                 joints_fk: pin.getattr("forwardKinematics")?.unbind(),
                 frame_placement: pin.getattr("updateFramePlacement")?.unbind(),
                 frame_jacobian: pin.getattr("computeFrameJacobian")?.unbind(),
                 local_world_aligned: pin.getattr("ReferenceFrame")?.getattr("LOCAL_WORLD_ALIGNED")?.unbind(),
             };
-            Ok(Ok(Self { model: model.unbind(), calls, data: data.unbind(), frame, nq, lower, upper, home, ik_ns: AtomicU64::new(0) }))
+            Ok(Ok(Self { model: model.unbind(), calls, data: data.unbind(), frame, lower, upper, home, ik_ns: AtomicU64::new(0) }))
         });
         let _ = std::fs::remove_file(&path);
         r.map_err(py_err)?
     }
 
+    /// `q` as Pinocchio's configuration (the fingers at 0), written into the one array every call
+    /// passes: making a new array each call cost a tenth of a kinematics call.
     fn full_q<'py>(&self, py: Python<'py>, q: &[f64; 7]) -> Bound<'py, PyArray1<f64>> {
-        let mut v = vec![0.0; self.nq];
-        v[..7].copy_from_slice(q);
-        PyArray1::from_slice(py, &v)
+        let a = self.calls.q.bind(py).clone();
+        // SAFETY: the array is this model's own and never handed out; Pinocchio reads it only
+        // during the call it is passed to, and the interpreter, held here, serialises the calls.
+        unsafe { a.as_slice_mut() }.expect("a contiguous array of nq")[..7].copy_from_slice(q);
+        a
     }
 
     /// The TCP pose in the robot base frame.
@@ -155,8 +159,9 @@ impl Kinematics {
         let ref_frame = self.calls.local_world_aligned.bind(py);
         let j = self.calls.frame_jacobian.bind(py).call1((m, d, self.full_q(py, q), self.frame, ref_frame))?;
         let j = j.cast_into::<PyArrayDyn<f64>>()?;
-        let jr = j.readonly();
-        let js = jr.as_slice()?;
+        // SAFETY: read at once, with the interpreter held: nothing can write the array meanwhile.
+        // numpy's borrow tracking would cost a fifth of the call.
+        let js = unsafe { j.as_slice()? };
         let nv = js.len() / 6;
         let jac = SMatrix::<f64, 6, 7>::from_fn(|r, c| js[r * nv + c]);
         Ok((self.frame_placement(py, self.frame)?, jac))
@@ -171,8 +176,8 @@ impl Kinematics {
         let (m, d) = (self.model.bind(py), self.data.bind(py));
         let f = self.calls.frame_placement.bind(py).call1((m, d, frame))?;
         let h = f.getattr(intern!(py, "homogeneous"))?.cast_into::<PyArrayDyn<f64>>()?;
-        let h = h.readonly();
-        let h = h.as_array();
+        // SAFETY: a new array of this call's, read at once with the interpreter held.
+        let h = unsafe { h.as_array() };
         let rot = nalgebra::Matrix3::from_fn(|i, j| h[[i, j]]);
         let rot = UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(rot));
         Ok(Isometry3::from_parts(Translation3::new(h[[0, 3]], h[[1, 3]], h[[2, 3]]), rot))
@@ -278,6 +283,8 @@ impl Kinematics {
 
 /// The Pinocchio functions the solver calls, bound once (see `Kinematics::calls`).
 struct PinCalls {
+    /// The configuration array every call passes (`full_q`).
+    q: Py<PyArray1<f64>>,
     joints_fk: Py<PyAny>,
     frame_placement: Py<PyAny>,
     frame_jacobian: Py<PyAny>,
