@@ -112,7 +112,8 @@ fn average_runs<K: PartialEq>(cloud: &Cloud, keyed: &[(K, usize)]) -> Cloud {
 ///
 /// Exact, and fast: the points are grouped in coarse cells, and a cell whose box is farther from
 /// the new point than its farthest point's distance (with a margin far above rounding) cannot
-/// change, so it is skipped. The distances are computed exactly as `(p - c).norm_squared()`, so
+/// change, so it is skipped, and so is a block of such cells at once. The distances are computed
+/// exactly as `(p - c).norm_squared()`, so
 /// the picks are the plain O(len · cap) loop's, bit for bit (a test compares the two).
 pub fn farthest_point_sample(cloud: &Cloud, cap: usize, rng: &mut SeedRng) -> Cloud {
     let n = cloud.len();
@@ -158,6 +159,19 @@ fn plain_fps(points: &[Point3<f64>], first: usize, cap: usize) -> Vec<usize> {
 
 /// Points per cell, roughly; cells are cubes over the cloud's bounding box.
 const FPS_CELL_POINTS: f64 = 48.0;
+/// Cells per block: consecutive cells (neighbours along z, then y) are skipped together when
+/// none of them can change, so most of a pick's work is a few dozen blocks, not every cell.
+const FPS_BLOCK_CELLS: usize = 8;
+
+/// Consecutive cells, their slots, the box around them and their farthest point.
+struct Block {
+    cells: std::ops::Range<usize>,
+    slots: std::ops::Range<usize>,
+    lo: [f64; 3],
+    hi: [f64; 3],
+    far: f64,
+    arg: usize,
+}
 
 struct Cell {
     /// Range into the sorted arrays.
@@ -180,6 +194,7 @@ struct CellFps {
     slot: Vec<usize>,
     dist: Vec<f64>,
     cells: Vec<Cell>,
+    blocks: Vec<Block>,
 }
 
 impl CellFps {
@@ -219,71 +234,130 @@ impl CellFps {
             cells.push(Cell { start, end, lo: clo, hi: chi, far: f64::INFINITY, arg: index[start] });
             start = end;
         }
-        Self { x, y, z, index, slot, dist: vec![f64::INFINITY; n], cells }
+        let blocks = blocks_of(&cells);
+        Self { x, y, z, index, slot, dist: vec![f64::INFINITY; n], cells, blocks }
     }
 
     fn run(mut self, first: usize, cap: usize) -> Vec<usize> {
         let mut chosen = Vec::with_capacity(cap);
         let mut current = first;
+        let Self { x, y, z, index, slot, dist, cells, blocks } = &mut self;
+        let points = Points { x, y, z, index };
         loop {
             chosen.push(current);
-            let s = self.slot[current];
+            let s = slot[current];
             // Never picked again, even among duplicate points.
-            self.dist[s] = f64::NEG_INFINITY;
-            let (cx, cy, cz) = (self.x[s], self.y[s], self.z[s]);
-            let mut best: (f64, usize) = (f64::NEG_INFINITY, usize::MAX);
-            for cell in &mut self.cells {
-                let contains = (cell.start..cell.end).contains(&s);
-                if !contains && cell.far < f64::INFINITY {
-                    // The squared distance from c to the cell's box is a lower bound for every
-                    // point in it; computed distances are within a few ulps of the exact ones.
-                    let gap = |v: f64, lo: f64, hi: f64| {
-                        if v < lo {
-                            lo - v
-                        } else if v > hi {
-                            v - hi
-                        } else {
-                            0.0
-                        }
-                    };
-                    let (gx, gy, gz) = (gap(cx, cell.lo[0], cell.hi[0]), gap(cy, cell.lo[1], cell.hi[1]), gap(cz, cell.lo[2], cell.hi[2]));
-                    let bound = (gx * gx + gy * gy + gz * gz) * (1.0 - 1e-9);
-                    if bound > cell.far {
-                        if cell.far > best.0 || (cell.far == best.0 && cell.arg < best.1) {
-                            best = (cell.far, cell.arg);
-                        }
-                        continue;
-                    }
+            dist[s] = f64::NEG_INFINITY;
+            let c = [x[s], y[s], z[s]];
+            let mut best = Best::NONE;
+            for block in blocks.iter_mut() {
+                // A block none of whose cells can change is skipped whole: each cell's box lies
+                // in the block's, so its bound is at least the block's, which (rounding being
+                // monotonic) holds for the computed bounds too, and is above every cell's `far`.
+                if !block.slots.contains(&s) && block.far < f64::INFINITY && box_bound(&c, &block.lo, &block.hi) > block.far {
+                    best.offer(block.far, block.arg);
+                    continue;
                 }
-                let (mut far, mut arg) = (f64::NEG_INFINITY, usize::MAX);
-                for t in cell.start..cell.end {
-                    // The same operations, in the same order, as nalgebra's `(p - c).norm_squared()`.
-                    let (dx, dy, dz) = (self.x[t] - cx, self.y[t] - cy, self.z[t] - cz);
-                    let d2 = dx * dx + dy * dy + dz * dz;
-                    let d = &mut self.dist[t];
-                    if d2 < *d {
-                        *d = d2;
-                    }
-                    // Sorted by index within the cell: the first strictly larger wins.
-                    if *d > far {
-                        far = *d;
-                        arg = self.index[t];
-                    }
+                let mut in_block = Best::NONE;
+                for cell in &mut cells[block.cells.clone()] {
+                    let (far, arg) = visit_cell(cell, s, &c, &points, dist);
+                    in_block.offer(far, arg);
                 }
-                cell.far = far;
-                cell.arg = arg;
-                if far > best.0 || (far == best.0 && arg < best.1) {
-                    best = (far, arg);
-                }
+                (block.far, block.arg) = (in_block.far, in_block.arg);
+                best.offer(in_block.far, in_block.arg);
             }
             if chosen.len() == cap {
                 return chosen;
             }
-            current = best.1;
+            current = best.arg;
         }
     }
 }
 
+/// The cells in blocks of `FPS_BLOCK_CELLS`, in order, each with the box around its cells'.
+fn blocks_of(cells: &[Cell]) -> Vec<Block> {
+    let mut blocks = Vec::new();
+    for (b, group) in cells.chunks(FPS_BLOCK_CELLS).enumerate() {
+        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+        for cell in group {
+            for a in 0..3 {
+                lo[a] = lo[a].min(cell.lo[a]);
+                hi[a] = hi[a].max(cell.hi[a]);
+            }
+        }
+        let first = b * FPS_BLOCK_CELLS;
+        let slots = group[0].start..group[group.len() - 1].end;
+        blocks.push(Block { cells: first..first + group.len(), slots, lo, hi, far: f64::INFINITY, arg: group[0].arg });
+    }
+    blocks
+}
+
+/// The farthest candidate so far: the largest distance, ties to the smallest index. The order
+/// candidates are offered in does not matter.
+struct Best {
+    far: f64,
+    arg: usize,
+}
+
+impl Best {
+    const NONE: Best = Best { far: f64::NEG_INFINITY, arg: usize::MAX };
+
+    fn offer(&mut self, far: f64, arg: usize) {
+        if far > self.far || (far == self.far && arg < self.arg) {
+            (self.far, self.arg) = (far, arg);
+        }
+    }
+}
+
+/// The coordinates of the points in slot order, and each slot's index in the cloud.
+struct Points<'a> {
+    x: &'a [f64],
+    y: &'a [f64],
+    z: &'a [f64],
+    index: &'a [usize],
+}
+
+/// The squared distance from `c` to the box `[lo, hi]`, shrunk by a margin far above rounding: a
+/// lower bound for every point in the box, whose computed distances are within a few ulps of
+/// the exact ones.
+fn box_bound(c: &[f64; 3], lo: &[f64; 3], hi: &[f64; 3]) -> f64 {
+    let gap = |a: usize| {
+        if c[a] < lo[a] {
+            lo[a] - c[a]
+        } else if c[a] > hi[a] {
+            c[a] - hi[a]
+        } else {
+            0.0
+        }
+    };
+    let (gx, gy, gz) = (gap(0), gap(1), gap(2));
+    (gx * gx + gy * gy + gz * gz) * (1.0 - 1e-9)
+}
+
+/// A cell after the point in slot `s` (at `c`) was chosen: its points' distances lowered to `c`
+/// where nearer, unless its box is too far from `c` to lower any; its farthest point.
+fn visit_cell(cell: &mut Cell, s: usize, c: &[f64; 3], p: &Points<'_>, dist: &mut [f64]) -> (f64, usize) {
+    let contains = (cell.start..cell.end).contains(&s);
+    if !contains && cell.far < f64::INFINITY && box_bound(c, &cell.lo, &cell.hi) > cell.far {
+        return (cell.far, cell.arg);
+    }
+    let (mut far, mut arg) = (f64::NEG_INFINITY, usize::MAX);
+    for (t, d) in (cell.start..cell.end).zip(&mut dist[cell.start..cell.end]) {
+        // The same operations, in the same order, as nalgebra's `(p - c).norm_squared()`.
+        let (dx, dy, dz) = (p.x[t] - c[0], p.y[t] - c[1], p.z[t] - c[2]);
+        let d2 = dx * dx + dy * dy + dz * dz;
+        if d2 < *d {
+            *d = d2;
+        }
+        // Sorted by index within the cell: the first strictly larger wins.
+        if *d > far {
+            far = *d;
+            arg = p.index[t];
+        }
+    }
+    (cell.far, cell.arg) = (far, arg);
+    (far, arg)
+}
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -471,6 +545,18 @@ mod tests {
                 "cap {cap}"
             );
         }
+    }
+
+    /// A scan's size (a table top and a box on it, about 250 cells in 30 blocks) and cap, where
+    /// most picks skip whole blocks: the same picks as the plain loop.
+    #[test]
+    fn fps_by_blocks_equals_the_reference_on_a_scan_sized_cloud() {
+        let mut rng = SeedRng::new(5);
+        let mut pts: Vec<[f64; 3]> = (0..9000).map(|_| [rng.uniform() * 1.1, rng.uniform() * 1.2 - 0.6, 0.0]).collect();
+        pts.extend((0..3000).map(|_| [0.4 + rng.uniform() * 0.2, rng.uniform() * 0.2, rng.uniform() * 0.3]));
+        let c = cloud_of(&pts, &vec![0; pts.len()]);
+        assert!(CellFps::new(&c.points).blocks.len() > 10);
+        assert_eq!(farthest_point_sample(&c, 2048, &mut SeedRng::new(9)), reference_fps(&c, 2048, &mut SeedRng::new(9)));
     }
 
     #[test]
