@@ -34,7 +34,7 @@ fn inputs() -> (Cloud, Vec<Point3<f64>>) {
 
 fn per_call(c: &mut Criterion) {
     let (cloud, query) = inputs();
-    let input = FlowInput { scene: &cloud, query: &query, instruction: "open Drawer", horizon: 3, seed: 1, privileged: None, view: None };
+    let input = FlowInput { scene: &cloud, query: &query, instruction: "open Drawer", horizon: 3, seed: 1, privileged: None, camera: None };
     let none = BTreeMap::new();
     let opts = SealedOptions { python: Interpreter::of(None), timeout_s: 30.0, load_timeout_s: 60.0, memory_mb: 8192 };
     let sealed = SealedModel::load(TARGET, CLASS, &none, "sealed".into(), opts).expect("the sealed plugin loads");

@@ -20,7 +20,7 @@ use super::DatasetError;
 use crate::flow::accuracy::{ade_fde_cm, Accuracy};
 use crate::flow::config::SampleSelect;
 use crate::flow::select::choose;
-use crate::flow::{predict_checked, Flow, FlowInput, FlowPredictor, Privileged, View};
+use crate::flow::{predict_checked, Flow, FlowInput, FlowPredictor, Privileged, StepCamera};
 use crate::observe::{Cloud, Intrinsics};
 use crate::spec::seed::SeedRng;
 
@@ -135,7 +135,7 @@ pub fn score_clip(model: &mut dyn FlowPredictor, clip: &Clip, opts: &ScoreOption
     let query: Vec<Point3<f64>> = subset.iter().map(|&i| point(&clip.query[i])).collect();
     let reference = Flow { tracks: subset.iter().map(|&i| clip.flow[i].iter().map(|p| point(p)).collect()).collect() };
     let truth = privileged(clip, &subset);
-    let view = View { intrinsics: intrinsics(clip), pose: truth.camera_pose, depth: None, rgb: None };
+    let camera = StepCamera { intrinsics: intrinsics(clip), pose: truth.camera_pose, depth: None, rgb: None };
     let input = FlowInput {
         scene: &scene,
         query: &query,
@@ -143,7 +143,7 @@ pub fn score_clip(model: &mut dyn FlowPredictor, clip: &Clip, opts: &ScoreOption
         horizon: clip.horizon(),
         seed: SeedRng::new(clip.seed).fork("score/model").next_u64(),
         privileged: model.info().needs_privileged.then_some(&truth),
-        view: Some(&view),
+        camera: Some(&camera),
     };
     let mut score =
         ClipScore { task: clip.task.clone(), seed: clip.seed, queries: query.len(), samples: 0, k: 0, accuracy: None, model_error: None };
@@ -375,9 +375,9 @@ pub(crate) mod tests {
             crate::flow::ModelInfo { wants, ..crate::flow::ModelInfo::named("still pixels") }
         }
         fn predict(&mut self, input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
-            let view = input.view.expect("the clip's camera");
-            self.seen = Some((view.intrinsics.width, view.intrinsics.height, view.pose));
-            let pixels = view.pixels(input.query);
+            let camera = input.camera.expect("the clip's camera");
+            self.seen = Some((camera.intrinsics.width, camera.intrinsics.height, camera.pose));
+            let pixels = camera.pixels(input.query);
             let t1 = input.horizon + 1;
             let data: Vec<f64> = pixels.iter().flat_map(|p| std::iter::repeat_n(*p, t1).flatten()).collect();
             crate::flow::answer::answer_flows(&[pixels.len(), t1, 2], &data, input)

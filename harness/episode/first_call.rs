@@ -85,7 +85,7 @@ impl FlowPredictor for Capture {
         ModelInfo { needs_rgb: self.needs_rgb, needs_privileged: true, wants, ..ModelInfo::named("observe") }
     }
     fn predict(&mut self, input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
-        let view = input.view.ok_or_else(|| FlowError::model("an episode's step has a camera"))?;
+        let camera = input.camera.ok_or_else(|| FlowError::model("an episode's step has a camera"))?;
         let oracle = Oracle::new().predict(input)?.remove(0);
         let extras = Extras::of(self.info().wants, input);
         let inputs = Inputs {
@@ -94,7 +94,7 @@ impl FlowPredictor for Capture {
             instruction: input.instruction.to_string(),
             horizon: input.horizon,
             seed: input.seed,
-            camera: WireCamera::of(view),
+            camera: WireCamera::of(camera),
             depth: extras.depth.unwrap_or_default(),
             rgb: extras.rgb,
             query_pixels: extras.query_pixels.unwrap_or_default(),
@@ -166,7 +166,7 @@ mod tests {
     use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
 
     use super::*;
-    use crate::flow::{Privileged, View};
+    use crate::flow::{Privileged, StepCamera};
     use crate::observe::{Cloud, Intrinsics};
 
     /// The stand-in copies every input a plugin that wants them all gets, computes the oracle's
@@ -182,7 +182,7 @@ mod tests {
         let k = Intrinsics::from_fovy(4, 3, 45.0);
         let depth = vec![0.5f32; 12];
         let rgb = vec![7u8; 36];
-        let view = View { intrinsics: k, pose: Isometry3::identity(), depth: Some(&depth), rgb: Some(&rgb) };
+        let camera = StepCamera { intrinsics: k, pose: Isometry3::identity(), depth: Some(&depth), rgb: Some(&rgb) };
         let slide = Isometry3::from_parts(Translation3::new(0.01, 0.0, 0.0), UnitQuaternion::identity());
         let privileged = Privileged {
             increments_world: vec![Isometry3::identity(), slide, slide * slide],
@@ -196,7 +196,7 @@ mod tests {
             horizon: 2,
             seed: 42,
             privileged: Some(&privileged),
-            view: Some(&view),
+            camera: Some(&camera),
         };
         let mut capture = Capture { needs_rgb: true, got: None };
         let e = capture.predict(&input).unwrap_err().to_string();

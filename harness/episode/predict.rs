@@ -11,7 +11,7 @@ use super::observe::Observation;
 use super::Episode;
 use crate::flow::accuracy::ade_fde_cm;
 use crate::flow::select::choose;
-use crate::flow::{predict_checked, Flow, FlowInput, FlowPredictor, Oracle, Privileged, View};
+use crate::flow::{predict_checked, Flow, FlowInput, FlowPredictor, Oracle, Privileged, StepCamera};
 use crate::judge::failure::FailureLabel;
 use crate::observe::config::ObserveConfig;
 use crate::results::record::StepFlow;
@@ -41,7 +41,7 @@ impl Episode<'_> {
         let privileged = self.privileged(obs)?;
         // The image only for a model that asked for it (a copy, its no-point pixels zeroed).
         let depth = if self.model.info().wants.rgbd { model_depth(&obs.frame.depth, &cfg.observe) } else { Vec::new() };
-        let view = View { intrinsics: obs.intrinsics, pose: self.camera, depth: Some(&depth), rgb: obs.frame.rgb.as_deref() };
+        let camera = StepCamera { intrinsics: obs.intrinsics, pose: self.camera, depth: Some(&depth), rgb: obs.frame.rgb.as_deref() };
         let mut input = FlowInput {
             scene: &obs.cloud,
             query: &query,
@@ -49,7 +49,7 @@ impl Episode<'_> {
             horizon: cfg.flow.horizon,
             seed: step_rng.fork("model").next_u64(),
             privileged: Some(&privileged),
-            view: Some(&view),
+            camera: Some(&camera),
         };
         let reference = Oracle::new().predict(&input).map_err(StepError::Reference)?.remove(0);
         self.tally.stages.add("reference", referencing.elapsed().as_secs_f64());

@@ -7,7 +7,7 @@
 use nalgebra::{Isometry3, Point3, Unit, Vector3};
 
 use crate::scene::Fingers;
-use crate::sim::{ArmState, Engine, EngineTime, Floor, Frame, FullEngine, Inspect, Render, SimError, Stage, Step, TaskState, View};
+use crate::sim::{ArmState, Engine, EngineTime, Floor, Frame, FullEngine, Inspect, LookAtCamera, Render, SimError, Stage, Step, TaskState};
 use crate::video::draw::Overlay;
 
 /// What an episode tells its recorder, and when. Every method has a default that does nothing.
@@ -125,7 +125,7 @@ impl Render for RecordedEngine<'_> {
     fn render_without_robot_colour(&mut self) -> Result<Frame, SimError> {
         self.inner.render_without_robot_colour()
     }
-    fn render_view(&mut self, view: &View) -> Result<Vec<u8>, SimError> {
+    fn render_view(&mut self, view: &LookAtCamera) -> Result<Vec<u8>, SimError> {
         self.inner.render_view(view)
     }
 }
@@ -234,7 +234,7 @@ mod tests {
         fn render(&mut self, _: bool) -> Result<Frame, SimError> {
             Err(not_counted())
         }
-        fn render_view(&mut self, _: &View) -> Result<Vec<u8>, SimError> {
+        fn render_view(&mut self, _: &LookAtCamera) -> Result<Vec<u8>, SimError> {
             Err(not_counted())
         }
     }

@@ -44,12 +44,12 @@ fn flows_from_array(shape: &[usize], data: &[f64]) -> Result<Vec<Flow>, InvalidF
 }
 
 /// The flows of an answer of `shape`: positions as they are, pixels lifted by `lift.rs`'s rule,
-/// which takes the step's camera (`input.view`).
+/// which takes the step's camera (`input.camera`).
 pub fn answer_flows(shape: &[usize], data: &[f64], input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
     let Some(dims) = answer_dims(shape, data.len(), 2) else {
         return Ok(flows_from_array(shape, data)?);
     };
-    let Some(view) = input.view else {
+    let Some(camera) = input.camera else {
         return Err(InvalidFlow::PixelsWithoutCamera.into());
     };
     let (m, n, t1) = dims?;
@@ -57,7 +57,7 @@ pub fn answer_flows(shape: &[usize], data: &[f64], input: &FlowInput<'_>) -> Res
         .enumerate()
         .map(|(s, sample)| {
             let pixels: Vec<Vec<[f64; 2]>> = sample.chunks(t1 * 2).map(|tr| tr.chunks(2).map(|p| [p[0], p[1]]).collect()).collect();
-            lift_tracks(&pixels, input.query, &view.intrinsics).map_err(|e| InvalidFlow::Lift(e).in_sample(s, m).into())
+            lift_tracks(&pixels, input.query, &camera.intrinsics).map_err(|e| InvalidFlow::Lift(e).in_sample(s, m).into())
         })
         .collect()
 }

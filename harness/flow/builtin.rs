@@ -104,7 +104,7 @@ mod tests {
         let (q, p) = request(vec![true, false]);
         let scene = Cloud::default();
         let input =
-            FlowInput { scene: &scene, query: &q, instruction: "pickup Mug", horizon: 3, seed: 0, privileged: Some(&p), view: None };
+            FlowInput { scene: &scene, query: &q, instruction: "pickup Mug", horizon: 3, seed: 0, privileged: Some(&p), camera: None };
         let f = Oracle::new().predict(&input).unwrap().remove(0);
         // World +z is camera −z for a camera looking straight down.
         assert!((f.tracks[0][3].z - (1.0 - 0.12)).abs() < 1e-12);
@@ -119,7 +119,7 @@ mod tests {
     fn the_oracle_refuses_without_privileged_state() {
         let (q, _) = request(vec![true, true]);
         let scene = Cloud::default();
-        let input = FlowInput { scene: &scene, query: &q, instruction: "x", horizon: 3, seed: 0, privileged: None, view: None };
+        let input = FlowInput { scene: &scene, query: &q, instruction: "x", horizon: 3, seed: 0, privileged: None, camera: None };
         assert!(Oracle::new().predict(&input).is_err());
     }
 }

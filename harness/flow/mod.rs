@@ -78,7 +78,7 @@ pub struct Privileged {
 }
 
 /// The camera of a policy step: what every model may know about it, and the image it took.
-pub struct View<'a> {
+pub struct StepCamera<'a> {
     pub intrinsics: Intrinsics,
     /// The camera's optical frame in the robot base frame.
     pub pose: Isometry3<f64>,
@@ -90,7 +90,7 @@ pub struct View<'a> {
     pub rgb: Option<&'a [u8]>,
 }
 
-impl View<'_> {
+impl StepCamera<'_> {
     /// The direction of gravity in the camera's optical frame (the base frame's z is up).
     pub fn gravity(&self) -> Vector3<f64> {
         self.pose.inverse_transform_vector(&-Vector3::z())
@@ -113,7 +113,7 @@ pub struct FlowInput<'a> {
     pub seed: u64,
     pub privileged: Option<&'a Privileged>,
     /// The step's camera and image; `None` where there is no camera.
-    pub view: Option<&'a View<'a>>,
+    pub camera: Option<&'a StepCamera<'a>>,
 }
 
 /// A flow model. One instance serves one worker; `predict` is called once per policy step and

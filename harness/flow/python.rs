@@ -78,7 +78,7 @@ impl FlowPredictor for PythonModel {
             let query = PyArray1::from_vec(py, query_buffer(input.query)).reshape([input.query.len(), 3]).map_err(to_model)?;
             // The camera only for a plugin that declared it: `context` reads it for no other.
             let wants = self.info.wants;
-            let camera = match input.view.filter(|_| wants.camera) {
+            let camera = match input.camera.filter(|_| wants.camera) {
                 Some(v) => {
                     let json = serde_json::to_string(&WireCamera::of(v)).expect("JSON numbers serialise");
                     Some(py.import("json").and_then(|j| j.call_method1("loads", (json,))).map_err(to_model)?)

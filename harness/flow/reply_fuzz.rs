@@ -15,7 +15,7 @@ use super::frame::{f64_bytes, read_message, write_message, ArrayHead, Dtype};
 use super::sealed::predicted;
 use super::server::reply_flows;
 use super::wire::{parse_reply, WireArray};
-use super::{validate_flow, Flow, FlowError, FlowInput, View};
+use super::{validate_flow, Flow, FlowError, FlowInput, StepCamera};
 use crate::observe::{Cloud, Intrinsics};
 use crate::spec::fuzz::{anywhere, apply_bytes, byte_edit, config, one_line_naming, ByteEdit};
 
@@ -29,8 +29,9 @@ fn query() -> Vec<Point3<f64>> {
 fn with_input<R>(t: usize, f: impl FnOnce(&FlowInput<'_>) -> R) -> R {
     let scene = Cloud { points: query(), colors: vec![[0.5; 3]; 4], labels: vec![0; 4] };
     let q = query();
-    let view = View { intrinsics: Intrinsics::from_fovy(64, 48, 45.0), pose: Isometry3::identity(), depth: Some(&[]), rgb: None };
-    let input = FlowInput { scene: &scene, query: &q, instruction: "open Safe", horizon: t, seed: 1, privileged: None, view: Some(&view) };
+    let camera = StepCamera { intrinsics: Intrinsics::from_fovy(64, 48, 45.0), pose: Isometry3::identity(), depth: Some(&[]), rgb: None };
+    let input =
+        FlowInput { scene: &scene, query: &q, instruction: "open Safe", horizon: t, seed: 1, privileged: None, camera: Some(&camera) };
     f(&input)
 }
 

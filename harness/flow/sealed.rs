@@ -215,7 +215,7 @@ mod tests {
     fn predict(m: &mut SealedModel, instruction: &str) -> Result<Vec<Flow>, FlowError> {
         let scene = Cloud { points: vec![Point3::new(0.1, 0.2, 1.0); 5], colors: vec![[0.5, 0.5, 0.5]; 5], labels: vec![0; 5] };
         let query = [Point3::new(0.0, 0.0, 0.8), Point3::new(0.01, 0.0, 0.8)];
-        m.predict(&FlowInput { scene: &scene, query: &query, instruction, horizon: 3, seed: 7, privileged: None, view: None })
+        m.predict(&FlowInput { scene: &scene, query: &query, instruction, horizon: 3, seed: 7, privileged: None, camera: None })
     }
 
     fn alive(m: &SealedModel) -> Option<u32> {
@@ -231,7 +231,7 @@ mod tests {
     #[test]
     fn a_plugin_error_of_many_lines_is_one_line() {
         let scene = Cloud { points: vec![], colors: vec![], labels: vec![] };
-        let input = FlowInput { scene: &scene, query: &[], instruction: "x", horizon: 1, seed: 0, privileged: None, view: None };
+        let input = FlowInput { scene: &scene, query: &[], instruction: "x", horizon: 1, seed: 0, privileged: None, camera: None };
         let e = predicted(ChildReply::Error { error: "ValueError: bad\nshape (at m.py:3)".into() }, &[], &input).unwrap_err().to_string();
         assert_eq!(e, "the model failed: ValueError: bad\\nshape (at m.py:3)");
     }
@@ -315,7 +315,7 @@ mod tests {
         let (mut depth, mut rgb) = (vec![0.5f32; 64 * 48], vec![0u8; 64 * 48 * 3]);
         depth[5 * 64 + 7] = 1.25;
         rgb[(5 * 64 + 7) * 3..][..3].copy_from_slice(&[10, 20, 30]);
-        let view = super::super::View { intrinsics: k, pose: level_camera(), depth: Some(&depth), rgb: Some(&rgb) };
+        let camera = super::super::StepCamera { intrinsics: k, pose: level_camera(), depth: Some(&depth), rgb: Some(&rgb) };
         let pose: Vec<Vec<f64>> = (0..4).map(|r| (0..4).map(|c| level_camera().to_homogeneous()[(r, c)]).collect()).collect();
         let expect = serde_json::json!({"expect": {
             "keys": ["intrinsics", "image_size", "camera_pose", "gravity", "depth", "rgb", "query_pixels"],
@@ -327,27 +327,29 @@ mod tests {
         assert_eq!(m.info().wants, Wants { camera: true, rgbd: true, pixels: true });
         let scene = Cloud { points: patch(), colors: vec![[0.5; 3]; 6], labels: vec![0; 6] };
         let query = patch();
-        let input = FlowInput { scene: &scene, query: &query, instruction: "x", horizon: 3, seed: 1, privileged: None, view: Some(&view) };
+        let input =
+            FlowInput { scene: &scene, query: &query, instruction: "x", horizon: 3, seed: 1, privileged: None, camera: Some(&camera) };
         let f = m.predict(&input).unwrap_or_else(|e| panic!("{e}"));
         // Still pixels lift to no motion.
         let moved = f[0].tracks.iter().flatten().zip(query.iter().flat_map(|q| [q; 4])).map(|(p, q)| (p - q).norm()).fold(0.0, f64::max);
         assert!(moved < 1e-9, "{moved} m");
         // Without a camera (the offline score) the pixel answer cannot be lifted.
-        let e = m.predict(&FlowInput { view: None, ..input }).unwrap_err().to_string();
+        let e = m.predict(&FlowInput { camera: None, ..input }).unwrap_err().to_string();
         assert!(e.contains("wants the camera"), "{e}");
     }
 
     #[test]
     fn the_example_2d_plugin_rises_once_lifted() {
         let k = crate::observe::Intrinsics::from_fovy(640, 480, 45.0);
-        let view = super::super::View { intrinsics: k, pose: level_camera(), depth: Some(&[]), rgb: None };
+        let camera = super::super::StepCamera { intrinsics: k, pose: level_camera(), depth: Some(&[]), rgb: None };
         let mut m =
             SealedModel::load("policies/examples/lift_in_image.py", "LiftInImage", &BTreeMap::new(), "lift".into(), opts(30.0, 8192))
                 .unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(m.info().wants, Wants { camera: true, rgbd: false, pixels: true });
         let scene = Cloud { points: patch(), colors: vec![[0.5; 3]; 6], labels: vec![0; 6] };
         let query = patch();
-        let input = FlowInput { scene: &scene, query: &query, instruction: "x", horizon: 3, seed: 1, privileged: None, view: Some(&view) };
+        let input =
+            FlowInput { scene: &scene, query: &query, instruction: "x", horizon: 3, seed: 1, privileged: None, camera: Some(&camera) };
         let f = m.predict(&input).unwrap_or_else(|e| panic!("{e}")).remove(0);
         // 3 cm a step against gravity: the camera's −y here, 9 cm at the last step.
         for (t, q) in f.tracks.iter().zip(&query) {

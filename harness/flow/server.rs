@@ -202,7 +202,7 @@ pub(super) fn reply_flows(body: impl std::io::Read, url: &str, input: &FlowInput
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::flow::View;
+    use crate::flow::StepCamera;
 
     /// A version-1 server, as an older `serve.py`: 404 at /v2/info; at /v1/predict it answers a
     /// still flow for two points, and records each request's body.
@@ -262,8 +262,9 @@ mod tests {
         let scene = crate::observe::Cloud { points: vec![nalgebra::Point3::new(0.0, 0.0, 0.8)], colors: vec![[0.5; 3]], labels: vec![0] };
         let query = [nalgebra::Point3::new(0.0, 0.0, 0.8), nalgebra::Point3::new(0.01, 0.0, 0.8)];
         let k = crate::observe::Intrinsics::from_fovy(64, 48, 45.0);
-        let view = View { intrinsics: k, pose: nalgebra::Isometry3::identity(), depth: Some(&[]), rgb: None };
-        let input = FlowInput { scene: &scene, query: &query, instruction: "x", horizon: 1, seed: 3, privileged: None, view: Some(&view) };
+        let camera = StepCamera { intrinsics: k, pose: nalgebra::Isometry3::identity(), depth: Some(&[]), rgb: None };
+        let input =
+            FlowInput { scene: &scene, query: &query, instruction: "x", horizon: 1, seed: 3, privileged: None, camera: Some(&camera) };
         let f = m.predict(&input).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(f[0].tracks[1][1], query[1]);
         let body = requests.recv().unwrap();

@@ -28,7 +28,7 @@ use nalgebra::Point3;
 use serde::{Deserialize, Serialize};
 
 use super::frame::FrameError;
-use super::{FlowInput, View, Wants};
+use super::{FlowInput, StepCamera, Wants};
 use crate::observe::Cloud;
 
 pub const PROTOCOL: &str = "flowbench-flow";
@@ -103,10 +103,10 @@ pub struct WireCamera {
 }
 
 impl WireCamera {
-    pub fn of(view: &View<'_>) -> Self {
-        let k = &view.intrinsics;
-        let m = view.pose.to_homogeneous();
-        let g = view.gravity();
+    pub fn of(camera: &StepCamera<'_>) -> Self {
+        let k = &camera.intrinsics;
+        let m = camera.pose.to_homogeneous();
+        let g = camera.gravity();
         Self {
             intrinsics: [[k.fx, 0.0, k.cx], [0.0, k.fy, k.cy], [0.0, 0.0, 1.0]],
             width: k.width,
@@ -130,13 +130,13 @@ pub struct Extras {
 impl Extras {
     /// What `wants` asks of `input` (no image without one: the offline score has only the camera).
     pub fn of(wants: Wants, input: &FlowInput<'_>) -> Self {
-        let view = input.view;
-        let (width, height) = view.map_or((0, 0), |v| (v.intrinsics.width, v.intrinsics.height));
-        let image = view.filter(|_| wants.rgbd);
+        let camera = input.camera;
+        let (width, height) = camera.map_or((0, 0), |v| (v.intrinsics.width, v.intrinsics.height));
+        let image = camera.filter(|_| wants.rgbd);
         Self {
             depth: image.and_then(|v| v.depth.map(<[f32]>::to_vec)),
             rgb: image.and_then(|v| v.rgb.map(<[u8]>::to_vec)),
-            query_pixels: view.filter(|_| wants.pixels).map(|v| v.pixels(input.query).into_iter().flatten().collect()),
+            query_pixels: camera.filter(|_| wants.pixels).map(|v| v.pixels(input.query).into_iter().flatten().collect()),
             width,
             height,
         }
@@ -191,7 +191,7 @@ pub(super) struct Prompt<'a> {
 impl<'a> Prompt<'a> {
     /// `input`'s, as protocol version `version` carries it.
     pub fn of(input: &FlowInput<'a>, version: u32) -> Self {
-        let camera = input.view.filter(|_| version >= 2).map(WireCamera::of);
+        let camera = input.camera.filter(|_| version >= 2).map(WireCamera::of);
         Self { instruction: input.instruction, horizon: input.horizon, seed: input.seed, camera }
     }
 }

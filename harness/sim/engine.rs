@@ -6,7 +6,7 @@
 
 use nalgebra::{Isometry3, Point3, Unit, Vector3};
 
-use super::{ArmState, EngineTime, Frame, SimError, TaskState, View};
+use super::{ArmState, EngineTime, Frame, LookAtCamera, SimError, TaskState};
 use crate::scene::Fingers;
 
 /// Advancing the physics, with the control law evaluated in Rust before every step.
@@ -61,7 +61,7 @@ pub trait Render: Inspect {
     }
     /// An RGB image (row-major, row 0 at the top, 3 bytes a pixel) from a viewer camera, for
     /// videos only: it reads the state and changes nothing the physics or the observations see.
-    fn render_view(&mut self, view: &View) -> Result<Vec<u8>, SimError>;
+    fn render_view(&mut self, view: &LookAtCamera) -> Result<Vec<u8>, SimError>;
 }
 
 /// What an episode needs from a physics engine with the Panda in it: the loop, the policy and

@@ -42,7 +42,7 @@ pub enum SimError {
 /// up in the image (no roll), the vertical field of view `fovy_deg` and the principal point at the
 /// image centre. Engine-neutral: each backend builds its own camera from it.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct View {
+pub struct LookAtCamera {
     pub position: Point3<f64>,
     pub look_at: Point3<f64>,
     pub fovy_deg: f64,

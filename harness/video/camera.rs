@@ -3,7 +3,7 @@
 
 use nalgebra::{Isometry3, Matrix3, Point2, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
-use crate::sim::View;
+use crate::sim::LookAtCamera;
 
 /// Points nearer the camera plane than this (metres) are behind it for drawing purposes: a
 /// segment is cut there rather than projected through the camera centre.
@@ -25,7 +25,7 @@ impl ViewerCamera {
     /// The camera the engines render for `view`: square pixels, the vertical field of view over
     /// the image height, the principal point at the image centre (pixel i spans [i, i + 1)).
     /// `view` must not look straight up or down (the config's validation).
-    pub fn new(view: &View) -> Self {
+    pub fn new(view: &LookAtCamera) -> Self {
         let z = (view.look_at - view.position).normalize();
         let x = z.cross(&Vector3::z()).normalize();
         let y = z.cross(&x);
@@ -74,8 +74,8 @@ impl ViewerCamera {
 mod tests {
     use super::*;
 
-    fn view() -> View {
-        View { position: Point3::new(1.5, -1.0, 0.9), look_at: Point3::new(0.5, 0.0, 0.2), fovy_deg: 45.0, width: 160, height: 120 }
+    fn view() -> LookAtCamera {
+        LookAtCamera { position: Point3::new(1.5, -1.0, 0.9), look_at: Point3::new(0.5, 0.0, 0.2), fovy_deg: 45.0, width: 160, height: 120 }
     }
 
     #[test]

@@ -154,7 +154,7 @@ mod tests {
     fn the_overlay_grows_with_the_frame() {
         assert_eq!((grow_px(120), grow_px(240), grow_px(360), grow_px(480)), (0, 0, 0, 1));
         // At flowbench.yaml's 480 rows a horizontal flow segment is 2 px taller than at 240.
-        let view = |width, height| crate::sim::View {
+        let view = |width, height| crate::sim::LookAtCamera {
             position: Point3::new(1.0, 0.0, 0.5),
             look_at: Point3::new(0.0, 0.0, 0.5),
             fovy_deg: 60.0,
@@ -215,7 +215,7 @@ mod tests {
 
     #[test]
     fn the_overlay_draws_flow_path_and_triads_through_the_camera() {
-        let view = crate::sim::View {
+        let view = crate::sim::LookAtCamera {
             position: Point3::new(1.0, 0.0, 0.5),
             look_at: Point3::new(0.0, 0.0, 0.5),
             fovy_deg: 60.0,

@@ -11,11 +11,11 @@ use nalgebra::Point3;
 use super::camera::ViewerCamera;
 use super::draw::{draw_overlay, Canvas, Overlay};
 use super::gif::{dither, encode, GifError};
-use crate::sim::{Engine, Render, SimError, View};
+use crate::sim::{Engine, LookAtCamera, Render, SimError};
 use crate::video::config::VideoConfig;
 
 pub struct Film {
-    view: View,
+    view: LookAtCamera,
     camera: ViewerCamera,
     fps: f64,
     draw: bool,
@@ -32,7 +32,7 @@ pub struct Film {
 impl Film {
     pub fn new(cfg: &VideoConfig) -> Self {
         let c = &cfg.camera;
-        let view = View {
+        let view = LookAtCamera {
             position: Point3::from(c.position_m),
             look_at: Point3::from(c.look_at_m),
             fovy_deg: c.fovy_deg,

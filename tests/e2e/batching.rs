@@ -62,7 +62,7 @@ fn concurrent(url: &str, instructions: &[&str]) -> Vec<Result<(), String>> {
                     horizon: 3,
                     seed: i as u64,
                     privileged: None,
-                    view: None,
+                    camera: None,
                 };
                 ready.wait();
                 let flows = model.predict(&input).map_err(|e| e.to_string())?;

@@ -21,8 +21,8 @@ impl FlowPredictor for ProjectedOracle {
 
     fn predict(&mut self, input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
         let flow = self.0.predict(input)?.remove(0);
-        let view = input.view.expect("the closed loop gives every model the step's camera");
-        let pixels: Vec<f64> = flow.tracks.iter().flat_map(|t| view.pixels(t)).flatten().collect();
+        let camera = input.camera.expect("the closed loop gives every model the step's camera");
+        let pixels: Vec<f64> = flow.tracks.iter().flat_map(|t| camera.pixels(t)).flatten().collect();
         answer_flows(&[flow.len(), flow.horizon() + 1, 2], &pixels, input)
     }
 }

@@ -50,7 +50,7 @@ pub(super) fn label(
         horizon: req.cfg.flow.horizon,
         seed: 0,
         privileged: Some(&privileged),
-        view: None,
+        camera: None,
     };
     let flow = Oracle::new().predict(&input)?.remove(0);
     Ok(Clip {

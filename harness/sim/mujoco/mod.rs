@@ -32,7 +32,7 @@ mod templates;
 mod viewer;
 use model::{Names, RobotIndices};
 use render::DepthMap;
-use render_state::View;
+use render_state::RenderState;
 use task::TaskIndex;
 pub use templates::{cache_dir, template_cache_at, CACHE_VAR};
 use viewer::ViewerState;
@@ -62,7 +62,7 @@ pub struct MujocoEngine {
     d: Py<PyAny>,
     /// The handle `m` goes back to the worker's kept models with (`model::give_back`).
     kept: Py<PyAny>,
-    view: Option<View>,
+    view: Option<RenderState>,
     /// The viewer camera of rollout videos, made on the first video frame.
     viewer: Option<ViewerState>,
     depth_map: DepthMap,

@@ -7,7 +7,7 @@ use numpy::{PyArrayDyn, PyArrayMethods};
 use pyo3::prelude::*;
 
 use super::gl::gl_context;
-use super::render_state::{check_scene_room, View};
+use super::render_state::{check_scene_room, RenderState};
 use super::{py_err, MujocoEngine, SimError};
 use crate::sim::{Frame, Render};
 
@@ -35,7 +35,7 @@ impl Render for MujocoEngine {
         self.timed_render(Colour::WithoutRobot)
     }
 
-    fn render_view(&mut self, view: &crate::sim::View) -> Result<Vec<u8>, SimError> {
+    fn render_view(&mut self, view: &crate::sim::LookAtCamera) -> Result<Vec<u8>, SimError> {
         self.render_viewer(view)
     }
 }
@@ -88,7 +88,7 @@ impl MujocoEngine {
     }
 
     /// Fills the view's scene from the data, with the geoms `hidden` left out.
-    fn update_scene(&self, py: Python<'_>, v: &View, hidden: &[usize]) -> PyResult<()> {
+    fn update_scene(&self, py: Python<'_>, v: &RenderState, hidden: &[usize]) -> PyResult<()> {
         let mj = self.mj.bind(py);
         let (m, d, scn) = (self.m.bind(py), self.d.bind(py), v.scn.bind(py));
         let cat_all = mj.getattr("mjtCatBit")?.getattr("mjCAT_ALL")?.getattr("value")?;
@@ -98,7 +98,7 @@ impl MujocoEngine {
 
     /// One segmentation pass gives both images: its depth buffer is the depth (mujoco's
     /// Renderer draws its depth pass with these same flags), its colours the segment ids.
-    fn segmentation_pass(&self, py: Python<'_>, v: &View) -> PyResult<(Vec<f32>, Vec<i32>)> {
+    fn segmentation_pass(&self, py: Python<'_>, v: &RenderState) -> PyResult<(Vec<f32>, Vec<i32>)> {
         let w = self.width;
         let mj = self.mj.bind(py);
         let (con, scn, rect) = (v.con.bind(py), v.scn.bind(py), v.rect.bind(py));
@@ -150,7 +150,7 @@ impl MujocoEngine {
     }
 
     /// The colour pass on the view's scene as last updated.
-    fn colour_pass(&self, py: Python<'_>, v: &View) -> PyResult<Vec<u8>> {
+    fn colour_pass(&self, py: Python<'_>, v: &RenderState) -> PyResult<Vec<u8>> {
         let mj = self.mj.bind(py);
         let (con, scn, rect) = (v.con.bind(py), v.scn.bind(py), v.rect.bind(py));
         mj.getattr("mjr_render")?.call1((rect, scn, con))?;

@@ -43,7 +43,7 @@ impl MujocoEngine {
         let depth = np.call_method1("zeros", ((self.height, self.width), "float32"))?;
         let frustum = Frustum::of(m, &self.camera, self.width, self.height)?;
         let robot_geoms = (0..self.geom_body.len()).filter(|&g| self.robot_labels.contains(&self.geom_body[g])).collect();
-        self.view = Some(View {
+        self.view = Some(RenderState {
             con: con.unbind(),
             scn: scn.unbind(),
             opt: opt.unbind(),
@@ -59,7 +59,7 @@ impl MujocoEngine {
     }
 }
 
-impl View {
+impl RenderState {
     /// The handles a bare render loop needs, in the order `envs/mujoco_floor.py` takes them.
     pub(super) fn handles<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
         let all = [&self.con, &self.scn, &self.opt, &self.cam, &self.rect, &self.rgb, &self.depth];
@@ -99,7 +99,7 @@ pub(super) fn check_scene_room(scn: &Bound<'_, PyAny>) -> PyResult<()> {
 }
 
 /// A model's rendering state (see `MujocoEngine::ensure_view`).
-pub(super) struct View {
+pub(super) struct RenderState {
     pub(super) con: Py<PyAny>,
     pub(super) scn: Py<PyAny>,
     pub(super) opt: Py<PyAny>,

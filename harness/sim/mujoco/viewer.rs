@@ -7,13 +7,13 @@ use pyo3::prelude::*;
 use super::gl::gl_context;
 use super::render::{flip_rows, with_hidden};
 use super::{py_err, MujocoEngine, SimError};
-use crate::sim::View as Viewer;
+use crate::sim::LookAtCamera;
 
 impl MujocoEngine {
     /// A rollout video's frame: the observation's scene and context, seen from a free camera
     /// placed at the viewer's pose. The free camera takes its field of view from the model's
     /// `vis.global.fovy`, which is set for this pass and put back (only free cameras read it).
-    pub(super) fn render_viewer(&mut self, viewer: &Viewer) -> Result<Vec<u8>, SimError> {
+    pub(super) fn render_viewer(&mut self, viewer: &LookAtCamera) -> Result<Vec<u8>, SimError> {
         let (w, h) = (viewer.width, viewer.height);
         let (offw, offh) = (self.width.max(640), self.height.max(480));
         if w > offw || h > offh {
@@ -41,7 +41,7 @@ impl MujocoEngine {
             let (m, d) = (self.m.bind(py), self.d.bind(py));
             let cam = s.cam.bind(py);
             // MuJoCo's free camera looks along (cos e cos a, cos e sin a, sin e) from
-            // lookat − distance · forward, with z up: the same camera as `View` describes.
+            // lookat − distance · forward, with z up: the same camera as `LookAtCamera` describes.
             let f = viewer.look_at - viewer.position;
             cam.setattr("type", mj.getattr("mjtCamera")?.getattr("mjCAMERA_FREE")?.getattr("value")?)?;
             cam.setattr("lookat", numpy::PyArray1::from_slice(py, &[viewer.look_at.x, viewer.look_at.y, viewer.look_at.z]))?;

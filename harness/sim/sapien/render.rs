@@ -35,7 +35,7 @@ impl Render for SapienEngine {
         frame
     }
 
-    fn render_view(&mut self, _view: &crate::sim::View) -> Result<Vec<u8>, SimError> {
+    fn render_view(&mut self, _view: &crate::sim::LookAtCamera) -> Result<Vec<u8>, SimError> {
         Err(SimError::Unsupported { backend: Backend::Sapien, what: "viewer-camera rendering (rollout videos)" })
     }
 }
