@@ -23,7 +23,7 @@ The worker and this process speak flowbench's flow protocol (version 2, the mess
 CAMERA is ``{"intrinsics": 3x3, "width", "height", "pose": 4x4, "gravity": [3]}`` in JSON numbers
 (docs/models.md, "Inputs").
 
-Each message is framed as a 4-byte little-endian length, a JSON header of that many bytes, and
+Each message is a 4-byte little-endian length, a JSON header of that many bytes, and
 then the raw bytes of the arrays the header lists under "arrays" (``[{"name", "dtype",
 "shape"}]``, little-endian, C order), back to back: the arrays cross the pipe once, as bytes.
 The process ends when the worker closes its stdin.

@@ -11,11 +11,11 @@ pub mod build;
 pub mod builtin;
 pub mod config;
 pub mod error;
-pub mod frame;
 pub mod info;
 pub mod interpreter;
 pub mod lift;
 pub mod noisy;
+pub mod pipe_message;
 pub mod python;
 #[cfg(test)]
 mod reply_fuzz;

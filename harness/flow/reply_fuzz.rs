@@ -1,6 +1,6 @@
 //! Generated model replies (docs/testing.md, "Generated bad input"): what a model server answers
 //! a prediction with (`wire.rs`: JSON with a base64 ARRAY) and what a sealed plugin's process
-//! answers (`frame.rs`: a length, a JSON header, raw bytes), each made by the code's own encoder
+//! answers (`pipe_message.rs`: a length, a JSON header, raw bytes), each made by the code's own encoder
 //! and then broken (bits flipped, bytes set, cut, put in, taken out) or made up from a random
 //! dtype, shape and data. Every one gives flows that the validation then judges, or a refusal in
 //! one line; an unbroken reply gives back, bit for bit, the flow it was made from.
@@ -11,7 +11,7 @@ use nalgebra::{Isometry3, Point3};
 use proptest::prelude::*;
 use serde_json::json;
 
-use super::frame::{f64_bytes, read_message, write_message, ArrayHead, Dtype};
+use super::pipe_message::{f64_bytes, read_message, write_message, ArrayHead, Dtype};
 use super::sealed::predicted;
 use super::server::reply_flows;
 use super::wire::{parse_reply, WireArray};

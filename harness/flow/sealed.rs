@@ -4,13 +4,13 @@
 //! plugin, numpy and the standard library. The simulator lives in the worker's interpreter, so
 //! the plugin sees only its inputs.
 //!
-//! The child speaks the model server's messages (`wire.rs`) over its stdin and stdout, framed by
-//! `frame.rs`. One child per worker, started once with the class constructed once; a child that
-//! dies or does not answer within `flow.server_timeout_s` costs its episode (`model_error`), is
-//! killed, and is started afresh at the next prediction, so in the next episode; so does one
-//! whose resident memory grows past `flow.sealed_memory_mb` while its worker waits on it. It is killed
-//! when the model is dropped, and by the kernel when its worker dies (`PR_SET_PDEATHSIG`):
-//! `sealed_process.rs`.
+//! The child speaks the model server's messages (`wire.rs`) over its stdin and stdout, as the
+//! messages of `pipe_message.rs`. One child per worker, started once with the class constructed
+//! once; a child that dies or does not answer within `flow.server_timeout_s` costs its episode
+//! (`model_error`), is killed, and is started afresh at the next prediction, so in the next
+//! episode; so does one whose resident memory grows past `flow.sealed_memory_mb` while its worker
+//! waits on it. It is killed when the model is dropped, and by the kernel when its worker dies
+//! (`PR_SET_PDEATHSIG`): `sealed_process.rs`.
 
 use std::collections::BTreeMap;
 use std::io;
@@ -19,8 +19,8 @@ use std::time::{Duration, Instant};
 use super::answer::answer_flows;
 use super::config::FlowConfig;
 use super::error::PluginStartError;
-use super::frame::{f32_bytes, f64_bytes, ArrayHead, Dtype, FrameError};
 pub use super::interpreter::Interpreter;
+use super::pipe_message::{f32_bytes, f64_bytes, ArrayHead, Dtype, PipeMessageError};
 use super::sealed_process::Live;
 use super::wire::{ChildLoad, ChildPredict, ChildReply, Extras, Prompt, PROTOCOL, VERSION};
 use super::{Flow, FlowError, FlowInput, FlowPredictor, InvalidFlow, LoadError, ModelFailure, ModelInfo};
@@ -124,7 +124,7 @@ impl SealedModel {
                 Err(PluginStartError::Refused { plugin, error: one_line(&error).into_owned(), hint })
             }
             Ok((ChildReply::Flow {}, _)) => Err(PluginStartError::AnsweredFlow { plugin }),
-            Err(FrameError::Io(e)) if e.kind() == io::ErrorKind::TimedOut => {
+            Err(PipeMessageError::Io(e)) if e.kind() == io::ErrorKind::TimedOut => {
                 Err(PluginStartError::LoadTimeout { plugin, timeout_s: self.load_timeout.as_secs_f64() })
             }
             Err(e) => Err(PluginStartError::Died { plugin, fate: live.bury(&e) }),
@@ -170,7 +170,7 @@ impl FlowPredictor for SealedModel {
         let (reply, arrays) = match outcome {
             Ok(r) => r,
             Err(e) => {
-                let timed_out = matches!(&e, FrameError::Io(io) if io.kind() == io::ErrorKind::TimedOut);
+                let timed_out = matches!(&e, PipeMessageError::Io(io) if io.kind() == io::ErrorKind::TimedOut);
                 let fate = self.live.take().expect("live").bury(&e);
                 let failure = match timed_out {
                     true => ModelFailure::ChildTimeout { after_s: self.timeout.as_secs_f64() },
@@ -184,7 +184,7 @@ impl FlowPredictor for SealedModel {
 }
 
 /// The flows of the child's answer to a prediction.
-pub(super) fn predicted(reply: ChildReply, arrays: &[super::frame::Array], input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
+pub(super) fn predicted(reply: ChildReply, arrays: &[super::pipe_message::Array], input: &FlowInput<'_>) -> Result<Vec<Flow>, FlowError> {
     match reply {
         ChildReply::Error { error } => Err(ModelFailure::Raised { error: one_line(&error).into_owned() }.into()),
         ChildReply::Flow {} => match arrays {

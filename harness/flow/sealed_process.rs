@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 use serde::Serialize;
 
 use super::error::Fate;
-use super::frame::{read_message, write_message, Array, ArrayHead, FrameError};
+use super::pipe_message::{read_message, write_message, Array, ArrayHead, PipeMessageError};
 use super::wire::{parse_reply, ChildReply};
 use crate::child::die_with_spawner;
 
@@ -153,7 +153,7 @@ impl Live {
         header: &impl Serialize,
         arrays: &[(ArrayHead, &[u8])],
         deadline: Instant,
-    ) -> Result<(ChildReply, Vec<Array>), FrameError> {
+    ) -> Result<(ChildReply, Vec<Array>), PipeMessageError> {
         self.pipe.deadline = deadline;
         write_message(&mut self.pipe, header, arrays)?;
         let (header, arrays) = read_message(&mut self.pipe)?;
@@ -162,8 +162,8 @@ impl Live {
 
     /// Ends the child after `e` and says what happened to it. A closed pipe means the child is
     /// going: its exit status is waited for briefly, then it is killed regardless.
-    pub(super) fn bury(mut self, e: &FrameError) -> Fate {
-        let closed = matches!(e, FrameError::Io(io) if matches!(io.kind(), io::ErrorKind::UnexpectedEof | io::ErrorKind::BrokenPipe));
+    pub(super) fn bury(mut self, e: &PipeMessageError) -> Fate {
+        let closed = matches!(e, PipeMessageError::Io(io) if matches!(io.kind(), io::ErrorKind::UnexpectedEof | io::ErrorKind::BrokenPipe));
         let until = Instant::now() + Duration::from_secs(if closed { 2 } else { 0 });
         let status = loop {
             match self.process.try_wait() {

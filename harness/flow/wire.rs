@@ -1,7 +1,7 @@
 //! flowbench's flow protocol, version 2 (version 1 still spoken to an older server): the messages
 //! a model server and a sealed plugin's process are sent and answer with, and how their arrays
 //! are encoded. Both transports carry the same messages: the model server's over HTTP
-//! (`server.rs`), the sealed child's over its pipe (`sealed.rs`), framed by `frame.rs`.
+//! (`server.rs`), the sealed child's over its pipe (`sealed.rs`), laid out by `pipe_message.rs`.
 //!
 //! - `GET /v2/info` → `{"protocol": "flowbench-flow", "version": 2, "model": NAME, "needs_rgb": BOOL,
 //!   "wants": [NAME]}`, and optionally `"model_version": STR` ([`ServerInfo`]); the client checks
@@ -27,7 +27,7 @@ use base64::Engine as _;
 use nalgebra::Point3;
 use serde::{Deserialize, Serialize};
 
-use super::frame::FrameError;
+use super::pipe_message::PipeMessageError;
 use super::{FlowInput, StepCamera, Wants};
 use crate::observe::Cloud;
 
@@ -258,8 +258,8 @@ pub(super) enum ChildReply {
 }
 
 /// A child's reply header as the reply it is.
-pub(super) fn parse_reply(header: serde_json::Value) -> Result<ChildReply, FrameError> {
-    serde_json::from_value(header).map_err(|e| FrameError::Garbled(format!("an unknown reply: {e}")))
+pub(super) fn parse_reply(header: serde_json::Value) -> Result<ChildReply, PipeMessageError> {
+    serde_json::from_value(header).map_err(|e| PipeMessageError::Garbled(format!("an unknown reply: {e}")))
 }
 
 #[cfg(test)]

@@ -1,4 +1,4 @@
-//! The framing of the sealed plugin's pipe (`policies/sealed.py`): each message is a 4-byte
+//! The messages of the sealed plugin's pipe (`policies/sealed.py`): each message is a 4-byte
 //! little-endian length, a JSON header of that many bytes, then the raw bytes of the arrays the
 //! header lists under `"arrays"` (`[{"name", "dtype", "shape"}]`, little-endian, C order), back
 //! to back. The arrays cross the pipe once, as bytes: no base64, no JSON numbers.
@@ -69,7 +69,7 @@ impl Array {
 }
 
 #[derive(Debug, thiserror::Error)]
-pub enum FrameError {
+pub enum PipeMessageError {
     /// The pipe failed: closed (`UnexpectedEof`, `BrokenPipe`) or timed out (`TimedOut`).
     #[error("{0}")]
     Io(#[from] std::io::Error),
@@ -88,19 +88,19 @@ pub fn f64_bytes(v: impl IntoIterator<Item = f64>) -> Vec<u8> {
 }
 
 /// Writes one message: `header` (a JSON object) with the arrays' heads added, then their bytes.
-pub fn write_message(w: &mut impl Write, header: &impl Serialize, arrays: &[(ArrayHead, &[u8])]) -> Result<(), FrameError> {
-    let mut head = serde_json::to_value(header).map_err(|e| FrameError::Garbled(format!("the header does not serialise: {e}")))?;
-    let Some(map) = head.as_object_mut() else { return Err(FrameError::Garbled("the header is not a JSON object".into())) };
+pub fn write_message(w: &mut impl Write, header: &impl Serialize, arrays: &[(ArrayHead, &[u8])]) -> Result<(), PipeMessageError> {
+    let mut head = serde_json::to_value(header).map_err(|e| PipeMessageError::Garbled(format!("the header does not serialise: {e}")))?;
+    let Some(map) = head.as_object_mut() else { return Err(PipeMessageError::Garbled("the header is not a JSON object".into())) };
     for (a, bytes) in arrays {
         if a.nbytes() != Some(bytes.len()) {
-            return Err(FrameError::Garbled(format!("{} bytes for array `{}` of shape {:?}", bytes.len(), a.name, a.shape)));
+            return Err(PipeMessageError::Garbled(format!("{} bytes for array `{}` of shape {:?}", bytes.len(), a.name, a.shape)));
         }
     }
     let heads: Vec<&ArrayHead> = arrays.iter().map(|(a, _)| a).collect();
     map.insert("arrays".into(), serde_json::to_value(heads).expect("array heads serialise"));
     let text = serde_json::to_vec(&head).expect("JSON values serialise");
     if text.len() > MAX_HEADER {
-        return Err(FrameError::Garbled(format!("a header of {} bytes (at most {MAX_HEADER})", text.len())));
+        return Err(PipeMessageError::Garbled(format!("a header of {} bytes (at most {MAX_HEADER})", text.len())));
     }
     let mut first = Vec::with_capacity(4 + text.len());
     first.extend_from_slice(&(text.len() as u32).to_le_bytes());
@@ -114,27 +114,28 @@ pub fn write_message(w: &mut impl Write, header: &impl Serialize, arrays: &[(Arr
 }
 
 /// Reads one message: its header (a JSON object, `"arrays"` included) and its arrays, in order.
-pub fn read_message(r: &mut impl Read) -> Result<(Value, Vec<Array>), FrameError> {
+pub fn read_message(r: &mut impl Read) -> Result<(Value, Vec<Array>), PipeMessageError> {
     let mut len = [0u8; 4];
     r.read_exact(&mut len)?;
     let len = u32::from_le_bytes(len) as usize;
     if len > MAX_HEADER {
-        return Err(FrameError::Garbled(format!("a header of {len} bytes (at most {MAX_HEADER})")));
+        return Err(PipeMessageError::Garbled(format!("a header of {len} bytes (at most {MAX_HEADER})")));
     }
     let mut text = vec![0u8; len];
     r.read_exact(&mut text)?;
-    let header: Value = serde_json::from_slice(&text).map_err(|e| FrameError::Garbled(format!("the header is not JSON: {e}")))?;
+    let header: Value = serde_json::from_slice(&text).map_err(|e| PipeMessageError::Garbled(format!("the header is not JSON: {e}")))?;
     if !header.is_object() {
-        return Err(FrameError::Garbled("the header is not a JSON object".into()));
+        return Err(PipeMessageError::Garbled("the header is not a JSON object".into()));
     }
     let heads: Vec<ArrayHead> = match header.get("arrays") {
         None => Vec::new(),
-        Some(v) => serde_json::from_value(v.clone()).map_err(|e| FrameError::Garbled(format!("the header's arrays: {e}")))?,
+        Some(v) => serde_json::from_value(v.clone()).map_err(|e| PipeMessageError::Garbled(format!("the header's arrays: {e}")))?,
     };
     let mut arrays = Vec::with_capacity(heads.len());
     for head in heads {
-        let n =
-            head.nbytes().ok_or_else(|| FrameError::Garbled(format!("array `{}` of shape {:?} is too large", head.name, head.shape)))?;
+        let n = head
+            .nbytes()
+            .ok_or_else(|| PipeMessageError::Garbled(format!("array `{}` of shape {:?} is too large", head.name, head.shape)))?;
         let mut bytes = vec![0u8; n];
         r.read_exact(&mut bytes)?;
         arrays.push(Array { head, bytes });
@@ -181,22 +182,22 @@ mod tests {
         write_message(&mut wire, &json!({"type": "flow"}), &[(head("flow", Dtype::Float64, &[1, 1, 3]), &bytes[..])]).unwrap();
         for cut in [0, 3, 10, wire.len() - 1] {
             let e = read_message(&mut &wire[..cut]).unwrap_err();
-            assert!(matches!(&e, FrameError::Io(io) if io.kind() == std::io::ErrorKind::UnexpectedEof), "cut at {cut}: {e}");
+            assert!(matches!(&e, PipeMessageError::Io(io) if io.kind() == std::io::ErrorKind::UnexpectedEof), "cut at {cut}: {e}");
         }
         // A buffer that does not match its shape is never sent.
         let e = write_message(&mut Vec::new(), &json!({}), &[(head("flow", Dtype::Float64, &[2, 3]), &bytes[..])]).unwrap_err();
         assert!(e.to_string().contains("24 bytes for array `flow`"), "{e}");
         assert!(write_message(&mut Vec::new(), &json!([1, 2]), &[]).unwrap_err().to_string().contains("not a JSON object"));
-        let framed = |text: &[u8]| [&(text.len() as u32).to_le_bytes()[..], text].concat();
+        let with_length = |text: &[u8]| [&(text.len() as u32).to_le_bytes()[..], text].concat();
         let huge = u32::MAX.to_le_bytes();
         assert!(read_message(&mut &huge[..]).unwrap_err().to_string().contains("at most"));
-        assert!(read_message(&mut &framed(b"{nope")[..]).unwrap_err().to_string().contains("not JSON"));
-        assert!(read_message(&mut &framed(b"[1]")[..]).unwrap_err().to_string().contains("not a JSON object"));
-        let numpy = framed(br#"{"arrays": [{"name": "x", "dtype": "<f8", "shape": [0]}]}"#);
+        assert!(read_message(&mut &with_length(b"{nope")[..]).unwrap_err().to_string().contains("not JSON"));
+        assert!(read_message(&mut &with_length(b"[1]")[..]).unwrap_err().to_string().contains("not a JSON object"));
+        let numpy = with_length(br#"{"arrays": [{"name": "x", "dtype": "<f8", "shape": [0]}]}"#);
         assert_eq!(read_message(&mut &numpy[..]).unwrap().1[0].head.dtype, Dtype::Float64);
-        let int8 = framed(br#"{"arrays": [{"name": "x", "dtype": "int8", "shape": [1]}]}"#);
+        let int8 = with_length(br#"{"arrays": [{"name": "x", "dtype": "int8", "shape": [1]}]}"#);
         assert!(read_message(&mut &int8[..]).unwrap_err().to_string().contains("arrays"));
-        let big = framed(br#"{"arrays": [{"name": "x", "dtype": "float64", "shape": [4294967296, 4294967296]}]}"#);
+        let big = with_length(br#"{"arrays": [{"name": "x", "dtype": "float64", "shape": [4294967296, 4294967296]}]}"#);
         assert!(read_message(&mut &big[..]).unwrap_err().to_string().contains("too large"));
     }
 }
