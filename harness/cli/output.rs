@@ -7,7 +7,7 @@ use anyhow::{Context, Result};
 
 use flowbench::report::run_summary::{write_summary, RunSummary};
 use flowbench::results::store::write_whole;
-use flowbench::run::plan::RunPlan;
+use flowbench::run::jobs::RunPlan;
 use flowbench::run::runner::{Executor, RunOutcome};
 use flowbench::spec::words::count;
 

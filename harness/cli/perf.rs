@@ -8,7 +8,7 @@ use clap::{Args, Parser};
 use flowbench::config::load_config;
 use flowbench::perf::metrics::{ExportSpeed, EXPORT_JOBS};
 use flowbench::perf::perf;
-use flowbench::perf::plan::PerfPlan;
+use flowbench::perf::request::PerfPlan;
 use flowbench::spec::load_tasks;
 
 use crate::export::{export, ExportArgs};

@@ -17,7 +17,7 @@ use flowbench::report::run_summary::{read_run, RunDir};
 use flowbench::results::provenance::tasks_sha256;
 use flowbench::results::record::EpisodeRecord;
 use flowbench::results::store::read_episodes;
-use flowbench::run::plan::RunPlan;
+use flowbench::run::jobs::RunPlan;
 use flowbench::run::runner::run;
 use flowbench::spec::words::count;
 use flowbench::spec::{load_tasks, Tasks};

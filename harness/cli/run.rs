@@ -11,7 +11,7 @@ use flowbench::judge::failure::FailureLabel;
 use flowbench::report::model_errors::{distinct_reasons, reason_lines, Reason};
 use flowbench::results::provenance::utc_timestamp;
 use flowbench::results::store::read_episodes;
-use flowbench::run::plan::RunPlan;
+use flowbench::run::jobs::RunPlan;
 use flowbench::run::runner::run;
 use flowbench::spec::load_tasks;
 

@@ -10,7 +10,7 @@ use flowbench::episode::unsupported::unsupported_tasks;
 use flowbench::perf::host::{load_1m, machine};
 use flowbench::report::soak::write_soak;
 use flowbench::results::provenance::{cpu_name, unix_now, utc_timestamp};
-use flowbench::run::plan::RunPlan;
+use flowbench::run::jobs::RunPlan;
 use flowbench::run::runner::{run, Executor, RunOptions, RunOutcome};
 use flowbench::spec::load_tasks;
 use flowbench::spec::words::count;

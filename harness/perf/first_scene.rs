@@ -7,9 +7,9 @@ use std::path::{Path, PathBuf};
 
 use serde_json::json;
 
-use super::plan::PerfPlan;
+use super::request::PerfPlan;
 use crate::results::store::{read_episodes, StoreError};
-use crate::run::plan::{PlanError, RunPlan};
+use crate::run::jobs::{RunPlan, RunPlanError};
 use crate::run::progress::ProgressMode;
 use crate::run::runner::{run, Executor, RunError, RunOptions};
 use crate::sim::mujoco::CACHE_VAR;
@@ -21,7 +21,7 @@ const REPEATS: usize = 3;
 #[derive(Debug, thiserror::Error)]
 pub enum FirstSceneError {
     #[error(transparent)]
-    Plan(#[from] PlanError),
+    Plan(#[from] RunPlanError),
     #[error(transparent)]
     Run(#[from] RunError),
     #[error(transparent)]

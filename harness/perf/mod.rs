@@ -6,7 +6,7 @@
 //!
 //! | file                 | what it measures or writes                                            |
 //! |----------------------|-----------------------------------------------------------------------|
-//! | `plan.rs`            | what perf is asked: the oracle config, its tasks, the worker counts   |
+//! | `request.rs`         | what perf is asked: the oracle config, its tasks, the worker counts   |
 //! | `metrics.rs`         | a run's rows, the floor's, the export's, the first scene's; targets   |
 //! | `floor.rs`           | episodes in this process beside the bare engine's floor               |
 //! | `cloth_cost.rs`      | the fold's physics step beside its floor                              |
@@ -30,7 +30,7 @@ pub mod floor;
 pub mod host;
 pub mod markdown;
 pub mod metrics;
-pub mod plan;
+pub mod request;
 pub mod row;
 pub mod targets;
 
@@ -46,12 +46,12 @@ use self::floor::{floor_tasks, measure_floor, summarize_floor, FloorError, Floor
 use self::host::{load_1m, machine};
 use self::markdown::markdown;
 use self::metrics::{export_rows, first_scene_rows, floor_rows, run_rows, ExportSpeed, SPEEDUP_TARGET};
-use self::plan::PerfPlan;
+use self::request::PerfPlan;
 use self::row::{csv, Row};
 use self::targets::target_lines;
 use crate::results::provenance::{unix_now, utc_timestamp};
 use crate::results::store::read_episodes;
-use crate::run::plan::RunPlan;
+use crate::run::jobs::RunPlan;
 use crate::run::progress::ProgressMode;
 use crate::run::runner::{run, Executor, RunOptions, RunOutcome};
 

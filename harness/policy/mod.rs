@@ -2,7 +2,7 @@
 
 pub mod config;
 pub mod kabsch;
-pub mod plan;
+pub mod kabsch_motion;
 
 pub use kabsch::{weighted_kabsch, KabschError};
-pub use plan::{plan_from_flow, scale_screw, se3_exp, se3_log, Plan, PlanError, NUMERICAL_ZERO_M};
+pub use kabsch_motion::{plan_from_flow, scale_screw, se3_exp, se3_log, Plan, PlanError, NUMERICAL_ZERO_M};

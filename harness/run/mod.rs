@@ -3,8 +3,8 @@
 //! results, progress and sweeps. Each worker runs one episode at a time with the layer below
 //! (`episode`); the perf benchmark (`perf`) sits above.
 
+pub mod jobs;
 pub mod malloc;
-pub mod plan;
 pub mod progress;
 pub mod protocol;
 pub mod ray;

@@ -11,7 +11,7 @@ use std::sync::mpsc::channel;
 use std::sync::Mutex;
 use std::time::Instant;
 
-use super::plan::{blank_record, RunPlan};
+use super::jobs::{blank_record, RunPlan};
 use super::progress::{Progress, ProgressMode};
 use super::protocol::Job;
 use super::supervisor::{supervise, Event, JobSource, WorkerContext, WorkerError, WorkerStats};

@@ -10,7 +10,7 @@ use std::path::PathBuf;
 use std::sync::mpsc::channel;
 use std::sync::Mutex;
 
-use super::plan::blank_record;
+use super::jobs::blank_record;
 use super::progress::{Progress, ProgressMode};
 use super::protocol::{line, Hello, Job, Reply};
 use super::supervisor::{supervise, Event, JobSource, WorkerContext};

@@ -7,7 +7,7 @@
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
-use super::plan::{PlanError, RunPlan};
+use super::jobs::{RunPlan, RunPlanError};
 use super::runner::{run, RunError, RunOptions, RunOutcome};
 use crate::config::sweep::ResolvedPoint;
 use crate::config::without_task_definitions;
@@ -30,7 +30,7 @@ pub enum SweepError {
     #[error("point `{label}`: {source}")]
     Store { label: String, source: StoreError },
     #[error("point `{label}`: {source}")]
-    Plan { label: String, source: PlanError },
+    Plan { label: String, source: RunPlanError },
     #[error("point `{label}`: {source}")]
     Run { label: String, source: RunError },
 }

@@ -13,7 +13,7 @@ use crate::results::record::EpisodeRecord;
 use crate::spec::load::Tasks;
 
 #[derive(Debug, thiserror::Error)]
-pub enum PlanError {
+pub enum RunPlanError {
     #[error("unknown task `{0}`; `flowbench list` shows the task ids")]
     UnknownTask(String),
     #[error(
@@ -53,14 +53,14 @@ impl RunPlan {
     /// hashes cover them and the workers run exactly them. A resumed run must still find its
     /// recorded definitions in `tasks`; one recorded before definitions were keeps its config
     /// as it was.
-    pub fn new(mut cfg: Config, mut resolved: serde_json::Value, tasks: Tasks, out: PathBuf, resume: bool) -> Result<Self, PlanError> {
+    pub fn new(mut cfg: Config, mut resolved: serde_json::Value, tasks: Tasks, out: PathBuf, resume: bool) -> Result<Self, RunPlanError> {
         let all: Vec<String> = tasks.ids().into_iter().map(String::from).collect();
         let task_ids = match &cfg.run.tasks {
             None => all,
             Some(ids) => {
                 for id in ids {
                     if tasks.task(id).is_none() {
-                        return Err(PlanError::UnknownTask(id.to_string()));
+                        return Err(RunPlanError::UnknownTask(id.to_string()));
                     }
                 }
                 ids.iter().map(|id| id.to_string()).collect()
@@ -71,7 +71,7 @@ impl RunPlan {
             (Some(recorded), true) if *recorded != definitions => {
                 let as_json = |d| serde_json::to_value(d).expect("task definitions serialise");
                 let diff = config_diff(&as_json(recorded), &as_json(&definitions));
-                return Err(PlanError::TasksChanged { file: tasks.path.clone(), diff });
+                return Err(RunPlanError::TasksChanged { file: tasks.path.clone(), diff });
             }
             (Some(_), true) | (None, true) => {}
             (_, false) => {
