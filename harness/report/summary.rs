@@ -297,6 +297,22 @@ mod tests {
     }
 
     #[test]
+    fn every_label_counts_under_its_own_name_harness_error_too() {
+        let rs: Vec<EpisodeRecord> = FailureLabel::ALL.iter().enumerate().map(|(i, &l)| rec("mug-pickup", i as u32, Some(l))).collect();
+        let s = summarize(&rs, &[]);
+        for l in FailureLabel::ALL {
+            assert_eq!(s.failures.get(l.as_str()), Some(&1), "{}", l.as_str());
+            assert_eq!(s.tasks[0].failures.get(l.as_str()), Some(&1), "{}", l.as_str());
+        }
+        assert_eq!(s.failures.values().sum::<u32>(), s.overall.trials - s.overall.successes);
+        // The two counts kept apart take their own label only.
+        assert_eq!((s.model_errors, s.grasp_disturbed), (1, 1));
+        let harness = summarize(&[rec("mug-pickup", 0, Some(FailureLabel::HarnessError))], &[]);
+        assert_eq!(harness.failures, BTreeMap::from([("harness_error".to_string(), 1)]));
+        assert_eq!((harness.overall.trials, harness.overall.successes, harness.model_errors, harness.grasp_disturbed), (1, 0, 0, 0));
+    }
+
+    #[test]
     fn last_record_of_a_trial_wins() {
         let rs = vec![rec("mug-pickup", 0, Some(FailureLabel::SimCrash)), rec("mug-pickup", 1, None), rec("mug-pickup", 0, None)];
         let s = summarize(&rs, &[]);
