@@ -61,7 +61,10 @@ impl StepError {
                 Ending::fail(sim_label(&e), e.to_string())
             }
             StepError::Grasp(e) => Ending::fail(FailureLabel::IkFailure, format!("grasp phase: {e}")),
-            StepError::Observation(e) => Ending::fail(FailureLabel::SimCrash, format!("observation: {e}")),
+            StepError::Observation(ScanError::Sim(e)) => Ending::fail(sim_label(&e), format!("observation: {e}")),
+            // The scan's own checks fail only on the harness's options or on buffers its backends
+            // shaped wrong: the engine did nothing wrong.
+            StepError::Observation(e @ ScanError::Observe(_)) => Ending::fail(FailureLabel::HarnessError, format!("observation: {e}")),
             // None of these happens in a committed run: each is the harness's own bug, not the engine's.
             StepError::Control(e) => Ending::fail(FailureLabel::HarnessError, format!("control: {e}")),
             e @ (StepError::Judge(_) | StepError::Reference(_)) => Ending::fail(FailureLabel::HarnessError, e.to_string()),
@@ -126,6 +129,7 @@ mod tests {
     use super::*;
     use crate::control::kinematics::KinematicsError;
     use crate::flow::ModelFailure;
+    use crate::observe::ObserveError;
 
     // Regression: object_dropped used to be checked before joint_limit, against the closed
     // list's order (issue #12).
@@ -160,5 +164,22 @@ mod tests {
         assert_eq!(label_of(engine, ""), Some(FailureLabel::SimCrash));
         let unstable = StepError::Sim(SimError::Unstable { time_s: 1.0 });
         assert_eq!(label_of(unstable, ""), Some(FailureLabel::UnstableSim));
+    }
+
+    #[test]
+    fn a_scans_own_errors_are_the_harnesss_and_the_engines_stay_the_engines() {
+        let label_of = |e: ScanError| match StepError::from(e).ending() {
+            Ending::Failure { label, message } => {
+                assert!(message.starts_with("observation: "), "{message}");
+                Some(label)
+            }
+            Ending::Success => None,
+        };
+        let buffer = ObserveError::BufferSize { buffer: "depth", expected: 48, actual: 47 };
+        assert_eq!(label_of(buffer.into()), Some(FailureLabel::HarnessError));
+        let option = ObserveError::InvalidOption { field: "stride", reason: "must be at least 1".into() };
+        assert_eq!(label_of(option.into()), Some(FailureLabel::HarnessError));
+        assert_eq!(label_of(SimError::Python("render failed".into()).into()), Some(FailureLabel::SimCrash));
+        assert_eq!(label_of(SimError::Unstable { time_s: 2.0 }.into()), Some(FailureLabel::UnstableSim));
     }
 }
