@@ -73,7 +73,7 @@ fn layer_files(root: &Path, layer: &str) -> Vec<PathBuf> {
     }
 }
 
-/// The module a library file is: `sim/mujoco/floor.rs` is `sim::mujoco::floor`, a `mod.rs` its
+/// The module a library file is: `sim/mujoco/bare_engine.rs` is `sim::mujoco::floor`, a `mod.rs` its
 /// folder's module, `lib.rs` the crate root.
 fn module_of(root: &Path, file: &Path) -> Vec<String> {
     let rel = file.strip_prefix(root).unwrap_or(file).with_extension("");
@@ -427,7 +427,7 @@ mod tests {
     #[test]
     fn a_file_knows_its_module() {
         let root = Path::new("/h");
-        assert_eq!(module_of(root, Path::new("/h/sim/mujoco/floor.rs")), ["sim", "mujoco", "floor"]);
+        assert_eq!(module_of(root, Path::new("/h/sim/mujoco/bare_engine.rs")), ["sim", "mujoco", "bare_engine"]);
         assert_eq!(module_of(root, Path::new("/h/run/mod.rs")), ["run"]);
         assert!(module_of(root, Path::new("/h/lib.rs")).is_empty());
         assert_eq!(layer_of(&["run".into()], &["super".into(), "super".into(), "x".into()]), None);

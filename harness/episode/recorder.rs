@@ -7,7 +7,9 @@
 use nalgebra::{Isometry3, Point3, Unit, Vector3};
 
 use crate::scene::Fingers;
-use crate::sim::{ArmState, Engine, EngineTime, Floor, Frame, FullEngine, Inspect, LookAtCamera, Render, SimError, Stage, Step, TaskState};
+use crate::sim::{
+    ArmState, BareEngine, Engine, EngineTime, Frame, FullEngine, Inspect, LookAtCamera, Render, SimError, Stage, Step, TaskState,
+};
 use crate::video::draw::Overlay;
 
 /// What an episode tells its recorder, and when. Every method has a default that does nothing.
@@ -28,7 +30,7 @@ pub trait Recorder {
     }
     /// The episode has ended (the engine is in its last state); not called when no scene was built.
     /// `flowbench perf` measures the bare engine's floor here, from that state.
-    fn episode_ended(&mut self, engine: &mut dyn Floor) {
+    fn episode_ended(&mut self, engine: &mut dyn BareEngine) {
         let _ = engine;
     }
     /// Wall time the recorder spent rendering, seconds (the record's `render` stage).
@@ -274,8 +276,8 @@ mod tests {
         }
     }
 
-    impl Floor for Counting {
-        fn floor(&mut self, _: u64, _: u64) -> Result<EngineTime, SimError> {
+    impl BareEngine for Counting {
+        fn bare_run(&mut self, _: u64, _: u64) -> Result<EngineTime, SimError> {
             Err(not_counted())
         }
     }

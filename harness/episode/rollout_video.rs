@@ -10,7 +10,7 @@ use crate::config::Config;
 use crate::control::kinematics::Kinematics;
 use crate::flow::{build_model, FlowPredictor};
 use crate::results::record::EpisodeRecord;
-use crate::sim::{Floor, Stage};
+use crate::sim::{BareEngine, Stage};
 use crate::spec::load::Tasks;
 use crate::video::draw::Overlay;
 use crate::video::{Film, FilmError};
@@ -41,7 +41,7 @@ impl Recorder for Film {
     fn step_planned(&mut self, plan: Option<Overlay>) {
         self.show(plan);
     }
-    fn episode_ended(&mut self, engine: &mut dyn Floor) {
+    fn episode_ended(&mut self, engine: &mut dyn BareEngine) {
         self.capture(engine);
     }
     fn render_s(&self) -> f64 {

@@ -4,7 +4,7 @@
 //! iterations per step, in the episode and on the bare engine, and judges the episode's wall time
 //! against its target.
 
-use super::floor::FloorSample;
+use super::bare_engine::BareEngineSample;
 use super::row::Row;
 
 /// The task whose step perf measures apart.
@@ -13,8 +13,8 @@ pub const CLOTH_TASK: &str = "clothes-fold";
 pub const CLOTH_EPISODE_TARGET_S: f64 = 2.0;
 
 /// The floor's tasks, with the fold after them when the plan has it and they do not.
-pub fn with_cloth(floor_tasks: &[String], planned: &[String]) -> Vec<String> {
-    let mut ids = floor_tasks.to_vec();
+pub fn with_cloth(bare_engine_tasks: &[String], planned: &[String]) -> Vec<String> {
+    let mut ids = bare_engine_tasks.to_vec();
     if planned.iter().any(|t| t == CLOTH_TASK) && !ids.iter().any(|t| t == CLOTH_TASK) {
         ids.push(CLOTH_TASK.to_string());
     }
@@ -24,8 +24,8 @@ pub fn with_cloth(floor_tasks: &[String], planned: &[String]) -> Vec<String> {
 /// The fold's rows from its floor sample: ms and solver iterations per physics step in the
 /// episode (all of it, and the part inside the engine's calls) and on the bare engine, their
 /// ratio, the steps, and the episode's wall time against its target.
-pub fn cloth_rows(s: &FloorSample) -> Vec<Row> {
-    let (h, f) = (&s.harness, &s.floor);
+pub fn cloth_rows(s: &BareEngineSample) -> Vec<Row> {
+    let (h, f) = (&s.harness, &s.bare);
     let steps = h.physics_steps.max(1) as f64;
     let ms = |secs: f64| 1e3 * secs / steps;
     let per_step = |iterations: u64| iterations as f64 / steps;
@@ -67,14 +67,14 @@ mod tests {
     use super::*;
     use crate::sim::EngineTime;
 
-    fn fold(episode_s: f64) -> FloorSample {
+    fn fold(episode_s: f64) -> BareEngineSample {
         // 3000 steps: 3.0 s of physics, 2.7 s of it in the engine's calls, 40 iterations a step;
         // the bare engine 2.4 s and 30 iterations a step.
         let harness =
             EngineTime { physics_s: 3.0, physics_in_engine_s: 2.7, physics_steps: 3000, solver_iterations: 120_000, ..Default::default() };
         let floor =
             EngineTime { physics_s: 2.4, physics_in_engine_s: 2.4, physics_steps: 3000, solver_iterations: 90_000, ..Default::default() };
-        FloorSample { task: CLOTH_TASK.into(), trial: 0, episode_s, stage_ms: BTreeMap::new(), harness, floor }
+        BareEngineSample { task: CLOTH_TASK.into(), trial: 0, episode_s, stage_ms: BTreeMap::new(), harness, bare: floor }
     }
 
     #[test]

@@ -4,7 +4,7 @@
 //! matrix) and solves its inverses at every physics step; the bound is its episodes within about
 //! 20 % of the joint controller's.
 
-use super::floor::FloorError;
+use super::bare_engine::BareEngineError;
 use super::row::Row;
 use crate::config::Config;
 use crate::control::config::ControllerKind;
@@ -12,7 +12,7 @@ use crate::control::kinematics::Kinematics;
 use crate::episode::recorder::{NoRecorder, Recorder};
 use crate::episode::{run_episode_recorded, EpisodeSpec};
 use crate::flow::build_model;
-use crate::sim::{EngineTime, Floor};
+use crate::sim::{BareEngine, EngineTime};
 use crate::spec::Tasks;
 
 /// The OSC's episodes over the joint controller's, at most.
@@ -42,15 +42,15 @@ impl ControllerCost {
 struct BusyRecorder(Option<EngineTime>);
 
 impl Recorder for BusyRecorder {
-    fn episode_ended(&mut self, engine: &mut dyn Floor) {
+    fn episode_ended(&mut self, engine: &mut dyn BareEngine) {
         self.0 = Some(engine.busy());
     }
 }
 
 /// Trial 0 of each of `ids` under each controller, with the configured model (perf's oracle).
 /// The controllers take turns task by task, so a machine whose load drifts slows both alike.
-pub fn measure_controller_cost(cfg: &Config, tasks: &Tasks, ids: &[String]) -> Result<Vec<ControllerCost>, FloorError> {
-    let kin = Kinematics::from_mjcf(crate::sim::robot_mjcf().map_err(FloorError::Robot)?)?;
+pub fn measure_controller_cost(cfg: &Config, tasks: &Tasks, ids: &[String]) -> Result<Vec<ControllerCost>, BareEngineError> {
+    let kin = Kinematics::from_mjcf(crate::sim::robot_mjcf().map_err(BareEngineError::Robot)?)?;
     let mut model = build_model(&cfg.run.model, &cfg.model_settings())?;
     let cfgs: Vec<Config> = CONTROLLERS
         .iter()
@@ -73,11 +73,11 @@ pub fn measure_controller_cost(cfg: &Config, tasks: &Tasks, ids: &[String]) -> R
     }
     for id in ids {
         for (c, cost) in cfgs.iter().zip(out.iter_mut()) {
-            let spec = EpisodeSpec::of(c, tasks, id, 0).ok_or_else(|| FloorError::UnknownTask(id.clone()))?;
+            let spec = EpisodeSpec::of(c, tasks, id, 0).ok_or_else(|| BareEngineError::UnknownTask(id.clone()))?;
             let mut busy = BusyRecorder::default();
             let record = run_episode_recorded(&spec, &kin, model.as_mut(), &mut busy).record;
             let Some(t) = busy.0 else {
-                return Err(FloorError::NoScene { task: id.clone(), message: record.message.unwrap_or_default() });
+                return Err(BareEngineError::NoScene { task: id.clone(), message: record.message.unwrap_or_default() });
             };
             cost.episodes += 1;
             cost.successes += usize::from(record.success);

@@ -3,13 +3,13 @@
 
 use std::fmt::Write as _;
 
-use super::floor::{FloorSample, FloorSummary};
+use super::bare_engine::{BareEngineSample, BareEngineSummary};
 use super::row::Row;
 use super::targets::target_lines;
 
 /// perf.md: `header`, the rows as a table, a met / missed line for each target, and, with the
 /// floor, its episodes one by one.
-pub fn markdown(rows: &[Row], header: &str, floor: Option<(&[FloorSample], &FloorSummary)>) -> String {
+pub fn markdown(rows: &[Row], header: &str, floor: Option<(&[BareEngineSample], &BareEngineSummary)>) -> String {
     let mut md = format!("{header}\n\n| metric | jobs | value | unit | target | met |\n|---|---|---|---|---|---|\n");
     for r in rows {
         let target = r.target.map(|(c, b)| format!("{c} {b}")).unwrap_or_default();
@@ -27,21 +27,21 @@ pub fn markdown(rows: &[Row], header: &str, floor: Option<(&[FloorSample], &Floo
         md += &(lines.join("\n") + "\n");
     }
     if let Some((samples, _)) = floor {
-        md += &floor_table(samples);
+        md += &bare_engine_table(samples);
     }
     md
 }
 
 /// One line per floor task (its trials together), for perf.md.
-fn floor_table(samples: &[FloorSample]) -> String {
+fn bare_engine_table(samples: &[BareEngineSample]) -> String {
     let mut md = "\nThe engine floor, per task (its trials in a worker's order, in the perf process; physics µs per step in the episodes / inside their engine calls / on the bare engine, solver iterations per step in the episodes / on the bare engine, render ms per frame in the episodes / on the bare engine; the last column is trial 0's episode / floor alone):\n\n| task | trials | physics steps | renders | physics | solver iterations | render | episode s | floor s | episode / floor | trial 0 |\n|---|---|---|---|---|---|---|---|---|---|---|\n".to_string();
     let mut tasks: Vec<&str> = samples.iter().map(|s| s.task.as_str()).collect();
     tasks.dedup();
     for task in tasks {
-        let of: Vec<&FloorSample> = samples.iter().filter(|s| s.task == task).collect();
-        let sum = |f: &dyn Fn(&FloorSample) -> f64| of.iter().map(|s| f(s)).sum::<f64>();
+        let of: Vec<&BareEngineSample> = samples.iter().filter(|s| s.task == task).collect();
+        let sum = |f: &dyn Fn(&BareEngineSample) -> f64| of.iter().map(|s| f(s)).sum::<f64>();
         let (steps, frames) = (sum(&|s| s.harness.physics_steps as f64), sum(&|s| s.harness.renders as f64));
-        let floor_s = |s: &FloorSample| s.floor.physics_s + s.floor.render_s;
+        let floor_s = |s: &BareEngineSample| s.bare.physics_s + s.bare.render_s;
         let first = of.iter().find(|s| s.trial == 0).map(|s| format!("{:.2}", s.episode_s / floor_s(s).max(1e-12))).unwrap_or_default();
         let _ = writeln!(
             md,
@@ -49,11 +49,11 @@ fn floor_table(samples: &[FloorSample]) -> String {
             of.len(),
             1e6 * sum(&|s| s.harness.physics_s) / steps.max(1.0),
             1e6 * sum(&|s| s.harness.physics_in_engine_s) / steps.max(1.0),
-            1e6 * sum(&|s| s.floor.physics_s) / steps.max(1.0),
+            1e6 * sum(&|s| s.bare.physics_s) / steps.max(1.0),
             sum(&|s| s.harness.solver_iterations as f64) / steps.max(1.0),
-            sum(&|s| s.floor.solver_iterations as f64) / steps.max(1.0),
+            sum(&|s| s.bare.solver_iterations as f64) / steps.max(1.0),
             1e3 * sum(&|s| s.harness.render_s) / frames.max(1.0),
-            1e3 * sum(&|s| s.floor.render_s) / frames.max(1.0),
+            1e3 * sum(&|s| s.bare.render_s) / frames.max(1.0),
             sum(&|s| s.episode_s),
             sum(&floor_s),
             sum(&|s| s.episode_s) / sum(&floor_s).max(1e-12),

@@ -5,8 +5,8 @@
 
 use std::collections::BTreeMap;
 
+use super::bare_engine::BareEngineSummary;
 use super::first_scene::FirstScene;
-use super::floor::FloorSummary;
 use super::row::Row;
 use crate::episode::stages::{ENGINE_STAGES, STAGES};
 use crate::results::record::EpisodeRecord;
@@ -20,7 +20,7 @@ pub const FULL_RUN_JOBS: u32 = 2;
 pub const OVERHEAD_TARGET: f64 = 0.15;
 pub const SPEEDUP_TARGET: f64 = 1.8;
 pub const RSS_TARGET_MB: f64 = 600.0;
-pub const FLOOR_TARGET: f64 = 1.5;
+pub const EPISODE_OVER_FLOOR_TARGET: f64 = 1.5;
 pub const FIRST_SCENE_TARGET_S: f64 = 0.15;
 /// The dataset export's throughput, at `EXPORT_JOBS` workers.
 pub const EXPORT_TARGET_CLIPS_PER_S: f64 = 20.0;
@@ -99,17 +99,17 @@ pub fn run_rows(jobs: u32, outcome: &RunOutcome, records: &[EpisodeRecord]) -> V
 
 /// The floor's rows (docs/perf.md): per-step and per-frame costs in the episodes and on the bare
 /// engine, their ratios, and episode / floor against its target.
-pub fn floor_rows(f: &FloorSummary) -> Vec<Row> {
+pub fn bare_engine_rows(f: &BareEngineSummary) -> Vec<Row> {
     vec![
         Row::new("floor_episodes", None, f.episodes as f64, "episodes"),
         Row::new("physics_us_per_step.episode", None, f.physics_us_harness, "us"),
         Row::new("physics_us_per_step.in_engine", None, f.physics_us_in_engine, "us"),
-        Row::new("physics_us_per_step.floor", None, f.physics_us_floor, "us"),
+        Row::new("physics_us_per_step.floor", None, f.physics_us_bare, "us"),
         Row::new("physics_over_floor", None, f.physics_over_floor(), "ratio"),
         Row::new("render_ms_per_frame.episode", None, f.render_ms_harness, "ms"),
-        Row::new("render_ms_per_frame.floor", None, f.render_ms_floor, "ms"),
+        Row::new("render_ms_per_frame.floor", None, f.render_ms_bare, "ms"),
         Row::new("render_over_floor", None, f.render_over_floor(), "ratio"),
-        Row::new("episode_over_floor", None, f.episode_over_floor, "ratio").target("<=", FLOOR_TARGET),
+        Row::new("episode_over_floor", None, f.episode_over_floor, "ratio").target("<=", EPISODE_OVER_FLOOR_TARGET),
         Row::new("episode_over_floor.trial0", None, f.first_trial_over_floor, "ratio"),
     ]
 }
@@ -161,18 +161,18 @@ mod tests {
 
     #[test]
     fn the_floor_rows_carry_the_ratios_and_one_target() {
-        let f = FloorSummary {
+        let f = BareEngineSummary {
             episodes: 3,
             physics_us_harness: 114.0,
             physics_us_in_engine: 100.0,
-            physics_us_floor: 80.0,
+            physics_us_bare: 80.0,
             render_ms_harness: 40.0,
-            render_ms_floor: 32.0,
+            render_ms_bare: 32.0,
             episode_over_floor: 1.4,
             first_trial_over_floor: 1.9,
             gap_ms: Vec::new(),
         };
-        let rows = floor_rows(&f);
+        let rows = bare_engine_rows(&f);
         let get = |m: &str| rows.iter().find(|r| r.metric == m).unwrap();
         assert!((get("physics_over_floor").value - 1.425).abs() < 1e-12);
         assert_eq!(get("physics_us_per_step.in_engine").value, 100.0);

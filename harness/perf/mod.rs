@@ -8,7 +8,7 @@
 //! |----------------------|-----------------------------------------------------------------------|
 //! | `request.rs`         | what perf is asked: the oracle config, its tasks, the worker counts   |
 //! | `metrics.rs`         | a run's rows, the floor's, the export's, the first scene's; targets   |
-//! | `floor.rs`           | episodes in this process beside the bare engine's floor               |
+//! | `bare_engine.rs`           | episodes in this process beside the bare engine's floor               |
 //! | `cloth_cost.rs`      | the fold's physics step beside its floor                              |
 //! | `controller_cost.rs` | the OSC's episodes beside the joint controller's                      |
 //! | `first_scene.rs`     | a fresh worker's first scene, with an empty and a filled template cache |
@@ -22,11 +22,11 @@
 //! only what they read (the measurements' results and `row.rs`; `targets.rs` reads the floor's and
 //! the fold's), so the files form no circle.
 
+pub mod bare_engine;
 pub mod cloth_cost;
 pub mod controller_cost;
 pub mod criterion;
 pub mod first_scene;
-pub mod floor;
 pub mod host;
 pub mod markdown;
 pub mod metrics;
@@ -38,14 +38,16 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 
+use self::bare_engine::{
+    bare_engine_tasks, measure_bare_engine, summarize_bare_engine, BareEngineError, BareEngineSample, BareEngineSummary,
+};
 use self::cloth_cost::{cloth_rows, with_cloth, CLOTH_TASK};
 use self::controller_cost::{controller_cost_rows, measure_controller_cost, ControllerCost};
 use self::criterion::{criterion_csv, plugin_row};
 use self::first_scene::{measure_first_scene, FirstScene};
-use self::floor::{floor_tasks, measure_floor, summarize_floor, FloorError, FloorSample, FloorSummary};
 use self::host::{load_1m, machine};
 use self::markdown::markdown;
-use self::metrics::{export_rows, first_scene_rows, floor_rows, run_rows, ExportSpeed, SPEEDUP_TARGET};
+use self::metrics::{bare_engine_rows, export_rows, first_scene_rows, run_rows, ExportSpeed, SPEEDUP_TARGET};
 use self::request::PerfPlan;
 use self::row::{csv, Row};
 use self::targets::target_lines;
@@ -65,7 +67,7 @@ fn planned(plan: &PerfPlan) -> Vec<String> {
 
 /// The OSC's cost beside the joint controller's, on the floor's tasks.
 fn controller_cost(plan: &PerfPlan) -> Result<Vec<ControllerCost>> {
-    let ids = floor_tasks(&planned(plan));
+    let ids = bare_engine_tasks(&planned(plan));
     eprintln!("perf: the OSC against the joint controller on {}", ids.join(", "));
     measure_controller_cost(&plan.cfg, &plan.tasks, &ids).context("the controllers' cost")
 }
@@ -77,7 +79,7 @@ fn first_scene(plan: &PerfPlan, exe: &Path, dir: &Path) -> Result<Option<FirstSc
         eprintln!("perf: no first-scene measurement: SAPIEN builds every scene afresh");
         return Ok(None);
     }
-    let Some(task) = floor_tasks(&planned(plan)).first().and_then(|id| plan.tasks.task(id)).map(|t| t.id.clone()) else {
+    let Some(task) = bare_engine_tasks(&planned(plan)).first().and_then(|id| plan.tasks.task(id)).map(|t| t.id.clone()) else {
         return Ok(None);
     };
     eprintln!("perf: a fresh worker's first scene of {}, with an empty template cache and a filled one", task.as_str());
@@ -87,9 +89,9 @@ fn first_scene(plan: &PerfPlan, exe: &Path, dir: &Path) -> Result<Option<FirstSc
 /// The floor episodes of the plan's tasks, each of its trials in a worker's order, and the fold's
 /// trial 0 when the plan has it (its rows apart, `cloth_cost.rs`; the summary is the floor
 /// tasks'); `None`, with a note, on an engine without a floor.
-fn engine_floor(plan: &PerfPlan) -> Result<Option<(Vec<FloorSample>, FloorSummary)>> {
+fn bare_engine(plan: &PerfPlan) -> Result<Option<(Vec<BareEngineSample>, BareEngineSummary)>> {
     let planned = planned(plan);
-    let floor_ids = floor_tasks(&planned);
+    let floor_ids = bare_engine_tasks(&planned);
     // The fold's episode is 5 s: its trial 0 alone, unless it is one of the floor tasks.
     let cloth: Vec<String> = with_cloth(&floor_ids, &planned).split_off(floor_ids.len());
     let trials = plan.cfg.run.trials;
@@ -99,16 +101,16 @@ fn engine_floor(plan: &PerfPlan) -> Result<Option<(Vec<FloorSample>, FloorSummar
         crate::spec::words::count(u64::from(trials), "trial"),
         cloth.first().map(|c| format!(" and {c}'s trial 0")).unwrap_or_default()
     );
-    let measured = measure_floor(&plan.cfg, &plan.tasks, &floor_ids, trials).and_then(|mut samples| {
-        samples.extend(measure_floor(&plan.cfg, &plan.tasks, &cloth, 1)?);
+    let measured = measure_bare_engine(&plan.cfg, &plan.tasks, &floor_ids, trials).and_then(|mut samples| {
+        samples.extend(measure_bare_engine(&plan.cfg, &plan.tasks, &cloth, 1)?);
         Ok(samples)
     });
     match measured {
         Ok(samples) => {
-            let floor_samples: Vec<FloorSample> = samples.iter().filter(|s| floor_ids.contains(&s.task)).cloned().collect();
-            Ok(summarize_floor(&floor_samples).map(|s| (samples, s)))
+            let floor_samples: Vec<BareEngineSample> = samples.iter().filter(|s| floor_ids.contains(&s.task)).cloned().collect();
+            Ok(summarize_bare_engine(&floor_samples).map(|s| (samples, s)))
         }
-        Err(FloorError::Floor { source: source @ crate::sim::SimError::Unsupported { .. }, .. }) => {
+        Err(BareEngineError::BareRun { source: source @ crate::sim::SimError::Unsupported { .. }, .. }) => {
             eprintln!("perf: no engine floor: {source}");
             Ok(None)
         }
@@ -153,8 +155,8 @@ pub fn perf(
     eprintln!("perf: export at --jobs {}: {} clips in {:.1} s", speed.jobs, speed.clips, speed.wall_s);
     rows.extend(export_rows(&speed));
     rows.extend(first_scene(plan, exe, &out.join("first-scene"))?.as_ref().map(first_scene_rows).unwrap_or_default());
-    let floor = engine_floor(plan)?;
-    rows.extend(floor.as_ref().map(|(_, f)| floor_rows(f)).unwrap_or_default());
+    let floor = bare_engine(plan)?;
+    rows.extend(floor.as_ref().map(|(_, f)| bare_engine_rows(f)).unwrap_or_default());
     let cloth = floor.as_ref().and_then(|(samples, _)| samples.iter().find(|s| s.task == CLOTH_TASK));
     rows.extend(cloth.map(cloth_rows).unwrap_or_default());
     rows.extend(controller_cost_rows(&controller_cost(plan)?));

@@ -1,13 +1,13 @@
 //! `flowbench perf`'s verdicts: one met / missed line for each row that carries a target
 //! (docs/perf.md has the targets), with the reason for a miss taken from the same run's figures.
 
+use super::bare_engine::BareEngineSummary;
 use super::cloth_cost::cloth_gap;
-use super::floor::FloorSummary;
 use super::row::Row;
 
 /// One line per targeted row, in the rows' order: `- met `metric` (jobs 2): 41.0 s against <= 45`,
 /// or `- **missed** …; <why>`.
-pub fn target_lines(rows: &[Row], floor: Option<&FloorSummary>) -> Vec<String> {
+pub fn target_lines(rows: &[Row], floor: Option<&BareEngineSummary>) -> Vec<String> {
     rows.iter()
         .filter_map(|r| {
             let met = r.met()?;
@@ -21,12 +21,12 @@ pub fn target_lines(rows: &[Row], floor: Option<&FloorSummary>) -> Vec<String> {
 }
 
 /// Why `r` missed its target, from the run's other figures (`; …`, or empty).
-fn miss_reason(r: &Row, rows: &[Row], floor: Option<&FloorSummary>) -> String {
+fn miss_reason(r: &Row, rows: &[Row], floor: Option<&BareEngineSummary>) -> String {
     if r.metric.starts_with("peak_rss") {
         return "; memory is not a stage: it is the worker's embedded interpreter with mujoco, robosuite and Pinocchio, the compiled scene in use and the two it keeps (the Panda's 330k-vertex visual meshes in each) and their GPU copy, and, where a scene was compiled rather than loaded from its template (a cold cache), the compiler's copies of the meshes and MuJoCo's asset cache (docs/perf.md)".into();
     }
     if r.metric == "episode_over_floor" {
-        return floor.map(floor_gap).unwrap_or_default();
+        return floor.map(bare_engine_gap).unwrap_or_default();
     }
     if r.metric == "export_clips_per_s" {
         return export_gap(r, rows);
@@ -59,7 +59,7 @@ fn miss_reason(r: &Row, rows: &[Row], floor: Option<&FloorSummary>) -> String {
 }
 
 /// The two stages that take most of the gap between the episodes and their floor.
-fn floor_gap(f: &FloorSummary) -> String {
+fn bare_engine_gap(f: &BareEngineSummary) -> String {
     let total: f64 = f.gap_ms.iter().map(|(_, v)| v.max(0.0)).sum();
     let named = |stage: &str| match stage {
         "physics_glue" => "physics glue (the step loop's own work around the engine's calls: the state read, the control law)".to_string(),
@@ -154,13 +154,13 @@ mod tests {
             Row::new("plugin_call_ms.sealed", None, 0.9, "ms").target("<=", 2.0),
             Row::new("cores", None, 2.0, "cores"),
         ];
-        let floor = FloorSummary {
+        let floor = BareEngineSummary {
             episodes: 2,
             physics_us_harness: 120.0,
             physics_us_in_engine: 110.0,
-            physics_us_floor: 80.0,
+            physics_us_bare: 80.0,
             render_ms_harness: 40.0,
-            render_ms_floor: 30.0,
+            render_ms_bare: 30.0,
             episode_over_floor: 2.4,
             first_trial_over_floor: 2.4,
             gap_ms: vec![("scene".into(), 300.0), ("physics_glue".into(), 100.0), ("cloud".into(), 100.0)],

@@ -1,7 +1,7 @@
 //! The engine's interface, in parts, so each caller is bounded by what it uses. An episode steps,
 //! inspects and renders (`Engine`); setting up its scene takes the privileged setters (`Stage`);
 //! data generation alone poses without a physics step (`Posing`), and `flowbench perf` alone
-//! measures the bare engine (`Floor`). Each backend implements every part (`FullEngine`); the
+//! measures the bare engine (`BareEngine`). Each backend implements every part (`FullEngine`); the
 //! episode's recorder wraps only what an episode calls (`Engine` and `Stage`).
 
 use nalgebra::{Isometry3, Point3, Unit, Vector3};
@@ -106,14 +106,14 @@ pub trait Posing: Stage {
 }
 
 /// The bare engine, for `flowbench perf` alone (docs/perf.md).
-pub trait Floor: Engine {
+pub trait BareEngine: Engine {
     /// What the bare engine takes for `steps` physics steps and `renders` observation renders
     /// from the present state, driven by a plain loop with none of the harness around it. Works
     /// on a copy: changes nothing the episode sees.
-    fn floor(&mut self, steps: u64, renders: u64) -> Result<EngineTime, SimError>;
+    fn bare_run(&mut self, steps: u64, renders: u64) -> Result<EngineTime, SimError>;
 }
 
 /// A backend's engine, every part of it: what `sim::open` builds.
-pub trait FullEngine: Posing + Floor {}
+pub trait FullEngine: Posing + BareEngine {}
 
-impl<T: Posing + Floor> FullEngine for T {}
+impl<T: Posing + BareEngine> FullEngine for T {}

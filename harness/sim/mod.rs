@@ -19,7 +19,7 @@ use std::path::PathBuf;
 use nalgebra::{Isometry3, Point3, SMatrix};
 
 pub use backend::Backend;
-pub use engine::{Engine, Floor, FullEngine, Inspect, Posing, Render, Stage, Step};
+pub use engine::{BareEngine, Engine, FullEngine, Inspect, Posing, Render, Stage, Step};
 
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {

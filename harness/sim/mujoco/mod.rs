@@ -2,7 +2,7 @@
 //! `mujoco` Python bindings from Rust (pyo3), with the control law evaluated in Rust each step.
 //! This file builds the engine from the scene (its model from `model.rs`); each part of the
 //! engine's interface (`sim/engine.rs`) has its file: `step.rs`, `inspect.rs`, `render.rs`,
-//! `stage.rs`, `pose.rs` and `floor.rs`.
+//! `stage.rs`, `pose.rs` and `bare_engine.rs`.
 
 use std::collections::HashMap;
 use std::sync::OnceLock;
@@ -16,8 +16,8 @@ use super::python::{describe, init};
 use super::{mjcf, Engine, EngineTime, SimError};
 use crate::scene::SceneDesc;
 
+mod bare_engine;
 mod cull;
-mod floor;
 mod gl;
 mod inspect;
 mod model;

@@ -60,7 +60,7 @@ impl MujocoEngine {
 }
 
 impl RenderState {
-    /// The handles a bare render loop needs, in the order `envs/mujoco_floor.py` takes them.
+    /// The handles a bare render loop needs, in the order `envs/mujoco_bare_engine.py` takes them.
     pub(super) fn handles<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
         let all = [&self.con, &self.scn, &self.opt, &self.cam, &self.rect, &self.rgb, &self.depth];
         pyo3::types::PyTuple::new(py, all.map(|h| h.bind(py)))

@@ -13,7 +13,7 @@ use numpy::{PyArray1, PyArrayDyn, PyArrayMethods};
 use pyo3::prelude::*;
 
 use super::python::describe;
-use super::{ArmState, Backend, Engine, EngineTime, Floor, SimError};
+use super::{ArmState, Backend, BareEngine, Engine, EngineTime, SimError};
 use crate::scene::desc::SceneDesc;
 
 pub mod builder_input;
@@ -259,9 +259,9 @@ impl Engine for SapienEngine {
     }
 }
 
-/// SAPIEN has no bare-engine loop for `flowbench perf` (`envs/mujoco_floor.py` is MuJoCo's).
-impl Floor for SapienEngine {
-    fn floor(&mut self, _steps: u64, _renders: u64) -> Result<EngineTime, SimError> {
+/// SAPIEN has no bare-engine loop for `flowbench perf` (`envs/mujoco_bare_engine.py` is MuJoCo's).
+impl BareEngine for SapienEngine {
+    fn bare_run(&mut self, _steps: u64, _renders: u64) -> Result<EngineTime, SimError> {
         Err(SimError::Unsupported { backend: Backend::Sapien, what: "the bare-engine floor (flowbench perf)" })
     }
 }

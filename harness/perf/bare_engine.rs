@@ -1,8 +1,10 @@
-//! The engine's floor beside the benchmark (`flowbench perf`, docs/perf.md): a few tasks'
-//! episodes run in this process, then, in the same interpreter and on the same compiled scene,
-//! the bare engine runs the physics steps and renders those episodes ran (`Floor::floor`). The
-//! physics and render stages split into engine time and harness glue, and episode / floor is a
-//! ratio, which holds on a loaded machine where absolute times do not.
+//! The bare engine beside the benchmark (`flowbench perf`, docs/perf.md): a few tasks' episodes
+//! run in this process, then, in the same interpreter and on the same compiled scene, the bare
+//! engine runs the physics steps and renders those episodes ran (`BareEngine::bare_run`). Its
+//! time is the episodes' engine floor, the `*floor*` metrics of perf.csv (named so since the first
+//! perf.csv: its metric names never change). The physics and render stages split into engine time
+//! and harness glue, and episode / floor is a ratio, which holds on a loaded machine where
+//! absolute times do not.
 
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -13,14 +15,14 @@ use crate::episode::recorder::Recorder;
 use crate::episode::stages::STAGES;
 use crate::episode::{run_episode_recorded, EpisodeSpec};
 use crate::flow::{build_model, FlowError};
-use crate::sim::{EngineTime, Floor, SimError};
+use crate::sim::{BareEngine, EngineTime, SimError};
 use crate::spec::Tasks;
 
 /// The tasks measured when the run has them: a hinge, a slide and a free object held in the hand.
-pub const FLOOR_TASKS: [&str; 3] = ["safe-open", "drawer-close", "mug-putdown"];
+pub const BARE_ENGINE_TASKS: [&str; 3] = ["safe-open", "drawer-close", "mug-putdown"];
 
 #[derive(Debug, thiserror::Error)]
-pub enum FloorError {
+pub enum BareEngineError {
     #[error("the robot model for the floor episodes: {0}")]
     Robot(SimError),
     #[error(transparent)]
@@ -32,12 +34,12 @@ pub enum FloorError {
     #[error("the floor episode of {task} built no scene: {message}")]
     NoScene { task: String, message: String },
     #[error("the bare-engine floor of {task}: {source}")]
-    Floor { task: String, source: SimError },
+    BareRun { task: String, source: SimError },
 }
 
 /// One task's episode beside its floor.
 #[derive(Debug, Clone, PartialEq)]
-pub struct FloorSample {
+pub struct BareEngineSample {
     pub task: String,
     pub trial: u32,
     /// The episode's wall time, s, without the floor's own measurement.
@@ -47,30 +49,30 @@ pub struct FloorSample {
     /// What the engine spent inside the episode, and on how many steps and renders.
     pub harness: EngineTime,
     /// The bare engine on the same steps and renders.
-    pub floor: EngineTime,
+    pub bare: EngineTime,
 }
 
 /// Measures the floor at the episode's end, on the engine in its last state.
 #[derive(Default)]
-struct FloorRecorder {
+struct BareEngineRecorder {
     measured: Option<Result<(EngineTime, EngineTime), SimError>>,
     spent_s: f64,
 }
 
-impl Recorder for FloorRecorder {
-    fn episode_ended(&mut self, engine: &mut dyn Floor) {
+impl Recorder for BareEngineRecorder {
+    fn episode_ended(&mut self, engine: &mut dyn BareEngine) {
         let started = Instant::now();
         let harness = engine.busy();
-        self.measured = Some(engine.floor(harness.physics_steps, harness.renders).map(|f| (harness, f)));
+        self.measured = Some(engine.bare_run(harness.physics_steps, harness.renders).map(|f| (harness, f)));
         self.spent_s = started.elapsed().as_secs_f64();
     }
 }
 
-/// The tasks to measure: those of `FLOOR_TASKS` in `planned`, else the first three planned.
-pub fn floor_tasks(planned: &[String]) -> Vec<String> {
-    let known: Vec<String> = FLOOR_TASKS.iter().filter(|t| planned.iter().any(|p| p == *t)).map(|t| t.to_string()).collect();
+/// The tasks to measure: those of `BARE_ENGINE_TASKS` in `planned`, else the first three planned.
+pub fn bare_engine_tasks(planned: &[String]) -> Vec<String> {
+    let known: Vec<String> = BARE_ENGINE_TASKS.iter().filter(|t| planned.iter().any(|p| p == *t)).map(|t| t.to_string()).collect();
     if known.is_empty() {
-        planned.iter().take(FLOOR_TASKS.len()).cloned().collect()
+        planned.iter().take(BARE_ENGINE_TASKS.len()).cloned().collect()
     } else {
         known
     }
@@ -84,8 +86,8 @@ pub fn floor_tasks(planned: &[String]) -> Vec<String> {
 /// Measuring only trial 0 weighed that one load as if every episode paid it: in a 180-episode
 /// run, 76–84 % of the episodes edit a kept model. The trials in the run's order weigh both as a
 /// run does, and the trial-0 episodes are still summarised apart.
-pub fn measure_floor(cfg: &Config, tasks: &Tasks, ids: &[String], trials: u32) -> Result<Vec<FloorSample>, FloorError> {
-    let kin = Kinematics::from_mjcf(crate::sim::robot_mjcf().map_err(FloorError::Robot)?)?;
+pub fn measure_bare_engine(cfg: &Config, tasks: &Tasks, ids: &[String], trials: u32) -> Result<Vec<BareEngineSample>, BareEngineError> {
+    let kin = Kinematics::from_mjcf(crate::sim::robot_mjcf().map_err(BareEngineError::Robot)?)?;
     let mut model = build_model(&cfg.run.model, &cfg.model_settings())?;
     // The process's first episode makes its GL context and loads robosuite: one episode first,
     // unmeasured, so that the measured ones cost what a warm worker's do.
@@ -94,18 +96,18 @@ pub fn measure_floor(cfg: &Config, tasks: &Tasks, ids: &[String], trials: u32) -
     }
     let mut samples = Vec::new();
     for (id, trial) in ids.iter().flat_map(|id| (0..trials.max(1)).map(move |t| (id, t))) {
-        let spec = EpisodeSpec::of(cfg, tasks, id, trial).ok_or_else(|| FloorError::UnknownTask(id.clone()))?;
-        let mut rec = FloorRecorder::default();
+        let spec = EpisodeSpec::of(cfg, tasks, id, trial).ok_or_else(|| BareEngineError::UnknownTask(id.clone()))?;
+        let mut rec = BareEngineRecorder::default();
         let record = run_episode_recorded(&spec, &kin, model.as_mut(), &mut rec).record;
         let Some(measured) = rec.measured else {
-            return Err(FloorError::NoScene { task: id.clone(), message: record.message.unwrap_or_default() });
+            return Err(BareEngineError::NoScene { task: id.clone(), message: record.message.unwrap_or_default() });
         };
-        let (harness, floor) = measured.map_err(|source| FloorError::Floor { task: id.clone(), source })?;
+        let (harness, bare) = measured.map_err(|source| BareEngineError::BareRun { task: id.clone(), source })?;
         let mut stage_ms = record.stage_wall_ms;
         if let Some(other) = stage_ms.get_mut("other") {
             *other = (*other - 1e3 * rec.spent_s).max(0.0);
         }
-        samples.push(FloorSample { task: id.clone(), trial, episode_s: record.wall_time_s - rec.spent_s, stage_ms, harness, floor });
+        samples.push(BareEngineSample { task: id.clone(), trial, episode_s: record.wall_time_s - rec.spent_s, stage_ms, harness, bare });
     }
     Ok(samples)
 }
@@ -113,14 +115,14 @@ pub fn measure_floor(cfg: &Config, tasks: &Tasks, ids: &[String], trials: u32) -
 /// The samples together: per-step and per-frame costs, their ratios to the floor, and where the
 /// gap between the episodes and their floor goes.
 #[derive(Debug, Clone, PartialEq)]
-pub struct FloorSummary {
+pub struct BareEngineSummary {
     pub episodes: usize,
     pub physics_us_harness: f64,
     /// Of `physics_us_harness`, the time inside the engine's step calls.
     pub physics_us_in_engine: f64,
-    pub physics_us_floor: f64,
+    pub physics_us_bare: f64,
     pub render_ms_harness: f64,
-    pub render_ms_floor: f64,
+    pub render_ms_bare: f64,
     /// The episodes' wall time over their floor's (bare physics and bare renders).
     pub episode_over_floor: f64,
     /// The same over each task's trial 0 alone: its structure's first scene in the process.
@@ -132,46 +134,46 @@ pub struct FloorSummary {
     pub gap_ms: Vec<(String, f64)>,
 }
 
-impl FloorSummary {
+impl BareEngineSummary {
     pub fn physics_over_floor(&self) -> f64 {
-        self.physics_us_harness / self.physics_us_floor
+        self.physics_us_harness / self.physics_us_bare
     }
     pub fn render_over_floor(&self) -> f64 {
-        self.render_ms_harness / self.render_ms_floor
+        self.render_ms_harness / self.render_ms_bare
     }
 }
 
 /// `None` without samples. Sums over the samples, then ratios (each episode weighs its time).
-pub fn summarize_floor(samples: &[FloorSample]) -> Option<FloorSummary> {
+pub fn summarize_bare_engine(samples: &[BareEngineSample]) -> Option<BareEngineSummary> {
     if samples.is_empty() {
         return None;
     }
-    let sum = |f: &dyn Fn(&FloorSample) -> f64| samples.iter().map(f).sum::<f64>();
+    let sum = |f: &dyn Fn(&BareEngineSample) -> f64| samples.iter().map(f).sum::<f64>();
     let steps = sum(&|s| s.harness.physics_steps as f64).max(1.0);
     let frames = sum(&|s| s.harness.renders as f64).max(1.0);
-    let floor_s = |s: &FloorSample| s.floor.physics_s + s.floor.render_s;
-    let first: Vec<&FloorSample> = samples.iter().filter(|s| s.trial == 0).collect();
+    let floor_s = |s: &BareEngineSample| s.bare.physics_s + s.bare.render_s;
+    let first: Vec<&BareEngineSample> = samples.iter().filter(|s| s.trial == 0).collect();
     let first_over_floor = first.iter().map(|s| s.episode_s).sum::<f64>() / first.iter().map(|s| floor_s(s)).sum::<f64>().max(1e-12);
     let n = samples.len() as f64;
-    let stage = |s: &FloorSample, name: &str| s.stage_ms.get(name).copied().unwrap_or(0.0);
+    let stage = |s: &BareEngineSample, name: &str| s.stage_ms.get(name).copied().unwrap_or(0.0);
     let mut gap_ms: Vec<(String, f64)> = STAGES
         .iter()
         .filter(|name| **name != "physics")
         .map(|name| {
             let floor_ms = |t: &EngineTime| if *name == "render" { t.render_s * 1e3 } else { 0.0 };
-            (name.to_string(), sum(&|s| stage(s, name) - floor_ms(&s.floor)) / n)
+            (name.to_string(), sum(&|s| stage(s, name) - floor_ms(&s.bare)) / n)
         })
         .collect();
     gap_ms.push(("physics_glue".into(), sum(&|s| stage(s, "physics") - 1e3 * s.harness.physics_in_engine_s) / n));
-    gap_ms.push(("physics_engine".into(), sum(&|s| 1e3 * (s.harness.physics_in_engine_s - s.floor.physics_s)) / n));
+    gap_ms.push(("physics_engine".into(), sum(&|s| 1e3 * (s.harness.physics_in_engine_s - s.bare.physics_s)) / n));
     gap_ms.sort_by(|a, b| b.1.total_cmp(&a.1));
-    Some(FloorSummary {
+    Some(BareEngineSummary {
         episodes: samples.len(),
         physics_us_harness: 1e6 * sum(&|s| s.harness.physics_s) / steps,
         physics_us_in_engine: 1e6 * sum(&|s| s.harness.physics_in_engine_s) / steps,
-        physics_us_floor: 1e6 * sum(&|s| s.floor.physics_s) / steps,
+        physics_us_bare: 1e6 * sum(&|s| s.bare.physics_s) / steps,
         render_ms_harness: 1e3 * sum(&|s| s.harness.render_s) / frames,
-        render_ms_floor: 1e3 * sum(&|s| s.floor.render_s) / frames,
+        render_ms_bare: 1e3 * sum(&|s| s.bare.render_s) / frames,
         episode_over_floor: sum(&|s| s.episode_s) / sum(&floor_s).max(1e-12),
         first_trial_over_floor: if first.is_empty() { f64::NAN } else { first_over_floor },
         gap_ms,
@@ -183,12 +185,12 @@ mod tests {
     use super::*;
 
     /// `physics`: the episode's physics stage, the part of it inside the engine's calls, the floor's.
-    fn sample(task: &str, physics: (f64, f64, f64), render: (f64, f64), scene_ms: f64) -> FloorSample {
+    fn sample(task: &str, physics: (f64, f64, f64), render: (f64, f64), scene_ms: f64) -> BareEngineSample {
         let stage_ms: BTreeMap<String, f64> = [("scene", scene_ms), ("physics", physics.0 * 1e3), ("render", render.0 * 1e3)]
             .iter()
             .map(|(k, v)| (k.to_string(), *v))
             .collect();
-        FloorSample {
+        BareEngineSample {
             task: task.into(),
             trial: 0,
             episode_s: physics.0 + render.0 + scene_ms / 1e3,
@@ -202,7 +204,7 @@ mod tests {
                 renders: 4,
                 solver_iterations: 0,
             },
-            floor: EngineTime {
+            bare: EngineTime {
                 physics_s: physics.2,
                 physics_in_engine_s: physics.2,
                 physics_cpu_s: 0.0,
@@ -220,9 +222,9 @@ mod tests {
         // floor over 1000 steps each; renders 0.16 s against 0.12 s over 4 frames; and 0.2 s of
         // scene building that the floor does not have.
         let a = sample("a", (0.12, 0.11, 0.08), (0.16, 0.12), 200.0);
-        let s = summarize_floor(&[a.clone(), FloorSample { task: "b".into(), ..a }]).unwrap();
+        let s = summarize_bare_engine(&[a.clone(), BareEngineSample { task: "b".into(), ..a }]).unwrap();
         assert_eq!(s.episodes, 2);
-        assert!((s.physics_us_harness - 120.0).abs() < 1e-9 && (s.physics_us_floor - 80.0).abs() < 1e-9, "{s:?}");
+        assert!((s.physics_us_harness - 120.0).abs() < 1e-9 && (s.physics_us_bare - 80.0).abs() < 1e-9, "{s:?}");
         assert!((s.physics_us_in_engine - 110.0).abs() < 1e-9, "{s:?}");
         assert!((s.physics_over_floor() - 1.5).abs() < 1e-9);
         assert!((s.render_ms_harness - 40.0).abs() < 1e-9 && (s.render_over_floor() - 4.0 / 3.0).abs() < 1e-9, "{s:?}");
@@ -233,7 +235,7 @@ mod tests {
         let gap: Vec<(&str, f64)> = s.gap_ms.iter().map(|(k, v)| (k.as_str(), (v * 1e6).round() / 1e6)).collect();
         assert_eq!(gap[..4], [("scene", 200.0), ("render", 40.0), ("physics_engine", 30.0), ("physics_glue", 10.0)]);
         assert!(gap[4..].iter().all(|(_, v)| *v == 0.0), "{gap:?}");
-        assert_eq!(summarize_floor(&[]), None);
+        assert_eq!(summarize_bare_engine(&[]), None);
     }
 
     /// A task's later trials, which edit a kept model, count beside its trial 0, whose first
@@ -241,20 +243,20 @@ mod tests {
     #[test]
     fn later_trials_count_and_trial_zero_is_summarised_apart() {
         let first = sample("a", (0.12, 0.11, 0.08), (0.16, 0.12), 200.0);
-        let later = FloorSample { trial: 1, ..sample("a", (0.12, 0.11, 0.08), (0.16, 0.12), 0.0) };
-        let s = summarize_floor(&[first, later]).unwrap();
+        let later = BareEngineSample { trial: 1, ..sample("a", (0.12, 0.11, 0.08), (0.16, 0.12), 0.0) };
+        let s = summarize_bare_engine(&[first, later]).unwrap();
         // (0.48 + 0.28) / 0.4 over both, 0.48 / 0.2 over trial 0.
         assert!((s.episode_over_floor - 1.9).abs() < 1e-9, "{s:?}");
         assert!((s.first_trial_over_floor - 2.4).abs() < 1e-9, "{s:?}");
-        let only_later = summarize_floor(&[FloorSample { trial: 2, ..sample("b", (0.1, 0.1, 0.1), (0.1, 0.1), 0.0) }]).unwrap();
+        let only_later = summarize_bare_engine(&[BareEngineSample { trial: 2, ..sample("b", (0.1, 0.1, 0.1), (0.1, 0.1), 0.0) }]).unwrap();
         assert!(only_later.first_trial_over_floor.is_nan());
     }
 
     #[test]
     fn the_floor_tasks_are_the_planned_ones() {
         let planned = |ids: &[&str]| ids.iter().map(|s| s.to_string()).collect::<Vec<_>>();
-        assert_eq!(floor_tasks(&planned(&["mug-putdown", "laptop-open", "safe-open"])), ["safe-open", "mug-putdown"]);
-        assert_eq!(floor_tasks(&planned(&["a", "b", "c", "d"])), ["a", "b", "c"]);
-        assert!(floor_tasks(&[]).is_empty());
+        assert_eq!(bare_engine_tasks(&planned(&["mug-putdown", "laptop-open", "safe-open"])), ["safe-open", "mug-putdown"]);
+        assert_eq!(bare_engine_tasks(&planned(&["a", "b", "c", "d"])), ["a", "b", "c"]);
+        assert!(bare_engine_tasks(&[]).is_empty());
     }
 }

@@ -1,14 +1,14 @@
-"""envs/mujoco_floor.py and envs/doctor.py's engine-free checks: the floor's physics loop counts
+"""envs/mujoco_bare_engine.py and envs/doctor.py's engine-free checks: the floor's physics loop counts
 the solver's iterations as the harness does and leaves the episode's state as it was."""
 
 import unittest
 
 import mujoco
 
-from envs import doctor, mujoco_floor
+from envs import doctor, mujoco_bare_engine
 
 
-class Floor(unittest.TestCase):
+class BareEngine(unittest.TestCase):
     def setUp(self):
         self.m = mujoco.MjModel.from_xml_string(doctor.MJCF)
         self.d = mujoco.MjData(self.m)
@@ -16,12 +16,12 @@ class Floor(unittest.TestCase):
     def test_a_state_without_constraints_has_no_solver_iterations(self):
         mujoco.mj_forward(self.m, self.d)
         self.assertEqual(self.d.nefc, 0)
-        self.assertEqual(mujoco_floor.solver_iterations(self.d), 0)
+        self.assertEqual(mujoco_bare_engine.solver_iterations(self.d), 0)
 
     def test_the_floor_times_its_steps_from_copies_and_counts_the_box_s_contacts(self):
         # The box starts 0.1 m above the plane and lands within the steps.
         before = (self.d.time, self.d.qpos.copy())
-        seconds, iterations = mujoco_floor.physics(mujoco, self.m, self.d, 2 * mujoco_floor.CHUNK + 10)
+        seconds, iterations = mujoco_bare_engine.physics(mujoco, self.m, self.d, 2 * mujoco_bare_engine.CHUNK + 10)
         self.assertGreater(seconds, 0.0)
         self.assertGreater(iterations, 0)
         self.assertEqual((self.d.time, self.d.qpos.tolist()), (before[0], before[1].tolist()), "the state as it was")

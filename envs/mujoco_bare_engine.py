@@ -1,4 +1,4 @@
-"""The engine's floor for `flowbench perf`: what MuJoCo itself costs for the physics steps and the
+"""The bare engine for `flowbench perf` (its engine floor): what MuJoCo itself costs for the physics steps and the
 observation renders an episode ran, with none of the harness around it.
 
 Why Python here: the floor is the bare engine as any MuJoCo user drives it, a Python loop over
