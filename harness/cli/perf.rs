@@ -8,7 +8,7 @@ use clap::{Args, Parser};
 use flowbench::config::load_config;
 use flowbench::perf::metrics::{ExportSpeed, EXPORT_JOBS};
 use flowbench::perf::perf;
-use flowbench::perf::request::PerfPlan;
+use flowbench::perf::request::PerfRequest;
 use flowbench::spec::load_tasks;
 
 use crate::export::{export, ExportArgs};
@@ -41,7 +41,7 @@ pub fn perf_command(args: PerfArgs) -> Result<()> {
         Overrides::new().set("run.model", Some("oracle")).set("run.trials", Some(args.trials)).tasks(args.tasks.as_deref()).then(&[]);
     let (cfg, resolved) = load_config(&args.base_config.clone().unwrap_or_else(project_config), None, &sets)?;
     let tasks = load_tasks(&cfg.run.tasks_path())?;
-    let plan = PerfPlan { cfg, resolved, tasks, jobs: args.jobs, out: args.out };
+    let plan = PerfRequest { cfg, resolved, tasks, jobs: args.jobs, out: args.out };
     let measure_export = |dir: &Path| export_speed(dir, args.tasks.as_deref(), args.base_config.as_deref());
     let dir = perf(&plan, &current_exe()?, progress_mode(), |run, o| summarize(run, o).map(|_| ()), measure_export)?;
     eprintln!("perf: {}", dir.display());

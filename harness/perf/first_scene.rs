@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use serde_json::json;
 
-use super::request::PerfPlan;
+use super::request::PerfRequest;
 use crate::results::store::{read_episodes, StoreError};
 use crate::run::jobs::{RunPlan, RunPlanError};
 use crate::run::progress::ProgressMode;
@@ -42,7 +42,7 @@ pub struct FirstScene {
 
 /// Measures `task`'s first scene, its runs in `dir`. The runs' cache is a temporary folder of
 /// their own, removed after: the user's is never emptied, and no model file is left in `dir`.
-pub fn measure_first_scene(plan: &PerfPlan, exe: &Path, task: &TaskId, dir: &Path) -> Result<FirstScene, FirstSceneError> {
+pub fn measure_first_scene(plan: &PerfRequest, exe: &Path, task: &TaskId, dir: &Path) -> Result<FirstScene, FirstSceneError> {
     let cache = std::env::temp_dir().join(format!("flowbench-first-scene-{}", std::process::id()));
     let (mut cold, mut warm) = (Vec::new(), Vec::new());
     for i in 0..REPEATS {
@@ -65,7 +65,7 @@ fn clear(cache: &Path) -> Result<(), FirstSceneError> {
 
 /// One run of trial 0 of `task` on one worker with its template cache in `cache`: the seconds of
 /// its scene stage.
-fn scene_s(plan: &PerfPlan, exe: &Path, task: &TaskId, cache: &Path, out: &Path) -> Result<f64, FirstSceneError> {
+fn scene_s(plan: &PerfRequest, exe: &Path, task: &TaskId, cache: &Path, out: &Path) -> Result<f64, FirstSceneError> {
     let _ = std::fs::remove_dir_all(out);
     let mut cfg = plan.cfg.clone();
     cfg.run.tasks = Some(vec![task.clone()]);

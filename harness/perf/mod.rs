@@ -48,7 +48,7 @@ use self::first_scene::{measure_first_scene, FirstScene};
 use self::host::{load_1m, machine};
 use self::markdown::markdown;
 use self::metrics::{bare_engine_rows, export_rows, first_scene_rows, run_rows, ExportSpeed, SPEEDUP_TARGET};
-use self::request::PerfPlan;
+use self::request::PerfRequest;
 use self::row::{csv, Row};
 use self::targets::target_lines;
 use crate::results::provenance::{unix_now, utc_timestamp};
@@ -58,7 +58,7 @@ use crate::run::progress::ProgressMode;
 use crate::run::runner::{run, Executor, RunOptions, RunOutcome};
 
 /// The plan's tasks, in order.
-fn planned(plan: &PerfPlan) -> Vec<String> {
+fn planned(plan: &PerfRequest) -> Vec<String> {
     match &plan.cfg.run.tasks {
         Some(ids) => ids.iter().map(|t| t.as_str().to_string()).collect(),
         None => plan.tasks.ids().into_iter().map(String::from).collect(),
@@ -66,7 +66,7 @@ fn planned(plan: &PerfPlan) -> Vec<String> {
 }
 
 /// The OSC's cost beside the joint controller's, on the floor's tasks.
-fn controller_cost(plan: &PerfPlan) -> Result<Vec<ControllerCost>> {
+fn controller_cost(plan: &PerfRequest) -> Result<Vec<ControllerCost>> {
     let ids = bare_engine_tasks(&planned(plan));
     eprintln!("perf: the OSC against the joint controller on {}", ids.join(", "));
     measure_controller_cost(&plan.cfg, &plan.tasks, &ids).context("the controllers' cost")
@@ -74,7 +74,7 @@ fn controller_cost(plan: &PerfPlan) -> Result<Vec<ControllerCost>> {
 
 /// The first scene of the floor's first task, on MuJoCo (whose scenes have templates); `None`
 /// on SAPIEN.
-fn first_scene(plan: &PerfPlan, exe: &Path, dir: &Path) -> Result<Option<FirstScene>> {
+fn first_scene(plan: &PerfRequest, exe: &Path, dir: &Path) -> Result<Option<FirstScene>> {
     if plan.cfg.run.backend != crate::sim::Backend::Mujoco {
         eprintln!("perf: no first-scene measurement: SAPIEN builds every scene afresh");
         return Ok(None);
@@ -89,7 +89,7 @@ fn first_scene(plan: &PerfPlan, exe: &Path, dir: &Path) -> Result<Option<FirstSc
 /// The floor episodes of the plan's tasks, each of its trials in a worker's order, and the fold's
 /// trial 0 when the plan has it (its rows apart, `cloth_cost.rs`; the summary is the floor
 /// tasks'); `None`, with a note, on an engine without a floor.
-fn bare_engine(plan: &PerfPlan) -> Result<Option<(Vec<BareEngineSample>, BareEngineSummary)>> {
+fn bare_engine(plan: &PerfRequest) -> Result<Option<(Vec<BareEngineSample>, BareEngineSummary)>> {
     let planned = planned(plan);
     let floor_ids = bare_engine_tasks(&planned);
     // The fold's episode is 5 s: its trial 0 alone, unless it is one of the floor tasks.
@@ -122,7 +122,7 @@ fn bare_engine(plan: &PerfPlan) -> Result<Option<(Vec<BareEngineSample>, BareEng
 /// summary files once it has run (the CLI's `report::run_summary`, as after `flowbench run`).
 /// `export(dir)` makes a small dataset export in `dir` and says how fast it went.
 pub fn perf(
-    plan: &PerfPlan,
+    plan: &PerfRequest,
     exe: &Path,
     progress: ProgressMode,
     mut summarize: impl FnMut(&RunPlan, &RunOutcome) -> Result<()>,

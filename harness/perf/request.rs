@@ -6,7 +6,7 @@ use crate::config::Config;
 use crate::spec::Tasks;
 
 /// What `perf` measures: the oracle config (its trials and tasks), at each worker count.
-pub struct PerfPlan {
+pub struct PerfRequest {
     pub cfg: Config,
     pub resolved: serde_json::Value,
     pub tasks: Tasks,
