@@ -284,6 +284,46 @@ def give_back(model: mujoco.MjModel, handle: Handle) -> None:
     worker_models().give_back(model, handle)
 
 
+def prepare(scenes: list[tuple[str, bool]], templates: Templates) -> tuple[list[str | None], int]:
+    """The driver's pre-pass (harness/sim/mujoco/prepass.rs), in a process of its own that ends
+    before the workers start, so that the compiler's memory is never a worker's: each scene's
+    template made sure of as a worker's miss would (found and checked, else compiled and stored),
+    each template once. Returns each scene's template key (None: a scene whose model is not kept,
+    which has no template) and how many scenes it compiled."""
+    keys: list[str | None] = []
+    made: dict[str, bool] = {}  # template key -> whether the cache holds it now
+    compiled = 0
+    for objects_xml, editable in scenes:
+        objects = None
+        if editable:
+            objects = mujoco.MjModel.from_xml_string(objects_alone(objects_xml))
+            key = template_key(objects, structure_key(objects))
+        else:
+            key = whole_key(objects_xml)
+        if key not in made:
+            found = load_template(templates, key) if objects is None else editable_template(templates, key, objects)
+            made[key] = found is not None
+            del found  # each template checked is freed before the next is loaded
+            if not made[key]:
+                compiled += 1
+                made[key] = _compile_template(templates, key, objects_xml, objects)
+        keys.append(key if made[key] else None)
+    return keys, compiled
+
+
+def _compile_template(templates: Templates, key: str, objects_xml: str, objects: mujoco.MjModel | None) -> bool:
+    """A fresh compile stored as the template of ``key``, as a miss stores it; False for a scene
+    whose model the edit cannot make (a worker compiles it every time)."""
+    full = fresh(objects_xml)
+    if objects is not None:
+        try:
+            Edit(full, objects)
+        except NotEditable:
+            return False
+    store_template(templates, key, full)
+    return True
+
+
 def whole_key(objects_xml: str) -> str:
     """The key of a scene's own template: its whole fragment, every number of the trial in it (the
     robot and the code that composes it are the cache's stack)."""

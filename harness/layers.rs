@@ -21,7 +21,7 @@ pub const ALLOWED: &[(&str, &[&str])] = &[
     ("child", &[]),
     ("spec", &[]),
     ("scene", &["spec"]),
-    ("sim", &["spec", "scene"]),
+    ("sim", &["child", "spec", "scene"]),
     ("observe", &["spec", "sim"]),
     ("flow", &["child", "spec", "scene", "sim", "observe"]),
     ("policy", &["spec", "flow"]),

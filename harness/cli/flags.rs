@@ -89,6 +89,7 @@ impl RunnerArgs {
             progress: progress_mode(),
             executor,
             worker_env: Vec::new(),
+            template_prepass: true,
         })
     }
 }

@@ -102,6 +102,10 @@ enum Command {
     /// A worker slot, started by a Ray task (not by hand): a worker's supervisor, jobs on stdin.
     #[command(hide = true)]
     Slot(worker::SlotArgs),
+    /// The scene-template pre-pass, started by `run` and `export` (not by hand): compiles the
+    /// scenes on stdin whose templates the cache lacks.
+    #[command(hide = true)]
+    PrepareTemplates(worker::PrepareTemplatesArgs),
 }
 
 fn main() -> ExitCode {
@@ -141,6 +145,7 @@ fn dispatch(command: Command) -> Result<ExitCode> {
         Command::SimVsReal(args) => done(sim_vs_real::sim_vs_real_command(args)),
         Command::Worker(args) => done(worker::worker_command(args)),
         Command::Slot(args) => done(worker::slot_command(args)),
+        Command::PrepareTemplates(args) => done(worker::prepare_templates_command(args)),
     }
 }
 

@@ -9,6 +9,7 @@ use flowbench::report::run_summary::{write_summary, RunSummary};
 use flowbench::results::store::write_whole;
 use flowbench::run::plan::RunPlan;
 use flowbench::run::runner::{Executor, RunOutcome};
+use flowbench::sim::mujoco::SceneCounts;
 use flowbench::spec::words::count;
 
 /// How many episodes ran, where, and at what cost, in one line.
@@ -31,6 +32,19 @@ pub fn outcome_line(o: &RunOutcome, executor: &Executor) -> String {
     };
     let ran = count(o.ran as u64, "episode");
     format!("{ran} in {:.1} s on {on} ({} already recorded, {restarts}peak RSS per worker {rss:.0} MB)", o.wall_s, o.skipped)
+}
+
+/// How the run's MuJoCo scenes were made: the template pre-pass, and the workers' own counts
+/// (compiled, loaded from a template, edited from a kept model); None for a run that made none.
+pub fn templates_line(o: &RunOutcome) -> Option<String> {
+    let mut scenes = SceneCounts::default();
+    o.workers.iter().for_each(|w| scenes.add(w.scenes));
+    let workers = format!("the workers compiled {}, loaded {}, edited {}", scenes.compiled, scenes.loaded, scenes.edited);
+    match &o.prepass {
+        Some(p) => Some(format!("{}; {workers}", p.line())),
+        None if scenes != SceneCounts::default() => Some(format!("scene templates: no pre-pass; {workers}")),
+        None => None,
+    }
 }
 
 /// Writes the summary files of a run that has run (summary.json, table.md, table.csv); returns

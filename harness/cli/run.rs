@@ -18,7 +18,7 @@ use flowbench::spec::load_tasks;
 use crate::caller::Caller;
 use crate::flags::{ConfigArgs, RunnerArgs};
 use crate::interrupt::{on_interrupt, resume_hint};
-use crate::output::{outcome_line, summarize};
+use crate::output::{outcome_line, summarize, templates_line};
 use crate::overrides::Overrides;
 
 #[derive(Args)]
@@ -104,6 +104,9 @@ pub fn run_command(args: RunArgs) -> Result<()> {
     let (rs, table) = summarize(&plan, &outcome).with_context(|| format!("running into {}", out.display()))?;
     println!("{table}");
     eprintln!("{}", outcome_line(&outcome, &opts.executor));
+    if let Some(line) = templates_line(&outcome) {
+        eprintln!("{line}");
+    }
     eprintln!("results: {}", out.display());
     let overall = &rs.summary.overall;
     let reasons = model_error_reasons(&out);

@@ -68,6 +68,7 @@ pub fn soak_command(args: SoakArgs) -> Result<std::process::ExitCode> {
         progress: progress_mode(),
         executor: Executor::Local,
         worker_env: Vec::new(),
+        template_prepass: true,
     };
     let outcome = run(&plan, &opts).with_context(|| format!("the soak run, {}", plan.out.display()))?;
     summarize(&plan, &outcome)?;

@@ -1,4 +1,5 @@
-//! `flowbench worker` and `flowbench slot`: the processes the driver and a Ray task start (hidden).
+//! `flowbench worker`, `flowbench slot` and `flowbench prepare-templates`: the processes the
+//! driver and a Ray task start (hidden).
 
 use anyhow::{Context, Result};
 use clap::Args;
@@ -31,5 +32,17 @@ pub fn slot_command(args: SlotArgs) -> Result<()> {
     flowbench::child::die_with_parent(args.parent_pid);
     let mut out = std::io::stdout().lock();
     flowbench::run::slot::serve_slot(std::io::BufReader::new(std::io::stdin()), &mut out, current_exe()?)?;
+    Ok(())
+}
+
+/// No flags: the driver starts it tied to its own thread, the scenes on stdin.
+#[derive(Args)]
+pub struct PrepareTemplatesArgs {}
+
+/// The scene-template pre-pass's child (`sim::mujoco::prepass`): one answer on stdout, then exit.
+pub fn prepare_templates_command(_args: PrepareTemplatesArgs) -> Result<()> {
+    // Nothing Python prints may reach the answer.
+    let mut out = flowbench::run::worker::protect_stdout().context("setting up the pre-pass's answer")?;
+    flowbench::sim::mujoco::serve_prepass(std::io::stdin().lock(), &mut out)?;
     Ok(())
 }

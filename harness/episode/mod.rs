@@ -82,6 +82,11 @@ impl<'a> EpisodeSpec<'a> {
             seed: trial_seed(cfg.run.seed, task_id, trial),
         })
     }
+
+    /// The trial's scene, as the episode builds it.
+    pub fn trial_scene(&self) -> TrialScene {
+        build_trial(self.task, self.object, self.scene, &self.cfg.camera, self.seed)
+    }
 }
 
 /// Runs one episode to its end. Never panics on a bad model or bad physics: those become labels.
@@ -98,7 +103,7 @@ pub fn run_episode_recorded(
     recorder: &mut dyn Recorder,
 ) -> EpisodeResult {
     let mut tally = Tally::start(spec, model.info().name, kin);
-    let trial = build_trial(spec.task, spec.object, spec.scene, &spec.cfg.camera, spec.seed);
+    let trial = spec.trial_scene();
     let opened = tally.stages.time("scene", || sim::open(spec.cfg.run.backend, &trial.desc, &spec.cfg.sim));
     let mut engine = match opened {
         Ok(inner) => RecordedEngine { inner, recorder },

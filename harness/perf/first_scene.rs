@@ -82,6 +82,8 @@ fn scene_s(plan: &PerfPlan, exe: &Path, task: &TaskId, cache: &Path, out: &Path)
         progress: ProgressMode::Quiet,
         executor: Executor::Local,
         worker_env: vec![(CACHE_VAR.to_string(), cache.to_path_buf())],
+        // The cold figure is a worker's own compile, which the pre-pass would do instead.
+        template_prepass: false,
     };
     run(&run_plan, &opts)?;
     let records = read_episodes(&out.join("episodes.jsonl"))?;

@@ -127,7 +127,14 @@ pub fn perf(
         // perf owns its run folders: a previous measurement is replaced.
         let _ = std::fs::remove_dir_all(&dir);
         let run_plan = RunPlan::new(cfg.clone(), resolved.clone(), tasks.clone(), dir.clone(), false)?;
-        let opts = RunOptions { jobs: jobs as usize, exe: exe.to_path_buf(), progress, executor: Executor::Local, worker_env: Vec::new() };
+        let opts = RunOptions {
+            jobs: jobs as usize,
+            exe: exe.to_path_buf(),
+            progress,
+            executor: Executor::Local,
+            worker_env: Vec::new(),
+            template_prepass: true,
+        };
         let outcome = run(&run_plan, &opts).with_context(|| format!("the perf run at --jobs {jobs}, {}", dir.display()))?;
         summarize(&run_plan, &outcome).with_context(|| format!("the perf run at --jobs {jobs}, {}", dir.display()))?;
         let records = read_episodes(&dir.join("episodes.jsonl"))?;

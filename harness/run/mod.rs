@@ -5,6 +5,7 @@
 
 pub mod malloc;
 pub mod plan;
+mod prepass;
 pub mod progress;
 pub mod protocol;
 pub mod ray;

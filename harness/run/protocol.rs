@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::results::memory::Memory;
 use crate::results::record::{EpisodeRecord, StepFlow};
+use crate::sim::mujoco::SceneCounts;
 
 /// The first line to a worker.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -44,8 +45,15 @@ pub enum Reply {
     /// The worker cannot start (a model that does not load, a server that does not answer):
     /// the run stops with this message.
     Fatal { error: String },
-    /// A finished episode, with the worker's memory after it.
-    Done { record: Box<EpisodeRecord>, flows: Vec<StepFlow>, memory: Memory },
+    /// A finished episode, with the worker's memory after it and how its scenes were made
+    /// during it (none from an older worker, or on SAPIEN).
+    Done {
+        record: Box<EpisodeRecord>,
+        flows: Vec<StepFlow>,
+        memory: Memory,
+        #[serde(default)]
+        scenes: SceneCounts,
+    },
 }
 
 /// One protocol line (no newline inside: serde_json escapes them).

@@ -92,11 +92,12 @@ fn run_driver(
             Ok(Reply::Ready { model, packages }) => {
                 let _ = events.send(Event::Ready { model, packages });
             }
-            Ok(Reply::Done { record, flows, memory }) => {
+            Ok(Reply::Done { record, flows, memory, scenes }) => {
                 stats.episodes += 1;
                 stats.peak_rss_kb = stats.peak_rss_kb.max(memory.peak_rss_kb);
+                stats.scenes.add(scenes);
                 answered.insert((record.task.clone(), record.trial));
-                if events.send(Event::Finished { slot: 0, record, flows, memory }).is_err() {
+                if events.send(Event::Finished { slot: 0, record, flows, memory, scenes }).is_err() {
                     let _ = child.kill();
                     let _ = child.wait();
                     return Ok(());

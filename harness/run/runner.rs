@@ -24,6 +24,7 @@ use crate::results::memory::MemorySample;
 use crate::results::provenance::{cpu_name, host_name, tasks_sha256, unix_now, utc_timestamp, Checkout, Provenance};
 use crate::results::record::EpisodeRecord;
 use crate::results::store::{recorded_provenance, Store, StoreError};
+use crate::sim::mujoco::TemplatePrepass;
 
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
@@ -64,6 +65,9 @@ pub struct RunOptions {
     /// Environment variables the local executor's workers get besides the driver's (`flowbench
     /// perf` points their scene-template cache at a folder of its own).
     pub worker_env: Vec<(String, PathBuf)>,
+    /// Whether a MuJoCo run on this machine compiles its missing scene templates before the
+    /// workers start (`run::prepass`); off only to measure a worker's own first compile.
+    pub template_prepass: bool,
 }
 
 /// What a run did, besides its episodes: what its summary needs, and how it went.
@@ -81,6 +85,8 @@ pub struct RunOutcome {
     pub workers: Vec<WorkerStats>,
     /// Each episode run now, in the order they ended, with its worker's memory after it.
     pub memory: Vec<MemorySample>,
+    /// The scene-template pre-pass, if the run had one (`run::prepass`).
+    pub prepass: Option<TemplatePrepass>,
 }
 
 /// The number of cores, the default for `--jobs`.
@@ -117,7 +123,6 @@ fn episode_line(done: usize, total: usize, r: &EpisodeRecord, rate: f64) -> Stri
 pub fn run(plan: &RunPlan, opts: &RunOptions) -> Result<RunOutcome, RunError> {
     let cfg = &plan.cfg;
     let wall = Instant::now();
-    let cpu_before = children_cpu_s();
     let started = unix_now();
     // The code as it is when the run starts.
     let checkout = Checkout::of_project();
@@ -145,6 +150,9 @@ pub fn run(plan: &RunPlan, opts: &RunOptions) -> Result<RunOutcome, RunError> {
     if skipped > 0 {
         progress.println(&format!("resuming {}: {skipped} of {total} episodes already recorded", plan.out.display()));
     }
+    let prepass = super::prepass::template_prepass(plan, opts, &pending, &progress);
+    // The workers' CPU alone: the pre-pass's child has been waited for by now.
+    let cpu_before = children_cpu_s();
     let mut tally =
         Tally { store, recorded: finished, model: None, packages: BTreeMap::new(), fatal: None, store_error: None, memory: Vec::new() };
     let mut counter = Counter { done: skipped, skipped, total, successes: 0, progress: &progress };
@@ -170,7 +178,8 @@ pub fn run(plan: &RunPlan, opts: &RunOptions) -> Result<RunOutcome, RunError> {
     let provenance = provenance(plan, checkout, started, model, packages);
     let na_tasks = na_tasks.into_iter().map(|(t, _)| t).collect();
     let memory = tally.memory;
-    Ok(RunOutcome { provenance, na_tasks, ran, skipped, wall_s: wall.elapsed().as_secs_f64(), worker_cpu_s, workers, memory })
+    let wall_s = wall.elapsed().as_secs_f64();
+    Ok(RunOutcome { provenance, na_tasks, ran, skipped, wall_s, worker_cpu_s, workers, memory, prepass })
 }
 
 /// Starts the executor on the `pending` jobs and hands each of its events to `on_event` until
@@ -253,7 +262,7 @@ impl Tally {
                     self.packages = packages;
                 }
             }
-            Event::Finished { slot, record, flows, memory } => {
+            Event::Finished { slot, record, flows, memory, .. } => {
                 // Exactly once: a Ray task retried after its worker was lost may come back
                 // after its first run did.
                 if !self.recorded.insert((record.task.clone(), record.trial)) {

@@ -80,7 +80,7 @@ pub fn serve_slot(input: impl BufRead + Send, out: &mut impl Write, exe: PathBuf
         for event in rx {
             let reply = match event {
                 Event::Ready { model, packages } => Reply::Ready { model, packages },
-                Event::Finished { record, flows, memory, .. } => Reply::Done { record, flows, memory },
+                Event::Finished { record, flows, memory, scenes, .. } => Reply::Done { record, flows, memory, scenes },
                 Event::Fatal(error) => Reply::Fatal { error: error.to_string() },
             };
             out.write_all(line(&reply).as_bytes()).and_then(|_| out.flush()).map_err(SlotError::Reply)?;

@@ -18,6 +18,7 @@ use crate::child::{describe_exit, die_with_spawner, relay_stderr, StderrTail};
 use crate::judge::failure::FailureLabel;
 use crate::results::memory::Memory;
 use crate::results::record::{EpisodeRecord, StepFlow};
+use crate::sim::mujoco::SceneCounts;
 
 /// What every worker of a run shares.
 pub struct WorkerContext {
@@ -132,7 +133,7 @@ pub enum Event {
     Ready { model: String, packages: BTreeMap<String, String> },
     /// An episode has its record, from the worker or, when the worker failed, from the supervisor
     /// (with the worker's memory after it; zeros then).
-    Finished { slot: usize, record: Box<EpisodeRecord>, flows: Vec<StepFlow>, memory: Memory },
+    Finished { slot: usize, record: Box<EpisodeRecord>, flows: Vec<StepFlow>, memory: Memory, scenes: SceneCounts },
     /// A worker could not start: the run stops.
     Fatal(WorkerError),
 }
@@ -157,13 +158,14 @@ impl JobSource for Mutex<VecDeque<Job>> {
 }
 
 /// A slot's life: episodes run, restarts after a crash or a hang, replacements of a worker over
-/// `run.max_worker_rss_mb`, and the largest peak RSS of its processes.
+/// `run.max_worker_rss_mb`, the largest peak RSS of its processes and how their scenes were made.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct WorkerStats {
     pub episodes: usize,
     pub restarts: usize,
     pub memory_replacements: usize,
     pub peak_rss_kb: u64,
+    pub scenes: SceneCounts,
 }
 
 enum FromWorker {
@@ -185,6 +187,7 @@ enum Answer {
         record: Box<EpisodeRecord>,
         flows: Vec<StepFlow>,
         memory: Memory,
+        scenes: SceneCounts,
     },
     /// The process is gone (or talked nonsense): the message for the record.
     Died(String),
@@ -286,7 +289,9 @@ impl WorkerProcess {
         let deadline = Instant::now() + timeout;
         loop {
             match self.replies.recv_timeout(deadline.saturating_duration_since(Instant::now())) {
-                Ok(FromWorker::Reply(Reply::Done { record, flows, memory })) => return Answer::Done { record, flows, memory },
+                Ok(FromWorker::Reply(Reply::Done { record, flows, memory, scenes })) => {
+                    return Answer::Done { record, flows, memory, scenes }
+                }
                 // Not ours (something wrote to the protocol's descriptor): shown, and skipped.
                 Ok(FromWorker::Garbled(text)) => progress.println(&format!("[worker {slot}] (not protocol) {text}")),
                 Ok(FromWorker::Reply(_)) => {
@@ -365,10 +370,11 @@ pub fn supervise(
         }
         let (w, model) = worker.as_mut().expect("started above");
         let answer = w.ask(&job, ctx.job_timeout, &ctx.progress, slot);
-        let (record, flows, memory) = match answer {
-            Answer::Done { record, flows, memory } => {
+        let (record, flows, memory, scenes) = match answer {
+            Answer::Done { record, flows, memory, scenes } => {
                 stats.peak_rss_kb = stats.peak_rss_kb.max(memory.peak_rss_kb);
-                (record, flows, memory)
+                stats.scenes.add(scenes);
+                (record, flows, memory, scenes)
             }
             Answer::Died(why) => {
                 let mut r = blank_record(&job, model);
@@ -377,7 +383,7 @@ pub fn supervise(
                 ctx.progress.println(&format!("[worker {slot}] {} #{}: the worker died; restarting it", job.task, job.trial));
                 worker = None;
                 stats.restarts += 1;
-                (Box::new(r), Vec::new(), Memory::default())
+                (Box::new(r), Vec::new(), Memory::default(), SceneCounts::default())
             }
             Answer::Hung => {
                 let mut r = blank_record(&job, model);
@@ -391,12 +397,12 @@ pub fn supervise(
                 ctx.progress.println(&format!("[worker {slot}] {} #{}: no answer in time; restarting the worker", job.task, job.trial));
                 worker = None;
                 stats.restarts += 1;
-                (Box::new(r), Vec::new(), Memory::default())
+                (Box::new(r), Vec::new(), Memory::default(), SceneCounts::default())
             }
         };
         stats.episodes += 1;
         last_memory = memory;
-        if events.send(Event::Finished { slot, record, flows, memory }).is_err() {
+        if events.send(Event::Finished { slot, record, flows, memory, scenes }).is_err() {
             break;
         }
     }

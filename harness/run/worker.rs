@@ -16,6 +16,7 @@ use crate::episode::rollout_video::{film_episode, same_outcome, video_path, writ
 use crate::episode::{run_episode, EpisodeSpec};
 use crate::flow::{build_model, FlowError, FlowPredictor};
 use crate::results::memory::Memory;
+use crate::sim::mujoco::{scene_counts, SceneCounts};
 use crate::sim::SimError;
 use crate::spec::{SpecError, Tasks};
 
@@ -136,6 +137,8 @@ pub fn serve(input: impl BufRead, out: &mut impl Write) -> Result<(), ServeError
     };
     send(out, &Reply::Ready { model: held.model.info().name, packages: crate::sim::versions::stack_versions(held.cfg.run.backend) })
         .map_err(ServeError::Reply)?;
+    let mujoco = held.cfg.run.backend == crate::sim::Backend::Mujoco;
+    let mut counted = SceneCounts::default();
     for text in lines {
         let text = text.map_err(ServeError::ReadJob)?;
         let job: Job = serde_json::from_str(&text).map_err(|error| ServeError::GarbledJob { text: text.clone(), error })?;
@@ -143,7 +146,9 @@ pub fn serve(input: impl BufRead, out: &mut impl Write) -> Result<(), ServeError
         let spec = EpisodeSpec::of(cfg, tasks, &job.task, job.trial).ok_or_else(|| ServeError::UnknownTask(job.task.clone()))?;
         let ep = episode_with_video(&spec, kin, model.as_mut(), run_dir.as_deref());
         super::malloc::give_back_free_memory();
-        send(out, &Reply::Done { record: Box::new(ep.record), flows: ep.flows, memory: Memory::of_this_process() })
+        let now = if mujoco { scene_counts() } else { SceneCounts::default() };
+        let scenes = now.since(std::mem::replace(&mut counted, now));
+        send(out, &Reply::Done { record: Box::new(ep.record), flows: ep.flows, memory: Memory::of_this_process(), scenes })
             .map_err(ServeError::Reply)?;
     }
     Ok(())

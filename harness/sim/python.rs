@@ -19,7 +19,7 @@ pub fn venv_dir() -> PathBuf {
     std::env::var_os("FLOWBENCH_VENV").map(PathBuf::from).unwrap_or_else(|| project_root().join(".venv"))
 }
 
-fn site_packages(venv: &Path) -> Result<PathBuf, SimError> {
+pub(super) fn site_packages(venv: &Path) -> Result<PathBuf, SimError> {
     let lib = venv.join("lib");
     let entries = std::fs::read_dir(&lib).map_err(|_| SimError::NoVenv(venv.to_path_buf()))?;
     for e in entries.flatten() {

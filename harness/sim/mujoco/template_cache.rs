@@ -116,6 +116,12 @@ impl TemplateCache {
         Ok(Some(model))
     }
 
+    /// The name of `scene`'s entry (its files' stem), as the pre-pass's index records it.
+    pub fn entry_name(&self, scene: &str) -> String {
+        let (model, _) = self.entry(scene);
+        model.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
+    }
+
     /// Which part of the key an entry's check has otherwise than this one.
     fn key_difference(&self, check: &Check, scene: &str) -> Option<&'static str> {
         let (s, t) = (&check.stack, &self.stack);
@@ -179,6 +185,19 @@ impl TemplateCache {
     }
 }
 
+/// Whether the entry `name` in `dir` looks whole: its check is there and its model file has the
+/// length the check says. Cheaper than `find` (no digest, no stack), for the driver, which cannot
+/// know the stack: a worker still checks the entry in full when it loads it.
+pub fn entry_looks_whole(dir: &Path, name: &str) -> bool {
+    #[derive(Deserialize)]
+    struct Length {
+        bytes: u64,
+    }
+    let model = dir.join(format!("{name}.mjb"));
+    let check = fs::read_to_string(dir.join(format!("{name}.json"))).ok().and_then(|t| serde_json::from_str::<Length>(&t).ok());
+    check.is_some_and(|c| fs::metadata(&model).is_ok_and(|m| m.len() == c.bytes))
+}
+
 /// A file's length and xxh3, read in pieces (a whole model read at once would add its size to
 /// the worker's peak).
 fn digest_of(path: &Path) -> io::Result<(u64, String)> {
@@ -198,7 +217,7 @@ fn digest_of(path: &Path) -> io::Result<(u64, String)> {
 
 /// Writes `path` through a temporary file of this writer's own (two processes may write the same
 /// entry at once), renamed into place. Not synced: an entry a crash tore fails its check.
-fn write_whole(path: &Path, bytes: &[u8]) -> Result<(), TemplateError> {
+pub(super) fn write_whole(path: &Path, bytes: &[u8]) -> Result<(), TemplateError> {
     static WRITES: AtomicU64 = AtomicU64::new(0);
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let tmp = path.with_file_name(format!(".{name}.{}.{}.tmp", std::process::id(), WRITES.fetch_add(1, Ordering::Relaxed)));
@@ -314,6 +333,19 @@ mod tests {
         });
         assert!(cache.find("s1").unwrap().is_some());
         assert_eq!(fs::read_dir(&cache.dir).unwrap().count(), 2, "no writer's temporary file is left");
+        fs::remove_dir_all(&cache.dir).unwrap();
+    }
+
+    #[test]
+    fn an_entry_looks_whole_by_its_check_and_its_length() {
+        let cache = TemplateCache::new(scratch("looks-whole"), stack());
+        let name = cache.entry_name("s1");
+        assert!(!entry_looks_whole(&cache.dir, &name), "no entry");
+        cache.store("s1", b"model one").unwrap();
+        assert!(entry_looks_whole(&cache.dir, &name));
+        assert_eq!(cache.dir.join(format!("{name}.mjb")), cache.entry("s1").0);
+        fs::write(cache.entry("s1").0, b"model").unwrap();
+        assert!(!entry_looks_whole(&cache.dir, &name), "cut short");
         fs::remove_dir_all(&cache.dir).unwrap();
     }
 

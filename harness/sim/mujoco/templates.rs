@@ -67,9 +67,14 @@ impl PyTemplateCache {
     }
 }
 
+/// The name of the entry `cache` (this module's Python object) keeps `scene` under.
+pub(super) fn entry_name(cache: &Bound<'_, PyAny>, scene: &str) -> PyResult<String> {
+    Ok(cache.cast::<PyTemplateCache>()?.get().0.entry_name(scene))
+}
+
 /// The cache's folder from `FLOWBENCH_SCENE_CACHE` (`off`: no cache), else the user's cache
 /// folder (`XDG_CACHE_HOME`, else `~/.cache`): `flowbench/scene-templates` there.
-fn cache_dir_from(setting: Option<OsString>, xdg_cache: Option<OsString>, home: Option<OsString>) -> Option<PathBuf> {
+pub(super) fn cache_dir_from(setting: Option<OsString>, xdg_cache: Option<OsString>, home: Option<OsString>) -> Option<PathBuf> {
     match setting {
         Some(v) if v == "off" => None,
         Some(v) if !v.is_empty() => Some(PathBuf::from(v)),
