@@ -127,6 +127,29 @@ class Templates(unittest.TestCase):
             self.assertEqual([k for k, _ in folder.rejected], [key, key])
             self.assertIn("its objects are not the scene's", folder.rejected[0][1])
 
+    def test_the_pre_pass_compiles_each_missing_template_once_and_a_worker_then_compiles_none(self):
+        with tempfile.TemporaryDirectory() as tmp:
+            folder = Folder(tmp)
+            scenes = [(fragment(), True), (fragment(**OTHER_TRIAL), True), (fragment(distractor=True), True)]
+            scenes += [(fragment(attach=True), True), (fragment(), False)]
+            keys, compiled = mujoco_models.prepare(scenes, folder)
+            self.assertEqual(compiled, 4, "two trials of one structure share a template; the weld's scene is compiled")
+            self.assertEqual(keys[0], keys[1])
+            self.assertEqual(len({keys[0], keys[2], keys[4]}), 3)
+            self.assertIsNone(keys[3], "a scene the edit cannot make has no template")
+            self.assertEqual(keys[4], mujoco_models.whole_key(fragment()))
+            self.assertEqual(sorted(os.listdir(tmp)), sorted(k + ".mjb" for k in (keys[0], keys[2], keys[4])))
+            again, compiled = mujoco_models.prepare(scenes, folder)
+            # The weld's scene again (the driver's index records that it has none, and asks no more).
+            self.assertEqual((again, compiled), (keys, 1), "a second pass finds every template")
+            worker = mujoco_models.KeptModels()
+            for xml, editable in scenes[:3] + scenes[4:]:
+                model, handle = worker.take(xml, editable, folder)
+                self.assertEqual(mujoco_models.differences(model, mujoco_models.fresh(xml)), [])
+                worker.give_back(model, handle)
+            self.assertEqual((worker.compiled, worker.loaded, worker.edited), (0, 3, 1))
+            self.assertEqual(folder.rejected, [])
+
     def test_the_objects_of_a_full_model_are_matched_by_name_type_by_type(self):
         full = mujoco_models.fresh(fragment())
         self.assertTrue(mujoco_models.same_objects(full, objects(fragment(**OTHER_TRIAL))))

@@ -18,9 +18,11 @@ use flowbench::dataset::export::{create_dirs, pending, plan, run_workers, shape_
 use flowbench::dataset::manifest::{ExportRequest, Manifest};
 use flowbench::dataset::schema::SCHEMA_VERSION;
 use flowbench::dataset::score_check::dataset_tasks_sha256;
+use flowbench::dataset::templates::export_prepass;
 use flowbench::episode::unsupported::unsupported_tasks;
 use flowbench::results::provenance::Checkout;
 use flowbench::run::progress::ProgressMode;
+use flowbench::sim::mujoco::TemplatePrepass;
 use flowbench::spec::load::Tasks;
 
 use crate::flags::{current_exe, progress_mode, ConfigArgs};
@@ -182,6 +184,8 @@ pub struct ExportReport {
     pub jobs: usize,
     /// The workers' time per stage, summed over the clips made.
     pub times: ClipTimes,
+    /// The scene-template pre-pass before the workers started, if there was one.
+    pub prepass: Option<TemplatePrepass>,
 }
 
 pub fn export_command(args: ExportArgs) -> Result<()> {
@@ -201,6 +205,9 @@ pub fn export_command(args: ExportArgs) -> Result<()> {
         let stages: Vec<String> = r.times.ms_per_clip(r.made).iter().map(|(s, ms)| format!("{s} {ms:.0} ms")).collect();
         println!("per clip: {} (worker time)", stages.join(", "));
     }
+    if let Some(p) = &r.prepass {
+        eprintln!("{}", p.line());
+    }
     Ok(())
 }
 
@@ -216,6 +223,8 @@ pub fn export(args: &ExportArgs) -> Result<ExportReport> {
     let done = total - todo.iter().map(|&i| shards[i].clips()).sum::<usize>();
     let bar = progress_bar(total, done);
     let started = Instant::now();
+    let shown = bar.clone();
+    let prepass = export_prepass(&current_exe()?, &cfg, &tasks, &manifest, &shards, &todo, move |l| shown.println(l))?;
     let jobs = args.jobs.map_or_else(flowbench::run::runner::default_jobs, |j| j as usize);
     let times = Mutex::new(ClipTimes::default());
     let progressed = |clips: usize, t: &ClipTimes| {
@@ -237,7 +246,7 @@ pub fn export(args: &ExportArgs) -> Result<ExportReport> {
     let skipped: usize = splits.values().map(|s| s.skipped.len()).sum();
     Manifest { splits, complete, ..manifest }.write(&args.out)?;
     let times = times.into_inner().expect("no worker thread panics");
-    Ok(ExportReport { clips: total - skipped, skipped, per_split, made: total - done, secs, jobs, times })
+    Ok(ExportReport { clips: total - skipped, skipped, per_split, made: total - done, secs, jobs, times, prepass })
 }
 
 #[derive(Args)]

@@ -95,6 +95,27 @@ pub fn plan(req: &ExportRequest) -> Vec<PlannedShard> {
     out
 }
 
+/// What making one planned scene of the export needs.
+pub fn scene_request<'a>(
+    cfg: &'a Config,
+    tasks: &'a Tasks,
+    req: &ExportRequest,
+    sc: &PlannedScene,
+) -> Result<SceneRequest<'a>, DatasetError> {
+    let task = tasks.task(&sc.task).ok_or_else(|| DatasetError::UnknownTask(sc.task.clone()))?;
+    Ok(SceneRequest {
+        cfg,
+        task,
+        object: tasks.object(&task.object).expect("validated: the task's object exists"),
+        scene: tasks.scene(&task.scene).expect("validated: the task's scene exists"),
+        seed: sc.seed,
+        views: sc.views,
+        embodiment: req.embodiment,
+        candidates: req.candidates,
+        candidate_rule: req.candidate_rule,
+    })
+}
+
 /// Makes one shard: every scene's views (a clip that cannot be made is skipped, with its
 /// reason), the sidecar, then the shard. `on_clip` hears of each scene's clips as they are done.
 pub fn make_shard(
@@ -106,22 +127,10 @@ pub fn make_shard(
     kin: Option<&Kinematics>,
     on_clips: &mut dyn FnMut(usize, &ClipTimes),
 ) -> Result<ShardReport, DatasetError> {
-    let req = &manifest.request;
     let mut clips = Vec::new();
     let mut report = ShardReport::default();
     for sc in &shard.scenes {
-        let task = tasks.task(&sc.task).ok_or_else(|| DatasetError::UnknownTask(sc.task.clone()))?;
-        let scene_req = SceneRequest {
-            cfg,
-            task,
-            object: tasks.object(&task.object).expect("validated: the task's object exists"),
-            scene: tasks.scene(&task.scene).expect("validated: the task's scene exists"),
-            seed: sc.seed,
-            views: sc.views,
-            embodiment: req.embodiment,
-            candidates: req.candidates,
-            candidate_rule: req.candidate_rule,
-        };
+        let scene_req = scene_request(cfg, tasks, &manifest.request, sc)?;
         let mut times = ClipTimes::default();
         let skip =
             |view: u32, e: &ClipError| SkippedClip { task: sc.task.clone(), scene: sc.scene, view, seed: sc.seed, reason: e.to_string() };

@@ -13,6 +13,7 @@ pub mod score_report;
 pub mod shard;
 #[cfg(test)]
 mod shard_fuzz;
+pub mod templates;
 
 use std::path::PathBuf;
 

@@ -76,6 +76,7 @@ pub fn run_rows(jobs: u32, outcome: &RunOutcome, records: &[EpisodeRecord]) -> V
             .target("<=", RSS_TARGET_MB),
     ];
     rows.extend(full_run_row(jobs, records.len(), outcome.wall_s));
+    rows.extend(prepass_rows(jobs, outcome));
     let (ms, steps, wall_ms) = stage_totals(records);
     for s in STAGES {
         rows.push(Row::new(format!("stage_ms_per_step.{s}"), j, ms[s] / steps.max(1.0), "ms"));
@@ -94,6 +95,20 @@ pub fn run_rows(jobs: u32, outcome: &RunOutcome, records: &[EpisodeRecord]) -> V
     // slots at the end of the run).
     let slots = outcome.workers.len().max(1) as f64;
     rows.push(Row::new("worker_busy_share", j, 100.0 * wall_ms / 1e3 / (outcome.wall_s * slots), "%"));
+    rows
+}
+
+/// The scene-template pre-pass of a run (in its `wall_s`, not in the workers' peak), and the
+/// scenes its workers still compiled: no targets, an account of where a cold cache's cost went.
+fn prepass_rows(jobs: u32, outcome: &RunOutcome) -> Vec<Row> {
+    let j = Some(jobs);
+    let compiled: u64 = outcome.workers.iter().map(|w| w.scenes.compiled).sum();
+    let mut rows = vec![Row::new("worker_scenes_compiled", j, compiled as f64, "scenes")];
+    if let Some(p) = &outcome.prepass {
+        rows.push(Row::new("template_prepass_s", j, p.wall_s, "s"));
+        rows.push(Row::new("template_prepass_compiled", j, p.compiled as f64, "scenes"));
+        rows.push(Row::new("template_prepass_peak_mb", j, p.peak_rss_kb as f64 / 1024.0, "MB"));
+    }
     rows
 }
 

@@ -125,3 +125,70 @@ fn a_runs_episodes_are_the_same_with_a_cold_a_warm_and_no_template_cache() {
     assert_eq!(run("none", std::path::Path::new("off")), cold, "no cache changed an episode");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The number after `label` in `text` ("compiled 3" → 3).
+fn count_after(text: &str, label: &str) -> Option<u64> {
+    let rest = &text[text.find(label)? + label.len()..];
+    rest.trim_start().split(|c: char| !c.is_ascii_digit()).next()?.parse().ok()
+}
+
+/// The template files (`.mjb`) in `cache`.
+fn templates_in(cache: &std::path::Path) -> Vec<std::path::PathBuf> {
+    let files = std::fs::read_dir(cache).unwrap().map(|e| e.unwrap().path());
+    files.filter(|p| p.extension().is_some_and(|x| x == "mjb")).collect()
+}
+
+#[test]
+fn a_cold_cache_is_filled_before_the_workers_start_and_a_warm_one_starts_no_pre_pass() {
+    let dir = scratch("scene-cache-prepass");
+    let cache = dir.join("cache");
+    // Each run's stderr line on its scenes, and its episodes.
+    let run = |name: &str, setting: &std::path::Path| {
+        let out = dir.join(name);
+        let status = std::process::Command::new(env!("CARGO_BIN_EXE_flowbench"))
+            .args(["run", "--model", "oracle", "--backend", "mujoco", "--tasks", "mug-pickup,drawer-close", "--trials", "2", "--jobs", "2"])
+            .arg("--out")
+            .arg(&out)
+            .env(CACHE_VAR, setting)
+            .current_dir(root())
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&status.stderr).to_string();
+        assert!(status.status.success(), "{stderr}");
+        assert!(!stderr.contains("warning: scene template") && !stderr.contains("pre-pass failed"), "{stderr}");
+        let line = stderr.lines().find(|l| l.starts_with("scene templates:")).map(str::to_string);
+        (line, run_episodes(&out).iter().map(without_timings).collect::<Vec<_>>())
+    };
+    let (cold_line, cold) = run("cold", &cache);
+    let cold_line = cold_line.expect("a MuJoCo run reports its scene templates");
+    let compiled = count_after(&cold_line, "pre-pass compiled").unwrap_or_else(|| panic!("{cold_line}"));
+    assert!(compiled > 0, "{cold_line}");
+    assert_eq!(templates_in(&cache).len() as u64, compiled, "each template the pre-pass compiled is cached: {cold_line}");
+    assert_eq!(count_after(&cold_line, "the workers compiled"), Some(0), "{cold_line}");
+    assert_eq!(count_after(&cold_line, "loaded"), Some(4), "each trial's scene from its template: {cold_line}");
+
+    let (off_line, off) = run("off", std::path::Path::new("off"));
+    assert_eq!(off, cold, "the pre-pass changed an episode");
+    let off_line = off_line.expect("the workers' counts");
+    assert!(
+        off_line.starts_with("scene templates: no pre-pass;") && count_after(&off_line, "the workers compiled") > Some(0),
+        "{off_line}"
+    );
+
+    let (warm_line, warm) = run("warm", &cache);
+    assert_eq!(warm, cold, "the warm cache changed an episode");
+    let warm_line = warm_line.unwrap();
+    assert!(warm_line.contains("all cached; pre-pass skipped"), "no child on a warm cache: {warm_line}");
+    assert_eq!(count_after(&warm_line, "the workers compiled"), Some(0), "{warm_line}");
+
+    // A template gone (evicted, its check with it): the index's hint fails, and the pre-pass
+    // makes that one again.
+    let evicted = &templates_in(&cache)[0];
+    std::fs::remove_file(evicted.with_extension("json")).unwrap();
+    std::fs::remove_file(evicted).unwrap();
+    let (again, _) = run("again", &cache);
+    let again = again.unwrap();
+    assert_eq!(count_after(&again, "pre-pass compiled"), Some(1), "{again}");
+    assert_eq!(count_after(&again, "the workers compiled"), Some(0), "{again}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

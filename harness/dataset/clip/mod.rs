@@ -174,6 +174,15 @@ impl Rest {
     }
 }
 
+/// `req`'s scene as its clips build it: the trial's, with the hand's proxy for a hand embodiment.
+pub fn scene_trial(req: &SceneRequest<'_>) -> TrialScene {
+    let mut trial = build_trial(req.task, req.object, req.scene, &req.cfg.camera, req.seed);
+    if req.embodiment == Embodiment::Hand {
+        trial.desc.bodies.push(hand_proxy(&Isometry3::translation(0.0, 0.0, -2.0), trial.grasp.start_opening_m));
+    }
+    trial
+}
+
 /// Makes the views of `req`'s scene, built and compiled once (`kin` places the robot
 /// embodiment, which needs it). A view that cannot be made is its error; `Err` when the scene
 /// cannot be built.
@@ -182,10 +191,7 @@ pub fn make_scene_clips(
     kin: Option<&Kinematics>,
     times: &mut ClipTimes,
 ) -> Result<Vec<Result<Clip, ClipError>>, ClipError> {
-    let mut trial = build_trial(req.task, req.object, req.scene, &req.cfg.camera, req.seed);
-    if req.embodiment == Embodiment::Hand {
-        trial.desc.bodies.push(hand_proxy(&Isometry3::translation(0.0, 0.0, -2.0), trial.grasp.start_opening_m));
-    }
+    let trial = scene_trial(req);
     let opened = timed(&mut times.scene_s, || -> Result<_, SimError> {
         let engine = sim::open(req.cfg.run.backend, &trial.desc, &req.cfg.sim)?;
         let rest = Rest::read(engine.as_ref(), &trial)?;
