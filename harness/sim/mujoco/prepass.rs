@@ -71,7 +71,7 @@ impl TemplatePrepass {
             );
         }
         if self.missing == 0 {
-            return format!("scene templates: {templates}, all cached; pre-pass skipped ({:.2} s)", self.wall_s);
+            return format!("scene templates: {templates}, all cached; pre-pass skipped (checked in {:.0} ms)", 1e3 * self.wall_s);
         }
         format!(
             "scene templates: pre-pass compiled {} of {templates} in {:.1} s before the workers started (peak RSS {:.0} MB)",
@@ -224,7 +224,7 @@ mod tests {
         let ran = TemplatePrepass { scenes: 4, missing: 4, compiled: 3, wall_s: 5.25, peak_rss_kb: 400 * 1024, failure: None };
         assert_eq!(ran.line(), "scene templates: pre-pass compiled 3 of 4 scenes in 5.2 s before the workers started (peak RSS 400 MB)");
         let skipped = TemplatePrepass { scenes: 4, wall_s: 0.004, ..Default::default() };
-        assert_eq!(skipped.line(), "scene templates: 4 scenes, all cached; pre-pass skipped (0.00 s)");
+        assert_eq!(skipped.line(), "scene templates: 4 scenes, all cached; pre-pass skipped (checked in 4 ms)");
         let failed = TemplatePrepass { failure: Some("boom".into()), ..ran };
         assert!(failed.line().contains("the pre-pass failed after 5.2 s (boom)"), "{}", failed.line());
     }
