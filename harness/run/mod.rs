@@ -5,6 +5,7 @@
 
 pub mod jobs;
 pub mod malloc;
+mod prepass;
 pub mod progress;
 pub mod protocol;
 pub mod ray;
