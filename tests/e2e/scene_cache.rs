@@ -3,6 +3,7 @@
 //! left and from planted bad entries equals its fresh compile in every array; and a run's
 //! episodes are the same with a cold, a warm and no cache.
 
+use flowbench::results::record::EpisodeRecord;
 use flowbench::sim::mujoco::{template_cache_at, CACHE_VAR};
 use flowbench::sim::python;
 use pyo3::prelude::*;
@@ -103,27 +104,31 @@ fn templates_from_a_cold_a_warm_and_a_spoilt_cache_equal_fresh_compiles() {
 fn a_runs_episodes_are_the_same_with_a_cold_a_warm_and_no_template_cache() {
     let dir = scratch("scene-cache-runs");
     let cache = dir.join("cache");
-    let run = |name: &str, setting: &std::path::Path| {
-        let out = dir.join(name);
-        let status = std::process::Command::new(env!("CARGO_BIN_EXE_flowbench"))
-            .args(["run", "--model", "oracle", "--backend", "mujoco", "--tasks", "mug-pickup,drawer-close", "--trials", "2", "--jobs", "1"])
-            .arg("--out")
-            .arg(&out)
-            .env(CACHE_VAR, setting)
-            .current_dir(root())
-            .output()
-            .unwrap();
-        let stderr = String::from_utf8_lossy(&status.stderr).to_string();
-        assert!(status.status.success(), "{stderr}");
-        assert!(!stderr.contains("warning: scene template"), "{stderr}");
-        run_episodes(&out).iter().map(without_timings).collect::<Vec<_>>()
-    };
+    let run = |name: &str, setting: &std::path::Path| run_two_tasks(&dir.join(name), setting, 1).1;
     let cold = run("cold", &cache);
     let entries = std::fs::read_dir(&cache).unwrap().filter(|e| e.as_ref().unwrap().path().extension().is_some_and(|x| x == "mjb")).count();
     assert!(entries > 0, "the cold run wrote its scenes' templates");
     assert_eq!(run("warm", &cache), cold, "the warm cache changed an episode");
     assert_eq!(run("none", std::path::Path::new("off")), cold, "no cache changed an episode");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The oracle on two tasks' two trials into `out`, with the template cache `setting`: its stderr
+/// and its episodes without their timings. No template may have been refused.
+fn run_two_tasks(out: &std::path::Path, setting: &std::path::Path, jobs: u32) -> (String, Vec<EpisodeRecord>) {
+    let status = std::process::Command::new(env!("CARGO_BIN_EXE_flowbench"))
+        .args(["run", "--model", "oracle", "--backend", "mujoco", "--tasks", "mug-pickup,drawer-close", "--trials", "2", "--jobs"])
+        .arg(jobs.to_string())
+        .arg("--out")
+        .arg(out)
+        .env(CACHE_VAR, setting)
+        .current_dir(root())
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&status.stderr).to_string();
+    assert!(status.status.success(), "{stderr}");
+    assert!(!stderr.contains("warning: scene template"), "{stderr}");
+    (stderr, run_episodes(out).iter().map(without_timings).collect())
 }
 
 /// The number after `label` in `text` ("compiled 3" → 3).
@@ -142,22 +147,10 @@ fn templates_in(cache: &std::path::Path) -> Vec<std::path::PathBuf> {
 fn a_cold_cache_is_filled_before_the_workers_start_and_a_warm_one_starts_no_pre_pass() {
     let dir = scratch("scene-cache-prepass");
     let cache = dir.join("cache");
-    // Each run's stderr line on its scenes, and its episodes.
     let run = |name: &str, setting: &std::path::Path| {
-        let out = dir.join(name);
-        let status = std::process::Command::new(env!("CARGO_BIN_EXE_flowbench"))
-            .args(["run", "--model", "oracle", "--backend", "mujoco", "--tasks", "mug-pickup,drawer-close", "--trials", "2", "--jobs", "2"])
-            .arg("--out")
-            .arg(&out)
-            .env(CACHE_VAR, setting)
-            .current_dir(root())
-            .output()
-            .unwrap();
-        let stderr = String::from_utf8_lossy(&status.stderr).to_string();
-        assert!(status.status.success(), "{stderr}");
-        assert!(!stderr.contains("warning: scene template") && !stderr.contains("pre-pass failed"), "{stderr}");
-        let line = stderr.lines().find(|l| l.starts_with("scene templates:")).map(str::to_string);
-        (line, run_episodes(&out).iter().map(without_timings).collect::<Vec<_>>())
+        let (stderr, episodes) = run_two_tasks(&dir.join(name), setting, 2);
+        assert!(!stderr.contains("pre-pass failed"), "{stderr}");
+        (stderr.lines().find(|l| l.starts_with("scene templates:")).map(str::to_string), episodes)
     };
     let (cold_line, cold) = run("cold", &cache);
     let cold_line = cold_line.expect("a MuJoCo run reports its scene templates");
