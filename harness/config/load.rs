@@ -223,23 +223,7 @@ mod tests {
     use crate::config::{config_diff, config_hash, sha256_hex, without_task_definitions, TASK_DEFINITIONS_KEY};
     use crate::control::config::ControllerKind;
 
-    fn root() -> PathBuf {
-        PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-    }
-
-    fn base() -> PathBuf {
-        root().join("flowbench.yaml")
-    }
-
-    fn sets(s: &[&str]) -> Vec<String> {
-        s.iter().map(|x| x.to_string()).collect()
-    }
-
-    fn temp_file(tag: &str, text: &str) -> PathBuf {
-        let p = std::env::temp_dir().join(format!("flowbench-load-{}-{tag}.yaml", std::process::id()));
-        std::fs::write(&p, text).unwrap();
-        p
-    }
+    use crate::config::test_files::{base, root, sets, temp_file};
 
     #[test]
     fn config_defaults_load() {

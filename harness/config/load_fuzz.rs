@@ -3,7 +3,6 @@
 //! keys, any text at all), are refused in one line naming the file or the `--set`, or load to a
 //! config whose `config.json` reads back to the same tree (what `--resume` compares).
 
-use std::path::PathBuf;
 use std::sync::OnceLock;
 
 use proptest::prelude::*;
@@ -14,13 +13,8 @@ use super::TASK_DEFINITIONS_KEY;
 use crate::spec::fuzz::{apply, bad_yaml_value, config, edits, one_line_naming};
 use crate::spec::load::SpecError;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-pub(crate) fn base() -> PathBuf {
-    root().join("flowbench.yaml")
-}
+pub(crate) use super::test_files::base;
+use super::test_files::root;
 
 /// The dotted key of every leaf of the default config tree, list items by index.
 pub(crate) fn leaf_keys() -> &'static [String] {

@@ -17,6 +17,8 @@ pub mod selection;
 pub mod sweep;
 #[cfg(test)]
 mod sweep_fuzz;
+#[cfg(test)]
+mod test_files;
 mod tree;
 
 use serde::{Deserialize, Serialize};

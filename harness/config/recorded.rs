@@ -56,30 +56,13 @@ pub fn without_unused_knobs(tree: &mut Value) {
 
 #[cfg(test)]
 mod tests {
-    use std::path::PathBuf;
 
     use super::*;
     use crate::config::{config_diff, config_hash, load_config};
     use crate::sim::config::Solver;
     use crate::spec::load::SpecError;
 
-    fn root() -> PathBuf {
-        PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-    }
-
-    fn base() -> PathBuf {
-        root().join("flowbench.yaml")
-    }
-
-    fn sets(s: &[&str]) -> Vec<String> {
-        s.iter().map(|x| x.to_string()).collect()
-    }
-
-    fn temp_file(tag: &str, text: &str) -> PathBuf {
-        let p = std::env::temp_dir().join(format!("flowbench-recorded-{}-{tag}.yaml", std::process::id()));
-        std::fs::write(&p, text).unwrap();
-        p
-    }
+    use crate::config::test_files::{base, root, sets, temp_file};
 
     #[test]
     fn the_fault_knobs_are_recorded_only_away_from_their_defaults() {
