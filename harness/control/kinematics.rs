@@ -6,8 +6,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
 use nalgebra::{Isometry3, Matrix6, SMatrix, Translation3, UnitQuaternion, Vector6};
-use numpy::{PyArray1, PyArrayDyn, PyArrayMethods};
-use pyo3::intern;
+use numpy::{PyArray1, PyArray2, PyArrayDyn, PyArrayMethods};
 use pyo3::prelude::*;
 
 use crate::control::config::IkConfig;
@@ -60,7 +59,10 @@ impl Kinematics {
     /// parser reads files).
     pub fn from_mjcf(xml: &str) -> Result<Self, KinematicsError> {
         init().map_err(|e| KinematicsError::Python(e.to_string()))?;
-        let path = std::env::temp_dir().join(format!("flowbench_robot_{}.xml", std::process::id()));
+        // One file per call: tests build several solvers at once in one process.
+        static BUILT: AtomicU64 = AtomicU64::new(0);
+        let n = BUILT.fetch_add(1, Ordering::Relaxed);
+        let path = std::env::temp_dir().join(format!("flowbench_robot_{}_{n}.xml", std::process::id()));
         std::fs::write(&path, xml).map_err(|e| KinematicsError::Python(format!("writing {}: {e}", path.display())))?;
         let r = Python::attach(|py| -> PyResult<Result<Self, KinematicsError>> {
             let pin = py.import("pinocchio")?;
@@ -81,6 +83,7 @@ impl Kinematics {
             let pi = std::f64::consts::PI;
             let home = [0.0, pi / 16.0, 0.0, -pi / 2.0 - pi / 3.0, 0.0, pi - 0.2, pi / 4.0];
             let calls = PinCalls {
+                placements: placement_views(&data)?,
                 q: PyArray1::zeros(py, nq, false).unbind(),
                 joints_fk: pin.getattr("forwardKinematics")?.unbind(),
                 frame_placement: pin.getattr("updateFramePlacement")?.unbind(),
@@ -152,8 +155,8 @@ impl Kinematics {
     }
 
     /// FK and the 6×7 Jacobian of the TCP (linear rows first, in world-aligned axes):
-    /// `computeFrameJacobian` runs the forward kinematics itself, so only the TCP's placement is
-    /// read after it.
+    /// `computeFrameJacobian` runs the forward kinematics itself and stores the TCP's placement in
+    /// `oMf` (the product `updateFramePlacement` computes, bit for bit), read there through views.
     fn fk_jacobian(&self, py: Python<'_>, q: &[f64; 7]) -> PyResult<(Isometry3<f64>, SMatrix<f64, 6, 7>)> {
         let (m, d) = (self.model.bind(py), self.data.bind(py));
         let ref_frame = self.calls.local_world_aligned.bind(py);
@@ -164,23 +167,28 @@ impl Kinematics {
         let js = unsafe { j.as_slice()? };
         let nv = js.len() / 6;
         let jac = SMatrix::<f64, 6, 7>::from_fn(|r, c| js[r * nv + c]);
-        Ok((self.frame_placement(py, self.frame)?, jac))
+        Ok((self.stored_placement(py, self.frame), jac))
     }
 
-    /// The placement of `frame` from the joint placements of the last kinematics pass, as
-    /// `updateFramePlacement` computes it: the same product `framesForwardKinematics` and
-    /// `computeFrameJacobian` store in `oMf`, bit for bit, read as one 4×4 array. Reading it
-    /// through `data.oMf[i]` wraps the frame vector and converts translation and rotation
-    /// separately, which cost more than the kinematics (docs/perf.md).
+    /// The placement of `frame` from the joint placements of the last kinematics pass:
+    /// `updateFramePlacement` stores it in `oMf` (the product `framesForwardKinematics` and
+    /// `computeFrameJacobian` store), read through views. Converting the placement it returns
+    /// to an array each call cost a third of the call (docs/perf.md).
     fn frame_placement(&self, py: Python<'_>, frame: usize) -> PyResult<Isometry3<f64>> {
         let (m, d) = (self.model.bind(py), self.data.bind(py));
-        let f = self.calls.frame_placement.bind(py).call1((m, d, frame))?;
-        let h = f.getattr(intern!(py, "homogeneous"))?.cast_into::<PyArrayDyn<f64>>()?;
-        // SAFETY: a new array of this call's, read at once with the interpreter held.
-        let h = unsafe { h.as_array() };
-        let rot = nalgebra::Matrix3::from_fn(|i, j| h[[i, j]]);
+        self.calls.frame_placement.bind(py).call1((m, d, frame))?;
+        Ok(self.stored_placement(py, frame))
+    }
+
+    /// `oMf[frame]` as it is now, read through the views made with the data.
+    fn stored_placement(&self, py: Python<'_>, frame: usize) -> Isometry3<f64> {
+        let (rotation, translation) = &self.calls.placements[frame];
+        // SAFETY: views into the data's own placements, read at once with the interpreter held:
+        // no Pinocchio call runs meanwhile.
+        let (r, t) = unsafe { (rotation.bind(py).as_array(), translation.bind(py).as_array()) };
+        let rot = nalgebra::Matrix3::from_fn(|i, j| r[[i, j]]);
         let rot = UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(rot));
-        Ok(Isometry3::from_parts(Translation3::new(h[[0, 3]], h[[1, 3]], h[[2, 3]]), rot))
+        Isometry3::from_parts(Translation3::new(t[0], t[1], t[2]), rot)
     }
 
     /// Damped least squares from `seed`, clamped to the joint limits (less a small margin), with
@@ -283,12 +291,30 @@ impl Kinematics {
 
 /// The Pinocchio functions the solver calls, bound once (see `Kinematics::calls`).
 struct PinCalls {
+    /// Views of each frame's placement in the data (`oMf[i]`'s rotation and translation), which
+    /// Pinocchio's calls write in place.
+    placements: Vec<(Py<PyArray2<f64>>, Py<PyArray1<f64>>)>,
     /// The configuration array every call passes (`full_q`).
     q: Py<PyArray1<f64>>,
     joints_fk: Py<PyAny>,
     frame_placement: Py<PyAny>,
     frame_jacobian: Py<PyAny>,
     local_world_aligned: Py<PyAny>,
+}
+
+/// The views of `PinCalls::placements`. eigenpy hands out an SE3's rotation and translation as
+/// arrays over the C++ object's memory; a copy would never change, which a test rules out.
+fn placement_views(data: &Bound<'_, PyAny>) -> PyResult<Vec<(Py<PyArray2<f64>>, Py<PyArray1<f64>>)>> {
+    let placements = data.getattr("oMf")?;
+    (0..placements.len()?)
+        .map(|i| {
+            let x = placements.get_item(i)?;
+            Ok((
+                x.getattr("rotation")?.cast_into::<PyArray2<f64>>()?.unbind(),
+                x.getattr("translation")?.cast_into::<PyArray1<f64>>()?.unbind(),
+            ))
+        })
+        .collect()
 }
 
 /// Distance between two poses: (metres, degrees).
@@ -304,6 +330,40 @@ mod tests {
 
     fn panda() -> Kinematics {
         Kinematics::from_mjcf(crate::sim::robot_mjcf().unwrap()).unwrap()
+    }
+
+    /// `updateFramePlacement`'s own answer, converted as the solver read it before the views.
+    fn returned_placement(kin: &Kinematics, py: Python<'_>, frame: usize) -> Isometry3<f64> {
+        let (m, d) = (kin.model.bind(py), kin.data.bind(py));
+        let f = kin.calls.frame_placement.bind(py).call1((m, d, frame)).unwrap();
+        let h: Vec<Vec<f64>> = f.getattr("homogeneous").unwrap().call_method0("tolist").unwrap().extract().unwrap();
+        let rot = nalgebra::Matrix3::from_fn(|i, j| h[i][j]);
+        let rot = UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(rot));
+        Isometry3::from_parts(Translation3::new(h[0][3], h[1][3], h[2][3]), rot)
+    }
+
+    /// The placements read through the views are the ones Pinocchio returns, bit for bit, after
+    /// either call that writes them, and they follow every new configuration.
+    #[test]
+    fn placements_read_in_place_are_the_ones_pinocchio_returns() {
+        let kin = panda();
+        let mut rng = SeedRng::new(3);
+        let link = kin.frame_ids(&["robot0_link3"]).unwrap()[0];
+        Python::attach(|py| {
+            let mut seen = Vec::new();
+            for _ in 0..20 {
+                let q = kin.random_q(&mut rng);
+                let (x, _) = kin.fk_jacobian(py, &q).unwrap();
+                assert_eq!(x, returned_placement(&kin, py, kin.frame), "the TCP at {q:?}");
+                let (m, d) = (kin.model.bind(py), kin.data.bind(py));
+                kin.calls.joints_fk.bind(py).call1((m, d, kin.full_q(py, &q))).unwrap();
+                let l = kin.frame_placement(py, link).unwrap();
+                assert_eq!(l, returned_placement(&kin, py, link), "link 3 at {q:?}");
+                seen.push(x);
+            }
+            seen.dedup();
+            assert_eq!(seen.len(), 20, "the views did not follow the configurations");
+        });
     }
 
     /// Stopping at a repeated configuration returns, bit for bit, what running to the cap
