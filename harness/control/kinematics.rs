@@ -293,7 +293,7 @@ impl Kinematics {
 struct PinCalls {
     /// Views of each frame's placement in the data (`oMf[i]`'s rotation and translation), which
     /// Pinocchio's calls write in place.
-    placements: Vec<(Py<PyArray2<f64>>, Py<PyArray1<f64>>)>,
+    placements: Vec<PlacementView>,
     /// The configuration array every call passes (`full_q`).
     q: Py<PyArray1<f64>>,
     joints_fk: Py<PyAny>,
@@ -302,9 +302,12 @@ struct PinCalls {
     local_world_aligned: Py<PyAny>,
 }
 
+/// A frame's rotation and translation in the data, as arrays over Pinocchio's own memory.
+type PlacementView = (Py<PyArray2<f64>>, Py<PyArray1<f64>>);
+
 /// The views of `PinCalls::placements`. eigenpy hands out an SE3's rotation and translation as
 /// arrays over the C++ object's memory; a copy would never change, which a test rules out.
-fn placement_views(data: &Bound<'_, PyAny>) -> PyResult<Vec<(Py<PyArray2<f64>>, Py<PyArray1<f64>>)>> {
+fn placement_views(data: &Bound<'_, PyAny>) -> PyResult<Vec<PlacementView>> {
     let placements = data.getattr("oMf")?;
     (0..placements.len()?)
         .map(|i| {
