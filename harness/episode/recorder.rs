@@ -21,6 +21,11 @@ pub trait Recorder {
         let _ = engine;
         left
     }
+    /// A chunk of `steps` physics steps (the count `before_physics` chose) is about to run from
+    /// the engine's present state. `flowbench perf` marks it for the bare engine's replay here.
+    fn physics_chunk(&mut self, engine: &mut dyn BareEngine, steps: usize) {
+        let _ = (engine, steps);
+    }
     /// The closed loop starts: the grasp phase is over and the controller holds the arm.
     fn loop_started(&mut self) {}
     /// What the policy step in progress does: its flow and plan in the world frame, or `None` for
@@ -62,6 +67,7 @@ impl RecordedEngine<'_> {
         let mut left = steps;
         while left > 0 {
             let n = self.recorder.before_physics(self.inner.as_mut(), left).clamp(1, left);
+            self.recorder.physics_chunk(self.inner.as_mut(), n);
             advance(self.inner.as_mut(), n)?;
             left -= n;
         }
@@ -277,17 +283,32 @@ mod tests {
     }
 
     impl BareEngine for Counting {
+        fn bare_mark(&mut self, steps: u64) -> Result<(), SimError> {
+            self.runs.borrow_mut().push(steps as usize + MARKED);
+            Ok(())
+        }
+        fn bare_replay(&mut self) -> Result<EngineTime, SimError> {
+            Err(not_counted())
+        }
         fn bare_run(&mut self, _: u64, _: u64) -> Result<EngineTime, SimError> {
             Err(not_counted())
         }
     }
 
-    /// Asks for chunks of at most `every` steps.
-    struct Every(usize);
+    /// Added to a marked chunk's steps in `Counting`'s list, to tell marks from runs.
+    const MARKED: usize = 1000;
+
+    /// Asks for chunks of at most `every` steps, marking each when `marks`.
+    struct Every(usize, bool);
 
     impl Recorder for Every {
         fn before_physics(&mut self, _: &mut dyn Stage, left: usize) -> usize {
             left.min(self.0)
+        }
+        fn physics_chunk(&mut self, engine: &mut dyn BareEngine, steps: usize) {
+            if self.1 {
+                engine.bare_mark(steps as u64).unwrap();
+            }
         }
     }
 
@@ -306,9 +327,17 @@ mod tests {
         // Without a recorder's cuts, every call reaches the engine as it was made, none included.
         assert_eq!(runs(&mut NoRecorder, &[5, 0, 3]), [5, 0, 3]);
         // Cut at every 2 steps: the same 8 steps, in chunks; a call of none still goes through.
-        assert_eq!(runs(&mut Every(2), &[5, 0, 3]), [2, 2, 1, 0, 2, 1]);
+        assert_eq!(runs(&mut Every(2, false), &[5, 0, 3]), [2, 2, 1, 0, 2, 1]);
         // A recorder that asks for no steps (or more than are left) is held to 1..=left.
-        assert_eq!(runs(&mut Every(0), &[2]), [1, 1]);
-        assert_eq!(runs(&mut Every(9), &[2]), [2]);
+        assert_eq!(runs(&mut Every(0, false), &[2]), [1, 1]);
+        assert_eq!(runs(&mut Every(9, false), &[2]), [2]);
+    }
+
+    /// The chunk hook sees each chunk just before it runs, with the count that runs; a call of
+    /// no steps is no chunk.
+    #[test]
+    fn each_chunk_is_announced_before_it_runs() {
+        let m = MARKED;
+        assert_eq!(runs(&mut Every(2, true), &[5, 0, 3]), [m + 2, 2, m + 2, 2, m + 1, 1, 0, m + 2, 2, m + 1, 1]);
     }
 }

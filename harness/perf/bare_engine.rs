@@ -1,10 +1,15 @@
 //! The bare engine beside the benchmark (`flowbench perf`, docs/perf.md): a few tasks' episodes
 //! run in this process, then, in the same interpreter and on the same compiled scene, the bare
-//! engine runs the physics steps and renders those episodes ran (`BareEngine::bare_run`). Its
-//! time is the episodes' engine floor, the `*floor*` metrics of perf.csv (named so since the first
-//! perf.csv: its metric names never change). The physics and render stages split into engine time
-//! and harness glue, and episode / floor is a ratio, which holds on a loaded machine where
-//! absolute times do not.
+//! engine runs the physics steps and renders those episodes ran. Its time is the episodes' engine
+//! floor, the `*floor*` metrics of perf.csv (named so since the first perf.csv: its metric names
+//! never change). The physics and render stages split into engine time and harness glue, and
+//! episode / floor is a ratio, which holds on a loaded machine where absolute times do not.
+//!
+//! The floor's physics replays the episode's own chunks of at most `FLOOR_CHUNK` steps, each from
+//! the state it started in (`BareEngine::bare_replay`), so that it meets the contacts the episode
+//! met. Its first definition stepped the episode's last state instead (`BareEngine::bare_run`),
+//! which after a release is a scene at rest, cheaper than the episode was while it held the
+//! object: that floor is still measured, beside it (`*.last_state`).
 
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -15,11 +20,16 @@ use crate::episode::recorder::Recorder;
 use crate::episode::stages::STAGES;
 use crate::episode::{run_episode_recorded, EpisodeSpec};
 use crate::flow::{build_model, FlowError};
-use crate::sim::{BareEngine, EngineTime, SimError};
+use crate::sim::{BareEngine, EngineTime, SimError, Stage};
 use crate::spec::Tasks;
 
 /// The tasks measured when the run has them: a hinge, a slide and a free object held in the hand.
 pub const BARE_ENGINE_TASKS: [&str; 3] = ["safe-open", "drawer-close", "mug-putdown"];
+
+/// The longest chunk the floor replays from one state, steps (`CHUNK` of
+/// envs/mujoco_bare_engine.py: over 0.2 s with its controls held, the arm stays close to where
+/// the episode had it).
+pub const FLOOR_CHUNK: usize = 100;
 
 #[derive(Debug, thiserror::Error)]
 pub enum BareEngineError {
@@ -35,6 +45,10 @@ pub enum BareEngineError {
     NoScene { task: String, message: String },
     #[error("the bare-engine floor of {task}: {source}")]
     BareRun { task: String, source: SimError },
+    #[error(
+        "the bare-engine floor of {task} replayed {marked} physics steps of the episode's {ran}: some ran outside the recorded chunks"
+    )]
+    Unmarked { task: String, marked: u64, ran: u64 },
 }
 
 /// One task's episode beside its floor.
@@ -48,24 +62,54 @@ pub struct BareEngineSample {
     pub stage_ms: BTreeMap<String, f64>,
     /// What the engine spent inside the episode, and on how many steps and renders.
     pub harness: EngineTime,
-    /// The bare engine on the same steps and renders.
+    /// The bare engine on the same steps (replayed from their chunks' states) and renders.
     pub bare: EngineTime,
+    /// The bare engine's physics on as many steps from the episode's last state (the floor's
+    /// first definition), s.
+    pub last_state_physics_s: f64,
 }
 
-/// Measures the floor at the episode's end, on the engine in its last state.
+/// Marks each physics chunk (at most `FLOOR_CHUNK` steps) and measures the floor at the
+/// episode's end: the marked chunks replayed, the renders and the last-state physics from the
+/// last state.
 #[derive(Default)]
 struct BareEngineRecorder {
-    measured: Option<Result<(EngineTime, EngineTime), SimError>>,
+    /// The episode's engine time, the floor's (replayed physics, renders), the last state's.
+    measured: Option<Result<(EngineTime, EngineTime, EngineTime), SimError>>,
+    /// A mark that failed: the floor would be short of its steps.
+    mark_failed: Option<SimError>,
+    /// Wall time of the marks and the floor, which the episode's time leaves out.
     spent_s: f64,
 }
 
 impl Recorder for BareEngineRecorder {
+    fn before_physics(&mut self, _: &mut dyn Stage, left: usize) -> usize {
+        left.min(FLOOR_CHUNK)
+    }
+    fn physics_chunk(&mut self, engine: &mut dyn BareEngine, steps: usize) {
+        let started = Instant::now();
+        if let Err(e) = engine.bare_mark(steps as u64) {
+            self.mark_failed.get_or_insert(e);
+        }
+        self.spent_s += started.elapsed().as_secs_f64();
+    }
     fn episode_ended(&mut self, engine: &mut dyn BareEngine) {
         let started = Instant::now();
-        let harness = engine.busy();
-        self.measured = Some(engine.bare_run(harness.physics_steps, harness.renders).map(|f| (harness, f)));
-        self.spent_s = started.elapsed().as_secs_f64();
+        self.measured = Some(match self.mark_failed.take() {
+            Some(e) => Err(e),
+            None => floor(engine),
+        });
+        self.spent_s += started.elapsed().as_secs_f64();
     }
+}
+
+/// The episode's engine time, its floor (the marked chunks replayed, the renders from the last
+/// state) and the last state's physics floor.
+fn floor(engine: &mut dyn BareEngine) -> Result<(EngineTime, EngineTime, EngineTime), SimError> {
+    let harness = engine.busy();
+    let replayed = engine.bare_replay()?;
+    let last = engine.bare_run(harness.physics_steps, harness.renders)?;
+    Ok((harness, EngineTime { render_s: last.render_s, renders: last.renders, ..replayed }, last))
 }
 
 /// The tasks to measure: those of `BARE_ENGINE_TASKS` in `planned`, else the first three planned.
@@ -102,12 +146,24 @@ pub fn measure_bare_engine(cfg: &Config, tasks: &Tasks, ids: &[String], trials: 
         let Some(measured) = rec.measured else {
             return Err(BareEngineError::NoScene { task: id.clone(), message: record.message.unwrap_or_default() });
         };
-        let (harness, bare) = measured.map_err(|source| BareEngineError::BareRun { task: id.clone(), source })?;
+        let (harness, bare, last) = measured.map_err(|source| BareEngineError::BareRun { task: id.clone(), source })?;
+        if bare.physics_steps != harness.physics_steps {
+            return Err(BareEngineError::Unmarked { task: id.clone(), marked: bare.physics_steps, ran: harness.physics_steps });
+        }
         let mut stage_ms = record.stage_wall_ms;
         if let Some(other) = stage_ms.get_mut("other") {
             *other = (*other - 1e3 * rec.spent_s).max(0.0);
         }
-        samples.push(BareEngineSample { task: id.clone(), trial, episode_s: record.wall_time_s - rec.spent_s, stage_ms, harness, bare });
+        let episode_s = record.wall_time_s - rec.spent_s;
+        samples.push(BareEngineSample {
+            task: id.clone(),
+            trial,
+            episode_s,
+            stage_ms,
+            harness,
+            bare,
+            last_state_physics_s: last.physics_s,
+        });
     }
     Ok(samples)
 }
@@ -121,16 +177,21 @@ pub struct BareEngineSummary {
     /// Of `physics_us_harness`, the time inside the engine's step calls.
     pub physics_us_in_engine: f64,
     pub physics_us_bare: f64,
+    /// The bare engine's physics per step from the episodes' last states (the first floor).
+    pub physics_us_bare_last_state: f64,
     pub render_ms_harness: f64,
     pub render_ms_bare: f64,
     /// The episodes' wall time over their floor's (bare physics and bare renders).
     pub episode_over_floor: f64,
     /// The same over each task's trial 0 alone: its structure's first scene in the process.
     pub first_trial_over_floor: f64,
+    /// The episodes' wall time over the first floor's (physics from the last states).
+    pub episode_over_last_state_floor: f64,
     /// ms per episode by which each stage exceeds its floor, largest first: render, its glue;
     /// physics in two parts, `physics_glue` (the step loop's own work around the engine's calls)
-    /// and `physics_engine` (the engine's calls in the episode over the bare loop's, which steps
-    /// the episode's last state held still); every other stage in full, the floor has none of it.
+    /// and `physics_engine` (the engine's calls in the episode over the bare loop's, which
+    /// replays the episode's chunks with their controls held); every other stage in full, the
+    /// floor has none of it.
     pub gap_ms: Vec<(String, f64)>,
 }
 
@@ -172,10 +233,12 @@ pub fn summarize_bare_engine(samples: &[BareEngineSample]) -> Option<BareEngineS
         physics_us_harness: 1e6 * sum(&|s| s.harness.physics_s) / steps,
         physics_us_in_engine: 1e6 * sum(&|s| s.harness.physics_in_engine_s) / steps,
         physics_us_bare: 1e6 * sum(&|s| s.bare.physics_s) / steps,
+        physics_us_bare_last_state: 1e6 * sum(&|s| s.last_state_physics_s) / steps,
         render_ms_harness: 1e3 * sum(&|s| s.harness.render_s) / frames,
         render_ms_bare: 1e3 * sum(&|s| s.bare.render_s) / frames,
         episode_over_floor: sum(&|s| s.episode_s) / sum(&floor_s).max(1e-12),
         first_trial_over_floor: if first.is_empty() { f64::NAN } else { first_over_floor },
+        episode_over_last_state_floor: sum(&|s| s.episode_s) / sum(&|s| s.last_state_physics_s + s.bare.render_s).max(1e-12),
         gap_ms,
     })
 }
@@ -213,6 +276,7 @@ mod tests {
                 renders: 4,
                 solver_iterations: 0,
             },
+            last_state_physics_s: physics.2 / 2.0,
         }
     }
 
@@ -230,6 +294,9 @@ mod tests {
         assert!((s.render_ms_harness - 40.0).abs() < 1e-9 && (s.render_over_floor() - 4.0 / 3.0).abs() < 1e-9, "{s:?}");
         // (0.12 + 0.16 + 0.2) / (0.08 + 0.12)
         assert!((s.episode_over_floor - 2.4).abs() < 1e-9, "{s:?}");
+        // The last state's physics floor, half the replay's here: (0.48) / (0.04 + 0.12).
+        assert!((s.physics_us_bare_last_state - 40.0).abs() < 1e-9, "{s:?}");
+        assert!((s.episode_over_last_state_floor - 3.0).abs() < 1e-9, "{s:?}");
         // The gap per episode: scene 200 ms, render glue 40 ms, the engine's calls 30 ms over the
         // floor's, the step loop's own 10 ms, nothing else.
         let gap: Vec<(&str, f64)> = s.gap_ms.iter().map(|(k, v)| (k.as_str(), (v * 1e6).round() / 1e6)).collect();

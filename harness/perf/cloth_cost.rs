@@ -34,6 +34,7 @@ pub fn cloth_rows(s: &BareEngineSample) -> Vec<Row> {
         Row::new("cloth_physics_ms_per_step.episode", None, ms(h.physics_s), "ms"),
         Row::new("cloth_physics_ms_per_step.in_engine", None, ms(h.physics_in_engine_s), "ms"),
         Row::new("cloth_physics_ms_per_step.floor", None, ms(f.physics_s), "ms"),
+        Row::new("cloth_physics_ms_per_step.floor.last_state", None, ms(s.last_state_physics_s), "ms"),
         Row::new("cloth_physics_over_floor", None, h.physics_s / f.physics_s.max(1e-12), "ratio"),
         Row::new("cloth_solver_iterations_per_step.episode", None, per_step(h.solver_iterations), "iterations"),
         Row::new("cloth_solver_iterations_per_step.floor", None, per_step(f.solver_iterations), "iterations"),
@@ -55,7 +56,7 @@ pub fn cloth_gap(rows: &[Row]) -> String {
         return String::new();
     };
     format!(
-        "; its {steps:.0} physics steps took {:.2} s at {ms:.2} ms each ({iterations:.1} solver iterations a step), against {floor_ms:.2} ms ({floor_iterations:.1} iterations) on the bare engine from the episode's last state",
+        "; its {steps:.0} physics steps took {:.2} s at {ms:.2} ms each ({iterations:.1} solver iterations a step), against {floor_ms:.2} ms ({floor_iterations:.1} iterations) on the bare engine from the states its chunks started in",
         steps * ms / 1e3
     )
 }
@@ -74,7 +75,15 @@ mod tests {
             EngineTime { physics_s: 3.0, physics_in_engine_s: 2.7, physics_steps: 3000, solver_iterations: 120_000, ..Default::default() };
         let floor =
             EngineTime { physics_s: 2.4, physics_in_engine_s: 2.4, physics_steps: 3000, solver_iterations: 90_000, ..Default::default() };
-        BareEngineSample { task: CLOTH_TASK.into(), trial: 0, episode_s, stage_ms: BTreeMap::new(), harness, bare: floor }
+        BareEngineSample {
+            task: CLOTH_TASK.into(),
+            trial: 0,
+            episode_s,
+            stage_ms: BTreeMap::new(),
+            harness,
+            bare: floor,
+            last_state_physics_s: 2.1,
+        }
     }
 
     #[test]
@@ -85,6 +94,7 @@ mod tests {
         assert!((get("cloth_physics_ms_per_step.in_engine").value - 0.9).abs() < 1e-12);
         assert!((get("cloth_physics_ms_per_step.floor").value - 0.8).abs() < 1e-12);
         assert!((get("cloth_physics_over_floor").value - 1.25).abs() < 1e-12);
+        assert!((get("cloth_physics_ms_per_step.floor.last_state").value - 0.7).abs() < 1e-12);
         assert_eq!(get("cloth_solver_iterations_per_step.episode").value, 40.0);
         assert_eq!(get("cloth_solver_iterations_per_step.floor").value, 30.0);
         assert_eq!(get("cloth_episode_s").met(), Some(false));
@@ -92,7 +102,7 @@ mod tests {
         assert_eq!(rows.iter().filter(|r| r.target.is_some()).count(), 1);
         assert_eq!(
             cloth_gap(&rows),
-            "; its 3000 physics steps took 3.00 s at 1.00 ms each (40.0 solver iterations a step), against 0.80 ms (30.0 iterations) on the bare engine from the episode's last state"
+            "; its 3000 physics steps took 3.00 s at 1.00 ms each (40.0 solver iterations a step), against 0.80 ms (30.0 iterations) on the bare engine from the states its chunks started in"
         );
         assert_eq!(cloth_gap(&[]), "");
     }

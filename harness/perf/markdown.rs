@@ -34,7 +34,7 @@ pub fn markdown(rows: &[Row], header: &str, floor: Option<(&[BareEngineSample], 
 
 /// One line per floor task (its trials together), for perf.md.
 fn bare_engine_table(samples: &[BareEngineSample]) -> String {
-    let mut md = "\nThe engine floor, per task (its trials in a worker's order, in the perf process; physics µs per step in the episodes / inside their engine calls / on the bare engine, solver iterations per step in the episodes / on the bare engine, render ms per frame in the episodes / on the bare engine; the last column is trial 0's episode / floor alone):\n\n| task | trials | physics steps | renders | physics | solver iterations | render | episode s | floor s | episode / floor | trial 0 |\n|---|---|---|---|---|---|---|---|---|---|---|\n".to_string();
+    let mut md = "\nThe engine floor, per task (its trials in a worker's order, in the perf process; physics µs per step in the episodes / inside their engine calls / on the bare engine replaying their chunks / on the bare engine from their last states, solver iterations per step in the episodes / on the bare engine, render ms per frame in the episodes / on the bare engine; the last column is trial 0's episode / floor alone):\n\n| task | trials | physics steps | renders | physics | solver iterations | render | episode s | floor s | episode / floor | trial 0 |\n|---|---|---|---|---|---|---|---|---|---|---|\n".to_string();
     let mut tasks: Vec<&str> = samples.iter().map(|s| s.task.as_str()).collect();
     tasks.dedup();
     for task in tasks {
@@ -45,11 +45,12 @@ fn bare_engine_table(samples: &[BareEngineSample]) -> String {
         let first = of.iter().find(|s| s.trial == 0).map(|s| format!("{:.2}", s.episode_s / floor_s(s).max(1e-12))).unwrap_or_default();
         let _ = writeln!(
             md,
-            "| {task} | {} | {steps} | {frames} | {:.1} / {:.1} / {:.1} | {:.1} / {:.1} | {:.1} / {:.1} | {:.3} | {:.3} | {:.2} | {first} |",
+            "| {task} | {} | {steps} | {frames} | {:.1} / {:.1} / {:.1} / {:.1} | {:.1} / {:.1} | {:.1} / {:.1} | {:.3} | {:.3} | {:.2} | {first} |",
             of.len(),
             1e6 * sum(&|s| s.harness.physics_s) / steps.max(1.0),
             1e6 * sum(&|s| s.harness.physics_in_engine_s) / steps.max(1.0),
             1e6 * sum(&|s| s.bare.physics_s) / steps.max(1.0),
+            1e6 * sum(&|s| s.last_state_physics_s) / steps.max(1.0),
             sum(&|s| s.harness.solver_iterations as f64) / steps.max(1.0),
             sum(&|s| s.bare.solver_iterations as f64) / steps.max(1.0),
             1e3 * sum(&|s| s.harness.render_s) / frames.max(1.0),

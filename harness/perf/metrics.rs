@@ -120,12 +120,14 @@ pub fn bare_engine_rows(f: &BareEngineSummary) -> Vec<Row> {
         Row::new("physics_us_per_step.episode", None, f.physics_us_harness, "us"),
         Row::new("physics_us_per_step.in_engine", None, f.physics_us_in_engine, "us"),
         Row::new("physics_us_per_step.floor", None, f.physics_us_bare, "us"),
+        Row::new("physics_us_per_step.floor.last_state", None, f.physics_us_bare_last_state, "us"),
         Row::new("physics_over_floor", None, f.physics_over_floor(), "ratio"),
         Row::new("render_ms_per_frame.episode", None, f.render_ms_harness, "ms"),
         Row::new("render_ms_per_frame.floor", None, f.render_ms_bare, "ms"),
         Row::new("render_over_floor", None, f.render_over_floor(), "ratio"),
         Row::new("episode_over_floor", None, f.episode_over_floor, "ratio").target("<=", EPISODE_OVER_FLOOR_TARGET),
         Row::new("episode_over_floor.trial0", None, f.first_trial_over_floor, "ratio"),
+        Row::new("episode_over_floor.last_state", None, f.episode_over_last_state_floor, "ratio"),
     ]
 }
 
@@ -181,10 +183,12 @@ mod tests {
             physics_us_harness: 114.0,
             physics_us_in_engine: 100.0,
             physics_us_bare: 80.0,
+            physics_us_bare_last_state: 70.0,
             render_ms_harness: 40.0,
             render_ms_bare: 32.0,
             episode_over_floor: 1.4,
             first_trial_over_floor: 1.9,
+            episode_over_last_state_floor: 1.6,
             gap_ms: Vec::new(),
         };
         let rows = bare_engine_rows(&f);
@@ -194,6 +198,7 @@ mod tests {
         assert!((get("render_over_floor").value - 1.25).abs() < 1e-12);
         assert_eq!(get("episode_over_floor").met(), Some(true));
         assert_eq!((get("episode_over_floor.trial0").value, get("episode_over_floor.trial0").met()), (1.9, None));
+        assert_eq!((get("episode_over_floor.last_state").value, get("episode_over_floor.last_state").met()), (1.6, None));
         assert_eq!(rows.iter().filter(|r| r.target.is_some()).count(), 1);
     }
 }

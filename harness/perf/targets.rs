@@ -61,14 +61,16 @@ fn miss_reason(r: &Row, rows: &[Row], floor: Option<&BareEngineSummary>) -> Stri
 /// The two stages that take most of the gap between the episodes and their floor.
 fn bare_engine_gap(f: &BareEngineSummary) -> String {
     let total: f64 = f.gap_ms.iter().map(|(_, v)| v.max(0.0)).sum();
-    let named = |stage: &str| match stage {
+    let named = |stage: &str| {
+        match stage {
         "physics_glue" => "physics glue (the step loop's own work around the engine's calls: the state read, the control law)".to_string(),
         "physics_engine" => {
-            "the engine's steps in the episode over the bare loop's (which holds the episode's last state still)".to_string()
+            "the engine's steps in the episode over the bare loop's (the same chunks from the states they started in, with their controls held)".to_string()
         }
         "render" => "render glue (depth and labels from the pixels over the bare render)".to_string(),
         "scene" => "`scene` (composing and compiling the scene, which the floor does not count)".to_string(),
         s => format!("`{s}`"),
+    }
     };
     let top: Vec<String> = f
         .gap_ms
@@ -159,10 +161,12 @@ mod tests {
             physics_us_harness: 120.0,
             physics_us_in_engine: 110.0,
             physics_us_bare: 80.0,
+            physics_us_bare_last_state: 70.0,
             render_ms_harness: 40.0,
             render_ms_bare: 30.0,
             episode_over_floor: 2.4,
             first_trial_over_floor: 2.4,
+            episode_over_last_state_floor: 1.6,
             gap_ms: vec![("scene".into(), 300.0), ("physics_glue".into(), 100.0), ("cloud".into(), 100.0)],
         };
         let lines = target_lines(&rows, Some(&floor));

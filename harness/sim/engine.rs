@@ -107,6 +107,13 @@ pub trait Posing: Stage {
 
 /// The bare engine, for `flowbench perf` alone (docs/perf.md).
 pub trait BareEngine: Engine {
+    /// The next `steps` physics steps start from the present state: `bare_replay` steps them
+    /// again from a copy of it. Changes nothing the episode sees.
+    fn bare_mark(&mut self, steps: u64) -> Result<(), SimError>;
+    /// What the bare engine takes for the marked steps, each mark's from its own state with the
+    /// controls held as they were, driven by a plain loop with none of the harness around it
+    /// (the physics part of the result; no renders). Works on a copy.
+    fn bare_replay(&mut self) -> Result<EngineTime, SimError>;
     /// What the bare engine takes for `steps` physics steps and `renders` observation renders
     /// from the present state, driven by a plain loop with none of the harness around it. Works
     /// on a copy: changes nothing the episode sees.

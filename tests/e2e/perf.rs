@@ -38,15 +38,19 @@ fn perf_measures_a_small_plan_and_judges_each_target() {
     // 16 clips of each task (four scenes of four), made by the export's workers.
     assert_eq!(value("export_clips"), 48.0);
     assert!(value("export_clips_per_s") > 0.0);
-    // The floor steps and renders the same scenes on the bare engine; its summary is the rigid
-    // tasks', the fold has rows of its own.
+    // The floor steps and renders the same scenes on the bare engine (every step of the
+    // episodes replayed from its chunk's state, or perf stops), and steps their last states for
+    // the first floor beside it; its summary is the rigid tasks', the fold has rows of its own.
     assert_eq!(value("floor_episodes"), 2.0);
     for m in [
         "physics_us_per_step.floor",
+        "physics_us_per_step.floor.last_state",
         "physics_us_per_step.in_engine",
         "render_ms_per_frame.floor",
         "episode_over_floor",
+        "episode_over_floor.last_state",
         "cloth_physics_ms_per_step.floor",
+        "cloth_physics_ms_per_step.floor.last_state",
         "cloth_episode_s",
     ] {
         assert!(value(m) > 0.0 && value(m).is_finite(), "{m} = {}", value(m));

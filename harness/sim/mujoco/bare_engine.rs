@@ -1,6 +1,7 @@
-//! The bare engine on MuJoCo (`BareEngine::bare_run`, for `flowbench perf`): the episode's
-//! physics steps and observation renders again, on the bare bindings in a plain Python loop
-//! (`envs/mujoco_bare_engine.py`), from a copy of the episode's last state.
+//! The bare engine on MuJoCo (`BareEngine`, for `flowbench perf`): the episode's physics steps
+//! and observation renders again, on the bare bindings in a plain Python loop
+//! (`envs/mujoco_bare_engine.py`): the steps from the states their chunks started in, and from a
+//! copy of the episode's last state.
 
 use pyo3::prelude::*;
 
@@ -12,6 +13,28 @@ use crate::sim::{BareEngine, EngineTime, SimError};
 const BARE_RENDERS: u64 = 5;
 
 impl BareEngine for MujocoEngine {
+    fn bare_mark(&mut self, steps: u64) -> Result<(), SimError> {
+        let state = Python::attach(|py| -> PyResult<Py<PyAny>> {
+            let floor = py.import("envs.mujoco_bare_engine")?;
+            Ok(floor.getattr("mark")?.call1((self.mj.bind(py), self.m.bind(py), self.d.bind(py)))?.unbind())
+        })
+        .map_err(py_err)?;
+        self.bare_marks.push((state, steps));
+        Ok(())
+    }
+
+    fn bare_replay(&mut self) -> Result<EngineTime, SimError> {
+        Python::attach(|py| -> PyResult<EngineTime> {
+            let floor = py.import("envs.mujoco_bare_engine")?;
+            let marks: Vec<(&Py<PyAny>, u64)> = self.bare_marks.iter().map(|(state, steps)| (state, *steps)).collect();
+            let (mj, m, d) = (self.mj.bind(py), self.m.bind(py), self.d.bind(py));
+            let (physics_s, solver_iterations): (f64, u64) = floor.getattr("replay")?.call1((mj, m, d, marks))?.extract()?;
+            let physics_steps = self.bare_marks.iter().map(|(_, steps)| steps).sum();
+            Ok(EngineTime { physics_s, physics_in_engine_s: physics_s, physics_steps, solver_iterations, ..EngineTime::default() })
+        })
+        .map_err(py_err)
+    }
+
     fn bare_run(&mut self, steps: u64, renders: u64) -> Result<EngineTime, SimError> {
         Python::attach(|py| -> PyResult<EngineTime> {
             let floor = py.import("envs.mujoco_bare_engine")?;

@@ -96,6 +96,8 @@ pub struct MujocoEngine {
     busy: EngineTime,
     /// robosuite's OSC on this model and data (envs/mujoco_osc.py), made at the first `run_pose`.
     osc: Option<Py<PyAny>>,
+    /// The states `bare_mark` marked, each with the steps run from it (perf's floor alone).
+    bare_marks: Vec<(Py<PyAny>, u64)>,
 }
 
 impl Drop for MujocoEngine {
@@ -155,6 +157,7 @@ impl MujocoEngine {
                 dt,
                 busy: EngineTime::default(),
                 osc: None,
+                bare_marks: Vec::new(),
             })
         })
         .map_err(py_err)

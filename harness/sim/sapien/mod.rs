@@ -261,7 +261,17 @@ impl Engine for SapienEngine {
 
 /// SAPIEN has no bare-engine loop for `flowbench perf` (`envs/mujoco_bare_engine.py` is MuJoCo's).
 impl BareEngine for SapienEngine {
-    fn bare_run(&mut self, _steps: u64, _renders: u64) -> Result<EngineTime, SimError> {
-        Err(SimError::Unsupported { backend: Backend::Sapien, what: "the bare-engine floor (flowbench perf)" })
+    fn bare_mark(&mut self, _steps: u64) -> Result<(), SimError> {
+        Err(no_bare_engine())
     }
+    fn bare_replay(&mut self) -> Result<EngineTime, SimError> {
+        Err(no_bare_engine())
+    }
+    fn bare_run(&mut self, _steps: u64, _renders: u64) -> Result<EngineTime, SimError> {
+        Err(no_bare_engine())
+    }
+}
+
+fn no_bare_engine() -> SimError {
+    SimError::Unsupported { backend: Backend::Sapien, what: "the bare-engine floor (flowbench perf)" }
 }
