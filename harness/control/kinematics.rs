@@ -172,8 +172,8 @@ impl Kinematics {
 
     /// The placement of `frame` from the joint placements of the last kinematics pass:
     /// `updateFramePlacement` stores it in `oMf` (the product `framesForwardKinematics` and
-    /// `computeFrameJacobian` store), read through views. Converting the placement it returns
-    /// to an array each call cost a third of the call (docs/perf.md).
+    /// `computeFrameJacobian` store), read through views; the copy it returns goes unconverted
+    /// (docs/perf.md, "IK's calls into Pinocchio").
     fn frame_placement(&self, py: Python<'_>, frame: usize) -> PyResult<Isometry3<f64>> {
         let (m, d) = (self.model.bind(py), self.data.bind(py));
         self.calls.frame_placement.bind(py).call1((m, d, frame))?;

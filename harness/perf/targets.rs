@@ -61,16 +61,14 @@ fn miss_reason(r: &Row, rows: &[Row], floor: Option<&BareEngineSummary>) -> Stri
 /// The two stages that take most of the gap between the episodes and their floor.
 fn bare_engine_gap(f: &BareEngineSummary) -> String {
     let total: f64 = f.gap_ms.iter().map(|(_, v)| v.max(0.0)).sum();
-    let named = |stage: &str| {
-        match stage {
+    let named = |stage: &str| match stage {
         "physics_glue" => "physics glue (the step loop's own work around the engine's calls: the state read, the control law)".to_string(),
         "physics_engine" => {
-            "the engine's steps in the episode over the bare loop's (the same chunks from the states they started in, with their controls held)".to_string()
+            "the engine's steps in the episode over the bare loop's (the same chunks from their own states, controls held)".to_string()
         }
         "render" => "render glue (depth and labels from the pixels over the bare render)".to_string(),
         "scene" => "`scene` (composing and compiling the scene, which the floor does not count)".to_string(),
         s => format!("`{s}`"),
-    }
     };
     let top: Vec<String> = f
         .gap_ms
